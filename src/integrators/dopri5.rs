@@ -1,0 +1,578 @@
+//! Adaptive Dormand–Prince 5(4) (Dormand & Prince 1980), following Hairer's `DOPRI5`
+//! (Hairer, Nørsett & Wanner, *Solving ODEs I*, 2nd ed., §II.4–II.6 and the Fortran code):
+//! FSAL, the mixed error norm, the PI step-size controller, the initial-step heuristic,
+//! Shampine's fourth-order dense output and the stiffness test as a diagnostic.
+
+use super::error::check_finite;
+use super::method::{Integrator, LANDING_SLACK};
+use super::{Counters, IntegrationError, System};
+
+// Butcher tableau of DOPRI5 (Hairer's dopri5.f, CDOPRI).
+const C2: f64 = 0.2;
+const C3: f64 = 0.3;
+const C4: f64 = 0.8;
+const C5: f64 = 8.0 / 9.0;
+const A21: f64 = 0.2;
+const A31: f64 = 3.0 / 40.0;
+const A32: f64 = 9.0 / 40.0;
+const A41: f64 = 44.0 / 45.0;
+const A42: f64 = -56.0 / 15.0;
+const A43: f64 = 32.0 / 9.0;
+const A51: f64 = 19372.0 / 6561.0;
+const A52: f64 = -25360.0 / 2187.0;
+const A53: f64 = 64448.0 / 6561.0;
+const A54: f64 = -212.0 / 729.0;
+const A61: f64 = 9017.0 / 3168.0;
+const A62: f64 = -355.0 / 33.0;
+const A63: f64 = 46732.0 / 5247.0;
+const A64: f64 = 49.0 / 176.0;
+const A65: f64 = -5103.0 / 18656.0;
+const A71: f64 = 35.0 / 384.0;
+const A73: f64 = 500.0 / 1113.0;
+const A74: f64 = 125.0 / 192.0;
+const A75: f64 = -2187.0 / 6784.0;
+const A76: f64 = 11.0 / 84.0;
+// Error coefficients: 5th-order weights minus the embedded 4th-order ones.
+const E1: f64 = 71.0 / 57600.0;
+const E3: f64 = -71.0 / 16695.0;
+const E4: f64 = 71.0 / 1920.0;
+const E5: f64 = -17253.0 / 339200.0;
+const E6: f64 = 22.0 / 525.0;
+const E7: f64 = -1.0 / 40.0;
+// Shampine's dense output (Hairer's dopri5.f, D1..D7).
+const D1: f64 = -12715105075.0 / 11282082432.0;
+const D3: f64 = 87487479700.0 / 32700410799.0;
+const D4: f64 = -10690763975.0 / 1880347072.0;
+const D5: f64 = 701980252875.0 / 199316789632.0;
+const D6: f64 = -1453857185.0 / 822651844.0;
+const D7: f64 = 69997945.0 / 29380423.0;
+
+/// A tolerance: one value for every component, or one per component.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Tolerance {
+    /// The same value for every component.
+    Scalar(f64),
+    /// One value per component (length must equal the system's dimension).
+    PerComponent(Vec<f64>),
+}
+
+impl From<f64> for Tolerance {
+    fn from(v: f64) -> Self {
+        Tolerance::Scalar(v)
+    }
+}
+
+impl Tolerance {
+    fn expand(
+        &self,
+        n: usize,
+        field: &'static str,
+        out: &mut Vec<f64>,
+    ) -> Result<(), IntegrationError> {
+        out.clear();
+        match self {
+            Tolerance::Scalar(v) => out.resize(n, *v),
+            Tolerance::PerComponent(v) => {
+                if v.len() != n {
+                    return Err(IntegrationError::InvalidSetting {
+                        field,
+                        value: format!("{} components", v.len()),
+                        reason: "a per-component tolerance needs one value per state component",
+                    });
+                }
+                out.extend_from_slice(v)
+            }
+        }
+        if out.iter().any(|v| !(v.is_finite() && *v >= 0.0)) {
+            return Err(IntegrationError::InvalidSetting {
+                field,
+                value: format!("{self:?}"),
+                reason: "tolerances must be finite and >= 0",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Settings of [`Dopri5`]. Defaults are Hairer's unless stated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Dopri5Options {
+    /// Relative tolerance (default `1e-6`).
+    pub rtol: Tolerance,
+    /// Absolute tolerance (default `1e-9`, i.e. `rtol · 1e-3`, the project's convention).
+    pub atol: Tolerance,
+    /// First step; `None` selects it by Hairer's heuristic (`HINIT`).
+    pub h0: Option<f64>,
+    /// Largest step (default: unbounded).
+    pub h_max: f64,
+    /// Smallest step before [`IntegrationError::StepSizeTooSmall`] (default 0: only the
+    /// resolution of `t` limits it).
+    pub h_min: f64,
+    /// Safety factor of the controller (0.9).
+    pub safety: f64,
+    /// Smallest step-size ratio `h_new/h` (0.2).
+    pub fac_min: f64,
+    /// Largest step-size ratio `h_new/h` (10).
+    pub fac_max: f64,
+    /// PI-controller exponent β (0.04; 0 gives the classical controller).
+    pub beta: f64,
+    /// Run Hairer's stiffness test on every accepted step and count flags (default on).
+    pub stiffness_test: bool,
+    /// Fixed-step mode (no error control; every step accepted). For convergence studies of
+    /// the fifth-order solution; `None` (default) is the adaptive method.
+    pub fixed_step: Option<f64>,
+}
+
+impl Default for Dopri5Options {
+    fn default() -> Self {
+        Self {
+            rtol: Tolerance::Scalar(1e-6),
+            atol: Tolerance::Scalar(1e-9),
+            h0: None,
+            h_max: f64::INFINITY,
+            h_min: 0.0,
+            safety: 0.9,
+            fac_min: 0.2,
+            fac_max: 10.0,
+            beta: 0.04,
+            stiffness_test: true,
+            fixed_step: None,
+        }
+    }
+}
+
+impl Dopri5Options {
+    /// `rtol` with the project's default `atol = rtol · 1e-3`.
+    pub fn with_rtol(rtol: f64) -> Self {
+        Self::with_tolerances(rtol, rtol * 1e-3)
+    }
+    /// Scalar `rtol` and `atol`.
+    pub fn with_tolerances(rtol: f64, atol: f64) -> Self {
+        Self {
+            rtol: Tolerance::Scalar(rtol),
+            atol: Tolerance::Scalar(atol),
+            ..Self::default()
+        }
+    }
+}
+
+/// Adaptive Dormand–Prince 5(4) with dense output. See the module docs.
+#[derive(Debug, Clone)]
+pub struct Dopri5 {
+    opts: Dopri5Options,
+    rtol: Vec<f64>,
+    atol: Vec<f64>,
+    t: f64,
+    t_prev: f64,
+    h: f64,
+    h_used: f64,
+    facold: f64,
+    reject: bool,
+    iasti: u32,
+    nonsti: u32,
+    y: Vec<f64>,
+    k1: Vec<f64>,
+    k2: Vec<f64>,
+    k3: Vec<f64>,
+    k4: Vec<f64>,
+    k5: Vec<f64>,
+    k6: Vec<f64>,
+    k7: Vec<f64>,
+    y1: Vec<f64>,
+    ysti: Vec<f64>,
+    /// Dense-output coefficients of the last accepted step (Hairer's RCONT).
+    rc: [Vec<f64>; 5],
+}
+
+impl Dopri5 {
+    /// A Dopri5 with the given settings (checked at `start`).
+    pub fn new(opts: Dopri5Options) -> Self {
+        Self {
+            opts,
+            rtol: Vec::new(),
+            atol: Vec::new(),
+            t: 0.0,
+            t_prev: 0.0,
+            h: 0.0,
+            h_used: 0.0,
+            facold: 1e-4,
+            reject: false,
+            iasti: 0,
+            nonsti: 0,
+            y: Vec::new(),
+            k1: Vec::new(),
+            k2: Vec::new(),
+            k3: Vec::new(),
+            k4: Vec::new(),
+            k5: Vec::new(),
+            k6: Vec::new(),
+            k7: Vec::new(),
+            y1: Vec::new(),
+            ysti: Vec::new(),
+            rc: Default::default(),
+        }
+    }
+
+    /// The settings.
+    pub fn options(&self) -> &Dopri5Options {
+        &self.opts
+    }
+
+    /// The step size of the last accepted step.
+    pub fn last_step_size(&self) -> f64 {
+        self.h_used
+    }
+
+    fn validate(&self) -> Result<(), IntegrationError> {
+        let o = &self.opts;
+        let bad = |field, value: f64, reason| {
+            Err(IntegrationError::InvalidSetting {
+                field,
+                value: value.to_string(),
+                reason,
+            })
+        };
+        if !(o.h_max > 0.0) {
+            return bad("h_max", o.h_max, "must be > 0");
+        }
+        if !(o.h_min >= 0.0 && o.h_min.is_finite()) {
+            return bad("h_min", o.h_min, "must be finite and >= 0");
+        }
+        if let Some(h0) = o.h0 {
+            if !(h0.is_finite() && h0 > 0.0) {
+                return bad("h0", h0, "must be finite and > 0");
+            }
+        }
+        if let Some(h) = o.fixed_step {
+            if !(h.is_finite() && h > 0.0) {
+                return bad("fixed_step", h, "must be finite and > 0");
+            }
+        }
+        if !(o.safety > 0.0 && o.safety < 1.0) {
+            return bad("safety", o.safety, "must be in (0, 1)");
+        }
+        if !(o.fac_min > 0.0 && o.fac_min < 1.0) {
+            return bad("fac_min", o.fac_min, "must be in (0, 1)");
+        }
+        if !(o.fac_max > 1.0) {
+            return bad("fac_max", o.fac_max, "must be > 1");
+        }
+        if !(0.0..0.2).contains(&o.beta) {
+            return bad("beta", o.beta, "must be in [0, 0.2)");
+        }
+        Ok(())
+    }
+
+    /// Hairer's initial step (`HINIT` in dopri5.f), order 5.
+    fn initial_step<S: System + ?Sized>(&mut self, sys: &S, ctr: &mut Counters) -> f64 {
+        let n = self.y.len();
+        let (mut dnf, mut dny) = (0.0, 0.0);
+        for i in 0..n {
+            let sk = self.atol[i] + self.rtol[i] * self.y[i].abs();
+            dnf += (self.k1[i] / sk).powi(2);
+            dny += (self.y[i] / sk).powi(2);
+        }
+        let mut h = if dnf <= 1e-10 || dny <= 1e-10 {
+            1e-6
+        } else {
+            (dny / dnf).sqrt() * 0.01
+        };
+        h = h.min(self.opts.h_max);
+        // Explicit Euler step, then an estimate of the second derivative.
+        for i in 0..n {
+            self.y1[i] = self.y[i] + h * self.k1[i];
+        }
+        sys.rhs(self.t + h, &self.y1, &mut self.k2);
+        ctr.rhs_evals += 1;
+        let mut der2 = 0.0;
+        for i in 0..n {
+            let sk = self.atol[i] + self.rtol[i] * self.y[i].abs();
+            der2 += ((self.k2[i] - self.k1[i]) / sk).powi(2);
+        }
+        let der2 = der2.sqrt() / h;
+        let der12 = der2.abs().max(dnf.sqrt());
+        let h1 = if der12 <= 1e-15 || !der12.is_finite() {
+            (h * 1e-3).max(1e-6)
+        } else {
+            (0.01 / der12).powf(1.0 / 5.0)
+        };
+        (100.0 * h).min(h1).min(self.opts.h_max)
+    }
+}
+
+impl<S: System + ?Sized> Integrator<S> for Dopri5 {
+    fn name(&self) -> &'static str {
+        "dopri5"
+    }
+    fn order(&self) -> u32 {
+        5
+    }
+    fn dense_order(&self) -> u32 {
+        4
+    }
+
+    fn start(
+        &mut self,
+        sys: &S,
+        t: f64,
+        y: &[f64],
+        ctr: &mut Counters,
+    ) -> Result<(), IntegrationError> {
+        self.validate()?;
+        let n = y.len();
+        self.opts.rtol.clone().expand(n, "rtol", &mut self.rtol)?;
+        self.opts.atol.clone().expand(n, "atol", &mut self.atol)?;
+        if self
+            .rtol
+            .iter()
+            .zip(&self.atol)
+            .any(|(r, a)| *r == 0.0 && *a == 0.0)
+        {
+            return Err(IntegrationError::InvalidSetting {
+                field: "rtol/atol",
+                value: "0/0".into(),
+                reason: "rtol and atol cannot both be zero for a component",
+            });
+        }
+        for v in [
+            &mut self.y,
+            &mut self.k1,
+            &mut self.k2,
+            &mut self.k3,
+            &mut self.k4,
+            &mut self.k5,
+            &mut self.k6,
+            &mut self.k7,
+            &mut self.y1,
+            &mut self.ysti,
+        ] {
+            v.resize(n, 0.0);
+        }
+        for v in self.rc.iter_mut() {
+            v.resize(n, 0.0);
+        }
+        self.restart(sys, t, y, ctr)?;
+        // A zero-length "last step" at the start point: the dense output is the point.
+        self.rc[0].copy_from_slice(y);
+        for v in self.rc[1..].iter_mut() {
+            v.fill(0.0);
+        }
+        self.t_prev = t;
+        self.h_used = 0.0;
+        self.h = match (self.opts.fixed_step, self.opts.h0) {
+            (Some(h), _) => h,
+            (None, Some(h0)) => h0.min(self.opts.h_max),
+            (None, None) => self.initial_step(sys, ctr),
+        };
+        Ok(())
+    }
+
+    fn restart(
+        &mut self,
+        sys: &S,
+        t: f64,
+        y: &[f64],
+        ctr: &mut Counters,
+    ) -> Result<(), IntegrationError> {
+        check_finite(t, y)?;
+        self.t = t;
+        self.y.copy_from_slice(y);
+        sys.rhs(t, &self.y, &mut self.k1);
+        ctr.rhs_evals += 1;
+        self.reject = false;
+        self.facold = 1e-4;
+        check_finite(t, &self.k1)
+    }
+
+    fn step(&mut self, sys: &S, t_limit: f64, ctr: &mut Counters) -> Result<(), IntegrationError> {
+        let n = self.y.len();
+        let expo1 = 0.2 - self.opts.beta * 0.75;
+        let facc1 = 1.0 / self.opts.fac_min;
+        let facc2 = 1.0 / self.opts.fac_max;
+        let safe = self.opts.safety;
+        loop {
+            let mut h = self.h;
+            let t = self.t;
+            if 0.1 * h.abs() <= t.abs() * f64::EPSILON || h < self.opts.h_min {
+                return Err(IntegrationError::StepSizeTooSmall {
+                    t,
+                    h,
+                    h_min: self.opts.h_min,
+                });
+            }
+            let last = t + LANDING_SLACK * h >= t_limit;
+            if last {
+                h = t_limit - t;
+            }
+            let t1 = if last { t_limit } else { t + h };
+            // The six new stages (the first is the FSAL derivative k1).
+            let (y, k1) = (&self.y, &self.k1);
+            for i in 0..n {
+                self.y1[i] = y[i] + h * A21 * k1[i];
+            }
+            sys.rhs(t + C2 * h, &self.y1, &mut self.k2);
+            for i in 0..n {
+                self.y1[i] = y[i] + h * (A31 * k1[i] + A32 * self.k2[i]);
+            }
+            sys.rhs(t + C3 * h, &self.y1, &mut self.k3);
+            for i in 0..n {
+                self.y1[i] = y[i] + h * (A41 * k1[i] + A42 * self.k2[i] + A43 * self.k3[i]);
+            }
+            sys.rhs(t + C4 * h, &self.y1, &mut self.k4);
+            for i in 0..n {
+                self.y1[i] = y[i]
+                    + h * (A51 * k1[i] + A52 * self.k2[i] + A53 * self.k3[i] + A54 * self.k4[i]);
+            }
+            sys.rhs(t + C5 * h, &self.y1, &mut self.k5);
+            for i in 0..n {
+                self.ysti[i] = y[i]
+                    + h * (A61 * k1[i]
+                        + A62 * self.k2[i]
+                        + A63 * self.k3[i]
+                        + A64 * self.k4[i]
+                        + A65 * self.k5[i]);
+            }
+            sys.rhs(t1, &self.ysti, &mut self.k6);
+            for i in 0..n {
+                self.y1[i] = y[i]
+                    + h * (A71 * k1[i]
+                        + A73 * self.k3[i]
+                        + A74 * self.k4[i]
+                        + A75 * self.k5[i]
+                        + A76 * self.k6[i]);
+            }
+            sys.rhs(t1, &self.y1, &mut self.k7);
+            ctr.rhs_evals += 6;
+
+            // Hairer's error norm: RMS of the embedded error over atol + rtol·max(|y0|, |y1|).
+            let mut err = 0.0;
+            for i in 0..n {
+                let e = h
+                    * (E1 * k1[i]
+                        + E3 * self.k3[i]
+                        + E4 * self.k4[i]
+                        + E5 * self.k5[i]
+                        + E6 * self.k6[i]
+                        + E7 * self.k7[i]);
+                let sk = self.atol[i] + self.rtol[i] * y[i].abs().max(self.y1[i].abs());
+                err += (e / sk) * (e / sk);
+            }
+            let err = (err / n as f64).sqrt();
+
+            if let Some(dt) = self.opts.fixed_step {
+                check_finite(t1, &self.y1)?;
+                self.accept(t, t1, h, ctr);
+                self.h = dt;
+                return Ok(());
+            }
+
+            // PI controller (Hairer's dopri5.f, labels 12 ff.).
+            let fac11 = err.powf(expo1);
+            let fac = fac11 / self.facold.powf(self.opts.beta);
+            let fac = facc2.max(facc1.min(fac / safe));
+            let mut h_new = h / fac;
+            if err <= 1.0 {
+                check_finite(t1, &self.y1)?;
+                self.facold = err.max(1e-4);
+                if self.opts.stiffness_test {
+                    self.stiffness_test(h, ctr);
+                }
+                self.accept(t, t1, h, ctr);
+                h_new = h_new.min(self.opts.h_max);
+                if self.reject {
+                    // No growth right after a rejection.
+                    h_new = h_new.min(h);
+                }
+                self.reject = false;
+                self.h = h_new;
+                return Ok(());
+            }
+            // Rejected (also when err is NaN: f64::min drops the NaN, so h shrinks by fac_min).
+            self.h = h / facc1.min(fac11 / safe);
+            self.reject = true;
+            ctr.steps_rejected += 1;
+        }
+    }
+
+    fn t(&self) -> f64 {
+        self.t
+    }
+    fn y(&self) -> &[f64] {
+        &self.y
+    }
+    fn t_prev(&self) -> f64 {
+        self.t_prev
+    }
+
+    fn dense(&self, t: f64, out: &mut [f64]) {
+        // Hairer's CONTD5.
+        if self.h_used == 0.0 {
+            out.copy_from_slice(&self.rc[0]);
+            return;
+        }
+        let th = (t - self.t_prev) / self.h_used;
+        let th1 = 1.0 - th;
+        let [r1, r2, r3, r4, r5] = &self.rc;
+        for i in 0..out.len() {
+            out[i] = r1[i] + th * (r2[i] + th1 * (r3[i] + th * (r4[i] + th1 * r5[i])));
+        }
+    }
+
+    fn next_step_size(&self) -> f64 {
+        self.h
+    }
+}
+
+impl Dopri5 {
+    /// Accepts the step just computed: dense coefficients, then the new point (FSAL).
+    fn accept(&mut self, t: f64, t1: f64, h: f64, ctr: &mut Counters) {
+        let n = self.y.len();
+        for i in 0..n {
+            let ydiff = self.y1[i] - self.y[i];
+            let bspl = h * self.k1[i] - ydiff;
+            self.rc[0][i] = self.y[i];
+            self.rc[1][i] = ydiff;
+            self.rc[2][i] = bspl;
+            self.rc[3][i] = ydiff - h * self.k7[i] - bspl;
+            self.rc[4][i] = h
+                * (D1 * self.k1[i]
+                    + D3 * self.k3[i]
+                    + D4 * self.k4[i]
+                    + D5 * self.k5[i]
+                    + D6 * self.k6[i]
+                    + D7 * self.k7[i]);
+        }
+        std::mem::swap(&mut self.y, &mut self.y1);
+        std::mem::swap(&mut self.k1, &mut self.k7);
+        self.t_prev = t;
+        self.t = t1;
+        self.h_used = h;
+        ctr.steps_accepted += 1;
+    }
+
+    /// Hairer's stiffness test: `h·|λ| ≈ h‖k7 − k6‖/‖y1 − y_sti‖ > 3.25` fifteen times without
+    /// six non-stiff steps in between counts one flag.
+    fn stiffness_test(&mut self, h: f64, ctr: &mut Counters) {
+        let (mut stnum, mut stden) = (0.0, 0.0);
+        for i in 0..self.y.len() {
+            stnum += (self.k7[i] - self.k6[i]).powi(2);
+            stden += (self.y1[i] - self.ysti[i]).powi(2);
+        }
+        if stden > 0.0 {
+            let hlamb = h.abs() * (stnum / stden).sqrt();
+            if hlamb > 3.25 {
+                self.nonsti = 0;
+                self.iasti += 1;
+                if self.iasti == 15 {
+                    ctr.stiffness_flags += 1;
+                    self.iasti = 0;
+                }
+            } else {
+                self.nonsti += 1;
+                if self.nonsti == 6 {
+                    self.iasti = 0;
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,660 @@
+//! The caller-owned stepping loop: one [`Solver`] drives one [`Integrator`] on one [`System`],
+//! detects and locates events on the continuous output, applies resets, guards against Zeno
+//! behaviour and counts the work.
+
+use super::error::check_finite;
+use super::{
+    Counters, Direction, FiredEvent, IntegrationError, Integrator, ResetAction, System, ZenoAction,
+};
+
+/// How events are detected and located.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EventOptions {
+    /// Extra sign checks at this many evenly spaced interior points of each step's continuous
+    /// output (default 0: only the step ends). Catches a guard that crosses twice in one step.
+    pub samples: usize,
+    /// Events are located to `time_rtol · (|t| + |h|)` in time (default `1e-14`). Guards whose
+    /// roots lie within that tolerance of each other fire together as one event.
+    pub time_rtol: f64,
+    /// Iteration cap of the root finder (default 100; it bisects after 20 slow iterations).
+    pub max_iterations: u32,
+}
+
+impl Default for EventOptions {
+    fn default() -> Self {
+        Self {
+            samples: 0,
+            time_rtol: 1e-14,
+            max_iterations: 100,
+        }
+    }
+}
+
+/// The Zeno guard: at most `max_events` state-changing events within any window of `window`
+/// seconds. When it trips, the system's [`System::on_zeno`] chooses what happens.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ZenoGuard {
+    /// Events allowed in the window before the guard trips (≥ 2).
+    pub max_events: usize,
+    /// The window (s).
+    pub window: f64,
+}
+
+impl Default for ZenoGuard {
+    /// 20 events within 1 µs.
+    fn default() -> Self {
+        Self {
+            max_events: 20,
+            window: 1e-6,
+        }
+    }
+}
+
+/// Settings of a [`Solver`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SolverOptions {
+    /// Event detection and location.
+    pub events: EventOptions,
+    /// The Zeno guard (default on, [`ZenoGuard::default`]).
+    pub zeno: Option<ZenoGuard>,
+    /// Budget of step attempts (accepted + rejected) over the solver's life (default 10⁸).
+    pub max_steps: u64,
+}
+
+impl Default for SolverOptions {
+    fn default() -> Self {
+        Self {
+            events: EventOptions::default(),
+            zeno: Some(ZenoGuard::default()),
+            max_steps: 100_000_000,
+        }
+    }
+}
+
+/// Why [`Solver::step`] returned.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StepOutcome {
+    /// One step was taken (or the rest of one scanned) with no event.
+    Advanced,
+    /// An event was handled; see [`Solver::last_event`]. The solver may be mid-step (after an
+    /// observed event) or restarted at the event time (after a reset).
+    Event,
+    /// Integration stopped at an event, by the system's choice or the Zeno guard's; see
+    /// [`Solver::last_event`]. Further calls return `Stopped` again.
+    Stopped,
+    /// `t_end` was reached. Further calls return `ReachedEnd` again until
+    /// [`Solver::set_t_end`] moves it.
+    ReachedEnd,
+}
+
+/// One handled event: the record the issue asks for, `(t, index, direction, state before,
+/// state after)`, with every guard that fired within the time tolerance.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+pub struct EventRecord {
+    /// Event time (s): the right end of the located bracket, so every fired guard has crossed.
+    pub t: f64,
+    /// The guards that fired, sorted by index (the order the reset map applies them in).
+    pub fired: Vec<FiredEvent>,
+    /// State at the event, from the continuous output.
+    pub y_before: Vec<f64>,
+    /// State after the reset map (equal to `y_before` for an observed event).
+    pub y_after: Vec<f64>,
+    /// What the reset map decided.
+    pub action: Option<ResetAction>,
+    /// Whether the Zeno guard tripped at this event.
+    pub zeno: bool,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Status {
+    Running,
+    Stopped,
+    Finished,
+}
+
+/// The driver of one integration. The caller owns the loop:
+///
+/// ```
+/// use saltation::integrators::{catalogue::ExponentialDecay, Rk4, Solver, SolverOptions, StepOutcome};
+/// let mut s = Solver::new(ExponentialDecay { lambda: 1.0 }, Rk4::new(1e-3), 0.0, &[1.0], 1.0,
+///                         SolverOptions::default()).unwrap();
+/// while s.step().unwrap() != StepOutcome::ReachedEnd {}
+/// assert!((s.y()[0] - (-1.0f64).exp()).abs() < 1e-12);
+/// ```
+pub struct Solver<S: System, I: Integrator<S>> {
+    system: S,
+    method: I,
+    t_end: f64,
+    opts: SolverOptions,
+    ctr: Counters,
+    status: Status,
+    n_ev: usize,
+    dirs: Vec<Direction>,
+    /// Guard values at `scan_from` (where the unscanned part of the last step begins).
+    g_start: Vec<f64>,
+    g_end: Vec<f64>,
+    g_lo: Vec<f64>,
+    g_hi: Vec<f64>,
+    g_mid: Vec<f64>,
+    y_tmp: Vec<f64>,
+    bracket_lo: Vec<f64>,
+    bracket_hi: Vec<f64>,
+    crossed: Vec<Option<Direction>>,
+    /// Last non-zero sign of each guard (0: undecided since the last start/reset).
+    sign_mem: Vec<f64>,
+    start_sign: Vec<f64>,
+    scan_from: f64,
+    scan_pending: bool,
+    record: EventRecord,
+    zeno_times: Vec<f64>,
+    zeno_head: usize,
+    zeno_len: usize,
+}
+
+impl<S: System, I: Integrator<S>> Solver<S, I> {
+    /// Starts `method` on `system` at `(t0, y0)`, to integrate until `t_end`.
+    pub fn new(
+        system: S,
+        mut method: I,
+        t0: f64,
+        y0: &[f64],
+        t_end: f64,
+        opts: SolverOptions,
+    ) -> Result<Self, IntegrationError> {
+        let n = system.dim();
+        assert_eq!(y0.len(), n, "initial state has the wrong length");
+        if !t0.is_finite() {
+            return Err(IntegrationError::InvalidSetting {
+                field: "t0",
+                value: t0.to_string(),
+                reason: "must be finite",
+            });
+        }
+        if !(t_end >= t0) {
+            return Err(IntegrationError::InvalidSetting {
+                field: "t_end",
+                value: t_end.to_string(),
+                reason: "must be >= t0 (integration runs forward in time)",
+            });
+        }
+        if !(opts.events.time_rtol > 0.0 && opts.events.time_rtol < 1e-3) {
+            return Err(IntegrationError::InvalidSetting {
+                field: "events.time_rtol",
+                value: opts.events.time_rtol.to_string(),
+                reason: "must be in (0, 1e-3)",
+            });
+        }
+        if let Some(z) = opts.zeno {
+            if z.max_events < 2 || !(z.window > 0.0) {
+                return Err(IntegrationError::InvalidSetting {
+                    field: "zeno",
+                    value: format!("{} events / {} s", z.max_events, z.window),
+                    reason: "need max_events >= 2 and window > 0",
+                });
+            }
+        }
+        let mut ctr = Counters::default();
+        method.start(&system, t0, y0, &mut ctr)?;
+        let n_ev = system.n_events();
+        let dirs = (0..n_ev).map(|k| system.event_direction(k)).collect();
+        let mut s = Self {
+            system,
+            method,
+            t_end,
+            opts,
+            ctr,
+            status: Status::Running,
+            n_ev,
+            dirs,
+            g_start: vec![0.0; n_ev],
+            g_end: vec![0.0; n_ev],
+            g_lo: vec![0.0; n_ev],
+            g_hi: vec![0.0; n_ev],
+            g_mid: vec![0.0; n_ev],
+            y_tmp: vec![0.0; n],
+            bracket_lo: vec![0.0; n_ev],
+            bracket_hi: vec![0.0; n_ev],
+            crossed: vec![None; n_ev],
+            sign_mem: vec![0.0; n_ev],
+            start_sign: vec![0.0; n_ev],
+            scan_from: t0,
+            scan_pending: false,
+            record: EventRecord {
+                t: f64::NAN,
+                fired: Vec::with_capacity(n_ev),
+                y_before: vec![0.0; n],
+                y_after: vec![0.0; n],
+                action: None,
+                zeno: false,
+            },
+            zeno_times: vec![0.0; opts.zeno.map_or(0, |z| z.max_events)],
+            zeno_head: 0,
+            zeno_len: 0,
+        };
+        s.guards_at_current();
+        Ok(s)
+    }
+
+    /// The system (e.g. to read what its reset maps recorded).
+    pub fn system(&self) -> &S {
+        &self.system
+    }
+    /// Mutable access to the system. Changing its dynamics between steps is the caller's
+    /// responsibility; call [`Solver::restart_with`] afterwards if `f` changed discontinuously.
+    pub fn system_mut(&mut self) -> &mut S {
+        &mut self.system
+    }
+    /// The method.
+    pub fn method(&self) -> &I {
+        &self.method
+    }
+    /// Current time.
+    pub fn t(&self) -> f64 {
+        self.method.t()
+    }
+    /// Current state.
+    pub fn y(&self) -> &[f64] {
+        self.method.y()
+    }
+    /// Start of the last step; the continuous output is valid on `[t_prev, t]`.
+    pub fn t_prev(&self) -> f64 {
+        self.method.t_prev()
+    }
+    /// The end time.
+    pub fn t_end(&self) -> f64 {
+        self.t_end
+    }
+    /// Work counters.
+    pub fn counters(&self) -> Counters {
+        self.ctr
+    }
+    /// The last handled event.
+    pub fn last_event(&self) -> &EventRecord {
+        &self.record
+    }
+
+    /// Evaluates the continuous output of the last step at `t ∈ [t_prev, t]`.
+    ///
+    /// # Panics
+    /// If `t` lies outside the last step (a programmer error).
+    pub fn interpolate(&self, t: f64, out: &mut [f64]) {
+        let (a, b) = (self.method.t_prev(), self.method.t());
+        let slack = 1e-12 * (a.abs() + b.abs() + (b - a));
+        assert!(
+            t >= a - slack && t <= b + slack,
+            "interpolation at t = {t} outside the last step [{a}, {b}]"
+        );
+        if t == b {
+            out.copy_from_slice(self.method.y());
+        } else {
+            self.method.dense(t, out);
+        }
+    }
+
+    /// Moves the end time (e.g. to the next synchronisation time). A solver that had reached
+    /// its end goes on if the new end is later.
+    pub fn set_t_end(&mut self, t_end: f64) {
+        assert!(
+            t_end >= self.method.t() || self.scan_pending,
+            "t_end must not be before the current time"
+        );
+        self.t_end = t_end;
+        if self.status == Status::Finished && t_end > self.method.t() {
+            self.status = Status::Running;
+        }
+    }
+
+    /// Replaces the state at the current time (an external reset, e.g. a grain–grain
+    /// collision resolved by the caller) and restarts the method there. Any unscanned part of
+    /// the last step is dropped.
+    pub fn restart_with(&mut self, y: &[f64]) -> Result<(), IntegrationError> {
+        let t = self.method.t();
+        self.method.restart(&self.system, t, y, &mut self.ctr)?;
+        self.scan_pending = false;
+        self.guards_at_current();
+        if self.status == Status::Stopped {
+            self.status = Status::Running;
+        }
+        Ok(())
+    }
+
+    fn guards_at_current(&mut self) {
+        if self.n_ev > 0 {
+            self.system
+                .guards(self.method.t(), self.method.y(), &mut self.g_start);
+            self.ctr.guard_evals += 1;
+            self.scan_from = self.method.t();
+            for k in 0..self.n_ev {
+                self.sign_mem[k] = sign0(self.g_start[k]);
+            }
+        }
+    }
+
+    /// Advances by at most one step; says why it stopped.
+    pub fn step(&mut self) -> Result<StepOutcome, IntegrationError> {
+        match self.status {
+            Status::Stopped => return Ok(StepOutcome::Stopped),
+            Status::Finished => return Ok(StepOutcome::ReachedEnd),
+            Status::Running => {}
+        }
+        if !self.scan_pending {
+            if self.method.t() >= self.t_end {
+                self.status = Status::Finished;
+                return Ok(StepOutcome::ReachedEnd);
+            }
+            let attempts = self.ctr.steps_accepted + self.ctr.steps_rejected;
+            if attempts >= self.opts.max_steps {
+                return Err(IntegrationError::StepBudgetExhausted {
+                    t: self.method.t(),
+                    steps: attempts,
+                });
+            }
+            self.method.step(&self.system, self.t_end, &mut self.ctr)?;
+            if self.n_ev == 0 {
+                return Ok(StepOutcome::Advanced);
+            }
+            self.system
+                .guards(self.method.t(), self.method.y(), &mut self.g_end);
+            self.ctr.guard_evals += 1;
+            self.scan_from = self.method.t_prev();
+            self.scan_pending = true;
+        }
+        match self.scan() {
+            None => {
+                self.scan_pending = false;
+                std::mem::swap(&mut self.g_start, &mut self.g_end);
+                self.scan_from = self.method.t();
+                Ok(StepOutcome::Advanced)
+            }
+            Some(t_event) => self.handle_event(t_event),
+        }
+    }
+
+    /// Steps until the end or a stop, calling `on_event` for every handled event.
+    pub fn solve_until(
+        &mut self,
+        mut on_event: impl FnMut(&EventRecord),
+    ) -> Result<StepOutcome, IntegrationError> {
+        loop {
+            match self.step()? {
+                StepOutcome::Advanced => {}
+                StepOutcome::Event => on_event(&self.record),
+                StepOutcome::Stopped => {
+                    on_event(&self.record);
+                    return Ok(StepOutcome::Stopped);
+                }
+                StepOutcome::ReachedEnd => return Ok(StepOutcome::ReachedEnd),
+            }
+        }
+    }
+
+    fn eval_guards_at(&mut self, t: f64, which: Buf) {
+        if t == self.method.t() {
+            self.y_tmp.copy_from_slice(self.method.y());
+        } else {
+            self.method.dense(t, &mut self.y_tmp);
+        }
+        let g = match which {
+            Buf::Hi => &mut self.g_hi,
+            Buf::Mid => &mut self.g_mid,
+        };
+        self.system.guards(t, &self.y_tmp, g);
+        self.ctr.guard_evals += 1;
+    }
+
+    /// Scans `(scan_from, t]` of the last step for crossings; on one, locates the earliest
+    /// root(s), fills `record.fired`, and returns the event time.
+    fn scan(&mut self) -> Option<f64> {
+        let (a, b) = (self.scan_from, self.method.t());
+        let h_step = b - self.method.t_prev();
+        let tol = self.opts.events.time_rtol * (b.abs() + h_step.abs());
+        let m = self.opts.events.samples;
+        self.g_lo.copy_from_slice(&self.g_start);
+        let mut lo = a;
+        for j in 1..=m + 1 {
+            let hi = if j == m + 1 {
+                self.g_hi.copy_from_slice(&self.g_end);
+                b
+            } else {
+                let s = a + (b - a) * j as f64 / (m + 1) as f64;
+                self.eval_guards_at(s, Buf::Hi);
+                s
+            };
+            let mut any = false;
+            for k in 0..self.n_ev {
+                let s = if self.g_lo[k] == 0.0 {
+                    self.sign_mem[k]
+                } else {
+                    sign0(self.g_lo[k])
+                };
+                self.start_sign[k] = s;
+                self.crossed[k] = self.dirs[k].crossing(s, self.g_hi[k]);
+                any |= self.crossed[k].is_some();
+            }
+            if any {
+                return Some(self.locate_all(lo, hi, tol));
+            }
+            for k in 0..self.n_ev {
+                if self.g_hi[k] != 0.0 {
+                    self.sign_mem[k] = sign0(self.g_hi[k]);
+                }
+            }
+            lo = hi;
+            std::mem::swap(&mut self.g_lo, &mut self.g_hi);
+        }
+        None
+    }
+
+    fn locate_all(&mut self, lo: f64, hi: f64, tol: f64) -> f64 {
+        let mut t_min = f64::INFINITY;
+        for k in 0..self.n_ev {
+            if self.crossed[k].is_some() {
+                let (ga, gb) = (self.g_lo[k], self.g_hi[k]);
+                let side = self.start_sign[k];
+                let (a, b) = self.locate(k, lo, hi, ga, gb, side, tol);
+                self.bracket_lo[k] = a;
+                self.bracket_hi[k] = b;
+                t_min = t_min.min(b);
+            }
+        }
+        // Every guard whose root lies within the tolerance of the earliest fires with it.
+        let mut t_event = t_min;
+        self.record.fired.clear();
+        for k in 0..self.n_ev {
+            if let Some(direction) = self.crossed[k] {
+                if self.bracket_lo[k] <= t_min + tol {
+                    t_event = t_event.max(self.bracket_hi[k]);
+                    self.record.fired.push(FiredEvent {
+                        index: k,
+                        direction,
+                    });
+                }
+            }
+        }
+        t_event
+    }
+
+    /// Anderson–Björck regula falsi on guard `k` over `[a, b]`: `g(a)` is on the starting
+    /// `side` (or exactly zero: then the root is `a`) and `g(b)` strictly across. Returns the
+    /// final bracket.
+    #[allow(clippy::too_many_arguments)]
+    fn locate(
+        &mut self,
+        k: usize,
+        mut a: f64,
+        mut b: f64,
+        mut ga: f64,
+        mut gb: f64,
+        side: f64,
+        tol: f64,
+    ) -> (f64, f64) {
+        if ga == 0.0 {
+            return (a, a);
+        }
+        // Which end was replaced last: +1 = a, -1 = b, 0 = none.
+        let mut last = 0i8;
+        let mut slow = 0u32;
+        for _ in 0..self.opts.events.max_iterations {
+            let width = b - a;
+            if width <= tol {
+                break;
+            }
+            let mut c = if slow >= 20 {
+                0.5 * (a + b)
+            } else {
+                b - gb * (b - a) / (gb - ga)
+            };
+            let margin = 0.25 * tol;
+            if !(c > a + margin && c < b - margin) {
+                c = if c.is_finite() && c <= a + margin {
+                    a + margin.min(0.5 * width)
+                } else if c.is_finite() && c >= b - margin {
+                    b - margin.min(0.5 * width)
+                } else {
+                    0.5 * (a + b)
+                };
+            }
+            self.eval_guards_at(c, Buf::Mid);
+            let gc = self.g_mid[k];
+            if gc * side > 0.0 {
+                // Not crossed yet: the root is in [c, b].
+                if last == 1 {
+                    let m = 1.0 - gc / ga;
+                    gb *= if m > 0.0 { m } else { 0.5 };
+                }
+                a = c;
+                ga = gc;
+                last = 1;
+            } else {
+                if gc == 0.0 {
+                    return (c, c);
+                }
+                if last == -1 {
+                    let m = 1.0 - gc / gb;
+                    ga *= if m > 0.0 { m } else { 0.5 };
+                }
+                b = c;
+                gb = gc;
+                last = -1;
+            }
+            if b - a > 0.5 * width {
+                slow += 1;
+            }
+        }
+        (a, b)
+    }
+
+    fn handle_event(&mut self, t_event: f64) -> Result<StepOutcome, IntegrationError> {
+        let t_cur = self.method.t();
+        if t_event == t_cur {
+            self.record.y_before.copy_from_slice(self.method.y());
+        } else {
+            self.method.dense(t_event, &mut self.record.y_before);
+        }
+        self.record.t = t_event;
+        self.record.zeno = false;
+        self.record.y_after.copy_from_slice(&self.record.y_before);
+        let action = self
+            .system
+            .reset(t_event, &mut self.record.y_after, &self.record.fired);
+        self.record.action = Some(action);
+        self.ctr.events += 1;
+        match action {
+            ResetAction::Observe => {
+                self.record.y_after.copy_from_slice(&self.record.y_before);
+                // Continue scanning the rest of the step from the event (re-detection needs
+                // the guard to return to its starting side first).
+                self.system
+                    .guards(t_event, &self.record.y_before, &mut self.g_start);
+                self.ctr.guard_evals += 1;
+                for k in 0..self.n_ev {
+                    if self.g_start[k] != 0.0 {
+                        self.sign_mem[k] = sign0(self.g_start[k]);
+                    }
+                }
+                for f in &self.record.fired {
+                    self.sign_mem[f.index] = sign0(self.g_start[f.index]);
+                }
+                self.scan_from = t_event;
+                if t_event >= t_cur {
+                    self.scan_pending = false;
+                }
+                Ok(StepOutcome::Event)
+            }
+            ResetAction::Stop => {
+                check_finite(t_event, &self.record.y_after)?;
+                self.method
+                    .restart(&self.system, t_event, &self.record.y_after, &mut self.ctr)?;
+                self.scan_pending = false;
+                self.status = Status::Stopped;
+                Ok(StepOutcome::Stopped)
+            }
+            ResetAction::Restart => {
+                check_finite(t_event, &self.record.y_after)?;
+                self.method
+                    .restart(&self.system, t_event, &self.record.y_after, &mut self.ctr)?;
+                self.scan_pending = false;
+                self.guards_at_current();
+                self.zeno_check(t_event)
+            }
+        }
+    }
+
+    fn zeno_check(&mut self, t_event: f64) -> Result<StepOutcome, IntegrationError> {
+        let Some(z) = self.opts.zeno else {
+            return Ok(StepOutcome::Event);
+        };
+        let cap = z.max_events;
+        self.zeno_times[self.zeno_head] = t_event;
+        self.zeno_head = (self.zeno_head + 1) % cap;
+        self.zeno_len = (self.zeno_len + 1).min(cap);
+        // The oldest of the last `cap` events sits at the head after the push.
+        if self.zeno_len < cap || t_event - self.zeno_times[self.zeno_head] > z.window {
+            return Ok(StepOutcome::Event);
+        }
+        self.record.zeno = true;
+        self.y_tmp.copy_from_slice(self.method.y());
+        let t = self.method.t();
+        match self.system.on_zeno(t, &mut self.y_tmp) {
+            ZenoAction::Error => Err(IntegrationError::Zeno {
+                t,
+                events: cap,
+                window: z.window,
+            }),
+            ZenoAction::Stop => {
+                self.record.y_after.copy_from_slice(&self.y_tmp);
+                self.method
+                    .restart(&self.system, t, &self.y_tmp, &mut self.ctr)?;
+                self.status = Status::Stopped;
+                Ok(StepOutcome::Stopped)
+            }
+            ZenoAction::SwitchMode => {
+                self.record.y_after.copy_from_slice(&self.y_tmp);
+                self.method
+                    .restart(&self.system, t, &self.y_tmp, &mut self.ctr)?;
+                self.guards_at_current();
+                self.zeno_len = 0;
+                Ok(StepOutcome::Event)
+            }
+        }
+    }
+}
+
+/// −1, 0 or +1.
+#[inline]
+fn sign0(g: f64) -> f64 {
+    if g > 0.0 {
+        1.0
+    } else if g < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}
+
+#[derive(Clone, Copy)]
+enum Buf {
+    Hi,
+    Mid,
+}

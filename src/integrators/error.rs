@@ -1,0 +1,80 @@
+//! Typed errors and work counters of the integrators.
+
+/// Why an integration could not go on. Every variant carries the data needed to act on it.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum IntegrationError {
+    /// The adaptive controller asked for a step below `h_min` (or below what `t` can resolve).
+    #[error(
+        "step size too small at t = {t:e} s: h = {h:e} s (h_min = {h_min:e} s); \
+         the problem may be stiff or discontinuous there — loosen rtol/atol or lower h_min"
+    )]
+    StepSizeTooSmall { t: f64, h: f64, h_min: f64 },
+
+    /// More steps (accepted + rejected) than the budget allows.
+    #[error(
+        "step budget exhausted at t = {t:e} s after {steps} steps; raise max_steps or \
+         shorten the run"
+    )]
+    StepBudgetExhausted { t: f64, steps: u64 },
+
+    /// A component of the state became NaN or infinite.
+    #[error(
+        "non-finite state at t = {t:e} s: component {component} = {value}; with a fixed-step \
+         method this usually means dt is above the stability limit — reduce dt or use dopri5"
+    )]
+    NonFinite {
+        t: f64,
+        component: usize,
+        value: f64,
+    },
+
+    /// The implicit velocity half kick of Störmer–Verlet did not converge.
+    #[error(
+        "implicit velocity iteration of verlet did not converge at t = {t:e} s within \
+         {iterations} iterations; dt is above the limit (about twice the drag relaxation time) \
+         — reduce dt or use dopri5"
+    )]
+    NoConvergence { t: f64, iterations: u32 },
+
+    /// The Zeno guard tripped and the system chose [`crate::integrators::ZenoAction::Error`].
+    #[error("Zeno behaviour at t = {t:e} s: {events} state-changing events within {window:e} s")]
+    Zeno { t: f64, events: usize, window: f64 },
+
+    /// Invalid solver settings or initial data.
+    #[error("invalid solver setting `{field}` = {value}: {reason}")]
+    InvalidSetting {
+        field: &'static str,
+        value: String,
+        reason: &'static str,
+    },
+}
+
+/// Work done by one solve. All counts are cumulative from the solver's construction.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+pub struct Counters {
+    /// Accepted steps (a step cut back to an event counts once).
+    pub steps_accepted: u64,
+    /// Rejected step attempts (adaptive methods only).
+    pub steps_rejected: u64,
+    /// Evaluations of the right-hand side (for Störmer–Verlet: of the acceleration).
+    pub rhs_evals: u64,
+    /// Calls of [`crate::integrators::System::guards`] (each evaluates all guards).
+    pub guard_evals: u64,
+    /// Events reported (each reported event counts once, however many guards fired in it).
+    pub events: u64,
+    /// Accepted steps at which Hairer's stiffness test flagged the problem (Dopri5 only).
+    pub stiffness_flags: u64,
+}
+
+/// Checks that every component is finite; the first offender is reported.
+#[inline]
+pub(crate) fn check_finite(t: f64, y: &[f64]) -> Result<(), IntegrationError> {
+    match y.iter().position(|v| !v.is_finite()) {
+        None => Ok(()),
+        Some(component) => Err(IntegrationError::NonFinite {
+            t,
+            component,
+            value: y[component],
+        }),
+    }
+}

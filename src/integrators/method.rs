@@ -1,0 +1,114 @@
+//! The stepping interface shared by every method, and the cubic Hermite continuous output
+//! used by the methods that have no interpolant of their own.
+
+use super::{Counters, IntegrationError, System};
+
+/// One integration method behind one stepping interface.
+///
+/// The method owns the current point `(t, y)`, the derivative there and the continuous output
+/// of its last accepted step `[t_prev, t]`. The driver ([`super::Solver`]) owns everything
+/// else: the end time, events, the Zeno guard and the step budget.
+pub trait Integrator<S: System + ?Sized> {
+    /// The literature's name of the method (`"rk4"`, `"dopri5"`, `"verlet"`).
+    fn name(&self) -> &'static str;
+    /// Classical order of the method (of the propagated solution).
+    fn order(&self) -> u32;
+    /// Order of the continuous output (local error `O(h^(p+1))`).
+    fn dense_order(&self) -> u32;
+
+    /// Starts at `(t, y)`: sizes the buffers (the only place a method may allocate), evaluates
+    /// `f(t, y)` and, for adaptive methods, chooses the first step.
+    fn start(
+        &mut self,
+        sys: &S,
+        t: f64,
+        y: &[f64],
+        ctr: &mut Counters,
+    ) -> Result<(), IntegrationError>;
+
+    /// Restarts at `(t, y)` after a reset: `t` lies in the last step `[t_prev, t_old]`, the
+    /// derivative is recomputed (FSAL), the step-size memory is kept and the continuous output
+    /// of the last step stays valid on `[t_prev, t]` (the step is cut back to the event).
+    fn restart(
+        &mut self,
+        sys: &S,
+        t: f64,
+        y: &[f64],
+        ctr: &mut Counters,
+    ) -> Result<(), IntegrationError>;
+
+    /// Takes one accepted step, never past `t_limit`, landing exactly on `t_limit` when the
+    /// next step would reach it (within 1 %). Adaptive methods retry rejected attempts inside.
+    fn step(&mut self, sys: &S, t_limit: f64, ctr: &mut Counters) -> Result<(), IntegrationError>;
+
+    /// Current time.
+    fn t(&self) -> f64;
+    /// Current state.
+    fn y(&self) -> &[f64];
+    /// Start of the last accepted step (equal to `t` right after `start`).
+    fn t_prev(&self) -> f64;
+    /// Evaluates the continuous output of the last step at `t ∈ [t_prev, t]`.
+    fn dense(&self, t: f64, out: &mut [f64]);
+    /// The step size the method would try next.
+    fn next_step_size(&self) -> f64;
+}
+
+/// Fraction of a step within which the last step is stretched to land exactly on `t_limit`
+/// instead of leaving a sliver (Hairer's `1.01`).
+pub(crate) const LANDING_SLACK: f64 = 1.01;
+
+/// Cubic Hermite interpolant from values and derivatives at both ends of a step.
+/// Local error `O(h^4)`: a continuous output of order 3.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Hermite {
+    pub t0: f64,
+    pub h: f64,
+    pub y0: Vec<f64>,
+    pub f0: Vec<f64>,
+    pub y1: Vec<f64>,
+    pub f1: Vec<f64>,
+}
+
+impl Hermite {
+    pub fn resize(&mut self, n: usize) {
+        for v in [&mut self.y0, &mut self.f0, &mut self.y1, &mut self.f1] {
+            v.resize(n, 0.0);
+        }
+    }
+
+    /// A zero-length step at `(t, y)`: the interpolant is the point itself.
+    pub fn set_point(&mut self, t: f64, y: &[f64], f: &[f64]) {
+        self.t0 = t;
+        self.h = 0.0;
+        self.y0.copy_from_slice(y);
+        self.y1.copy_from_slice(y);
+        self.f0.copy_from_slice(f);
+        self.f1.copy_from_slice(f);
+    }
+
+    pub fn eval(&self, t: f64, out: &mut [f64]) {
+        if self.h == 0.0 {
+            out.copy_from_slice(&self.y0);
+            return;
+        }
+        let th = (t - self.t0) / self.h;
+        let th1 = 1.0 - th;
+        let h00 = (1.0 + 2.0 * th) * th1 * th1;
+        let h10 = th * th1 * th1 * self.h;
+        let h01 = th * th * (3.0 - 2.0 * th);
+        let h11 = -th * th * th1 * self.h;
+        for i in 0..out.len() {
+            out[i] = h00 * self.y0[i] + h10 * self.f0[i] + h01 * self.y1[i] + h11 * self.f1[i];
+        }
+    }
+}
+
+/// The size of the next fixed step from `t` towards `t_limit` (the last one lands exactly).
+#[inline]
+pub(crate) fn fixed_step(t: f64, dt: f64, t_limit: f64) -> (f64, bool) {
+    if t + LANDING_SLACK * dt >= t_limit {
+        (t_limit - t, true)
+    } else {
+        (dt, false)
+    }
+}

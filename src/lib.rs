@@ -1,0 +1,22 @@
+//! # saltation
+//!
+//! Simulates sediment grains saltating (hopping) along a river bed in a log-law flow, one grain
+//! or many, colliding with the bed and with each other — a reproduction of, and a framework
+//! beyond, Lee, You & Lin (2002), *Continuous Saltating Process of Multiple Sediment
+//! Particles*, J. Hydraul. Eng. 128(4).
+//!
+//! ## Task map
+//! - **Integrate** a state-space system: implement [`integrators::System`] (and
+//!   [`integrators::SecondOrder`] for Störmer–Verlet), pick [`integrators::Rk4`],
+//!   [`integrators::Dopri5`] or [`integrators::StormerVerlet`], and drive it with
+//!   [`integrators::Solver`]: `step()` in your own loop, or `solve_until`.
+//! - **Events** (bed contact, apex): guards, directions and reset maps on the `System`;
+//!   the solver locates them on the continuous output ([`integrators::EventRecord`]).
+//! - **The canonical problems** of the project (`flight`, `hop`, force model "ref-2002"):
+//!   [`physics::reference`] and [`benchmark`].
+//!
+//! The model as implemented, with every default and its source, is in `docs/model.md`.
+
+pub mod benchmark;
+pub mod integrators;
+pub mod physics;
