@@ -351,7 +351,7 @@ impl<S: System + ?Sized> Integrator<S> for Dopri5 {
         for v in self.rc.iter_mut() {
             v.resize(n, 0.0);
         }
-        self.restart(sys, t, y, ctr)?;
+        self.reinit(sys, t, y, ctr)?;
         // A zero-length "last step" at the start point: the dense output is the point.
         self.rc[0].copy_from_slice(y);
         for v in self.rc[1..].iter_mut() {
@@ -367,6 +367,10 @@ impl<S: System + ?Sized> Integrator<S> for Dopri5 {
         Ok(())
     }
 
+    /// After a reset the derivative jumps, so the step size carried over from before is not
+    /// informed by the new state: the next step is `min(h_previous, HINIT at the new state)`.
+    /// (Keeping `h` alone fails on problems the embedded estimate sees as trivially smooth,
+    /// e.g. a bouncing ball, whose steps then grow without bound across ever shorter flights.)
     fn restart(
         &mut self,
         sys: &S,
@@ -374,14 +378,12 @@ impl<S: System + ?Sized> Integrator<S> for Dopri5 {
         y: &[f64],
         ctr: &mut Counters,
     ) -> Result<(), IntegrationError> {
-        check_finite(t, y)?;
-        self.t = t;
-        self.y.copy_from_slice(y);
-        sys.rhs(t, &self.y, &mut self.k1);
-        ctr.rhs_evals += 1;
-        self.reject = false;
-        self.facold = 1e-4;
-        check_finite(t, &self.k1)
+        self.reinit(sys, t, y, ctr)?;
+        if self.opts.fixed_step.is_none() {
+            let h = self.initial_step(sys, ctr);
+            self.h = self.h.min(h);
+        }
+        Ok(())
     }
 
     fn step(&mut self, sys: &S, t_limit: f64, ctr: &mut Counters) -> Result<(), IntegrationError> {
@@ -524,6 +526,24 @@ impl<S: System + ?Sized> Integrator<S> for Dopri5 {
 }
 
 impl Dopri5 {
+    /// Moves to `(t, y)`: state, FSAL derivative, controller memory.
+    fn reinit<S: System + ?Sized>(
+        &mut self,
+        sys: &S,
+        t: f64,
+        y: &[f64],
+        ctr: &mut Counters,
+    ) -> Result<(), IntegrationError> {
+        check_finite(t, y)?;
+        self.t = t;
+        self.y.copy_from_slice(y);
+        sys.rhs(t, &self.y, &mut self.k1);
+        ctr.rhs_evals += 1;
+        self.reject = false;
+        self.facold = 1e-4;
+        check_finite(t, &self.k1)
+    }
+
     /// Accepts the step just computed: dense coefficients, then the new point (FSAL).
     fn accept(&mut self, t: f64, t1: f64, h: f64, ctr: &mut Counters) {
         let n = self.y.len();

@@ -41,10 +41,10 @@ pub struct ZenoGuard {
 }
 
 impl Default for ZenoGuard {
-    /// 20 events within 1 µs.
+    /// 10 events within 1 µs (a saltating grain's bed events are milliseconds apart).
     fn default() -> Self {
         Self {
-            max_events: 20,
+            max_events: 10,
             window: 1e-6,
         }
     }
@@ -144,6 +144,9 @@ pub struct Solver<S: System, I: Integrator<S>> {
     /// Last non-zero sign of each guard (0: undecided since the last start/reset).
     sign_mem: Vec<f64>,
     start_sign: Vec<f64>,
+    /// Guards in their grace interval after a start or reset (see [`SETTLE_FACTOR`]).
+    settling: Vec<bool>,
+    settle_pending: bool,
     scan_from: f64,
     scan_pending: bool,
     record: EventRecord,
@@ -218,6 +221,8 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
             crossed: vec![None; n_ev],
             sign_mem: vec![0.0; n_ev],
             start_sign: vec![0.0; n_ev],
+            settling: vec![false; n_ev],
+            settle_pending: false,
             scan_from: t0,
             scan_pending: false,
             record: EventRecord {
@@ -327,7 +332,9 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
             self.scan_from = self.method.t();
             for k in 0..self.n_ev {
                 self.sign_mem[k] = sign0(self.g_start[k]);
+                self.settling[k] = self.g_start[k] == 0.0;
             }
+            self.settle_pending = self.settling.iter().any(|s| *s);
         }
     }
 
@@ -412,38 +419,67 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
         let m = self.opts.events.samples;
         self.g_lo.copy_from_slice(&self.g_start);
         let mut lo = a;
+        if self.settle_pending {
+            // Grace interval after a start or reset: the guards that fired (or start at zero)
+            // take their sign at `a + τ` as their starting sign; their crossings inside it are
+            // the reset settling, not events.
+            self.settle_pending = false;
+            let tau = SETTLE_FACTOR * tol;
+            if b - a > 2.0 * tau {
+                let s = a + tau;
+                self.eval_guards_at(s, Buf::Hi);
+                if self.interval_crosses(true) {
+                    return Some(self.locate_all(lo, s, tol));
+                }
+                lo = s;
+            }
+        }
+        let start = lo;
         for j in 1..=m + 1 {
             let hi = if j == m + 1 {
                 self.g_hi.copy_from_slice(&self.g_end);
                 b
             } else {
-                let s = a + (b - a) * j as f64 / (m + 1) as f64;
+                let s = start + (b - start) * j as f64 / (m + 1) as f64;
                 self.eval_guards_at(s, Buf::Hi);
                 s
             };
-            let mut any = false;
-            for k in 0..self.n_ev {
-                let s = if self.g_lo[k] == 0.0 {
-                    self.sign_mem[k]
-                } else {
-                    sign0(self.g_lo[k])
-                };
-                self.start_sign[k] = s;
-                self.crossed[k] = self.dirs[k].crossing(s, self.g_hi[k]);
-                any |= self.crossed[k].is_some();
-            }
-            if any {
+            if self.interval_crosses(false) {
                 return Some(self.locate_all(lo, hi, tol));
             }
+            lo = hi;
+        }
+        None
+    }
+
+    /// Checks the sub-interval with guard values `g_lo` → `g_hi` for accepted crossings
+    /// (ignoring settling guards when `settle`). Without one, it advances: the sign memory
+    /// takes the non-zero values of `g_hi`, which becomes the next `g_lo`.
+    fn interval_crosses(&mut self, settle: bool) -> bool {
+        let mut any = false;
+        for k in 0..self.n_ev {
+            let st = if self.g_lo[k] == 0.0 {
+                self.sign_mem[k]
+            } else {
+                sign0(self.g_lo[k])
+            };
+            self.start_sign[k] = st;
+            self.crossed[k] = if settle && self.settling[k] {
+                None
+            } else {
+                self.dirs[k].crossing(st, self.g_hi[k])
+            };
+            any |= self.crossed[k].is_some();
+        }
+        if !any {
             for k in 0..self.n_ev {
                 if self.g_hi[k] != 0.0 {
                     self.sign_mem[k] = sign0(self.g_hi[k]);
                 }
             }
-            lo = hi;
             std::mem::swap(&mut self.g_lo, &mut self.g_hi);
         }
-        None
+        any
     }
 
     fn locate_all(&mut self, lo: f64, hi: f64, tol: f64) -> f64 {
@@ -596,6 +632,10 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
                     .restart(&self.system, t_event, &self.record.y_after, &mut self.ctr)?;
                 self.scan_pending = false;
                 self.guards_at_current();
+                for f in &self.record.fired {
+                    self.settling[f.index] = true;
+                }
+                self.settle_pending |= !self.record.fired.is_empty();
                 self.zeno_check(t_event)
             }
         }
@@ -640,6 +680,11 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
         }
     }
 }
+
+/// The grace interval after a reset, in units of the event time tolerance: a reset state lies
+/// on the crossed side of its guard by up to about the tolerance times the guard's rate, and
+/// gets back within about as long.
+pub const SETTLE_FACTOR: f64 = 100.0;
 
 /// −1, 0 or +1.
 #[inline]

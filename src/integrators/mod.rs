@@ -15,7 +15,9 @@ mod system;
 mod verlet;
 
 pub use dopri5::{Dopri5, Dopri5Options, Tolerance};
-pub use driver::{EventOptions, EventRecord, Solver, SolverOptions, StepOutcome, ZenoGuard};
+pub use driver::{
+    EventOptions, EventRecord, Solver, SolverOptions, StepOutcome, ZenoGuard, SETTLE_FACTOR,
+};
 pub use error::{Counters, IntegrationError};
 pub use method::Integrator;
 pub use rk4::Rk4;
