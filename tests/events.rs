@@ -173,15 +173,18 @@ fn zeno_guard_error_and_switch_mode() {
     assert!(s.y()[0] < 0.0);
 }
 
+/// A guard of `y` with its direction filter.
+type Guard = (Direction, Box<dyn Fn(f64) -> f64>);
+
 /// Test system: `y' = 1` (so `y = t`) with arbitrary guards of `(t, y)`.
 struct Clock {
-    guards: Vec<(Direction, Box<dyn Fn(f64) -> f64>)>,
+    guards: Vec<Guard>,
     action: ResetAction,
     fired: Vec<(f64, Vec<FiredEvent>)>,
 }
 
 impl Clock {
-    fn new(action: ResetAction, guards: Vec<(Direction, Box<dyn Fn(f64) -> f64>)>) -> Self {
+    fn new(action: ResetAction, guards: Vec<Guard>) -> Self {
         Self {
             guards,
             action,

@@ -169,7 +169,7 @@ impl System for BouncingBall {
         if self.e == 0.0 {
             return ResetAction::Stop;
         }
-        y[1] = -self.e * y[1];
+        y[1] *= -self.e;
         ResetAction::Restart
     }
     fn on_zeno(&mut self, _t: f64, y: &mut [f64]) -> ZenoAction {

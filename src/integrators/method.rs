@@ -103,12 +103,32 @@ impl Hermite {
     }
 }
 
-/// The size of the next fixed step from `t` towards `t_limit` (the last one lands exactly).
-#[inline]
-pub(crate) fn fixed_step(t: f64, dt: f64, t_limit: f64) -> (f64, bool) {
-    if t + LANDING_SLACK * dt >= t_limit {
-        (t_limit - t, true)
-    } else {
-        (dt, false)
+/// The clock of a fixed-step method: times are `t_base + n·dt` from the last (re)start, not a
+/// running sum (summing `dt = 0.1` a million times is off by 1.3e-6 s).
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct FixedClock {
+    t_base: f64,
+    n: u64,
+}
+
+impl FixedClock {
+    /// Restart the count at `t`.
+    pub fn reset(&mut self, t: f64) {
+        self.t_base = t;
+        self.n = 0;
+    }
+
+    /// The end time of the next step towards `t_limit`: `t_base + (n+1)·dt`, or exactly
+    /// `t_limit` when that is within [`LANDING_SLACK`] of a step (no sliver step is left).
+    /// Advances the count.
+    #[inline]
+    pub fn next(&mut self, dt: f64, t_limit: f64) -> f64 {
+        let t_slack = self.t_base + (self.n as f64 + LANDING_SLACK) * dt;
+        self.n += 1;
+        if t_slack >= t_limit {
+            t_limit
+        } else {
+            self.t_base + self.n as f64 * dt
+        }
     }
 }

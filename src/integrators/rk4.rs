@@ -2,7 +2,7 @@
 //! output built from the values and derivatives at both ends of each step.
 
 use super::error::check_finite;
-use super::method::{fixed_step, Hermite, Integrator};
+use super::method::{FixedClock, Hermite, Integrator};
 use super::{Counters, IntegrationError, System};
 
 /// Classic RK4 with fixed step `dt`; the last step before `t_limit` lands on it exactly.
@@ -20,6 +20,7 @@ pub struct Rk4 {
     k4: Vec<f64>,
     tmp: Vec<f64>,
     herm: Hermite,
+    clock: FixedClock,
 }
 
 impl Rk4 {
@@ -35,6 +36,7 @@ impl Rk4 {
             k4: Vec::new(),
             tmp: Vec::new(),
             herm: Hermite::default(),
+            clock: FixedClock::default(),
         }
     }
 
@@ -95,6 +97,7 @@ impl<S: System + ?Sized> Integrator<S> for Rk4 {
     ) -> Result<(), IntegrationError> {
         check_finite(t, y)?;
         self.t = t;
+        self.clock.reset(t);
         self.y.copy_from_slice(y);
         sys.rhs(t, &self.y, &mut self.f);
         ctr.rhs_evals += 1;
@@ -102,8 +105,9 @@ impl<S: System + ?Sized> Integrator<S> for Rk4 {
     }
 
     fn step(&mut self, sys: &S, t_limit: f64, ctr: &mut Counters) -> Result<(), IntegrationError> {
-        let (h, last) = fixed_step(self.t, self.dt, t_limit);
         let t0 = self.t;
+        let t1 = self.clock.next(self.dt, t_limit);
+        let h = t1 - t0;
         let n = self.y.len();
         self.herm.t0 = t0;
         self.herm.h = h;
@@ -121,7 +125,6 @@ impl<S: System + ?Sized> Integrator<S> for Rk4 {
         for i in 0..n {
             self.tmp[i] = self.y[i] + h * self.k3[i];
         }
-        let t1 = if last { t_limit } else { t0 + h };
         sys.rhs(t1, &self.tmp, &mut self.k4);
         let h6 = h / 6.0;
         for i in 0..n {

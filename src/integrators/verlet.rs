@@ -21,7 +21,7 @@
 //! is the cubic Hermite interpolant of `(q, v)` with derivatives `(v, a)` at both ends.
 
 use super::error::check_finite;
-use super::method::{fixed_step, Hermite, Integrator};
+use super::method::{FixedClock, Hermite, Integrator};
 use super::{Counters, IntegrationError, SecondOrder};
 
 /// Settings of [`StormerVerlet`].
@@ -62,6 +62,7 @@ pub struct StormerVerlet {
     v_half: Vec<f64>,
     v_iter: Vec<f64>,
     herm: Hermite,
+    clock: FixedClock,
 }
 
 impl StormerVerlet {
@@ -76,6 +77,7 @@ impl StormerVerlet {
             v_half: Vec::new(),
             v_iter: Vec::new(),
             herm: Hermite::default(),
+            clock: FixedClock::default(),
         }
     }
 
@@ -170,15 +172,16 @@ impl<S: SecondOrder + ?Sized> Integrator<S> for StormerVerlet {
     ) -> Result<(), IntegrationError> {
         check_finite(t, y)?;
         self.t = t;
+        self.clock.reset(t);
         self.y.copy_from_slice(y);
         Self::eval_accel(sys, t, &self.y, &mut self.a, ctr);
         check_finite(t, &self.a)
     }
 
     fn step(&mut self, sys: &S, t_limit: f64, ctr: &mut Counters) -> Result<(), IntegrationError> {
-        let (h, last) = fixed_step(self.t, self.opts.dt, t_limit);
         let t0 = self.t;
-        let t1 = if last { t_limit } else { t0 + h };
+        let t1 = self.clock.next(self.opts.dt, t_limit);
+        let h = t1 - t0;
         let n = self.a.len();
         self.herm.t0 = t0;
         self.herm.h = h;
