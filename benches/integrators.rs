@@ -1,1 +1,103 @@
-fn main() {}
+//! Per-solve time of the canonical problems "flight" and "hop" for every integrator over a
+//! sweep of settings, with the peer `ode_solvers` (Dopri5 and Rk4) on "flight" at the same
+//! settings in the same run. Work counts (RHS evaluations) are printed once per setting so
+//! time and work can be read side by side.
+//!
+//! `cargo bench --bench integrators` (about 2 minutes on 2 cores).
+
+use std::time::Duration;
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use ode_solvers::{Dopri5 as PeerDopri5, OutputType, Rk4 as PeerRk4, Vector4};
+use saltation::benchmark::{self, MethodChoice, Problem};
+use saltation::integrators::System;
+use saltation::physics::reference::{Ref2002, Ref2002Params};
+
+const RTOLS: [f64; 4] = [1e-4, 1e-6, 1e-8, 1e-10];
+const DTS: [f64; 3] = [1e-3, 1e-4, 1e-5];
+
+struct Peer(Ref2002);
+
+impl ode_solvers::System<f64, Vector4<f64>> for Peer {
+    fn system(&self, t: f64, y: &Vector4<f64>, dy: &mut Vector4<f64>) {
+        self.0.rhs(t, y.as_slice(), dy.as_mut_slice());
+    }
+}
+
+fn flight_y0() -> Vector4<f64> {
+    Vector4::new(0.0, 0.012, 0.10, 0.10)
+}
+
+fn peer_dopri5(rtol: f64) -> f64 {
+    let model = Ref2002::new(Ref2002Params::default(), false);
+    let mut s = PeerDopri5::new(Peer(model), 0.0, 0.25, 0.25, flight_y0(), rtol, rtol * 1e-3);
+    s.set_output(OutputType::Sparse);
+    let stats = s.integrate().unwrap();
+    std::hint::black_box(stats.num_eval as f64 + s.y_out().last().unwrap()[2])
+}
+
+fn peer_rk4(dt: f64) -> f64 {
+    let model = Ref2002::new(Ref2002Params::default(), false);
+    let mut s = PeerRk4::new(Peer(model), 0.0, flight_y0(), 0.25, dt);
+    s.integrate().unwrap();
+    std::hint::black_box(s.y_out().last().unwrap()[2])
+}
+
+fn print_work(problem: Problem, m: MethodChoice, label: &str) {
+    let o = benchmark::solve(problem, m).unwrap();
+    eprintln!(
+        "work {:?}/{}/{label}: rhs_evals {} steps {} rejected {}",
+        problem,
+        m.name(),
+        o.rhs_evals,
+        o.steps_accepted,
+        o.steps_rejected
+    );
+}
+
+fn bench(c: &mut Criterion) {
+    for problem in [Problem::Flight, Problem::Hop] {
+        let mut g = c.benchmark_group(format!("{problem:?}").to_lowercase());
+        g.warm_up_time(Duration::from_millis(500));
+        g.measurement_time(Duration::from_secs(2));
+        g.sample_size(20);
+        for rtol in RTOLS {
+            let m = MethodChoice::Dopri5 {
+                rtol,
+                atol: rtol * 1e-3,
+            };
+            print_work(problem, m, &format!("{rtol:e}"));
+            g.bench_with_input(
+                BenchmarkId::new("dopri5", format!("{rtol:e}")),
+                &m,
+                |b, m| b.iter(|| benchmark::solve(problem, *m).unwrap()),
+            );
+            if problem == Problem::Flight {
+                g.bench_with_input(
+                    BenchmarkId::new("ode_solvers_dopri5", format!("{rtol:e}")),
+                    &rtol,
+                    |b, r| b.iter(|| peer_dopri5(*r)),
+                );
+            }
+        }
+        for dt in DTS {
+            for m in [MethodChoice::Rk4 { dt }, MethodChoice::Verlet { dt }] {
+                print_work(problem, m, &format!("{dt:e}"));
+                g.bench_with_input(BenchmarkId::new(m.name(), format!("{dt:e}")), &m, |b, m| {
+                    b.iter(|| benchmark::solve(problem, *m).unwrap())
+                });
+            }
+            if problem == Problem::Flight {
+                g.bench_with_input(
+                    BenchmarkId::new("ode_solvers_rk4", format!("{dt:e}")),
+                    &dt,
+                    |b, dt| b.iter(|| peer_rk4(*dt)),
+                );
+            }
+        }
+        g.finish();
+    }
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

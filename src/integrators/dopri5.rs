@@ -156,12 +156,52 @@ impl Dopri5Options {
     }
 }
 
+// Rows of the work array, each of length n, in one allocation.
+const Y: usize = 0; // current state
+/// f(t, y) at the current state (FSAL).
+#[allow(dead_code)]
+const F: usize = 1;
+const Y0: usize = 2; // state at the start of the last accepted step
+const K1: usize = 3; // stages of the last step (K1..K7 = rows 3..=9)
+const Y1: usize = 10; // stage argument, then the new state of the last step
+/// Sixth-stage argument (stiffness test).
+#[allow(dead_code)]
+const YSTI: usize = 11;
+const RTOL: usize = 12;
+const ATOL: usize = 13;
+const ROWS: usize = 14;
+
+/// Splits the work array into its rows (exact-length slices, so the loops over them need no
+/// bounds checks).
+#[inline(always)]
+fn rows(w: &mut [f64], n: usize) -> [&mut [f64]; ROWS] {
+    let (r0, w) = w.split_at_mut(n);
+    let (r1, w) = w.split_at_mut(n);
+    let (r2, w) = w.split_at_mut(n);
+    let (r3, w) = w.split_at_mut(n);
+    let (r4, w) = w.split_at_mut(n);
+    let (r5, w) = w.split_at_mut(n);
+    let (r6, w) = w.split_at_mut(n);
+    let (r7, w) = w.split_at_mut(n);
+    let (r8, w) = w.split_at_mut(n);
+    let (r9, w) = w.split_at_mut(n);
+    let (r10, w) = w.split_at_mut(n);
+    let (r11, w) = w.split_at_mut(n);
+    let (r12, w) = w.split_at_mut(n);
+    let (r13, _) = w.split_at_mut(n);
+    [r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13]
+}
+
 /// Adaptive Dormand–Prince 5(4) with dense output. See the module docs.
+///
+/// The stages, start and end state of the last accepted step stay in place until the next
+/// step begins, so the continuous output is evaluated from them on demand (nothing is computed
+/// for it on steps nobody interpolates) and survives a restart, which writes only the current
+/// state and its derivative.
 #[derive(Debug, Clone)]
 pub struct Dopri5 {
     opts: Dopri5Options,
-    rtol: Vec<f64>,
-    atol: Vec<f64>,
+    n: usize,
     t: f64,
     t_prev: f64,
     h: f64,
@@ -170,18 +210,7 @@ pub struct Dopri5 {
     reject: bool,
     iasti: u32,
     nonsti: u32,
-    y: Vec<f64>,
-    k1: Vec<f64>,
-    k2: Vec<f64>,
-    k3: Vec<f64>,
-    k4: Vec<f64>,
-    k5: Vec<f64>,
-    k6: Vec<f64>,
-    k7: Vec<f64>,
-    y1: Vec<f64>,
-    ysti: Vec<f64>,
-    /// Dense-output coefficients of the last accepted step (Hairer's RCONT).
-    rc: [Vec<f64>; 5],
+    w: Vec<f64>,
 }
 
 impl Dopri5 {
@@ -189,8 +218,7 @@ impl Dopri5 {
     pub fn new(opts: Dopri5Options) -> Self {
         Self {
             opts,
-            rtol: Vec::new(),
-            atol: Vec::new(),
+            n: 0,
             t: 0.0,
             t_prev: 0.0,
             h: 0.0,
@@ -199,17 +227,7 @@ impl Dopri5 {
             reject: false,
             iasti: 0,
             nonsti: 0,
-            y: Vec::new(),
-            k1: Vec::new(),
-            k2: Vec::new(),
-            k3: Vec::new(),
-            k4: Vec::new(),
-            k5: Vec::new(),
-            k6: Vec::new(),
-            k7: Vec::new(),
-            y1: Vec::new(),
-            ysti: Vec::new(),
-            rc: Default::default(),
+            w: Vec::new(),
         }
     }
 
@@ -221,6 +239,10 @@ impl Dopri5 {
     /// The step size of the last accepted step.
     pub fn last_step_size(&self) -> f64 {
         self.h_used
+    }
+
+    fn row(&self, r: usize) -> &[f64] {
+        &self.w[r * self.n..(r + 1) * self.n]
     }
 
     fn validate(&self) -> Result<(), IntegrationError> {
@@ -263,31 +285,34 @@ impl Dopri5 {
         Ok(())
     }
 
-    /// Hairer's initial step (`HINIT` in dopri5.f), order 5.
+    /// Hairer's initial step (`HINIT` in dopri5.f), order 5, from the current state and `F`.
     fn initial_step<S: System + ?Sized>(&mut self, sys: &S, ctr: &mut Counters) -> f64 {
-        let n = self.y.len();
+        let n = self.n;
+        let t = self.t;
+        let h_max = self.opts.h_max;
+        let [y, f, _, _, k2, _, _, _, _, _, y1, _, rtol, atol] = rows(&mut self.w, n);
         let (mut dnf, mut dny) = (0.0, 0.0);
         for i in 0..n {
-            let sk = self.atol[i] + self.rtol[i] * self.y[i].abs();
-            dnf += (self.k1[i] / sk).powi(2);
-            dny += (self.y[i] / sk).powi(2);
+            let sk = atol[i] + rtol[i] * y[i].abs();
+            dnf += (f[i] / sk).powi(2);
+            dny += (y[i] / sk).powi(2);
         }
         let mut h = if dnf <= 1e-10 || dny <= 1e-10 {
             1e-6
         } else {
             (dny / dnf).sqrt() * 0.01
         };
-        h = h.min(self.opts.h_max);
+        h = h.min(h_max);
         // Explicit Euler step, then an estimate of the second derivative.
         for i in 0..n {
-            self.y1[i] = self.y[i] + h * self.k1[i];
+            y1[i] = y[i] + h * f[i];
         }
-        sys.rhs(self.t + h, &self.y1, &mut self.k2);
+        sys.rhs(t + h, y1, k2);
         ctr.rhs_evals += 1;
         let mut der2 = 0.0;
         for i in 0..n {
-            let sk = self.atol[i] + self.rtol[i] * self.y[i].abs();
-            der2 += ((self.k2[i] - self.k1[i]) / sk).powi(2);
+            let sk = atol[i] + rtol[i] * y[i].abs();
+            der2 += ((k2[i] - f[i]) / sk).powi(2);
         }
         let der2 = der2.sqrt() / h;
         let der12 = der2.abs().max(dnf.sqrt());
@@ -296,7 +321,7 @@ impl Dopri5 {
         } else {
             (0.01 / der12).powf(1.0 / 5.0)
         };
-        (100.0 * h).min(h1).min(self.opts.h_max)
+        (100.0 * h).min(h1).min(h_max)
     }
 }
 
@@ -320,43 +345,24 @@ impl<S: System + ?Sized> Integrator<S> for Dopri5 {
     ) -> Result<(), IntegrationError> {
         self.validate()?;
         let n = y.len();
-        self.opts.rtol.clone().expand(n, "rtol", &mut self.rtol)?;
-        self.opts.atol.clone().expand(n, "atol", &mut self.atol)?;
-        if self
-            .rtol
-            .iter()
-            .zip(&self.atol)
-            .any(|(r, a)| *r == 0.0 && *a == 0.0)
-        {
+        let (mut rtol, mut atol) = (Vec::new(), Vec::new());
+        self.opts.rtol.expand(n, "rtol", &mut rtol)?;
+        self.opts.atol.expand(n, "atol", &mut atol)?;
+        if rtol.iter().zip(&atol).any(|(r, a)| *r == 0.0 && *a == 0.0) {
             return Err(IntegrationError::InvalidSetting {
                 field: "rtol/atol",
                 value: "0/0".into(),
                 reason: "rtol and atol cannot both be zero for a component",
             });
         }
-        for v in [
-            &mut self.y,
-            &mut self.k1,
-            &mut self.k2,
-            &mut self.k3,
-            &mut self.k4,
-            &mut self.k5,
-            &mut self.k6,
-            &mut self.k7,
-            &mut self.y1,
-            &mut self.ysti,
-        ] {
-            v.resize(n, 0.0);
-        }
-        for v in self.rc.iter_mut() {
-            v.resize(n, 0.0);
-        }
+        self.n = n;
+        self.w.clear();
+        self.w.resize(ROWS * n, 0.0);
+        self.w[RTOL * n..(RTOL + 1) * n].copy_from_slice(&rtol);
+        self.w[ATOL * n..(ATOL + 1) * n].copy_from_slice(&atol);
         self.reinit(sys, t, y, ctr)?;
-        // A zero-length "last step" at the start point: the dense output is the point.
-        self.rc[0].copy_from_slice(y);
-        for v in self.rc[1..].iter_mut() {
-            v.fill(0.0);
-        }
+        // A zero-length "last step" at the start point.
+        self.w[Y0 * n..(Y0 + 1) * n].copy_from_slice(y);
         self.t_prev = t;
         self.h_used = 0.0;
         self.h = match (self.opts.fixed_step, self.opts.h0) {
@@ -387,7 +393,72 @@ impl<S: System + ?Sized> Integrator<S> for Dopri5 {
     }
 
     fn step(&mut self, sys: &S, t_limit: f64, ctr: &mut Counters) -> Result<(), IntegrationError> {
-        let n = self.y.len();
+        // One source, monomorphised for the common small dimensions: with N known at compile
+        // time the loops unroll and need no bounds checks (a grain's state has N = 4).
+        match self.n {
+            4 => self.step_n::<4, S>(sys, t_limit, ctr),
+            2 => self.step_n::<2, S>(sys, t_limit, ctr),
+            1 => self.step_n::<1, S>(sys, t_limit, ctr),
+            _ => self.step_n::<0, S>(sys, t_limit, ctr),
+        }
+    }
+
+    fn t(&self) -> f64 {
+        self.t
+    }
+    fn y(&self) -> &[f64] {
+        self.row(Y)
+    }
+    fn t_prev(&self) -> f64 {
+        self.t_prev
+    }
+
+    fn dense(&self, t: f64, out: &mut [f64]) {
+        // Shampine's interpolant in Hairer's form (dopri5.f, RCONT and CONTD5):
+        // y(θ) = r1 + θ(r2 + θ₁(r3 + θ(r4 + θ₁ r5))), θ₁ = 1 − θ, from the last step's stages.
+        let n = self.n;
+        if self.h_used == 0.0 {
+            out.copy_from_slice(self.row(Y));
+            return;
+        }
+        let h = self.h_used;
+        let th = (t - self.t_prev) / h;
+        let th1 = 1.0 - th;
+        let w = &self.w;
+        let r = |row: usize, i: usize| w[row * n + i];
+        for i in 0..n {
+            let (y0, y1) = (r(Y0, i), r(Y1, i));
+            let (k1, k3, k4, k5, k6, k7) = (
+                r(K1, i),
+                r(K1 + 2, i),
+                r(K1 + 3, i),
+                r(K1 + 4, i),
+                r(K1 + 5, i),
+                r(K1 + 6, i),
+            );
+            let ydiff = y1 - y0;
+            let bspl = h * k1 - ydiff;
+            let r4 = ydiff - h * k7 - bspl;
+            let r5 = h * (D1 * k1 + D3 * k3 + D4 * k4 + D5 * k5 + D6 * k6 + D7 * k7);
+            out[i] = y0 + th * (ydiff + th1 * (bspl + th * (r4 + th1 * r5)));
+        }
+    }
+
+    fn next_step_size(&self) -> f64 {
+        self.h
+    }
+}
+
+impl Dopri5 {
+    /// The step for dimension `N` (`N = 0`: the runtime dimension).
+    #[inline(always)]
+    fn step_n<const N: usize, S: System + ?Sized>(
+        &mut self,
+        sys: &S,
+        t_limit: f64,
+        ctr: &mut Counters,
+    ) -> Result<(), IntegrationError> {
+        let n = if N == 0 { self.n } else { N };
         let expo1 = 0.2 - self.opts.beta * 0.75;
         let facc1 = 1.0 / self.opts.fac_min;
         let facc2 = 1.0 / self.opts.fac_max;
@@ -407,63 +478,52 @@ impl<S: System + ?Sized> Integrator<S> for Dopri5 {
                 h = t_limit - t;
             }
             let t1 = if last { t_limit } else { t + h };
-            // The six new stages (the first is the FSAL derivative k1).
-            let (y, k1) = (&self.y, &self.k1);
+            let [y, f, _, k1, k2, k3, k4, k5, k6, k7, y1, ysti, rtol, atol] = rows(&mut self.w, n);
+            // The six new stages; the first is the FSAL derivative.
             for i in 0..n {
-                self.y1[i] = y[i] + h * A21 * k1[i];
+                k1[i] = f[i];
             }
-            sys.rhs(t + C2 * h, &self.y1, &mut self.k2);
             for i in 0..n {
-                self.y1[i] = y[i] + h * (A31 * k1[i] + A32 * self.k2[i]);
+                y1[i] = y[i] + h * A21 * k1[i];
             }
-            sys.rhs(t + C3 * h, &self.y1, &mut self.k3);
+            sys.rhs(t + C2 * h, y1, k2);
             for i in 0..n {
-                self.y1[i] = y[i] + h * (A41 * k1[i] + A42 * self.k2[i] + A43 * self.k3[i]);
+                y1[i] = y[i] + h * (A31 * k1[i] + A32 * k2[i]);
             }
-            sys.rhs(t + C4 * h, &self.y1, &mut self.k4);
+            sys.rhs(t + C3 * h, y1, k3);
             for i in 0..n {
-                self.y1[i] = y[i]
-                    + h * (A51 * k1[i] + A52 * self.k2[i] + A53 * self.k3[i] + A54 * self.k4[i]);
+                y1[i] = y[i] + h * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i]);
             }
-            sys.rhs(t + C5 * h, &self.y1, &mut self.k5);
+            sys.rhs(t + C4 * h, y1, k4);
             for i in 0..n {
-                self.ysti[i] = y[i]
-                    + h * (A61 * k1[i]
-                        + A62 * self.k2[i]
-                        + A63 * self.k3[i]
-                        + A64 * self.k4[i]
-                        + A65 * self.k5[i]);
+                y1[i] = y[i] + h * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i]);
             }
-            sys.rhs(t1, &self.ysti, &mut self.k6);
+            sys.rhs(t + C5 * h, y1, k5);
             for i in 0..n {
-                self.y1[i] = y[i]
-                    + h * (A71 * k1[i]
-                        + A73 * self.k3[i]
-                        + A74 * self.k4[i]
-                        + A75 * self.k5[i]
-                        + A76 * self.k6[i]);
+                ysti[i] = y[i]
+                    + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i]);
             }
-            sys.rhs(t1, &self.y1, &mut self.k7);
+            sys.rhs(t1, ysti, k6);
+            for i in 0..n {
+                y1[i] = y[i]
+                    + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i]);
+            }
+            sys.rhs(t1, y1, k7);
             ctr.rhs_evals += 6;
 
             // Hairer's error norm: RMS of the embedded error over atol + rtol·max(|y0|, |y1|).
             let mut err = 0.0;
             for i in 0..n {
                 let e = h
-                    * (E1 * k1[i]
-                        + E3 * self.k3[i]
-                        + E4 * self.k4[i]
-                        + E5 * self.k5[i]
-                        + E6 * self.k6[i]
-                        + E7 * self.k7[i]);
-                let sk = self.atol[i] + self.rtol[i] * y[i].abs().max(self.y1[i].abs());
+                    * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
+                let sk = atol[i] + rtol[i] * y[i].abs().max(y1[i].abs());
                 err += (e / sk) * (e / sk);
             }
             let err = (err / n as f64).sqrt();
 
             if let Some(dt) = self.opts.fixed_step {
-                check_finite(t1, &self.y1)?;
-                self.accept(t, t1, h, ctr);
+                check_finite(t1, y1)?;
+                self.accept::<N>(t, t1, h, ctr);
                 self.h = dt;
                 return Ok(());
             }
@@ -474,12 +534,12 @@ impl<S: System + ?Sized> Integrator<S> for Dopri5 {
             let fac = facc2.max(facc1.min(fac / safe));
             let mut h_new = h / fac;
             if err <= 1.0 {
-                check_finite(t1, &self.y1)?;
+                check_finite(t1, y1)?;
                 self.facold = err.max(1e-4);
                 if self.opts.stiffness_test {
-                    self.stiffness_test(h, ctr);
+                    self.stiffness_test::<N>(h, ctr);
                 }
-                self.accept(t, t1, h, ctr);
+                self.accept::<N>(t, t1, h, ctr);
                 h_new = h_new.min(self.opts.h_max);
                 if self.reject {
                     // No growth right after a rejection.
@@ -495,38 +555,11 @@ impl<S: System + ?Sized> Integrator<S> for Dopri5 {
             ctr.steps_rejected += 1;
         }
     }
-
-    fn t(&self) -> f64 {
-        self.t
-    }
-    fn y(&self) -> &[f64] {
-        &self.y
-    }
-    fn t_prev(&self) -> f64 {
-        self.t_prev
-    }
-
-    fn dense(&self, t: f64, out: &mut [f64]) {
-        // Hairer's CONTD5.
-        if self.h_used == 0.0 {
-            out.copy_from_slice(&self.rc[0]);
-            return;
-        }
-        let th = (t - self.t_prev) / self.h_used;
-        let th1 = 1.0 - th;
-        let [r1, r2, r3, r4, r5] = &self.rc;
-        for i in 0..out.len() {
-            out[i] = r1[i] + th * (r2[i] + th1 * (r3[i] + th * (r4[i] + th1 * r5[i])));
-        }
-    }
-
-    fn next_step_size(&self) -> f64 {
-        self.h
-    }
 }
 
 impl Dopri5 {
-    /// Moves to `(t, y)`: state, FSAL derivative, controller memory.
+    /// Moves to `(t, y)`: state, FSAL derivative, controller memory. Leaves the last step's
+    /// rows (`Y0`, stages, `Y1`) alone, so its continuous output stays valid.
     fn reinit<S: System + ?Sized>(
         &mut self,
         sys: &S,
@@ -535,35 +568,28 @@ impl Dopri5 {
         ctr: &mut Counters,
     ) -> Result<(), IntegrationError> {
         check_finite(t, y)?;
+        let n = self.n;
         self.t = t;
-        self.y.copy_from_slice(y);
-        sys.rhs(t, &self.y, &mut self.k1);
+        let [yr, f, ..] = rows(&mut self.w, n);
+        yr.copy_from_slice(y);
+        sys.rhs(t, yr, f);
         ctr.rhs_evals += 1;
         self.reject = false;
         self.facold = 1e-4;
-        check_finite(t, &self.k1)
+        check_finite(t, f)
     }
 
-    /// Accepts the step just computed: dense coefficients, then the new point (FSAL).
-    fn accept(&mut self, t: f64, t1: f64, h: f64, ctr: &mut Counters) {
-        let n = self.y.len();
+    /// Accepts the step just computed: the old state becomes the step's start, the new state
+    /// and its derivative (the seventh stage, FSAL) the current point.
+    #[inline(always)]
+    fn accept<const N: usize>(&mut self, t: f64, t1: f64, h: f64, ctr: &mut Counters) {
+        let n = if N == 0 { self.n } else { N };
+        let [y, f, y0, _, _, _, _, _, _, k7, y1, ..] = rows(&mut self.w, n);
         for i in 0..n {
-            let ydiff = self.y1[i] - self.y[i];
-            let bspl = h * self.k1[i] - ydiff;
-            self.rc[0][i] = self.y[i];
-            self.rc[1][i] = ydiff;
-            self.rc[2][i] = bspl;
-            self.rc[3][i] = ydiff - h * self.k7[i] - bspl;
-            self.rc[4][i] = h
-                * (D1 * self.k1[i]
-                    + D3 * self.k3[i]
-                    + D4 * self.k4[i]
-                    + D5 * self.k5[i]
-                    + D6 * self.k6[i]
-                    + D7 * self.k7[i]);
+            y0[i] = y[i];
+            y[i] = y1[i];
+            f[i] = k7[i];
         }
-        std::mem::swap(&mut self.y, &mut self.y1);
-        std::mem::swap(&mut self.k1, &mut self.k7);
         self.t_prev = t;
         self.t = t1;
         self.h_used = h;
@@ -572,11 +598,14 @@ impl Dopri5 {
 
     /// Hairer's stiffness test: `h·|λ| ≈ h‖k7 − k6‖/‖y1 − y_sti‖ > 3.25` fifteen times without
     /// six non-stiff steps in between counts one flag.
-    fn stiffness_test(&mut self, h: f64, ctr: &mut Counters) {
+    #[inline(always)]
+    fn stiffness_test<const N: usize>(&mut self, h: f64, ctr: &mut Counters) {
         let (mut stnum, mut stden) = (0.0, 0.0);
-        for i in 0..self.y.len() {
-            stnum += (self.k7[i] - self.k6[i]).powi(2);
-            stden += (self.y1[i] - self.ysti[i]).powi(2);
+        let n = if N == 0 { self.n } else { N };
+        let [_, _, _, _, _, _, _, _, k6, k7, y1, ysti, ..] = rows(&mut self.w, n);
+        for i in 0..n {
+            stnum += (k7[i] - k6[i]).powi(2);
+            stden += (y1[i] - ysti[i]).powi(2);
         }
         if stden > 0.0 {
             let hlamb = h.abs() * (stnum / stden).sqrt();

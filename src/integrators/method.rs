@@ -87,19 +87,33 @@ impl Hermite {
     }
 
     pub fn eval(&self, t: f64, out: &mut [f64]) {
-        if self.h == 0.0 {
-            out.copy_from_slice(&self.y0);
-            return;
-        }
-        let th = (t - self.t0) / self.h;
-        let th1 = 1.0 - th;
-        let h00 = (1.0 + 2.0 * th) * th1 * th1;
-        let h10 = th * th1 * th1 * self.h;
-        let h01 = th * th * (3.0 - 2.0 * th);
-        let h11 = -th * th * th1 * self.h;
-        for i in 0..out.len() {
-            out[i] = h00 * self.y0[i] + h10 * self.f0[i] + h01 * self.y1[i] + h11 * self.f1[i];
-        }
+        hermite(
+            self.t0,
+            self.h,
+            [&self.y0, &self.f0, &self.y1, &self.f1],
+            t,
+            out,
+        )
+    }
+}
+
+/// Evaluates the cubic Hermite interpolant of a step `[t0, t0 + h]` from `[y0, f0, y1, f1]`
+/// at `t`; a zero-length step gives `y0`.
+#[inline]
+pub(crate) fn hermite(t0: f64, h: f64, ends: [&[f64]; 4], t: f64, out: &mut [f64]) {
+    let [y0, f0, y1, f1] = ends;
+    if h == 0.0 {
+        out.copy_from_slice(y0);
+        return;
+    }
+    let th = (t - t0) / h;
+    let th1 = 1.0 - th;
+    let h00 = (1.0 + 2.0 * th) * th1 * th1;
+    let h10 = th * th1 * th1 * h;
+    let h01 = th * th * (3.0 - 2.0 * th);
+    let h11 = -th * th * th1 * h;
+    for i in 0..out.len() {
+        out[i] = h00 * y0[i] + h10 * f0[i] + h01 * y1[i] + h11 * f1[i];
     }
 }
 

@@ -2,8 +2,36 @@
 //! output built from the values and derivatives at both ends of each step.
 
 use super::error::check_finite;
-use super::method::{FixedClock, Hermite, Integrator};
+use super::method::{hermite, FixedClock, Integrator};
 use super::{Counters, IntegrationError, System};
+
+// Rows of the work array, each of length n, in one allocation.
+const Y: usize = 0; // current state
+const F: usize = 1; // f at the current state (reused as the first stage of the next step)
+const K2: usize = 2;
+const K3: usize = 3;
+const K4: usize = 4;
+const TMP: usize = 5;
+const Y0: usize = 6; // start of the last step and its derivative
+const F0: usize = 7;
+const Y1: usize = 8; // end of the last step, kept only once a restart moved the current point
+const F1: usize = 9;
+const ROWS: usize = 10;
+
+#[inline(always)]
+fn rows(w: &mut [f64], n: usize) -> [&mut [f64]; ROWS] {
+    let (r0, w) = w.split_at_mut(n);
+    let (r1, w) = w.split_at_mut(n);
+    let (r2, w) = w.split_at_mut(n);
+    let (r3, w) = w.split_at_mut(n);
+    let (r4, w) = w.split_at_mut(n);
+    let (r5, w) = w.split_at_mut(n);
+    let (r6, w) = w.split_at_mut(n);
+    let (r7, w) = w.split_at_mut(n);
+    let (r8, w) = w.split_at_mut(n);
+    let (r9, _) = w.split_at_mut(n);
+    [r0, r1, r2, r3, r4, r5, r6, r7, r8, r9]
+}
 
 /// Classic RK4 with fixed step `dt`; the last step before `t_limit` lands on it exactly.
 ///
@@ -12,14 +40,13 @@ use super::{Counters, IntegrationError, System};
 #[derive(Debug, Clone)]
 pub struct Rk4 {
     dt: f64,
+    n: usize,
     t: f64,
-    y: Vec<f64>,
-    f: Vec<f64>,
-    k2: Vec<f64>,
-    k3: Vec<f64>,
-    k4: Vec<f64>,
-    tmp: Vec<f64>,
-    herm: Hermite,
+    t0: f64,
+    h: f64,
+    /// Whether the end of the last step is still the current point (rows `Y`, `F`).
+    end_is_current: bool,
+    w: Vec<f64>,
     clock: FixedClock,
 }
 
@@ -28,14 +55,12 @@ impl Rk4 {
     pub fn new(dt: f64) -> Self {
         Self {
             dt,
+            n: 0,
             t: 0.0,
-            y: Vec::new(),
-            f: Vec::new(),
-            k2: Vec::new(),
-            k3: Vec::new(),
-            k4: Vec::new(),
-            tmp: Vec::new(),
-            herm: Hermite::default(),
+            t0: 0.0,
+            h: 0.0,
+            end_is_current: true,
+            w: Vec::new(),
             clock: FixedClock::default(),
         }
     }
@@ -43,6 +68,55 @@ impl Rk4 {
     /// The fixed step size.
     pub fn dt(&self) -> f64 {
         self.dt
+    }
+
+    fn row(&self, r: usize) -> &[f64] {
+        &self.w[r * self.n..(r + 1) * self.n]
+    }
+
+    /// The step for dimension `N` (`N = 0`: the runtime dimension); see `Dopri5::step`.
+    #[inline(always)]
+    fn step_n<const N: usize, S: System + ?Sized>(
+        &mut self,
+        sys: &S,
+        t_limit: f64,
+        ctr: &mut Counters,
+    ) -> Result<(), IntegrationError> {
+        let n = if N == 0 { self.n } else { N };
+        let t0 = self.t;
+        let t1 = self.clock.next(self.dt, t_limit);
+        let h = t1 - t0;
+        let [y, f, k2, k3, k4, tmp, y0, f0, ..] = rows(&mut self.w, n);
+        let hh = 0.5 * h;
+        for i in 0..n {
+            y0[i] = y[i];
+            f0[i] = f[i];
+            tmp[i] = y[i] + hh * f[i];
+        }
+        sys.rhs(t0 + hh, tmp, k2);
+        for i in 0..n {
+            tmp[i] = y[i] + hh * k2[i];
+        }
+        sys.rhs(t0 + hh, tmp, k3);
+        for i in 0..n {
+            tmp[i] = y[i] + h * k3[i];
+        }
+        sys.rhs(t1, tmp, k4);
+        let h6 = h / 6.0;
+        for i in 0..n {
+            y[i] += h6 * (f[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+        }
+        ctr.rhs_evals += 3;
+        check_finite(t1, y)?;
+        sys.rhs(t1, y, f);
+        ctr.rhs_evals += 1;
+        ctr.steps_accepted += 1;
+        check_finite(t1, f)?;
+        self.t = t1;
+        self.t0 = t0;
+        self.h = h;
+        self.end_is_current = true;
+        Ok(())
     }
 }
 
@@ -71,20 +145,15 @@ impl<S: System + ?Sized> Integrator<S> for Rk4 {
                 reason: "the step must be finite and > 0",
             });
         }
-        let n = y.len();
-        for v in [
-            &mut self.y,
-            &mut self.f,
-            &mut self.k2,
-            &mut self.k3,
-            &mut self.k4,
-            &mut self.tmp,
-        ] {
-            v.resize(n, 0.0);
-        }
-        self.herm.resize(n);
+        self.n = y.len();
+        self.w.clear();
+        self.w.resize(ROWS * self.n, 0.0);
+        self.end_is_current = true;
+        self.t0 = t;
+        self.h = 0.0;
         self.restart(sys, t, y, ctr)?;
-        self.herm.set_point(t, &self.y, &self.f);
+        let n = self.n;
+        self.w.copy_within(Y * n..(Y + 1) * n, Y0 * n);
         Ok(())
     }
 
@@ -96,62 +165,47 @@ impl<S: System + ?Sized> Integrator<S> for Rk4 {
         ctr: &mut Counters,
     ) -> Result<(), IntegrationError> {
         check_finite(t, y)?;
+        let n = self.n;
+        if self.end_is_current {
+            // Keep the end of the last step for its continuous output.
+            self.w.copy_within(Y * n..(F + 1) * n, Y1 * n);
+            self.end_is_current = false;
+        }
         self.t = t;
         self.clock.reset(t);
-        self.y.copy_from_slice(y);
-        sys.rhs(t, &self.y, &mut self.f);
+        let [yr, f, ..] = rows(&mut self.w, n);
+        yr.copy_from_slice(y);
+        sys.rhs(t, yr, f);
         ctr.rhs_evals += 1;
-        check_finite(t, &self.f)
+        check_finite(t, f)
     }
 
     fn step(&mut self, sys: &S, t_limit: f64, ctr: &mut Counters) -> Result<(), IntegrationError> {
-        let t0 = self.t;
-        let t1 = self.clock.next(self.dt, t_limit);
-        let h = t1 - t0;
-        let n = self.y.len();
-        self.herm.t0 = t0;
-        self.herm.h = h;
-        self.herm.y0.copy_from_slice(&self.y);
-        self.herm.f0.copy_from_slice(&self.f);
-        let hh = 0.5 * h;
-        for i in 0..n {
-            self.tmp[i] = self.y[i] + hh * self.f[i];
+        match self.n {
+            4 => self.step_n::<4, S>(sys, t_limit, ctr),
+            2 => self.step_n::<2, S>(sys, t_limit, ctr),
+            1 => self.step_n::<1, S>(sys, t_limit, ctr),
+            _ => self.step_n::<0, S>(sys, t_limit, ctr),
         }
-        sys.rhs(t0 + hh, &self.tmp, &mut self.k2);
-        for i in 0..n {
-            self.tmp[i] = self.y[i] + hh * self.k2[i];
-        }
-        sys.rhs(t0 + hh, &self.tmp, &mut self.k3);
-        for i in 0..n {
-            self.tmp[i] = self.y[i] + h * self.k3[i];
-        }
-        sys.rhs(t1, &self.tmp, &mut self.k4);
-        let h6 = h / 6.0;
-        for i in 0..n {
-            self.y[i] += h6 * (self.f[i] + 2.0 * (self.k2[i] + self.k3[i]) + self.k4[i]);
-        }
-        check_finite(t1, &self.y)?;
-        self.t = t1;
-        sys.rhs(t1, &self.y, &mut self.f);
-        ctr.rhs_evals += 4;
-        ctr.steps_accepted += 1;
-        check_finite(t1, &self.f)?;
-        self.herm.y1.copy_from_slice(&self.y);
-        self.herm.f1.copy_from_slice(&self.f);
-        Ok(())
     }
 
     fn t(&self) -> f64 {
         self.t
     }
     fn y(&self) -> &[f64] {
-        &self.y
+        self.row(Y)
     }
     fn t_prev(&self) -> f64 {
-        self.herm.t0
+        self.t0
     }
     fn dense(&self, t: f64, out: &mut [f64]) {
-        self.herm.eval(t, out)
+        let (y1, f1) = if self.end_is_current {
+            (Y, F)
+        } else {
+            (Y1, F1)
+        };
+        let ends = [self.row(Y0), self.row(F0), self.row(y1), self.row(f1)];
+        hermite(self.t0, self.h, ends, t, out)
     }
     fn next_step_size(&self) -> f64 {
         self.dt

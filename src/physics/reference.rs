@@ -159,7 +159,9 @@ impl Ref2002 {
     fn acceleration(&self, z: f64, u: f64, w: f64) -> (f64, f64) {
         let ur = self.flow_velocity(z) - u;
         let wr = -w;
-        let speed = ur.hypot(wr);
+        // Not `hypot`: its overflow guard costs 17 % of this function and velocities here
+        // are far from 1e154 m/s.
+        let speed = (ur * ur + wr * wr).sqrt();
         let k = self.drag_k * self.cd_times_speed(speed);
         let u_top = self.flow_velocity(z + self.half_d) - u;
         let u_bot = self.flow_velocity(z - self.half_d) - u;
