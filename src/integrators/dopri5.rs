@@ -158,15 +158,11 @@ impl Dopri5Options {
 
 // Rows of the work array, each of length n, in one allocation.
 const Y: usize = 0; // current state
-/// f(t, y) at the current state (FSAL).
-#[allow(dead_code)]
-const F: usize = 1;
+                    // Row 1, F: f(t, y) at the current state (FSAL).
 const Y0: usize = 2; // state at the start of the last accepted step
 const K1: usize = 3; // stages of the last step (K1..K7 = rows 3..=9)
 const Y1: usize = 10; // stage argument, then the new state of the last step
-/// Sixth-stage argument (stiffness test).
-#[allow(dead_code)]
-const YSTI: usize = 11;
+                      // Row 11, YSTI: the sixth-stage argument (stiffness test).
 const RTOL: usize = 12;
 const ATOL: usize = 13;
 const ROWS: usize = 14;
@@ -451,6 +447,7 @@ impl<S: System + ?Sized> Integrator<S> for Dopri5 {
 
 impl Dopri5 {
     /// The step for dimension `N` (`N = 0`: the runtime dimension).
+    #[allow(clippy::manual_memcpy)] // see `accept`
     #[inline(always)]
     fn step_n<const N: usize, S: System + ?Sized>(
         &mut self,
@@ -581,6 +578,9 @@ impl Dopri5 {
 
     /// Accepts the step just computed: the old state becomes the step's start, the new state
     /// and its derivative (the seventh stage, FSAL) the current point.
+    // Element loops, not `copy_from_slice`: for N = 4 the latter still calls memcpy and cost
+    // 0.7 µs of a 10.3 µs solve (flight, rtol 1e-6; criterion, same run).
+    #[allow(clippy::manual_memcpy)]
     #[inline(always)]
     fn accept<const N: usize>(&mut self, t: f64, t1: f64, h: f64, ctr: &mut Counters) {
         let n = if N == 0 { self.n } else { N };

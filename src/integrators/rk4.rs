@@ -5,13 +5,10 @@ use super::error::check_finite;
 use super::method::{hermite, FixedClock, Integrator};
 use super::{Counters, IntegrationError, System};
 
-// Rows of the work array, each of length n, in one allocation.
+// Rows of the work array, each of length n, in one allocation: Y, F, K2, K3, K4, TMP, Y0, F0,
+// Y1, F1 (the stages and the stage argument are only reached through `rows`).
 const Y: usize = 0; // current state
 const F: usize = 1; // f at the current state (reused as the first stage of the next step)
-const K2: usize = 2;
-const K3: usize = 3;
-const K4: usize = 4;
-const TMP: usize = 5;
 const Y0: usize = 6; // start of the last step and its derivative
 const F0: usize = 7;
 const Y1: usize = 8; // end of the last step, kept only once a restart moved the current point
