@@ -20,3 +20,8 @@
 pub mod benchmark;
 pub mod integrators;
 pub mod physics;
+
+/// The README's Rust examples, compiled and run as doctests so they cannot rot.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;
