@@ -17,9 +17,14 @@
 //!
 //! The model as implemented, with every default and its source, is in `docs/model.md`.
 
+pub mod analysis;
 pub mod benchmark;
+pub mod collision;
 pub mod integrators;
+pub mod output;
 pub mod physics;
+pub mod scene;
+pub mod sim;
 
 /// The README's Rust examples, compiled and run as doctests so they cannot rot.
 #[cfg(doctest)]

@@ -3,8 +3,14 @@
 
 use std::process::ExitCode;
 
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::Context;
 use clap::{Parser, Subcommand, ValueEnum};
 use saltation::benchmark::{self, MethodChoice, Problem};
+use saltation::physics::{flume_shear_velocity, numbers, DragLaw, Fluid, Grain};
+use saltation::scene::{Scene, TEMPLATE};
 
 #[derive(Parser)]
 #[command(
@@ -50,6 +56,53 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Run a scene: writes summary.json, hops.csv (and trajectories.csv if asked) into DIR.
+    Run {
+        /// The scene file (TOML; `saltation scene --template` prints one).
+        scene: PathBuf,
+        /// Output directory (created if missing).
+        #[arg(long)]
+        out: PathBuf,
+        /// Override the scene's seed.
+        #[arg(long)]
+        seed: Option<u64>,
+    },
+    /// Scene utilities.
+    Scene {
+        /// Print a commented default scene (the paper's run C-3, one grain).
+        #[arg(long)]
+        template: bool,
+        /// Check a scene file and print what is wrong with it (exit 1), or "ok".
+        #[arg(long)]
+        check: Option<PathBuf>,
+    },
+    /// Dimensionless numbers of a grain and flow (SI in, SI out).
+    Numbers {
+        /// Grain diameter D (m).
+        #[arg(long)]
+        diameter: f64,
+        /// Grain density ρs (kg/m³).
+        #[arg(long)]
+        density: f64,
+        /// Shear velocity u* (m/s).
+        #[arg(long)]
+        shear_velocity: Option<f64>,
+        /// Critical shear velocity u*c (m/s); default from van Rijn's Shields curve.
+        #[arg(long)]
+        critical_shear_velocity: Option<f64>,
+        /// Flume width B (m), with --depth and --slope: u* = √(g R_h S0).
+        #[arg(long)]
+        flume_width: Option<f64>,
+        /// Flow depth H (m).
+        #[arg(long)]
+        depth: Option<f64>,
+        /// Bed slope S0.
+        #[arg(long)]
+        slope: Option<f64>,
+        /// Print JSON (the only format; kept for scripts).
+        #[arg(long)]
+        json: bool,
+    },
     /// Regenerate the paper's figures and fits (not implemented yet: see the README's status).
     Reproduce {
         /// Output directory.
@@ -88,11 +141,139 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             println!("{}", serde_json::to_string(&out)?);
             Ok(())
         }
+        Command::Run { scene, out, seed } => run_scene(&scene, &out, seed),
+        Command::Scene { template, check } => {
+            if template {
+                print!("{TEMPLATE}");
+            }
+            if let Some(path) = &check {
+                load_scene(path, None)?;
+                println!("ok");
+            }
+            if !template && check.is_none() {
+                anyhow::bail!("give --template or --check FILE");
+            }
+            Ok(())
+        }
+        Command::Numbers {
+            diameter,
+            density,
+            shear_velocity,
+            critical_shear_velocity,
+            flume_width,
+            depth,
+            slope,
+            json: _,
+        } => {
+            let v = numbers_json(
+                diameter,
+                density,
+                shear_velocity,
+                critical_shear_velocity,
+                flume_width,
+                depth,
+                slope,
+            )?;
+            println!("{}", serde_json::to_string(&v)?);
+            Ok(())
+        }
         Command::Reproduce { .. } => anyhow::bail!(
             "`reproduce` is not implemented yet (the simulation layers it needs are open \
              issues); see README.md, section Status"
         ),
     }
+}
+
+fn load_scene(path: &Path, seed: Option<u64>) -> anyhow::Result<Scene> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read scene {}", path.display()))?;
+    let mut file =
+        saltation::scene::SceneFile::parse(&text).with_context(|| format!("{}", path.display()))?;
+    if let Some(s) = seed {
+        file.seed = Some(s);
+    }
+    file.validate()
+        .with_context(|| format!("{}", path.display()))
+}
+
+fn run_scene(path: &Path, out: &Path, seed: Option<u64>) -> anyhow::Result<()> {
+    let scene = load_scene(path, seed)?;
+    let start = Instant::now();
+    let result = saltation::sim::run_scene(&scene)?;
+    let wall = start.elapsed().as_secs_f64();
+    saltation::output::write_run(out, &scene, &result, wall)?;
+    let c = result.counters();
+    eprintln!(
+        "saltation: {} grains, {} hops ({} counted), {} relaunches, {} surface hits, {:.3} s -> {}",
+        scene.count,
+        c.hops,
+        c.hops_counted,
+        c.relaunches,
+        c.surface_hits,
+        wall,
+        out.display()
+    );
+    Ok(())
+}
+
+#[allow(clippy::too_many_arguments)]
+fn numbers_json(
+    diameter: f64,
+    density: f64,
+    shear_velocity: Option<f64>,
+    critical: Option<f64>,
+    flume_width: Option<f64>,
+    depth: Option<f64>,
+    slope: Option<f64>,
+) -> anyhow::Result<serde_json::Value> {
+    let check = |flag: &str, v: f64| -> anyhow::Result<f64> {
+        if v.is_finite() && v > 0.0 {
+            Ok(v)
+        } else {
+            anyhow::bail!("--{flag} = {v}: must be a finite number > 0")
+        }
+    };
+    let fluid = Fluid::default();
+    let grain = Grain {
+        diameter: check("diameter", diameter)?,
+        density: check("density", density)?,
+    };
+    if grain.density <= fluid.density {
+        anyhow::bail!(
+            "--density = {}: must exceed the water density {} kg/m³ (s > 1)",
+            grain.density,
+            fluid.density
+        );
+    }
+    let flume = match (flume_width, depth, slope) {
+        (Some(b), Some(h), Some(s)) => Some(flume_shear_velocity(
+            fluid.gravity,
+            check("flume-width", b)?,
+            check("depth", h)?,
+            check("slope", s)?,
+        )),
+        (None, None, None) => None,
+        _ => anyhow::bail!("--flume-width, --depth and --slope go together"),
+    };
+    let ustar = match shear_velocity {
+        Some(u) => Some(check("shear-velocity", u)?),
+        None => flume,
+    };
+    let d_star = numbers::d_star(&grain, &fluid);
+    let theta_c = numbers::critical_shields_van_rijn(d_star);
+    let ucrit = match critical {
+        Some(u) => check("critical-shear-velocity", u)?,
+        None => numbers::critical_shear_velocity(&grain, &fluid, theta_c),
+    };
+    Ok(serde_json::json!({
+        "d_star": d_star,
+        "theta": ustar.map(|u| numbers::shields(&grain, &fluid, u)),
+        "theta_c": theta_c,
+        "critical_shear_velocity": ucrit,
+        "t_star": ustar.map(|u| numbers::transport_stage(u, ucrit)),
+        "settling_velocity": numbers::settling_velocity(&grain, &fluid, DragLaw::CliftGauvin).ok(),
+        "shear_velocity": ustar,
+    }))
 }
 
 fn method_choice(

@@ -1,5 +1,26 @@
-//! Physics of a saltating grain. For now the reference force model of the project's
-//! canonical problems ([`reference`]); the full, configurable model of flow, forces and
-//! dimensionless numbers follows (issue "Physics of one saltating grain").
+//! Physics of a saltating grain: fluid and grain properties, flow profiles, force laws,
+//! dimensionless numbers and the flight equations of one grain. Continuous dynamics only:
+//! contacts belong to [`crate::collision`].
 
+pub mod flight;
+pub mod flow;
+mod fluid;
+pub mod forces;
+pub mod numbers;
 pub mod reference;
+
+pub use flight::{Flight, ForceSet};
+pub use flow::{flume_shear_velocity, LogLaw, Roughness};
+pub use fluid::{Fluid, Grain};
+pub use forces::{DragLaw, LiftModel};
+
+/// Errors of physical computations with no solution for the given inputs.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PhysicsError {
+    /// A quantity needs the flow depth.
+    #[error("{what} needs the flow depth (flow.depth)")]
+    NeedsDepth { what: &'static str },
+    /// A root solve had no solution.
+    #[error("{what} has no solution: {detail}")]
+    NoSolution { what: &'static str, detail: String },
+}

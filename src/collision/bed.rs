@@ -1,0 +1,155 @@
+//! The bed: a row of fixed grains of diameter `D_bed` touching each other, crests at height
+//! `Δ` above the theoretical bed level, and the rebound of a grain off one of them.
+//!
+//! Contact frame: unit normal `n` from the bed grain's centre to the saltating grain's centre,
+//! tangent `t = (n_z, −n_x)` (streamwise for a horizontal contact). Rebound (the project's
+//! model specification, §2):
+//! ```text
+//! v_n' = −e v_n
+//! v_t' = sign(v_t) · max(0, |v_t| − f (1 + e) |v_n|)     (Coulomb; never reverses v_t)
+//! ```
+//! with optional viscous damping by the collision Stokes number
+//! `St = ρs |v_n| D/(9μ)`, `e_wet = e · exp(−35/St)` (Legendre et al. 2006).
+
+use rand::RngExt;
+
+/// Which bed model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BedModel {
+    /// Impact when the grain's bottom reaches the crest level; the bed grain hit sits at a
+    /// random horizontal offset `X ~ U(−D_bed/2, D_bed/2)` (the Lee-group and Niño–García
+    /// models). The default.
+    Stochastic,
+    /// The row of bed grains is explicit and contact is `|p − c_k| = (D + D_bed)/2`.
+    /// Deterministic given the state.
+    Geometric,
+}
+
+/// The geometry of the bed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BedGeometry {
+    /// Diameter of the bed grains D_bed (m).
+    pub diameter: f64,
+    /// Crest level Δ above the theoretical bed level (m).
+    pub crest_level: f64,
+}
+
+impl BedGeometry {
+    /// Height of a bed grain's centre (m).
+    pub fn centre_height(&self) -> f64 {
+        self.crest_level - 0.5 * self.diameter
+    }
+
+    /// Height of a grain centre of diameter `d` resting with its bottom on the crest level.
+    pub fn takeoff_height(&self, d: f64) -> f64 {
+        self.crest_level + 0.5 * d
+    }
+
+    /// Stochastic bed: the contact normal for a grain of diameter `d` arriving with velocity
+    /// `v`. Draws `X ~ U(−D_bed/2, D_bed/2)`, `γ = asin(X/((d + D_bed)/2))`,
+    /// `n = (−sin γ, cos γ)`; a contact facing away from the incoming velocity (`v·n ≥ 0`) is
+    /// shadowed and drawn again (at most `max_draws` times; then the vertical normal).
+    pub fn stochastic_normal<R: rand::Rng + ?Sized>(
+        &self,
+        d: f64,
+        v: [f64; 2],
+        rng: &mut R,
+        max_draws: u32,
+    ) -> [f64; 2] {
+        let r_sum = 0.5 * (d + self.diameter);
+        let half = 0.5 * self.diameter;
+        for _ in 0..max_draws {
+            let x: f64 = rng.random_range(-half..half);
+            let sin_g = x / r_sum;
+            let n = [-sin_g, (1.0 - sin_g * sin_g).sqrt()];
+            if v[0] * n[0] + v[1] * n[1] < 0.0 {
+                return n;
+            }
+        }
+        [0.0, 1.0]
+    }
+
+    /// Geometric bed: centre `x` of bed grain `k` is `k · D_bed`.
+    pub fn grain_centre(&self, k: i64) -> [f64; 2] {
+        [k as f64 * self.diameter, self.centre_height()]
+    }
+
+    /// Geometric bed: the signed gap between a grain of diameter `d` at `(x, z)` and the
+    /// nearest bed grain (negative = overlap), and that grain's index.
+    #[inline]
+    pub fn gap(&self, d: f64, x: f64, z: f64) -> (f64, i64) {
+        let r_sum = 0.5 * (d + self.diameter);
+        let k0 = (x / self.diameter).round() as i64;
+        let zc = self.centre_height();
+        let mut best = (f64::INFINITY, k0);
+        for k in [k0 - 1, k0, k0 + 1] {
+            let dx = x - k as f64 * self.diameter;
+            let dist = (dx * dx + (z - zc) * (z - zc)).sqrt();
+            if dist - r_sum < best.0 {
+                best = (dist - r_sum, k);
+            }
+        }
+        best
+    }
+
+    /// Geometric bed: the contact normal with bed grain `k` for a grain centred at `(x, z)`.
+    pub fn geometric_normal(&self, k: i64, x: f64, z: f64) -> [f64; 2] {
+        let c = self.grain_centre(k);
+        let (dx, dz) = (x - c[0], z - c[1]);
+        let r = (dx * dx + dz * dz).sqrt();
+        [dx / r, dz / r]
+    }
+}
+
+/// The rebound law.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReboundLaw {
+    /// Normal restitution e ∈ [0, 1]. Default 0.65 (best fit over water-saltation data,
+    /// Moreno-Casas et al. 2020).
+    pub restitution: f64,
+    /// Coulomb friction f ≥ 0. Default 0.1 (ibid.).
+    pub friction: f64,
+    /// Viscous damping of e by the collision Stokes number (Legendre et al. 2006). Default off.
+    pub stokes_damping: bool,
+}
+
+impl Default for ReboundLaw {
+    fn default() -> Self {
+        Self {
+            restitution: 0.65,
+            friction: 0.1,
+            stokes_damping: false,
+        }
+    }
+}
+
+impl ReboundLaw {
+    /// The restitution for an impact with normal speed `vn_abs` (m/s) of a grain of density
+    /// `rho_s` and diameter `d` in a fluid of dynamic viscosity `mu`.
+    pub fn effective_restitution(&self, vn_abs: f64, rho_s: f64, d: f64, mu: f64) -> f64 {
+        if !self.stokes_damping {
+            return self.restitution;
+        }
+        let st = rho_s * vn_abs * d / (9.0 * mu);
+        if st > 0.0 {
+            self.restitution * (-35.0 / st).exp()
+        } else {
+            0.0
+        }
+    }
+
+    /// The velocity after a rebound off a contact with unit normal `n`, for restitution `e`.
+    /// Returns `v` unchanged when it does not approach the contact (`v·n ≥ 0`).
+    pub fn rebound(&self, v: [f64; 2], n: [f64; 2], e: f64) -> [f64; 2] {
+        let t = [n[1], -n[0]];
+        let vn = v[0] * n[0] + v[1] * n[1];
+        if vn >= 0.0 {
+            return v;
+        }
+        let vt = v[0] * t[0] + v[1] * t[1];
+        let vn_out = -e * vn;
+        let vt_out = vt.signum() * (vt.abs() - self.friction * (1.0 + e) * vn.abs()).max(0.0);
+        [vn_out * n[0] + vt_out * t[0], vn_out * n[1] + vt_out * t[1]]
+    }
+}

@@ -1,0 +1,229 @@
+//! Writing a run's outputs: `summary.json`, `hops.csv`, `trajectories.csv`, each written
+//! atomically (a temporary file in the same directory, then a rename), so an interrupted run
+//! never leaves a truncated file where a complete one was expected.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use crate::analysis::Summary;
+use crate::physics::{numbers, DragLaw};
+use crate::scene::{IntegratorChoice, Scene, SceneFile};
+use crate::sim::{RunCounters, RunOutput};
+
+/// An output failure, naming the file.
+#[derive(Debug, thiserror::Error)]
+pub enum OutputError {
+    /// Creating the directory, writing or renaming failed.
+    #[error("cannot write {path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    /// Encoding failed.
+    #[error("cannot encode {path}: {detail}")]
+    Encode { path: PathBuf, detail: String },
+}
+
+/// Writes `bytes` to `path` atomically.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
+    let io = |source| OutputError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    std::fs::create_dir_all(dir).map_err(io)?;
+    let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(io)?;
+    tmp.write_all(bytes).map_err(io)?;
+    tmp.as_file().sync_all().map_err(io)?;
+    tmp.persist(path).map_err(|e| io(e.error))?;
+    Ok(())
+}
+
+/// Encodes records as CSV with a header row.
+pub fn to_csv<T: Serialize>(
+    path: &Path,
+    rows: impl IntoIterator<Item = T>,
+) -> Result<Vec<u8>, OutputError> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    for r in rows {
+        w.serialize(r).map_err(|e| OutputError::Encode {
+            path: path.to_path_buf(),
+            detail: e.to_string(),
+        })?;
+    }
+    w.into_inner().map_err(|e| OutputError::Encode {
+        path: path.to_path_buf(),
+        detail: e.to_string(),
+    })
+}
+
+/// Dimensionless numbers of a scene (van Rijn 1984), SI.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Numbers {
+    /// D* = D [(s − 1) g/ν²]^(1/3).
+    pub d_star: f64,
+    /// θ = u*²/((s − 1) g D).
+    pub theta: f64,
+    /// θc from van Rijn's Shields curve.
+    pub theta_c_van_rijn: f64,
+    /// u*c used for T* (m/s).
+    pub critical_shear_velocity: f64,
+    /// Where u*c came from: `scene` or `van_rijn_1984`.
+    pub critical_shear_velocity_source: &'static str,
+    /// T* = (u*² − u*c²)/u*c².
+    pub t_star: f64,
+    /// Re* = u* D/ν.
+    pub re_star: f64,
+    /// u* (m/s).
+    pub shear_velocity: f64,
+    /// z0 of the flow profile (m).
+    pub z0: f64,
+    /// Settling velocity with the scene's drag law (m/s).
+    pub settling_velocity: Option<f64>,
+    /// Depth-averaged velocity of the log law over the depth (m/s), with a depth.
+    pub mean_velocity: Option<f64>,
+}
+
+impl Numbers {
+    /// The numbers of a scene.
+    pub fn of(scene: &Scene) -> Self {
+        let (g, f) = (&scene.grain, &scene.fluid);
+        let ustar = scene.flow.shear_velocity;
+        let d_star = numbers::d_star(g, f);
+        let drag: DragLaw = scene.forces.drag;
+        Self {
+            d_star,
+            theta: numbers::shields(g, f, ustar),
+            theta_c_van_rijn: numbers::critical_shields_van_rijn(d_star),
+            critical_shear_velocity: scene.critical_shear_velocity,
+            critical_shear_velocity_source: scene.critical_shear_velocity_source,
+            t_star: numbers::transport_stage(ustar, scene.critical_shear_velocity),
+            re_star: numbers::shear_reynolds(g, f, ustar),
+            shear_velocity: ustar,
+            z0: scene.flow.z0,
+            settling_velocity: numbers::settling_velocity(g, f, drag).ok(),
+            mean_velocity: scene.flow.mean_velocity(),
+        }
+    }
+}
+
+/// Statistics of the counted hops, dimensionless.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct HopStats {
+    /// SH/D.
+    pub sh_over_d: Summary,
+    /// SL/D.
+    pub sl_over_d: Summary,
+    /// SV/u*.
+    pub sv_over_ustar: Summary,
+}
+
+/// Statistics of the counted hops, physical (m, m, m/s, s).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct HopStatsPhysical {
+    /// SH (m).
+    pub sh: Summary,
+    /// SL (m).
+    pub sl: Summary,
+    /// SV (m/s).
+    pub sv: Summary,
+    /// Hop duration (s).
+    pub duration: Summary,
+}
+
+/// The counters of `summary.json`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SummaryCounters {
+    /// Run counters.
+    #[serde(flatten)]
+    pub run: RunCounters,
+    /// Wall time of the simulation (s). The only field that differs between two runs of the
+    /// same scene and seed.
+    pub wall_seconds: f64,
+}
+
+/// `summary.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunSummary {
+    /// The crate version that produced it.
+    pub version: &'static str,
+    /// The scene as given.
+    pub scene: SceneFile,
+    /// The seed used.
+    pub seed: u64,
+    /// The integrator used.
+    pub integrator: IntegratorChoice,
+    /// Dimensionless numbers.
+    pub numbers: Numbers,
+    /// Statistics of the counted hops.
+    pub stats: HopStats,
+    /// The same, physical.
+    pub stats_physical: HopStatsPhysical,
+    /// Counters.
+    pub counters: SummaryCounters,
+}
+
+impl RunSummary {
+    /// Summarises a run.
+    pub fn of(scene: &Scene, out: &RunOutput, wall_seconds: f64) -> Self {
+        let d = scene.grain.diameter;
+        let ustar = scene.flow.shear_velocity;
+        let counted: Vec<_> = out.hops().filter(|h| h.counted).collect();
+        let col = |f: &dyn Fn(&crate::sim::HopRecord) -> f64| {
+            Summary::of(&counted.iter().map(|h| f(h)).collect::<Vec<_>>())
+        };
+        Self {
+            version: env!("CARGO_PKG_VERSION"),
+            scene: scene.file.clone(),
+            seed: scene.seed,
+            integrator: scene.integrator,
+            numbers: Numbers::of(scene),
+            stats: HopStats {
+                sh_over_d: col(&|h| h.sh / d),
+                sl_over_d: col(&|h| h.sl / d),
+                sv_over_ustar: col(&|h| h.sv / ustar),
+            },
+            stats_physical: HopStatsPhysical {
+                sh: col(&|h| h.sh),
+                sl: col(&|h| h.sl),
+                sv: col(&|h| h.sv),
+                duration: col(&|h| h.duration),
+            },
+            counters: SummaryCounters {
+                run: out.counters(),
+                wall_seconds,
+            },
+        }
+    }
+}
+
+/// Writes `summary.json`, `hops.csv` and (if the scene asks) `trajectories.csv` into `dir`.
+pub fn write_run(
+    dir: &Path,
+    scene: &Scene,
+    out: &RunOutput,
+    wall_seconds: f64,
+) -> Result<(), OutputError> {
+    let summary = RunSummary::of(scene, out, wall_seconds);
+    let p = dir.join("summary.json");
+    let mut json = serde_json::to_vec_pretty(&summary).map_err(|e| OutputError::Encode {
+        path: p.clone(),
+        detail: e.to_string(),
+    })?;
+    json.push(b'\n');
+    write_atomic(&p, &json)?;
+    let p = dir.join("hops.csv");
+    write_atomic(&p, &to_csv(&p, out.hops())?)?;
+    if scene.trajectories_dt.is_some() {
+        let p = dir.join("trajectories.csv");
+        let rows = out.grains.iter().flat_map(|g| g.trajectory.iter());
+        write_atomic(&p, &to_csv(&p, rows)?)?;
+    }
+    Ok(())
+}

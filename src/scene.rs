@@ -1,0 +1,786 @@
+//! Scenes: a TOML file that says what to simulate and switches on only what it needs.
+//!
+//! [`SceneFile`] is the file as written (serde, unknown keys refused); [`SceneFile::validate`]
+//! checks every field against its allowed range, refuses contradictory options, and builds the
+//! [`Scene`] the simulation runs. All units SI. `saltation scene --template` prints a commented
+//! default scene ([`TEMPLATE`]).
+
+use serde::{Deserialize, Serialize};
+
+use crate::collision::{BedGeometry, BedModel, ReboundLaw};
+use crate::physics::{
+    flume_shear_velocity, numbers, DragLaw, Fluid, ForceSet, Grain, LiftModel, LogLaw, Roughness,
+};
+
+/// What is wrong with a scene. Every variant names the field, the value and what is allowed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SceneError {
+    /// The TOML does not parse or does not fit the schema (includes unknown keys).
+    #[error("scene does not parse: {0}")]
+    Parse(String),
+    /// A field has a value outside its allowed range.
+    #[error("scene field `{field}` = {value}: {allowed}")]
+    Invalid {
+        field: &'static str,
+        value: String,
+        allowed: String,
+    },
+    /// Options that cannot go together.
+    #[error("scene fields {fields}: {reason}")]
+    Contradiction {
+        fields: &'static str,
+        reason: String,
+    },
+}
+
+fn invalid(field: &'static str, value: impl std::fmt::Display, allowed: &str) -> SceneError {
+    SceneError::Invalid {
+        field,
+        value: value.to_string(),
+        allowed: allowed.to_string(),
+    }
+}
+
+fn positive(field: &'static str, v: f64) -> Result<f64, SceneError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(invalid(field, v, "must be a finite number > 0"))
+    }
+}
+
+fn in_range(field: &'static str, v: f64, lo: f64, hi: f64) -> Result<f64, SceneError> {
+    if v.is_finite() && v >= lo && v <= hi {
+        Ok(v)
+    } else {
+        Err(invalid(field, v, &format!("must be in [{lo}, {hi}]")))
+    }
+}
+
+fn finite(field: &'static str, v: f64) -> Result<f64, SceneError> {
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(invalid(field, v, "must be a finite number"))
+    }
+}
+
+/// The scene file as written.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneFile {
+    /// Seed of all random streams (default 1).
+    pub seed: Option<u64>,
+    /// Simulated time per grain (s), counted from its release (default 10).
+    pub duration: Option<f64>,
+    #[serde(default)]
+    pub fluid: FluidSection,
+    #[serde(default)]
+    pub flow: FlowSection,
+    #[serde(default)]
+    pub grains: GrainsSection,
+    #[serde(default)]
+    pub bed: BedSection,
+    #[serde(default)]
+    pub collision: CollisionSection,
+    #[serde(default)]
+    pub forces: ForcesSection,
+    #[serde(default)]
+    pub integrator: IntegratorSection,
+    #[serde(default)]
+    pub output: OutputSection,
+}
+
+/// `[fluid]`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FluidSection {
+    /// ρ (kg/m³), default 1000.
+    pub density: Option<f64>,
+    /// ν (m²/s), default 1.0e-6.
+    pub kinematic_viscosity: Option<f64>,
+    /// g (m/s²), default 9.81.
+    pub gravity: Option<f64>,
+}
+
+/// `[flow]`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FlowSection {
+    /// u* (m/s). If absent, computed from the flume: `√(g R_h S0)` with `flume_width`,
+    /// `depth`, `slope`.
+    pub shear_velocity: Option<f64>,
+    /// Flume width B (m), for u* from the flume geometry.
+    pub flume_width: Option<f64>,
+    /// Flow depth H (m): free surface (velocity capped, grains reflected). Default: none.
+    pub depth: Option<f64>,
+    /// Bed slope S0 (default 0).
+    pub slope: Option<f64>,
+    /// κ (default 0.41).
+    pub kappa: Option<f64>,
+    /// `rough` (z0 = k_s/30, default), `van_rijn`, `fitted` (to `mean_velocity`), `given` (`z0`).
+    pub roughness: Option<String>,
+    /// Roughness height k_s (m), default the bed grain diameter.
+    pub roughness_height: Option<f64>,
+    /// Measured depth-averaged velocity (m/s), for `roughness = "fitted"`.
+    pub mean_velocity: Option<f64>,
+    /// z0 (m), for `roughness = "given"`.
+    pub z0: Option<f64>,
+    /// Critical shear velocity u*c (m/s) for T*; default from van Rijn's Shields curve.
+    pub critical_shear_velocity: Option<f64>,
+}
+
+/// `[grains]`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GrainsSection {
+    /// D (m), default 0.006 (the paper's flume grains).
+    pub diameter: Option<f64>,
+    /// ρs (kg/m³), default 1080 (s = 1.08, Table 1).
+    pub density: Option<f64>,
+    /// Number of grains (default 1). Grains do not see each other unless a collision model is
+    /// selected.
+    pub count: Option<usize>,
+    #[serde(default)]
+    pub release: ReleaseSection,
+}
+
+/// `[grains.release]`: every grain starts at `x`, with its bottom `height` (in D) above the
+/// crests, velocity `(u, w)`; grain `i` is released at `i · interval`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReleaseSection {
+    /// Streamwise position (m), default 0.
+    pub x: Option<f64>,
+    /// Bottom height above the crest level, in grain diameters (default 0.5).
+    pub height: Option<f64>,
+    /// Streamwise velocity (m/s); default the flow velocity at the grain centre.
+    pub u: Option<f64>,
+    /// Vertical velocity (m/s), default 0.
+    pub w: Option<f64>,
+    /// Release interval between grains (s), default 0.
+    pub interval: Option<f64>,
+}
+
+/// `[bed]`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BedSection {
+    /// `stochastic` (default) or `geometric`.
+    pub model: Option<BedModel>,
+    /// D_bed (m), default the grain diameter.
+    pub diameter: Option<f64>,
+    /// Crest level Δ (m), default 0.2 D_bed.
+    pub crest_level: Option<f64>,
+    /// e, default 0.65.
+    pub restitution: Option<f64>,
+    /// f, default 0.1.
+    pub friction: Option<f64>,
+    /// Stokes-number damping of e, default false.
+    pub stokes_damping: Option<bool>,
+    /// A rebound whose predicted apex is below this fraction of D means the grain stopped
+    /// (default 0.01).
+    pub stop_apex_fraction: Option<f64>,
+    /// Repeated impacts drawn when a rebound still points into the bed (default 10).
+    pub max_repeated_impacts: Option<u32>,
+    /// `relaunch` (default: (u, w) = (2u*, 2u*) from the crest, van Rijn 1984) or `rest`.
+    pub on_stop: Option<OnStop>,
+}
+
+/// What a grain that stopped does.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OnStop {
+    /// Relaunched with `(u, w) = (2u*, 2u*)` from the crest level (counted).
+    Relaunch,
+    /// Rests on the bed for the rest of the run.
+    Rest,
+}
+
+/// `[collision]` (grain–grain).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CollisionSection {
+    /// `none` (default; the only model implemented so far).
+    pub model: Option<String>,
+}
+
+/// `[forces]`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ForcesSection {
+    /// `clift_gauvin` (default), `schiller_naumann`, `constant`.
+    pub drag: Option<String>,
+    /// C_D for `drag = "constant"`.
+    pub drag_coefficient: Option<f64>,
+    /// `wiberg_smith` (default), `saffman`, `none`.
+    pub lift: Option<String>,
+    /// C_L for `wiberg_smith` (default 0.2).
+    pub lift_coefficient: Option<f64>,
+    /// α_L for `saffman` (default 20).
+    pub saffman_alpha: Option<f64>,
+    /// C_m (default 0.5; 0 switches added mass off).
+    pub added_mass_coefficient: Option<f64>,
+}
+
+/// `[integrator]`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IntegratorSection {
+    /// `dopri5` (default), `rk4`, `verlet`.
+    pub method: Option<String>,
+    /// Fixed step (s) for rk4/verlet, default 1e-4.
+    pub dt: Option<f64>,
+    /// rtol for dopri5, default 1e-6.
+    pub rtol: Option<f64>,
+    /// atol for dopri5, default rtol·1e-3.
+    pub atol: Option<f64>,
+}
+
+/// `[output]`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSection {
+    /// Write `trajectories.csv` (default false).
+    pub trajectories: Option<bool>,
+    /// Sampling interval of the trajectories (s), default 1e-3.
+    pub dt_out: Option<f64>,
+}
+
+/// A validated integrator choice.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(tag = "method", rename_all = "snake_case")]
+pub enum IntegratorChoice {
+    /// RK4 with step `dt`.
+    Rk4 { dt: f64 },
+    /// Dopri5 with tolerances.
+    Dopri5 { rtol: f64, atol: f64 },
+    /// Störmer–Verlet with step `dt`.
+    Verlet { dt: f64 },
+}
+
+/// Release of the grains.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Release {
+    /// Streamwise position (m).
+    pub x: f64,
+    /// Bottom height above the crests, in D.
+    pub height: f64,
+    /// Streamwise velocity (m/s); `None`: the flow velocity at the centre.
+    pub u: Option<f64>,
+    /// Vertical velocity (m/s).
+    pub w: f64,
+    /// Interval between releases (s).
+    pub interval: f64,
+}
+
+/// The bed as validated.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BedConfig {
+    /// Which model.
+    pub model: BedModel,
+    /// Geometry.
+    pub geometry: BedGeometry,
+    /// Rebound law.
+    pub rebound: ReboundLaw,
+    /// Stop threshold on the predicted apex, in D.
+    pub stop_apex_fraction: f64,
+    /// Repeated impacts allowed.
+    pub max_repeated_impacts: u32,
+    /// What a stopped grain does.
+    pub on_stop: OnStop,
+}
+
+/// A validated scene: everything the simulation needs, defaults filled in.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scene {
+    /// The file it came from, with defaults filled in (echoed in `summary.json`).
+    pub file: SceneFile,
+    /// Seed.
+    pub seed: u64,
+    /// Simulated time per grain (s).
+    pub duration: f64,
+    /// Fluid.
+    pub fluid: Fluid,
+    /// Grain.
+    pub grain: Grain,
+    /// Number of grains.
+    pub count: usize,
+    /// Release.
+    pub release: Release,
+    /// Flow profile.
+    pub flow: LogLaw,
+    /// Bed slope.
+    pub slope: f64,
+    /// Critical shear velocity (m/s) and where it came from.
+    pub critical_shear_velocity: f64,
+    /// `"scene"` or `"van_rijn_1984"`.
+    pub critical_shear_velocity_source: &'static str,
+    /// Forces.
+    pub forces: ForceSet,
+    /// Bed.
+    pub bed: BedConfig,
+    /// Integrator.
+    pub integrator: IntegratorChoice,
+    /// Trajectory sampling interval, if trajectories are written.
+    pub trajectories_dt: Option<f64>,
+}
+
+impl SceneFile {
+    /// Parses TOML text.
+    pub fn parse(text: &str) -> Result<Self, SceneError> {
+        toml::from_str(text).map_err(|e| SceneError::Parse(e.to_string().trim().replace('\n', " ")))
+    }
+
+    /// Checks every field and builds the scene.
+    pub fn validate(&self) -> Result<Scene, SceneError> {
+        let seed = self.seed.unwrap_or(1);
+        let duration = positive("duration", self.duration.unwrap_or(10.0))?;
+
+        let f = &self.fluid;
+        let fluid = Fluid {
+            density: positive("fluid.density", f.density.unwrap_or(1000.0))?,
+            kinematic_viscosity: positive(
+                "fluid.kinematic_viscosity",
+                f.kinematic_viscosity.unwrap_or(1.0e-6),
+            )?,
+            gravity: positive("fluid.gravity", f.gravity.unwrap_or(9.81))?,
+        };
+
+        let g = &self.grains;
+        let diameter = positive("grains.diameter", g.diameter.unwrap_or(0.006))?;
+        let density = positive("grains.density", g.density.unwrap_or(1080.0))?;
+        if density <= fluid.density {
+            return Err(invalid(
+                "grains.density",
+                density,
+                &format!(
+                    "must exceed fluid.density = {} (specific gravity s > 1): a grain that does not sink does not saltate",
+                    fluid.density
+                ),
+            ));
+        }
+        let grain = Grain { diameter, density };
+        let count = g.count.unwrap_or(1);
+        if count == 0 || count > 1_000_000 {
+            return Err(invalid("grains.count", count, "must be in [1, 1000000]"));
+        }
+        let r = &g.release;
+        let release = Release {
+            x: finite("grains.release.x", r.x.unwrap_or(0.0))?,
+            height: in_range("grains.release.height", r.height.unwrap_or(0.5), 0.0, 1e6)?,
+            u: r.u.map(|u| finite("grains.release.u", u)).transpose()?,
+            w: finite("grains.release.w", r.w.unwrap_or(0.0))?,
+            interval: in_range(
+                "grains.release.interval",
+                r.interval.unwrap_or(0.0),
+                0.0,
+                1e9,
+            )?,
+        };
+
+        // Bed geometry first: the roughness height defaults to the bed grain size.
+        let b = &self.bed;
+        let d_bed = positive("bed.diameter", b.diameter.unwrap_or(diameter))?;
+        let crest = in_range(
+            "bed.crest_level",
+            b.crest_level.unwrap_or(0.2 * d_bed),
+            0.0,
+            d_bed,
+        )?;
+        let geometry = BedGeometry {
+            diameter: d_bed,
+            crest_level: crest,
+        };
+
+        let fl = &self.flow;
+        let slope = in_range("flow.slope", fl.slope.unwrap_or(0.0), 0.0, 1.0)?;
+        let kappa = in_range("flow.kappa", fl.kappa.unwrap_or(0.41), 0.1, 1.0)?;
+        let depth = fl.depth.map(|h| positive("flow.depth", h)).transpose()?;
+        if let Some(h) = depth {
+            let needed = geometry.takeoff_height(diameter) + 0.5 * diameter;
+            if h <= needed {
+                return Err(invalid(
+                    "flow.depth",
+                    h,
+                    &format!("must exceed the crest level plus one grain diameter ({needed} m)"),
+                ));
+            }
+        }
+        let shear_velocity = match (fl.shear_velocity, fl.flume_width) {
+            (Some(u), _) => positive("flow.shear_velocity", u)?,
+            (None, Some(b)) => {
+                let b = positive("flow.flume_width", b)?;
+                let h = depth.ok_or(SceneError::Contradiction {
+                    fields: "flow.flume_width, flow.depth",
+                    reason: "u* from the flume geometry needs the depth too".into(),
+                })?;
+                if slope <= 0.0 {
+                    return Err(invalid(
+                        "flow.slope",
+                        slope,
+                        "must be > 0 when u* comes from the flume geometry",
+                    ));
+                }
+                flume_shear_velocity(fluid.gravity, b, h, slope)
+            }
+            (None, None) => {
+                return Err(SceneError::Contradiction {
+                    fields: "flow.shear_velocity, flow.flume_width",
+                    reason: "give the shear velocity, or the flume width with depth and slope"
+                        .into(),
+                })
+            }
+        };
+        let ks = positive(
+            "flow.roughness_height",
+            fl.roughness_height.unwrap_or(d_bed),
+        )?;
+        let roughness_name = fl.roughness.as_deref().unwrap_or("rough");
+        let roughness = match roughness_name {
+            "rough" => Roughness::Rough,
+            "van_rijn" => Roughness::VanRijn,
+            "fitted" => Roughness::FittedToMeanVelocity(positive(
+                "flow.mean_velocity",
+                fl.mean_velocity.ok_or(SceneError::Contradiction {
+                    fields: "flow.roughness, flow.mean_velocity",
+                    reason: "roughness = \"fitted\" needs mean_velocity".into(),
+                })?,
+            )?),
+            "given" => Roughness::Given(positive(
+                "flow.z0",
+                fl.z0.ok_or(SceneError::Contradiction {
+                    fields: "flow.roughness, flow.z0",
+                    reason: "roughness = \"given\" needs z0".into(),
+                })?,
+            )?),
+            other => {
+                return Err(invalid(
+                    "flow.roughness",
+                    other,
+                    "must be one of rough, van_rijn, fitted, given",
+                ))
+            }
+        };
+        if fl.z0.is_some() && roughness_name != "given" {
+            return Err(SceneError::Contradiction {
+                fields: "flow.z0, flow.roughness",
+                reason: format!(
+                    "z0 is used only with roughness = \"given\" (got \"{roughness_name}\")"
+                ),
+            });
+        }
+        if fl.mean_velocity.is_some() && roughness_name != "fitted" && fl.roughness.is_some() {
+            return Err(SceneError::Contradiction {
+                fields: "flow.mean_velocity, flow.roughness",
+                reason: format!(
+                    "mean_velocity is used only with roughness = \"fitted\" (got \"{roughness_name}\")"
+                ),
+            });
+        }
+        let flow = LogLaw::with_roughness(
+            shear_velocity,
+            kappa,
+            roughness,
+            ks,
+            fluid.kinematic_viscosity,
+            depth,
+        )
+        .map_err(|e| {
+            invalid(
+                "flow.mean_velocity",
+                fl.mean_velocity.unwrap_or(f64::NAN),
+                &e.to_string(),
+            )
+        })?;
+        if flow.z0 >= crest + 0.5 * diameter {
+            return Err(invalid(
+                "flow.z0",
+                flow.z0,
+                "must lie below the grain centre at take-off (crest level + D/2)",
+            ));
+        }
+        let (critical_shear_velocity, critical_shear_velocity_source) =
+            match fl.critical_shear_velocity {
+                Some(u) => (positive("flow.critical_shear_velocity", u)?, "scene"),
+                None => {
+                    let ds = numbers::d_star(&grain, &fluid);
+                    let tc = numbers::critical_shields_van_rijn(ds);
+                    (
+                        numbers::critical_shear_velocity(&grain, &fluid, tc),
+                        "van_rijn_1984",
+                    )
+                }
+            };
+
+        let fo = &self.forces;
+        let drag = match fo.drag.as_deref().unwrap_or("clift_gauvin") {
+            "clift_gauvin" => DragLaw::CliftGauvin,
+            "schiller_naumann" => DragLaw::SchillerNaumann,
+            "constant" => DragLaw::Constant(in_range(
+                "forces.drag_coefficient",
+                fo.drag_coefficient.ok_or(SceneError::Contradiction {
+                    fields: "forces.drag, forces.drag_coefficient",
+                    reason: "drag = \"constant\" needs drag_coefficient".into(),
+                })?,
+                1e-3,
+                100.0,
+            )?),
+            other => {
+                return Err(invalid(
+                    "forces.drag",
+                    other,
+                    "must be one of clift_gauvin, schiller_naumann, constant",
+                ))
+            }
+        };
+        if fo.drag_coefficient.is_some() && !matches!(drag, DragLaw::Constant(_)) {
+            return Err(SceneError::Contradiction {
+                fields: "forces.drag_coefficient, forces.drag",
+                reason: "drag_coefficient is used only with drag = \"constant\"".into(),
+            });
+        }
+        let lift_name = fo.lift.as_deref().unwrap_or("wiberg_smith");
+        let lift = match lift_name {
+            "wiberg_smith" => LiftModel::WibergSmith {
+                coefficient: in_range(
+                    "forces.lift_coefficient",
+                    fo.lift_coefficient.unwrap_or(0.2),
+                    0.0,
+                    10.0,
+                )?,
+            },
+            "saffman" => LiftModel::Saffman {
+                alpha: in_range(
+                    "forces.saffman_alpha",
+                    fo.saffman_alpha.unwrap_or(20.0),
+                    0.0,
+                    1e3,
+                )?,
+            },
+            "none" => LiftModel::None,
+            other => {
+                return Err(invalid(
+                    "forces.lift",
+                    other,
+                    "must be one of wiberg_smith, saffman, none",
+                ))
+            }
+        };
+        if fo.lift_coefficient.is_some() && lift_name != "wiberg_smith" {
+            return Err(SceneError::Contradiction {
+                fields: "forces.lift_coefficient, forces.lift",
+                reason: format!("lift_coefficient is used only with lift = \"wiberg_smith\" (got \"{lift_name}\")"),
+            });
+        }
+        if fo.saffman_alpha.is_some() && lift_name != "saffman" {
+            return Err(SceneError::Contradiction {
+                fields: "forces.saffman_alpha, forces.lift",
+                reason: format!(
+                    "saffman_alpha is used only with lift = \"saffman\" (got \"{lift_name}\")"
+                ),
+            });
+        }
+        let forces = ForceSet {
+            drag,
+            lift,
+            added_mass_coefficient: in_range(
+                "forces.added_mass_coefficient",
+                fo.added_mass_coefficient.unwrap_or(0.5),
+                0.0,
+                10.0,
+            )?,
+        };
+
+        let bed = BedConfig {
+            model: b.model.unwrap_or(BedModel::Stochastic),
+            geometry,
+            rebound: ReboundLaw {
+                restitution: in_range("bed.restitution", b.restitution.unwrap_or(0.65), 0.0, 1.0)?,
+                friction: in_range("bed.friction", b.friction.unwrap_or(0.1), 0.0, 10.0)?,
+                stokes_damping: b.stokes_damping.unwrap_or(false),
+            },
+            stop_apex_fraction: in_range(
+                "bed.stop_apex_fraction",
+                b.stop_apex_fraction.unwrap_or(0.01),
+                0.0,
+                10.0,
+            )?,
+            max_repeated_impacts: {
+                let m = b.max_repeated_impacts.unwrap_or(10);
+                if !(1..=1000).contains(&m) {
+                    return Err(invalid(
+                        "bed.max_repeated_impacts",
+                        m,
+                        "must be in [1, 1000]",
+                    ));
+                }
+                m
+            },
+            on_stop: b.on_stop.unwrap_or(OnStop::Relaunch),
+        };
+
+        match self.collision.model.as_deref().unwrap_or("none") {
+            "none" => {}
+            other => {
+                return Err(invalid(
+                    "collision.model",
+                    other,
+                    "must be none (grain–grain collisions are not implemented yet)",
+                ))
+            }
+        }
+
+        let it = &self.integrator;
+        let integrator = match it.method.as_deref().unwrap_or("dopri5") {
+            "dopri5" => {
+                if it.dt.is_some() {
+                    return Err(SceneError::Contradiction {
+                        fields: "integrator.dt, integrator.method",
+                        reason: "dopri5 is adaptive: give rtol/atol, not dt".into(),
+                    });
+                }
+                let rtol = in_range("integrator.rtol", it.rtol.unwrap_or(1e-6), 1e-14, 0.1)?;
+                let atol = in_range(
+                    "integrator.atol",
+                    it.atol.unwrap_or(rtol * 1e-3),
+                    1e-300,
+                    1.0,
+                )?;
+                IntegratorChoice::Dopri5 { rtol, atol }
+            }
+            m @ ("rk4" | "verlet") => {
+                if it.rtol.is_some() || it.atol.is_some() {
+                    return Err(SceneError::Contradiction {
+                        fields: "integrator.rtol/atol, integrator.method",
+                        reason: format!("{m} has a fixed step: give dt, not rtol/atol"),
+                    });
+                }
+                let dt = in_range("integrator.dt", it.dt.unwrap_or(1e-4), 1e-9, 0.1)?;
+                if m == "rk4" {
+                    IntegratorChoice::Rk4 { dt }
+                } else {
+                    IntegratorChoice::Verlet { dt }
+                }
+            }
+            other => {
+                return Err(invalid(
+                    "integrator.method",
+                    other,
+                    "must be one of dopri5, rk4, verlet",
+                ))
+            }
+        };
+
+        let o = &self.output;
+        let trajectories_dt = if o.trajectories.unwrap_or(false) {
+            Some(in_range(
+                "output.dt_out",
+                o.dt_out.unwrap_or(1e-3),
+                1e-7,
+                duration,
+            )?)
+        } else {
+            if o.dt_out.is_some() {
+                return Err(SceneError::Contradiction {
+                    fields: "output.dt_out, output.trajectories",
+                    reason: "dt_out is used only with trajectories = true".into(),
+                });
+            }
+            None
+        };
+
+        Ok(Scene {
+            file: self.clone(),
+            seed,
+            duration,
+            fluid,
+            grain,
+            count,
+            release,
+            flow,
+            slope,
+            critical_shear_velocity,
+            critical_shear_velocity_source,
+            forces,
+            bed,
+            integrator,
+            trajectories_dt,
+        })
+    }
+}
+
+impl Scene {
+    /// Parses and validates TOML text.
+    pub fn from_toml(text: &str) -> Result<Self, SceneError> {
+        SceneFile::parse(text)?.validate()
+    }
+}
+
+/// The commented default scene printed by `saltation scene --template`: the paper's run C-3
+/// (Table 1) for one grain, with every option and its default.
+pub const TEMPLATE: &str = r#"# saltation scene. Units SI. Every key is optional unless marked; the values shown are the
+# defaults (or, where marked "C-3", the paper's Table 1 run C-3).
+
+seed = 1              # seed of every random stream (per grain)
+duration = 10.0       # s of simulated time per grain, from its release
+
+[fluid]
+density = 1000.0              # kg/m^3
+kinematic_viscosity = 1.0e-6  # m^2/s
+gravity = 9.81                # m/s^2
+
+[flow]
+shear_velocity = 0.0429   # m/s (C-3). Required unless flume_width (+ depth, slope) is given:
+# flume_width = 0.30      # m; then u* = sqrt(g R_h S0), R_h = B H/(B + 2H)
+depth = 0.05              # m (C-3): free surface; velocity capped there, grains reflected
+slope = 0.005             # bed slope S0 (C-3); default 0
+kappa = 0.41
+roughness = "rough"       # rough (z0 = ks/30) | van_rijn | fitted (needs mean_velocity) | given (needs z0)
+# roughness_height = 0.006  # ks (m), default the bed grain diameter
+# mean_velocity = 0.603     # m/s, only with roughness = "fitted" (C-3: 60.3 cm/s)
+# z0 = 0.0002               # m, only with roughness = "given"
+critical_shear_velocity = 0.0168  # m/s (C-3); default from van Rijn's Shields curve
+
+[grains]
+diameter = 0.006          # m (C-3)
+density = 1080.0          # kg/m^3 (C-3: s = 1.08)
+count = 1                 # grains that do not see each other (collision model "none")
+
+[grains.release]
+x = 0.0                   # m
+height = 0.5              # bottom height above the crests, in D
+# u = 0.3                 # m/s; default the flow velocity at the grain centre
+w = 0.0                   # m/s
+interval = 0.0            # s between the releases of successive grains
+
+[bed]
+model = "stochastic"      # stochastic | geometric
+# diameter = 0.006        # m, default the grain diameter
+# crest_level = 0.0012    # m, default 0.2 x bed grain diameter
+restitution = 0.65        # e (Moreno-Casas et al. 2020)
+friction = 0.1            # f (Moreno-Casas et al. 2020)
+stokes_damping = false    # e_wet = e exp(-35/St) (Legendre et al. 2006)
+stop_apex_fraction = 0.01 # a rebound whose apex is below this x D has stopped
+max_repeated_impacts = 10
+on_stop = "relaunch"      # relaunch with (u, w) = (2u*, 2u*) (van Rijn 1984) | rest
+
+[collision]
+model = "none"            # grain-grain collisions: none (others follow)
+
+[forces]
+drag = "clift_gauvin"     # clift_gauvin | schiller_naumann | constant (needs drag_coefficient)
+lift = "wiberg_smith"     # wiberg_smith | saffman | none
+lift_coefficient = 0.2    # C_L, only with wiberg_smith
+# saffman_alpha = 20.0    # only with saffman
+added_mass_coefficient = 0.5  # C_m; 0 switches added mass off
+
+[integrator]
+method = "dopri5"         # dopri5 | rk4 | verlet
+rtol = 1e-6               # dopri5 only; atol defaults to rtol x 1e-3
+# dt = 1e-4               # s, rk4 and verlet only
+
+[output]
+trajectories = false      # write trajectories.csv
+# dt_out = 1e-3           # s, sampling of the trajectories (only with trajectories = true)
+"#;

@@ -1,0 +1,376 @@
+//! One saltating grain as a [`System`] with events: its flight (physics), its contacts with
+//! the bed (collision), and the recording of its hops.
+//!
+//! Guards (all located on the integrator's continuous output):
+//! - 0, **bed** (falling): stochastic bed `z − (Δ + D/2)`; geometric bed the gap to the
+//!   nearest bed grain. Reset: rebound (repeated impacts while it still points into the bed),
+//!   stop detection, relaunch or rest; the hop ends and the next begins.
+//! - 1, **apex** (falling zero of `w`): observed, raises the hop's SH.
+//! - 2, **surface** (rising, only with a depth): `z − (H − D/2)`; reset `w → −|w|`, counted.
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use crate::collision::BedModel;
+use crate::integrators::{Direction, FiredEvent, ResetAction, SecondOrder, System, ZenoAction};
+use crate::physics::Flight;
+use crate::scene::{BedConfig, OnStop, Scene};
+
+/// Guard indices.
+pub mod guard {
+    /// Bed contact.
+    pub const BED: usize = 0;
+    /// Apex.
+    pub const APEX: usize = 1;
+    /// Water surface.
+    pub const SURFACE: usize = 2;
+}
+
+/// One hop: from one bed impact (or the release, hop 0) to the next impact.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct HopRecord {
+    /// Grain index.
+    pub particle: usize,
+    /// Hop index of that grain (0 starts at the release).
+    pub hop: u32,
+    /// Take-off time (s).
+    pub t_takeoff: f64,
+    /// Impact time (s).
+    pub t_impact: f64,
+    /// Duration (s).
+    pub duration: f64,
+    /// Take-off position (m).
+    pub x_takeoff: f64,
+    /// Impact position (m).
+    pub x_impact: f64,
+    /// Saltation length SL = Δx (m).
+    pub sl: f64,
+    /// Saltation height SH: highest bottom of the grain above the crest level (m).
+    pub sh: f64,
+    /// Saltation velocity SV = SL / duration (m/s).
+    pub sv: f64,
+    /// Take-off velocity (m/s).
+    pub u_takeoff: f64,
+    /// Take-off velocity (m/s).
+    pub w_takeoff: f64,
+    /// Impact velocity (m/s).
+    pub u_impact: f64,
+    /// Impact velocity (m/s).
+    pub w_impact: f64,
+    /// Take-off angle atan2(w, u) (degrees).
+    pub takeoff_angle_deg: f64,
+    /// Impact angle atan2(−w, u) (degrees, positive downward).
+    pub impact_angle_deg: f64,
+    /// Whether the hop started from a relaunch after a stop (its take-off is artificial).
+    pub relaunched: bool,
+    /// Grain–grain collisions during the hop (0 without a collision model).
+    pub pair_collisions: u32,
+    /// Whether the hop enters the statistics: not one of the grain's first 2 hops (start-up)
+    /// and not started by a relaunch.
+    pub counted: bool,
+}
+
+/// Counters of one grain.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+pub struct GrainCounters {
+    /// Bed impacts.
+    pub bed_impacts: u64,
+    /// Repeated impacts drawn because a rebound still pointed into the bed.
+    pub repeated_impacts: u64,
+    /// Stops (too weak a rebound, or chattering caught by the Zeno guard).
+    pub stops: u64,
+    /// Relaunches after a stop.
+    pub relaunches: u64,
+    /// Reflections at the water surface.
+    pub surface_hits: u64,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct HopInProgress {
+    index: u32,
+    t0: f64,
+    x0: f64,
+    u0: f64,
+    w0: f64,
+    sh: f64,
+    relaunched: bool,
+}
+
+/// The grain system.
+#[derive(Debug, Clone)]
+pub struct GrainSystem {
+    /// The flight dynamics.
+    pub flight: Flight,
+    bed: BedConfig,
+    takeoff_z: f64,
+    surface_z: Option<f64>,
+    relaunch_velocity: [f64; 2],
+    rng: ChaCha8Rng,
+    particle: usize,
+    hop: HopInProgress,
+    /// Completed hops.
+    pub hops: Vec<HopRecord>,
+    /// Counters.
+    pub counters: GrainCounters,
+    /// Whether the grain came to rest (`on_stop = "rest"`).
+    pub resting: bool,
+}
+
+/// Draws of one contact's normal before giving up on shadowing.
+const MAX_SHADOW_DRAWS: u32 = 100;
+
+impl GrainSystem {
+    /// Grain `particle` of `scene`, released at time `t0` in state `y0`. Its random stream is
+    /// ChaCha8 seeded with the scene's seed on stream `particle`: independent of every other
+    /// grain and of the thread that runs it.
+    pub fn new(scene: &Scene, particle: usize, t0: f64, y0: &[f64; 4]) -> Self {
+        let flight = Flight::new(
+            scene.grain,
+            scene.fluid,
+            scene.flow,
+            scene.forces,
+            scene.slope,
+        );
+        let d = scene.grain.diameter;
+        let takeoff_z = scene.bed.geometry.takeoff_height(d);
+        let mut rng = ChaCha8Rng::seed_from_u64(scene.seed);
+        rng.set_stream(particle as u64);
+        let ustar = scene.flow.shear_velocity;
+        Self {
+            flight,
+            bed: scene.bed,
+            takeoff_z,
+            surface_z: scene.flow.depth.map(|h| h - 0.5 * d),
+            relaunch_velocity: [2.0 * ustar, 2.0 * ustar],
+            rng,
+            particle,
+            hop: HopInProgress {
+                index: 0,
+                t0,
+                x0: y0[0],
+                u0: y0[2],
+                w0: y0[3],
+                sh: y0[1] - takeoff_z,
+                relaunched: false,
+            },
+            hops: Vec::new(),
+            counters: GrainCounters::default(),
+            resting: false,
+        }
+    }
+
+    /// Height of the grain centre when its bottom is on the crest level (m).
+    pub fn takeoff_height(&self) -> f64 {
+        self.takeoff_z
+    }
+
+    fn close_hop(&mut self, t: f64, y: &[f64]) {
+        let h = self.hop;
+        let duration = t - h.t0;
+        let sl = y[0] - h.x0;
+        self.hops.push(HopRecord {
+            particle: self.particle,
+            hop: h.index,
+            t_takeoff: h.t0,
+            t_impact: t,
+            duration,
+            x_takeoff: h.x0,
+            x_impact: y[0],
+            sl,
+            sh: h.sh,
+            sv: if duration > 0.0 { sl / duration } else { 0.0 },
+            u_takeoff: h.u0,
+            w_takeoff: h.w0,
+            u_impact: y[2],
+            w_impact: y[3],
+            takeoff_angle_deg: h.w0.atan2(h.u0).to_degrees(),
+            impact_angle_deg: (-y[3]).atan2(y[2]).to_degrees(),
+            relaunched: h.relaunched,
+            pair_collisions: 0,
+            counted: h.index >= 2 && !h.relaunched,
+        });
+    }
+
+    fn open_hop(&mut self, t: f64, y: &[f64], relaunched: bool) {
+        self.hop = HopInProgress {
+            index: self.hop.index + 1,
+            t0: t,
+            x0: y[0],
+            u0: y[2],
+            w0: y[3],
+            sh: y[1] - self.takeoff_z,
+            relaunched,
+        };
+    }
+
+    /// The rebound off the bed at `(x, z)` with incoming velocity `v`; `None` if the grain
+    /// stopped.
+    fn rebound(&mut self, x: f64, z: f64, v_in: [f64; 2]) -> Option<[f64; 2]> {
+        let d = self.flight.grain.diameter;
+        let rho_s = self.flight.grain.density;
+        let mu = self.flight.fluid.dynamic_viscosity();
+        let geo = self.bed.geometry;
+        let law = self.bed.rebound;
+        let mut v = v_in;
+        match self.bed.model {
+            BedModel::Stochastic => {
+                for attempt in 0..self.bed.max_repeated_impacts {
+                    if attempt > 0 {
+                        self.counters.repeated_impacts += 1;
+                    }
+                    let n = geo.stochastic_normal(d, v, &mut self.rng, MAX_SHADOW_DRAWS);
+                    let vn = (v[0] * n[0] + v[1] * n[1]).abs();
+                    let e = law.effective_restitution(vn, rho_s, d, mu);
+                    v = law.rebound(v, n, e);
+                    if v[1] > 0.0 {
+                        break;
+                    }
+                }
+                if v[1] <= 0.0 {
+                    return None;
+                }
+            }
+            BedModel::Geometric => {
+                // The contact is with a definite bed grain; a rebound still heading down meets
+                // the next grain as a new located event.
+                let (_, k) = geo.gap(d, x, z);
+                let n = geo.geometric_normal(k, x, z);
+                let vn = (v[0] * n[0] + v[1] * n[1]).abs();
+                let e = law.effective_restitution(vn, rho_s, d, mu);
+                v = law.rebound(v, n, e);
+                if v[1] <= 0.0 {
+                    return Some(v);
+                }
+            }
+        }
+        // Too weak to leave the bed: the apex of a free rise under submerged gravity.
+        let apex = v[1] * v[1] / (2.0 * self.flight.effective_gravity);
+        if apex < self.bed.stop_apex_fraction * d {
+            return None;
+        }
+        Some(v)
+    }
+
+    /// A stopped grain: relaunch (state changed, `true`) or rest (`false`).
+    fn stop(&mut self, y: &mut [f64]) -> bool {
+        self.counters.stops += 1;
+        match self.bed.on_stop {
+            OnStop::Relaunch => {
+                self.counters.relaunches += 1;
+                y[1] = y[1].max(self.takeoff_z);
+                y[2] = self.relaunch_velocity[0];
+                y[3] = self.relaunch_velocity[1];
+                true
+            }
+            OnStop::Rest => {
+                self.resting = true;
+                y[2] = 0.0;
+                y[3] = 0.0;
+                false
+            }
+        }
+    }
+}
+
+impl System for GrainSystem {
+    fn dim(&self) -> usize {
+        4
+    }
+
+    #[inline]
+    fn rhs(&self, _t: f64, y: &[f64], dydt: &mut [f64]) {
+        self.flight.rhs(y, dydt);
+    }
+
+    fn n_events(&self) -> usize {
+        if self.surface_z.is_some() {
+            3
+        } else {
+            2
+        }
+    }
+
+    fn event_direction(&self, k: usize) -> Direction {
+        if k == guard::SURFACE {
+            Direction::Rising
+        } else {
+            Direction::Falling
+        }
+    }
+
+    #[inline]
+    fn guards(&self, _t: f64, y: &[f64], g: &mut [f64]) {
+        g[guard::BED] = match self.bed.model {
+            BedModel::Stochastic => y[1] - self.takeoff_z,
+            BedModel::Geometric => {
+                self.bed
+                    .geometry
+                    .gap(self.flight.grain.diameter, y[0], y[1])
+                    .0
+            }
+        };
+        g[guard::APEX] = y[3];
+        if let Some(zs) = self.surface_z {
+            g[guard::SURFACE] = y[1] - zs;
+        }
+    }
+
+    fn reset(&mut self, t: f64, y: &mut [f64], fired: &[FiredEvent]) -> ResetAction {
+        let has = |k| fired.iter().any(|f| f.index == k);
+        if has(guard::BED) {
+            self.counters.bed_impacts += 1;
+            self.close_hop(t, y);
+            let relaunched = match self.rebound(y[0], y[1], [y[2], y[3]]) {
+                Some(v) => {
+                    y[2] = v[0];
+                    y[3] = v[1];
+                    false
+                }
+                None => {
+                    if !self.stop(y) {
+                        return ResetAction::Stop;
+                    }
+                    true
+                }
+            };
+            self.open_hop(t, y, relaunched);
+            return ResetAction::Restart;
+        }
+        if has(guard::SURFACE) {
+            self.counters.surface_hits += 1;
+            y[3] = -y[3].abs();
+            return ResetAction::Restart;
+        }
+        // Apex only.
+        self.hop.sh = self.hop.sh.max(y[1] - self.takeoff_z);
+        ResetAction::Observe
+    }
+
+    fn on_zeno(&mut self, t: f64, y: &mut [f64]) -> ZenoAction {
+        // Chattering on the bed is a stop.
+        if self.stop(y) {
+            // The hop in progress restarts from the relaunch.
+            self.hop = HopInProgress {
+                t0: t,
+                x0: y[0],
+                u0: y[2],
+                w0: y[3],
+                sh: y[1] - self.takeoff_z,
+                relaunched: true,
+                ..self.hop
+            };
+            ZenoAction::SwitchMode
+        } else {
+            ZenoAction::Stop
+        }
+    }
+}
+
+impl SecondOrder for GrainSystem {
+    #[inline]
+    fn accel(&self, _t: f64, q: &[f64], v: &[f64], a: &mut [f64]) {
+        let (du, dw) = self.flight.acceleration(q[1], v[0], v[1]);
+        a[0] = du;
+        a[1] = dw;
+    }
+}

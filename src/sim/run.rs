@@ -1,0 +1,213 @@
+//! Running a scene: every grain integrated on its own (its own adaptive steps and continuous
+//! output), in parallel over grains, results gathered in grain order so the output does not
+//! depend on the thread count.
+
+use rayon::prelude::*;
+
+use super::grain::{GrainCounters, GrainSystem, HopRecord};
+use crate::integrators::{
+    Counters, Dopri5, Dopri5Options, IntegrationError, Integrator, Rk4, Solver, SolverOptions,
+    StepOutcome, StormerVerlet, VerletOptions,
+};
+use crate::scene::{IntegratorChoice, Scene};
+
+/// A simulation failure, naming the grain.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SimError {
+    /// The integration of one grain failed.
+    #[error("grain {particle}: {source}")]
+    Integration {
+        particle: usize,
+        #[source]
+        source: IntegrationError,
+    },
+}
+
+/// One sample of a trajectory, from the continuous output.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct TrajectorySample {
+    /// Grain index.
+    pub particle: usize,
+    /// Time (s).
+    pub t: f64,
+    /// Position (m).
+    pub x: f64,
+    /// Height of the centre (m).
+    pub z: f64,
+    /// Velocity (m/s).
+    pub u: f64,
+    /// Velocity (m/s).
+    pub w: f64,
+}
+
+/// What one grain produced.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GrainRun {
+    /// Completed hops.
+    pub hops: Vec<HopRecord>,
+    /// Trajectory samples (empty unless requested).
+    pub trajectory: Vec<TrajectorySample>,
+    /// Grain counters.
+    pub grain: GrainCounters,
+    /// Integrator counters.
+    pub integrator: Counters,
+    /// Whether the grain came to rest.
+    pub resting: bool,
+}
+
+/// Counters summed over the grains of a run.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct RunCounters {
+    /// Completed hops (all, counted or not).
+    pub hops: u64,
+    /// Hops entering the statistics.
+    pub hops_counted: u64,
+    /// Bed impacts.
+    pub bed_impacts: u64,
+    /// Repeated impacts.
+    pub repeated_impacts: u64,
+    /// Stops.
+    pub stops: u64,
+    /// Relaunches.
+    pub relaunches: u64,
+    /// Surface reflections.
+    pub surface_hits: u64,
+    /// Grains at rest at the end.
+    pub grains_resting: u64,
+    /// RHS evaluations.
+    pub rhs_evals: u64,
+    /// Accepted steps.
+    pub steps_accepted: u64,
+    /// Rejected steps.
+    pub steps_rejected: u64,
+    /// Dopri5 stiffness flags.
+    pub stiffness_flags: u64,
+}
+
+/// The records of a run, in grain order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunOutput {
+    /// Per grain.
+    pub grains: Vec<GrainRun>,
+}
+
+impl RunOutput {
+    /// All hops, grain by grain.
+    pub fn hops(&self) -> impl Iterator<Item = &HopRecord> {
+        self.grains.iter().flat_map(|g| g.hops.iter())
+    }
+
+    /// Summed counters.
+    pub fn counters(&self) -> RunCounters {
+        let mut c = RunCounters::default();
+        for g in &self.grains {
+            c.hops += g.hops.len() as u64;
+            c.hops_counted += g.hops.iter().filter(|h| h.counted).count() as u64;
+            c.bed_impacts += g.grain.bed_impacts;
+            c.repeated_impacts += g.grain.repeated_impacts;
+            c.stops += g.grain.stops;
+            c.relaunches += g.grain.relaunches;
+            c.surface_hits += g.grain.surface_hits;
+            c.grains_resting += u64::from(g.resting);
+            c.rhs_evals += g.integrator.rhs_evals;
+            c.steps_accepted += g.integrator.steps_accepted;
+            c.steps_rejected += g.integrator.steps_rejected;
+            c.stiffness_flags += g.integrator.stiffness_flags;
+        }
+        c
+    }
+}
+
+/// Initial state and release time of grain `i`: bottom `height·D` above the crests at `x`,
+/// velocity `(u, w)` with `u` defaulting to the flow velocity at the centre.
+pub fn release_state(scene: &Scene, i: usize) -> (f64, [f64; 4]) {
+    let r = scene.release;
+    let d = scene.grain.diameter;
+    let z = scene.bed.geometry.takeoff_height(d) + r.height * d;
+    let u = r.u.unwrap_or_else(|| scene.flow.velocity(z));
+    (i as f64 * r.interval, [r.x, z, u, r.w])
+}
+
+/// Runs every grain of the scene (grains do not interact: collision model "none").
+pub fn run_scene(scene: &Scene) -> Result<RunOutput, SimError> {
+    let grains: Result<Vec<GrainRun>, SimError> = (0..scene.count)
+        .into_par_iter()
+        .map(|i| run_grain(scene, i))
+        .collect();
+    Ok(RunOutput { grains: grains? })
+}
+
+/// Runs grain `i` alone.
+pub fn run_grain(scene: &Scene, i: usize) -> Result<GrainRun, SimError> {
+    let wrap = |source| SimError::Integration {
+        particle: i,
+        source,
+    };
+    match scene.integrator {
+        IntegratorChoice::Rk4 { dt } => simulate(scene, i, Rk4::new(dt)),
+        IntegratorChoice::Dopri5 { rtol, atol } => simulate(
+            scene,
+            i,
+            Dopri5::new(Dopri5Options::with_tolerances(rtol, atol)),
+        ),
+        IntegratorChoice::Verlet { dt } => {
+            simulate(scene, i, StormerVerlet::new(VerletOptions::new(dt)))
+        }
+    }
+    .map_err(wrap)
+}
+
+fn simulate<I: Integrator<GrainSystem>>(
+    scene: &Scene,
+    i: usize,
+    method: I,
+) -> Result<GrainRun, IntegrationError> {
+    let (t0, y0) = release_state(scene, i);
+    let system = GrainSystem::new(scene, i, t0, &y0);
+    let mut solver = Solver::new(
+        system,
+        method,
+        t0,
+        &y0,
+        t0 + scene.duration,
+        SolverOptions::default(),
+    )?;
+    let mut trajectory = Vec::new();
+    let mut next_sample = 0u64;
+    let mut buf = [0.0; 4];
+    loop {
+        let outcome = solver.step()?;
+        if let Some(dt_out) = scene.trajectories_dt {
+            // Samples t0 + k·dt_out that the last step (or its part up to an event) covers.
+            loop {
+                let ts = t0 + next_sample as f64 * dt_out;
+                if ts > solver.t() {
+                    break;
+                }
+                solver.interpolate(ts.max(solver.t_prev()), &mut buf);
+                trajectory.push(TrajectorySample {
+                    particle: i,
+                    t: ts,
+                    x: buf[0],
+                    z: buf[1],
+                    u: buf[2],
+                    w: buf[3],
+                });
+                next_sample += 1;
+            }
+        }
+        match outcome {
+            StepOutcome::Advanced | StepOutcome::Event => {}
+            StepOutcome::Stopped | StepOutcome::ReachedEnd => break,
+        }
+    }
+    let integrator = solver.counters();
+    let sys = solver.system();
+    Ok(GrainRun {
+        hops: sys.hops.clone(),
+        trajectory,
+        grain: sys.counters,
+        integrator,
+        resting: sys.resting,
+    })
+}
