@@ -114,6 +114,9 @@ pub struct GrainSystem {
     pub counters: GrainCounters,
     /// Whether the grain came to rest (`on_stop = "rest"`).
     pub resting: bool,
+    /// Geometric bed: the last rebound still headed down (into the next bed grain), so the
+    /// next contact continues the same impact sequence instead of ending a hop.
+    awaiting_takeoff: bool,
 }
 
 /// Draws of one contact's normal before giving up on shadowing.
@@ -156,6 +159,7 @@ impl GrainSystem {
             hops: Vec::new(),
             counters: GrainCounters::default(),
             resting: false,
+            awaiting_takeoff: false,
         }
     }
 
@@ -251,18 +255,27 @@ impl GrainSystem {
         Some(v)
     }
 
+    /// Whether a relaunch with `(2u*, 2u*)` would itself clear the stop threshold. When it
+    /// would not (a flow too weak to move the grain), relaunching would only stop again at
+    /// once, forever: the grain rests instead.
+    fn relaunch_can_leave(&self) -> bool {
+        let w = self.relaunch_velocity[1];
+        w * w / (2.0 * self.flight.effective_gravity)
+            >= self.bed.stop_apex_fraction * self.flight.grain.diameter
+    }
+
     /// A stopped grain: relaunch (state changed, `true`) or rest (`false`).
     fn stop(&mut self, y: &mut [f64]) -> bool {
         self.counters.stops += 1;
         match self.bed.on_stop {
-            OnStop::Relaunch => {
+            OnStop::Relaunch if self.relaunch_can_leave() => {
                 self.counters.relaunches += 1;
                 y[1] = y[1].max(self.takeoff_z);
                 y[2] = self.relaunch_velocity[0];
                 y[3] = self.relaunch_velocity[1];
                 true
             }
-            OnStop::Rest => {
+            OnStop::Relaunch | OnStop::Rest => {
                 self.resting = true;
                 y[2] = 0.0;
                 y[3] = 0.0;
@@ -319,11 +332,20 @@ impl System for GrainSystem {
         let has = |k| fired.iter().any(|f| f.index == k);
         if has(guard::BED) {
             self.counters.bed_impacts += 1;
-            self.close_hop(t, y);
+            if self.awaiting_takeoff {
+                self.counters.repeated_impacts += 1;
+            } else {
+                self.close_hop(t, y);
+            }
             let relaunched = match self.rebound(y[0], y[1], [y[2], y[3]]) {
                 Some(v) => {
                     y[2] = v[0];
                     y[3] = v[1];
+                    if v[1] <= 0.0 {
+                        // Geometric bed: heading into the next bed grain; no hop yet.
+                        self.awaiting_takeoff = true;
+                        return ResetAction::Restart;
+                    }
                     false
                 }
                 None => {
@@ -333,6 +355,7 @@ impl System for GrainSystem {
                     true
                 }
             };
+            self.awaiting_takeoff = false;
             self.open_hop(t, y, relaunched);
             return ResetAction::Restart;
         }
@@ -349,6 +372,11 @@ impl System for GrainSystem {
     fn on_zeno(&mut self, t: f64, y: &mut [f64]) -> ZenoAction {
         // Chattering on the bed is a stop.
         if self.stop(y) {
+            if self.awaiting_takeoff {
+                self.awaiting_takeoff = false;
+                self.open_hop(t, y, true);
+                return ZenoAction::SwitchMode;
+            }
             // The hop in progress restarts from the relaunch.
             self.hop = HopInProgress {
                 t0: t,

@@ -1,0 +1,92 @@
+//! The small commands: `numbers` and `scene`.
+
+use std::process::Command;
+
+fn saltation(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_saltation"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+/// `numbers` for the paper's C-3 grain and flume: u* from the geometry is the printed
+/// 4.29 cm/s (Table 1), D* = 55.34, T* from the printed u*c = 1.68 cm/s.
+#[test]
+fn numbers_for_table1_c3() {
+    let o = saltation(&[
+        "numbers",
+        "--diameter",
+        "0.006",
+        "--density",
+        "1080",
+        "--critical-shear-velocity",
+        "0.0168",
+        "--flume-width",
+        "0.30",
+        "--depth",
+        "0.05",
+        "--slope",
+        "0.005",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let f = |k: &str| v[k].as_f64().unwrap_or_else(|| panic!("{k}: {v}"));
+    assert!((f("shear_velocity") - 0.042888).abs() < 1e-6);
+    assert!((f("d_star") - 55.344).abs() < 1e-3);
+    let ustar = f("shear_velocity");
+    assert!((f("t_star") - (ustar * ustar - 0.0168f64.powi(2)) / 0.0168f64.powi(2)).abs() < 1e-12);
+    assert!((f("theta") - ustar * ustar / (0.08 * 9.81 * 0.006)).abs() < 1e-12);
+    assert_eq!(f("critical_shear_velocity"), 0.0168);
+    assert!((f("settling_velocity") - 0.1091).abs() < 1e-3);
+}
+
+/// Keys whose inputs are missing are null; van Rijn's curve gives u*c when none is given.
+#[test]
+fn numbers_without_a_flow() {
+    let o = saltation(&[
+        "numbers",
+        "--diameter",
+        "0.006",
+        "--density",
+        "1080",
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v["theta"].is_null() && v["t_star"].is_null() && v["shear_velocity"].is_null());
+    assert!((v["critical_shear_velocity"].as_f64().unwrap() - 0.0140).abs() < 1e-4);
+    assert!(v["theta_c"].as_f64().unwrap() > 0.04);
+}
+
+#[test]
+fn numbers_rejects_bad_input() {
+    for args in [
+        vec!["--diameter=-1", "--density", "1080"],
+        vec!["--diameter", "0.006", "--density", "900"],
+        vec![
+            "--diameter",
+            "0.006",
+            "--density",
+            "1080",
+            "--depth",
+            "0.05",
+        ],
+    ] {
+        let o = saltation(&[&["numbers"][..], &args[..]].concat());
+        assert_eq!(o.status.code(), Some(1), "{args:?}");
+        assert!(String::from_utf8_lossy(&o.stderr).starts_with("saltation: error:"));
+    }
+}
+
+/// `scene --template` prints a scene that `scene --check` accepts.
+#[test]
+fn scene_template_round_trips() {
+    let o = saltation(&["scene", "--template"]);
+    assert!(o.status.success());
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("t.toml");
+    std::fs::write(&p, &o.stdout).unwrap();
+    let c = saltation(&["scene", "--check", p.to_str().unwrap()]);
+    assert!(c.status.success());
+    assert_eq!(String::from_utf8_lossy(&c.stdout).trim(), "ok");
+}

@@ -1,0 +1,215 @@
+//! Scene validation (issue 3): every bad input gets a named error, never a panic; the template
+//! and the Table 1 scenes are valid.
+
+use std::process::Command;
+
+use saltation::scene::{Scene, SceneError, TEMPLATE};
+
+fn field_of(text: &str) -> String {
+    match Scene::from_toml(text) {
+        Err(SceneError::Invalid { field, .. }) => field.to_string(),
+        Err(SceneError::Contradiction { fields, .. }) => fields.to_string(),
+        Err(SceneError::Parse(msg)) => format!("parse: {msg}"),
+        Ok(_) => panic!("accepted:\n{text}"),
+    }
+}
+
+fn with(old: &str, new: &str) -> String {
+    assert!(TEMPLATE.contains(old), "template lacks {old}");
+    TEMPLATE.replacen(old, new, 1)
+}
+
+#[test]
+fn template_and_table1_scenes_are_valid() {
+    let s = Scene::from_toml(TEMPLATE).unwrap();
+    assert_eq!(s.count, 1);
+    assert_eq!(s.flow.shear_velocity, 0.0429);
+    for run in ["C-1", "C-2", "C-3", "C-4", "C-5", "C-6"] {
+        let text = std::fs::read_to_string(format!("scenes/{run}.toml")).unwrap();
+        Scene::from_toml(&text).unwrap_or_else(|e| panic!("{run}: {e}"));
+    }
+    // An empty scene needs at least the shear velocity.
+    assert_eq!(field_of(""), "flow.shear_velocity, flow.flume_width");
+    Scene::from_toml("[flow]\nshear_velocity = 0.04\n").unwrap();
+}
+
+#[test]
+fn negative_diameter() {
+    assert_eq!(
+        field_of(&with("diameter = 0.006 ", "diameter = -0.006 ")),
+        "grains.diameter"
+    );
+}
+
+#[test]
+fn zero_diameter() {
+    assert_eq!(
+        field_of(&with("diameter = 0.006 ", "diameter = 0.0 ")),
+        "grains.diameter"
+    );
+}
+
+#[test]
+fn nan_value() {
+    assert_eq!(
+        field_of(&with("restitution = 0.65", "restitution = nan")),
+        "bed.restitution"
+    );
+}
+
+#[test]
+fn infinite_value() {
+    assert_eq!(
+        field_of(&with("shear_velocity = 0.0429", "shear_velocity = inf")),
+        "flow.shear_velocity"
+    );
+}
+
+#[test]
+fn grain_not_denser_than_water() {
+    assert_eq!(
+        field_of(&with("density = 1080.0", "density = 1000.0")),
+        "grains.density"
+    );
+    assert_eq!(
+        field_of(&with("density = 1080.0", "density = 900.0")),
+        "grains.density"
+    );
+}
+
+#[test]
+fn non_positive_shear_velocity() {
+    assert_eq!(
+        field_of(&with("shear_velocity = 0.0429", "shear_velocity = 0.0")),
+        "flow.shear_velocity"
+    );
+    assert_eq!(
+        field_of(&with("shear_velocity = 0.0429", "shear_velocity = -0.01")),
+        "flow.shear_velocity"
+    );
+}
+
+#[test]
+fn depth_smaller_than_a_grain() {
+    assert_eq!(
+        field_of(&with("depth = 0.05 ", "depth = 0.004 ")),
+        "flow.depth"
+    );
+}
+
+#[test]
+fn unknown_key() {
+    let f = field_of(&with("diameter = 0.006 ", "diamter = 0.006 "));
+    assert!(f.starts_with("parse:") && f.contains("diamter"), "{f}");
+}
+
+#[test]
+fn contradictory_options() {
+    // dt with an adaptive method, rtol with a fixed-step one.
+    assert_eq!(
+        field_of(&with("rtol = 1e-6 ", "rtol = 1e-6\ndt = 1e-4 ")),
+        "integrator.dt, integrator.method"
+    );
+    assert_eq!(
+        field_of(&with("method = \"dopri5\"", "method = \"rk4\"")),
+        "integrator.rtol/atol, integrator.method"
+    );
+    // A lift coefficient for a lift model that has none.
+    assert_eq!(
+        field_of(&with("lift = \"wiberg_smith\"", "lift = \"none\"")),
+        "forces.lift_coefficient, forces.lift"
+    );
+    // A fitted z0 without the mean velocity it is fitted to.
+    assert_eq!(
+        field_of(&with("roughness = \"rough\"", "roughness = \"fitted\"")),
+        "flow.roughness, flow.mean_velocity"
+    );
+    // dt_out without trajectories.
+    assert_eq!(
+        field_of(&with("# dt_out = 1e-3", "dt_out = 1e-3")),
+        "output.dt_out, output.trajectories"
+    );
+    // A collision model that does not exist yet.
+    assert_eq!(
+        field_of(&with("model = \"none\"", "model = \"paper\"")),
+        "collision.model"
+    );
+}
+
+#[test]
+fn out_of_range_values() {
+    assert_eq!(
+        field_of(&with("restitution = 0.65", "restitution = 1.5")),
+        "bed.restitution"
+    );
+    assert_eq!(
+        field_of(&with("slope = 0.005", "slope = -0.1")),
+        "flow.slope"
+    );
+    assert_eq!(
+        field_of(&with("duration = 10.0", "duration = 0.0")),
+        "duration"
+    );
+    assert_eq!(field_of(&with("count = 1 ", "count = 0 ")), "grains.count");
+    assert_eq!(
+        field_of(&with("method = \"dopri5\"", "method = \"euler\"")),
+        "integrator.method"
+    );
+}
+
+/// Through the binary: a one-line reason naming the field, exit status 1, no panic, no output
+/// directory left behind.
+#[test]
+fn invalid_scenes_through_the_binary() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases = [
+        (
+            with("diameter = 0.006 ", "diameter = -0.006 "),
+            "grains.diameter",
+        ),
+        (
+            with("restitution = 0.65", "restitution = nan"),
+            "bed.restitution",
+        ),
+        (
+            with("density = 1080.0", "density = 990.0"),
+            "grains.density",
+        ),
+        (
+            with("shear_velocity = 0.0429", "shear_velocity = 0.0"),
+            "flow.shear_velocity",
+        ),
+        (with("depth = 0.05 ", "depth = 0.003 "), "flow.depth"),
+        (
+            with("diameter = 0.006 ", "colour = \"red\"\ndiameter = 0.006 "),
+            "colour",
+        ),
+        (
+            with("rtol = 1e-6 ", "rtol = 1e-6\ndt = 1e-4 "),
+            "integrator.dt",
+        ),
+    ];
+    for (i, (text, needle)) in cases.iter().enumerate() {
+        let path = dir.path().join(format!("bad{i}.toml"));
+        std::fs::write(&path, text).unwrap();
+        let out_dir = dir.path().join(format!("out{i}"));
+        let out = Command::new(env!("CARGO_BIN_EXE_saltation"))
+            .args([
+                "run",
+                path.to_str().unwrap(),
+                "--out",
+                out_dir.to_str().unwrap(),
+            ])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "case {i}: {err}");
+        assert!(err.contains(needle), "case {i}: {err}");
+        assert!(!err.contains("panicked"), "case {i}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "case {i}: one line: {err}");
+        assert!(
+            !out_dir.exists(),
+            "case {i}: nothing written for an invalid scene"
+        );
+    }
+}
