@@ -6,6 +6,14 @@
 //! Particles*, J. Hydraul. Eng. 128(4).
 //!
 //! ## Task map
+//! - **Define a scene**: [`scene::SceneFile`] (TOML; [`scene::TEMPLATE`] lists every option)
+//!   and its [`scene::SceneFile::validate`], which names every bad field.
+//! - **Run** it: [`sim::run_scene`] → [`sim::RunOutput`] (hop records per grain), then
+//!   [`output::write_run`] for `summary.json`, `hops.csv`, `trajectories.csv`.
+//! - **Physics** of one grain: flow profiles, force laws and dimensionless numbers in
+//!   [`physics`]; the bed and the rebound law in [`collision`]; the grain as a system with
+//!   events in [`sim::GrainSystem`].
+//! - **Statistics** of hops: [`analysis::Summary`].
 //! - **Integrate** a state-space system: implement [`integrators::System`] (and
 //!   [`integrators::SecondOrder`] for Störmer–Verlet), pick [`integrators::Rk4`],
 //!   [`integrators::Dopri5`] or [`integrators::StormerVerlet`], and drive it with

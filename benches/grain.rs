@@ -1,0 +1,51 @@
+//! One grain's ~1000 hops under the paper's run C-3 conditions (Table 1) with each
+//! integrator: the cost per hop (time here; RHS evaluations per hop are printed once).
+//!
+//! `cargo bench --bench grain` (about 1 minute). Divide the time per iteration by the printed
+//! hop count for the cost per hop.
+
+use std::time::Duration;
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use saltation::scene::{Scene, TEMPLATE};
+use saltation::sim::run_scene;
+
+fn scene(method: &str, setting: &str) -> Scene {
+    let text = TEMPLATE
+        .replace("duration = 10.0", "duration = 480.0")
+        .replace("method = \"dopri5\"", &format!("method = \"{method}\""))
+        .replace("rtol = 1e-6 ", setting);
+    Scene::from_toml(&text).unwrap()
+}
+
+fn bench(c: &mut Criterion) {
+    let mut g = c.benchmark_group("c3_1000_hops");
+    g.sample_size(10);
+    g.warm_up_time(Duration::from_millis(500));
+    g.measurement_time(Duration::from_secs(3));
+    for (method, setting) in [
+        ("dopri5", "rtol = 1e-4"),
+        ("dopri5", "rtol = 1e-6"),
+        ("dopri5", "rtol = 1e-8"),
+        ("rk4", "dt = 1e-3"),
+        ("verlet", "dt = 1e-3"),
+    ] {
+        let s = scene(method, setting);
+        let out = run_scene(&s).unwrap();
+        let c = out.counters();
+        eprintln!(
+            "work {method} {setting}: hops {} rhs_evals/hop {:.1}",
+            c.hops,
+            c.rhs_evals as f64 / c.hops as f64
+        );
+        g.bench_with_input(
+            BenchmarkId::new(method, setting.replace(" = ", "_")),
+            &s,
+            |b, s| b.iter(|| run_scene(s).unwrap()),
+        );
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
