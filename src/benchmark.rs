@@ -1,4 +1,4 @@
-//! The canonical problems `flight` and `hop` (the project's `BENCHMARK.md`) solved by any of
+//! The canonical problems `flight` and `hop` (`docs/model.md` §2) solved by any of
 //! the integrators, with work counters and optional in-process timing. Backs the
 //! `saltation bench-problem` command, the tests and the criterion benches.
 

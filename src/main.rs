@@ -32,7 +32,7 @@ enum IntegratorName {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Solve a canonical problem (BENCHMARK.md: force model "ref-2002") and print the result.
+    /// Solve a canonical problem (force model "ref-2002", docs/model.md §2) and print the result.
     BenchProblem {
         /// Which problem.
         #[arg(long, value_enum)]

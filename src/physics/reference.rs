@@ -1,5 +1,5 @@
 //! The reference force model "ref-2002" of the canonical problems, written exactly as
-//! specified for them (the project's `BENCHMARK.md`), as a plain [`System`].
+//! specified for them (`docs/model.md` §2), as a plain [`System`].
 //!
 //! State `y = [x, z, u, w]` (m, m, m/s, m/s): `x` streamwise along the bed, `z` height of the
 //! grain centre above the theoretical bed level (the origin of the log law).
@@ -18,7 +18,8 @@
 
 use crate::integrators::{Direction, FiredEvent, ResetAction, SecondOrder, System};
 
-/// Parameters of the reference model. [`Ref2002::default`] is the table of `BENCHMARK.md`.
+/// Parameters of the reference model. `Ref2002Params::default()` is the table of the benchmark
+/// specification.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Ref2002Params {
     /// Gravity g (m/s²). Default 9.81.
