@@ -199,15 +199,16 @@ fn load_scene(path: &Path, seed: Option<u64>) -> anyhow::Result<Scene> {
 fn run_scene(path: &Path, out: &Path, seed: Option<u64>) -> anyhow::Result<()> {
     let scene = load_scene(path, seed)?;
     let start = Instant::now();
-    let result = saltation::sim::run_scene(&scene)?;
+    let result = saltation::sim::simulate_scene(&scene)?;
     let wall = start.elapsed().as_secs_f64();
     saltation::output::write_run(out, &scene, &result, wall)?;
-    let c = result.counters();
+    let c = result.run.counters();
     eprintln!(
-        "saltation: {} grains, {} hops ({} counted), {} relaunches, {} surface hits, {:.3} s -> {}",
+        "saltation: {} grains, {} hops ({} counted), {} grain-grain collisions, {} relaunches, {} surface hits, {:.3} s -> {}",
         scene.count,
         c.hops,
         c.hops_counted,
+        result.collisions.len(),
         c.relaunches,
         c.surface_hits,
         wall,

@@ -10,7 +10,7 @@ use serde::Serialize;
 use crate::analysis::Summary;
 use crate::physics::{numbers, DragLaw};
 use crate::scene::{IntegratorChoice, Scene, SceneFile};
-use crate::sim::{RunCounters, RunOutput};
+use crate::sim::{CollisionStats, RunCounters, RunOutput, WorldOutput};
 
 /// An output failure, naming the file.
 #[derive(Debug, thiserror::Error)]
@@ -167,6 +167,9 @@ pub struct RunSummary {
     pub stats_physical: HopStatsPhysical,
     /// Counters.
     pub counters: SummaryCounters,
+    /// Grain–grain collisions (present when the scene has a collision model).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub collisions: Option<CollisionStats>,
 }
 
 impl RunSummary {
@@ -199,18 +202,24 @@ impl RunSummary {
                 run: out.counters(),
                 wall_seconds,
             },
+            collisions: None,
         }
     }
 }
 
-/// Writes `summary.json`, `hops.csv` and (if the scene asks) `trajectories.csv` into `dir`.
+/// Writes `summary.json`, `hops.csv`, `collisions.csv` (with a collision model) and (if the
+/// scene asks) `trajectories.csv` into `dir`.
 pub fn write_run(
     dir: &Path,
     scene: &Scene,
-    out: &RunOutput,
+    world: &WorldOutput,
     wall_seconds: f64,
 ) -> Result<(), OutputError> {
-    let summary = RunSummary::of(scene, out, wall_seconds);
+    let out = &world.run;
+    let mut summary = RunSummary::of(scene, out, wall_seconds);
+    if scene.collision.is_some() {
+        summary.collisions = Some(world.stats);
+    }
     let p = dir.join("summary.json");
     let mut json = serde_json::to_vec_pretty(&summary).map_err(|e| OutputError::Encode {
         path: p.clone(),
@@ -220,6 +229,10 @@ pub fn write_run(
     write_atomic(&p, &json)?;
     let p = dir.join("hops.csv");
     write_atomic(&p, &to_csv(&p, out.hops())?)?;
+    if scene.collision.is_some() {
+        let p = dir.join("collisions.csv");
+        write_atomic(&p, &to_csv(&p, world.collisions.iter())?)?;
+    }
     if scene.trajectories_dt.is_some() {
         let p = dir.join("trajectories.csv");
         let rows = out.grains.iter().flat_map(|g| g.trajectory.iter());

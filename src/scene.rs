@@ -7,7 +7,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::collision::{BedGeometry, BedModel, ReboundLaw};
+use crate::collision::{BedGeometry, BedModel, BetaLaw, PairModel, ReboundLaw};
 use crate::physics::{
     flume_shear_velocity, numbers, DragLaw, Fluid, ForceSet, Grain, LiftModel, LogLaw, Roughness,
 };
@@ -145,11 +145,26 @@ pub struct GrainsSection {
     pub release: ReleaseSection,
 }
 
-/// `[grains.release]`: every grain starts at `x`, with its bottom `height` (in D) above the
-/// crests, velocity `(u, w)`; grain `i` is released at `i · interval`.
+/// `[grains.release]`.
+///
+/// - `schedule = "uniform"` (default): every grain starts at `x`, its bottom `height` (in D)
+///   above the crests, velocity `(u, w)`; grain `i` is released at `i · interval`.
+/// - `schedule = "paper"`: the paper's scene, batches of `heights.len()` grains (default
+///   bottom heights 0.5, 2.0, 3.5 D) every `interval` (default 0.1 s); count default 30
+///   (10 batches); `u = u_f(z)`, `w = 0`; a seeded jitter of ±`jitter`·D (default 0.1) in x.
+/// - `schedule = "list"`: one `[[grains.release.grain]]` table per grain with `t`, `x`,
+///   `height` (in D), optional `u`, `w`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ReleaseSection {
+    /// `uniform` (default), `paper` or `list`.
+    pub schedule: Option<String>,
+    /// Bottom heights of a batch, in D (schedule `paper`).
+    pub heights: Option<Vec<f64>>,
+    /// Jitter of x, in D (schedule `paper`).
+    pub jitter: Option<f64>,
+    /// The grains (schedule `list`).
+    pub grain: Option<Vec<ReleaseEntry>>,
     /// Streamwise position (m), default 0.
     pub x: Option<f64>,
     /// Bottom height above the crest level, in grain diameters (default 0.5).
@@ -160,6 +175,22 @@ pub struct ReleaseSection {
     pub w: Option<f64>,
     /// Release interval between grains (s), default 0.
     pub interval: Option<f64>,
+}
+
+/// One grain of a `list` release.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReleaseEntry {
+    /// Release time (s).
+    pub t: f64,
+    /// Streamwise position (m).
+    pub x: f64,
+    /// Bottom height above the crest level, in D.
+    pub height: f64,
+    /// Streamwise velocity (m/s); default the flow velocity at the centre.
+    pub u: Option<f64>,
+    /// Vertical velocity (m/s), default 0.
+    pub w: Option<f64>,
 }
 
 /// `[bed]`.
@@ -201,8 +232,20 @@ pub enum OnStop {
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CollisionSection {
-    /// `none` (default; the only model implemented so far).
+    /// `none` (default), `paper` (Eqs. 11–14, random Φ) or `geometric` (line of centres).
     pub model: Option<String>,
+    /// `lognormal` (default) or `constant`.
+    pub beta: Option<String>,
+    /// μ of ln β (default −0.354, Eq. 10).
+    pub beta_mu_ln: Option<f64>,
+    /// σ of ln β (default 1.761, Eq. 10).
+    pub beta_sigma_ln: Option<f64>,
+    /// Upper bound of β (default none).
+    pub beta_max: Option<f64>,
+    /// β for `beta = "constant"`.
+    pub beta_constant: Option<f64>,
+    /// Longest synchronisation window (s), default 5e-3.
+    pub window_max: Option<f64>,
 }
 
 /// `[forces]`.
@@ -259,9 +302,11 @@ pub enum IntegratorChoice {
     Verlet { dt: f64 },
 }
 
-/// Release of the grains.
+/// Where and when one grain is released.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Release {
+    /// Release time (s).
+    pub t: f64,
     /// Streamwise position (m).
     pub x: f64,
     /// Bottom height above the crests, in D.
@@ -270,8 +315,17 @@ pub struct Release {
     pub u: Option<f64>,
     /// Vertical velocity (m/s).
     pub w: f64,
-    /// Interval between releases (s).
-    pub interval: f64,
+}
+
+/// The grain–grain collision model as validated.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CollisionConfig {
+    /// How the normal is chosen.
+    pub model: PairModel,
+    /// The law of β.
+    pub beta: BetaLaw,
+    /// Longest synchronisation window (s).
+    pub window_max: f64,
 }
 
 /// The bed as validated.
@@ -306,8 +360,12 @@ pub struct Scene {
     pub grain: Grain,
     /// Number of grains.
     pub count: usize,
-    /// Release.
-    pub release: Release,
+    /// Release of each grain (jitter not yet applied: see [`crate::sim::release_state`]).
+    pub releases: Vec<Release>,
+    /// Seeded jitter of the release x, in D (paper schedule).
+    pub release_jitter: f64,
+    /// Grain–grain collisions (`None`: grains do not see each other).
+    pub collision: Option<CollisionConfig>,
     /// Flow profile.
     pub flow: LogLaw,
     /// Bed slope.
@@ -361,23 +419,133 @@ impl SceneFile {
             ));
         }
         let grain = Grain { diameter, density };
-        let count = g.count.unwrap_or(1);
-        if count == 0 || count > 1_000_000 {
-            return Err(invalid("grains.count", count, "must be in [1, 1000000]"));
-        }
         let r = &g.release;
-        let release = Release {
-            x: finite("grains.release.x", r.x.unwrap_or(0.0))?,
-            height: in_range("grains.release.height", r.height.unwrap_or(0.5), 0.0, 1e6)?,
-            u: r.u.map(|u| finite("grains.release.u", u)).transpose()?,
-            w: finite("grains.release.w", r.w.unwrap_or(0.0))?,
-            interval: in_range(
-                "grains.release.interval",
-                r.interval.unwrap_or(0.0),
-                0.0,
-                1e9,
-            )?,
+        let schedule = r.schedule.as_deref().unwrap_or("uniform");
+        let only = |present: bool, field: &'static str, sched: &str| -> Result<(), SceneError> {
+            if present {
+                Err(SceneError::Contradiction {
+                    fields: field,
+                    reason: format!("used only with schedule = \"{sched}\" (got \"{schedule}\")"),
+                })
+            } else {
+                Ok(())
+            }
         };
+        let (releases, release_jitter) = match schedule {
+            "uniform" | "paper" => {
+                only(r.grain.is_some(), "grains.release.grain, grains.release.schedule", "list")?;
+                let paper = schedule == "paper";
+                if !paper {
+                    only(r.heights.is_some(), "grains.release.heights, grains.release.schedule", "paper")?;
+                    only(r.jitter.is_some(), "grains.release.jitter, grains.release.schedule", "paper")?;
+                }
+                let heights = match (&r.heights, paper) {
+                    (Some(h), _) => h.clone(),
+                    (None, true) => vec![0.5, 2.0, 3.5],
+                    (None, false) => vec![r.height.unwrap_or(0.5)],
+                };
+                if heights.is_empty() {
+                    return Err(invalid("grains.release.heights", "[]", "needs at least one height"));
+                }
+                for h in &heights {
+                    in_range("grains.release.heights", *h, 0.0, 1e6)?;
+                }
+                if paper && r.height.is_some() {
+                    return Err(SceneError::Contradiction {
+                        fields: "grains.release.height, grains.release.schedule",
+                        reason: "the paper schedule takes `heights` (one per grain of a batch)".into(),
+                    });
+                }
+                let count = g.count.unwrap_or(if paper { 10 * heights.len() } else { 1 });
+                if count == 0 || count > 1_000_000 {
+                    return Err(invalid("grains.count", count, "must be in [1, 1000000]"));
+                }
+                if paper && count % heights.len() != 0 {
+                    return Err(invalid(
+                        "grains.count",
+                        count,
+                        &format!("must be a multiple of the batch size {} (schedule \"paper\")", heights.len()),
+                    ));
+                }
+                let interval = in_range(
+                    "grains.release.interval",
+                    r.interval.unwrap_or(if paper { 0.1 } else { 0.0 }),
+                    0.0,
+                    1e9,
+                )?;
+                let x = finite("grains.release.x", r.x.unwrap_or(0.0))?;
+                let u = r.u.map(|u| finite("grains.release.u", u)).transpose()?;
+                let w = finite("grains.release.w", r.w.unwrap_or(0.0))?;
+                if paper && (r.u.is_some() || r.w.is_some()) {
+                    return Err(SceneError::Contradiction {
+                        fields: "grains.release.u/w, grains.release.schedule",
+                        reason: "the paper schedule releases with u = u_f(z), w = 0".into(),
+                    });
+                }
+                let per = if paper { heights.len() } else { 1 };
+                let releases = (0..count)
+                    .map(|i| Release {
+                        t: (i / per) as f64 * interval,
+                        x,
+                        height: heights[i % heights.len()],
+                        u,
+                        w,
+                    })
+                    .collect();
+                let jitter = if paper {
+                    in_range("grains.release.jitter", r.jitter.unwrap_or(0.1), 0.0, 10.0)?
+                } else {
+                    0.0
+                };
+                (releases, jitter)
+            }
+            "list" => {
+                for (present, field) in [
+                    (r.x.is_some(), "grains.release.x"),
+                    (r.height.is_some(), "grains.release.height"),
+                    (r.u.is_some(), "grains.release.u"),
+                    (r.w.is_some(), "grains.release.w"),
+                    (r.interval.is_some(), "grains.release.interval"),
+                    (r.heights.is_some(), "grains.release.heights"),
+                    (r.jitter.is_some(), "grains.release.jitter"),
+                ] {
+                    if present {
+                        return Err(SceneError::Contradiction {
+                            fields: "grains.release.*, grains.release.schedule",
+                            reason: format!("{field} does not apply to schedule = \"list\": give each grain in [[grains.release.grain]]"),
+                        });
+                    }
+                }
+                let list = r.grain.as_ref().filter(|l| !l.is_empty()).ok_or(SceneError::Contradiction {
+                    fields: "grains.release.grain, grains.release.schedule",
+                    reason: "schedule = \"list\" needs at least one [[grains.release.grain]]".into(),
+                })?;
+                if let Some(c) = g.count {
+                    if c != list.len() {
+                        return Err(invalid("grains.count", c, &format!("must equal the {} listed grains (or be left out)", list.len())));
+                    }
+                }
+                let mut releases = Vec::with_capacity(list.len());
+                for e in list {
+                    releases.push(Release {
+                        t: in_range("grains.release.grain.t", e.t, 0.0, 1e9)?,
+                        x: finite("grains.release.grain.x", e.x)?,
+                        height: in_range("grains.release.grain.height", e.height, 0.0, 1e6)?,
+                        u: e.u.map(|u| finite("grains.release.grain.u", u)).transpose()?,
+                        w: finite("grains.release.grain.w", e.w.unwrap_or(0.0))?,
+                    });
+                }
+                (releases, 0.0)
+            }
+            other => {
+                return Err(invalid(
+                    "grains.release.schedule",
+                    other,
+                    "must be one of uniform, paper, list",
+                ))
+            }
+        };
+        let count = releases.len();
 
         // Bed geometry first: the roughness height defaults to the bed grain size.
         let b = &self.bed;
@@ -620,16 +788,77 @@ impl SceneFile {
             on_stop: b.on_stop.unwrap_or(OnStop::Relaunch),
         };
 
-        match self.collision.model.as_deref().unwrap_or("none") {
-            "none" => {}
+        let c = &self.collision;
+        let collision = match c.model.as_deref().unwrap_or("none") {
+            "none" => {
+                if c.beta.is_some()
+                    || c.beta_mu_ln.is_some()
+                    || c.beta_sigma_ln.is_some()
+                    || c.beta_max.is_some()
+                    || c.beta_constant.is_some()
+                    || c.window_max.is_some()
+                {
+                    return Err(SceneError::Contradiction {
+                        fields: "collision.*, collision.model",
+                        reason: "collision options need model = \"paper\" or \"geometric\"".into(),
+                    });
+                }
+                None
+            }
+            m @ ("paper" | "geometric") => {
+                let model = if m == "paper" { PairModel::Paper } else { PairModel::Geometric };
+                let beta = match c.beta.as_deref().unwrap_or("lognormal") {
+                    "lognormal" => {
+                        if c.beta_constant.is_some() {
+                            return Err(SceneError::Contradiction {
+                                fields: "collision.beta_constant, collision.beta",
+                                reason: "beta_constant is used only with beta = \"constant\"".into(),
+                            });
+                        }
+                        BetaLaw::LogNormal {
+                            mu_ln: in_range("collision.beta_mu_ln", c.beta_mu_ln.unwrap_or(crate::collision::pair::PAPER_MU_LN), -20.0, 20.0)?,
+                            sigma_ln: in_range("collision.beta_sigma_ln", c.beta_sigma_ln.unwrap_or(crate::collision::pair::PAPER_SIGMA_LN), 1e-6, 10.0)?,
+                            max: match c.beta_max {
+                                Some(b) => positive("collision.beta_max", b)?,
+                                None => f64::INFINITY,
+                            },
+                        }
+                    }
+                    "constant" => {
+                        if c.beta_mu_ln.is_some() || c.beta_sigma_ln.is_some() || c.beta_max.is_some() {
+                            return Err(SceneError::Contradiction {
+                                fields: "collision.beta_mu_ln/beta_sigma_ln/beta_max, collision.beta",
+                                reason: "lognormal parameters do not apply to beta = \"constant\"".into(),
+                            });
+                        }
+                        BetaLaw::Constant(in_range(
+                            "collision.beta_constant",
+                            c.beta_constant.ok_or(SceneError::Contradiction {
+                                fields: "collision.beta, collision.beta_constant",
+                                reason: "beta = \"constant\" needs beta_constant".into(),
+                            })?,
+                            0.0,
+                            100.0,
+                        )?)
+                    }
+                    other => {
+                        return Err(invalid("collision.beta", other, "must be one of lognormal, constant"))
+                    }
+                };
+                Some(CollisionConfig {
+                    model,
+                    beta,
+                    window_max: in_range("collision.window_max", c.window_max.unwrap_or(5e-3), 1e-6, 1.0)?,
+                })
+            }
             other => {
                 return Err(invalid(
                     "collision.model",
                     other,
-                    "must be none (grain–grain collisions are not implemented yet)",
+                    "must be one of none, paper, geometric",
                 ))
             }
-        }
+        };
 
         let it = &self.integrator;
         let integrator = match it.method.as_deref().unwrap_or("dopri5") {
@@ -697,7 +926,9 @@ impl SceneFile {
             fluid,
             grain,
             count,
-            release,
+            releases,
+            release_jitter,
+            collision,
             flow,
             slope,
             critical_shear_velocity,
@@ -748,11 +979,14 @@ density = 1080.0          # kg/m^3 (C-3: s = 1.08)
 count = 1                 # grains that do not see each other (collision model "none")
 
 [grains.release]
+schedule = "uniform"      # uniform | paper (batches of `heights`, default 3 grains every 0.1 s,
+                          # 30 grains) | list (one [[grains.release.grain]] per grain: t, x, height, u, w)
 x = 0.0                   # m
-height = 0.5              # bottom height above the crests, in D
+height = 0.5              # bottom height above the crests, in D (paper: heights = [0.5, 2.0, 3.5])
 # u = 0.3                 # m/s; default the flow velocity at the grain centre
 w = 0.0                   # m/s
-interval = 0.0            # s between the releases of successive grains
+interval = 0.0            # s between the releases of successive grains (paper: between batches, 0.1)
+# jitter = 0.1            # paper only: seeded x jitter, +- jitter x D
 
 [bed]
 model = "stochastic"      # stochastic | geometric
@@ -766,7 +1000,12 @@ max_repeated_impacts = 10
 on_stop = "relaunch"      # relaunch with (u, w) = (2u*, 2u*) (van Rijn 1984) | rest
 
 [collision]
-model = "none"            # grain-grain collisions: none (others follow)
+model = "none"            # grain-grain collisions: none | paper (Eqs. 11-14, random angle) | geometric
+# beta = "lognormal"      # lognormal (Eq. 10) | constant (needs beta_constant)
+# beta_mu_ln = -0.354     # Eq. 10
+# beta_sigma_ln = 1.761   # Eq. 10
+# beta_max = 1.0          # cap beta (beta > 1 adds kinetic energy); default none
+# window_max = 5e-3       # s, longest synchronisation window for locating contacts
 
 [forces]
 drag = "clift_gauvin"     # clift_gauvin | schiller_naumann | constant (needs drag_coefficient)

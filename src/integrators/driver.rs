@@ -113,7 +113,8 @@ enum Status {
     Finished,
 }
 
-/// The driver of one integration. The caller owns the loop:
+/// The driver of one integration (cloneable: a clone is a checkpoint to return to). The caller
+/// owns the loop:
 ///
 /// ```
 /// use saltation::integrators::{catalogue::ExponentialDecay, Rk4, Solver, SolverOptions, StepOutcome};
@@ -122,6 +123,7 @@ enum Status {
 /// while s.step().unwrap() != StepOutcome::ReachedEnd {}
 /// assert!((s.y()[0] - (-1.0f64).exp()).abs() < 1e-12);
 /// ```
+#[derive(Clone)]
 pub struct Solver<S: System, I: Integrator<S>> {
     system: S,
     method: I,

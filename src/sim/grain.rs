@@ -94,6 +94,7 @@ struct HopInProgress {
     w0: f64,
     sh: f64,
     relaunched: bool,
+    pair_collisions: u32,
 }
 
 /// The grain system.
@@ -155,6 +156,7 @@ impl GrainSystem {
                 w0: y0[3],
                 sh: y0[1] - takeoff_z,
                 relaunched: false,
+                pair_collisions: 0,
             },
             hops: Vec::new(),
             counters: GrainCounters::default(),
@@ -166,6 +168,11 @@ impl GrainSystem {
     /// Height of the grain centre when its bottom is on the crest level (m).
     pub fn takeoff_height(&self) -> f64 {
         self.takeoff_z
+    }
+
+    /// Counts a grain–grain collision in the hop in progress.
+    pub fn note_pair_collision(&mut self) {
+        self.hop.pair_collisions += 1;
     }
 
     fn close_hop(&mut self, t: f64, y: &[f64]) {
@@ -190,7 +197,7 @@ impl GrainSystem {
             takeoff_angle_deg: h.w0.atan2(h.u0).to_degrees(),
             impact_angle_deg: (-y[3]).atan2(y[2]).to_degrees(),
             relaunched: h.relaunched,
-            pair_collisions: 0,
+            pair_collisions: h.pair_collisions,
             counted: h.index >= 2 && !h.relaunched,
         });
     }
@@ -204,6 +211,7 @@ impl GrainSystem {
             w0: y[3],
             sh: y[1] - self.takeoff_z,
             relaunched,
+            pair_collisions: 0,
         };
     }
 

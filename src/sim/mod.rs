@@ -3,6 +3,18 @@
 
 mod grain;
 mod run;
+mod world;
 
 pub use grain::{guard, GrainCounters, GrainSystem, HopRecord};
-pub use run::{run_scene, GrainRun, RunCounters, RunOutput, SimError, TrajectorySample};
+pub use world::{run_world, CollisionRecord, CollisionStats, WorldOutput};
+pub use run::{
+    release_state, run_scene, simulate_scene, GrainRun, RunCounters, RunOutput, SimError, TrajectorySample,
+};
+
+/// Random streams. Every stream is ChaCha8 keyed by the scene's seed; the stream number says
+/// whose it is, so no two users share one: grain `i`'s bed draws use stream `i`, its release
+/// jitter `RELEASE_STREAM | i`, and the `k`-th collision of pair `(a, b)` uses
+/// `PAIR_STREAM | (pair index << 20) | k`.
+pub const RELEASE_STREAM: u64 = 1 << 62;
+/// See [`RELEASE_STREAM`].
+pub const PAIR_STREAM: u64 = 1 << 63;

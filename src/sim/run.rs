@@ -118,17 +118,27 @@ impl RunOutput {
     }
 }
 
-/// Initial state and release time of grain `i`: bottom `height·D` above the crests at `x`,
+/// Initial state and release time of grain `i`: bottom `height·D` above the crests at `x`
+/// (plus the paper schedule's seeded jitter, drawn from the grain's own release stream),
 /// velocity `(u, w)` with `u` defaulting to the flow velocity at the centre.
 pub fn release_state(scene: &Scene, i: usize) -> (f64, [f64; 4]) {
-    let r = scene.release;
+    let r = scene.releases[i];
     let d = scene.grain.diameter;
     let z = scene.bed.geometry.takeoff_height(d) + r.height * d;
     let u = r.u.unwrap_or_else(|| scene.flow.velocity(z));
-    (i as f64 * r.interval, [r.x, z, u, r.w])
+    let mut x = r.x;
+    if scene.release_jitter > 0.0 {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(scene.seed);
+        rng.set_stream(crate::sim::RELEASE_STREAM | i as u64);
+        x += rng.random_range(-1.0..1.0) * scene.release_jitter * d;
+    }
+    (r.t, [x, z, u, r.w])
 }
 
-/// Runs every grain of the scene (grains do not interact: collision model "none").
+/// Runs every grain of the scene, each on its own (grains do not interact). For a scene with
+/// a grain–grain collision model use [`crate::sim::run_world`] (or [`simulate_scene`], which
+/// picks).
 pub fn run_scene(scene: &Scene) -> Result<RunOutput, SimError> {
     let grains: Result<Vec<GrainRun>, SimError> = (0..scene.count)
         .into_par_iter()
@@ -210,4 +220,17 @@ fn simulate<I: Integrator<GrainSystem>>(
         integrator,
         resting: sys.resting,
     })
+}
+
+/// Runs a scene with or without grain–grain collisions, as the scene says. Without a collision
+/// model the collision list is empty.
+pub fn simulate_scene(scene: &Scene) -> Result<super::WorldOutput, SimError> {
+    match &scene.collision {
+        Some(cfg) => super::run_world(scene, cfg),
+        None => Ok(super::WorldOutput {
+            run: run_scene(scene)?,
+            collisions: Vec::new(),
+            stats: Default::default(),
+        }),
+    }
 }

@@ -1,0 +1,43 @@
+//! Broad phase: sort-and-sweep along x over swept boxes, O(N log N + K) for K candidate pairs.
+
+/// A swept box: the extent a grain covers (its radius included) over a time window.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SweptBox {
+    /// Grain index.
+    pub id: usize,
+    /// Streamwise extent (m).
+    pub x_min: f64,
+    /// Streamwise extent (m).
+    pub x_max: f64,
+    /// Vertical extent (m).
+    pub z_min: f64,
+    /// Vertical extent (m).
+    pub z_max: f64,
+}
+
+/// Candidate pairs `(a, b)`, `a < b`, whose boxes overlap, appended to `out` in a
+/// deterministic order (sorted). `order` is scratch space (reused between calls).
+pub fn sweep(boxes: &[SweptBox], order: &mut Vec<usize>, out: &mut Vec<(usize, usize)>) {
+    out.clear();
+    order.clear();
+    order.extend(0..boxes.len());
+    order.sort_unstable_by(|&i, &j| {
+        boxes[i]
+            .x_min
+            .total_cmp(&boxes[j].x_min)
+            .then(boxes[i].id.cmp(&boxes[j].id))
+    });
+    for (k, &i) in order.iter().enumerate() {
+        let a = boxes[i];
+        for &j in &order[k + 1..] {
+            let b = boxes[j];
+            if b.x_min > a.x_max {
+                break;
+            }
+            if b.z_min <= a.z_max && a.z_min <= b.z_max {
+                out.push((a.id.min(b.id), a.id.max(b.id)));
+            }
+        }
+    }
+    out.sort_unstable();
+}

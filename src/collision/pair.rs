@@ -1,0 +1,161 @@
+//! Grain–grain collisions: contact (Eq. 11) and the responses (Eqs. 12–14).
+//!
+//! Contact: `|p_A − p_B| < (D_A + D_B)/2` (Eq. 11, with the mean diameter for unequal grains).
+//!
+//! **paper** response. The collision normal makes the angle
+//! `φ = Φπ + atan2(w_A − w_B, u_A − u_B)` with the x axis (Eq. 12): the direction of the
+//! relative velocity turned by `Φπ`. `atan2` replaces the printed `tan⁻¹`, which is defined
+//! only up to π, so the normal points from A towards B. `|Φ|π` has the distribution function
+//! `F(φ) = sin²φ` on `[0, π/2]` (Eq. 9 normalised), with a random sign. Normal components:
+//! ```text
+//! v_Af,n = v_Ai,n − (1+β) m_B/(m_A+m_B) (v_Ai,n − v_Bi,n)
+//! v_Bf,n = v_Bi,n + (1+β) m_A/(m_A+m_B) (v_Ai,n − v_Bi,n)
+//! ```
+//! which conserves momentum (Eq. 1) and, for equal masses, is Eq. 14. Tangential components
+//! are unchanged (Eq. 2); Eq. 14 as printed repeats `(v_Bi)_t` for both grains, a misprint.
+//! β (Eq. 3) is LogNormal(μ_ln = −0.354, σ_ln = 1.761) (Eq. 10), optionally capped or constant.
+//!
+//! **geometric** response: the same normal-component law along the line of centres at contact.
+
+use rand::RngExt;
+use rand_distr::{Distribution, LogNormal};
+
+/// The paper's lognormal parameters of β (Eq. 10).
+pub const PAPER_MU_LN: f64 = -0.354;
+/// The paper's lognormal parameters of β (Eq. 10).
+pub const PAPER_SIGMA_LN: f64 = 1.761;
+
+/// How the collision normal is chosen.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PairModel {
+    /// Eq. 12 with a random Φ (the default).
+    Paper,
+    /// The line of centres at contact.
+    Geometric,
+}
+
+/// The law of β.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum BetaLaw {
+    /// LogNormal(μ_ln, σ_ln), optionally capped at `max`.
+    LogNormal {
+        /// μ of ln β.
+        mu_ln: f64,
+        /// σ of ln β.
+        sigma_ln: f64,
+        /// Upper bound (`f64::INFINITY`: none).
+        max: f64,
+    },
+    /// A constant β.
+    Constant(f64),
+}
+
+impl Default for BetaLaw {
+    fn default() -> Self {
+        BetaLaw::LogNormal {
+            mu_ln: PAPER_MU_LN,
+            sigma_ln: PAPER_SIGMA_LN,
+            max: f64::INFINITY,
+        }
+    }
+}
+
+impl BetaLaw {
+    /// Draws β.
+    pub fn sample<R: rand::Rng + ?Sized>(&self, rng: &mut R) -> f64 {
+        match *self {
+            BetaLaw::LogNormal { mu_ln, sigma_ln, max } => {
+                let d = LogNormal::new(mu_ln, sigma_ln).expect("validated lognormal parameters");
+                d.sample(rng).min(max)
+            }
+            BetaLaw::Constant(b) => b,
+        }
+    }
+}
+
+/// Draws the dimensionless collision angle Φ: `|Φ|π` from `F(φ) = sin²φ` on `[0, π/2]` by
+/// inversion (`φ = asin √U`), with a random sign.
+pub fn sample_phi<R: rand::Rng + ?Sized>(rng: &mut R) -> f64 {
+    let u: f64 = rng.random();
+    let phi = u.sqrt().asin();
+    let sign = if rng.random::<bool>() { 1.0 } else { -1.0 };
+    sign * phi / std::f64::consts::PI
+}
+
+/// The signed gap between two grains (negative = overlap), Eq. 11.
+#[inline]
+pub fn gap(pa: [f64; 2], pb: [f64; 2], da: f64, db: f64) -> f64 {
+    let (dx, dz) = (pb[0] - pa[0], pb[1] - pa[1]);
+    (dx * dx + dz * dz).sqrt() - 0.5 * (da + db)
+}
+
+/// The normal-component exchange along unit normal `n` (A → B): returns the velocities after.
+/// Tangential components are untouched; momentum `m_A v_A + m_B v_B` is conserved.
+#[inline]
+pub fn exchange(
+    va: [f64; 2],
+    vb: [f64; 2],
+    ma: f64,
+    mb: f64,
+    n: [f64; 2],
+    beta: f64,
+) -> ([f64; 2], [f64; 2]) {
+    let van = va[0] * n[0] + va[1] * n[1];
+    let vbn = vb[0] * n[0] + vb[1] * n[1];
+    let rel = van - vbn;
+    let m = ma + mb;
+    let da = -(1.0 + beta) * mb / m * rel;
+    let db = (1.0 + beta) * ma / m * rel;
+    (
+        [va[0] + da * n[0], va[1] + da * n[1]],
+        [vb[0] + db * n[0], vb[1] + db * n[1]],
+    )
+}
+
+/// The paper's response (Eqs. 12–14) for dimensionless angle `Φ` and coefficient β. Returns
+/// the velocities after and the normal's angle φ to the x axis. With no relative velocity the
+/// direction is undefined; the x axis is used (and nothing changes: `rel = 0`).
+pub fn paper_response(
+    va: [f64; 2],
+    vb: [f64; 2],
+    ma: f64,
+    mb: f64,
+    big_phi: f64,
+    beta: f64,
+) -> ([f64; 2], [f64; 2], f64) {
+    let phi = big_phi * std::f64::consts::PI + (va[1] - vb[1]).atan2(va[0] - vb[0]); // Eq. 12
+    let n = [phi.cos(), phi.sin()];
+    let (a, b) = exchange(va, vb, ma, mb, n, beta);
+    (a, b, phi)
+}
+
+/// The geometric response: normal along the line of centres from A to B. `None` if the pair
+/// is not approaching along it (nothing to resolve).
+pub fn geometric_response(
+    pa: [f64; 2],
+    pb: [f64; 2],
+    va: [f64; 2],
+    vb: [f64; 2],
+    ma: f64,
+    mb: f64,
+    beta: f64,
+) -> Option<([f64; 2], [f64; 2], f64)> {
+    let (dx, dz) = (pb[0] - pa[0], pb[1] - pa[1]);
+    let r = (dx * dx + dz * dz).sqrt();
+    if r == 0.0 {
+        return None;
+    }
+    let n = [dx / r, dz / r];
+    let approach = (va[0] - vb[0]) * n[0] + (va[1] - vb[1]) * n[1];
+    if approach <= 0.0 {
+        return None;
+    }
+    let (a, b) = exchange(va, vb, ma, mb, n, beta);
+    Some((a, b, dz.atan2(dx)))
+}
+
+/// Kinetic energy `½ m_A |v_A|² + ½ m_B |v_B|²` (J).
+pub fn kinetic_energy(va: [f64; 2], vb: [f64; 2], ma: f64, mb: f64) -> f64 {
+    0.5 * ma * (va[0] * va[0] + va[1] * va[1]) + 0.5 * mb * (vb[0] * vb[0] + vb[1] * vb[1])
+}

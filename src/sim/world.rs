@@ -1,0 +1,692 @@
+//! Many grains that collide (Eqs. 11–14): each grain integrated on its own, with its own
+//! adaptive steps, synchronised only to locate and resolve contacts.
+//!
+//! Time is cut into windows `[T, T + Δ]`, with `Δ ≤ ¼ D_min / (2 v_max)` (no pair can pass
+//! through another within one) and `Δ ≤ window_max`. In each window:
+//! 1. every grain is advanced until it has passed `T + Δ`, taking its own steps (one step may
+//!    span many windows). It records its step-end states, with the states before and after
+//!    every reset. Between records its position is the cubic Hermite of position and velocity:
+//!    the trajectory on which contacts are found. Before the step that crosses the window end,
+//!    the grain saves a checkpoint (a clone of its solver);
+//! 2. broad phase: sort-and-sweep along x over the boxes the grains sweep in the window;
+//! 3. narrow phase: for each candidate pair, the earliest time its gap
+//!    `|p_A − p_B| − (D_A + D_B)/2` goes from positive to zero (Eq. 11), located by bisection
+//!    on the trajectories;
+//! 4. the earliest contact of all is resolved. Only its two grains go back to their
+//!    checkpoints and integrate exactly to the contact time (landing on it). The response
+//!    (Eqs. 12–14 or the line of centres) replaces their velocities, and they restart there and
+//!    advance to the window end again. No other grain is rolled back. Their contacts are
+//!    searched again, and the next earliest contact is resolved, until none is left.
+//!
+//! A pair that has collided is excluded until it has separated (its gap positive again).
+//! Random draws of the `k`-th collision of pair `(a, b)` come from that event's own stream
+//! ([`crate::sim::PAIR_STREAM`]), so the physics does not depend on the order in which
+//! threads finish. Contacts are resolved in time order, ties broken by `(a, b)`.
+
+use std::collections::{HashMap, HashSet};
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+
+use super::grain::{GrainSystem, HopRecord};
+use super::run::{release_state, GrainRun, RunOutput, TrajectorySample};
+use super::{SimError, PAIR_STREAM};
+use crate::collision::broad::{sweep, SweptBox};
+use crate::collision::pair::{
+    geometric_response, kinetic_energy, paper_response, sample_phi,
+};
+use crate::collision::PairModel;
+use crate::integrators::{
+    Dopri5, Dopri5Options, Integrator, IntegrationError, ResetAction, Rk4, Solver, SolverOptions,
+    StepOutcome, StormerVerlet, VerletOptions,
+};
+use crate::scene::{CollisionConfig, IntegratorChoice, Scene};
+
+/// One grain–grain collision, as written to `collisions.csv` (SI).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct CollisionRecord {
+    /// Time (s).
+    pub t: f64,
+    /// First grain (the lower index).
+    pub a: usize,
+    /// Second grain.
+    pub b: usize,
+    /// Masses ρs V (kg): the momentum balance uses the grain masses without added mass.
+    pub m_a: f64,
+    /// See `m_a`.
+    pub m_b: f64,
+    /// Velocities before (m/s).
+    pub ua_before: f64,
+    /// See `ua_before`.
+    pub wa_before: f64,
+    /// See `ua_before`.
+    pub ub_before: f64,
+    /// See `ua_before`.
+    pub wb_before: f64,
+    /// Velocities after (m/s).
+    pub ua_after: f64,
+    /// See `ua_after`.
+    pub wa_after: f64,
+    /// See `ua_after`.
+    pub ub_after: f64,
+    /// See `ua_after`.
+    pub wb_after: f64,
+    /// Angle of the collision normal (A → B) to the x axis (rad).
+    pub phi: f64,
+    /// Dimensionless angle Φ of Eq. 12 (NaN for the geometric response).
+    #[serde(rename = "Phi")]
+    pub big_phi: f64,
+    /// β.
+    pub beta: f64,
+    /// Kinetic energy of the pair before and after (J).
+    pub ke_before: f64,
+    /// See `ke_before`.
+    pub ke_after: f64,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct RecPoint {
+    t: f64,
+    y: [f64; 4],
+}
+
+struct Slot<I: Integrator<GrainSystem>> {
+    live: Solver<GrainSystem, I>,
+    /// State at or before the current window's start: where a collision rolls back to.
+    cp_now: Solver<GrainSystem, I>,
+    /// Taken before the step that crosses the current window's end: the next `cp_now`.
+    cp_next: Solver<GrainSystem, I>,
+    /// Step-end states from `cp_now`'s time on.
+    record: Vec<RecPoint>,
+    t_release: f64,
+    t_end: f64,
+    diameter: f64,
+    mass: f64,
+    hops: Vec<HopRecord>,
+    trajectory: Vec<TrajectorySample>,
+    next_sample: u64,
+    finished_at: Option<f64>,
+}
+
+impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
+    fn y(&self) -> [f64; 4] {
+        let y = self.live.y();
+        [y[0], y[1], y[2], y[3]]
+    }
+
+    fn push_record(&mut self) {
+        let (t, y) = (self.live.t(), self.y());
+        match self.record.last() {
+            Some(last) if last.t >= t => {}
+            _ => self.record.push(RecPoint { t, y }),
+        }
+    }
+
+    /// Records an event at `t` (before and after the reset), dropping any tentative record
+    /// beyond it (an observed event earlier in the step had recorded the step end).
+    fn push_event(&mut self, t: f64, before: &[f64], after: &[f64]) {
+        while self.record.last().is_some_and(|p| p.t > t) {
+            self.record.pop();
+        }
+        let b = [before[0], before[1], before[2], before[3]];
+        let a = [after[0], after[1], after[2], after[3]];
+        self.record.push(RecPoint { t, y: b });
+        self.record.push(RecPoint { t, y: a });
+    }
+
+    /// Steps until the grain has passed `target` (or ended), recording as it goes; saves
+    /// `cp_next` before the step that crosses `target`.
+    fn advance(&mut self, target: f64) -> Result<(), IntegrationError> {
+        while self.finished_at.is_none() && self.live.t() < target {
+            if self.live.t() + self.live.method().next_step_size() >= target {
+                self.cp_next.clone_from(&self.live);
+            }
+            match self.live.step()? {
+                StepOutcome::Advanced => self.push_record(),
+                StepOutcome::Event => {
+                    let ev = self.live.last_event();
+                    if ev.action == Some(ResetAction::Restart) {
+                        let (t, b, a) = (ev.t, ev.y_before.clone(), ev.y_after.clone());
+                        self.push_event(t, &b, &a);
+                    } else {
+                        self.push_record();
+                    }
+                }
+                StepOutcome::Stopped => {
+                    let ev = self.live.last_event();
+                    let (t, b, a) = (ev.t, ev.y_before.clone(), ev.y_after.clone());
+                    self.push_event(t, &b, &a);
+                    self.finished_at = Some(self.live.t());
+                }
+                StepOutcome::ReachedEnd => {
+                    self.push_record();
+                    if self.live.t() >= self.t_end {
+                        self.finished_at = Some(self.t_end);
+                    } else {
+                        break;
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Position and velocity at `t` from the record (cubic Hermite of position; velocity its
+    /// derivative). `t` must lie within the record.
+    fn state_at(&self, t: f64) -> ([f64; 2], [f64; 2]) {
+        let r = &self.record;
+        // The segment [i, i+1] with r[i].t ≤ t ≤ r[i+1].t and r[i].t < r[i+1].t.
+        let mut i = r.partition_point(|p| p.t <= t).saturating_sub(1);
+        while i + 1 < r.len() && r[i + 1].t <= r[i].t {
+            i += 1;
+        }
+        if i + 1 >= r.len() {
+            let p = r[r.len() - 1].y;
+            return ([p[0], p[1]], [p[2], p[3]]);
+        }
+        let (a, b) = (r[i], r[i + 1]);
+        let h = b.t - a.t;
+        let s = ((t - a.t) / h).clamp(0.0, 1.0);
+        let s2 = s * s;
+        let s3 = s2 * s;
+        let (h00, h10, h01, h11) = (2.0 * s3 - 3.0 * s2 + 1.0, s3 - 2.0 * s2 + s, -2.0 * s3 + 3.0 * s2, s3 - s2);
+        let (d00, d10, d01, d11) = (6.0 * (s2 - s), 3.0 * s2 - 4.0 * s + 1.0, 6.0 * (s - s2), 3.0 * s2 - 2.0 * s);
+        let mut p = [0.0; 2];
+        let mut v = [0.0; 2];
+        for k in 0..2 {
+            p[k] = h00 * a.y[k] + h10 * h * a.y[k + 2] + h01 * b.y[k] + h11 * h * b.y[k + 2];
+            v[k] = (d00 * a.y[k] + d01 * b.y[k]) / h + d10 * a.y[k + 2] + d11 * b.y[k + 2];
+        }
+        (p, v)
+    }
+
+    /// The part of `[lo, hi]` the grain is alive in.
+    fn alive(&self, lo: f64, hi: f64) -> Option<(f64, f64)> {
+        let start = self.record.first()?.t.max(self.t_release).max(lo);
+        let end = self.finished_at.unwrap_or(f64::INFINITY).min(self.t_end).min(hi);
+        let end = end.min(self.record.last()?.t);
+        (start < end).then_some((start, end))
+    }
+
+    fn swept_box(&self, id: usize, lo: f64, hi: f64, margin: f64) -> Option<SweptBox> {
+        let (a, b) = self.alive(lo, hi)?;
+        let mut bx = SweptBox {
+            id,
+            x_min: f64::INFINITY,
+            x_max: f64::NEG_INFINITY,
+            z_min: f64::INFINITY,
+            z_max: f64::NEG_INFINITY,
+        };
+        let mut add = |p: [f64; 2]| {
+            bx.x_min = bx.x_min.min(p[0]);
+            bx.x_max = bx.x_max.max(p[0]);
+            bx.z_min = bx.z_min.min(p[1]);
+            bx.z_max = bx.z_max.max(p[1]);
+        };
+        add(self.state_at(a).0);
+        add(self.state_at(b).0);
+        for p in self.record.iter().filter(|p| p.t > a && p.t < b) {
+            add([p.y[0], p.y[1]]);
+        }
+        let m = 0.5 * self.diameter + margin;
+        bx.x_min -= m;
+        bx.x_max += m;
+        bx.z_min -= m;
+        bx.z_max += m;
+        Some(bx)
+    }
+}
+
+/// Counters of grain–grain collisions in a run.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct CollisionStats {
+    /// Collisions.
+    pub count: u64,
+    /// Collisions a grain takes part in per second of its life: `2 · count / Σ lifetimes`.
+    pub per_grain_second: f64,
+    /// Share of collisions with β > 1 (they add kinetic energy).
+    pub beta_gt_1_fraction: f64,
+    /// Net kinetic energy added by the collisions with β > 1 (J).
+    pub energy_added: f64,
+    /// Net change of kinetic energy over all collisions (J).
+    pub energy_change: f64,
+    /// Synchronisation windows used.
+    pub windows: u64,
+}
+
+impl CollisionStats {
+    /// Summarises collision records over the grains' total lifetime (s).
+    pub fn of(records: &[CollisionRecord], lifetime: f64, windows: u64) -> Self {
+        let n = records.len() as f64;
+        let gt1: Vec<_> = records.iter().filter(|c| c.beta > 1.0).collect();
+        Self {
+            count: records.len() as u64,
+            per_grain_second: if lifetime > 0.0 { 2.0 * n / lifetime } else { 0.0 },
+            beta_gt_1_fraction: if n > 0.0 { gt1.len() as f64 / n } else { 0.0 },
+            energy_added: gt1.iter().map(|c| c.ke_after - c.ke_before).sum(),
+            energy_change: records.iter().map(|c| c.ke_after - c.ke_before).sum(),
+            windows,
+        }
+    }
+}
+
+/// What a run with grain–grain collisions produced.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WorldOutput {
+    /// Per-grain records, as for a run without collisions.
+    pub run: RunOutput,
+    /// Every collision, in the order resolved (time order).
+    pub collisions: Vec<CollisionRecord>,
+    /// Summary.
+    pub stats: CollisionStats,
+}
+
+/// Runs a scene whose grains collide. Errors name the grain.
+pub fn run_world(scene: &Scene, cfg: &CollisionConfig) -> Result<WorldOutput, SimError> {
+    match scene.integrator {
+        IntegratorChoice::Rk4 { dt } => World::new(scene, cfg, || Rk4::new(dt))?.run(),
+        IntegratorChoice::Dopri5 { rtol, atol } => World::new(scene, cfg, || {
+            Dopri5::new(Dopri5Options::with_tolerances(rtol, atol))
+        })?
+        .run(),
+        IntegratorChoice::Verlet { dt } => {
+            World::new(scene, cfg, || StormerVerlet::new(VerletOptions::new(dt)))?.run()
+        }
+    }
+}
+
+struct World<'s, I: Integrator<GrainSystem>> {
+    scene: &'s Scene,
+    cfg: CollisionConfig,
+    slots: Vec<Slot<I>>,
+    excluded: HashSet<(usize, usize)>,
+    pair_counts: HashMap<(usize, usize), u64>,
+    collisions: Vec<CollisionRecord>,
+    windows: u64,
+    boxes: Vec<SweptBox>,
+    order: Vec<usize>,
+    candidates: Vec<(usize, usize)>,
+}
+
+impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
+    fn new(scene: &'s Scene, cfg: &CollisionConfig, make: impl Fn() -> I) -> Result<Self, SimError> {
+        let mut slots = Vec::with_capacity(scene.count);
+        for i in 0..scene.count {
+            let (t0, y0) = release_state(scene, i);
+            let system = GrainSystem::new(scene, i, t0, &y0);
+            let t_end = t0 + scene.duration;
+            let live = Solver::new(system, make(), t0, &y0, t_end, SolverOptions::default())
+                .map_err(|source| SimError::Integration { particle: i, source })?;
+            slots.push(Slot {
+                cp_now: live.clone(),
+                cp_next: live.clone(),
+                live,
+                record: vec![RecPoint { t: t0, y: y0 }],
+                t_release: t0,
+                t_end,
+                diameter: scene.grain.diameter,
+                mass: scene.grain.mass(),
+                hops: Vec::new(),
+                trajectory: Vec::new(),
+                next_sample: 0,
+                finished_at: None,
+            });
+        }
+        Ok(Self {
+            scene,
+            cfg: *cfg,
+            slots,
+            excluded: HashSet::new(),
+            pair_counts: HashMap::new(),
+            collisions: Vec::new(),
+            windows: 0,
+            boxes: Vec::new(),
+            order: Vec::new(),
+            candidates: Vec::new(),
+        })
+    }
+
+    fn run(mut self) -> Result<WorldOutput, SimError> {
+        let t_first = self.slots.iter().map(|s| s.t_release).fold(f64::INFINITY, f64::min);
+        let t_last = self.slots.iter().map(|s| s.t_end).fold(0.0, f64::max);
+        let d_min = self.scene.grain.diameter;
+        let mut t = t_first;
+        while t < t_last {
+            let v_max = self
+                .slots
+                .iter()
+                .filter(|s| s.finished_at.is_none() && s.t_release <= t)
+                .map(|s| {
+                    let y = s.y();
+                    y[2].hypot(y[3])
+                })
+                .fold(0.0, f64::max);
+            let dt = (0.25 * d_min / (2.0 * v_max).max(1e-9)).min(self.cfg.window_max);
+            // Do not skip past a release: a new grain joins at its window's start.
+            let next_release = self
+                .slots
+                .iter()
+                .map(|s| s.t_release)
+                .filter(|&r| r > t)
+                .fold(f64::INFINITY, f64::min);
+            let hi = (t + dt).min(t_last).min(next_release.max(t + 1e-9));
+            self.window(t, hi)?;
+            t = hi;
+        }
+        self.finish()
+    }
+
+    fn advance_all(&mut self, hi: f64) -> Result<(), SimError> {
+        let res: Result<(), SimError> = if self.slots.len() >= 64 {
+            self.slots.par_iter_mut().enumerate().try_for_each(|(i, s)| {
+                s.advance(hi).map_err(|source| SimError::Integration { particle: i, source })
+            })
+        } else {
+            self.slots.iter_mut().enumerate().try_for_each(|(i, s)| {
+                s.advance(hi).map_err(|source| SimError::Integration { particle: i, source })
+            })
+        };
+        res
+    }
+
+    fn window(&mut self, lo: f64, hi: f64) -> Result<(), SimError> {
+        self.windows += 1;
+        self.advance_all(hi)?;
+        // Broad phase over the window.
+        let margin = 0.05 * self.scene.grain.diameter;
+        self.boxes.clear();
+        for (i, s) in self.slots.iter().enumerate() {
+            if let Some(b) = s.swept_box(i, lo, hi, margin) {
+                self.boxes.push(b);
+            }
+        }
+        sweep(&self.boxes, &mut self.order, &mut self.candidates);
+        let mut pending: Vec<(f64, usize, usize)> = Vec::new();
+        let candidates = std::mem::take(&mut self.candidates);
+        for &(a, b) in &candidates {
+            if let Some(tc) = self.earliest_contact(a, b, lo, hi) {
+                pending.push((tc, a, b));
+            }
+        }
+        self.candidates = candidates;
+        // Resolve in time order; after each, search the two grains' contacts again.
+        let mut floor = lo;
+        while let Some(k) = earliest(&pending) {
+            let (tc, a, b) = pending.swap_remove(k);
+            self.resolve(tc, a, b, hi)?;
+            floor = floor.max(tc);
+            pending.retain(|&(_, x, y)| x != a && x != b && y != a && y != b);
+            for g in [a, b] {
+                let Some(bg) = self.slots[g].swept_box(g, floor, hi, margin) else {
+                    continue;
+                };
+                for o in 0..self.slots.len() {
+                    if o == g || (g == b && o == a) {
+                        continue;
+                    }
+                    let Some(bo) = self.slots[o].swept_box(o, floor, hi, margin) else {
+                        continue;
+                    };
+                    if bo.x_min > bg.x_max || bg.x_min > bo.x_max || bo.z_min > bg.z_max || bg.z_min > bo.z_max {
+                        continue;
+                    }
+                    let (p, q) = (g.min(o), g.max(o));
+                    if let Some(tc2) = self.earliest_contact(p, q, floor, hi) {
+                        pending.push((tc2, p, q));
+                    }
+                }
+            }
+        }
+        // Exclusions end once the pair has separated (or one of the two is gone).
+        let slots = &self.slots;
+        let alive_at = |s: &Slot<I>| s.finished_at.is_none_or(|f| f > hi) && s.alive(lo, hi).is_some();
+        self.excluded.retain(|&(a, b)| {
+            let (sa, sb) = (&slots[a], &slots[b]);
+            alive_at(sa)
+                && alive_at(sb)
+                && crate::collision::pair::gap(sa.state_at(hi).0, sb.state_at(hi).0, sa.diameter, sb.diameter)
+                    <= 0.0
+        });
+        self.commit(lo, hi);
+        Ok(())
+    }
+
+    /// The earliest time in `[lo, hi]` at which the gap of pair `(a, b)` goes from positive to
+    /// zero on their trajectories (for an excluded pair: after it has separated).
+    fn earliest_contact(&self, a: usize, b: usize, lo: f64, hi: f64) -> Option<f64> {
+        let (sa, sb) = (&self.slots[a], &self.slots[b]);
+        let (a0, a1) = sa.alive(lo, hi)?;
+        let (b0, b1) = sb.alive(lo, hi)?;
+        let (t0, t1) = (a0.max(b0), a1.min(b1));
+        if t0 >= t1 {
+            return None;
+        }
+        let gap_at = |t: f64| {
+            let (pa, _) = sa.state_at(t);
+            let (pb, _) = sb.state_at(t);
+            crate::collision::pair::gap(pa, pb, sa.diameter, sb.diameter)
+        };
+        // Breakpoints: both records' times inside, plus the ends; between them also the
+        // linearised closest approach.
+        let mut pts: Vec<f64> = Vec::with_capacity(8);
+        pts.push(t0);
+        pts.extend(sa.record.iter().map(|p| p.t).filter(|&t| t > t0 && t < t1));
+        pts.extend(sb.record.iter().map(|p| p.t).filter(|&t| t > t0 && t < t1));
+        pts.push(t1);
+        pts.sort_by(f64::total_cmp);
+        pts.dedup();
+        let mut separated = !self.excluded.contains(&(a, b));
+        let mut prev_t = pts[0];
+        let mut prev_g = gap_at(prev_t);
+        if prev_g > 0.0 {
+            separated = true;
+        }
+        let mut samples: Vec<f64> = Vec::with_capacity(3);
+        for w in pts.windows(2) {
+            samples.clear();
+            let (s0, s1) = (w[0], w[1]);
+            let (pa, va) = sa.state_at(s0);
+            let (pb, vb) = sb.state_at(s0);
+            let (dx, dz) = (pb[0] - pa[0], pb[1] - pa[1]);
+            let (dvx, dvz) = (vb[0] - va[0], vb[1] - va[1]);
+            let dv2 = dvx * dvx + dvz * dvz;
+            if dv2 > 0.0 {
+                let tau = -(dx * dvx + dz * dvz) / dv2;
+                if tau > 0.0 && s0 + tau < s1 {
+                    samples.push(s0 + tau);
+                }
+            }
+            samples.push(s1);
+            for &s in &samples {
+                let g = gap_at(s);
+                if !separated {
+                    if g > 0.0 {
+                        separated = true;
+                    }
+                } else if prev_g > 0.0 && g <= 0.0 {
+                    return Some(bisect(&gap_at, prev_t, s));
+                }
+                prev_t = s;
+                prev_g = g;
+            }
+        }
+        None
+    }
+
+    fn resolve(&mut self, tc: f64, a: usize, b: usize, hi: f64) -> Result<(), SimError> {
+        // Bring both grains to the contact time from their checkpoints.
+        for g in [a, b] {
+            let s = &mut self.slots[g];
+            s.live.clone_from(&s.cp_now);
+            s.finished_at = None;
+            let t_cp = s.live.t();
+            s.record.retain(|p| p.t <= t_cp);
+            s.live.set_t_end(tc);
+            s.advance(tc).map_err(|source| SimError::Integration { particle: g, source })?;
+            s.live.set_t_end(s.t_end);
+        }
+        let (ya, yb) = (self.slots[a].y(), self.slots[b].y());
+        let (ma, mb) = (self.slots[a].mass, self.slots[b].mass);
+        let (va, vb) = ([ya[2], ya[3]], [yb[2], yb[3]]);
+        let k = self.pair_counts.entry((a, b)).or_insert(0);
+        let pair_index = (a * self.slots.len() + b) as u64;
+        let mut rng = ChaCha8Rng::seed_from_u64(self.scene.seed);
+        rng.set_stream(PAIR_STREAM | (pair_index << 20) | (*k & 0xF_FFFF));
+        *k += 1;
+        let beta = self.cfg.beta.sample(&mut rng);
+        let (va2, vb2, phi, big_phi) = match self.cfg.model {
+            PairModel::Paper => {
+                let big_phi = sample_phi(&mut rng);
+                let (a2, b2, phi) = paper_response(va, vb, ma, mb, big_phi, beta);
+                (a2, b2, phi, big_phi)
+            }
+            PairModel::Geometric => {
+                match geometric_response([ya[0], ya[1]], [yb[0], yb[1]], va, vb, ma, mb, beta) {
+                    Some((a2, b2, phi)) => (a2, b2, phi, f64::NAN),
+                    None => {
+                        // Touching but already separating along the line of centres.
+                        self.excluded.insert((a, b));
+                        return self.after_contact(a, b, tc, hi);
+                    }
+                }
+            }
+        };
+        self.collisions.push(CollisionRecord {
+            t: tc,
+            a,
+            b,
+            m_a: ma,
+            m_b: mb,
+            ua_before: va[0],
+            wa_before: va[1],
+            ub_before: vb[0],
+            wb_before: vb[1],
+            ua_after: va2[0],
+            wa_after: va2[1],
+            ub_after: vb2[0],
+            wb_after: vb2[1],
+            phi,
+            big_phi,
+            beta,
+            ke_before: kinetic_energy(va, vb, ma, mb),
+            ke_after: kinetic_energy(va2, vb2, ma, mb),
+        });
+        for (g, v) in [(a, va2), (b, vb2)] {
+            let s = &mut self.slots[g];
+            let y = s.y();
+            let y_new = [y[0], y[1], v[0], v[1]];
+            s.live
+                .restart_with(&y_new)
+                .map_err(|source| SimError::Integration { particle: g, source })?;
+            s.live.system_mut().note_pair_collision();
+            s.record.push(RecPoint { t: tc, y: y_new });
+        }
+        self.excluded.insert((a, b));
+        self.after_contact(a, b, tc, hi)
+    }
+
+    /// After a contact at `tc`: both grains checkpoint there and advance to the window end.
+    fn after_contact(&mut self, a: usize, b: usize, tc: f64, hi: f64) -> Result<(), SimError> {
+        for g in [a, b] {
+            let s = &mut self.slots[g];
+            s.record.retain(|p| p.t >= tc);
+            s.cp_now.clone_from(&s.live);
+            s.cp_next.clone_from(&s.live);
+            s.advance(hi).map_err(|source| SimError::Integration { particle: g, source })?;
+        }
+        Ok(())
+    }
+
+    /// The window `[lo, hi]` is final: emit trajectory samples, move the checkpoints on, keep
+    /// only the record the next window needs, and take the committed hops out.
+    fn commit(&mut self, lo: f64, hi: f64) {
+        let dt_out = self.scene.trajectories_dt;
+        for (i, s) in self.slots.iter_mut().enumerate() {
+            if let (Some(dt), Some((a, b))) = (dt_out, s.alive(lo, hi)) {
+                loop {
+                    let ts = s.t_release + s.next_sample as f64 * dt;
+                    if ts >= hi || ts > b {
+                        break;
+                    }
+                    if ts >= a {
+                        let (p, v) = s.state_at(ts);
+                        s.trajectory.push(TrajectorySample {
+                            particle: i,
+                            t: ts,
+                            x: p[0],
+                            z: p[1],
+                            u: v[0],
+                            w: v[1],
+                        });
+                    }
+                    s.next_sample += 1;
+                }
+            }
+            if s.cp_next.t() > s.cp_now.t() {
+                std::mem::swap(&mut s.cp_now, &mut s.cp_next);
+                let t_cp = s.cp_now.t();
+                // Keep the record from the new checkpoint on.
+                let first = s.record.partition_point(|p| p.t < t_cp);
+                let first = first.min(s.record.len().saturating_sub(1));
+                s.record.drain(..first);
+            }
+            // Hops completed before the checkpoint can no longer be rolled back.
+            let n = s.cp_now.system().hops.len();
+            if n > 0 {
+                s.hops.extend(s.live.system_mut().hops.drain(..n));
+                s.cp_now.system_mut().hops.clear();
+            }
+        }
+    }
+
+    fn finish(mut self) -> Result<WorldOutput, SimError> {
+        let mut lifetime = 0.0;
+        let mut grains = Vec::with_capacity(self.slots.len());
+        for s in self.slots.iter_mut() {
+            let mut hops = std::mem::take(&mut s.hops);
+            hops.append(&mut s.live.system_mut().hops);
+            let end = s.finished_at.unwrap_or(s.t_end);
+            lifetime += end - s.t_release;
+            let sys = s.live.system();
+            grains.push(GrainRun {
+                hops,
+                trajectory: std::mem::take(&mut s.trajectory),
+                grain: sys.counters,
+                integrator: s.live.counters(),
+                resting: sys.resting,
+            });
+        }
+        let stats = CollisionStats::of(&self.collisions, lifetime, self.windows);
+        Ok(WorldOutput {
+            run: RunOutput { grains },
+            collisions: self.collisions,
+            stats,
+        })
+    }
+}
+
+fn earliest(pending: &[(f64, usize, usize)]) -> Option<usize> {
+    (0..pending.len()).min_by(|&i, &j| {
+        let (x, y) = (pending[i], pending[j]);
+        x.0.total_cmp(&y.0).then((x.1, x.2).cmp(&(y.1, y.2)))
+    })
+}
+
+/// Bisection for the first zero of `g` on `[a, b]` with `g(a) > 0 ≥ g(b)`, to a time
+/// tolerance of `1e-13 (|t| + 1)`. Returns the right end (the pair is in contact there).
+fn bisect(g: &impl Fn(f64) -> f64, mut a: f64, mut b: f64) -> f64 {
+    let tol = 1e-13 * (b.abs() + 1.0);
+    for _ in 0..200 {
+        if b - a <= tol {
+            break;
+        }
+        let m = 0.5 * (a + b);
+        if g(m) > 0.0 {
+            a = m;
+        } else {
+            b = m;
+        }
+    }
+    b
+}
