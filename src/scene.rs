@@ -433,11 +433,23 @@ impl SceneFile {
         };
         let (releases, release_jitter) = match schedule {
             "uniform" | "paper" => {
-                only(r.grain.is_some(), "grains.release.grain, grains.release.schedule", "list")?;
+                only(
+                    r.grain.is_some(),
+                    "grains.release.grain, grains.release.schedule",
+                    "list",
+                )?;
                 let paper = schedule == "paper";
                 if !paper {
-                    only(r.heights.is_some(), "grains.release.heights, grains.release.schedule", "paper")?;
-                    only(r.jitter.is_some(), "grains.release.jitter, grains.release.schedule", "paper")?;
+                    only(
+                        r.heights.is_some(),
+                        "grains.release.heights, grains.release.schedule",
+                        "paper",
+                    )?;
+                    only(
+                        r.jitter.is_some(),
+                        "grains.release.jitter, grains.release.schedule",
+                        "paper",
+                    )?;
                 }
                 let heights = match (&r.heights, paper) {
                     (Some(h), _) => h.clone(),
@@ -445,7 +457,11 @@ impl SceneFile {
                     (None, false) => vec![r.height.unwrap_or(0.5)],
                 };
                 if heights.is_empty() {
-                    return Err(invalid("grains.release.heights", "[]", "needs at least one height"));
+                    return Err(invalid(
+                        "grains.release.heights",
+                        "[]",
+                        "needs at least one height",
+                    ));
                 }
                 for h in &heights {
                     in_range("grains.release.heights", *h, 0.0, 1e6)?;
@@ -453,10 +469,13 @@ impl SceneFile {
                 if paper && r.height.is_some() {
                     return Err(SceneError::Contradiction {
                         fields: "grains.release.height, grains.release.schedule",
-                        reason: "the paper schedule takes `heights` (one per grain of a batch)".into(),
+                        reason: "the paper schedule takes `heights` (one per grain of a batch)"
+                            .into(),
                     });
                 }
-                let count = g.count.unwrap_or(if paper { 10 * heights.len() } else { 1 });
+                let count = g
+                    .count
+                    .unwrap_or(if paper { 10 * heights.len() } else { 1 });
                 if count == 0 || count > 1_000_000 {
                     return Err(invalid("grains.count", count, "must be in [1, 1000000]"));
                 }
@@ -464,7 +483,10 @@ impl SceneFile {
                     return Err(invalid(
                         "grains.count",
                         count,
-                        &format!("must be a multiple of the batch size {} (schedule \"paper\")", heights.len()),
+                        &format!(
+                            "must be a multiple of the batch size {} (schedule \"paper\")",
+                            heights.len()
+                        ),
                     ));
                 }
                 let interval = in_range(
@@ -516,13 +538,23 @@ impl SceneFile {
                         });
                     }
                 }
-                let list = r.grain.as_ref().filter(|l| !l.is_empty()).ok_or(SceneError::Contradiction {
-                    fields: "grains.release.grain, grains.release.schedule",
-                    reason: "schedule = \"list\" needs at least one [[grains.release.grain]]".into(),
-                })?;
+                let list = r.grain.as_ref().filter(|l| !l.is_empty()).ok_or(
+                    SceneError::Contradiction {
+                        fields: "grains.release.grain, grains.release.schedule",
+                        reason: "schedule = \"list\" needs at least one [[grains.release.grain]]"
+                            .into(),
+                    },
+                )?;
                 if let Some(c) = g.count {
                     if c != list.len() {
-                        return Err(invalid("grains.count", c, &format!("must equal the {} listed grains (or be left out)", list.len())));
+                        return Err(invalid(
+                            "grains.count",
+                            c,
+                            &format!(
+                                "must equal the {} listed grains (or be left out)",
+                                list.len()
+                            ),
+                        ));
                     }
                 }
                 let mut releases = Vec::with_capacity(list.len());
@@ -531,7 +563,9 @@ impl SceneFile {
                         t: in_range("grains.release.grain.t", e.t, 0.0, 1e9)?,
                         x: finite("grains.release.grain.x", e.x)?,
                         height: in_range("grains.release.grain.height", e.height, 0.0, 1e6)?,
-                        u: e.u.map(|u| finite("grains.release.grain.u", u)).transpose()?,
+                        u: e.u
+                            .map(|u| finite("grains.release.grain.u", u))
+                            .transpose()?,
                         w: finite("grains.release.grain.w", e.w.unwrap_or(0.0))?,
                     });
                 }
@@ -806,18 +840,34 @@ impl SceneFile {
                 None
             }
             m @ ("paper" | "geometric") => {
-                let model = if m == "paper" { PairModel::Paper } else { PairModel::Geometric };
+                let model = if m == "paper" {
+                    PairModel::Paper
+                } else {
+                    PairModel::Geometric
+                };
                 let beta = match c.beta.as_deref().unwrap_or("lognormal") {
                     "lognormal" => {
                         if c.beta_constant.is_some() {
                             return Err(SceneError::Contradiction {
                                 fields: "collision.beta_constant, collision.beta",
-                                reason: "beta_constant is used only with beta = \"constant\"".into(),
+                                reason: "beta_constant is used only with beta = \"constant\""
+                                    .into(),
                             });
                         }
                         BetaLaw::LogNormal {
-                            mu_ln: in_range("collision.beta_mu_ln", c.beta_mu_ln.unwrap_or(crate::collision::pair::PAPER_MU_LN), -20.0, 20.0)?,
-                            sigma_ln: in_range("collision.beta_sigma_ln", c.beta_sigma_ln.unwrap_or(crate::collision::pair::PAPER_SIGMA_LN), 1e-6, 10.0)?,
+                            mu_ln: in_range(
+                                "collision.beta_mu_ln",
+                                c.beta_mu_ln.unwrap_or(crate::collision::pair::PAPER_MU_LN),
+                                -20.0,
+                                20.0,
+                            )?,
+                            sigma_ln: in_range(
+                                "collision.beta_sigma_ln",
+                                c.beta_sigma_ln
+                                    .unwrap_or(crate::collision::pair::PAPER_SIGMA_LN),
+                                1e-6,
+                                10.0,
+                            )?,
                             max: match c.beta_max {
                                 Some(b) => positive("collision.beta_max", b)?,
                                 None => f64::INFINITY,
@@ -825,10 +875,15 @@ impl SceneFile {
                         }
                     }
                     "constant" => {
-                        if c.beta_mu_ln.is_some() || c.beta_sigma_ln.is_some() || c.beta_max.is_some() {
+                        if c.beta_mu_ln.is_some()
+                            || c.beta_sigma_ln.is_some()
+                            || c.beta_max.is_some()
+                        {
                             return Err(SceneError::Contradiction {
-                                fields: "collision.beta_mu_ln/beta_sigma_ln/beta_max, collision.beta",
-                                reason: "lognormal parameters do not apply to beta = \"constant\"".into(),
+                                fields:
+                                    "collision.beta_mu_ln/beta_sigma_ln/beta_max, collision.beta",
+                                reason: "lognormal parameters do not apply to beta = \"constant\""
+                                    .into(),
                             });
                         }
                         BetaLaw::Constant(in_range(
@@ -842,13 +897,22 @@ impl SceneFile {
                         )?)
                     }
                     other => {
-                        return Err(invalid("collision.beta", other, "must be one of lognormal, constant"))
+                        return Err(invalid(
+                            "collision.beta",
+                            other,
+                            "must be one of lognormal, constant",
+                        ))
                     }
                 };
                 Some(CollisionConfig {
                     model,
                     beta,
-                    window_max: in_range("collision.window_max", c.window_max.unwrap_or(5e-3), 1e-6, 1.0)?,
+                    window_max: in_range(
+                        "collision.window_max",
+                        c.window_max.unwrap_or(5e-3),
+                        1e-6,
+                        1.0,
+                    )?,
                 })
             }
             other => {

@@ -129,10 +129,31 @@ fn contradictory_options() {
         field_of(&with("# dt_out = 1e-3", "dt_out = 1e-3")),
         "output.dt_out, output.trajectories"
     );
-    // A collision model that does not exist yet.
+    // A collision model that does not exist; collision options without a collision model;
+    // a lognormal β with a constant.
     assert_eq!(
-        field_of(&with("model = \"none\"", "model = \"paper\"")),
+        field_of(&with("model = \"none\"", "model = \"quantum\"")),
         "collision.model"
+    );
+    assert_eq!(
+        field_of(&with("# beta_max = 1.0", "beta_max = 1.0")),
+        "collision.*, collision.model"
+    );
+    assert_eq!(
+        field_of(&with(
+            "model = \"none\"",
+            "model = \"paper\"\nbeta_constant = 0.5"
+        )),
+        "collision.beta_constant, collision.beta"
+    );
+    // The paper release schedule takes heights, not a height; a list needs its grains.
+    assert_eq!(
+        field_of(&with("schedule = \"uniform\"", "schedule = \"paper\"")),
+        "grains.release.height, grains.release.schedule"
+    );
+    assert_eq!(
+        field_of(&with("schedule = \"uniform\"", "schedule = \"list\"")),
+        "grains.release.*, grains.release.schedule"
     );
 }
 

@@ -65,7 +65,11 @@ impl BetaLaw {
     /// Draws β.
     pub fn sample<R: rand::Rng + ?Sized>(&self, rng: &mut R) -> f64 {
         match *self {
-            BetaLaw::LogNormal { mu_ln, sigma_ln, max } => {
+            BetaLaw::LogNormal {
+                mu_ln,
+                sigma_ln,
+                max,
+            } => {
                 let d = LogNormal::new(mu_ln, sigma_ln).expect("validated lognormal parameters");
                 d.sample(rng).min(max)
             }

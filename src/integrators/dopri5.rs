@@ -194,7 +194,7 @@ fn rows(w: &mut [f64], n: usize) -> [&mut [f64]; ROWS] {
 /// step begins, so the continuous output is evaluated from them on demand (nothing is computed
 /// for it on steps nobody interpolates) and survives a restart, which writes only the current
 /// state and its derivative.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct Dopri5 {
     opts: Dopri5Options,
     n: usize,
@@ -207,6 +207,28 @@ pub struct Dopri5 {
     iasti: u32,
     nonsti: u32,
     w: Vec<f64>,
+}
+
+impl Clone for Dopri5 {
+    fn clone(&self) -> Self {
+        let mut c = Self::new(self.opts.clone());
+        c.clone_from(self);
+        c
+    }
+    /// Reuses the work array (no allocation once sized).
+    fn clone_from(&mut self, src: &Self) {
+        self.opts.clone_from(&src.opts);
+        self.n = src.n;
+        self.t = src.t;
+        self.t_prev = src.t_prev;
+        self.h = src.h;
+        self.h_used = src.h_used;
+        self.facold = src.facold;
+        self.reject = src.reject;
+        self.iasti = src.iasti;
+        self.nonsti = src.nonsti;
+        self.w.clone_from(&src.w);
+    }
 }
 
 impl Dopri5 {

@@ -88,9 +88,9 @@ pub enum StepOutcome {
     ReachedEnd,
 }
 
-/// One handled event: the record the issue asks for, `(t, index, direction, state before,
-/// state after)`, with every guard that fired within the time tolerance.
-#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+/// One handled event, `(t, index, direction, state before, state after)`, with every guard
+/// that fired within the time tolerance.
+#[derive(Debug, Default, PartialEq, serde::Serialize)]
 pub struct EventRecord {
     /// Event time (s): the right end of the located bracket, so every fired guard has crossed.
     pub t: f64,
@@ -104,6 +104,27 @@ pub struct EventRecord {
     pub action: Option<ResetAction>,
     /// Whether the Zeno guard tripped at this event.
     pub zeno: bool,
+}
+
+impl Clone for EventRecord {
+    fn clone(&self) -> Self {
+        Self {
+            t: self.t,
+            fired: self.fired.clone(),
+            y_before: self.y_before.clone(),
+            y_after: self.y_after.clone(),
+            action: self.action,
+            zeno: self.zeno,
+        }
+    }
+    fn clone_from(&mut self, src: &Self) {
+        self.t = src.t;
+        self.fired.clone_from(&src.fired);
+        self.y_before.clone_from(&src.y_before);
+        self.y_after.clone_from(&src.y_after);
+        self.action = src.action;
+        self.zeno = src.zeno;
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -123,7 +144,6 @@ enum Status {
 /// while s.step().unwrap() != StepOutcome::ReachedEnd {}
 /// assert!((s.y()[0] - (-1.0f64).exp()).abs() < 1e-12);
 /// ```
-#[derive(Clone)]
 pub struct Solver<S: System, I: Integrator<S>> {
     system: S,
     method: I,
@@ -155,6 +175,72 @@ pub struct Solver<S: System, I: Integrator<S>> {
     zeno_times: Vec<f64>,
     zeno_head: usize,
     zeno_len: usize,
+}
+
+/// A clone is a checkpoint; `clone_from` reuses the buffers (no allocation once sized), which
+/// the many-grain world relies on.
+impl<S: System + Clone, I: Integrator<S> + Clone> Clone for Solver<S, I> {
+    fn clone(&self) -> Self {
+        Self {
+            system: self.system.clone(),
+            method: self.method.clone(),
+            t_end: self.t_end,
+            opts: self.opts,
+            ctr: self.ctr,
+            status: self.status,
+            n_ev: self.n_ev,
+            dirs: self.dirs.clone(),
+            g_start: self.g_start.clone(),
+            g_end: self.g_end.clone(),
+            g_lo: self.g_lo.clone(),
+            g_hi: self.g_hi.clone(),
+            g_mid: self.g_mid.clone(),
+            y_tmp: self.y_tmp.clone(),
+            bracket_lo: self.bracket_lo.clone(),
+            bracket_hi: self.bracket_hi.clone(),
+            crossed: self.crossed.clone(),
+            sign_mem: self.sign_mem.clone(),
+            start_sign: self.start_sign.clone(),
+            settling: self.settling.clone(),
+            settle_pending: self.settle_pending,
+            scan_from: self.scan_from,
+            scan_pending: self.scan_pending,
+            record: self.record.clone(),
+            zeno_times: self.zeno_times.clone(),
+            zeno_head: self.zeno_head,
+            zeno_len: self.zeno_len,
+        }
+    }
+
+    fn clone_from(&mut self, src: &Self) {
+        self.system.clone_from(&src.system);
+        self.method.clone_from(&src.method);
+        self.t_end = src.t_end;
+        self.opts = src.opts;
+        self.ctr = src.ctr;
+        self.status = src.status;
+        self.n_ev = src.n_ev;
+        self.dirs.clone_from(&src.dirs);
+        self.g_start.clone_from(&src.g_start);
+        self.g_end.clone_from(&src.g_end);
+        self.g_lo.clone_from(&src.g_lo);
+        self.g_hi.clone_from(&src.g_hi);
+        self.g_mid.clone_from(&src.g_mid);
+        self.y_tmp.clone_from(&src.y_tmp);
+        self.bracket_lo.clone_from(&src.bracket_lo);
+        self.bracket_hi.clone_from(&src.bracket_hi);
+        self.crossed.clone_from(&src.crossed);
+        self.sign_mem.clone_from(&src.sign_mem);
+        self.start_sign.clone_from(&src.start_sign);
+        self.settling.clone_from(&src.settling);
+        self.settle_pending = src.settle_pending;
+        self.scan_from = src.scan_from;
+        self.scan_pending = src.scan_pending;
+        self.record.clone_from(&src.record);
+        self.zeno_times.clone_from(&src.zeno_times);
+        self.zeno_head = src.zeno_head;
+        self.zeno_len = src.zeno_len;
+    }
 }
 
 impl<S: System, I: Integrator<S>> Solver<S, I> {
@@ -348,7 +434,10 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
             Status::Running => {}
         }
         if !self.scan_pending {
-            if self.method.t() >= self.t_end {
+            // An end within roundoff of the current time is reached: a step to it would be
+            // below the resolution of t (it happens when an event lands just before the end).
+            let t = self.method.t();
+            if t >= self.t_end || self.t_end - t <= END_ROUNDOFF * t.abs().max(f64::MIN_POSITIVE) {
                 self.status = Status::Finished;
                 return Ok(StepOutcome::ReachedEnd);
             }
@@ -687,6 +776,9 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
 /// on the crossed side of its guard by up to about the tolerance times the guard's rate, and
 /// gets back within about as long.
 pub const SETTLE_FACTOR: f64 = 100.0;
+
+/// Relative distance to `t_end` below which it counts as reached (about 45 ulp).
+pub const END_ROUNDOFF: f64 = 1e-14;
 
 /// −1, 0 or +1.
 #[inline]

@@ -59,7 +59,7 @@ pub(crate) const LANDING_SLACK: f64 = 1.01;
 
 /// Cubic Hermite interpolant from values and derivatives at both ends of a step.
 /// Local error `O(h^4)`: a continuous output of order 3.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Default)]
 pub(crate) struct Hermite {
     pub t0: f64,
     pub h: f64,
@@ -67,6 +67,22 @@ pub(crate) struct Hermite {
     pub f0: Vec<f64>,
     pub y1: Vec<f64>,
     pub f1: Vec<f64>,
+}
+
+impl Clone for Hermite {
+    fn clone(&self) -> Self {
+        let mut c = Self::default();
+        c.clone_from(self);
+        c
+    }
+    fn clone_from(&mut self, src: &Self) {
+        self.t0 = src.t0;
+        self.h = src.h;
+        self.y0.clone_from(&src.y0);
+        self.f0.clone_from(&src.f0);
+        self.y1.clone_from(&src.y1);
+        self.f1.clone_from(&src.f1);
+    }
 }
 
 impl Hermite {

@@ -34,7 +34,7 @@ fn rows(w: &mut [f64], n: usize) -> [&mut [f64]; ROWS] {
 ///
 /// Costs 4 right-hand-side evaluations per step: the derivative at the end of a step is
 /// computed for the Hermite interpolant and reused as the first stage of the next (FSAL-like).
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct Rk4 {
     dt: f64,
     n: usize,
@@ -45,6 +45,25 @@ pub struct Rk4 {
     end_is_current: bool,
     w: Vec<f64>,
     clock: FixedClock,
+}
+
+impl Clone for Rk4 {
+    fn clone(&self) -> Self {
+        let mut c = Self::new(self.dt);
+        c.clone_from(self);
+        c
+    }
+    /// Reuses the work array (no allocation once sized).
+    fn clone_from(&mut self, src: &Self) {
+        self.dt = src.dt;
+        self.n = src.n;
+        self.t = src.t;
+        self.t0 = src.t0;
+        self.h = src.h;
+        self.end_is_current = src.end_is_current;
+        self.w.clone_from(&src.w);
+        self.clock = src.clock;
+    }
 }
 
 impl Rk4 {

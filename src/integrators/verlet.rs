@@ -52,7 +52,7 @@ impl VerletOptions {
 }
 
 /// Störmer–Verlet, velocity form; see the module docs for the variant and its properties.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct StormerVerlet {
     opts: VerletOptions,
     t: f64,
@@ -63,6 +63,26 @@ pub struct StormerVerlet {
     v_iter: Vec<f64>,
     herm: Hermite,
     clock: FixedClock,
+}
+
+impl Clone for StormerVerlet {
+    fn clone(&self) -> Self {
+        let mut c = Self::new(self.opts);
+        c.clone_from(self);
+        c
+    }
+    /// Reuses the buffers (no allocation once sized).
+    fn clone_from(&mut self, src: &Self) {
+        self.opts = src.opts;
+        self.t = src.t;
+        self.y.clone_from(&src.y);
+        self.a.clone_from(&src.a);
+        self.a_new.clone_from(&src.a_new);
+        self.v_half.clone_from(&src.v_half);
+        self.v_iter.clone_from(&src.v_iter);
+        self.herm.clone_from(&src.herm);
+        self.clock = src.clock;
+    }
 }
 
 impl StormerVerlet {

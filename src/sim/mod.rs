@@ -6,10 +6,11 @@ mod run;
 mod world;
 
 pub use grain::{guard, GrainCounters, GrainSystem, HopRecord};
-pub use world::{run_world, CollisionRecord, CollisionStats, WorldOutput};
 pub use run::{
-    release_state, run_scene, simulate_scene, GrainRun, RunCounters, RunOutput, SimError, TrajectorySample,
+    release_state, run_scene, simulate_scene, GrainRun, RunCounters, RunOutput, SimError,
+    TrajectorySample,
 };
+pub use world::{run_world, CollisionRecord, CollisionStats, WorldOutput};
 
 /// Random streams. Every stream is ChaCha8 keyed by the scene's seed; the stream number says
 /// whose it is, so no two users share one: grain `i`'s bed draws use stream `i`, its release

@@ -21,6 +21,19 @@ pub enum SimError {
         #[source]
         source: IntegrationError,
     },
+    /// A collision sent a grain faster than max(1000 u*, 10 m/s): collisions with β > 1 keep
+    /// adding energy.
+    #[error(
+        "grain {particle} reached {speed:.3e} m/s (over max(1000 u*, 10 m/s)) after a collision at t = {t:e} s \
+         with beta = {beta:.3}: collisions with beta > 1 added energy without bound; cap beta with \
+         collision.beta_max (e.g. 1) or use a constant beta"
+    )]
+    Runaway {
+        particle: usize,
+        t: f64,
+        speed: f64,
+        beta: f64,
+    },
 }
 
 /// One sample of a trajectory, from the continuous output.

@@ -33,12 +33,10 @@ use super::grain::{GrainSystem, HopRecord};
 use super::run::{release_state, GrainRun, RunOutput, TrajectorySample};
 use super::{SimError, PAIR_STREAM};
 use crate::collision::broad::{sweep, SweptBox};
-use crate::collision::pair::{
-    geometric_response, kinetic_energy, paper_response, sample_phi,
-};
+use crate::collision::pair::{geometric_response, kinetic_energy, paper_response, sample_phi};
 use crate::collision::PairModel;
 use crate::integrators::{
-    Dopri5, Dopri5Options, Integrator, IntegrationError, ResetAction, Rk4, Solver, SolverOptions,
+    Dopri5, Dopri5Options, IntegrationError, Integrator, ResetAction, Rk4, Solver, SolverOptions,
     StepOutcome, StormerVerlet, VerletOptions,
 };
 use crate::scene::{CollisionConfig, IntegratorChoice, Scene};
@@ -147,7 +145,7 @@ impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
                 StepOutcome::Event => {
                     let ev = self.live.last_event();
                     if ev.action == Some(ResetAction::Restart) {
-                        let (t, b, a) = (ev.t, ev.y_before.clone(), ev.y_after.clone());
+                        let (t, b, a) = (ev.t, four(&ev.y_before), four(&ev.y_after));
                         self.push_event(t, &b, &a);
                     } else {
                         self.push_record();
@@ -155,7 +153,7 @@ impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
                 }
                 StepOutcome::Stopped => {
                     let ev = self.live.last_event();
-                    let (t, b, a) = (ev.t, ev.y_before.clone(), ev.y_after.clone());
+                    let (t, b, a) = (ev.t, four(&ev.y_before), four(&ev.y_after));
                     self.push_event(t, &b, &a);
                     self.finished_at = Some(self.live.t());
                 }
@@ -190,8 +188,18 @@ impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
         let s = ((t - a.t) / h).clamp(0.0, 1.0);
         let s2 = s * s;
         let s3 = s2 * s;
-        let (h00, h10, h01, h11) = (2.0 * s3 - 3.0 * s2 + 1.0, s3 - 2.0 * s2 + s, -2.0 * s3 + 3.0 * s2, s3 - s2);
-        let (d00, d10, d01, d11) = (6.0 * (s2 - s), 3.0 * s2 - 4.0 * s + 1.0, 6.0 * (s - s2), 3.0 * s2 - 2.0 * s);
+        let (h00, h10, h01, h11) = (
+            2.0 * s3 - 3.0 * s2 + 1.0,
+            s3 - 2.0 * s2 + s,
+            -2.0 * s3 + 3.0 * s2,
+            s3 - s2,
+        );
+        let (d00, d10, d01, d11) = (
+            6.0 * (s2 - s),
+            3.0 * s2 - 4.0 * s + 1.0,
+            6.0 * (s - s2),
+            3.0 * s2 - 2.0 * s,
+        );
         let mut p = [0.0; 2];
         let mut v = [0.0; 2];
         for k in 0..2 {
@@ -204,7 +212,11 @@ impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
     /// The part of `[lo, hi]` the grain is alive in.
     fn alive(&self, lo: f64, hi: f64) -> Option<(f64, f64)> {
         let start = self.record.first()?.t.max(self.t_release).max(lo);
-        let end = self.finished_at.unwrap_or(f64::INFINITY).min(self.t_end).min(hi);
+        let end = self
+            .finished_at
+            .unwrap_or(f64::INFINITY)
+            .min(self.t_end)
+            .min(hi);
         let end = end.min(self.record.last()?.t);
         (start < end).then_some((start, end))
     }
@@ -262,7 +274,11 @@ impl CollisionStats {
         let gt1: Vec<_> = records.iter().filter(|c| c.beta > 1.0).collect();
         Self {
             count: records.len() as u64,
-            per_grain_second: if lifetime > 0.0 { 2.0 * n / lifetime } else { 0.0 },
+            per_grain_second: if lifetime > 0.0 {
+                2.0 * n / lifetime
+            } else {
+                0.0
+            },
             beta_gt_1_fraction: if n > 0.0 { gt1.len() as f64 / n } else { 0.0 },
             energy_added: gt1.iter().map(|c| c.ke_after - c.ke_before).sum(),
             energy_change: records.iter().map(|c| c.ke_after - c.ke_before).sum(),
@@ -307,17 +323,33 @@ struct World<'s, I: Integrator<GrainSystem>> {
     boxes: Vec<SweptBox>,
     order: Vec<usize>,
     candidates: Vec<(usize, usize)>,
+    /// Each grain's current box in this window (updated after it collides).
+    box_of: Vec<Option<SweptBox>>,
+    /// Window-start boxes sorted by `x_min`, and the widest of them.
+    sorted: Vec<(f64, usize)>,
+    widest: f64,
+    /// Grains that collided in this window (their boxes changed).
+    changed: Vec<usize>,
+    pending: Vec<(f64, usize, usize)>,
+    scratch: Vec<f64>,
 }
 
 impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
-    fn new(scene: &'s Scene, cfg: &CollisionConfig, make: impl Fn() -> I) -> Result<Self, SimError> {
+    fn new(
+        scene: &'s Scene,
+        cfg: &CollisionConfig,
+        make: impl Fn() -> I,
+    ) -> Result<Self, SimError> {
         let mut slots = Vec::with_capacity(scene.count);
         for i in 0..scene.count {
             let (t0, y0) = release_state(scene, i);
             let system = GrainSystem::new(scene, i, t0, &y0);
             let t_end = t0 + scene.duration;
             let live = Solver::new(system, make(), t0, &y0, t_end, SolverOptions::default())
-                .map_err(|source| SimError::Integration { particle: i, source })?;
+                .map_err(|source| SimError::Integration {
+                    particle: i,
+                    source,
+                })?;
             slots.push(Slot {
                 cp_now: live.clone(),
                 cp_next: live.clone(),
@@ -344,11 +376,21 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             boxes: Vec::new(),
             order: Vec::new(),
             candidates: Vec::new(),
+            box_of: vec![None; scene.count],
+            sorted: Vec::new(),
+            widest: 0.0,
+            changed: Vec::new(),
+            pending: Vec::new(),
+            scratch: Vec::new(),
         })
     }
 
     fn run(mut self) -> Result<WorldOutput, SimError> {
-        let t_first = self.slots.iter().map(|s| s.t_release).fold(f64::INFINITY, f64::min);
+        let t_first = self
+            .slots
+            .iter()
+            .map(|s| s.t_release)
+            .fold(f64::INFINITY, f64::min);
         let t_last = self.slots.iter().map(|s| s.t_end).fold(0.0, f64::max);
         let d_min = self.scene.grain.diameter;
         let mut t = t_first;
@@ -379,12 +421,21 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
 
     fn advance_all(&mut self, hi: f64) -> Result<(), SimError> {
         let res: Result<(), SimError> = if self.slots.len() >= 64 {
-            self.slots.par_iter_mut().enumerate().try_for_each(|(i, s)| {
-                s.advance(hi).map_err(|source| SimError::Integration { particle: i, source })
-            })
+            self.slots
+                .par_iter_mut()
+                .enumerate()
+                .try_for_each(|(i, s)| {
+                    s.advance(hi).map_err(|source| SimError::Integration {
+                        particle: i,
+                        source,
+                    })
+                })
         } else {
             self.slots.iter_mut().enumerate().try_for_each(|(i, s)| {
-                s.advance(hi).map_err(|source| SimError::Integration { particle: i, source })
+                s.advance(hi).map_err(|source| SimError::Integration {
+                    particle: i,
+                    source,
+                })
             })
         };
         res
@@ -396,65 +447,122 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         // Broad phase over the window.
         let margin = 0.05 * self.scene.grain.diameter;
         self.boxes.clear();
+        self.sorted.clear();
+        self.changed.clear();
+        self.widest = 0.0;
         for (i, s) in self.slots.iter().enumerate() {
-            if let Some(b) = s.swept_box(i, lo, hi, margin) {
+            let b = s.swept_box(i, lo, hi, margin);
+            self.box_of[i] = b;
+            if let Some(b) = b {
                 self.boxes.push(b);
+                self.sorted.push((b.x_min, i));
+                self.widest = self.widest.max(b.x_max - b.x_min);
             }
         }
+        self.sorted
+            .sort_unstable_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
         sweep(&self.boxes, &mut self.order, &mut self.candidates);
-        let mut pending: Vec<(f64, usize, usize)> = Vec::new();
-        let candidates = std::mem::take(&mut self.candidates);
-        for &(a, b) in &candidates {
-            if let Some(tc) = self.earliest_contact(a, b, lo, hi) {
+        let mut pending = std::mem::take(&mut self.pending);
+        pending.clear();
+        let mut scratch = std::mem::take(&mut self.scratch);
+        for &(a, b) in &self.candidates {
+            if let Some(tc) = self.earliest_contact(a, b, lo, hi, &mut scratch) {
                 pending.push((tc, a, b));
             }
         }
-        self.candidates = candidates;
         // Resolve in time order; after each, search the two grains' contacts again.
         let mut floor = lo;
+        let mut neighbours: Vec<usize> = Vec::new();
         while let Some(k) = earliest(&pending) {
             let (tc, a, b) = pending.swap_remove(k);
             self.resolve(tc, a, b, hi)?;
             floor = floor.max(tc);
             pending.retain(|&(_, x, y)| x != a && x != b && y != a && y != b);
             for g in [a, b] {
-                let Some(bg) = self.slots[g].swept_box(g, floor, hi, margin) else {
-                    continue;
-                };
-                for o in 0..self.slots.len() {
-                    if o == g || (g == b && o == a) {
-                        continue;
-                    }
-                    let Some(bo) = self.slots[o].swept_box(o, floor, hi, margin) else {
-                        continue;
-                    };
-                    if bo.x_min > bg.x_max || bg.x_min > bo.x_max || bo.z_min > bg.z_max || bg.z_min > bo.z_max {
+                self.box_of[g] = self.slots[g].swept_box(g, floor, hi, margin);
+                if !self.changed.contains(&g) {
+                    self.changed.push(g);
+                }
+            }
+            for g in [a, b] {
+                self.neighbours(g, &mut neighbours);
+                for &o in &neighbours {
+                    if g == b && o == a {
                         continue;
                     }
                     let (p, q) = (g.min(o), g.max(o));
-                    if let Some(tc2) = self.earliest_contact(p, q, floor, hi) {
+                    if let Some(tc2) = self.earliest_contact(p, q, floor, hi, &mut scratch) {
                         pending.push((tc2, p, q));
                     }
                 }
             }
         }
+        self.pending = pending;
+        self.scratch = scratch;
         // Exclusions end once the pair has separated (or one of the two is gone).
         let slots = &self.slots;
-        let alive_at = |s: &Slot<I>| s.finished_at.is_none_or(|f| f > hi) && s.alive(lo, hi).is_some();
+        let alive_at =
+            |s: &Slot<I>| s.finished_at.is_none_or(|f| f > hi) && s.alive(lo, hi).is_some();
         self.excluded.retain(|&(a, b)| {
             let (sa, sb) = (&slots[a], &slots[b]);
             alive_at(sa)
                 && alive_at(sb)
-                && crate::collision::pair::gap(sa.state_at(hi).0, sb.state_at(hi).0, sa.diameter, sb.diameter)
-                    <= 0.0
+                && crate::collision::pair::gap(
+                    sa.state_at(hi).0,
+                    sb.state_at(hi).0,
+                    sa.diameter,
+                    sb.diameter,
+                ) <= 0.0
         });
         self.commit(lo, hi);
         Ok(())
     }
 
+    /// Grains whose current box overlaps `g`'s: a binary search in the window-start boxes
+    /// sorted by `x_min` (a box of width at most `widest` starting up to `widest` before), plus
+    /// the grains that collided in this window. O(log N + k).
+    fn neighbours(&self, g: usize, out: &mut Vec<usize>) {
+        out.clear();
+        let Some(bg) = self.box_of[g] else {
+            return;
+        };
+        let overlaps = |o: usize| {
+            self.box_of[o].is_some_and(|bo| {
+                bo.x_min <= bg.x_max
+                    && bg.x_min <= bo.x_max
+                    && bo.z_min <= bg.z_max
+                    && bg.z_min <= bo.z_max
+            })
+        };
+        let start = self
+            .sorted
+            .partition_point(|&(x, _)| x < bg.x_min - self.widest);
+        for &(x, o) in &self.sorted[start..] {
+            if x > bg.x_max {
+                break;
+            }
+            if o != g && !self.changed.contains(&o) && overlaps(o) {
+                out.push(o);
+            }
+        }
+        for &o in &self.changed {
+            if o != g && overlaps(o) {
+                out.push(o);
+            }
+        }
+        out.sort_unstable();
+    }
+
     /// The earliest time in `[lo, hi]` at which the gap of pair `(a, b)` goes from positive to
     /// zero on their trajectories (for an excluded pair: after it has separated).
-    fn earliest_contact(&self, a: usize, b: usize, lo: f64, hi: f64) -> Option<f64> {
+    fn earliest_contact(
+        &self,
+        a: usize,
+        b: usize,
+        lo: f64,
+        hi: f64,
+        pts: &mut Vec<f64>,
+    ) -> Option<f64> {
         let (sa, sb) = (&self.slots[a], &self.slots[b]);
         let (a0, a1) = sa.alive(lo, hi)?;
         let (b0, b1) = sb.alive(lo, hi)?;
@@ -469,7 +577,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         };
         // Breakpoints: both records' times inside, plus the ends; between them also the
         // linearised closest approach.
-        let mut pts: Vec<f64> = Vec::with_capacity(8);
+        pts.clear();
         pts.push(t0);
         pts.extend(sa.record.iter().map(|p| p.t).filter(|&t| t > t0 && t < t1));
         pts.extend(sb.record.iter().map(|p| p.t).filter(|&t| t > t0 && t < t1));
@@ -482,23 +590,23 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         if prev_g > 0.0 {
             separated = true;
         }
-        let mut samples: Vec<f64> = Vec::with_capacity(3);
         for w in pts.windows(2) {
-            samples.clear();
             let (s0, s1) = (w[0], w[1]);
             let (pa, va) = sa.state_at(s0);
             let (pb, vb) = sb.state_at(s0);
             let (dx, dz) = (pb[0] - pa[0], pb[1] - pa[1]);
             let (dvx, dvz) = (vb[0] - va[0], vb[1] - va[1]);
             let dv2 = dvx * dvx + dvz * dvz;
+            let mut samples = [s1, s1];
+            let mut n_samples = 1;
             if dv2 > 0.0 {
                 let tau = -(dx * dvx + dz * dvz) / dv2;
                 if tau > 0.0 && s0 + tau < s1 {
-                    samples.push(s0 + tau);
+                    samples = [s0 + tau, s1];
+                    n_samples = 2;
                 }
             }
-            samples.push(s1);
-            for &s in &samples {
+            for &s in &samples[..n_samples] {
                 let g = gap_at(s);
                 if !separated {
                     if g > 0.0 {
@@ -523,7 +631,10 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             let t_cp = s.live.t();
             s.record.retain(|p| p.t <= t_cp);
             s.live.set_t_end(tc);
-            s.advance(tc).map_err(|source| SimError::Integration { particle: g, source })?;
+            s.advance(tc).map_err(|source| SimError::Integration {
+                particle: g,
+                source,
+            })?;
             s.live.set_t_end(s.t_end);
         }
         let (ya, yb) = (self.slots[a].y(), self.slots[b].y());
@@ -572,13 +683,29 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             ke_before: kinetic_energy(va, vb, ma, mb),
             ke_after: kinetic_energy(va2, vb2, ma, mb),
         });
+        // Far beyond anything a grain reaches in water: 1000 u*, and never below 10 m/s.
+        let limit = (1000.0 * self.scene.flow.shear_velocity).max(10.0);
+        for (g, v) in [(a, va2), (b, vb2)] {
+            let speed = v[0].hypot(v[1]);
+            if !(speed <= limit) {
+                return Err(SimError::Runaway {
+                    particle: g,
+                    t: tc,
+                    speed,
+                    beta,
+                });
+            }
+        }
         for (g, v) in [(a, va2), (b, vb2)] {
             let s = &mut self.slots[g];
             let y = s.y();
             let y_new = [y[0], y[1], v[0], v[1]];
             s.live
                 .restart_with(&y_new)
-                .map_err(|source| SimError::Integration { particle: g, source })?;
+                .map_err(|source| SimError::Integration {
+                    particle: g,
+                    source,
+                })?;
             s.live.system_mut().note_pair_collision();
             s.record.push(RecPoint { t: tc, y: y_new });
         }
@@ -593,7 +720,10 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             s.record.retain(|p| p.t >= tc);
             s.cp_now.clone_from(&s.live);
             s.cp_next.clone_from(&s.live);
-            s.advance(hi).map_err(|source| SimError::Integration { particle: g, source })?;
+            s.advance(hi).map_err(|source| SimError::Integration {
+                particle: g,
+                source,
+            })?;
         }
         Ok(())
     }
@@ -664,6 +794,10 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             stats,
         })
     }
+}
+
+fn four(y: &[f64]) -> [f64; 4] {
+    [y[0], y[1], y[2], y[3]]
 }
 
 fn earliest(pending: &[(f64, usize, usize)]) -> Option<usize> {

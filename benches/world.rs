@@ -1,0 +1,94 @@
+//! Grain–grain collisions at scale: cost per grain per simulated second for N = 30, 300,
+//! 3000 and 30 000 grains at a fixed density. The grains are released together over a bed
+//! strip whose length grows with N (3 D apart in x, at bottom heights 0.5, 2 and 3.5 D),
+//! C-3 flow, paper response with β ≤ 1. The slope of log(time) against log(N) is printed at
+//! the end and must be at most 1.15 (issue 4).
+//!
+//! `cargo bench --bench world` (about 1 minute).
+
+use std::time::{Duration, Instant};
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use saltation::scene::{ReleaseEntry, Scene, SceneFile};
+use saltation::sim::simulate_scene;
+
+const SIMULATED: f64 = 0.2;
+
+/// The dense scene with `n` grains.
+fn dense_scene(n: usize) -> Scene {
+    let d = 0.006;
+    let mut file = SceneFile::parse(
+        r#"duration = 0.2
+[flow]
+shear_velocity = 0.0429
+depth = 0.05
+slope = 0.005
+critical_shear_velocity = 0.0168
+[grains]
+diameter = 0.006
+density = 1080.0
+[grains.release]
+schedule = "list"
+[collision]
+model = "paper"
+beta_max = 1.0
+"#,
+    )
+    .unwrap();
+    let heights = [0.5, 2.0, 3.5];
+    file.grains.release.grain = Some(
+        (0..n)
+            .map(|i| ReleaseEntry {
+                t: 0.0,
+                x: (i / 3) as f64 * 3.0 * d + (i % 3) as f64 * d,
+                height: heights[i % 3],
+                u: None,
+                w: None,
+            })
+            .collect(),
+    );
+    file.validate().unwrap()
+}
+
+fn bench(c: &mut Criterion) {
+    let mut g = c.benchmark_group("world_dense");
+    g.sample_size(10);
+    g.warm_up_time(Duration::from_millis(200));
+    g.measurement_time(Duration::from_secs(2));
+    let mut points = Vec::new();
+    for n in [30usize, 300, 3000, 30_000] {
+        let s = dense_scene(n);
+        let start = Instant::now();
+        let out = simulate_scene(&s).unwrap();
+        let once = start.elapsed().as_secs_f64();
+        eprintln!(
+            "work N = {n}: {} collisions, {} windows, {:.3} s once, {:.2} µs per grain per simulated second",
+            out.stats.count,
+            out.stats.windows,
+            once,
+            once / (n as f64 * SIMULATED) * 1e6
+        );
+        if n <= 3000 {
+            g.bench_with_input(BenchmarkId::from_parameter(n), &s, |b, s| {
+                b.iter(|| simulate_scene(s).unwrap())
+            });
+        }
+        points.push((n as f64, once));
+    }
+    g.finish();
+    let (xs, ys): (Vec<f64>, Vec<f64>) = points.iter().map(|(n, t)| (n.ln(), t.ln())).unzip();
+    let (mx, my) = (
+        xs.iter().sum::<f64>() / xs.len() as f64,
+        ys.iter().sum::<f64>() / ys.len() as f64,
+    );
+    let slope = xs
+        .iter()
+        .zip(&ys)
+        .map(|(x, y)| (x - mx) * (y - my))
+        .sum::<f64>()
+        / xs.iter().map(|x| (x - mx).powi(2)).sum::<f64>();
+    eprintln!("scaling slope d ln(time) / d ln(N) = {slope:.3} (limit 1.15)");
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

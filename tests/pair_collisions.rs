@@ -1,0 +1,487 @@
+//! Grain–grain collisions (issue 4): the responses' invariants (property tests), Eq. 14, the
+//! Φ and β laws (Kolmogorov–Smirnov), and whole runs.
+
+use proptest::prelude::*;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use saltation::collision::pair::{
+    exchange, geometric_response, kinetic_energy, paper_response, sample_phi, PAPER_MU_LN,
+    PAPER_SIGMA_LN,
+};
+use saltation::collision::BetaLaw;
+use saltation::scene::{Scene, TEMPLATE};
+use saltation::sim::{simulate_scene, WorldOutput};
+
+fn dot(a: [f64; 2], b: [f64; 2]) -> f64 {
+    a[0] * b[0] + a[1] * b[1]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(1024))]
+
+    /// Momentum conserved to 1e-12 relative; tangential components unchanged; the relative
+    /// normal velocity after is −β times before, i.e. separating along the normal used; β ≤ 1
+    /// never adds kinetic energy.
+    #[test]
+    fn paper_response_invariants(
+        ua in -1.0f64..1.0, wa in -1.0f64..1.0, ub in -1.0f64..1.0, wb in -1.0f64..1.0,
+        ma in 1e-6f64..1e-2, mb in 1e-6f64..1e-2, big_phi in -0.5f64..0.5, beta in 0.0f64..20.0
+    ) {
+        let (va, vb) = ([ua, wa], [ub, wb]);
+        prop_assume!((ua - ub).hypot(wa - wb) > 1e-9);
+        let (a, b, phi) = paper_response(va, vb, ma, mb, big_phi, beta);
+        let n = [phi.cos(), phi.sin()];
+        let t = [-n[1], n[0]];
+        let p0 = [ma * ua + mb * ub, ma * wa + mb * wb];
+        let p1 = [ma * a[0] + mb * b[0], ma * a[1] + mb * b[1]];
+        let scale = ma * dot(va, va).sqrt() + mb * dot(vb, vb).sqrt();
+        prop_assert!((p0[0] - p1[0]).abs() <= 1e-12 * scale && (p0[1] - p1[1]).abs() <= 1e-12 * scale);
+        prop_assert!((dot(a, t) - dot(va, t)).abs() <= 1e-12 && (dot(b, t) - dot(vb, t)).abs() <= 1e-12);
+        let (rel0, rel1) = (dot(va, n) - dot(vb, n), dot(a, n) - dot(b, n));
+        // Approaching along n before (|Φπ| ≤ π/2 from the relative velocity), separating after.
+        prop_assert!(rel0 >= -1e-12);
+        prop_assert!((rel1 + beta * rel0).abs() <= 1e-12 * (1.0 + beta));
+        prop_assert!(rel1 <= 1e-12);
+        if beta <= 1.0 {
+            prop_assert!(kinetic_energy(a, b, ma, mb) <= kinetic_energy(va, vb, ma, mb) * (1.0 + 1e-12));
+        }
+    }
+
+    /// Swapping A and B gives the mirrored result (the normal turns by π, velocities swap).
+    #[test]
+    fn swapping_the_grains_mirrors_the_result(
+        ua in -1.0f64..1.0, wa in -1.0f64..1.0, ub in -1.0f64..1.0, wb in -1.0f64..1.0,
+        ma in 1e-6f64..1e-2, mb in 1e-6f64..1e-2, big_phi in -0.5f64..0.5, beta in 0.0f64..5.0
+    ) {
+        prop_assume!((ua - ub).hypot(wa - wb) > 1e-9);
+        let (a, b, _) = paper_response([ua, wa], [ub, wb], ma, mb, big_phi, beta);
+        let (b2, a2, _) = paper_response([ub, wb], [ua, wa], mb, ma, big_phi, beta);
+        for k in 0..2 {
+            prop_assert!((a[k] - a2[k]).abs() < 1e-12 && (b[k] - b2[k]).abs() < 1e-12);
+        }
+    }
+
+    /// The geometric response: along the line of centres, the same invariants.
+    #[test]
+    fn geometric_response_invariants(
+        ang in -3.1f64..3.1, ua in -1.0f64..1.0, wa in -1.0f64..1.0, ub in -1.0f64..1.0, wb in -1.0f64..1.0,
+        ma in 1e-6f64..1e-2, mb in 1e-6f64..1e-2, beta in 0.0f64..1.0
+    ) {
+        let pa = [0.0, 0.0];
+        let pb = [0.006 * ang.cos(), 0.006 * ang.sin()];
+        match geometric_response(pa, pb, [ua, wa], [ub, wb], ma, mb, beta) {
+            None => prop_assert!(dot([ua - ub, wa - wb], [ang.cos(), ang.sin()]) <= 0.0),
+            Some((a, b, phi)) => {
+                prop_assert!((phi - ang).abs() < 1e-9);
+                let n = [ang.cos(), ang.sin()];
+                prop_assert!(dot([a[0] - b[0], a[1] - b[1]], n) <= 1e-12);
+                prop_assert!((ma * ua + mb * ub - ma * a[0] - mb * b[0]).abs() < 1e-14);
+                prop_assert!(kinetic_energy(a, b, ma, mb) <= kinetic_energy([ua, wa], [ub, wb], ma, mb) * (1.0 + 1e-12));
+            }
+        }
+    }
+}
+
+/// β = 1, head-on, equal masses: the normal velocities are exchanged (elastic exchange).
+#[test]
+fn elastic_head_on_equal_masses_exchange_velocities() {
+    let (a, b) = exchange([0.3, 0.0], [-0.1, 0.0], 1.0, 1.0, [1.0, 0.0], 1.0);
+    assert!((a[0] + 0.1).abs() < 1e-15 && (b[0] - 0.3).abs() < 1e-15);
+}
+
+/// Eq. 14 as printed, with its tangential misprint corrected (each grain keeps its own
+/// tangential component): `(v_Af)_n = ½{β[−(v_Ai)_n + (v_Bi)_n] + [(v_Ai)_n + (v_Bi)_n]}`,
+/// `(v_Bf)_n = ½{β[(v_Ai)_n − (v_Bi)_n] + [(v_Ai)_n + (v_Bi)_n]}`, reproduced exactly for equal
+/// masses.
+#[test]
+fn equal_masses_reproduce_eq_14() {
+    let mut rng = ChaCha8Rng::seed_from_u64(14);
+    use rand::RngExt;
+    for _ in 0..1000 {
+        let va = [rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)];
+        let vb = [rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)];
+        let big_phi: f64 = rng.random_range(-0.5..0.5);
+        let beta: f64 = rng.random_range(0.0..5.0);
+        let (a, b, phi) = paper_response(va, vb, 2e-4, 2e-4, big_phi, beta);
+        let n = [phi.cos(), phi.sin()];
+        let t = [-n[1], n[0]];
+        let (an, bn) = (dot(va, n), dot(vb, n));
+        let an_f = 0.5 * (beta * (-an + bn) + (an + bn));
+        let bn_f = 0.5 * (beta * (an - bn) + (an + bn));
+        assert!((dot(a, n) - an_f).abs() < 1e-14 && (dot(b, n) - bn_f).abs() < 1e-14);
+        assert!((dot(a, t) - dot(va, t)).abs() < 1e-14 && (dot(b, t) - dot(vb, t)).abs() < 1e-14);
+        // Eq. 12: φ = Φπ + atan2(w_A − w_B, u_A − u_B).
+        let expected = big_phi * std::f64::consts::PI + (va[1] - vb[1]).atan2(va[0] - vb[0]);
+        assert!((phi - expected).abs() < 1e-15);
+    }
+}
+
+/// Kolmogorov–Smirnov statistic of a sample against a distribution function.
+fn ks(mut xs: Vec<f64>, cdf: impl Fn(f64) -> f64) -> f64 {
+    xs.sort_by(f64::total_cmp);
+    let n = xs.len() as f64;
+    xs.iter()
+        .enumerate()
+        .map(|(i, &x)| {
+            let f = cdf(x);
+            (f - i as f64 / n).abs().max(((i + 1) as f64 / n - f).abs())
+        })
+        .fold(0.0, f64::max)
+}
+
+/// |Φ|π follows `F(φ) = sin²φ` on [0, π/2] and the sign is fair: with n = 20 000 at seed 9 the
+/// KS statistic is below the 1 % critical value 1.63/√n = 0.0115.
+#[test]
+fn phi_sampling_follows_sin_squared() {
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let n = 20_000;
+    let draws: Vec<f64> = (0..n).map(|_| sample_phi(&mut rng)).collect();
+    let d = ks(
+        draws
+            .iter()
+            .map(|p| p.abs() * std::f64::consts::PI)
+            .collect(),
+        |x| x.sin().powi(2),
+    );
+    assert!(d < 1.63 / (n as f64).sqrt(), "KS D = {d}");
+    let positive = draws.iter().filter(|p| **p > 0.0).count() as f64 / n as f64;
+    assert!((positive - 0.5).abs() < 0.015, "{positive}");
+    // And the uniform law is rejected by the same test.
+    let d_uniform = ks(
+        draws
+            .iter()
+            .map(|p| p.abs() * std::f64::consts::PI)
+            .collect(),
+        |x| x / std::f64::consts::FRAC_PI_2,
+    );
+    assert!(d_uniform > 0.1, "{d_uniform}");
+}
+
+/// β follows LogNormal(−0.354, 1.761) (Eq. 10): KS against its distribution function (via the
+/// standard normal's, by the Abramowitz–Stegun 7.1.26 erf); about 42 % of draws exceed 1.
+#[test]
+fn beta_sampling_follows_the_lognormal() {
+    let mut rng = ChaCha8Rng::seed_from_u64(10);
+    let law = BetaLaw::default();
+    let n = 20_000;
+    let draws: Vec<f64> = (0..n).map(|_| law.sample(&mut rng)).collect();
+    let erf = |x: f64| {
+        let t = 1.0 / (1.0 + 0.3275911 * x.abs());
+        let y = 1.0
+            - (((((1.061405429 * t - 1.453152027) * t) + 1.421413741) * t - 0.284496736) * t
+                + 0.254829592)
+                * t
+                * (-x * x).exp();
+        y.copysign(x)
+    };
+    let cdf = |b: f64| {
+        0.5 * (1.0 + erf((b.ln() - PAPER_MU_LN) / (PAPER_SIGMA_LN * std::f64::consts::SQRT_2)))
+    };
+    let d = ks(draws.clone(), cdf);
+    assert!(d < 1.63 / (n as f64).sqrt(), "KS D = {d}");
+    let above = draws.iter().filter(|b| **b > 1.0).count() as f64 / n as f64;
+    // P(β > 1) = Φ(−0.354/1.761)… = 1 − Φ(0.201) = 0.4203.
+    assert!((above - 0.4203).abs() < 0.012, "{above}");
+    // A cap is honoured.
+    let capped = BetaLaw::LogNormal {
+        mu_ln: PAPER_MU_LN,
+        sigma_ln: PAPER_SIGMA_LN,
+        max: 1.0,
+    };
+    assert!((0..1000).all(|_| capped.sample(&mut rng) <= 1.0));
+}
+
+fn scene(text: &str) -> Scene {
+    Scene::from_toml(text).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn run(text: &str) -> WorldOutput {
+    simulate_scene(&scene(text)).unwrap()
+}
+
+/// Still water (u* = 1 µm/s), three equal grains in a row, released together at one height:
+/// the outer two move towards the middle one at ±0.2 m/s and reach it at the same instant
+/// (mirror symmetry). With the geometric response and β = 1 this is Newton's cradle: the
+/// contacts are resolved one after another in a defined order, and the end state is the
+/// symmetric one — the outer grains leave at about ±0.2 m/s, the middle one stays.
+#[test]
+fn three_grains_meeting_at_one_instant() {
+    let d = 0.006;
+    let gap = 0.2 * d;
+    let text = format!(
+        r#"duration = 0.05
+[flow]
+shear_velocity = 1e-6
+[grains]
+diameter = {d}
+density = 2650.0
+[grains.release]
+schedule = "list"
+[[grains.release.grain]]
+t = 0.0
+x = {xa}
+height = 3.0
+u = 0.2
+[[grains.release.grain]]
+t = 0.0
+x = 0.0
+height = 3.0
+u = 0.0
+[[grains.release.grain]]
+t = 0.0
+x = {xb}
+height = 3.0
+u = -0.2
+[collision]
+model = "geometric"
+beta = "constant"
+beta_constant = 1.0
+"#,
+        xa = -(d + gap),
+        xb = d + gap
+    );
+    let out = run(&text);
+    assert!(out.collisions.len() >= 2, "{:?}", out.collisions);
+    let (c0, c1) = (&out.collisions[0], &out.collisions[1]);
+    assert!(
+        (c0.t - c1.t).abs() < 1e-6,
+        "simultaneous: {} vs {}",
+        c0.t,
+        c1.t
+    );
+    assert!(
+        c0.t < c1.t || (c0.t == c1.t && (c0.a, c0.b) < (c1.a, c1.b)),
+        "defined order"
+    );
+    // Kinetic energy and momentum over the whole sequence (β = 1: elastic).
+    let total_ke_change: f64 = out
+        .collisions
+        .iter()
+        .map(|c| c.ke_after - c.ke_before)
+        .sum();
+    assert!(total_ke_change.abs() < 1e-12, "{total_ke_change}");
+    let last = |g: usize| out.run.grains[g].hops.first().map(|h| h.u_impact);
+    // Grains are still in flight at t = 0.05 (3 D up), so read the final velocities from the
+    // collision records: the last velocity each grain was given.
+    let mut u = [0.2, 0.0, -0.2];
+    for c in &out.collisions {
+        u[c.a] = c.ua_after;
+        u[c.b] = c.ub_after;
+    }
+    assert!(
+        (u[0] + 0.2).abs() < 0.01 && (u[2] - 0.2).abs() < 0.01 && u[1].abs() < 0.01,
+        "{u:?}"
+    );
+    let _ = last;
+}
+
+/// A grain that hits the bed and, right after its rebound, the grain falling just above it:
+/// both events are resolved in time order (bed impact first), and the pair collision
+/// conserves momentum.
+#[test]
+fn bed_impact_and_pair_contact_in_quick_succession() {
+    let d = 0.006;
+    let text = format!(
+        r#"duration = 0.5
+[flow]
+shear_velocity = 1e-6
+[grains]
+diameter = {d}
+density = 2650.0
+[grains.release]
+schedule = "list"
+[[grains.release.grain]]
+t = 0.0
+x = 0.0
+height = 0.02
+u = 0.0
+w = -0.3
+[[grains.release.grain]]
+t = 0.0
+x = 0.0
+height = 1.05
+u = 0.0
+w = -0.3
+[collision]
+model = "geometric"
+beta = "constant"
+beta_constant = 0.8
+"#
+    );
+    let out = run(&text);
+    let first_impact = out.run.grains[0].hops[0].t_impact;
+    assert!(!out.collisions.is_empty());
+    let c = &out.collisions[0];
+    assert!(
+        c.t > first_impact,
+        "collision at {} before the bed impact at {first_impact}",
+        c.t
+    );
+    assert!(c.t - first_impact < 0.05);
+    let p0 = c.m_a * c.wa_before + c.m_b * c.wb_before;
+    let p1 = c.m_a * c.wa_after + c.m_b * c.wb_after;
+    assert!((p0 - p1).abs() < 1e-15);
+    assert!(
+        c.wa_before > 0.0 && c.wb_before < 0.0,
+        "A going up after its rebound, B coming down"
+    );
+}
+
+/// The paper scene runs: 30 grains, collisions counted, about 42 % of β above 1, and the hop
+/// rows carry their collision counts.
+#[test]
+fn paper_multi_scene_runs() {
+    let text = std::fs::read_to_string("scenes/paper-multi.toml").unwrap();
+    let out = run(&text);
+    assert_eq!(out.run.grains.len(), 30);
+    assert!(out.stats.count > 100, "{:?}", out.stats);
+    assert!((out.stats.beta_gt_1_fraction - 0.42).abs() < 0.1);
+    let per_hop: u64 = out.run.hops().map(|h| h.pair_collisions as u64).sum();
+    // Each collision is counted in both grains' hops (the last, unfinished hops excepted).
+    assert!(
+        per_hop <= 2 * out.stats.count && per_hop + 60 >= 2 * out.stats.count,
+        "{per_hop} vs {}",
+        out.stats.count
+    );
+    for c in &out.collisions {
+        assert!(c.a < c.b && c.t >= 0.0 && c.beta > 0.0);
+    }
+    // Time order.
+    assert!(out.collisions.windows(2).all(|w| w[0].t <= w[1].t));
+}
+
+fn dense_geometric(beta: &str) -> String {
+    TEMPLATE
+        .replace("count = 1 ", "count = 200 ")
+        .replace("schedule = \"uniform\"", "schedule = \"paper\"")
+        .replace(
+            "height = 0.5              # bottom",
+            "heights = [0.5, 2.0, 3.5, 5.0]  # bottom",
+        )
+        .replace("interval = 0.0 ", "interval = 0.04 ")
+        .replace("w = 0.0                   # m/s", "")
+        .replace(
+            "model = \"none\"",
+            &format!("model = \"geometric\"\n{beta}"),
+        )
+        .replace("duration = 10.0", "duration = 1.5")
+        .replace("trajectories = false", "trajectories = true")
+        .replace("# dt_out = 1e-3", "dt_out = 2e-3")
+}
+
+/// Geometric response in a dense 200-grain scene (β = 0.9): no pair ever overlaps by more than
+/// 1e-6 D at the trajectory samples (a pair that collides separates along the line of centres).
+#[test]
+fn geometric_mode_dense_scene_has_no_overlaps() {
+    let text = dense_geometric("beta = \"constant\"\nbeta_constant = 0.9");
+    let out = run(&text);
+    assert!(
+        out.stats.count > 50,
+        "dense enough to collide: {:?}",
+        out.stats
+    );
+    let d = 0.006;
+    // Group samples by time.
+    let mut by_t: std::collections::BTreeMap<u64, Vec<(f64, f64)>> = Default::default();
+    for g in &out.run.grains {
+        for p in &g.trajectory {
+            by_t.entry((p.t * 1e6).round() as u64)
+                .or_default()
+                .push((p.x, p.z));
+        }
+    }
+    let mut worst = f64::INFINITY;
+    for pts in by_t.values() {
+        for i in 0..pts.len() {
+            for j in i + 1..pts.len() {
+                let gap = (pts[i].0 - pts[j].0).hypot(pts[i].1 - pts[j].1) - d;
+                worst = worst.min(gap);
+            }
+        }
+    }
+    assert!(worst > -1e-6 * d, "deepest overlap {worst:e} m");
+}
+
+/// The same dense scene with the paper's lognormal β: repeated collisions with β ≫ 1 pump
+/// energy without bound. The run stops with a typed error naming the grain and the remedy,
+/// rather than integrating nonsense.
+#[test]
+fn runaway_energy_is_a_clear_error() {
+    let s = scene(&dense_geometric(""));
+    match simulate_scene(&s) {
+        Err(e @ saltation::sim::SimError::Runaway { .. }) => {
+            assert!(e.to_string().contains("beta_max"), "{e}");
+        }
+        Err(e) => panic!("expected a runaway error, got {e}"),
+        Ok(o) => {
+            // Not every seed runs away; then no grain may be absurdly fast.
+            let vmax = o
+                .collisions
+                .iter()
+                .map(|c| c.ua_after.hypot(c.wa_after))
+                .fold(0.0, f64::max);
+            assert!(vmax < 1000.0 * 0.0429);
+            let _ = vmax;
+        }
+    }
+}
+
+/// Same scene and seed → byte-identical hops.csv and collisions.csv, with 1 or 2 threads
+/// (99 grains: enough that the grains are advanced in parallel); summary.json identical but
+/// for `wall_seconds`.
+#[test]
+fn determinism_through_the_binary() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene_path = dir.path().join("many.toml");
+    let text = std::fs::read_to_string("scenes/paper-multi.toml")
+        .unwrap()
+        .replace("count = 30", "count = 99")
+        .replace("duration = 10.0", "duration = 2.0")
+        .replace("model = \"paper\"", "model = \"paper\"\nbeta_max = 1.0");
+    std::fs::write(&scene_path, text).unwrap();
+    let run = |name: &str, threads: &str| {
+        let out = dir.path().join(name);
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_saltation"))
+            .env("RAYON_NUM_THREADS", threads)
+            .args([
+                "run",
+                scene_path.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+            ])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let mut summary: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+        summary["counters"]["wall_seconds"] = serde_json::Value::Null;
+        (
+            std::fs::read(out.join("hops.csv")).unwrap(),
+            std::fs::read(out.join("collisions.csv")).unwrap(),
+            summary,
+        )
+    };
+    let (h1, c1, s1) = run("one", "1");
+    let (h2, c2, s2) = run("two", "2");
+    assert!(c1.len() > 1000, "collisions happened");
+    assert_eq!(h1, h2);
+    assert_eq!(c1, c2);
+    assert_eq!(s1, s2);
+    let header = String::from_utf8_lossy(&c1)
+        .lines()
+        .next()
+        .unwrap()
+        .to_string();
+    assert_eq!(
+        header,
+        "t,a,b,m_a,m_b,ua_before,wa_before,ub_before,wb_before,ua_after,wa_after,ub_after,wb_after,phi,Phi,beta,ke_before,ke_after"
+    );
+    for key in [
+        "count",
+        "per_grain_second",
+        "beta_gt_1_fraction",
+        "energy_added",
+    ] {
+        assert!(s1["collisions"][key].is_number(), "collisions.{key}");
+    }
+}
