@@ -31,8 +31,21 @@ pub mod collision;
 pub mod integrators;
 pub mod output;
 pub mod physics;
+pub mod reproduce;
 pub mod scene;
 pub mod sim;
+
+/// An error with its chain of sources, one line: `outer: inner: innermost`.
+pub fn error_chain(e: &(dyn std::error::Error + 'static)) -> String {
+    let mut s = e.to_string();
+    let mut src = e.source();
+    while let Some(x) = src {
+        s.push_str(": ");
+        s.push_str(&x.to_string());
+        src = x.source();
+    }
+    s
+}
 
 /// The README's Rust examples, compiled and run as doctests so they cannot rot.
 #[cfg(doctest)]

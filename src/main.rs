@@ -103,11 +103,20 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Regenerate the paper's figures and fits (not implemented yet: see the README's status).
+    /// Regenerate the paper's Figs. 11–13 and the fits of Eqs. 15–16, single vs multi.
     Reproduce {
         /// Output directory.
         #[arg(long, default_value = "figures")]
-        out: String,
+        out: PathBuf,
+        /// Seed of every run.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// A reduced matrix (4 conditions, 3 s) for smoke tests.
+        #[arg(long)]
+        quick: bool,
+        /// Cap β (default: the paper's lognormal, uncapped).
+        #[arg(long)]
+        beta_max: Option<f64>,
     },
 }
 
@@ -177,10 +186,38 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             println!("{}", serde_json::to_string(&v)?);
             Ok(())
         }
-        Command::Reproduce { .. } => anyhow::bail!(
-            "`reproduce` is not implemented yet (the simulation layers it needs are open \
-             issues); see README.md, section Status"
-        ),
+        Command::Reproduce {
+            out,
+            seed,
+            quick,
+            beta_max,
+        } => {
+            if let Some(b) = beta_max {
+                if !(b.is_finite() && b > 0.0) {
+                    anyhow::bail!("--beta-max = {b}: must be a finite number > 0");
+                }
+            }
+            let opts = saltation::reproduce::Options {
+                out: out.clone(),
+                seed,
+                quick,
+                progress: true,
+                beta_max,
+            };
+            let r = saltation::reproduce::reproduce(&opts)?;
+            eprintln!(
+                "saltation: {} conditions in {:.1} s; SH/D mean fit a = {:.3}, b = {:.3}, c = {:.3} \
+                 (paper 1.112, 0.325, 0.511); multi/single SH {:.2}; wrote {}",
+                r.runs.len(),
+                r.wall_seconds,
+                r.fits.sh_mean.a,
+                r.fits.sh_mean.b,
+                r.fits.sh_mean.c,
+                r.single_vs_multi.sh_mean.mean,
+                out.display()
+            );
+            Ok(())
+        }
     }
 }
 

@@ -16,7 +16,7 @@ use crate::sim::{CollisionStats, RunCounters, RunOutput, WorldOutput};
 #[derive(Debug, thiserror::Error)]
 pub enum OutputError {
     /// Creating the directory, writing or renaming failed.
-    #[error("cannot write {path}: {source}")]
+    #[error("cannot write {path}")]
     Io {
         path: PathBuf,
         #[source]

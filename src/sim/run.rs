@@ -15,7 +15,7 @@ use crate::scene::{IntegratorChoice, Scene};
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SimError {
     /// The integration of one grain failed.
-    #[error("grain {particle}: {source}")]
+    #[error("grain {particle}")]
     Integration {
         particle: usize,
         #[source]

@@ -1,0 +1,268 @@
+//! The paper's Figs. 11–13, drawn with plotters on its bitmap backend. Text uses DejaVu Sans,
+//! embedded in the binary and registered at run time: no system font, no fontconfig, the same
+//! pixels on every machine. Each PNG is written to a temporary file beside its target and
+//! renamed (atomic).
+
+use std::path::Path;
+use std::sync::Once;
+
+use plotters::prelude::*;
+use plotters::style::FontStyle;
+
+use super::PowerLawFit;
+
+/// DejaVu Sans (its licence, which allows redistribution, is `assets/DejaVuSans-LICENSE.txt`).
+static FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
+static REGISTER: Once = Once::new();
+
+/// A figure could not be drawn or written.
+#[derive(Debug, thiserror::Error)]
+pub enum FigureError {
+    /// plotters failed.
+    #[error("cannot draw {path}: {detail}")]
+    Draw { path: String, detail: String },
+    /// The file could not be moved into place.
+    #[error("cannot write {path}")]
+    Io {
+        path: String,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+fn register_font() {
+    REGISTER.call_once(|| {
+        plotters::style::register_font("sans-serif", FontStyle::Normal, FONT)
+            .unwrap_or_else(|_| panic!("the embedded DejaVu Sans is a valid TTF"));
+    });
+}
+
+/// Size of every figure (pixels): a two-column journal figure at 150 dpi.
+pub const SIZE: (u32, u32) = (1200, 860);
+
+const COLORS: [RGBColor; 6] = [
+    RGBColor(0, 114, 178),
+    RGBColor(213, 94, 0),
+    RGBColor(0, 158, 115),
+    RGBColor(204, 121, 167),
+    RGBColor(230, 159, 0),
+    RGBColor(86, 180, 233),
+];
+
+fn draw_err(path: &Path, e: impl std::fmt::Display) -> FigureError {
+    FigureError::Draw {
+        path: path.display().to_string(),
+        detail: e.to_string(),
+    }
+}
+
+/// Renders with `draw` into `path` atomically.
+fn render(
+    path: &Path,
+    draw: impl FnOnce(&DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>) -> Result<(), String>,
+) -> Result<(), FigureError> {
+    register_font();
+    // The encoder picks the format from the extension, so the temporary name ends in .png.
+    let stem = path
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("figure");
+    let tmp = path.with_file_name(format!(".{stem}.tmp{}.png", std::process::id()));
+    {
+        let root = BitMapBackend::new(&tmp, SIZE).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| draw_err(path, e))?;
+        draw(&root).map_err(|e| draw_err(path, e))?;
+        root.present().map_err(|e| draw_err(path, e))?;
+    }
+    std::fs::rename(&tmp, path).map_err(|source| FigureError::Io {
+        path: path.display().to_string(),
+        source,
+    })
+}
+
+/// Fig. 11: trajectories `(x, z)` of the grains (one polyline each, in m, z in mm above the
+/// crest level) with the grain–grain collisions marked.
+pub fn trajectories(
+    path: &Path,
+    title: &str,
+    grains: &[Vec<(f64, f64)>],
+    collisions: &[(f64, f64)],
+) -> Result<(), FigureError> {
+    let x_max = grains.iter().flatten().map(|p| p.0).fold(0.1f64, f64::max);
+    let z_max = grains.iter().flatten().map(|p| p.1).fold(1.0f64, f64::max) * 1.05;
+    render(path, |root| {
+        let mut chart = ChartBuilder::on(root)
+            .caption(title, ("sans-serif", 30))
+            .margin(20)
+            .x_label_area_size(60)
+            .y_label_area_size(80)
+            .build_cartesian_2d(0.0..x_max, 0.0..z_max)
+            .map_err(|e| e.to_string())?;
+        chart
+            .configure_mesh()
+            .x_desc("streamwise distance x (m)")
+            .y_desc("height of the grain bottom above the crests (mm)")
+            .label_style(("sans-serif", 20))
+            .axis_desc_style(("sans-serif", 22))
+            .draw()
+            .map_err(|e| e.to_string())?;
+        for (i, g) in grains.iter().enumerate() {
+            let c = COLORS[i % COLORS.len()];
+            chart
+                .draw_series(LineSeries::new(g.iter().copied(), c.stroke_width(1)))
+                .map_err(|e| e.to_string())?;
+        }
+        chart
+            .draw_series(
+                collisions
+                    .iter()
+                    .map(|&p| Circle::new(p, 5, BLACK.stroke_width(2))),
+            )
+            .map_err(|e| e.to_string())?
+            .label("grain–grain collision")
+            .legend(|(x, y)| Circle::new((x + 10, y), 5, BLACK.stroke_width(2)));
+        chart
+            .configure_series_labels()
+            .label_font(("sans-serif", 20))
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .position(SeriesLabelPosition::UpperLeft)
+            .draw()
+            .map_err(|e| e.to_string())
+    })
+}
+
+/// One point of Figs. 12–13.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Point {
+    /// D*.
+    pub d_star: f64,
+    /// T*.
+    pub t_star: f64,
+    /// SH/D or SV/u*.
+    pub value: f64,
+}
+
+/// Figs. 12–13: `value` against T* (log–log), one colour per D*. Multi-particle points are
+/// filled circles, single-particle points hollow triangles; our fit solid, the paper's
+/// regression dashed, each drawn at every D* of the data.
+#[allow(clippy::too_many_arguments)]
+pub fn regression(
+    path: &Path,
+    title: &str,
+    y_desc: &str,
+    multi: &[Point],
+    single: &[Point],
+    ours: &PowerLawFit,
+    paper: (f64, f64, f64),
+    paper_label: &str,
+) -> Result<(), FigureError> {
+    let mut d_stars: Vec<f64> = multi.iter().chain(single).map(|p| p.d_star).collect();
+    d_stars.sort_by(f64::total_cmp);
+    d_stars.dedup_by(|a, b| (*a / *b - 1.0).abs() < 1e-6);
+    let (t_lo, t_hi) = multi
+        .iter()
+        .chain(single)
+        .fold((f64::INFINITY, 0.0f64), |(lo, hi), p| {
+            (lo.min(p.t_star), hi.max(p.t_star))
+        });
+    let (t_lo, t_hi) = (t_lo / 1.3, t_hi * 1.3);
+    let paper_at = |d: f64, t: f64| paper.0 * d.powf(paper.1) * t.powf(paper.2);
+    let mut y_lo = f64::INFINITY;
+    let mut y_hi = 0.0f64;
+    for p in multi.iter().chain(single) {
+        y_lo = y_lo.min(p.value);
+        y_hi = y_hi.max(p.value);
+    }
+    for &d in &d_stars {
+        for t in [t_lo, t_hi] {
+            y_lo = y_lo.min(paper_at(d, t)).min(ours.predict(d, t));
+            y_hi = y_hi.max(paper_at(d, t)).max(ours.predict(d, t));
+        }
+    }
+    let (y_lo, y_hi) = (y_lo / 1.5, y_hi * 1.5);
+    let curve = |f: &dyn Fn(f64) -> f64| -> Vec<(f64, f64)> {
+        (0..=60)
+            .map(|k| {
+                let t = t_lo * (t_hi / t_lo).powf(k as f64 / 60.0);
+                (t, f(t))
+            })
+            .collect()
+    };
+    let nearest = |d: f64| {
+        d_stars
+            .iter()
+            .position(|x| (x / d - 1.0).abs() < 1e-6)
+            .unwrap_or(0)
+    };
+    render(path, |root| {
+        let mut chart = ChartBuilder::on(root)
+            .caption(title, ("sans-serif", 30))
+            .margin(20)
+            .x_label_area_size(60)
+            .y_label_area_size(90)
+            .build_cartesian_2d((t_lo..t_hi).log_scale(), (y_lo..y_hi).log_scale())
+            .map_err(|e| e.to_string())?;
+        chart
+            .configure_mesh()
+            .x_desc("flow transport parameter T* = (u*² − u*c²)/u*c²")
+            .y_desc(y_desc)
+            .x_labels(10)
+            .y_labels(10)
+            .label_style(("sans-serif", 20))
+            .axis_desc_style(("sans-serif", 22))
+            .draw()
+            .map_err(|e| e.to_string())?;
+        for (i, &d) in d_stars.iter().enumerate() {
+            let c = COLORS[i % COLORS.len()];
+            chart
+                .draw_series(LineSeries::new(
+                    curve(&|t| ours.predict(d, t)),
+                    c.stroke_width(2),
+                ))
+                .map_err(|e| e.to_string())?
+                .label(format!("D* = {d:.1}: fit (solid), {paper_label} (dashed)"))
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 30, y)], c.stroke_width(2))
+                });
+            chart
+                .draw_series(DashedLineSeries::new(
+                    curve(&|t| paper_at(d, t)),
+                    8,
+                    6,
+                    c.stroke_width(2),
+                ))
+                .map_err(|e| e.to_string())?;
+        }
+        chart
+            .draw_series(multi.iter().map(|p| {
+                Circle::new(
+                    (p.t_star, p.value),
+                    7,
+                    COLORS[nearest(p.d_star) % COLORS.len()].filled(),
+                )
+            }))
+            .map_err(|e| e.to_string())?
+            .label("multi-particle model (collisions on)")
+            .legend(|(x, y)| Circle::new((x + 15, y), 7, BLACK.filled()));
+        chart
+            .draw_series(single.iter().map(|p| {
+                TriangleMarker::new(
+                    (p.t_star, p.value),
+                    9,
+                    COLORS[nearest(p.d_star) % COLORS.len()].stroke_width(2),
+                )
+            }))
+            .map_err(|e| e.to_string())?
+            .label("single-particle model (collisions off)")
+            .legend(|(x, y)| TriangleMarker::new((x + 15, y), 9, BLACK.stroke_width(2)));
+        chart
+            .configure_series_labels()
+            .label_font(("sans-serif", 18))
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .position(SeriesLabelPosition::UpperLeft)
+            .draw()
+            .map_err(|e| e.to_string())
+    })
+}

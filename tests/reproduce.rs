@@ -1,0 +1,202 @@
+//! `saltation reproduce` (issue 5): the regression against exact power laws and an
+//! independent normal-equations solve, and the quick reproduction end to end.
+
+use saltation::analysis::{fit_power_law, FitError};
+use saltation::reproduce::{reproduce, Options};
+
+fn grid(n_per_axis: usize) -> (Vec<f64>, Vec<f64>) {
+    let mut d = Vec::new();
+    let mut t = Vec::new();
+    for i in 0..n_per_axis {
+        for j in 0..n_per_axis {
+            d.push(15.0 * 1.4f64.powi(i as i32));
+            t.push(0.8 * 1.7f64.powi(j as i32));
+        }
+    }
+    (d, t)
+}
+
+/// Data from an exact power law Y = 1.112 D*^0.325 T*^0.511 (the paper's Eq. 15): the fit
+/// recovers the coefficients to roundoff, with R' = 1 and zero standard errors.
+#[test]
+fn exact_power_law_is_recovered() {
+    let (d, t) = grid(5);
+    let y: Vec<f64> = d
+        .iter()
+        .zip(&t)
+        .map(|(d, t)| 1.112 * d.powf(0.325) * t.powf(0.511))
+        .collect();
+    let f = fit_power_law(&d, &t, &y).unwrap();
+    assert!(
+        (f.a - 1.112).abs() < 1e-12 && (f.b - 0.325).abs() < 1e-12 && (f.c - 0.511).abs() < 1e-12,
+        "{f:?}"
+    );
+    assert!((f.r - 1.0).abs() < 1e-12);
+    assert!(f.se_b < 1e-10 && f.se_c < 1e-10);
+    assert_eq!(f.n, 25);
+}
+
+/// Seeded multiplicative noise: the coefficients are recovered within 3 standard errors, the
+/// standard errors shrink as n grows (about as 1/√n), and the fit matches an independent
+/// solve of the normal equations XᵀX β = Xᵀy (Cramer's rule) to 1e-10.
+#[test]
+fn noisy_power_law_and_normal_equations() {
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(15);
+    let mut se_prev = f64::INFINITY;
+    for n_axis in [4usize, 8, 16] {
+        let (d, t) = grid(n_axis);
+        let y: Vec<f64> = d
+            .iter()
+            .zip(&t)
+            .map(|(d, t)| {
+                3.019 * d.powf(0.163) * t.powf(0.193) * (0.05 * (rng.random::<f64>() - 0.5)).exp()
+            })
+            .collect();
+        let f = fit_power_law(&d, &t, &y).unwrap();
+        assert!(
+            (f.b - 0.163).abs() < 3.0 * f.se_b + 1e-3,
+            "b {} ± {}",
+            f.b,
+            f.se_b
+        );
+        assert!(
+            (f.c - 0.193).abs() < 3.0 * f.se_c + 1e-3,
+            "c {} ± {}",
+            f.c,
+            f.se_c
+        );
+        assert!(f.se_b < se_prev, "standard errors shrink with n");
+        se_prev = f.se_b;
+        // Normal equations, solved independently.
+        let rows: Vec<[f64; 3]> = d
+            .iter()
+            .zip(&t)
+            .map(|(d, t)| [1.0, d.ln(), t.ln()])
+            .collect();
+        let mut m = [[0.0; 3]; 3];
+        let mut v = [0.0; 3];
+        for (r, yi) in rows.iter().zip(&y) {
+            for i in 0..3 {
+                v[i] += r[i] * yi.ln();
+                for j in 0..3 {
+                    m[i][j] += r[i] * r[j];
+                }
+            }
+        }
+        let det = |m: &[[f64; 3]; 3]| {
+            m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+                - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+                + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
+        };
+        let d0 = det(&m);
+        let mut beta = [0.0; 3];
+        for k in 0..3 {
+            let mut mk = m;
+            for i in 0..3 {
+                mk[i][k] = v[i];
+            }
+            beta[k] = det(&mk) / d0;
+        }
+        assert!(
+            (f.a.ln() - beta[0]).abs() < 1e-10
+                && (f.b - beta[1]).abs() < 1e-10
+                && (f.c - beta[2]).abs() < 1e-10
+        );
+    }
+}
+
+#[test]
+fn degenerate_inputs_are_refused() {
+    // T* constant: rank-deficient.
+    let d = [10.0, 20.0, 30.0, 40.0, 50.0];
+    let t = [2.0; 5];
+    let y = [1.0, 2.0, 3.0, 4.0, 5.0];
+    assert!(matches!(
+        fit_power_law(&d, &t, &y),
+        Err(FitError::RankDeficient { .. })
+    ));
+    // A non-positive Y.
+    let t2 = [1.0, 2.0, 3.0, 4.0, 5.0];
+    let y2 = [1.0, 2.0, 0.0, 4.0, 5.0];
+    assert!(matches!(
+        fit_power_law(&d, &t2, &y2),
+        Err(FitError::NotPositive {
+            what: "Y",
+            index: 2,
+            ..
+        })
+    ));
+    assert!(matches!(
+        fit_power_law(&d[..3], &t2[..3], &y[..3]),
+        Err(FitError::TooFewPoints { n: 3 })
+    ));
+}
+
+fn decode(path: &std::path::Path) -> image::RgbImage {
+    image::open(path)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        .to_rgb8()
+}
+
+/// `reproduce --quick` writes three valid PNGs (decoded back: the right size, and far from
+/// blank) and a report with finite coefficients; the same seed gives the same report.json
+/// (wall time excluded).
+#[test]
+fn quick_reproduction_end_to_end() {
+    let dir = tempfile::tempdir().unwrap();
+    let opts = |sub: &str| Options {
+        out: dir.path().join(sub),
+        seed: 1,
+        quick: true,
+        progress: false,
+        beta_max: None,
+    };
+    let r = reproduce(&opts("a")).unwrap();
+    for name in ["fig11.png", "fig12.png", "fig13.png"] {
+        let img = decode(&dir.path().join("a").join(name));
+        assert_eq!(img.dimensions(), saltation::analysis::figures::SIZE);
+        let non_white = img.pixels().filter(|p| p.0 != [255, 255, 255]).count();
+        let coloured = img
+            .pixels()
+            .filter(|p| p.0[0] != p.0[1] || p.0[1] != p.0[2])
+            .count();
+        let total = (img.width() * img.height()) as usize;
+        assert!(non_white > total / 50, "{name}: {non_white} drawn pixels");
+        assert!(coloured > 500, "{name}: {coloured} coloured pixels");
+    }
+    for f in [r.fits.sh_mean, r.fits.sh_p95, r.fits.sh_max, r.fits.sv_mean] {
+        assert!(
+            f.a.is_finite() && f.b.is_finite() && f.c.is_finite() && f.n >= 4,
+            "{f:?}"
+        );
+    }
+    let load = |sub: &str| {
+        let mut v: serde_json::Value = serde_json::from_slice(
+            &std::fs::read(dir.path().join(sub).join("report.json")).unwrap(),
+        )
+        .unwrap();
+        v["wall_seconds"] = serde_json::Value::Null;
+        v
+    };
+    let a = load("a");
+    for key in ["sh_mean", "sh_p95", "sh_max", "sv_mean"] {
+        for c in ["a", "b", "c", "se_a", "se_b", "se_c", "r", "n"] {
+            assert!(a["fits"][key][c].is_number(), "fits.{key}.{c}");
+        }
+        for c in ["mean", "min", "max"] {
+            assert!(
+                a["single_vs_multi"][key][c].is_number(),
+                "single_vs_multi.{key}.{c}"
+            );
+        }
+    }
+    assert!(a["runs"].as_array().unwrap().len() >= 4);
+    assert!(
+        std::fs::read_to_string(dir.path().join("a").join("report.md"))
+            .unwrap()
+            .contains("Where we agree")
+    );
+    reproduce(&opts("b")).unwrap();
+    assert_eq!(a, load("b"), "same seed, same report");
+}
