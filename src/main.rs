@@ -103,6 +103,34 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Analyse measured grain–grain collisions (the paper's Eqs. 4–10): adjust momentum,
+    /// compute Φ and β, fit their laws.
+    Calibrate {
+        /// The measurements (CSV: id, dt, m (optional), d, rho_s, rho_f, xa, za, xb, zb, uai,
+        /// wai, ubi, wbi, uaf, waf, ubf, wbf; SI).
+        file: PathBuf,
+        /// Output directory for calibration.json, collision.toml and the figures.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Keep collisions with every |k| at most this (the paper: 0.5).
+        #[arg(long, default_value_t = 0.5)]
+        k_threshold: f64,
+        /// Print the summary as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Write synthetic collision measurements from the forward model to stdout (CSV).
+    SynthCollisions {
+        /// Number of collisions.
+        #[arg(long)]
+        n: usize,
+        /// Seed.
+        #[arg(long)]
+        seed: u64,
+        /// Multiplicative velocity noise (standard deviation), default 0.
+        #[arg(long, default_value_t = 0.0)]
+        noise: f64,
+    },
     /// Regenerate the paper's Figs. 11–13 and the fits of Eqs. 15–16, single vs multi.
     Reproduce {
         /// Output directory.
@@ -184,6 +212,66 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 slope,
             )?;
             println!("{}", serde_json::to_string(&v)?);
+            Ok(())
+        }
+        Command::Calibrate {
+            file,
+            out,
+            k_threshold,
+            json,
+        } => {
+            use saltation::analysis::calibration as cal;
+            if !(k_threshold.is_finite() && k_threshold > 0.0) {
+                anyhow::bail!("--k-threshold = {k_threshold}: must be a finite number > 0");
+            }
+            let (rows, bad) = cal::read_csv(&file)?;
+            for b in &bad {
+                eprintln!(
+                    "saltation: {}: line {}: {} (row not used)",
+                    file.display(),
+                    b.line,
+                    b.reason
+                );
+            }
+            let c = cal::calibrate(&rows, bad, k_threshold, 9.81)?;
+            if let Some(dir) = &out {
+                cal::write_outputs(dir, &c).map_err(|e| anyhow::anyhow!("{e}"))?;
+            }
+            if json {
+                println!(
+                    "{}",
+                    serde_json::json!({
+                        "n_rows": c.n_rows, "n_kept": c.n_kept,
+                        "k_share_05": c.k_share_05, "k_share_1": c.k_share_1,
+                        "beta": {"mu_ln": c.beta.mu_ln, "sigma_ln": c.beta.sigma_ln,
+                                 "se_mu": c.beta.se_mu, "se_sigma": c.beta.se_sigma,
+                                 "n_censored": c.beta.n_censored},
+                        "angle": {"chi2": c.angle.chi2, "dof": c.angle.dof, "p_value": c.angle.p_value},
+                    })
+                );
+            } else {
+                println!(
+                    "{} rows, {} kept; k within ±0.5: {:.1} %, ±1: {:.1} %; beta lognormal mu_ln = {:.3} ± {:.3}, sigma_ln = {:.3} ± {:.3} ({} censored); angle chi2 = {:.2}, dof {}, p = {:.3}",
+                    c.n_rows, c.n_kept, 100.0 * c.k_share_05, 100.0 * c.k_share_1,
+                    c.beta.mu_ln, c.beta.se_mu, c.beta.sigma_ln, c.beta.se_sigma, c.beta.n_censored,
+                    c.angle.chi2, c.angle.dof, c.angle.p_value
+                );
+            }
+            Ok(())
+        }
+        Command::SynthCollisions { n, seed, noise } => {
+            if !(noise.is_finite() && noise >= 0.0) {
+                anyhow::bail!("--noise = {noise}: must be a finite number >= 0");
+            }
+            if n == 0 {
+                anyhow::bail!("--n = 0: must be at least 1");
+            }
+            let rows = saltation::analysis::calibration::synthesize(n, seed, noise, 9.81);
+            let mut w = csv::Writer::from_writer(std::io::stdout().lock());
+            for r in rows {
+                w.serialize(r)?;
+            }
+            w.flush()?;
             Ok(())
         }
         Command::Reproduce {

@@ -266,3 +266,87 @@ pub fn regression(
             .map_err(|e| e.to_string())
     })
 }
+
+/// A histogram of `values` over `range` in `bins` bins, as a probability density, with an
+/// optional density curve drawn over it (for the paper's Figs. 4–8).
+pub fn histogram(
+    path: &Path,
+    title: &str,
+    x_desc: &str,
+    values: &[f64],
+    bins: usize,
+    range: (f64, f64),
+    curve: Option<(&str, &dyn Fn(f64) -> f64)>,
+) -> Result<(), FigureError> {
+    let (lo, hi) = range;
+    let w = (hi - lo) / bins as f64;
+    let mut counts = vec![0usize; bins];
+    for v in values.iter().filter(|v| **v >= lo && **v < hi) {
+        counts[(((v - lo) / w) as usize).min(bins - 1)] += 1;
+    }
+    let n = values.len().max(1) as f64;
+    let dens: Vec<f64> = counts.iter().map(|c| *c as f64 / (n * w)).collect();
+    let mut y_max = dens.iter().copied().fold(0.0, f64::max);
+    let pts: Vec<(f64, f64)> = match &curve {
+        Some((_, f)) => (0..=200)
+            .map(|i| lo + (hi - lo) * i as f64 / 200.0)
+            .map(|x| (x, f(x)))
+            .collect(),
+        None => Vec::new(),
+    };
+    for p in &pts {
+        if p.1.is_finite() {
+            y_max = y_max.max(p.1);
+        }
+    }
+    let y_max = y_max * 1.15 + 1e-12;
+    render(path, |root| {
+        let mut chart = ChartBuilder::on(root)
+            .caption(title, ("sans-serif", 30))
+            .margin(20)
+            .x_label_area_size(60)
+            .y_label_area_size(80)
+            .build_cartesian_2d(lo..hi, 0.0..y_max)
+            .map_err(|e| e.to_string())?;
+        chart
+            .configure_mesh()
+            .x_desc(x_desc)
+            .y_desc("probability density")
+            .label_style(("sans-serif", 20))
+            .axis_desc_style(("sans-serif", 22))
+            .draw()
+            .map_err(|e| e.to_string())?;
+        chart
+            .draw_series(dens.iter().enumerate().map(|(i, d)| {
+                let x0 = lo + i as f64 * w;
+                Rectangle::new([(x0, 0.0), (x0 + w, *d)], COLORS[0].mix(0.6).filled())
+            }))
+            .map_err(|e| e.to_string())?
+            .label(format!("measured (n = {})", values.len()))
+            .legend(|(x, y)| {
+                Rectangle::new([(x, y - 6), (x + 20, y + 6)], COLORS[0].mix(0.6).filled())
+            });
+        if let Some((label, _)) = curve {
+            chart
+                .draw_series(LineSeries::new(
+                    pts.iter()
+                        .copied()
+                        .filter(|p| p.1.is_finite() && p.1 <= y_max),
+                    COLORS[1].stroke_width(3),
+                ))
+                .map_err(|e| e.to_string())?
+                .label(label)
+                .legend(|(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 30, y)], COLORS[1].stroke_width(3))
+                });
+        }
+        chart
+            .configure_series_labels()
+            .label_font(("sans-serif", 20))
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .position(SeriesLabelPosition::UpperRight)
+            .draw()
+            .map_err(|e| e.to_string())
+    })
+}

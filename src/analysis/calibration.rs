@@ -1,0 +1,768 @@
+//! The paper's experimental analysis (Eqs. 4–10): measured grain–grain collisions →
+//! momentum-adjusted velocities → collision angle Φ and coefficient β → the fitted laws.
+//!
+//! **Convention.** Each collision is measured on two frames `dt` apart, the contact halfway:
+//! the "before" velocities are taken `dt/2` before contact, the "after" velocities `dt/2`
+//! after. Between them each grain's submerged weight acts for `dt`. Per grain mass, and for
+//! the pair of equal grains together, that is the impulse `J/m = −2 (1 − ρ_f/ρ_s) g dt` in
+//! z, 0 in x. Eqs. 7–8 read
+//! `(1+k_A)V_Ai + (1+k_B)V_Bi + J/m = (1+k_C)V_Af + (1+k_D)V_Bf` (x and z); the adjustment
+//! `k` is the minimum-norm solution of this 2×4 linear system (what Eqs. 5–6 intend; as
+//! printed they are garbled). After the adjustment, each grain's velocity is moved to the
+//! contact instant (`± (1 − ρ_f/ρ_s) g dt/2` in z). The contact normal comes from the
+//! positions, `φ = atan2(z_B − z_A, x_B − x_A)`; `Φ` follows from Eq. 12, and β from Eq. 3
+//! with its misprint `m_Ai` read as `m_A`.
+
+use std::path::Path;
+
+use faer::Mat;
+
+/// One measured collision (a CSV row). SI units.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Measurement {
+    /// Identifier.
+    pub id: u64,
+    /// Time between the two frames (s).
+    pub dt: f64,
+    /// Grain mass (kg); optional (the analysis assumes equal grains).
+    pub m: Option<f64>,
+    /// Diameter (m).
+    pub d: f64,
+    /// Grain density (kg/m³).
+    pub rho_s: f64,
+    /// Fluid density (kg/m³).
+    pub rho_f: f64,
+    /// Positions at contact (m).
+    pub xa: f64,
+    /// See `xa`.
+    pub za: f64,
+    /// See `xa`.
+    pub xb: f64,
+    /// See `xa`.
+    pub zb: f64,
+    /// Velocities before (m/s).
+    pub uai: f64,
+    /// See `uai`.
+    pub wai: f64,
+    /// See `uai`.
+    pub ubi: f64,
+    /// See `uai`.
+    pub wbi: f64,
+    /// Velocities after (m/s).
+    pub uaf: f64,
+    /// See `uaf`.
+    pub waf: f64,
+    /// See `uaf`.
+    pub ubf: f64,
+    /// See `uaf`.
+    pub wbf: f64,
+}
+
+/// The analysis of one collision.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Analysed {
+    /// Identifier.
+    pub id: u64,
+    /// The adjustment `(k_A, k_B, k_C, k_D)`.
+    pub k: [f64; 4],
+    /// Kept (all |k| within the threshold).
+    pub kept: bool,
+    /// Angle of the contact normal to the x axis (rad).
+    pub phi: f64,
+    /// Dimensionless angle Φ ∈ [−½, ½] (Eq. 12).
+    #[serde(rename = "Phi")]
+    pub big_phi: f64,
+    /// β (Eq. 3).
+    pub beta: f64,
+    /// Tangential-invariance residual: `|Δv_A,t| + |Δv_B,t|` (m/s).
+    pub tangential_residual: f64,
+}
+
+/// A row that could not be used, with its line number in the file (header = line 1).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct BadRow {
+    /// Line number.
+    pub line: usize,
+    /// Why.
+    pub reason: String,
+}
+
+/// Why a calibration failed.
+#[derive(Debug, thiserror::Error)]
+pub enum CalibrationError {
+    /// The file could not be read.
+    #[error("cannot read {path}")]
+    Io {
+        path: String,
+        #[source]
+        source: std::io::Error,
+    },
+    /// The header lacks a required column.
+    #[error("{path}: missing column `{column}` (required: id, dt, d, rho_s, rho_f, xa, za, xb, zb, uai, wai, ubi, wbi, uaf, waf, ubf, wbf; optional: m)")]
+    MissingColumn { path: String, column: &'static str },
+    /// No usable row (the bad ones are listed).
+    #[error("{path}: no usable collision ({} bad rows; first: line {}: {})", bad.len(), bad.first().map_or(0, |b| b.line), bad.first().map_or("", |b| b.reason.as_str()))]
+    NoUsableRows { path: String, bad: Vec<BadRow> },
+    /// Fewer kept collisions than a fit needs.
+    #[error("only {kept} collisions kept (|k| ≤ {threshold}); the fits need at least 5")]
+    TooFewKept { kept: usize, threshold: f64 },
+}
+
+const REQUIRED: [&str; 17] = [
+    "id", "dt", "d", "rho_s", "rho_f", "xa", "za", "xb", "zb", "uai", "wai", "ubi", "wbi", "uaf",
+    "waf", "ubf", "wbf",
+];
+
+/// Reads measurements; bad rows are returned with their line numbers, never dropped silently.
+pub fn read_csv(path: &Path) -> Result<(Vec<Measurement>, Vec<BadRow>), CalibrationError> {
+    let p = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|source| CalibrationError::Io {
+        path: p.clone(),
+        source,
+    })?;
+    parse_csv(&text, &p)
+}
+
+/// Parses measurements from CSV text (see [`read_csv`]).
+pub fn parse_csv(
+    text: &str,
+    name: &str,
+) -> Result<(Vec<Measurement>, Vec<BadRow>), CalibrationError> {
+    let mut rdr = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .flexible(true)
+        .from_reader(text.as_bytes());
+    let headers = rdr
+        .headers()
+        .map_err(|e| CalibrationError::Io {
+            path: name.into(),
+            source: std::io::Error::other(e.to_string()),
+        })?
+        .clone();
+    let col = |c: &str| headers.iter().position(|h| h == c);
+    let mut idx = [0usize; 17];
+    for (k, c) in REQUIRED.iter().enumerate() {
+        idx[k] = col(c).ok_or(CalibrationError::MissingColumn {
+            path: name.into(),
+            column: c,
+        })?;
+    }
+    let m_col = col("m");
+    let mut good = Vec::new();
+    let mut bad = Vec::new();
+    for (i, rec) in rdr.records().enumerate() {
+        let line = i + 2;
+        let rec = match rec {
+            Ok(r) => r,
+            Err(e) => {
+                bad.push(BadRow {
+                    line,
+                    reason: e.to_string(),
+                });
+                continue;
+            }
+        };
+        let get = |k: usize| -> Result<f64, String> {
+            let c = REQUIRED[k];
+            let cell = rec
+                .get(idx[k])
+                .ok_or_else(|| format!("column `{c}` is missing on this row"))?;
+            let v: f64 = cell
+                .parse()
+                .map_err(|_| format!("column `{c}` = `{cell}` is not a number"))?;
+            if !v.is_finite() {
+                return Err(format!("column `{c}` = {v} is not finite"));
+            }
+            Ok(v)
+        };
+        let row = (|| -> Result<Measurement, String> {
+            let id = rec.get(idx[0]).unwrap_or("").parse::<u64>().map_err(|_| {
+                format!(
+                    "column `id` = `{}` is not a whole number",
+                    rec.get(idx[0]).unwrap_or("")
+                )
+            })?;
+            let v: Vec<f64> = (1..17).map(get).collect::<Result<_, _>>()?;
+            let m = match m_col.and_then(|c| rec.get(c)).filter(|s| !s.is_empty()) {
+                Some(s) => Some(
+                    s.parse::<f64>()
+                        .ok()
+                        .filter(|x| x.is_finite() && *x > 0.0)
+                        .ok_or(format!("column `m` = `{s}` must be a number > 0"))?,
+                ),
+                None => None,
+            };
+            let r = Measurement {
+                id,
+                dt: v[0],
+                m,
+                d: v[1],
+                rho_s: v[2],
+                rho_f: v[3],
+                xa: v[4],
+                za: v[5],
+                xb: v[6],
+                zb: v[7],
+                uai: v[8],
+                wai: v[9],
+                ubi: v[10],
+                wbi: v[11],
+                uaf: v[12],
+                waf: v[13],
+                ubf: v[14],
+                wbf: v[15],
+            };
+            if !(r.dt > 0.0) {
+                return Err(format!(
+                    "dt = {} must be > 0 (the time between the two frames)",
+                    r.dt
+                ));
+            }
+            if !(r.d > 0.0) {
+                return Err(format!("d = {} must be > 0", r.d));
+            }
+            if !(r.rho_s > 0.0 && r.rho_f > 0.0) {
+                return Err(format!(
+                    "rho_s = {}, rho_f = {}: densities must be > 0",
+                    r.rho_s, r.rho_f
+                ));
+            }
+            if r.xa == r.xb && r.za == r.zb {
+                return Err(
+                    "identical positions of A and B: the contact normal is undefined".into(),
+                );
+            }
+            Ok(r)
+        })();
+        match row {
+            Ok(r) => good.push(r),
+            Err(reason) => bad.push(BadRow { line, reason }),
+        }
+    }
+    if good.is_empty() {
+        return Err(CalibrationError::NoUsableRows {
+            path: name.into(),
+            bad,
+        });
+    }
+    Ok((good, bad))
+}
+
+/// The 2×4 system of Eqs. 7–8, `M k = r`.
+pub fn momentum_system(c: &Measurement, gravity: f64) -> ([[f64; 4]; 2], [f64; 2]) {
+    let jm = -2.0 * (1.0 - c.rho_f / c.rho_s) * gravity * c.dt;
+    let m = [
+        [c.uai, c.ubi, -c.uaf, -c.ubf],
+        [c.wai, c.wbi, -c.waf, -c.wbf],
+    ];
+    let r = [
+        c.uaf + c.ubf - c.uai - c.ubi,
+        c.waf + c.wbf - c.wai - c.wbi - jm,
+    ];
+    (m, r)
+}
+
+/// The minimum-norm solution of `M k = r` (2×4, full row rank) by the QR factorisation of Mᵀ
+/// (faer): `Mᵀ = QR ⇒ k = Q R⁻ᵀ r`.
+pub fn min_norm_k(m: &[[f64; 4]; 2], r: &[f64; 2]) -> [f64; 4] {
+    let mt = Mat::from_fn(4, 2, |i, j| m[j][i]);
+    let qr = mt.qr();
+    let q = qr.compute_thin_Q();
+    let rr = qr.thin_R();
+    // Rᵀ z = r (lower triangular).
+    let z0 = r[0] / rr[(0, 0)];
+    let z1 = (r[1] - rr[(0, 1)] * z0) / rr[(1, 1)];
+    let mut k = [0.0; 4];
+    for (i, ki) in k.iter_mut().enumerate() {
+        *ki = q[(i, 0)] * z0 + q[(i, 1)] * z1;
+    }
+    k
+}
+
+/// Analyses one collision with the |k| threshold.
+pub fn analyse(c: &Measurement, threshold: f64, gravity: f64) -> Analysed {
+    let (m, r) = momentum_system(c, gravity);
+    let k = min_norm_k(&m, &r);
+    let kept = k.iter().all(|x| x.abs() <= threshold);
+    let half_drift = (1.0 - c.rho_f / c.rho_s) * gravity * c.dt / 2.0;
+    // Adjusted, then moved to the contact instant.
+    let va = [(1.0 + k[0]) * c.uai, (1.0 + k[0]) * c.wai - half_drift];
+    let vb = [(1.0 + k[1]) * c.ubi, (1.0 + k[1]) * c.wbi - half_drift];
+    let wa = [(1.0 + k[2]) * c.uaf, (1.0 + k[2]) * c.waf + half_drift];
+    let wb = [(1.0 + k[3]) * c.ubf, (1.0 + k[3]) * c.wbf + half_drift];
+    let phi = (c.zb - c.za).atan2(c.xb - c.xa);
+    let rel = (va[1] - vb[1]).atan2(va[0] - vb[0]);
+    // Eq. 12: φ = Φπ + atan2(Δw, Δu), Φ wrapped to [−½, ½).
+    let mut big_phi = (phi - rel) / std::f64::consts::PI;
+    big_phi -= (big_phi + 0.5).floor();
+    let n = [phi.cos(), phi.sin()];
+    let t = [-n[1], n[0]];
+    let dot = |a: [f64; 2], b: [f64; 2]| a[0] * b[0] + a[1] * b[1];
+    let ma = c.m.unwrap_or(1.0);
+    let mb = ma;
+    // Eq. 3 (m_Ai read as m_A).
+    let beta = -(mb * dot(wb, n) - ma * dot(wa, n)) / (mb * dot(vb, n) - ma * dot(va, n));
+    let tangential_residual = (dot(wa, t) - dot(va, t)).abs() + (dot(wb, t) - dot(vb, t)).abs();
+    Analysed {
+        id: c.id,
+        k,
+        kept,
+        phi,
+        big_phi,
+        beta,
+        tangential_residual,
+    }
+}
+
+/// A lognormal fitted by maximum likelihood.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct LogNormalFit {
+    /// μ of ln β.
+    pub mu_ln: f64,
+    /// σ of ln β.
+    pub sigma_ln: f64,
+    /// Standard error of μ.
+    pub se_mu: f64,
+    /// Standard error of σ.
+    pub se_sigma: f64,
+    /// Estimates above the censoring point (used as observed).
+    pub n_observed: usize,
+    /// Estimates at or below it, treated as left-censored.
+    pub n_censored: usize,
+    /// The censoring point: the smallest positive estimate.
+    pub censor_at: f64,
+}
+
+/// Standard normal distribution function (erfc by the Numerical Recipes rational
+/// approximation, relative error < 1.2e-7).
+pub fn normal_cdf(x: f64) -> f64 {
+    let z = -x / std::f64::consts::SQRT_2;
+    let t = 1.0 / (1.0 + 0.5 * z.abs());
+    let y = t
+        * (-z * z - 1.26551223
+            + t * (1.00002368
+                + t * (0.37409196
+                    + t * (0.09678418
+                        + t * (-0.18628806
+                            + t * (0.27886807
+                                + t * (-1.13520398
+                                    + t * (1.48851587 + t * (-0.82215223 + t * 0.17087277)))))))))
+            .exp();
+    let erfc = if z >= 0.0 { y } else { 2.0 - y };
+    0.5 * erfc
+}
+
+/// Lognormal fit of `beta` by maximum likelihood. Estimates ≤ 0 (measurement noise on small
+/// β) are not dropped, which would bias μ upward: they enter as left-censored at the smallest
+/// positive estimate, `P(β ≤ c) = Φ((ln c − μ)/σ)`. Newton's method on `(μ, ln σ)` from the
+/// uncensored estimates; standard errors from the inverse observed information.
+pub fn fit_lognormal(beta: &[f64]) -> Option<LogNormalFit> {
+    let obs: Vec<f64> = beta.iter().filter(|b| **b > 0.0).map(|b| b.ln()).collect();
+    let n_cens = beta.len() - obs.len();
+    if obs.len() < 2 {
+        return None;
+    }
+    let c = obs.iter().copied().fold(f64::INFINITY, f64::min);
+    let (obs, n_cens) = if n_cens > 0 {
+        // The smallest positive estimate is the censoring point; it counts as observed.
+        (obs, n_cens)
+    } else {
+        (obs, 0)
+    };
+    let loglik = |mu: f64, ls: f64| {
+        let s = ls.exp();
+        let mut l = 0.0;
+        for x in &obs {
+            l += -ls - 0.5 * ((x - mu) / s).powi(2);
+        }
+        if n_cens > 0 {
+            l += n_cens as f64 * normal_cdf((c - mu) / s).max(1e-300).ln();
+        }
+        l
+    };
+    let n = obs.len() as f64;
+    let mut mu = obs.iter().sum::<f64>() / n;
+    let mut ls = (obs.iter().map(|x| (x - mu).powi(2)).sum::<f64>() / n)
+        .sqrt()
+        .ln();
+    let hess = |mu: f64, ls: f64| {
+        let h = 1e-4;
+        let f = |a: f64, b: f64| loglik(a, b);
+        let g = [
+            (f(mu + h, ls) - f(mu - h, ls)) / (2.0 * h),
+            (f(mu, ls + h) - f(mu, ls - h)) / (2.0 * h),
+        ];
+        let hmm = (f(mu + h, ls) - 2.0 * f(mu, ls) + f(mu - h, ls)) / (h * h);
+        let hss = (f(mu, ls + h) - 2.0 * f(mu, ls) + f(mu, ls - h)) / (h * h);
+        let hms = (f(mu + h, ls + h) - f(mu + h, ls - h) - f(mu - h, ls + h) + f(mu - h, ls - h))
+            / (4.0 * h * h);
+        (g, [[hmm, hms], [hms, hss]])
+    };
+    if n_cens > 0 {
+        for _ in 0..100 {
+            let (g, hm) = hess(mu, ls);
+            let det = hm[0][0] * hm[1][1] - hm[0][1] * hm[1][0];
+            if !(det > 0.0) || !(hm[0][0] < 0.0) {
+                break;
+            }
+            let dmu = -(hm[1][1] * g[0] - hm[0][1] * g[1]) / det;
+            let dls = -(-hm[1][0] * g[0] + hm[0][0] * g[1]) / det;
+            // Backtracking: never decrease the likelihood.
+            let mut step = 1.0;
+            let l0 = loglik(mu, ls);
+            while step > 1e-6 && loglik(mu + step * dmu, ls + step * dls) < l0 {
+                step *= 0.5;
+            }
+            mu += step * dmu;
+            ls += step * dls;
+            if (step * dmu).abs() < 1e-12 && (step * dls).abs() < 1e-12 {
+                break;
+            }
+        }
+    }
+    let (_, hm) = hess(mu, ls);
+    let det = hm[0][0] * hm[1][1] - hm[0][1] * hm[1][0];
+    // Covariance of (μ, ln σ) = −H⁻¹; σ's standard error by the delta method.
+    let var_mu = -hm[1][1] / det;
+    let var_ls = -hm[0][0] / det;
+    let sigma = ls.exp();
+    Some(LogNormalFit {
+        mu_ln: mu,
+        sigma_ln: sigma,
+        se_mu: var_mu.max(0.0).sqrt(),
+        se_sigma: sigma * var_ls.max(0.0).sqrt(),
+        n_observed: obs.len(),
+        n_censored: n_cens,
+        censor_at: c.exp(),
+    })
+}
+
+/// χ² goodness of fit of `|Φ|π` against `F(φ) = sin²φ` on [0, π/2].
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct ChiSquare {
+    /// The statistic.
+    pub chi2: f64,
+    /// Degrees of freedom (bins − 1; no parameter is estimated).
+    pub dof: usize,
+    /// P(χ²_dof ≥ chi2).
+    pub p_value: f64,
+    /// Bins used.
+    pub bins: usize,
+}
+
+/// Binning rule: `k = clamp(⌊n/10⌋, 5, 20)` bins equiprobable under F (edges
+/// `asin √(j/k)`), so each expects at least 10 counts when `n ≥ 50`.
+pub fn chi_square_angles(big_phi: &[f64]) -> ChiSquare {
+    let n = big_phi.len();
+    let k = (n / 10).clamp(5, 20);
+    let mut counts = vec![0usize; k];
+    for p in big_phi {
+        let x = (p.abs() * std::f64::consts::PI).min(std::f64::consts::FRAC_PI_2);
+        let u = x.sin().powi(2); // F(x), uniform on [0, 1] under the hypothesis
+        counts[((u * k as f64) as usize).min(k - 1)] += 1;
+    }
+    let e = n as f64 / k as f64;
+    let chi2 = counts
+        .iter()
+        .map(|&o| (o as f64 - e).powi(2) / e)
+        .sum::<f64>();
+    let dof = k - 1;
+    ChiSquare {
+        chi2,
+        dof,
+        p_value: gamma_q(dof as f64 / 2.0, chi2 / 2.0),
+        bins: k,
+    }
+}
+
+/// The regularised upper incomplete gamma function Q(a, x) (Numerical Recipes: series for
+/// x < a + 1, continued fraction otherwise).
+pub fn gamma_q(a: f64, x: f64) -> f64 {
+    if x <= 0.0 {
+        return 1.0;
+    }
+    let gln = ln_gamma(a);
+    if x < a + 1.0 {
+        let (mut sum, mut del, mut ap) = (1.0 / a, 1.0 / a, a);
+        for _ in 0..1000 {
+            ap += 1.0;
+            del *= x / ap;
+            sum += del;
+            if del.abs() < sum.abs() * 1e-15 {
+                break;
+            }
+        }
+        1.0 - sum * (-x + a * x.ln() - gln).exp()
+    } else {
+        let tiny = 1e-300;
+        let mut b = x + 1.0 - a;
+        let mut c = 1.0 / tiny;
+        let mut d = 1.0 / b;
+        let mut h = d;
+        for i in 1..1000 {
+            let an = -(i as f64) * (i as f64 - a);
+            b += 2.0;
+            d = an * d + b;
+            if d.abs() < tiny {
+                d = tiny;
+            }
+            c = b + an / c;
+            if c.abs() < tiny {
+                c = tiny;
+            }
+            d = 1.0 / d;
+            let del = d * c;
+            h *= del;
+            if (del - 1.0).abs() < 1e-15 {
+                break;
+            }
+        }
+        (-x + a * x.ln() - gln).exp() * h
+    }
+}
+
+/// ln Γ(x) by Lanczos (g = 7, n = 9), x > 0.
+pub fn ln_gamma(x: f64) -> f64 {
+    const C: [f64; 9] = [
+        0.999_999_999_999_809_9,
+        676.5203681218851,
+        -1259.1392167224028,
+        771.323_428_777_653_1,
+        -176.615_029_162_140_6,
+        12.507343278686905,
+        -0.13857109526572012,
+        9.984_369_578_019_572e-6,
+        1.5056327351493116e-7,
+    ];
+    let x = x - 1.0;
+    let mut a = C[0];
+    let t = x + 7.5;
+    for (i, c) in C.iter().enumerate().skip(1) {
+        a += c / (x + i as f64);
+    }
+    0.5 * (2.0 * std::f64::consts::PI).ln() + (x + 0.5) * t.ln() - t + a.ln()
+}
+
+/// The result of a calibration.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Calibration {
+    /// Rows read (good and bad).
+    pub n_rows: usize,
+    /// Collisions kept.
+    pub n_kept: usize,
+    /// Share of all adjustment factors within ±0.5 (the paper: 80 %).
+    pub k_share_05: f64,
+    /// Within ±1 (the paper: 90 %).
+    pub k_share_1: f64,
+    /// The |k| threshold used.
+    pub k_threshold: f64,
+    /// The β law.
+    pub beta: LogNormalFit,
+    /// The angle law's test.
+    pub angle: ChiSquare,
+    /// Bad rows.
+    pub bad_rows: Vec<BadRow>,
+    /// Per collision.
+    pub collisions: Vec<Analysed>,
+}
+
+/// Runs the analysis on measurements.
+pub fn calibrate(
+    rows: &[Measurement],
+    bad: Vec<BadRow>,
+    threshold: f64,
+    gravity: f64,
+) -> Result<Calibration, CalibrationError> {
+    let all: Vec<Analysed> = rows
+        .iter()
+        .map(|r| analyse(r, threshold, gravity))
+        .collect();
+    let ks: Vec<f64> = all.iter().flat_map(|a| a.k).collect();
+    let share = |lim: f64| ks.iter().filter(|k| k.abs() <= lim).count() as f64 / ks.len() as f64;
+    let kept: Vec<&Analysed> = all.iter().filter(|a| a.kept).collect();
+    if kept.len() < 5 {
+        return Err(CalibrationError::TooFewKept {
+            kept: kept.len(),
+            threshold,
+        });
+    }
+    let betas: Vec<f64> = kept.iter().map(|a| a.beta).collect();
+    let beta = fit_lognormal(&betas).ok_or(CalibrationError::TooFewKept {
+        kept: kept.len(),
+        threshold,
+    })?;
+    let angle = chi_square_angles(&kept.iter().map(|a| a.big_phi).collect::<Vec<_>>());
+    Ok(Calibration {
+        n_rows: rows.len() + bad.len(),
+        n_kept: kept.len(),
+        k_share_05: share(0.5),
+        k_share_1: share(1.0),
+        k_threshold: threshold,
+        beta,
+        angle,
+        bad_rows: bad,
+        collisions: all,
+    })
+}
+
+/// Synthetic measurements from the forward model: equal grains (D = 6 mm, ρs = 1080 kg/m³,
+/// water), `dt = 1/30 s`, velocities before from U(0.2, 0.6) (u) and U(−0.2, 0.2) (w) m/s,
+/// the paper's response with its Φ and β laws, gravity drift over ±dt/2, and multiplicative
+/// velocity noise: each measured velocity *vector* is scaled by `(1 + noise·N(0, 1))`, the
+/// error model the paper's adjustment factors `(1 + k)` are built for (Eq. 4).
+pub fn synthesize(n: usize, seed: u64, noise: f64, gravity: f64) -> Vec<Measurement> {
+    synthesize_with_truth(n, seed, noise, gravity)
+        .into_iter()
+        .map(|s| s.0)
+        .collect()
+}
+
+/// [`synthesize`], with the true `(Φ, β)` of every collision.
+pub fn synthesize_with_truth(
+    n: usize,
+    seed: u64,
+    noise: f64,
+    gravity: f64,
+) -> Vec<(Measurement, f64, f64)> {
+    use rand::{RngExt, SeedableRng};
+    use rand_distr::{Distribution, StandardNormal};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let (d, rho_s, rho_f, dt) = (0.006, 1080.0, 1000.0, 1.0 / 30.0);
+    let half = (1.0 - rho_f / rho_s) * gravity * dt / 2.0;
+    let law = crate::collision::BetaLaw::default();
+    let mut out = Vec::with_capacity(n);
+    for id in 0..n as u64 {
+        let va = [rng.random_range(0.2..0.6), rng.random_range(-0.2..0.2)];
+        let vb = [rng.random_range(0.2..0.6), rng.random_range(-0.2..0.2)];
+        let big_phi = crate::collision::pair::sample_phi(&mut rng);
+        let beta = law.sample(&mut rng);
+        let (a2, b2, phi) = crate::collision::pair::paper_response(va, vb, 1.0, 1.0, big_phi, beta);
+        let (xa, za) = (rng.random_range(0.0..0.1), rng.random_range(0.005..0.03));
+        let mut factor = || {
+            let e: f64 = StandardNormal.sample(&mut rng);
+            1.0 + noise * e
+        };
+        let (fa, fb, fc, fd) = (factor(), factor(), factor(), factor());
+        out.push((
+            Measurement {
+                id,
+                dt,
+                m: None,
+                d,
+                rho_s,
+                rho_f,
+                xa,
+                za,
+                xb: xa + d * phi.cos(),
+                zb: za + d * phi.sin(),
+                uai: fa * va[0],
+                wai: fa * (va[1] + half),
+                ubi: fb * vb[0],
+                wbi: fb * (vb[1] + half),
+                uaf: fc * a2[0],
+                waf: fc * (a2[1] - half),
+                ubf: fd * b2[0],
+                wbf: fd * (b2[1] - half),
+            },
+            big_phi,
+            beta,
+        ));
+    }
+    out
+}
+
+/// Writes `calibration.json`, `collisions_analysed.csv`, `collision.toml` (the fitted values
+/// as a scene's `[collision]` section) and the figures `k.png`, `phi.png`, `beta.png` into
+/// `dir`.
+pub fn write_outputs(dir: &Path, cal: &Calibration) -> Result<(), Box<dyn std::error::Error>> {
+    use crate::analysis::figures;
+    use crate::output::write_atomic;
+    std::fs::create_dir_all(dir)?;
+    let mut json = serde_json::to_vec_pretty(cal)?;
+    json.push(b'\n');
+    write_atomic(&dir.join("calibration.json"), &json)?;
+    let p = dir.join("collisions_analysed.csv");
+    let rows = cal.collisions.iter().map(|a| {
+        (
+            a.id,
+            a.k[0],
+            a.k[1],
+            a.k[2],
+            a.k[3],
+            a.kept,
+            a.phi,
+            a.big_phi,
+            a.beta,
+            a.tangential_residual,
+        )
+    });
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record([
+        "id",
+        "k_a",
+        "k_b",
+        "k_c",
+        "k_d",
+        "kept",
+        "phi",
+        "Phi",
+        "beta",
+        "tangential_residual",
+    ])?;
+    for r in rows {
+        w.serialize(r)?;
+    }
+    write_atomic(&p, &w.into_inner()?)?;
+    let toml = format!(
+        "# Fitted by `saltation calibrate` from {} collisions ({} kept, |k| <= {}).\n\
+         # Paste into a scene to simulate with the measured collision law.\n\
+         [collision]\nmodel = \"paper\"\nbeta = \"lognormal\"\nbeta_mu_ln = {}\nbeta_sigma_ln = {}\n",
+        cal.n_rows, cal.n_kept, cal.k_threshold, cal.beta.mu_ln, cal.beta.sigma_ln
+    );
+    write_atomic(&dir.join("collision.toml"), toml.as_bytes())?;
+    let ks: Vec<f64> = cal.collisions.iter().flat_map(|a| a.k).collect();
+    figures::histogram(
+        &dir.join("k.png"),
+        "Adjustment factors k (Eqs. 4–8; paper Fig. 4)",
+        "k",
+        &ks,
+        40,
+        (-2.0, 2.0),
+        None,
+    )?;
+    let kept: Vec<&Analysed> = cal.collisions.iter().filter(|a| a.kept).collect();
+    let phis: Vec<f64> = kept.iter().map(|a| a.big_phi.abs()).collect();
+    let sin2_density = |x: f64| {
+        // |Φ| = φ/π with F(φ) = sin²φ: density π sin(2πx) on [0, ½].
+        std::f64::consts::PI * (2.0 * std::f64::consts::PI * x).sin()
+    };
+    figures::histogram(
+        &dir.join("phi.png"),
+        "Dimensionless collision angle |Φ| (Eq. 12; paper Fig. 5)",
+        "|Φ|",
+        &phis,
+        20,
+        (0.0, 0.5),
+        Some(("F(φ) = sin²φ (Eq. 9, normalised)", &sin2_density)),
+    )?;
+    let (mu, s) = (cal.beta.mu_ln, cal.beta.sigma_ln);
+    let lognormal = move |x: f64| {
+        if x <= 0.0 {
+            0.0
+        } else {
+            (-(x.ln() - mu).powi(2) / (2.0 * s * s)).exp()
+                / (x * s * (2.0 * std::f64::consts::PI).sqrt())
+        }
+    };
+    let betas: Vec<f64> = kept.iter().map(|a| a.beta).collect();
+    figures::histogram(
+        &dir.join("beta.png"),
+        "Coefficient β (Eq. 3; paper Figs. 6, 8)",
+        "β",
+        &betas,
+        40,
+        (0.0, 4.0),
+        Some(("fitted lognormal (Eq. 10)", &lognormal)),
+    )?;
+    Ok(())
+}
