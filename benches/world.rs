@@ -44,6 +44,8 @@ beta_max = 1.0
                 height: heights[i % 3],
                 u: None,
                 w: None,
+                diameter: None,
+                density: None,
             })
             .collect(),
     );

@@ -191,6 +191,10 @@ pub struct ReleaseEntry {
     pub u: Option<f64>,
     /// Vertical velocity (m/s), default 0.
     pub w: Option<f64>,
+    /// This grain's diameter (m); default `grains.diameter`.
+    pub diameter: Option<f64>,
+    /// This grain's density (kg/m³); default `grains.density`.
+    pub density: Option<f64>,
 }
 
 /// `[bed]`.
@@ -315,6 +319,9 @@ pub struct Release {
     pub u: Option<f64>,
     /// Vertical velocity (m/s).
     pub w: f64,
+    /// This grain, if it differs from the scene's `grains` (list schedule only).
+    #[serde(skip)]
+    pub grain: Option<Grain>,
 }
 
 /// The grain–grain collision model as validated.
@@ -512,6 +519,7 @@ impl SceneFile {
                         height: heights[i % heights.len()],
                         u,
                         w,
+                        grain: None,
                     })
                     .collect();
                 let jitter = if paper {
@@ -559,6 +567,27 @@ impl SceneFile {
                 }
                 let mut releases = Vec::with_capacity(list.len());
                 for e in list {
+                    let own = if e.diameter.is_some() || e.density.is_some() {
+                        let d = positive(
+                            "grains.release.grain.diameter",
+                            e.diameter.unwrap_or(diameter),
+                        )?;
+                        let rho =
+                            positive("grains.release.grain.density", e.density.unwrap_or(density))?;
+                        if rho <= fluid.density {
+                            return Err(invalid(
+                                "grains.release.grain.density",
+                                rho,
+                                &format!("must exceed fluid.density = {} (s > 1)", fluid.density),
+                            ));
+                        }
+                        Some(Grain {
+                            diameter: d,
+                            density: rho,
+                        })
+                    } else {
+                        None
+                    };
                     releases.push(Release {
                         t: in_range("grains.release.grain.t", e.t, 0.0, 1e9)?,
                         x: finite("grains.release.grain.x", e.x)?,
@@ -567,6 +596,7 @@ impl SceneFile {
                             .map(|u| finite("grains.release.grain.u", u))
                             .transpose()?,
                         w: finite("grains.release.grain.w", e.w.unwrap_or(0.0))?,
+                        grain: own,
                     });
                 }
                 (releases, 0.0)
@@ -600,7 +630,11 @@ impl SceneFile {
         let kappa = in_range("flow.kappa", fl.kappa.unwrap_or(0.41), 0.1, 1.0)?;
         let depth = fl.depth.map(|h| positive("flow.depth", h)).transpose()?;
         if let Some(h) = depth {
-            let needed = geometry.takeoff_height(diameter) + 0.5 * diameter;
+            let d_max = releases
+                .iter()
+                .filter_map(|r| r.grain.map(|g| g.diameter))
+                .fold(diameter, f64::max);
+            let needed = geometry.takeoff_height(d_max) + 0.5 * d_max;
             if h <= needed {
                 return Err(invalid(
                     "flow.depth",
@@ -1006,6 +1040,18 @@ impl SceneFile {
 }
 
 impl Scene {
+    /// Grain `i` (its own size and density with a `list` release, else the scene's).
+    pub fn grain_of(&self, i: usize) -> Grain {
+        self.releases[i].grain.unwrap_or(self.grain)
+    }
+
+    /// The smallest grain diameter of the scene (m).
+    pub fn min_diameter(&self) -> f64 {
+        (0..self.count)
+            .map(|i| self.grain_of(i).diameter)
+            .fold(self.grain.diameter, f64::min)
+    }
+
     /// Parses and validates TOML text.
     pub fn from_toml(text: &str) -> Result<Self, SceneError> {
         SceneFile::parse(text)?.validate()
@@ -1044,7 +1090,8 @@ count = 1                 # grains that do not see each other (collision model "
 
 [grains.release]
 schedule = "uniform"      # uniform | paper (batches of `heights`, default 3 grains every 0.1 s,
-                          # 30 grains) | list (one [[grains.release.grain]] per grain: t, x, height, u, w)
+                          # 30 grains) | list (one [[grains.release.grain]] per grain: t, x, height,
+                          # u, w, and optionally its own diameter and density)
 x = 0.0                   # m
 height = 0.5              # bottom height above the crests, in D (paper: heights = [0.5, 2.0, 3.5])
 # u = 0.3                 # m/s; default the flow velocity at the grain centre

@@ -485,3 +485,59 @@ fn determinism_through_the_binary() {
         assert!(s1["collisions"][key].is_number(), "collisions.{key}");
     }
 }
+
+/// Grains of different sizes and densities: a 4 mm quartz grain (2650 kg/m³) meets an 8 mm
+/// light grain (1080 kg/m³) head-on in still water. Contact happens at the mean diameter
+/// (Eq. 11 with (D_A + D_B)/2), the masses are ρs V of each, momentum is conserved with them,
+/// and β = 1 conserves kinetic energy.
+#[test]
+fn grains_of_different_sizes_and_densities_collide() {
+    let text = r#"duration = 0.03
+[flow]
+shear_velocity = 1e-6
+[grains]
+diameter = 0.006
+density = 1500.0
+[grains.release]
+schedule = "list"
+[[grains.release.grain]]
+t = 0.0
+x = -0.0075
+height = 4.5
+u = 0.3
+diameter = 0.004
+density = 2650.0
+[[grains.release.grain]]
+t = 0.0
+x = 0.0075
+height = 2.0
+u = -0.3
+diameter = 0.008
+density = 1080.0
+[collision]
+model = "geometric"
+beta = "constant"
+beta_constant = 1.0
+"#;
+    // Centres start 15 mm apart at the same height: crest 1.2 mm + radius + bottom height,
+    // 1.2 + 2 + 4.5 × 4 = 21.2 mm and 1.2 + 4 + 2 × 8 = 21.2 mm; they meet about 15 ms later.
+    let out = run(text);
+    assert!(!out.collisions.is_empty(), "they must meet");
+    let c = &out.collisions[0];
+    // Closing 9 mm at ≤ 0.6 m/s: about 15 ms (8 mm contact would be ~12 ms, 4 mm ~19 ms).
+    assert!(c.t > 0.0145 && c.t < 0.0175, "contact at t = {}", c.t);
+    let (ma, mb) = (c.m_a, c.m_b);
+    let vol = |d: f64| std::f64::consts::PI * d * d * d / 6.0;
+    assert!((ma - 2650.0 * vol(0.004)).abs() < 1e-15, "m_a = {ma}");
+    assert!((mb - 1080.0 * vol(0.008)).abs() < 1e-15, "m_b = {mb}");
+    let p0 = [
+        ma * c.ua_before + mb * c.ub_before,
+        ma * c.wa_before + mb * c.wb_before,
+    ];
+    let p1 = [
+        ma * c.ua_after + mb * c.ub_after,
+        ma * c.wa_after + mb * c.wb_after,
+    ];
+    assert!((p0[0] - p1[0]).abs() < 1e-15 && (p0[1] - p1[1]).abs() < 1e-15);
+    assert!((c.ke_after - c.ke_before).abs() < 1e-15 * c.ke_before.max(1e-9) + 1e-18);
+}

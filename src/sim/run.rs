@@ -136,7 +136,7 @@ impl RunOutput {
 /// velocity `(u, w)` with `u` defaulting to the flow velocity at the centre.
 pub fn release_state(scene: &Scene, i: usize) -> (f64, [f64; 4]) {
     let r = scene.releases[i];
-    let d = scene.grain.diameter;
+    let d = scene.grain_of(i).diameter;
     let z = scene.bed.geometry.takeoff_height(d) + r.height * d;
     let u = r.u.unwrap_or_else(|| scene.flow.velocity(z));
     let mut x = r.x;

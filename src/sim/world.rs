@@ -357,8 +357,8 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                 record: vec![RecPoint { t: t0, y: y0 }],
                 t_release: t0,
                 t_end,
-                diameter: scene.grain.diameter,
-                mass: scene.grain.mass(),
+                diameter: scene.grain_of(i).diameter,
+                mass: scene.grain_of(i).mass(),
                 hops: Vec::new(),
                 trajectory: Vec::new(),
                 next_sample: 0,
@@ -392,7 +392,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             .map(|s| s.t_release)
             .fold(f64::INFINITY, f64::min);
         let t_last = self.slots.iter().map(|s| s.t_end).fold(0.0, f64::max);
-        let d_min = self.scene.grain.diameter;
+        let d_min = self.scene.min_diameter();
         let mut t = t_first;
         while t < t_last {
             let v_max = self
@@ -445,7 +445,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         self.windows += 1;
         self.advance_all(hi)?;
         // Broad phase over the window.
-        let margin = 0.05 * self.scene.grain.diameter;
+        let margin = 0.05 * self.scene.min_diameter();
         self.boxes.clear();
         self.sorted.clear();
         self.changed.clear();
