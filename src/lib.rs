@@ -25,6 +25,7 @@
 //!
 //! The model as implemented, with every default and its source, is in `docs/model.md`.
 
+pub mod accuracy;
 pub mod analysis;
 pub mod benchmark;
 pub mod collision;

@@ -131,6 +131,15 @@ enum Command {
         #[arg(long, default_value_t = 0.0)]
         noise: f64,
     },
+    /// Measure the speed/accuracy trade (work–precision) of every integrator.
+    Accuracy {
+        /// Output directory (work_precision.png, work_precision.csv, accuracy.md).
+        #[arg(long, default_value = "figures/accuracy")]
+        out: PathBuf,
+        /// Fewer settings and shorter runs.
+        #[arg(long)]
+        quick: bool,
+    },
     /// Regenerate the paper's Figs. 11–13 and the fits of Eqs. 15–16, single vs multi.
     Reproduce {
         /// Output directory.
@@ -212,6 +221,19 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 slope,
             )?;
             println!("{}", serde_json::to_string(&v)?);
+            Ok(())
+        }
+        Command::Accuracy { out, quick } => {
+            let t = Instant::now();
+            let s = saltation::accuracy::study(&out, quick)?;
+            eprintln!(
+                "saltation: {} points in {:.1} s; sampling error of mean SH {:.2} %, crossover rtol {:?}; wrote {}",
+                s.rows.len(),
+                t.elapsed().as_secs_f64(),
+                100.0 * s.sampling_error,
+                s.crossover_rtol,
+                out.display()
+            );
             Ok(())
         }
         Command::Calibrate {

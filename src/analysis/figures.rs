@@ -30,6 +30,11 @@ pub enum FigureError {
     },
 }
 
+/// Registers the embedded font (idempotent); for other modules that draw.
+pub fn ensure_font() {
+    register_font();
+}
+
 fn register_font() {
     REGISTER.call_once(|| {
         plotters::style::register_font("sans-serif", FontStyle::Normal, FONT)

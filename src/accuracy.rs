@@ -1,0 +1,614 @@
+//! `saltation accuracy`: the speed/accuracy trade, measured (work–precision).
+//!
+//! For every integrator over its settings (RK4 and Verlet over dt, Dopri5 over rtol 1e-3..1e-12):
+//! (a) the canonical "hop" problem: errors of the landing time, landing x and apex;
+//! (b) a scene statistic: mean SH/D and SV/u* over ~500 hops of one grain (run C-3, one random
+//!     stream), with the sampling error of those means beside the integration error;
+//! (c) the paper's 30-grain scene: mean SH/D over all its hops, and how soon collision
+//!     sequences computed at different tolerances part ways (chaotic divergence).
+//! The reference is Dopri5 at rtol 1e-13, checked against rtol 1e-12 (and, for the hop
+//! problem, against an independent SciPy solution).
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use plotters::prelude::*;
+use serde::Serialize;
+
+use crate::benchmark::{self, MethodChoice, Problem};
+use crate::output::{to_csv, write_atomic, OutputError};
+use crate::scene::{Scene, TEMPLATE};
+use crate::sim::simulate_scene;
+
+/// SciPy 1.17.1 DOP853 at rtol 1e-13 (`tools/reference_ref2002.py`): hop landing time (s).
+pub const SCIPY_HOP_EVENT_TIME: f64 = 0.4555812097629946;
+/// Same: apex height of the centre (m).
+pub const SCIPY_HOP_APEX_Z: f64 = 0.01386429949882281;
+
+/// Two collisions more than this apart in time (s) are different events. Contact times are
+/// located on cubic Hermite records of the step ends, whose error grows with the step size,
+/// so equal events at different tolerances differ by up to microseconds.
+const DEPART_DT: f64 = 1e-4;
+
+/// Why `accuracy` failed.
+#[derive(Debug, thiserror::Error)]
+pub enum AccuracyError {
+    /// A solve failed.
+    #[error("{0}")]
+    Solve(String),
+    /// Writing failed.
+    #[error(transparent)]
+    Output(#[from] OutputError),
+    /// Drawing failed.
+    #[error("cannot draw work_precision.png: {0}")]
+    Figure(String),
+}
+
+/// One measured point.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Row {
+    /// `hop`, `scene` or `multi`.
+    pub case: &'static str,
+    /// `rk4`, `dopri5`, `verlet`.
+    pub integrator: &'static str,
+    /// dt (s) or rtol.
+    pub setting: f64,
+    /// Relative error of the main quantity: landing time (hop), mean SH/D (scene, multi).
+    pub error: f64,
+    /// Relative error of the second quantity: landing x (hop), mean SV/u* (scene, multi).
+    pub error_2: f64,
+    /// Relative error of the apex (hop); NaN otherwise.
+    pub error_3: f64,
+    /// RHS evaluations per solve (hop) or per hop (scene, multi).
+    pub rhs_evals: f64,
+    /// Wall time per solve (hop) or per hop (scene, multi), seconds.
+    pub seconds: f64,
+}
+
+fn settings() -> Vec<MethodChoice> {
+    let mut v = Vec::new();
+    for dt in [2e-3, 1e-3, 5e-4, 2e-4, 1e-4, 5e-5] {
+        v.push(MethodChoice::Rk4 { dt });
+        v.push(MethodChoice::Verlet { dt });
+    }
+    for k in 3..=12 {
+        let rtol = 10f64.powi(-k);
+        v.push(MethodChoice::Dopri5 {
+            rtol,
+            atol: rtol * 1e-3,
+        });
+    }
+    v
+}
+
+fn setting_of(m: &MethodChoice) -> f64 {
+    match *m {
+        MethodChoice::Rk4 { dt } | MethodChoice::Verlet { dt } => dt,
+        MethodChoice::Dopri5 { rtol, .. } => rtol,
+    }
+}
+
+fn scene_with(base: &str, m: &MethodChoice, duration: f64) -> Scene {
+    let integrator = match *m {
+        MethodChoice::Rk4 { dt } => format!("[integrator]\nmethod = \"rk4\"\ndt = {dt:e}\n"),
+        MethodChoice::Verlet { dt } => format!("[integrator]\nmethod = \"verlet\"\ndt = {dt:e}\n"),
+        MethodChoice::Dopri5 { rtol, atol } => {
+            format!("[integrator]\nmethod = \"dopri5\"\nrtol = {rtol:e}\natol = {atol:e}\n")
+        }
+    };
+    // Replace the scene's [integrator] section (it is the last but one section in both bases).
+    let start = base
+        .find("[integrator]")
+        .expect("the base scene has an integrator section");
+    let rest = &base[start + 1..];
+    let end = rest
+        .find("\n[")
+        .map(|i| start + 1 + i + 1)
+        .unwrap_or(base.len());
+    let text = format!("{}{}{}", &base[..start], integrator, &base[end..]);
+    let mut f = crate::scene::SceneFile::parse(&text).expect("valid base scene");
+    f.duration = Some(duration);
+    f.validate().expect("valid accuracy scene")
+}
+
+/// Mean SH/D, mean SV/u*, standard deviation of SH/D, counted hops, RHS evals, seconds.
+fn scene_stats(scene: &Scene) -> Result<(f64, f64, f64, usize, u64, f64), AccuracyError> {
+    let t = Instant::now();
+    let out = simulate_scene(scene).map_err(|e| AccuracyError::Solve(crate::error_chain(&e)))?;
+    let secs = t.elapsed().as_secs_f64();
+    let d = scene.grain.diameter;
+    let u = scene.flow.shear_velocity;
+    let sh: Vec<f64> = out
+        .run
+        .hops()
+        .filter(|h| h.counted)
+        .map(|h| h.sh / d)
+        .collect();
+    let sv: Vec<f64> = out
+        .run
+        .hops()
+        .filter(|h| h.counted)
+        .map(|h| h.sv / u)
+        .collect();
+    let s = crate::analysis::Summary::of(&sh);
+    let hops = out.run.counters().hops as usize;
+    Ok((
+        s.mean,
+        crate::analysis::Summary::of(&sv).mean,
+        s.std,
+        hops,
+        out.run.counters().rhs_evals,
+        secs,
+    ))
+}
+
+/// The whole study, returned and written into `out`.
+#[derive(Debug, Clone, Serialize)]
+pub struct Study {
+    /// All measured points.
+    pub rows: Vec<Row>,
+    /// Reference check: relative differences between rtol 1e-12 and 1e-13 (hop: landing
+    /// time; scene: mean SH/D) and between our 1e-13 landing time and SciPy's.
+    pub reference_check: serde_json::Value,
+    /// Relative sampling error of mean SH/D over the scene's counted hops.
+    pub sampling_error: f64,
+    /// Coefficient of variation of SH/D per hop (sampling error × √n).
+    pub sh_cv: f64,
+    /// Counted hops of the scene runs.
+    pub scene_hops: usize,
+    /// The loosest Dopri5 rtol whose integration error on mean SH/D is below the sampling
+    /// error: tighter tolerances buy nothing for this many hops.
+    pub crossover_rtol: Option<f64>,
+    /// Multi-grain divergence: for each Dopri5 rtol, the time of the first collision that is
+    /// not the reference's (another pair, or more than 0.1 ms off), `null` if none.
+    pub multi_divergence: Vec<(f64, Option<f64>)>,
+}
+
+/// Runs the study. `quick` uses fewer settings and shorter runs (for the tests).
+pub fn study(out_dir: &Path, quick: bool) -> Result<Study, AccuracyError> {
+    std::fs::create_dir_all(out_dir).map_err(|source| OutputError::Io {
+        path: out_dir.to_path_buf(),
+        source,
+    })?;
+    let mut rows = Vec::new();
+    let all = settings();
+    let sweep: Vec<MethodChoice> = if quick {
+        all.into_iter()
+            .filter(|m| {
+                matches!(m, MethodChoice::Dopri5 { rtol, .. } if *rtol >= 1e-8)
+                    || matches!(m, MethodChoice::Rk4 { dt } if *dt >= 5e-4)
+            })
+            .collect()
+    } else {
+        all
+    };
+    // (a) The hop problem.
+    let r13 = benchmark::solve(
+        Problem::Hop,
+        MethodChoice::Dopri5 {
+            rtol: 1e-13,
+            atol: 1e-16,
+        },
+    )
+    .map_err(|e| AccuracyError::Solve(e.to_string()))?;
+    let r12 = benchmark::solve(
+        Problem::Hop,
+        MethodChoice::Dopri5 {
+            rtol: 1e-12,
+            atol: 1e-15,
+        },
+    )
+    .map_err(|e| AccuracyError::Solve(e.to_string()))?;
+    let (te, xe, ae) = (
+        r13.event_time.unwrap_or(f64::NAN),
+        r13.state[0],
+        r13.apex_z.unwrap_or(f64::NAN),
+    );
+    let rel = |a: f64, b: f64| ((a - b) / b).abs();
+    for m in &sweep {
+        let repeat = match m {
+            MethodChoice::Dopri5 { .. } => 200,
+            _ => 3,
+        };
+        let o = benchmark::solve_timed(Problem::Hop, *m, if quick { 1 } else { repeat })
+            .map_err(|e| AccuracyError::Solve(e.to_string()))?;
+        rows.push(Row {
+            case: "hop",
+            integrator: m.name(),
+            setting: setting_of(m),
+            error: rel(o.event_time.unwrap_or(f64::NAN), te),
+            error_2: rel(o.state[0], xe),
+            error_3: rel(o.apex_z.unwrap_or(f64::NAN), ae),
+            rhs_evals: o.rhs_evals as f64,
+            seconds: o.seconds_per_solve.unwrap_or(f64::NAN),
+        });
+    }
+    // (b) One grain, ~500 hops.
+    let duration = if quick { 40.0 } else { 235.0 };
+    let base = TEMPLATE.replace("duration = 10.0", "duration = 235.0");
+    let reference = scene_stats(&scene_with(
+        &base,
+        &MethodChoice::Dopri5 {
+            rtol: 1e-13,
+            atol: 1e-16,
+        },
+        duration,
+    ))?;
+    let check12 = scene_stats(&scene_with(
+        &base,
+        &MethodChoice::Dopri5 {
+            rtol: 1e-12,
+            atol: 1e-15,
+        },
+        duration,
+    ))?;
+    let (sh_ref, sv_ref, sd, n_hops_all, _, _) = reference;
+    let counted = ((n_hops_all as f64) - 2.0).max(1.0);
+    let sampling = sd / counted.sqrt() / sh_ref;
+    for m in &sweep {
+        let (sh, sv, _, hops, rhs, secs) = scene_stats(&scene_with(&base, m, duration))?;
+        rows.push(Row {
+            case: "scene",
+            integrator: m.name(),
+            setting: setting_of(m),
+            error: rel(sh, sh_ref),
+            error_2: rel(sv, sv_ref),
+            error_3: f64::NAN,
+            rhs_evals: rhs as f64 / hops as f64,
+            seconds: secs / hops as f64,
+        });
+    }
+    let crossover_rtol = rows
+        .iter()
+        .filter(|r| r.case == "scene" && r.integrator == "dopri5" && r.error <= sampling)
+        .map(|r| r.setting)
+        .fold(None, |acc: Option<f64>, s| {
+            Some(acc.map_or(s, |a| a.max(s)))
+        });
+    // (c) The 30-grain paper scene.
+    // β capped at 1: this measures integration accuracy, and an uncapped draw can fling a grain
+    // out of the water in one run and not in another (see `reproduce`).
+    let multi_base = crate::reproduce::PAPER_SCENE
+        .replace("model = \"paper\"", "model = \"paper\"\nbeta_max = 1.0");
+    let multi_duration = if quick { 2.0 } else { 10.0 };
+    let multi_ref_scene = scene_with(
+        &multi_base,
+        &MethodChoice::Dopri5 {
+            rtol: 1e-13,
+            atol: 1e-16,
+        },
+        multi_duration,
+    );
+    let multi_ref = simulate_scene(&multi_ref_scene)
+        .map_err(|e| AccuracyError::Solve(crate::error_chain(&e)))?;
+    let d = multi_ref_scene.grain.diameter;
+    let mean_sh = |o: &crate::sim::WorldOutput| {
+        let v: Vec<f64> = o
+            .run
+            .hops()
+            .filter(|h| h.counted)
+            .map(|h| h.sh / d)
+            .collect();
+        v.iter().sum::<f64>() / v.len().max(1) as f64
+    };
+    let ref_sh = mean_sh(&multi_ref);
+    let mut multi_divergence = Vec::new();
+    for k in if quick { 3..=6 } else { 3..=12 } {
+        let rtol = 10f64.powi(-k);
+        let m = MethodChoice::Dopri5 {
+            rtol,
+            atol: rtol * 1e-3,
+        };
+        let s = scene_with(&multi_base, &m, multi_duration);
+        let t = Instant::now();
+        let o = simulate_scene(&s).map_err(|e| AccuracyError::Solve(crate::error_chain(&e)))?;
+        let secs = t.elapsed().as_secs_f64();
+        let hops = o.run.counters().hops.max(1) as f64;
+        // The first collision of either run without a partner in the other (same pair within
+        // DEPART_DT): near-simultaneous contacts may be listed in either order.
+        let unmatched = |xs: &[crate::sim::CollisionRecord], ys: &[crate::sim::CollisionRecord]| {
+            xs.iter()
+                .find(|x| {
+                    !ys.iter()
+                        .any(|y| y.a == x.a && y.b == x.b && (y.t - x.t).abs() <= DEPART_DT)
+                })
+                .map(|x| x.t)
+        };
+        let diverge = match (
+            unmatched(&multi_ref.collisions, &o.collisions),
+            unmatched(&o.collisions, &multi_ref.collisions),
+        ) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        };
+        multi_divergence.push((rtol, diverge));
+        rows.push(Row {
+            case: "multi",
+            integrator: "dopri5",
+            setting: rtol,
+            error: rel(mean_sh(&o), ref_sh),
+            error_2: f64::NAN,
+            error_3: f64::NAN,
+            rhs_evals: o.run.counters().rhs_evals as f64 / hops,
+            seconds: secs / hops,
+        });
+    }
+    let study = Study {
+        reference_check: serde_json::json!({
+            "hop_event_time_rtol12_vs_13": rel(r12.event_time.unwrap_or(f64::NAN), te),
+            "hop_event_time_vs_scipy_dop853": rel(te, SCIPY_HOP_EVENT_TIME),
+            "hop_apex_vs_scipy_dop853": rel(ae, SCIPY_HOP_APEX_Z),
+            "scene_mean_sh_rtol12_vs_13": rel(check12.0, sh_ref),
+        }),
+        sampling_error: sampling,
+        sh_cv: sd / sh_ref,
+        scene_hops: n_hops_all,
+        crossover_rtol,
+        multi_divergence,
+        rows,
+    };
+    write(out_dir, &study)?;
+    Ok(study)
+}
+
+fn write(dir: &Path, s: &Study) -> Result<(), AccuracyError> {
+    let p = dir.join("work_precision.csv");
+    write_atomic(&p, &to_csv(&p, s.rows.iter())?)?;
+    write_atomic(&dir.join("accuracy.md"), markdown(s).as_bytes())?;
+    let mut json = serde_json::to_vec_pretty(s).map_err(|e| AccuracyError::Solve(e.to_string()))?;
+    json.push(b'\n');
+    write_atomic(&dir.join("accuracy.json"), &json)?;
+    figure(&dir.join("work_precision.png"), s)
+}
+
+/// The cheapest setting whose scene error on mean SH/D is at most `target`, with its cost.
+fn cheapest(s: &Study, target: f64) -> Option<&Row> {
+    s.rows
+        .iter()
+        .filter(|r| r.case == "scene" && r.error <= target)
+        .min_by(|a, b| a.seconds.total_cmp(&b.seconds))
+}
+
+/// The cheapest `(setting, number of hops)` for a total error `target` on mean SH/D, with
+/// integration and sampling errors added in quadrature: `n = cv² / (target² − e_int²)`.
+fn cheapest_pair(s: &Study, target: f64) -> Option<(&Row, f64, f64)> {
+    s.rows
+        .iter()
+        .filter(|r| r.case == "scene" && r.error < target)
+        .map(|r| {
+            let n = (s.sh_cv * s.sh_cv / (target * target - r.error * r.error))
+                .ceil()
+                .max(1.0);
+            (r, n, n * r.seconds)
+        })
+        .min_by(|a, b| a.2.total_cmp(&b.2))
+}
+
+fn label(r: &Row) -> String {
+    match r.integrator {
+        "dopri5" => format!("dopri5, rtol {:.0e}", r.setting),
+        other => format!("{other}, dt {:.0e} s", r.setting),
+    }
+}
+
+fn markdown(s: &Study) -> String {
+    use std::fmt::Write;
+    let mut m = String::new();
+    let _ = writeln!(m, "# Speed against accuracy (`saltation accuracy`)\n");
+    let _ = writeln!(
+        m,
+        "Reference: Dopri5 at rtol 1e-13. Its convergence check: {}.\n",
+        s.reference_check
+    );
+    let _ = writeln!(
+        m,
+        "## Which setting for which error on mean SH (one grain, run C-3)\n"
+    );
+    let _ = writeln!(
+        m,
+        "Integration error alone, from the sweep (the same random stream, {} hops):\n",
+        s.scene_hops
+    );
+    let _ = writeln!(m, "| target error on mean SH/D | use | its error | cost per hop | RHS evaluations per hop |\n|---|---|---|---|---|");
+    for t in [1e-2, 1e-3, 1e-4] {
+        match cheapest(s, t) {
+            Some(r) => {
+                let _ = writeln!(
+                    m,
+                    "| {:.2} % | {} | {:.1e} | {:.1} µs | {:.0} |",
+                    t * 100.0,
+                    label(r),
+                    r.error,
+                    r.seconds * 1e6,
+                    r.rhs_evals
+                );
+            }
+            None => {
+                let _ = writeln!(m, "| {:.2} % | none of the settings | | | |", t * 100.0);
+            }
+        }
+    }
+    let _ = writeln!(
+        m,
+        "\nBut integration error is half of a statistic's error. The other half is sampling: the \
+         mean SH/D of {} hops has a relative standard error of {:.2} % (coefficient of variation \
+         {:.2} per hop). **Crossover:** Dopri5 at rtol {} already integrates below that; a \
+         tighter tolerance buys nothing for this many hops.\n",
+        s.scene_hops,
+        s.sampling_error * 100.0,
+        s.sh_cv,
+        s.crossover_rtol
+            .map_or("(none)".into(), |r| format!("{r:.0e}"))
+    );
+    let _ = writeln!(m, "The cheapest (setting, number of hops) for a *total* error, with the two added in quadrature:\n");
+    let _ = writeln!(
+        m,
+        "| total error on mean SH/D | setting | hops | cost |\n|---|---|---|---|"
+    );
+    for t in [1e-2, 1e-3, 1e-4] {
+        if let Some((r, n, c)) = cheapest_pair(s, t) {
+            let _ = writeln!(
+                m,
+                "| {:.2} % | {} | {:.0} | {:.3} s of one core |",
+                t * 100.0,
+                label(r),
+                n,
+                c
+            );
+        }
+    }
+    let _ = writeln!(m, "\n## The 30-grain paper scene (β capped at 1)\n");
+    let _ = writeln!(m, "| rtol | error on mean SH/D | first collision not in the reference (other pair, or > 0.1 ms off) |\n|---|---|---|");
+    for (r, dv) in &s.multi_divergence {
+        let e = s
+            .rows
+            .iter()
+            .find(|x| x.case == "multi" && x.setting == *r)
+            .map_or(f64::NAN, |x| x.error);
+        let _ = writeln!(
+            m,
+            "| {r:.0e} | {e:.1e} | {} |",
+            dv.map_or("never (identical sequence)".into(), |t| format!(
+                "t = {t:.3} s"
+            ))
+        );
+    }
+    let _ = writeln!(
+        m,
+        "\nGrain–grain collisions amplify differences: a contact time shifted by roundoff changes \
+         which grains meet next, and the random draws of each pair event go to other pairs. \
+         Beyond the departure time the runs are different realisations of the same process. \
+         Their mean SH/D then differs by about the sampling error, whatever the tolerance. \
+         For many grains, buy accuracy with more grains and longer runs, not with tighter \
+         tolerances.\n"
+    );
+    let _ = writeln!(
+        m,
+        "All points: `work_precision.csv`; figure: `work_precision.png`."
+    );
+    m
+}
+
+fn figure(path: &Path, s: &Study) -> Result<(), AccuracyError> {
+    let tmp: PathBuf =
+        path.with_file_name(format!(".work_precision.tmp{}.png", std::process::id()));
+    crate::analysis::figures::ensure_font();
+    {
+        let root = BitMapBackend::new(&tmp, (1600, 760)).into_drawing_area();
+        root.fill(&WHITE)
+            .map_err(|e| AccuracyError::Figure(e.to_string()))?;
+        let panels = root.split_evenly((1, 2));
+        for (pi, (case, x_desc, y_desc)) in [
+            (
+                "hop",
+                "RHS evaluations per solve",
+                "relative error of the landing time",
+            ),
+            (
+                "scene",
+                "RHS evaluations per hop",
+                "relative error of mean SH/D",
+            ),
+        ]
+        .iter()
+        .enumerate()
+        {
+            let pts: Vec<&Row> = s
+                .rows
+                .iter()
+                .filter(|r| r.case == *case && r.error > 0.0 && r.error.is_finite())
+                .collect();
+            let (x0, x1) = pts.iter().fold((f64::INFINITY, 0.0f64), |(a, b), r| {
+                (a.min(r.rhs_evals), b.max(r.rhs_evals))
+            });
+            let (y0, y1) = pts.iter().fold((f64::INFINITY, 0.0f64), |(a, b), r| {
+                (a.min(r.error), b.max(r.error))
+            });
+            let (y0, y1) = if *case == "scene" {
+                (y0.min(s.sampling_error), y1.max(s.sampling_error))
+            } else {
+                (y0, y1)
+            };
+            let mut chart = ChartBuilder::on(&panels[pi])
+                .caption(
+                    if *case == "hop" {
+                        "(a) canonical hop problem"
+                    } else {
+                        "(b) mean SH/D over one grain's hops"
+                    },
+                    ("sans-serif", 26),
+                )
+                .margin(15)
+                .x_label_area_size(55)
+                .y_label_area_size(80)
+                .build_cartesian_2d(
+                    (x0 / 1.5..x1 * 1.5).log_scale(),
+                    (y0 / 3.0..y1 * 3.0).log_scale(),
+                )
+                .map_err(|e| AccuracyError::Figure(e.to_string()))?;
+            chart
+                .configure_mesh()
+                .x_desc(*x_desc)
+                .y_desc(*y_desc)
+                .y_label_formatter(&|v| format!("{v:.0e}"))
+                .x_label_formatter(&|v| format!("{v:.0}"))
+                .label_style(("sans-serif", 18))
+                .axis_desc_style(("sans-serif", 20))
+                .draw()
+                .map_err(|e| AccuracyError::Figure(e.to_string()))?;
+            for (k, integ) in ["rk4", "verlet", "dopri5"].iter().enumerate() {
+                let c = [
+                    RGBColor(0, 114, 178),
+                    RGBColor(213, 94, 0),
+                    RGBColor(0, 158, 115),
+                ][k];
+                let mut line: Vec<(f64, f64)> = pts
+                    .iter()
+                    .filter(|r| r.integrator == *integ)
+                    .map(|r| (r.rhs_evals, r.error))
+                    .collect();
+                line.sort_by(|a, b| a.0.total_cmp(&b.0));
+                chart
+                    .draw_series(LineSeries::new(line.clone(), c.stroke_width(2)))
+                    .map_err(|e| AccuracyError::Figure(e.to_string()))?
+                    .label(*integ)
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 30, y)], c.stroke_width(2))
+                    });
+                chart
+                    .draw_series(line.iter().map(|p| Circle::new(*p, 4, c.filled())))
+                    .map_err(|e| AccuracyError::Figure(e.to_string()))?;
+            }
+            if *case == "scene" {
+                let se = s.sampling_error;
+                chart
+                    .draw_series(DashedLineSeries::new(
+                        vec![(x0 / 1.5, se), (x1 * 1.5, se)],
+                        10,
+                        6,
+                        BLACK.stroke_width(2),
+                    ))
+                    .map_err(|e| AccuracyError::Figure(e.to_string()))?
+                    .label(format!("sampling error of the mean, {} hops", s.scene_hops))
+                    .legend(|(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 30, y)], BLACK.stroke_width(2))
+                    });
+            }
+            chart
+                .configure_series_labels()
+                .label_font(("sans-serif", 18))
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .position(SeriesLabelPosition::UpperRight)
+                .draw()
+                .map_err(|e| AccuracyError::Figure(e.to_string()))?;
+        }
+        root.present()
+            .map_err(|e| AccuracyError::Figure(e.to_string()))?;
+    }
+    std::fs::rename(&tmp, path).map_err(|source| OutputError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    Ok(())
+}
