@@ -282,6 +282,9 @@ pub struct IntegratorSection {
     pub rtol: Option<f64>,
     /// atol for dopri5, default rtol·1e-3.
     pub atol: Option<f64>,
+    /// verlet only: how the implicit velocity half kick is solved, `fixed_point` (default) or
+    /// `newton` (stable for stiff drag, e.g. tiny grains, at any dt).
+    pub implicit: Option<String>,
 }
 
 /// `[output]`.
@@ -302,8 +305,8 @@ pub enum IntegratorChoice {
     Rk4 { dt: f64 },
     /// Dopri5 with tolerances.
     Dopri5 { rtol: f64, atol: f64 },
-    /// Störmer–Verlet with step `dt`.
-    Verlet { dt: f64 },
+    /// Störmer–Verlet with step `dt`; `newton`: the implicit half kick by Newton's method.
+    Verlet { dt: f64, newton: bool },
 }
 
 /// Where and when one grain is released.
@@ -960,6 +963,12 @@ impl SceneFile {
 
         let it = &self.integrator;
         let integrator = match it.method.as_deref().unwrap_or("dopri5") {
+            "dopri5" | "rk4" if it.implicit.is_some() => {
+                return Err(SceneError::Contradiction {
+                    fields: "integrator.implicit, integrator.method",
+                    reason: "implicit applies to verlet only".into(),
+                })
+            }
             "dopri5" => {
                 if it.dt.is_some() {
                     return Err(SceneError::Contradiction {
@@ -987,7 +996,18 @@ impl SceneFile {
                 if m == "rk4" {
                     IntegratorChoice::Rk4 { dt }
                 } else {
-                    IntegratorChoice::Verlet { dt }
+                    let newton = match it.implicit.as_deref().unwrap_or("fixed_point") {
+                        "fixed_point" => false,
+                        "newton" => true,
+                        other => {
+                            return Err(invalid(
+                                "integrator.implicit",
+                                other,
+                                "must be one of fixed_point, newton",
+                            ))
+                        }
+                    };
+                    IntegratorChoice::Verlet { dt, newton }
                 }
             }
             other => {
@@ -1129,6 +1149,7 @@ added_mass_coefficient = 0.5  # C_m; 0 switches added mass off
 method = "dopri5"         # dopri5 | rk4 | verlet
 rtol = 1e-6               # dopri5 only; atol defaults to rtol x 1e-3
 # dt = 1e-4               # s, rk4 and verlet only
+# implicit = "fixed_point" # verlet only: fixed_point | newton (stable for stiff, tiny grains)
 
 [output]
 trajectories = false      # write trajectories.csv

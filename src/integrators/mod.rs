@@ -22,4 +22,4 @@ pub use error::{Counters, IntegrationError};
 pub use method::Integrator;
 pub use rk4::Rk4;
 pub use system::{Direction, FiredEvent, ResetAction, SecondOrder, System, ZenoAction};
-pub use verlet::{StormerVerlet, VerletOptions};
+pub use verlet::{ImplicitSolve, StormerVerlet, VerletOptions};

@@ -24,6 +24,19 @@ use super::error::check_finite;
 use super::method::{FixedClock, Hermite, Integrator};
 use super::{Counters, IntegrationError, SecondOrder};
 
+/// How the implicit velocity half kick is solved.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ImplicitSolve {
+    /// Fixed-point iteration: cheap, converges only while `h·|∂a/∂v|/2 < 1` (for drag,
+    /// `h < 2τ`, τ the drag relaxation time). The default.
+    FixedPoint,
+    /// Newton's method with a finite-difference Jacobian `∂a/∂v`: converges for stiff drag at
+    /// any step (for a linear drag the velocity update is the A-stable trapezoidal rule).
+    /// Costs `n_q` extra evaluations per iteration. The stable choice for tiny grains.
+    Newton,
+}
+
 /// Settings of [`StormerVerlet`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct VerletOptions {
@@ -37,6 +50,8 @@ pub struct VerletOptions {
     /// Whether the acceleration depends on velocity. `false` skips the iteration (one
     /// evaluation per step, the symplectic method). Default `true`.
     pub velocity_dependent: bool,
+    /// How the implicit half kick is solved (default fixed point).
+    pub implicit: ImplicitSolve,
 }
 
 impl VerletOptions {
@@ -47,6 +62,7 @@ impl VerletOptions {
             iteration_tol: 1e-13,
             max_iterations: 50,
             velocity_dependent: true,
+            implicit: ImplicitSolve::FixedPoint,
         }
     }
 }
@@ -216,7 +232,27 @@ impl<S: SecondOrder + ?Sized> Integrator<S> for StormerVerlet {
             // Predictor: explicit Euler half kick with a0.
             v[i] = self.v_half[i] + hh * self.a[i];
         }
-        if self.opts.velocity_dependent {
+        if self.opts.velocity_dependent && self.opts.implicit == ImplicitSolve::Newton {
+            let converged = newton_half_kick(
+                sys,
+                t1,
+                q,
+                v,
+                &self.v_half,
+                hh,
+                &mut self.a_new,
+                &mut self.v_iter,
+                self.opts,
+                ctr,
+            );
+            if !converged {
+                check_finite(t1, &self.y)?;
+                return Err(IntegrationError::NoConvergence {
+                    t: t1,
+                    iterations: self.opts.max_iterations,
+                });
+            }
+        } else if self.opts.velocity_dependent {
             let mut converged = false;
             for _ in 0..self.opts.max_iterations {
                 sys.accel(t1, q, v, &mut self.a_new);
@@ -272,4 +308,91 @@ impl<S: SecondOrder + ?Sized> Integrator<S> for StormerVerlet {
     fn next_step_size(&self) -> f64 {
         self.opts.dt
     }
+}
+
+/// Solves `v = v½ + h/2·a(t1, q1, v)` by Newton's method, `J = I − h/2 ∂a/∂v` by forward
+/// differences, for `n_q ≤ 4`. On return `v` holds the solution and `a_new` the acceleration
+/// there. `scratch` needs `n_q` entries.
+#[allow(clippy::too_many_arguments)]
+fn newton_half_kick<S: SecondOrder + ?Sized>(
+    sys: &S,
+    t1: f64,
+    q: &[f64],
+    v: &mut [f64],
+    v_half: &[f64],
+    hh: f64,
+    a_new: &mut [f64],
+    scratch: &mut [f64],
+    opts: VerletOptions,
+    ctr: &mut Counters,
+) -> bool {
+    let n = v.len();
+    assert!(
+        n <= 4,
+        "the Newton half kick handles up to 4 velocity components"
+    );
+    let mut jac = [[0.0f64; 4]; 4];
+    let mut res = [0.0f64; 4];
+    let mut a_pert = [0.0f64; 4];
+    for _ in 0..opts.max_iterations {
+        sys.accel(t1, q, v, a_new);
+        ctr.rhs_evals += 1;
+        let mut small = true;
+        for i in 0..n {
+            res[i] = v[i] - v_half[i] - hh * a_new[i];
+            if !(res[i].abs() <= opts.iteration_tol * (1.0 + v[i].abs())) {
+                small = false;
+            }
+        }
+        if small {
+            return true;
+        }
+        // J = I − h/2 ∂a/∂v by forward differences.
+        for j in 0..n {
+            let dv = 1e-7 * (1.0 + v[j].abs());
+            scratch[..n].copy_from_slice(v);
+            scratch[j] += dv;
+            sys.accel(t1, q, &scratch[..n], &mut a_pert[..n]);
+            ctr.rhs_evals += 1;
+            for i in 0..n {
+                jac[i][j] = f64::from(u8::from(i == j)) - hh * (a_pert[i] - a_new[i]) / dv;
+            }
+        }
+        // Solve J δ = −res by Gaussian elimination with partial pivoting.
+        let mut b = [0.0f64; 4];
+        for i in 0..n {
+            b[i] = -res[i];
+        }
+        for col in 0..n {
+            let piv = (col..n)
+                .max_by(|&x, &y| jac[x][col].abs().total_cmp(&jac[y][col].abs()))
+                .unwrap_or(col);
+            if jac[piv][col] == 0.0 {
+                return false;
+            }
+            jac.swap(col, piv);
+            b.swap(col, piv);
+            for r in col + 1..n {
+                let f = jac[r][col] / jac[col][col];
+                for c in col..n {
+                    jac[r][c] -= f * jac[col][c];
+                }
+                b[r] -= f * b[col];
+            }
+        }
+        for col in (0..n).rev() {
+            let mut x = b[col];
+            for c in col + 1..n {
+                x -= jac[col][c] * b[c];
+            }
+            b[col] = x / jac[col][col];
+        }
+        for i in 0..n {
+            v[i] += b[i];
+        }
+        if v.iter().any(|x| !x.is_finite()) {
+            return false;
+        }
+    }
+    false
 }

@@ -173,8 +173,8 @@ pub fn run_grain(scene: &Scene, i: usize) -> Result<GrainRun, SimError> {
             i,
             Dopri5::new(Dopri5Options::with_tolerances(rtol, atol)),
         ),
-        IntegratorChoice::Verlet { dt } => {
-            simulate(scene, i, StormerVerlet::new(VerletOptions::new(dt)))
+        IntegratorChoice::Verlet { dt, newton } => {
+            simulate(scene, i, StormerVerlet::new(verlet_options(dt, newton)))
         }
     }
     .map_err(wrap)
@@ -245,5 +245,17 @@ pub fn simulate_scene(scene: &Scene) -> Result<super::WorldOutput, SimError> {
             collisions: Vec::new(),
             stats: Default::default(),
         }),
+    }
+}
+
+/// Verlet settings of a scene: the step and the implicit solver.
+pub(crate) fn verlet_options(dt: f64, newton: bool) -> VerletOptions {
+    VerletOptions {
+        implicit: if newton {
+            crate::integrators::ImplicitSolve::Newton
+        } else {
+            crate::integrators::ImplicitSolve::FixedPoint
+        },
+        ..VerletOptions::new(dt)
     }
 }

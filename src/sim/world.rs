@@ -30,14 +30,14 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 use super::grain::{GrainSystem, HopRecord};
-use super::run::{release_state, GrainRun, RunOutput, TrajectorySample};
+use super::run::{release_state, verlet_options, GrainRun, RunOutput, TrajectorySample};
 use super::{SimError, PAIR_STREAM};
 use crate::collision::broad::{sweep, SweptBox};
 use crate::collision::pair::{geometric_response, kinetic_energy, paper_response, sample_phi};
 use crate::collision::PairModel;
 use crate::integrators::{
     Dopri5, Dopri5Options, IntegrationError, Integrator, ResetAction, Rk4, Solver, SolverOptions,
-    StepOutcome, StormerVerlet, VerletOptions,
+    StepOutcome, StormerVerlet,
 };
 use crate::scene::{CollisionConfig, IntegratorChoice, Scene};
 
@@ -306,9 +306,10 @@ pub fn run_world(scene: &Scene, cfg: &CollisionConfig) -> Result<WorldOutput, Si
             Dopri5::new(Dopri5Options::with_tolerances(rtol, atol))
         })?
         .run(),
-        IntegratorChoice::Verlet { dt } => {
-            World::new(scene, cfg, || StormerVerlet::new(VerletOptions::new(dt)))?.run()
-        }
+        IntegratorChoice::Verlet { dt, newton } => World::new(scene, cfg, || {
+            StormerVerlet::new(verlet_options(dt, newton))
+        })?
+        .run(),
     }
 }
 

@@ -1,0 +1,255 @@
+//! Stability at the extremes of the parameter space (issue 6). Each test states the expected
+//! outcome: a clean run with finite results, or a clear typed error — never garbage.
+
+use saltation::integrators::IntegrationError;
+use saltation::physics::{numbers, Fluid, Grain};
+use saltation::scene::Scene;
+use saltation::sim::{simulate_scene, SimError, WorldOutput};
+
+fn scene(body: &str) -> Scene {
+    Scene::from_toml(body).unwrap_or_else(|e| panic!("{e}\n{body}"))
+}
+
+fn finite(out: &WorldOutput) -> bool {
+    out.run.hops().all(|h| {
+        [h.sh, h.sl, h.sv, h.u_impact, h.w_impact, h.t_impact]
+            .iter()
+            .all(|v| v.is_finite())
+    })
+}
+
+/// u*c of a grain by van Rijn's curve (m/s).
+fn ucrit(d: f64, rho: f64) -> f64 {
+    let (g, f) = (
+        Grain {
+            diameter: d,
+            density: rho,
+        },
+        Fluid::default(),
+    );
+    numbers::critical_shear_velocity(
+        &g,
+        &f,
+        numbers::critical_shields_van_rijn(numbers::d_star(&g, &f)),
+    )
+}
+
+fn tiny(integrator: &str) -> String {
+    format!(
+        "duration = 0.3\n[flow]\nshear_velocity = 0.02\n[grains]\ndiameter = 50e-6\ndensity = 2650.0\n{integrator}"
+    )
+}
+
+/// A 50 µm quartz grain: drag relaxation time τ = (ρs + C_m ρ) D²/(18μ) ≈ 0.44 ms, far below a
+/// hop. Expected: Dopri5 finishes (its cost and the stiffness diagnostic are reported below);
+/// RK4 at dt = 5 ms (above its stability limit ≈ 2.8 τ) fails with a non-finite state naming
+/// the grain and the time; Verlet with fixed-point iteration fails to converge (h > 2τ); Verlet
+/// with the Newton half kick stays stable at dt ≈ 11 τ.
+#[test]
+fn tiny_grain_is_stiff() {
+    let out = simulate_scene(&scene(&tiny(
+        "[integrator]\nmethod = \"dopri5\"\nrtol = 1e-6\n",
+    )))
+    .unwrap();
+    let c = out.run.counters();
+    eprintln!(
+        "tiny grain, dopri5: {} hops, {} RHS evaluations, {} stiffness flags",
+        c.hops, c.rhs_evals, c.stiffness_flags
+    );
+    assert!(finite(&out));
+    match simulate_scene(&scene(&tiny("[integrator]\nmethod = \"rk4\"\ndt = 5e-3\n"))) {
+        Err(SimError::Integration {
+            particle: 0,
+            source: IntegrationError::NonFinite { t, .. },
+        }) => {
+            assert!(t > 0.0 && t < 0.3)
+        }
+        other => panic!("expected a non-finite state, got {other:?}"),
+    }
+    match simulate_scene(&scene(&tiny(
+        "[integrator]\nmethod = \"verlet\"\ndt = 5e-3\n",
+    ))) {
+        Err(SimError::Integration {
+            particle: 0,
+            source: IntegrationError::NoConvergence { .. },
+        }) => {}
+        Err(SimError::Integration {
+            particle: 0,
+            source: IntegrationError::NonFinite { .. },
+        }) => {}
+        other => panic!("expected the fixed-point iteration to fail, got {other:?}"),
+    }
+    let out = simulate_scene(&scene(&tiny(
+        "[integrator]\nmethod = \"verlet\"\ndt = 5e-3\nimplicit = \"newton\"\n",
+    )))
+    .unwrap();
+    assert!(finite(&out));
+    let top = out.run.hops().map(|h| h.sh).fold(0.0, f64::max);
+    assert!(top < 0.1, "no blow-up: highest hop {top} m");
+}
+
+/// A 5 cm grain of s = 20 at u* = 1.5 u*c: a clean run, finite hops.
+#[test]
+fn huge_heavy_grain() {
+    let u = 1.5 * ucrit(0.05, 20_000.0);
+    let out = simulate_scene(&scene(&format!(
+        "duration = 3.0\n[flow]\nshear_velocity = {u}\n[grains]\ndiameter = 0.05\ndensity = 20000.0\n"
+    )))
+    .unwrap();
+    assert!(finite(&out) && !out.run.grains[0].hops.is_empty());
+}
+
+/// A near-neutral grain (s = 1.01) at T* = 4 in 5 cm of water: a clean run; such grains are
+/// light enough to be carried to the surface and reflected there.
+#[test]
+fn near_neutral_grain() {
+    let u = ucrit(0.006, 1010.0) * 5f64.sqrt();
+    let out = simulate_scene(&scene(&format!(
+        "duration = 5.0\n[flow]\nshear_velocity = {u}\ndepth = 0.05\n[grains]\ndiameter = 0.006\ndensity = 1010.0\n"
+    )))
+    .unwrap();
+    assert!(finite(&out));
+}
+
+/// Just above threshold (T* = 0.01): weak hops, stops and relaunches, no chattering loop; the
+/// run ends cleanly at its duration.
+#[test]
+fn flow_just_above_threshold() {
+    let uc = ucrit(0.006, 1080.0);
+    let out = simulate_scene(&scene(&format!(
+        "duration = 5.0\n[flow]\nshear_velocity = {}\ncritical_shear_velocity = {uc}\n[grains]\ndiameter = 0.006\ndensity = 1080.0\n",
+        uc * 1.01f64.sqrt()
+    )))
+    .unwrap();
+    assert!(finite(&out));
+    let c = out.run.counters();
+    assert!(c.stops > 0 || c.hops > 0, "{c:?}");
+}
+
+/// Violent flow (T* = 100) in 5 cm of water: grains reach the surface and are reflected,
+/// counted, and stay inside the water.
+#[test]
+fn violent_flow_reaches_the_surface() {
+    let uc = ucrit(0.006, 1080.0);
+    let out = simulate_scene(&scene(&format!(
+        "duration = 3.0\n[flow]\nshear_velocity = {}\ncritical_shear_velocity = {uc}\ndepth = 0.05\n[grains]\ndiameter = 0.006\ndensity = 1080.0\n",
+        uc * 101f64.sqrt()
+    )))
+    .unwrap();
+    assert!(finite(&out));
+    assert!(out.run.counters().surface_hits > 0);
+    assert!(out.run.hops().all(|h| h.sh <= 0.05 - 0.0012 - 0.006 + 1e-9));
+}
+
+/// Zero relative velocity (Re = 0): released with exactly the flow velocity and w = 0, every
+/// drag law stays finite.
+#[test]
+fn zero_relative_velocity() {
+    for drag in ["clift_gauvin", "schiller_naumann"] {
+        let out = simulate_scene(&scene(&format!(
+            "duration = 1.0\n[flow]\nshear_velocity = 0.0429\n[forces]\ndrag = \"{drag}\"\n"
+        )))
+        .unwrap();
+        assert!(finite(&out), "{drag}");
+    }
+    let z = 0.0012 + 0.003 + 0.5 * 0.006;
+    let s = scene("[flow]\nshear_velocity = 0.0429\n");
+    let u = s.flow.velocity(z);
+    let f = saltation::physics::Flight::new(s.grain, s.fluid, s.flow, s.forces, s.slope);
+    let (du, dw) = f.acceleration(z, u, 0.0);
+    assert!(du.is_finite() && dw.is_finite());
+}
+
+/// A grain released resting on the bed (bottom on the crests, at rest) in a C-3 flow: the
+/// guard starts at zero (undecided, no spurious event); the grain is lifted or stops and is
+/// relaunched; the run ends cleanly.
+#[test]
+fn grain_released_resting_on_the_bed() {
+    let out = simulate_scene(&scene(
+        "duration = 3.0\n[flow]\nshear_velocity = 0.0429\n[grains.release]\nheight = 0.0\nu = 0.0\nw = 0.0\n",
+    ))
+    .unwrap();
+    assert!(finite(&out));
+    assert!(!out.run.grains[0].hops.is_empty());
+}
+
+/// A grazing grain–grain contact: two grains at the same fall, centres exactly one diameter
+/// apart vertically, passing each other horizontally in still water. The gap touches zero
+/// without going negative. With the geometric response the approach along the line of
+/// centres is zero, so nothing is exchanged. Expected: no NaN, at most one (empty) contact.
+#[test]
+fn grazing_grain_contact() {
+    let text = "duration = 0.05\n[flow]\nshear_velocity = 1e-6\n[grains]\ndiameter = 0.006\ndensity = 2650.0\n\
+        [grains.release]\nschedule = \"list\"\n\
+        [[grains.release.grain]]\nt = 0.0\nx = -0.01\nheight = 3.0\nu = 0.2\n\
+        [[grains.release.grain]]\nt = 0.0\nx = 0.01\nheight = 4.0\nu = -0.2\n\
+        [collision]\nmodel = \"geometric\"\nbeta = \"constant\"\nbeta_constant = 1.0\n";
+    let out = simulate_scene(&scene(text)).unwrap();
+    assert!(finite(&out));
+    assert!(out.collisions.len() <= 1, "{:?}", out.collisions);
+    for c in &out.collisions {
+        assert!(
+            (c.ua_after - c.ua_before).abs() < 1e-3,
+            "a grazing contact exchanges (almost) nothing: {c:?}"
+        );
+    }
+}
+
+/// A long run: 10⁶ hops of one grain (C-3, Dopri5 at rtol 1e-4). Expected: no NaN; the
+/// running mean of SH/D stays within 4 sampling standard errors of its final value after the
+/// first 10⁴ hops (no drift); memory flat: the hop buffer, drained as the caller goes, never
+/// holds more than a handful of records (nothing grows per hop without trajectories).
+#[test]
+fn a_million_hops() {
+    use saltation::integrators::{Dopri5, Dopri5Options, Solver, SolverOptions, StepOutcome};
+    use saltation::sim::{release_state, GrainSystem};
+    let s = scene("duration = 1e6\n[flow]\nshear_velocity = 0.0429\ndepth = 0.05\nslope = 0.005\ncritical_shear_velocity = 0.0168\n");
+    let (t0, y0) = release_state(&s, 0);
+    let sys = GrainSystem::new(&s, 0, t0, &y0);
+    let mut solver = Solver::new(
+        sys,
+        Dopri5::new(Dopri5Options::with_rtol(1e-4)),
+        t0,
+        &y0,
+        1e6,
+        SolverOptions::default(),
+    )
+    .unwrap();
+    let (mut n, mut mean, mut m2) = (0u64, 0.0f64, 0.0f64);
+    let mut checkpoints = Vec::new();
+    let mut max_buffer = 0;
+    while n < 1_000_000 {
+        match solver.step().unwrap() {
+            StepOutcome::Stopped | StepOutcome::ReachedEnd => {
+                panic!("the run ended early at {n} hops")
+            }
+            _ => {}
+        }
+        let hops = &mut solver.system_mut().hops;
+        max_buffer = max_buffer.max(hops.len());
+        for h in hops.drain(..) {
+            assert!(h.sh.is_finite() && h.sl.is_finite() && h.duration > 0.0);
+            if !h.counted {
+                continue;
+            }
+            n += 1;
+            let x = h.sh / 0.006;
+            let d = x - mean;
+            mean += d / n as f64;
+            m2 += d * (x - mean);
+            if n % 10_000 == 0 {
+                checkpoints.push((n, mean));
+            }
+        }
+    }
+    assert!(solver.y().iter().all(|v| v.is_finite()));
+    assert!(max_buffer <= 4, "hop buffer grew to {max_buffer}");
+    let sd = (m2 / (n - 1) as f64).sqrt();
+    for (k, m) in checkpoints {
+        let se = sd / (k as f64).sqrt();
+        assert!(
+            (m - mean).abs() < 4.0 * se,
+            "running mean {m} at {k} hops vs final {mean} (se {se})"
+        );
+    }
+}
