@@ -13,7 +13,7 @@ use saltation::benchmark::{self, MethodChoice, Problem};
 use saltation::integrators::System;
 use saltation::physics::reference::{Ref2002, Ref2002Params};
 
-const RTOLS: [f64; 4] = [1e-4, 1e-6, 1e-8, 1e-10];
+const RTOLS: [f64; 6] = [1e-3, 1e-4, 1e-6, 1e-8, 1e-10, 1e-12];
 const DTS: [f64; 3] = [1e-3, 1e-4, 1e-5];
 
 struct Peer(Ref2002);
