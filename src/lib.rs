@@ -14,6 +14,12 @@
 //!   [`physics`]; the bed and the rebound law in [`collision`]; the grain as a system with
 //!   events in [`sim::GrainSystem`].
 //! - **Statistics** of hops: [`analysis::Summary`].
+//! - **Fit** the paper's regressions (Eqs. 15–16): [`analysis::fit_power_law`].
+//! - **Plot** the paper's figures: [`analysis::figures`].
+//! - **Reproduce** the paper in one call: [`reproduce::reproduce`].
+//! - **Calibrate** the collision law from measurements (Eqs. 4–10):
+//!   [`analysis::calibration`].
+//! - **Measure** the speed/accuracy trade: [`accuracy::study`].
 //! - **Integrate** a state-space system: implement [`integrators::System`] (and
 //!   [`integrators::SecondOrder`] for Störmer–Verlet), pick [`integrators::Rk4`],
 //!   [`integrators::Dopri5`] or [`integrators::StormerVerlet`], and drive it with
