@@ -116,20 +116,9 @@ fn scene_stats(scene: &Scene) -> Result<(f64, f64, f64, usize, u64, f64), Accura
     let t = Instant::now();
     let out = simulate_scene(scene).map_err(|e| AccuracyError::Solve(crate::error_chain(&e)))?;
     let secs = t.elapsed().as_secs_f64();
-    let d = scene.grain.diameter;
-    let u = scene.flow.shear_velocity;
-    let sh: Vec<f64> = out
+    let (sh, sv) = out
         .run
-        .hops()
-        .filter(|h| h.counted)
-        .map(|h| h.sh / d)
-        .collect();
-    let sv: Vec<f64> = out
-        .run
-        .hops()
-        .filter(|h| h.counted)
-        .map(|h| h.sv / u)
-        .collect();
+        .counted_sh_sv(scene.grain.diameter, scene.flow.shear_velocity);
     let s = crate::analysis::Summary::of(&sh);
     let hops = out.run.counters().hops as usize;
     Ok((
@@ -283,12 +272,7 @@ pub fn study(out_dir: &Path, quick: bool) -> Result<Study, AccuracyError> {
         .map_err(|e| AccuracyError::Solve(crate::error_chain(&e)))?;
     let d = multi_ref_scene.grain.diameter;
     let mean_sh = |o: &crate::sim::WorldOutput| {
-        let v: Vec<f64> = o
-            .run
-            .hops()
-            .filter(|h| h.counted)
-            .map(|h| h.sh / d)
-            .collect();
+        let (v, _) = o.run.counted_sh_sv(d, 1.0);
         v.iter().sum::<f64>() / v.len().max(1) as f64
     };
     let ref_sh = mean_sh(&multi_ref);

@@ -212,18 +212,7 @@ pub struct RunStats {
 }
 
 fn stats_of(out: &WorldOutput, d: f64, ustar: f64) -> RunStats {
-    let sh: Vec<f64> = out
-        .run
-        .hops()
-        .filter(|h| h.counted)
-        .map(|h| h.sh / d)
-        .collect();
-    let sv: Vec<f64> = out
-        .run
-        .hops()
-        .filter(|h| h.counted)
-        .map(|h| h.sv / ustar)
-        .collect();
+    let (sh, sv) = out.run.counted_sh_sv(d, ustar);
     let s = Summary::of(&sh);
     RunStats {
         sh_mean: s.mean,

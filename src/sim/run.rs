@@ -110,6 +110,15 @@ impl RunOutput {
         self.grains.iter().flat_map(|g| g.hops.iter())
     }
 
+    /// SH/D and SV/u* of the counted hops, grain by grain (the samples every statistic of a
+    /// run is computed from).
+    pub fn counted_sh_sv(&self, d: f64, ustar: f64) -> (Vec<f64>, Vec<f64>) {
+        self.hops()
+            .filter(|h| h.counted)
+            .map(|h| (h.sh / d, h.sv / ustar))
+            .unzip()
+    }
+
     /// Summed counters.
     pub fn counters(&self) -> RunCounters {
         let mut c = RunCounters::default();
