@@ -578,14 +578,8 @@ fn figure(path: &Path, s: &Study) -> Result<(), AccuracyError> {
                         PathElement::new(vec![(x, y), (x + 30, y)], BLACK.stroke_width(2))
                     });
             }
-            chart
-                .configure_series_labels()
-                .label_font(("sans-serif", 18))
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .position(SeriesLabelPosition::UpperRight)
-                .draw()
-                .map_err(|e| AccuracyError::Figure(e.to_string()))?;
+            crate::analysis::figures::legend(&mut chart, 18, SeriesLabelPosition::UpperRight)
+                .map_err(AccuracyError::Figure)?;
         }
         root.present()
             .map_err(|e| AccuracyError::Figure(e.to_string()))?;

@@ -61,6 +61,26 @@ fn draw_err(path: &Path, e: impl std::fmt::Display) -> FigureError {
     }
 }
 
+/// Draws the series labels in the figures' common style.
+pub(crate) fn legend<'a, DB, CT>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    size: u32,
+    position: SeriesLabelPosition,
+) -> Result<(), String>
+where
+    DB: DrawingBackend + 'a,
+    CT: plotters::coord::CoordTranslate,
+{
+    chart
+        .configure_series_labels()
+        .label_font(("sans-serif", size))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(position)
+        .draw()
+        .map_err(|e| e.to_string())
+}
+
 /// Renders with `draw` into `path` atomically.
 fn render(
     path: &Path,
@@ -126,14 +146,7 @@ pub fn trajectories(
             .map_err(|e| e.to_string())?
             .label("grain–grain collision")
             .legend(|(x, y)| Circle::new((x + 10, y), 5, BLACK.stroke_width(2)));
-        chart
-            .configure_series_labels()
-            .label_font(("sans-serif", 20))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .position(SeriesLabelPosition::UpperLeft)
-            .draw()
-            .map_err(|e| e.to_string())
+        legend(&mut chart, 20, SeriesLabelPosition::UpperLeft)
     })
 }
 
@@ -261,14 +274,7 @@ pub fn regression(
             .map_err(|e| e.to_string())?
             .label("single-particle model (collisions off)")
             .legend(|(x, y)| TriangleMarker::new((x + 15, y), 9, BLACK.stroke_width(2)));
-        chart
-            .configure_series_labels()
-            .label_font(("sans-serif", 18))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .position(SeriesLabelPosition::UpperLeft)
-            .draw()
-            .map_err(|e| e.to_string())
+        legend(&mut chart, 18, SeriesLabelPosition::UpperLeft)
     })
 }
 
@@ -345,13 +351,6 @@ pub fn histogram(
                     PathElement::new(vec![(x, y), (x + 30, y)], COLORS[1].stroke_width(3))
                 });
         }
-        chart
-            .configure_series_labels()
-            .label_font(("sans-serif", 20))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .position(SeriesLabelPosition::UpperRight)
-            .draw()
-            .map_err(|e| e.to_string())
+        legend(&mut chart, 20, SeriesLabelPosition::UpperRight)
     })
 }
