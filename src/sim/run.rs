@@ -245,11 +245,12 @@ fn simulate<I: Integrator<GrainSystem>>(
 }
 
 /// Runs a scene with or without grain–grain collisions, as the scene says. Without a collision
-/// model the collision list is empty.
+/// model, or with a single grain (nobody to collide with), the grains run on their own and
+/// the collision list is empty.
 pub fn simulate_scene(scene: &Scene) -> Result<super::WorldOutput, SimError> {
     match &scene.collision {
-        Some(cfg) => super::run_world(scene, cfg),
-        None => Ok(super::WorldOutput {
+        Some(cfg) if scene.count > 1 => super::run_world(scene, cfg),
+        _ => Ok(super::WorldOutput {
             run: run_scene(scene)?,
             collisions: Vec::new(),
             stats: Default::default(),
