@@ -56,7 +56,8 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Run a scene: writes summary.json, hops.csv (and trajectories.csv if asked) into DIR.
+    /// Run a scene: writes summary.json, hops.csv, collisions.csv (with a collision model) and
+    /// trajectories.csv (if asked) into DIR.
     Run {
         /// The scene file (TOML; `saltation scene --template` prints one).
         scene: PathBuf,
