@@ -489,7 +489,7 @@ impl SceneFile {
                 if count == 0 || count > 1_000_000 {
                     return Err(invalid("grains.count", count, "must be in [1, 1000000]"));
                 }
-                if paper && count % heights.len() != 0 {
+                if paper && !count.is_multiple_of(heights.len()) {
                     return Err(invalid(
                         "grains.count",
                         count,

@@ -174,7 +174,7 @@ impl<S: SecondOrder + ?Sized> Integrator<S> for StormerVerlet {
                 reason: "need a positive tolerance and at least one iteration",
             });
         }
-        if y.len() % 2 != 0 {
+        if !y.len().is_multiple_of(2) {
             return Err(IntegrationError::InvalidSetting {
                 field: "dim",
                 value: y.len().to_string(),
