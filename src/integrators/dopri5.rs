@@ -4,7 +4,7 @@
 //! Shampine's fourth-order dense output and the stiffness test as a diagnostic.
 
 use super::error::check_finite;
-use super::method::{Integrator, LANDING_SLACK};
+use super::method::{dispatch_dim, Integrator, LANDING_SLACK};
 use super::{Counters, IntegrationError, System};
 
 // Butcher tableau of DOPRI5 (Hairer's dopri5.f, CDOPRI).
@@ -411,14 +411,7 @@ impl<S: System + ?Sized> Integrator<S> for Dopri5 {
     }
 
     fn step(&mut self, sys: &S, t_limit: f64, ctr: &mut Counters) -> Result<(), IntegrationError> {
-        // One source, monomorphised for the common small dimensions: with N known at compile
-        // time the loops unroll and need no bounds checks (a grain's state has N = 4).
-        match self.n {
-            4 => self.step_n::<4, S>(sys, t_limit, ctr),
-            2 => self.step_n::<2, S>(sys, t_limit, ctr),
-            1 => self.step_n::<1, S>(sys, t_limit, ctr),
-            _ => self.step_n::<0, S>(sys, t_limit, ctr),
-        }
+        dispatch_dim!(self, step_n, S, sys, t_limit, ctr)
     }
 
     fn t(&self) -> f64 {

@@ -53,6 +53,22 @@ pub trait Integrator<S: System + ?Sized> {
     fn next_step_size(&self) -> f64;
 }
 
+/// Calls `$self.$kernel::<N, S>(args…)` with the dimension as a compile-time constant for the
+/// common small dimensions (N = 1, 2, 4; a grain's state has N = 4) and `N = 0` (the runtime
+/// dimension) otherwise. With N known, the kernels' loops unroll and need no bounds checks.
+/// One list of specialised dimensions for every method.
+macro_rules! dispatch_dim {
+    ($self:ident, $kernel:ident, $S:ty, $($arg:expr),*) => {
+        match $self.n {
+            4 => $self.$kernel::<4, $S>($($arg),*),
+            2 => $self.$kernel::<2, $S>($($arg),*),
+            1 => $self.$kernel::<1, $S>($($arg),*),
+            _ => $self.$kernel::<0, $S>($($arg),*),
+        }
+    };
+}
+pub(crate) use dispatch_dim;
+
 /// Fraction of a step within which the last step is stretched to land exactly on `t_limit`
 /// instead of leaving a sliver (Hairer's `1.01`).
 pub(crate) const LANDING_SLACK: f64 = 1.01;

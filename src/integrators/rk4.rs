@@ -2,7 +2,7 @@
 //! output built from the values and derivatives at both ends of each step.
 
 use super::error::check_finite;
-use super::method::{hermite, FixedClock, Integrator};
+use super::method::{dispatch_dim, hermite, FixedClock, Integrator};
 use super::{Counters, IntegrationError, System};
 
 // Rows of the work array, each of length n, in one allocation: Y, F, K2, K3, K4, TMP, Y0, F0,
@@ -197,12 +197,7 @@ impl<S: System + ?Sized> Integrator<S> for Rk4 {
     }
 
     fn step(&mut self, sys: &S, t_limit: f64, ctr: &mut Counters) -> Result<(), IntegrationError> {
-        match self.n {
-            4 => self.step_n::<4, S>(sys, t_limit, ctr),
-            2 => self.step_n::<2, S>(sys, t_limit, ctr),
-            1 => self.step_n::<1, S>(sys, t_limit, ctr),
-            _ => self.step_n::<0, S>(sys, t_limit, ctr),
-        }
+        dispatch_dim!(self, step_n, S, sys, t_limit, ctr)
     }
 
     fn t(&self) -> f64 {
