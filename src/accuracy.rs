@@ -116,9 +116,7 @@ fn scene_stats(scene: &Scene) -> Result<(f64, f64, f64, usize, u64, f64), Accura
     let t = Instant::now();
     let out = simulate_scene(scene).map_err(|e| AccuracyError::Solve(crate::error_chain(&e)))?;
     let secs = t.elapsed().as_secs_f64();
-    let (sh, sv) = out
-        .run
-        .counted_sh_sv(scene.grain.diameter, scene.flow.shear_velocity);
+    let (sh, sv) = out.run.counted_sh_sv(scene.flow.shear_velocity);
     let s = crate::analysis::Summary::of(&sh);
     let hops = out.run.counters().hops as usize;
     Ok((
@@ -270,9 +268,8 @@ pub fn study(out_dir: &Path, quick: bool) -> Result<Study, AccuracyError> {
     );
     let multi_ref = simulate_scene(&multi_ref_scene)
         .map_err(|e| AccuracyError::Solve(crate::error_chain(&e)))?;
-    let d = multi_ref_scene.grain.diameter;
     let mean_sh = |o: &crate::sim::WorldOutput| {
-        let (v, _) = o.run.counted_sh_sv(d, 1.0);
+        let (v, _) = o.run.counted_sh_sv(1.0);
         v.iter().sum::<f64>() / v.len().max(1) as f64
     };
     let ref_sh = mean_sh(&multi_ref);

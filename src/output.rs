@@ -175,11 +175,17 @@ pub struct RunSummary {
 impl RunSummary {
     /// Summarises a run.
     pub fn of(scene: &Scene, out: &RunOutput, wall_seconds: f64) -> Self {
-        let d = scene.grain.diameter;
         let ustar = scene.flow.shear_velocity;
-        let counted: Vec<_> = out.hops().filter(|h| h.counted).collect();
-        let col = |f: &dyn Fn(&crate::sim::HopRecord) -> f64| {
-            Summary::of(&counted.iter().map(|h| f(h)).collect::<Vec<_>>())
+        // Each counted hop with its own grain's diameter: SH/D and SL/D of a mixed-size scene
+        // normalise every grain by its own D.
+        let counted: Vec<_> = out
+            .grains
+            .iter()
+            .flat_map(|g| g.hops.iter().map(move |h| (g.diameter, h)))
+            .filter(|(_, h)| h.counted)
+            .collect();
+        let col = |f: &dyn Fn(f64, &crate::sim::HopRecord) -> f64| {
+            Summary::of(&counted.iter().map(|&(d, h)| f(d, h)).collect::<Vec<_>>())
         };
         Self {
             version: env!("CARGO_PKG_VERSION"),
@@ -188,15 +194,15 @@ impl RunSummary {
             integrator: scene.integrator,
             numbers: Numbers::of(scene),
             stats: HopStats {
-                sh_over_d: col(&|h| h.sh / d),
-                sl_over_d: col(&|h| h.sl / d),
-                sv_over_ustar: col(&|h| h.sv / ustar),
+                sh_over_d: col(&|d, h| h.sh / d),
+                sl_over_d: col(&|d, h| h.sl / d),
+                sv_over_ustar: col(&|_, h| h.sv / ustar),
             },
             stats_physical: HopStatsPhysical {
-                sh: col(&|h| h.sh),
-                sl: col(&|h| h.sl),
-                sv: col(&|h| h.sv),
-                duration: col(&|h| h.duration),
+                sh: col(&|_, h| h.sh),
+                sl: col(&|_, h| h.sl),
+                sv: col(&|_, h| h.sv),
+                duration: col(&|_, h| h.duration),
             },
             counters: SummaryCounters {
                 run: out.counters(),

@@ -211,8 +211,8 @@ pub struct RunStats {
     pub beta_gt_1_fraction: f64,
 }
 
-fn stats_of(out: &WorldOutput, d: f64, ustar: f64) -> RunStats {
-    let (sh, sv) = out.run.counted_sh_sv(d, ustar);
+fn stats_of(out: &WorldOutput, ustar: f64) -> RunStats {
+    let (sh, sv) = out.run.counted_sh_sv(ustar);
     let s = Summary::of(&sh);
     RunStats {
         sh_mean: s.mean,
@@ -334,7 +334,7 @@ pub fn reproduce(opts: &Options) -> Result<Report, ReproduceError> {
             let c = &conds[i];
             let scene = scene_for(c, opts.seed, multi, duration, false, opts.beta_max)?;
             let r = simulate_scene(&scene)
-                .map(|o| stats_of(&o, c.d, c.u_star))
+                .map(|o| stats_of(&o, c.u_star))
                 .map_err(|e| crate::error_chain(&e));
             bar.inc(1);
             Ok(r)

@@ -7,6 +7,14 @@
 //!   stop detection, relaunch or rest; the hop ends and the next begins.
 //! - 1, **apex** (falling zero of `w`): observed, raises the hop's SH.
 //! - 2, **surface** (rising, only with a depth): `z − (H − D/2)`; reset `w → −|w|`, counted.
+//!
+//! SH is the maximum of `z − (Δ + D/2)` over the hop, whatever happens in it. The trajectory
+//! is smooth between resets, so its maximum is either at an interior apex (the located falling
+//! zero of `w`) or at a reset: a surface reflection, a grain–grain collision (applied by the
+//! world through [`GrainSystem::note_pair_collision`]) or the take-off. Every one of these
+//! raises the hop's SH with the height at that instant. A reset that turns `w` from rising to
+//! falling (the surface, a collision) has no zero of `w` to locate: without the second rule
+//! such hops kept an earlier apex, or 0.
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -63,11 +71,31 @@ pub struct HopRecord {
     pub impact_angle_deg: f64,
     /// Whether the hop started from a relaunch after a stop (its take-off is artificial).
     pub relaunched: bool,
+    /// Whether the hop was cut short by a stop caught by the Zeno guard (chattering on the
+    /// bed) rather than ended by a located bed impact: `t_impact` is then the time of the stop.
+    pub cut: bool,
     /// Grain–grain collisions during the hop (0 without a collision model).
     pub pair_collisions: u32,
-    /// Whether the hop enters the statistics: not one of the grain's first 2 hops (start-up)
-    /// and not started by a relaunch.
+    /// Reflections at the water surface during the hop.
+    pub surface_hits: u32,
+    /// Whether the hop enters the statistics (see [`HopRecord::is_counted`]).
     pub counted: bool,
+}
+
+impl HopRecord {
+    /// Index of the first counted hop: hop 0 runs from the release to the first impact, and
+    /// the first two bed-to-bed hops (1 and 2) are the start-up transient (MODEL §4: "the
+    /// first 2 hops of every particle are left out").
+    pub const FIRST_COUNTED: u32 = 3;
+
+    /// The counted-hop rule: a hop enters the statistics when it is a whole physical hop past
+    /// the start-up, i.e. `hop ≥ 3`, it did not take off from a relaunch (an artificial
+    /// take-off velocity) and it was not cut by a stop (it ended in a located bed impact). A
+    /// hop that ends in an impact too weak to rebound is counted: its take-off and its
+    /// landing are both real; the hop after it (the relaunch) is not.
+    pub fn is_counted(hop: u32, relaunched: bool, cut: bool) -> bool {
+        hop >= Self::FIRST_COUNTED && !relaunched && !cut
+    }
 }
 
 /// Counters of one grain.
@@ -95,6 +123,7 @@ struct HopInProgress {
     sh: f64,
     relaunched: bool,
     pair_collisions: u32,
+    surface_hits: u32,
 }
 
 /// The grain system.
@@ -161,15 +190,14 @@ impl GrainSystem {
     /// Grain `particle` of `scene`, released at time `t0` in state `y0`. Its random stream is
     /// ChaCha8 seeded with the scene's seed on stream `particle`: independent of every other
     /// grain and of the thread that runs it.
+    ///
+    /// The grain flies with its own diameter and density ([`Scene::grain_of`]: a `list`
+    /// release may give each grain its own), which set its forces, its take-off height and the
+    /// height at which it meets the water surface.
     pub fn new(scene: &Scene, particle: usize, t0: f64, y0: &[f64; 4]) -> Self {
-        let flight = Flight::new(
-            scene.grain,
-            scene.fluid,
-            scene.flow,
-            scene.forces,
-            scene.slope,
-        );
-        let d = scene.grain.diameter;
+        let grain = scene.grain_of(particle);
+        let flight = Flight::new(grain, scene.fluid, scene.flow, scene.forces, scene.slope);
+        let d = grain.diameter;
         let takeoff_z = scene.bed.geometry.takeoff_height(d);
         let mut rng = ChaCha8Rng::seed_from_u64(scene.seed);
         rng.set_stream(particle as u64);
@@ -191,6 +219,7 @@ impl GrainSystem {
                 sh: y0[1] - takeoff_z,
                 relaunched: false,
                 pair_collisions: 0,
+                surface_hits: 0,
             },
             hops: Vec::new(),
             counters: GrainCounters::default(),
@@ -204,12 +233,21 @@ impl GrainSystem {
         self.takeoff_z
     }
 
-    /// Counts a grain–grain collision in the hop in progress.
-    pub fn note_pair_collision(&mut self) {
+    /// Counts a grain–grain collision in the hop in progress, the grain being in state `y`
+    /// at the contact (its position is unchanged by the collision): the height there may be
+    /// the highest of the hop.
+    pub fn note_pair_collision(&mut self, y: &[f64]) {
         self.hop.pair_collisions += 1;
+        self.raise_sh(y);
     }
 
-    fn close_hop(&mut self, t: f64, y: &[f64]) {
+    /// Raises the hop's SH to the height of state `y`, if higher.
+    #[inline]
+    fn raise_sh(&mut self, y: &[f64]) {
+        self.hop.sh = self.hop.sh.max(y[1] - self.takeoff_z);
+    }
+
+    fn close_hop(&mut self, t: f64, y: &[f64], cut: bool) {
         let h = self.hop;
         let duration = t - h.t0;
         let sl = y[0] - h.x0;
@@ -231,8 +269,10 @@ impl GrainSystem {
             takeoff_angle_deg: h.w0.atan2(h.u0).to_degrees(),
             impact_angle_deg: (-y[3]).atan2(y[2]).to_degrees(),
             relaunched: h.relaunched,
+            cut,
             pair_collisions: h.pair_collisions,
-            counted: h.index >= 2 && !h.relaunched,
+            surface_hits: h.surface_hits,
+            counted: HopRecord::is_counted(h.index, h.relaunched, cut),
         });
     }
 
@@ -246,6 +286,7 @@ impl GrainSystem {
             sh: y[1] - self.takeoff_z,
             relaunched,
             pair_collisions: 0,
+            surface_hits: 0,
         };
     }
 
@@ -372,12 +413,14 @@ impl System for GrainSystem {
 
     fn reset(&mut self, t: f64, y: &mut [f64], fired: &[FiredEvent]) -> ResetAction {
         let has = |k| fired.iter().any(|f| f.index == k);
+        // Whatever fired, the state before the reset is a point of the hop.
+        self.raise_sh(y);
         if has(guard::BED) {
             self.counters.bed_impacts += 1;
             if self.awaiting_takeoff {
                 self.counters.repeated_impacts += 1;
             } else {
-                self.close_hop(t, y);
+                self.close_hop(t, y, false);
             }
             let relaunched = match self.rebound(y[0], y[1], [y[2], y[3]]) {
                 Some(v) => {
@@ -403,32 +446,25 @@ impl System for GrainSystem {
         }
         if has(guard::SURFACE) {
             self.counters.surface_hits += 1;
+            self.hop.surface_hits += 1;
             y[3] = -y[3].abs();
             return ResetAction::Restart;
         }
-        // Apex only.
-        self.hop.sh = self.hop.sh.max(y[1] - self.takeoff_z);
+        // Apex only: SH was raised above.
         ResetAction::Observe
     }
 
     fn on_zeno(&mut self, t: f64, y: &mut [f64]) -> ZenoAction {
-        // Chattering on the bed is a stop.
+        // Chattering on the bed is a stop. The hop in progress (if one is: on the geometric
+        // bed a rebound may still be heading into the next bed grain) is cut there, recorded
+        // with `cut = true` and never counted; the relaunch opens a new hop.
+        self.raise_sh(y);
+        if !self.awaiting_takeoff {
+            self.close_hop(t, y, true);
+        }
+        self.awaiting_takeoff = false;
         if self.stop(y) {
-            if self.awaiting_takeoff {
-                self.awaiting_takeoff = false;
-                self.open_hop(t, y, true);
-                return ZenoAction::SwitchMode;
-            }
-            // The hop in progress restarts from the relaunch.
-            self.hop = HopInProgress {
-                t0: t,
-                x0: y[0],
-                u0: y[2],
-                w0: y[3],
-                sh: y[1] - self.takeoff_z,
-                relaunched: true,
-                ..self.hop
-            };
+            self.open_hop(t, y, true);
             ZenoAction::SwitchMode
         } else {
             ZenoAction::Stop

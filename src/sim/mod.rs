@@ -2,13 +2,15 @@
 //! scene's grains ([`run_scene`]) and the records it produces.
 
 mod grain;
+mod progress;
 mod run;
 mod world;
 
 pub use grain::{guard, GrainCounters, GrainSystem, HopRecord};
+pub use progress::Progress;
 pub use run::{
-    release_state, run_scene, simulate_scene, GrainRun, RunCounters, RunOutput, SimError,
-    TrajectorySample,
+    release_state, run_scene, run_scene_with_progress, simulate_scene,
+    simulate_scene_with_progress, GrainRun, RunCounters, RunOutput, SimError, TrajectorySample,
 };
 pub use world::{run_world, CollisionRecord, CollisionStats, WorldOutput};
 

@@ -5,6 +5,7 @@
 use rayon::prelude::*;
 
 use super::grain::{GrainCounters, GrainSystem, HopRecord};
+use super::Progress;
 use crate::integrators::{
     Counters, Dopri5, Dopri5Options, IntegrationError, Integrator, Rk4, Solver, SolverOptions,
     StepOutcome, StormerVerlet, VerletOptions,
@@ -34,6 +35,9 @@ pub enum SimError {
         speed: f64,
         beta: f64,
     },
+    /// The run was cancelled through its [`Progress`] (Ctrl-C in the CLI).
+    #[error("cancelled")]
+    Cancelled,
 }
 
 /// One sample of a trajectory, from the continuous output.
@@ -56,6 +60,8 @@ pub struct TrajectorySample {
 /// What one grain produced.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GrainRun {
+    /// The grain's diameter D (m): its own for a `list` release, else the scene's.
+    pub diameter: f64,
     /// Completed hops.
     pub hops: Vec<HopRecord>,
     /// Trajectory samples (empty unless requested).
@@ -111,11 +117,14 @@ impl RunOutput {
     }
 
     /// SH/D and SV/u* of the counted hops, grain by grain (the samples every statistic of a
-    /// run is computed from).
-    pub fn counted_sh_sv(&self, d: f64, ustar: f64) -> (Vec<f64>, Vec<f64>) {
-        self.hops()
-            .filter(|h| h.counted)
-            .map(|h| (h.sh / d, h.sv / ustar))
+    /// run is computed from). Each hop is normalised by its own grain's diameter; u* is the
+    /// scene's.
+    pub fn counted_sh_sv(&self, ustar: f64) -> (Vec<f64>, Vec<f64>) {
+        self.grains
+            .iter()
+            .flat_map(|g| g.hops.iter().map(move |h| (g.diameter, h)))
+            .filter(|(_, h)| h.counted)
+            .map(|(d, h)| (h.sh / d, h.sv / ustar))
             .unzip()
     }
 
@@ -162,38 +171,72 @@ pub fn release_state(scene: &Scene, i: usize) -> (f64, [f64; 4]) {
 /// a grain–grain collision model use [`crate::sim::run_world`] (or [`simulate_scene`], which
 /// picks).
 pub fn run_scene(scene: &Scene) -> Result<RunOutput, SimError> {
+    run_scene_with_progress(scene, &Progress::new())
+}
+
+/// [`run_scene`], reporting to `progress` and stopping with [`SimError::Cancelled`] when it is
+/// cancelled.
+pub fn run_scene_with_progress(scene: &Scene, progress: &Progress) -> Result<RunOutput, SimError> {
+    progress.start(scene.count, scene.duration * scene.count as f64);
     let grains: Result<Vec<GrainRun>, SimError> = (0..scene.count)
         .into_par_iter()
-        .map(|i| run_grain(scene, i))
+        .map(|i| run_grain_with_progress(scene, i, progress))
         .collect();
     Ok(RunOutput { grains: grains? })
 }
 
 /// Runs grain `i` alone.
-pub fn run_grain(scene: &Scene, i: usize) -> Result<GrainRun, SimError> {
+fn run_grain_with_progress(
+    scene: &Scene,
+    i: usize,
+    progress: &Progress,
+) -> Result<GrainRun, SimError> {
     let wrap = |source| SimError::Integration {
         particle: i,
         source,
     };
     match scene.integrator {
-        IntegratorChoice::Rk4 { dt } => simulate(scene, i, Rk4::new(dt)),
+        IntegratorChoice::Rk4 { dt } => simulate(scene, i, Rk4::new(dt), progress),
         IntegratorChoice::Dopri5 { rtol, atol } => simulate(
             scene,
             i,
             Dopri5::new(Dopri5Options::with_tolerances(rtol, atol)),
+            progress,
         ),
-        IntegratorChoice::Verlet { dt, newton } => {
-            simulate(scene, i, StormerVerlet::new(verlet_options(dt, newton)))
-        }
+        IntegratorChoice::Verlet { dt, newton } => simulate(
+            scene,
+            i,
+            StormerVerlet::new(verlet_options(dt, newton)),
+            progress,
+        ),
     }
-    .map_err(wrap)
+    .map_err(|e| match e {
+        Interrupt::Cancelled => SimError::Cancelled,
+        Interrupt::Failed(source) => wrap(source),
+    })
 }
+
+/// Why a grain's loop ended early.
+enum Interrupt {
+    Cancelled,
+    Failed(IntegrationError),
+}
+
+impl From<IntegrationError> for Interrupt {
+    fn from(e: IntegrationError) -> Self {
+        Interrupt::Failed(e)
+    }
+}
+
+/// Steps between two progress reports of one grain (a report is two relaxed atomic adds).
+const PROGRESS_EVERY: u32 = 256;
 
 fn simulate<I: Integrator<GrainSystem>>(
     scene: &Scene,
     i: usize,
     method: I,
-) -> Result<GrainRun, IntegrationError> {
+    progress: &Progress,
+) -> Result<GrainRun, Interrupt> {
     let (t0, y0) = release_state(scene, i);
     let system = GrainSystem::new(scene, i, t0, &y0);
     let mut solver = Solver::new(
@@ -207,8 +250,19 @@ fn simulate<I: Integrator<GrainSystem>>(
     let mut trajectory = Vec::new();
     let mut next_sample = 0u64;
     let mut buf = [0.0; 4];
+    let (mut t_reported, mut hops_reported, mut since_report) = (t0, 0usize, 0u32);
     loop {
         let outcome = solver.step()?;
+        since_report += 1;
+        if since_report >= PROGRESS_EVERY {
+            since_report = 0;
+            if progress.is_cancelled() {
+                return Err(Interrupt::Cancelled);
+            }
+            let (t, n) = (solver.t(), solver.system().hops.len());
+            progress.add(t - t_reported, (n - hops_reported) as u64);
+            (t_reported, hops_reported) = (t, n);
+        }
         if let Some(dt_out) = scene.trajectories_dt {
             // Samples t0 + k·dt_out that the last step (or its part up to an event) covers.
             loop {
@@ -235,7 +289,12 @@ fn simulate<I: Integrator<GrainSystem>>(
     }
     let integrator = solver.counters();
     let sys = solver.system();
+    progress.add(
+        t0 + scene.duration - t_reported,
+        (sys.hops.len() - hops_reported) as u64,
+    );
     Ok(GrainRun {
+        diameter: sys.flight.grain.diameter,
         hops: sys.hops.clone(),
         trajectory,
         grain: sys.counters,
@@ -248,10 +307,19 @@ fn simulate<I: Integrator<GrainSystem>>(
 /// model, or with a single grain (nobody to collide with), the grains run on their own and
 /// the collision list is empty.
 pub fn simulate_scene(scene: &Scene) -> Result<super::WorldOutput, SimError> {
+    simulate_scene_with_progress(scene, &Progress::new())
+}
+
+/// [`simulate_scene`], reporting to `progress` (simulated time, hops) and stopping with
+/// [`SimError::Cancelled`] soon after `progress` is cancelled.
+pub fn simulate_scene_with_progress(
+    scene: &Scene,
+    progress: &Progress,
+) -> Result<super::WorldOutput, SimError> {
     match &scene.collision {
-        Some(cfg) if scene.count > 1 => super::run_world(scene, cfg),
+        Some(cfg) if scene.count > 1 => super::world::run_world_with_progress(scene, cfg, progress),
         _ => Ok(super::WorldOutput {
-            run: run_scene(scene)?,
+            run: run_scene_with_progress(scene, progress)?,
             collisions: Vec::new(),
             stats: Default::default(),
         }),

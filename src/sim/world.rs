@@ -31,7 +31,7 @@ use rayon::prelude::*;
 
 use super::grain::{GrainSystem, HopRecord};
 use super::run::{release_state, verlet_options, GrainRun, RunOutput, TrajectorySample};
-use super::{SimError, PAIR_STREAM};
+use super::{Progress, SimError, PAIR_STREAM};
 use crate::collision::broad::{sweep, SweptBox};
 use crate::collision::pair::{geometric_response, kinetic_energy, paper_response, sample_phi};
 use crate::collision::PairModel;
@@ -300,16 +300,26 @@ pub struct WorldOutput {
 
 /// Runs a scene whose grains collide. Errors name the grain.
 pub fn run_world(scene: &Scene, cfg: &CollisionConfig) -> Result<WorldOutput, SimError> {
+    run_world_with_progress(scene, cfg, &Progress::new())
+}
+
+/// [`run_world`], reporting to `progress` once per window and stopping with
+/// [`SimError::Cancelled`] when it is cancelled.
+pub fn run_world_with_progress(
+    scene: &Scene,
+    cfg: &CollisionConfig,
+    progress: &Progress,
+) -> Result<WorldOutput, SimError> {
     match scene.integrator {
-        IntegratorChoice::Rk4 { dt } => World::new(scene, cfg, || Rk4::new(dt))?.run(),
+        IntegratorChoice::Rk4 { dt } => World::new(scene, cfg, || Rk4::new(dt))?.run(progress),
         IntegratorChoice::Dopri5 { rtol, atol } => World::new(scene, cfg, || {
             Dopri5::new(Dopri5Options::with_tolerances(rtol, atol))
         })?
-        .run(),
+        .run(progress),
         IntegratorChoice::Verlet { dt, newton } => World::new(scene, cfg, || {
             StormerVerlet::new(verlet_options(dt, newton))
         })?
-        .run(),
+        .run(progress),
     }
 }
 
@@ -386,7 +396,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         })
     }
 
-    fn run(mut self) -> Result<WorldOutput, SimError> {
+    fn run(mut self, progress: &Progress) -> Result<WorldOutput, SimError> {
         let t_first = self
             .slots
             .iter()
@@ -394,8 +404,13 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             .fold(f64::INFINITY, f64::min);
         let t_last = self.slots.iter().map(|s| s.t_end).fold(0.0, f64::max);
         let d_min = self.scene.min_diameter();
+        progress.start(self.slots.len(), t_last - t_first);
+        let mut hops_reported = 0usize;
         let mut t = t_first;
         while t < t_last {
+            if progress.is_cancelled() {
+                return Err(SimError::Cancelled);
+            }
             let v_max = self
                 .slots
                 .iter()
@@ -405,7 +420,12 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                     y[2].hypot(y[3])
                 })
                 .fold(0.0, f64::max);
-            let dt = (0.25 * d_min / (2.0 * v_max).max(1e-9)).min(self.cfg.window_max);
+            // A grain faster than the runaway limit (an unstable fixed step blowing up, say)
+            // must not shrink the windows below the resolution of t: that spun forever. Such a
+            // grain is about to fail on its own (non-finite state), exactly as it does with
+            // collisions off; contacts it might miss meanwhile do not matter.
+            let v_window = v_max.min(runaway_limit(self.scene.flow.shear_velocity));
+            let dt = (0.25 * d_min / (2.0 * v_window).max(1e-9)).min(self.cfg.window_max);
             // Do not skip past a release: a new grain joins at its window's start.
             let next_release = self
                 .slots
@@ -415,6 +435,9 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                 .fold(f64::INFINITY, f64::min);
             let hi = (t + dt).min(t_last).min(next_release.max(t + 1e-9));
             self.window(t, hi)?;
+            let hops: usize = self.slots.iter().map(|s| s.hops.len()).sum();
+            progress.add(hi - t, (hops - hops_reported) as u64);
+            hops_reported = hops;
             t = hi;
         }
         self.finish()
@@ -684,8 +707,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             ke_before: kinetic_energy(va, vb, ma, mb),
             ke_after: kinetic_energy(va2, vb2, ma, mb),
         });
-        // Far beyond anything a grain reaches in water: 1000 u*, and never below 10 m/s.
-        let limit = (1000.0 * self.scene.flow.shear_velocity).max(10.0);
+        let limit = runaway_limit(self.scene.flow.shear_velocity);
         for (g, v) in [(a, va2), (b, vb2)] {
             let speed = v[0].hypot(v[1]);
             if !(speed <= limit) {
@@ -707,7 +729,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                     particle: g,
                     source,
                 })?;
-            s.live.system_mut().note_pair_collision();
+            s.live.system_mut().note_pair_collision(&y);
             s.record.push(RecPoint { t: tc, y: y_new });
         }
         self.excluded.insert((a, b));
@@ -781,6 +803,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             lifetime += end - s.t_release;
             let sys = s.live.system();
             grains.push(GrainRun {
+                diameter: s.diameter,
                 hops,
                 trajectory: std::mem::take(&mut s.trajectory),
                 grain: sys.counters,
@@ -795,6 +818,12 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             stats,
         })
     }
+}
+
+/// The speed past which a grain has run away (m/s): far beyond anything a grain reaches in
+/// water, 1000 u*, and never below 10 m/s.
+fn runaway_limit(shear_velocity: f64) -> f64 {
+    (1000.0 * shear_velocity).max(10.0)
 }
 
 fn four(y: &[f64]) -> [f64; 4] {
