@@ -308,7 +308,10 @@ impl Dopri5 {
         let n = self.n;
         let t = self.t;
         let h_max = self.opts.h_max;
-        let [y, f, _, _, k2, _, _, _, _, _, y1, _, rtol, atol] = rows(&mut self.w, n);
+        // Scratch rows that the continuous output does not read (K2, YSTI): after a restart
+        // the last step's interpolant must stay valid (it used Y1 here and was clobbered, so
+        // trajectory samples between a step's start and a reset inside it were wrong).
+        let [y, f, _, _, k2, _, _, _, _, _, _, y1, rtol, atol] = rows(&mut self.w, n);
         let (mut dnf, mut dny) = (0.0, 0.0);
         for i in 0..n {
             let sk = atol[i] + rtol[i] * y[i].abs();

@@ -354,6 +354,17 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
     pub fn t_prev(&self) -> f64 {
         self.method.t_prev()
     }
+    /// The time up to which the trajectory is final: the current time, or, while the rest of
+    /// a step is still to be scanned after an observed event in it, that event's time. The
+    /// continuous output beyond it may still be cut back by a later event in the same step
+    /// (a bed impact after the apex, say): sample output only up to here.
+    pub fn t_final(&self) -> f64 {
+        if self.scan_pending {
+            self.scan_from
+        } else {
+            self.method.t()
+        }
+    }
     /// The end time.
     pub fn t_end(&self) -> f64 {
         self.t_end

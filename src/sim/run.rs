@@ -267,7 +267,7 @@ fn simulate<I: Integrator<GrainSystem>>(
             // Samples t0 + k·dt_out that the last step (or its part up to an event) covers.
             loop {
                 let ts = t0 + next_sample as f64 * dt_out;
-                if ts > solver.t() {
+                if ts > solver.t_final() {
                     break;
                 }
                 solver.interpolate(ts.max(solver.t_prev()), &mut buf);

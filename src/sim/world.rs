@@ -102,8 +102,17 @@ struct Slot<I: Integrator<GrainSystem>> {
     diameter: f64,
     mass: f64,
     hops: Vec<HopRecord>,
+    /// Grain index (for trajectory samples).
+    id: usize,
+    /// `Some(dt_out)` when the scene asks for trajectories.
+    dt_out: Option<f64>,
+    /// Committed trajectory samples (final).
     trajectory: Vec<TrajectorySample>,
-    next_sample: u64,
+    /// Samples taken since the last commit, from the integrator's dense output as the grain
+    /// steps; a rollback drops those after the checkpoint. Sample indices
+    /// `committed_samples .. committed_samples + pending.len()`.
+    pending: Vec<TrajectorySample>,
+    committed_samples: u64,
     finished_at: Option<f64>,
 }
 
@@ -133,6 +142,32 @@ impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
         self.record.push(RecPoint { t, y: a });
     }
 
+    /// Trajectory samples `t_release + k·dt_out` that the last step (or its part up to an
+    /// event) covers, from the integrator's continuous output, as a lone grain's run takes
+    /// them.
+    fn sample_step(&mut self) {
+        let Some(dt) = self.dt_out else {
+            return;
+        };
+        let mut buf = [0.0; 4];
+        loop {
+            let k = self.committed_samples + self.pending.len() as u64;
+            let ts = self.t_release + k as f64 * dt;
+            if ts > self.live.t_final() {
+                break;
+            }
+            self.live.interpolate(ts.max(self.live.t_prev()), &mut buf);
+            self.pending.push(TrajectorySample {
+                particle: self.id,
+                t: ts,
+                x: buf[0],
+                z: buf[1],
+                u: buf[2],
+                w: buf[3],
+            });
+        }
+    }
+
     /// Steps until the grain has passed `target` (or ended), recording as it goes; saves
     /// `cp_next` before the step that crosses `target`.
     fn advance(&mut self, target: f64) -> Result<(), IntegrationError> {
@@ -140,7 +175,9 @@ impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
             if self.live.t() + self.live.method().next_step_size() >= target {
                 self.cp_next.clone_from(&self.live);
             }
-            match self.live.step()? {
+            let outcome = self.live.step()?;
+            self.sample_step();
+            match outcome {
                 StepOutcome::Advanced => self.push_record(),
                 StepOutcome::Event => {
                     let ev = self.live.last_event();
@@ -371,8 +408,11 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                 diameter: scene.grain_of(i).diameter,
                 mass: scene.grain_of(i).mass(),
                 hops: Vec::new(),
+                id: i,
+                dt_out: scene.trajectories_dt,
                 trajectory: Vec::new(),
-                next_sample: 0,
+                pending: Vec::new(),
+                committed_samples: 0,
                 finished_at: None,
             });
         }
@@ -538,7 +578,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                     sb.diameter,
                 ) <= 0.0
         });
-        self.commit(lo, hi);
+        self.commit(hi);
         Ok(())
     }
 
@@ -654,6 +694,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             s.finished_at = None;
             let t_cp = s.live.t();
             s.record.retain(|p| p.t <= t_cp);
+            s.pending.retain(|p| p.t <= t_cp);
             s.live.set_t_end(tc);
             s.advance(tc).map_err(|source| SimError::Integration {
                 particle: g,
@@ -751,30 +792,15 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         Ok(())
     }
 
-    /// The window `[lo, hi]` is final: emit trajectory samples, move the checkpoints on, keep
-    /// only the record the next window needs, and take the committed hops out.
-    fn commit(&mut self, lo: f64, hi: f64) {
-        let dt_out = self.scene.trajectories_dt;
-        for (i, s) in self.slots.iter_mut().enumerate() {
-            if let (Some(dt), Some((a, b))) = (dt_out, s.alive(lo, hi)) {
-                loop {
-                    let ts = s.t_release + s.next_sample as f64 * dt;
-                    if ts >= hi || ts > b {
-                        break;
-                    }
-                    if ts >= a {
-                        let (p, v) = s.state_at(ts);
-                        s.trajectory.push(TrajectorySample {
-                            particle: i,
-                            t: ts,
-                            x: p[0],
-                            z: p[1],
-                            u: v[0],
-                            w: v[1],
-                        });
-                    }
-                    s.next_sample += 1;
-                }
+    /// The window `[lo, hi]` is final: commit the trajectory samples before `hi`, move the
+    /// checkpoints on, keep only the record the next window needs, and take the committed
+    /// hops out.
+    fn commit(&mut self, hi: f64) {
+        for s in self.slots.iter_mut() {
+            let n = s.pending.partition_point(|p| p.t < hi);
+            if n > 0 {
+                s.trajectory.extend(s.pending.drain(..n));
+                s.committed_samples += n as u64;
             }
             if s.cp_next.t() > s.cp_now.t() {
                 std::mem::swap(&mut s.cp_now, &mut s.cp_next);
@@ -799,6 +825,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         for s in self.slots.iter_mut() {
             let mut hops = std::mem::take(&mut s.hops);
             hops.append(&mut s.live.system_mut().hops);
+            s.trajectory.append(&mut s.pending);
             let end = s.finished_at.unwrap_or(s.t_end);
             lifetime += end - s.t_release;
             let sys = s.live.system();
