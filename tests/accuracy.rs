@@ -1,5 +1,8 @@
 //! `saltation accuracy --quick` (issue 6, work–precision part): the study runs, writes its
-//! files, its reference is converged, and errors fall with cost.
+//! files, its reference agrees with SciPy's DOP853, errors fall with cost, and its numbers
+//! equal the committed reference (`tests/reference/accuracy_quick.json`).
+
+mod common;
 
 #[test]
 fn quick_accuracy_study() {
@@ -13,10 +16,12 @@ fn quick_accuracy_study() {
     ] {
         assert!(dir.path().join(f).exists(), "{f}");
     }
-    // The reference (Dopri5, rtol 1e-13) agrees with rtol 1e-12 and with SciPy's DOP853.
+    // The reference (Dopri5, rtol 1e-13) against an independent solver: SciPy's DOP853 at
+    // rtol 1e-13 (tests/common/mod.rs), landing time and apex. The scene's mean SH has no
+    // outside reference; its self-convergence (rtol 1e-12 vs 1e-13) is all there is.
     let c = &s.reference_check;
-    assert!(c["hop_event_time_rtol12_vs_13"].as_f64().unwrap() < 1e-12);
     assert!(c["hop_event_time_vs_scipy_dop853"].as_f64().unwrap() < 1e-12);
+    assert!(c["hop_apex_vs_scipy_dop853"].as_f64().unwrap() < 1e-11);
     assert!(c["scene_mean_sh_rtol12_vs_13"].as_f64().unwrap() < 1e-9);
     // Dopri5 on the hop problem: the error falls as rtol falls, from 1e-3 to 1e-8.
     let mut hop: Vec<_> = s
@@ -36,7 +41,26 @@ fn quick_accuracy_study() {
             .unwrap()
     };
     assert!(scene("rk4", 2e-3).rhs_evals > 10.0 * scene("dopri5", 1e-3).rhs_evals);
-    assert!(s.sampling_error > 0.0 && s.sampling_error < 0.2);
+    // The sampling error of mean SH/D is the standard error of a mean, CV/√n, over the
+    // scene's counted hops (all hops but the few start-up ones: within 10 % of CV/√hops);
+    // the quick study's scene has fewer hops than the full one (README: 2.6 %).
+    let se = s.sh_cv / (s.scene_hops as f64).sqrt();
+    assert!(
+        s.sampling_error > se && s.sampling_error < 1.1 * se,
+        "{} vs CV/√n = {se}",
+        s.sampling_error
+    );
+    common::golden::check(
+        "accuracy_quick",
+        &serde_json::json!({
+            "sampling_error": s.sampling_error,
+            "sh_cv": s.sh_cv,
+            "scene_hops": s.scene_hops,
+            "crossover_rtol": s.crossover_rtol,
+        }),
+        1e-9,
+        1e-15,
+    );
     let md = std::fs::read_to_string(dir.path().join("accuracy.md")).unwrap();
     assert!(md.contains("Crossover") && md.contains("0.01 %"));
 }

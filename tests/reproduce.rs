@@ -1,6 +1,8 @@
 //! `saltation reproduce` (issue 5): the regression against exact power laws and an
 //! independent normal-equations solve, and the quick reproduction end to end.
 
+mod common;
+
 use saltation::analysis::{fit_power_law, FitError};
 use saltation::reproduce::{reproduce, Options};
 
@@ -140,8 +142,11 @@ fn decode(path: &std::path::Path) -> image::RgbImage {
 }
 
 /// `reproduce --quick` writes three valid PNGs (decoded back: the right size, and far from
-/// blank) and a report with finite coefficients; the same seed gives the same report.json
-/// (wall time excluded).
+/// blank) and a report whose numbers equal the committed seed-1 reference
+/// (`tests/reference/reproduce_quick.json`, every fit, run and ratio to 1e-9 relative: the run
+/// is deterministic, so a change in them is a change of the model and must be explained;
+/// regenerate as described in `tests/common/mod.rs`); the same seed gives the same
+/// report.json (wall time excluded).
 #[test]
 fn quick_reproduction_end_to_end() {
     let dir = tempfile::tempdir().unwrap();
@@ -197,6 +202,7 @@ fn quick_reproduction_end_to_end() {
             .unwrap()
             .contains("Where we agree")
     );
+    common::golden::check("reproduce_quick", &a, 1e-9, 1e-12);
     reproduce(&opts("b")).unwrap();
     assert_eq!(a, load("b"), "same seed, same report");
 }

@@ -59,3 +59,125 @@ pub mod reference {
     /// `hop`: apex height of the grain centre (m).
     pub const HOP_APEX_Z: f64 = 0.01386429949882281;
 }
+
+/// Committed reference outputs (`tests/reference/<name>.json`), seed-fixed, so that a change in
+/// a run's numbers is seen and must be explained.
+///
+/// Regenerate them all after an intended change of the numbers with
+///
+/// ```sh
+/// SALTATION_UPDATE_REFERENCE=1 cargo test --release --test run --test reproduce --test canonical_problems
+/// ```
+///
+/// (then `git diff tests/reference/` shows what moved, and the commit says why). Without the
+/// variable the current output is compared with the committed one: the same keys and array
+/// lengths, strings and booleans equal, every number within `rel` relative (or `abs`
+/// absolute, for numbers near zero) of the reference. Numbers are compared as numbers, never
+/// as printed bytes.
+pub mod golden {
+    use serde_json::Value;
+    use std::path::PathBuf;
+
+    /// Where the reference of `name` lives.
+    pub fn path(name: &str) -> PathBuf {
+        PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/reference")
+            .join(format!("{name}.json"))
+    }
+
+    /// Whether this run rewrites the references instead of comparing with them.
+    pub fn updating() -> bool {
+        std::env::var_os("SALTATION_UPDATE_REFERENCE").is_some_and(|v| v == "1")
+    }
+
+    /// Compares `value` with the reference `name` (or writes it when updating).
+    pub fn check(name: &str, value: &Value, rel: f64, abs: f64) {
+        let p = path(name);
+        if updating() {
+            std::fs::create_dir_all(p.parent().unwrap()).unwrap();
+            let mut text = serde_json::to_string_pretty(value).unwrap();
+            text.push('\n');
+            std::fs::write(&p, text).unwrap();
+            eprintln!("updated {}", p.display());
+            return;
+        }
+        let text = std::fs::read_to_string(&p).unwrap_or_else(|e| {
+            panic!(
+                "{}: {e}; generate it with SALTATION_UPDATE_REFERENCE=1 (tests/common/mod.rs)",
+                p.display()
+            )
+        });
+        let reference: Value = serde_json::from_str(&text).unwrap();
+        let mut diffs = Vec::new();
+        compare("", &reference, value, rel, abs, &mut diffs);
+        assert!(
+            diffs.is_empty(),
+            "{} differs from the committed reference in {} place(s) (rel {rel:e}, abs {abs:e}); \
+             if the change is intended, regenerate with SALTATION_UPDATE_REFERENCE=1 and explain it:\n{}",
+            p.display(),
+            diffs.len(),
+            diffs.iter().take(20).cloned().collect::<Vec<_>>().join("\n")
+        );
+    }
+
+    fn compare(at: &str, r: &Value, v: &Value, rel: f64, abs: f64, out: &mut Vec<String>) {
+        match (r, v) {
+            (Value::Number(a), Value::Number(b)) => {
+                let (a, b) = (a.as_f64().unwrap(), b.as_f64().unwrap());
+                if (a - b).abs() > abs.max(rel * a.abs()) {
+                    out.push(format!("{at}: reference {a:e}, now {b:e}"));
+                }
+            }
+            (Value::Object(a), Value::Object(b)) => {
+                for (k, x) in a {
+                    match b.get(k) {
+                        Some(y) => compare(&format!("{at}.{k}"), x, y, rel, abs, out),
+                        None => out.push(format!("{at}.{k}: missing now")),
+                    }
+                }
+                for k in b.keys().filter(|k| !a.contains_key(*k)) {
+                    out.push(format!("{at}.{k}: new (not in the reference)"));
+                }
+            }
+            (Value::Array(a), Value::Array(b)) => {
+                if a.len() != b.len() {
+                    out.push(format!(
+                        "{at}: {} entries in the reference, {} now",
+                        a.len(),
+                        b.len()
+                    ));
+                }
+                for (i, (x, y)) in a.iter().zip(b).enumerate() {
+                    compare(&format!("{at}[{i}]"), x, y, rel, abs, out);
+                }
+            }
+            (a, b) if a == b => {}
+            (a, b) => out.push(format!("{at}: reference {a}, now {b}")),
+        }
+    }
+
+    /// A CSV file as JSON: its header and its rows, each field a number where it parses as
+    /// one (so it is compared as a number), else a string.
+    pub fn csv(text: &str) -> Value {
+        let mut lines = text.lines();
+        let header: Vec<Value> = lines
+            .next()
+            .unwrap_or("")
+            .split(',')
+            .map(|s| Value::String(s.to_string()))
+            .collect();
+        let rows: Vec<Value> = lines
+            .map(|l| {
+                Value::Array(
+                    l.split(',')
+                        .map(|f| match f.parse::<f64>() {
+                            Ok(x) if x.is_finite() => serde_json::json!(x),
+                            _ => Value::String(f.to_string()),
+                        })
+                        .collect(),
+                )
+            })
+            .collect();
+        serde_json::json!({ "header": header, "rows": rows })
+    }
+}
