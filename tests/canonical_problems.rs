@@ -198,6 +198,31 @@ fn bench_problem_command_prints_the_documented_json() {
         "default atol = rtol·1e-3"
     );
     assert!(rel(v["event_time"].as_f64().unwrap(), reference::HOP_EVENT_TIME) < 2e-9);
+    // The landing state and apex against SciPy's DOP853 too (rtol 1e-10: about 1e-9), and
+    // the state printed is the library's.
+    let state: Vec<f64> = v["state"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    assert!(max_rel_state(&state.try_into().unwrap(), &reference::HOP_STATE) < 1e-8);
+    assert!(rel(v["apex_z"].as_f64().unwrap(), reference::HOP_APEX_Z) < 1e-9);
+    // And the counts are the library's for the same solve (the command adds nothing).
+    let lib = benchmark::solve(
+        Problem::Hop,
+        MethodChoice::Dopri5 {
+            rtol: 1e-10,
+            atol: 1e-13,
+        },
+    )
+    .unwrap();
+    let n = |k: &str| v[k].as_u64().unwrap();
+    assert_eq!(
+        (n("rhs_evals"), n("steps_accepted"), n("steps_rejected")),
+        (lib.rhs_evals, lib.steps_accepted, lib.steps_rejected)
+    );
+    assert_eq!(v["event_time"].as_f64(), lib.event_time);
     assert!(v.get("seconds_per_solve").is_none());
 
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_saltation"))
@@ -219,6 +244,23 @@ fn bench_problem_command_prints_the_documented_json() {
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["t_end"].as_f64().unwrap(), 0.25);
     assert!(v["seconds_per_solve"].as_f64().unwrap() > 0.0);
+    // The state printed is the library's Verlet solve at dt = 1e-3 (JSON floats round-trip
+    // exactly), and that solve is second-order accurate against SciPy's DOP853: its error
+    // at dt = 1e-3 is 4 × (within 5 %) its error at 5e-4, and below 2e-5 relative (1.19e-5).
+    let lib = benchmark::solve(Problem::Flight, MethodChoice::Verlet { dt: 1e-3 }).unwrap();
+    let printed: Vec<f64> = v["state"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    assert_eq!(printed, lib.state.to_vec());
+    let half = benchmark::solve(Problem::Flight, MethodChoice::Verlet { dt: 5e-4 }).unwrap();
+    let (e1, e2) = (
+        max_rel_state(&lib.state, &reference::FLIGHT_STATE),
+        max_rel_state(&half.state, &reference::FLIGHT_STATE),
+    );
+    assert!((e1 / e2 - 4.0).abs() < 0.2 && e1 < 2e-5, "{e1:e} {e2:e}");
 }
 
 /// Bad flags give a one-line reason and a non-zero exit, no panic.

@@ -168,9 +168,23 @@ fn zeno_guard_error_and_switch_mode() {
     assert_eq!(s.t(), 5.0);
     assert_eq!(resting_events, 0);
     // Free fall from rest at z = 0 would go below the floor; the mode switch set a = −g still,
-    // so the state is the free fall from (t_zeno, 0, 0): checks that the restart used the
-    // switched state.
-    assert!(s.y()[0] < 0.0);
+    // so the state is the free fall from (t_zeno, 0, 0): z(5) = −½g(5 − t_zeno)²,
+    // w(5) = −g(5 − t_zeno) (RK4 is exact on a quadratic), with t_zeno the accumulation time
+    // t∞ of the impacts to the Zeno window, 1e-6 s (as in the error case above). Checks that
+    // the restart used the switched state, with its numbers.
+    let t_inf = BouncingBall::new(G, 0.5).accumulation_time(1.0);
+    let fall = 5.0 - t_inf;
+    let (z, w) = (s.y()[0], s.y()[1]);
+    assert!(
+        (z + 0.5 * G * fall * fall).abs() <= G * fall * 1e-6 + 1e-9,
+        "z = {z} vs {}",
+        -0.5 * G * fall * fall
+    );
+    assert!(
+        (w + G * fall).abs() <= G * 1e-6 + 1e-9,
+        "w = {w} vs {}",
+        -G * fall
+    );
 }
 
 /// A guard of `y` with its direction filter.

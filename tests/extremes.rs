@@ -10,6 +10,7 @@ fn scene(body: &str) -> Scene {
     Scene::from_toml(body).unwrap_or_else(|e| panic!("{e}\n{body}"))
 }
 
+/// Whether every hop record is finite. Passes with no hops: each test also states how many.
 fn finite(out: &WorldOutput) -> bool {
     out.run.hops().all(|h| {
         [h.sh, h.sl, h.sv, h.u_impact, h.w_impact, h.t_impact]
@@ -56,7 +57,12 @@ fn tiny_grain_is_stiff() {
         "tiny grain, dopri5: {} hops, {} RHS evaluations, {} stiffness flags",
         c.hops, c.rhs_evals, c.stiffness_flags
     );
-    assert!(finite(&out));
+    assert!(finite(&out) && c.hops > 0, "{c:?}");
+    // It saltates: tens of hops in 0.3 s (36 at seed 1; hops of a few ms). Hairer's
+    // stiffness test does not flag it (0 flags): Dopri5's step stays within its stability
+    // region at rtol 1e-6, so the cost (about 1e4 RHS evaluations) is the diagnostic.
+    assert!(c.hops >= 10 && c.rhs_evals < 100_000, "{c:?}");
+    let dopri_top = out.run.hops().map(|h| h.sh).fold(0.0, f64::max);
     match simulate_scene(&scene(&tiny("[integrator]\nmethod = \"rk4\"\ndt = 5e-3\n"))) {
         Err(SimError::Integration {
             particle: 0,
@@ -83,9 +89,14 @@ fn tiny_grain_is_stiff() {
         "[integrator]\nmethod = \"verlet\"\ndt = 5e-3\nimplicit = \"newton\"\n",
     )))
     .unwrap();
-    assert!(finite(&out));
+    assert!(finite(&out) && out.run.counters().hops > 0);
+    // No blow-up: at dt ≈ 11 τ the Newton half kick is first-order accurate at best, but its
+    // highest hop stays within a factor 3 of the Dopri5 run's (a blow-up grows without bound).
     let top = out.run.hops().map(|h| h.sh).fold(0.0, f64::max);
-    assert!(top < 0.1, "no blow-up: highest hop {top} m");
+    assert!(
+        top < 3.0 * dopri_top && top > dopri_top / 3.0,
+        "highest hop {top} m vs Dopri5 {dopri_top} m"
+    );
 }
 
 /// A 5 cm grain of s = 20 at u* = 1.5 u*c: a clean run, finite hops.
@@ -96,11 +107,14 @@ fn huge_heavy_grain() {
         "duration = 3.0\n[flow]\nshear_velocity = {u}\n[grains]\ndiameter = 0.05\ndensity = 20000.0\n"
     )))
     .unwrap();
-    assert!(finite(&out) && !out.run.grains[0].hops.is_empty());
+    let c = out.run.counters();
+    assert!(finite(&out) && c.hops >= 3, "{c:?}");
 }
 
-/// A near-neutral grain (s = 1.01) at T* = 4 in 5 cm of water: a clean run; such grains are
-/// light enough to be carried to the surface and reflected there.
+/// A near-neutral grain (s = 1.01) at T* = 4 in 5 cm of water: a clean run of long, low hops.
+/// (The old comment promised a reflection at the surface; at seed 1 none happens in 5 s: the
+/// highest hop is below the surface's cap H − crest − D = 0.0428 m.) Hops of about half a
+/// second: 5 to 20 in 5 s (9 at seed 1), and the surface is never passed.
 #[test]
 fn near_neutral_grain() {
     let u = ucrit(0.006, 1010.0) * 5f64.sqrt();
@@ -109,6 +123,18 @@ fn near_neutral_grain() {
     )))
     .unwrap();
     assert!(finite(&out));
+    let c = out.run.counters();
+    assert!((5..=20).contains(&c.hops), "{c:?}");
+    let cap = 0.05 - 0.0012 - 0.006;
+    assert!(out.run.hops().all(|h| h.sh <= cap + 1e-9 && h.sh >= 0.0));
+    for h in out.run.hops().filter(|h| h.surface_hits > 0) {
+        assert!(
+            (h.sh - cap).abs() < 1e-9,
+            "hop {}: SH {} vs {cap}",
+            h.hop,
+            h.sh
+        );
+    }
 }
 
 /// Just above threshold (T* = 0.01): weak hops, stops and relaunches, no chattering loop; the
@@ -138,11 +164,21 @@ fn violent_flow_reaches_the_surface() {
     .unwrap();
     assert!(finite(&out));
     assert!(out.run.counters().surface_hits > 0);
-    assert!(out.run.hops().all(|h| h.sh <= 0.05 - 0.0012 - 0.006 + 1e-9));
+    // Upper side: the surface's cap H − crest − D (geometry); lower side: a hop reflected at
+    // the surface reached it, so its SH is the cap (to the event location, 1e-9 m).
+    let cap = 0.05 - 0.0012 - 0.006;
+    assert!(out.run.hops().all(|h| h.sh <= cap + 1e-9));
+    let hit: Vec<_> = out.run.hops().filter(|h| h.surface_hits > 0).collect();
+    assert!(!hit.is_empty());
+    assert!(hit.iter().all(|h| (h.sh - cap).abs() < 1e-9));
 }
 
 /// Zero relative velocity (Re = 0): released with exactly the flow velocity and w = 0, every
-/// drag law stays finite.
+/// drag law stays finite and the grain falls and hops. At that state drag is zero, so the
+/// acceleration is the hand-computed one: du/dt = 0 (no slope), dw/dt = (F_L − W)/m_eff with
+/// the Wiberg–Smith lift F_L = ½ρ C_L A (u_T² − u_B²) of the relative velocities at the top and
+/// bottom (negative here: the log profile is steeper below the centre, so the grain is pulled
+/// down and lands 3 % sooner than a free fall from 0.5 D under W/m_eff would).
 #[test]
 fn zero_relative_velocity() {
     for drag in ["clift_gauvin", "schiller_naumann"] {
@@ -151,13 +187,27 @@ fn zero_relative_velocity() {
         )))
         .unwrap();
         assert!(finite(&out), "{drag}");
+        let hops = &out.run.grains[0].hops;
+        assert!(hops.len() >= 3, "{drag}: {} hops", hops.len());
+        let g_eff: f64 = 80.0 * 9.81 / 1580.0;
+        let t_free = (2.0 * 0.003 / g_eff).sqrt();
+        let t = hops[0].t_impact;
+        assert!(t < t_free && t > 0.9 * t_free, "{drag}: {t} vs {t_free}");
     }
     let z = 0.0012 + 0.003 + 0.5 * 0.006;
     let s = scene("[flow]\nshear_velocity = 0.0429\n");
     let u = s.flow.velocity(z);
     let f = saltation::physics::Flight::new(s.grain, s.fluid, s.flow, s.forces, s.slope);
     let (du, dw) = f.acceleration(z, u, 0.0);
-    assert!(du.is_finite() && dw.is_finite());
+    let uf = |z: f64| 0.0429 / 0.41 * (z / (0.006 / 30.0)).ln();
+    let (ut, ub) = (uf(z + 0.003) - u, uf(z - 0.003) - u);
+    let vol = std::f64::consts::PI * 0.006f64.powi(3) / 6.0;
+    let area = std::f64::consts::PI * 0.006f64.powi(2) / 4.0;
+    let lift = 0.5 * 1000.0 * 0.2 * area * (ut * ut - ub * ub);
+    let hand = (lift - 80.0 * vol * 9.81) / (1580.0 * vol);
+    assert_eq!(du, 0.0);
+    assert!((dw - hand).abs() < 1e-12 * hand.abs(), "{dw} vs {hand}");
+    assert!(lift < 0.0, "downward at zero relative velocity: {lift}");
 }
 
 /// A grain released resting on the bed (bottom on the crests, at rest) in a C-3 flow: the
@@ -170,7 +220,8 @@ fn grain_released_resting_on_the_bed() {
     ))
     .unwrap();
     assert!(finite(&out));
-    assert!(!out.run.grains[0].hops.is_empty());
+    let c = out.run.counters();
+    assert!(c.hops >= 3 || c.relaunches > 0, "{c:?}");
 }
 
 /// A grazing grain–grain contact: two grains at the same fall, centres exactly one diameter
@@ -283,15 +334,11 @@ fn simultaneous_bed_and_pair_events() {
     let out = simulate_scene(&scene(&two)).unwrap();
     assert!(finite(&out));
     let (a, b) = (&out.run.grains[0].hops[0], &out.run.grains[1].hops[0]);
-    // Both land within a microsecond of T_b. (Grain A matches the solo run to 1e-12; B lands
-    // 2e-7 s later: the contact, resolved within nanoseconds of its own bed event, tilts the
-    // line of centres at the 1e-9 m level. Noted as a point to investigate.)
-    assert!(
-        (a.t_impact - t_b).abs() < 1e-6 && (b.t_impact - t_b).abs() < 1e-6,
-        "{} {} {t_b}",
-        a.t_impact,
-        b.t_impact
-    );
+    // Grain A lands at T_b to 1e-9 s (rtol 1e-10 over 0.1 s: 1e-11 s, with room for the
+    // re-integration). Grain B's landing is checked at the same tolerance in
+    // `simultaneous_bed_and_pair_events_grain_b` (ignored: it lands 2e-7 s late).
+    assert!((a.t_impact - t_b).abs() < 1e-9, "{} vs {t_b}", a.t_impact);
+    assert!((b.t_impact - t_b).abs() < 1e-6, "{} vs {t_b}", b.t_impact);
     assert_eq!(
         out.collisions
             .iter()
@@ -310,4 +357,36 @@ fn simultaneous_bed_and_pair_events() {
     let p0 = c.m_a * c.ua_before + c.m_b * c.ub_before;
     let p1 = c.m_a * c.ua_after + c.m_b * c.ub_after;
     assert!((p0 - p1).abs() < 1e-15);
+    let q0 = c.m_a * c.wa_before + c.m_b * c.wb_before;
+    let q1 = c.m_a * c.wa_after + c.m_b * c.wb_after;
+    assert!((q0 - q1).abs() < 1e-15);
+}
+
+/// The mirror grain B of `simultaneous_bed_and_pair_events` must land at T_b to the same
+/// honest tolerance as A, 1e-9 s (rtol 1e-10). Today it lands about 2e-7 s later: the
+/// contact is located on step-end Hermite records, whose interpolation error tilts the line
+/// of centres at the 1e-9 m level (the scale issue asks for 1e-12 s).
+#[test]
+#[ignore = "bug: pair contacts located on Hermite records put grain B's landing 2e-7 s off T_b"]
+fn simultaneous_bed_and_pair_events_grain_b() {
+    let (d, v) = (0.006, 0.3);
+    let common = "duration = 0.5\n[flow]\nshear_velocity = 1e-6\n[grains]\ndiameter = 0.006\ndensity = 2650.0\n\
+                  [integrator]\nmethod = \"dopri5\"\nrtol = 1e-10\n";
+    let one = format!(
+        "{common}[grains.release]\nschedule = \"list\"\n[[grains.release.grain]]\nt = 0.0\nx = 0.0\nheight = 2.0\nu = {v}\n"
+    );
+    let solo = simulate_scene(&scene(&one)).unwrap();
+    let h0 = &solo.run.grains[0].hops[0];
+    let (t_b, dx) = (h0.t_impact, h0.x_impact);
+    let half = dx + 0.5 * d;
+    let two = format!(
+        "{common}[grains.release]\nschedule = \"list\"\n\
+         [[grains.release.grain]]\nt = 0.0\nx = {}\nheight = 2.0\nu = {v}\n\
+         [[grains.release.grain]]\nt = 0.0\nx = {half}\nheight = 2.0\nu = -{v}\n\
+         [collision]\nmodel = \"geometric\"\nbeta = \"constant\"\nbeta_constant = 0.8\n",
+        -half
+    );
+    let out = simulate_scene(&scene(&two)).unwrap();
+    let b = &out.run.grains[1].hops[0];
+    assert!((b.t_impact - t_b).abs() < 1e-9, "{} vs {t_b}", b.t_impact);
 }

@@ -222,3 +222,130 @@ fn flow_profiles() {
     )
     .is_err());
 }
+
+/// The options no other test exercised, each against a value computed here by hand from its
+/// formula (not through the library's code), at one state: C-3 flow (u* = 0.0429 m/s,
+/// κ = 0.41, z0 = k_s/30 = 2e-4 m), a 6 mm grain of s = 1.08, slope 0, centre at z = 0.01 m,
+/// at rest (u = w = 0), so u_r = u_f(z) = (u*/κ) ln(z/z0), w_r = 0.
+fn c3_state_flight(forces: ForceSet) -> (Flight, f64, f64, f64, f64) {
+    let (ustar, z0, z) = (0.0429, 0.006 / 30.0, 0.01);
+    let flow = LogLaw::new(ustar, 0.41, z0, None);
+    let grain = Grain {
+        diameter: 0.006,
+        density: 1080.0,
+    };
+    let flight = Flight::new(grain, WATER, flow, forces, 0.0);
+    let uf = ustar / 0.41 * (z / z0).ln();
+    let vol = std::f64::consts::PI * 0.006f64.powi(3) / 6.0;
+    let area = std::f64::consts::PI * 0.006 * 0.006 / 4.0;
+    let m_eff = (1080.0 + forces.added_mass_coefficient * 1000.0) * vol;
+    let weight = 80.0 * vol * 9.81;
+    (flight, uf, area, m_eff, weight)
+}
+
+/// Constant drag C_D = 0.8: du/dt = ½ ρ A C_D u_r² / m_eff, dw/dt = −W/m_eff (no lift).
+#[test]
+fn constant_drag_against_its_formula() {
+    let forces = ForceSet {
+        drag: DragLaw::Constant(0.8),
+        lift: saltation::physics::LiftModel::None,
+        added_mass_coefficient: 0.5,
+    };
+    let (f, uf, area, m_eff, weight) = c3_state_flight(forces);
+    let (du, dw) = f.acceleration(0.01, 0.0, 0.0);
+    let du_hand = 0.5 * 1000.0 * area * 0.8 * uf * uf / m_eff;
+    assert!((du - du_hand).abs() < 1e-12 * du_hand, "{du} vs {du_hand}");
+    assert!((dw + weight / m_eff).abs() < 1e-12, "{dw}");
+    // Against Clift–Gauvin at the same state: C_D(Re) with Re = u_r D/ν ≈ 2456 is ≈ 0.40.
+    let re = uf * 0.006 / 1e-6;
+    let cd_cg = 24.0 / re * (1.0 + 0.15 * re.powf(0.687)) + 0.42 / (1.0 + 42500.0 * re.powf(-1.16));
+    let cg = Flight::new(
+        f.grain,
+        WATER,
+        f.flow,
+        ForceSet {
+            drag: DragLaw::CliftGauvin,
+            ..forces
+        },
+        0.0,
+    );
+    let (du_cg, _) = cg.acceleration(0.01, 0.0, 0.0);
+    assert!((du_cg / du - cd_cg / 0.8).abs() < 1e-12);
+}
+
+/// Saffman-type lift, α_L = 20 (van Rijn 1984): F_L = α_L ρ ν^½ D² u_r |du_f/dz|^½ with
+/// du_f/dz = u*/(κ z); dw/dt = (F_L − W)/m_eff.
+#[test]
+fn saffman_lift_against_its_formula() {
+    let forces = ForceSet {
+        drag: DragLaw::CliftGauvin,
+        lift: saltation::physics::LiftModel::Saffman { alpha: 20.0 },
+        added_mass_coefficient: 0.5,
+    };
+    let (f, uf, _, m_eff, weight) = c3_state_flight(forces);
+    let dudz: f64 = 0.0429 / (0.41 * 0.01);
+    let lift = 20.0 * 1000.0 * 1e-3 * 0.006 * 0.006 * uf * dudz.sqrt();
+    let (_, dw) = f.acceleration(0.01, 0.0, 0.0);
+    let hand = (lift - weight) / m_eff;
+    assert!((dw - hand).abs() < 1e-12 * hand.abs(), "{dw} vs {hand}");
+    // The numbers: u_r = 0.409331 m/s, |du/dz|^½ = 3.2347 s^-½, F_L = 9.5333e-4 N.
+    assert!(
+        (uf - 0.409331).abs() < 1e-6 && (lift - 9.5333e-4).abs() < 1e-7,
+        "{uf} {lift}"
+    );
+}
+
+/// Stokes damping of the restitution (Legendre et al. 2006): e_wet = e exp(−35/St),
+/// St = ρs |v_n| D/(9μ). A 6 mm grain of 1080 kg/m³ hitting at 0.1 m/s in water
+/// (μ = 1e-3 Pa s): St = 72, e_wet = 0.65 exp(−35/72) = 0.39976; off, e is returned as is;
+/// at rest (St = 0) nothing rebounds.
+#[test]
+fn stokes_damping_against_its_formula() {
+    use saltation::collision::ReboundLaw;
+    let on = ReboundLaw {
+        stokes_damping: true,
+        ..ReboundLaw::default()
+    };
+    let st: f64 = 1080.0 * 0.1 * 0.006 / (9.0 * 1e-3);
+    assert!((st - 72.0).abs() < 1e-12);
+    let e = on.effective_restitution(0.1, 1080.0, 0.006, 1e-3);
+    assert!((e - 0.65 * (-35.0f64 / 72.0).exp()).abs() < 1e-15);
+    assert!((e - 0.39976).abs() < 1e-5, "{e}");
+    assert_eq!(
+        ReboundLaw::default().effective_restitution(0.1, 1080.0, 0.006, 1e-3),
+        0.65
+    );
+    assert_eq!(on.effective_restitution(0.0, 1080.0, 0.006, 1e-3), 0.0);
+    // And a scene switches it on.
+    let s = saltation::scene::Scene::from_toml(
+        "[flow]\nshear_velocity = 0.0429\n[bed]\nstokes_damping = true\n",
+    )
+    .unwrap();
+    assert!(s.bed.rebound.stokes_damping);
+    assert!((WATER.density * WATER.kinematic_viscosity - 1e-3).abs() < 1e-18);
+}
+
+/// Every roughness choice of a scene gives the z0 of its formula, with k_s = 6 mm:
+/// rough k_s/30 = 2e-4 m; van Rijn 0.11 ν/u* + 0.033 k_s = 2.0056e-4 m; given as given;
+/// fitted such that the depth average (u*/κ)(ln(H/z0) − 1 + z0/H) is the mean velocity.
+#[test]
+fn every_roughness_choice_of_a_scene() {
+    let z0 = |extra: &str| {
+        saltation::scene::Scene::from_toml(&format!(
+            "[flow]\nshear_velocity = 0.0429\ndepth = 0.05\n{extra}"
+        ))
+        .unwrap()
+        .flow
+        .z0
+    };
+    assert!((z0("roughness = \"rough\"\n") - 2e-4).abs() < 1e-18);
+    let vr = 0.11 * 1e-6 / 0.0429 + 0.033 * 0.006;
+    assert!((z0("roughness = \"van_rijn\"\n") - vr).abs() < 1e-18);
+    assert!((vr - 2.00564e-4).abs() < 1e-9);
+    assert_eq!(z0("roughness = \"given\"\nz0 = 3e-4\n"), 3e-4);
+    let fitted = z0("roughness = \"fitted\"\nmean_velocity = 0.603\n");
+    let mean = 0.0429 / 0.41 * ((0.05 / fitted).ln() - 1.0 + fitted / 0.05);
+    assert!((mean - 0.603).abs() < 1e-9, "{mean}");
+    // C-3's 60.3 cm/s needs z0 = 5.786e-5 m (bisection by hand), smoother than k_s/30.
+    assert!((fitted - 5.7858e-5).abs() < 1e-9, "{fitted}");
+}

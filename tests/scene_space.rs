@@ -271,15 +271,16 @@ impl Drawn {
         if self.collision > 0 {
             t += &format!(
                 "[collision]\nmodel = \"{}\"\n",
-                if self.collision == 1 { "paper" } else { "geometric" }
+                if self.collision == 1 {
+                    "paper"
+                } else {
+                    "geometric"
+                }
             );
             t += &match self.beta {
                 0 => String::new(),
                 1 => format!("beta_max = {}\n", 0.5 + self.beta_value),
-                _ => format!(
-                    "beta = \"constant\"\nbeta_constant = {}\n",
-                    self.beta_value
-                ),
+                _ => format!("beta = \"constant\"\nbeta_constant = {}\n", self.beta_value),
             };
         }
         t += "[forces]\n";
@@ -296,7 +297,10 @@ impl Drawn {
                 "lift = \"wiberg_smith\"\nlift_coefficient = {}\n",
                 0.5 * self.lift_value
             ),
-            1 => format!("lift = \"saffman\"\nsaffman_alpha = {}\n", 40.0 * self.lift_value),
+            1 => format!(
+                "lift = \"saffman\"\nsaffman_alpha = {}\n",
+                40.0 * self.lift_value
+            ),
             _ => "lift = \"none\"\n".to_string(),
         };
         t += &format!("added_mass_coefficient = {}\n", self.added_mass);
@@ -383,7 +387,9 @@ fn check(out: &WorldOutput, scene: &Scene, dt_out: f64, sh_vs_samples: bool) -> 
                 return Err(format!("grain {i}: counted flag wrong on {h:?}"));
             }
             if k > 0 && h.t_takeoff < g.hops[k - 1].t_impact {
-                return Err(format!("grain {i}: hop {k} takes off before the last landed"));
+                return Err(format!(
+                    "grain {i}: hop {k} takes off before the last landed"
+                ));
             }
             relaunched += u64::from(h.relaunched);
             surface += u64::from(h.surface_hits);
@@ -396,7 +402,10 @@ fn check(out: &WorldOutput, scene: &Scene, dt_out: f64, sh_vs_samples: bool) -> 
                 .map(|p| p.z - zt);
             if let Some(z0) = start {
                 if h.sh < z0 - sample_tol {
-                    return Err(format!("grain {i} hop {k}: SH {} below its take-off {z0}", h.sh));
+                    return Err(format!(
+                        "grain {i} hop {k}: SH {} below its take-off {z0}",
+                        h.sh
+                    ));
                 }
             }
             // (Not hop 0: the scene accepts a release above the surface — reported — and hop 0's
@@ -404,7 +413,10 @@ fn check(out: &WorldOutput, scene: &Scene, dt_out: f64, sh_vs_samples: bool) -> 
             if let (Some(depth), true) = (scene.flow.depth, k > 0) {
                 let cap = depth - scene.bed.geometry.crest_level - g.diameter;
                 if h.sh > cap + 1e-9 {
-                    return Err(format!("grain {i} hop {k}: SH {} above the surface cap {cap}", h.sh));
+                    return Err(format!(
+                        "grain {i} hop {k}: SH {} above the surface cap {cap}",
+                        h.sh
+                    ));
                 }
             }
             if !sh_vs_samples {
@@ -474,20 +486,42 @@ fn check(out: &WorldOutput, scene: &Scene, dt_out: f64, sh_vs_samples: bool) -> 
         return Err(format!("counters {c:?} vs records"));
     }
     let st = &out.stats;
-    let sv = [st.per_grain_second, st.beta_gt_1_fraction, st.energy_added, st.energy_change];
+    let sv = [
+        st.per_grain_second,
+        st.beta_gt_1_fraction,
+        st.energy_added,
+        st.energy_change,
+    ];
     if !sv.iter().all(|x| x.is_finite()) {
         return Err(format!("non-finite collision stats {st:?}"));
     }
     if st.count != out.collisions.len() as u64 {
-        return Err(format!("{} collisions counted, {} records", st.count, out.collisions.len()));
+        return Err(format!(
+            "{} collisions counted, {} records",
+            st.count,
+            out.collisions.len()
+        ));
     }
     if scene.collision.is_none() && !out.collisions.is_empty() {
         return Err("collisions without a collision model".into());
     }
     for c in &out.collisions {
         let v = [
-            c.t, c.m_a, c.m_b, c.ua_before, c.wa_before, c.ub_before, c.wb_before, c.ua_after,
-            c.wa_after, c.ub_after, c.wb_after, c.phi, c.beta, c.ke_before, c.ke_after,
+            c.t,
+            c.m_a,
+            c.m_b,
+            c.ua_before,
+            c.wa_before,
+            c.ub_before,
+            c.wb_before,
+            c.ua_after,
+            c.wa_after,
+            c.ub_after,
+            c.wb_after,
+            c.phi,
+            c.beta,
+            c.ke_before,
+            c.ke_after,
         ];
         if !v.iter().all(|x| x.is_finite()) || c.a >= c.b || c.b >= scene.count {
             return Err(format!("bad collision record {c:?}"));
@@ -515,7 +549,10 @@ fn check(out: &WorldOutput, scene: &Scene, dt_out: f64, sh_vs_samples: bool) -> 
     }
     let per_hop: u64 = out.run.hops().map(|h| u64::from(h.pair_collisions)).sum();
     if per_hop > 2 * st.count {
-        return Err(format!("{per_hop} collisions in hops, {} records", st.count));
+        return Err(format!(
+            "{per_hop} collisions in hops, {} records",
+            st.count
+        ));
     }
     Ok(())
 }
@@ -570,32 +607,22 @@ proptest! {
 
     #[test]
     fn every_scene_ends_cleanly_and_its_records_agree(d in drawn()) {
-        run_case(&d, false)?;
-    }
-
-    /// The same scenes, with SH checked against the trajectory samples of each hop (both
-    /// sides). Ignored until the sampling bug shown by `samples_before_a_reset_are_wrong` is
-    /// fixed: today samples in the part of a step before a bed impact or surface reflection
-    /// come out wrong, up to 5 % of SH above it.
-    #[test]
-    #[ignore = "bug: trajectory samples before a reset within the same step are wrong (see samples_before_a_reset_are_wrong)"]
-    fn every_hops_sh_is_its_trajectory_maximum(d in drawn()) {
         run_case(&d, true)?;
     }
 }
 
-/// Trajectory samples converge with the tolerance like the hop records do. Found by the
-/// property test above (`every_hops_sh_is_its_trajectory_maximum`): 17 grains of 120–440 µm in
+/// Trajectory samples converge with the tolerance like the hop records do (a regression:
+/// found by the property test above on main at 2b4e728, fixed by 296e9d5): 17 grains of 120–440 µm in
 /// 0.5 mm of water, Dopri5. At rtol 1e-8 and 1e-11 the hop records agree (grain 6, hop 16 lands
 /// at t = 0.0567135645 s in both, SH 5.9726e-6 m to 3e-15 m), but the sample at t = 0.056614 s,
 /// 0.1 ms before that landing, is z = 1.78949e-4 m, w = +0.0818 m/s at rtol 1e-8 (rising, and
 /// above the hop's SH) against z = 1.73852e-4 m, w = −0.0085 m/s at rtol 1e-11 (falling to the
 /// landing, as it must). At rtol 1e-8 the sample falls in the step that ends at the bed impact,
 /// and it is interpolated after the rebound's reset (the post-impact w); at rtol 1e-11 the
-/// steps are shorter and it lies in an earlier step. Same with surface reflections.
+/// steps are shorter and it lies in an earlier step (the restart had clobbered the step's
+/// interpolant).
 #[test]
-#[ignore = "bug: trajectory samples in the part of a step before a reset event (bed impact, surface) are interpolated from the post-reset state"]
-fn samples_before_a_reset_are_wrong() {
+fn samples_before_a_reset_converge() {
     let text =
         std::fs::read_to_string("tests/reference/scene_space_samples_before_event.toml").unwrap();
     let run = |rtol: &str| {
@@ -638,12 +665,18 @@ fn samples_before_a_reset_are_wrong() {
 #[test]
 #[ignore = "bug: a surface crossing within one step is missed (hop 2 of grain 5 rises 1.9e-5 m above the surface)"]
 fn surface_crossing_within_one_step() {
-    let text = std::fs::read_to_string("tests/reference/scene_space_surface_crossing.toml").unwrap();
+    let text =
+        std::fs::read_to_string("tests/reference/scene_space_surface_crossing.toml").unwrap();
     let scene = Scene::from_toml(&text).unwrap();
     let out = simulate_scene(&scene).unwrap();
     let g = &out.run.grains[5];
     let cap = scene.flow.depth.unwrap() - scene.bed.geometry.crest_level - g.diameter;
     for h in g.hops.iter().skip(1) {
-        assert!(h.sh <= cap + 1e-9, "hop {}: SH {} above the cap {cap}", h.hop, h.sh);
+        assert!(
+            h.sh <= cap + 1e-9,
+            "hop {}: SH {} above the cap {cap}",
+            h.hop,
+            h.sh
+        );
     }
 }
