@@ -2,7 +2,7 @@
 //! 3000 and 30 000 grains at a fixed density. The grains are released together over a bed
 //! strip whose length grows with N (3 D apart in x, at bottom heights 0.5, 2 and 3.5 D),
 //! C-3 flow, paper response with β ≤ 1. The slope of log(time) against log(N) is printed at
-//! the end and must be at most 1.15 (issue 4).
+//! the end with PASS or FAIL against the goal of at most 1.15 (issue 4).
 //!
 //! `cargo bench --bench world` (about 1 minute).
 
@@ -89,7 +89,10 @@ fn bench(c: &mut Criterion) {
         .map(|(x, y)| (x - mx) * (y - my))
         .sum::<f64>()
         / xs.iter().map(|x| (x - mx).powi(2)).sum::<f64>();
-    eprintln!("scaling slope d ln(time) / d ln(N) = {slope:.3} (limit 1.15)");
+    // The goal of issue 4: cost per grain nearly flat in N, a log-log slope of at most 1.15.
+    const LIMIT: f64 = 1.15;
+    let verdict = if slope <= LIMIT { "PASS" } else { "FAIL" };
+    eprintln!("scaling slope d ln(time) / d ln(N) = {slope:.3}: {verdict} (goal <= {LIMIT})");
 }
 
 criterion_group!(benches, bench);
