@@ -168,11 +168,17 @@ impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
         }
     }
 
-    /// Steps until the grain has passed `target` (or ended), recording as it goes; saves
-    /// `cp_next` before the step that crosses `target`.
+    /// Steps until the grain's trajectory is final past `target` (or it ended), recording as
+    /// it goes; saves `cp_next` before the step that crosses `target`.
+    ///
+    /// "Final" is [`Solver::t_final`], not the step end: after an observed event (the apex)
+    /// the rest of its step is still to be scanned, and a bed impact found there cuts the
+    /// step back. Stopping at the step end once dropped that rest when a collision restarted
+    /// the grain at `target`: events in it were lost, and so were its trajectory samples.
     fn advance(&mut self, target: f64) -> Result<(), IntegrationError> {
-        while self.finished_at.is_none() && self.live.t() < target {
-            if self.live.t() + self.live.method().next_step_size() >= target {
+        while self.finished_at.is_none() && self.live.t_final() < target {
+            let scanned = self.live.t_final() == self.live.t();
+            if scanned && self.live.t() + self.live.method().next_step_size() >= target {
                 self.cp_next.clone_from(&self.live);
             }
             let outcome = self.live.step()?;
