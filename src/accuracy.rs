@@ -118,12 +118,11 @@ fn scene_stats(scene: &Scene) -> Result<(f64, f64, f64, usize, u64, f64), Accura
     let secs = t.elapsed().as_secs_f64();
     let (sh, sv) = out.run.counted_sh_sv(scene.flow.shear_velocity);
     let s = crate::analysis::Summary::of(&sh);
-    let hops = out.run.counters().hops as usize;
     Ok((
         s.mean,
         crate::analysis::Summary::of(&sv).mean,
         s.std,
-        hops,
+        sh.len(),
         out.run.counters().rhs_evals,
         secs,
     ))
@@ -229,9 +228,9 @@ pub fn study(out_dir: &Path, quick: bool) -> Result<Study, AccuracyError> {
         },
         duration,
     ))?;
-    let (sh_ref, sv_ref, sd, n_hops_all, _, _) = reference;
-    let counted = ((n_hops_all as f64) - 2.0).max(1.0);
-    let sampling = sd / counted.sqrt() / sh_ref;
+    let (sh_ref, sv_ref, sd, n_counted, _, _) = reference;
+    // The standard error of the mean SH over the counted hops (the sample the mean is over).
+    let sampling = sd / (n_counted.max(1) as f64).sqrt() / sh_ref;
     for m in &sweep {
         let (sh, sv, _, hops, rhs, secs) = scene_stats(&scene_with(&base, m, duration))?;
         rows.push(Row {
@@ -323,7 +322,7 @@ pub fn study(out_dir: &Path, quick: bool) -> Result<Study, AccuracyError> {
         }),
         sampling_error: sampling,
         sh_cv: sd / sh_ref,
-        scene_hops: n_hops_all,
+        scene_hops: n_counted,
         crossover_rtol,
         multi_divergence,
         rows,

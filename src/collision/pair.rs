@@ -13,7 +13,12 @@
 //! ```
 //! which conserves momentum (Eq. 1) and, for equal masses, is Eq. 14. Tangential components
 //! are unchanged (Eq. 2); Eq. 14 as printed repeats `(v_Bi)_t` for both grains, a misprint.
-//! β (Eq. 3) is LogNormal(μ_ln = −0.354, σ_ln = 1.761) (Eq. 10), optionally capped or constant.
+//! β here is the ratio of the relative normal velocities after and before,
+//! `β = −(v_Bf,n − v_Af,n)/(v_Bi,n − v_Ai,n)`, which is the paper's Eq. 3 for equal masses (for
+//! unequal masses Eq. 3, a ratio of momenta, depends on the frame of reference). It is drawn
+//! from LogNormal(μ_ln = −0.354, σ_ln = 1.761) (Eq. 10), optionally capped or constant. For
+//! mixed sizes this applies the law measured on equal grains (the paper's Table 1 flume) to
+//! unequal ones: an extrapolation (docs/model.md §5.1).
 //!
 //! **geometric** response: the same normal-component law along the line of centres at contact.
 
