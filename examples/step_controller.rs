@@ -70,7 +70,11 @@ fn run(scene: &Scene, beta: f64, safety: f64, stiffness_test: bool) -> Work {
     let seconds = start.elapsed().as_secs_f64();
     let c = s.counters();
     let hops = &s.system().hops;
-    let counted: Vec<f64> = hops.iter().filter(|h| h.counted).map(|h| h.sh / d).collect();
+    let counted: Vec<f64> = hops
+        .iter()
+        .filter(|h| h.counted)
+        .map(|h| h.sh / d)
+        .collect();
     Work {
         hops: hops.len(),
         counted_mean_sh_over_d: counted.iter().sum::<f64>() / counted.len() as f64,
