@@ -7,8 +7,9 @@
 //! every rejected attempt is classified by the state at the start of the step that was
 //! rejected: on the approach to the bed (falling, bottom within 1 D of the crests) or
 //! elsewhere. The cost of the stiffness test is timed by running the default controller with
-//! the test on and off, interleaved, and taking each one's fastest of 15 runs (wall times are
-//! machine- and load-dependent; the work counts are not).
+//! the test on and off, interleaved, in 7 rounds of the fastest of 3 runs per arm; the spread
+//! over the rounds shows the timing noise (wall times are machine- and load-dependent; the
+//! work counts are not).
 //!
 //! `cargo run --release --example step_controller` writes `figures/studies/step_controller.md`
 //! (or the path given as the first argument) and prints it. About 3 s.
@@ -137,26 +138,39 @@ fn main() {
     }
 
     // The stiffness test: same steps either way (it only counts flags), so the time difference
-    // is its cost.
-    let (mut on, mut off) = (f64::INFINITY, f64::INFINITY);
+    // is its cost. Seven rounds, each the fastest of 3 interleaved runs per arm; the spread of
+    // the differences over the rounds is the timing noise.
+    let mut diffs = Vec::new();
     let (mut rhs_on, mut rhs_off) = (0, 0);
-    for _ in 0..15 {
-        let a = run(&scene, 0.04, 0.9, true);
-        let b = run(&scene, 0.04, 0.9, false);
-        on = on.min(a.seconds);
-        off = off.min(b.seconds);
-        rhs_on = a.rhs;
-        rhs_off = b.rhs;
+    for _ in 0..7 {
+        let (mut on, mut off) = (f64::INFINITY, f64::INFINITY);
+        for _ in 0..3 {
+            let a = run(&scene, 0.04, 0.9, true);
+            let b = run(&scene, 0.04, 0.9, false);
+            on = on.min(a.seconds);
+            off = off.min(b.seconds);
+            rhs_on = a.rhs;
+            rhs_off = b.rhs;
+        }
+        diffs.push(100.0 * (on - off) / off);
     }
+    let mut sorted = diffs.clone();
+    sorted.sort_by(f64::total_cmp);
     let _ = writeln!(
         md,
-        "\nStiffness test (default controller, fastest of 15 interleaved runs each): on \
-         {:.2} ms, off {:.2} ms for the whole run, a difference of {:+.1} % of the run time; \
-         RHS evaluations {rhs_on} with it and {rhs_off} without (it uses stages already \
-         computed). Timings depend on the machine and its load.",
-        on * 1e3,
-        off * 1e3,
-        100.0 * (on - off) / off,
+        "\nStiffness test (default controller): run time with the test on against off, in 7 \
+         rounds of the fastest of 3 interleaved runs each: median {:+.1} %, range {:+.1} % to \
+         {:+.1} % (rounds: {}). RHS evaluations {rhs_on} with it and {rhs_off} without (it \
+         uses stages already computed). Timings depend on the machine and its load; a \
+         difference inside the range of the rounds is not measurable.",
+        sorted[3],
+        sorted[0],
+        sorted[6],
+        diffs
+            .iter()
+            .map(|d| format!("{d:+.1} %"))
+            .collect::<Vec<_>>()
+            .join(", "),
     );
     if let Some(dir) = std::path::Path::new(&out).parent() {
         std::fs::create_dir_all(dir).expect("create the output directory");
