@@ -1,22 +1,29 @@
 //! The `saltation` command line. Thin: parsing, file I/O and exit codes; the work is in the
 //! library.
 
-use std::process::ExitCode;
-
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
+use std::process::ExitCode;
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::time::{Duration, Instant};
 
 use anyhow::Context;
-use clap::{Parser, Subcommand, ValueEnum};
+use clap::{CommandFactory, Parser, Subcommand, ValueEnum};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use saltation::benchmark::{self, MethodChoice, Problem};
+use saltation::output::{
+    self, OutputSet, ACCURACY_FILES, CALIBRATE_FILES, REPRODUCE_FILES, RUN_FILES,
+};
 use saltation::physics::{flume_shear_velocity, numbers, DragLaw, Fluid, Grain};
 use saltation::scene::{Scene, TEMPLATE};
+use saltation::sim::{Progress, SimError, WorldOutput};
 
 #[derive(Parser)]
 #[command(
     name = "saltation",
     version,
-    about = "Saltating sediment grains in a log-law flow (after Lee, You & Lin 2002)"
+    about = "Saltating sediment grains in a log-law flow (after Lee, You & Lin 2002)",
+    disable_help_subcommand = true
 )]
 struct Cli {
     #[command(subcommand)]
@@ -57,12 +64,20 @@ enum Command {
         json: bool,
     },
     /// Run a scene: writes summary.json, hops.csv, collisions.csv (with a collision model) and
-    /// trajectories.csv (if asked) into DIR.
+    /// trajectories.csv (if asked) into DIR, as one set.
+    ///
+    /// The files are written into a hidden staging directory beside DIR and swapped in only when
+    /// all of them are complete: DIR then holds exactly this run's files, and a failed or
+    /// interrupted run (Ctrl-C, SIGTERM: exit status 130) leaves DIR as it was. DIR may be
+    /// missing (it is created), empty, or hold nothing but files of these four names (a
+    /// previous run); anything else in it is refused before the run starts, and nothing is
+    /// deleted. A progress bar is drawn when stderr is a terminal.
     Run {
         /// The scene file (TOML; `saltation scene --template` prints one).
         scene: PathBuf,
-        /// Output directory (created if missing).
-        #[arg(long)]
+        /// Output directory DIR: created if missing; replaced if it holds only a previous
+        /// run's files; refused (before the run) if it holds anything else or is a file.
+        #[arg(long, value_name = "DIR")]
         out: PathBuf,
         /// Override the scene's seed.
         #[arg(long)]
@@ -110,8 +125,10 @@ enum Command {
         /// The measurements (CSV: id, dt, m (optional), d, rho_s, rho_f, xa, za, xb, zb, uai,
         /// wai, ubi, wbi, uaf, waf, ubf, wbf; SI).
         file: PathBuf,
-        /// Output directory for calibration.json, collision.toml and the figures.
-        #[arg(long)]
+        /// Output directory for calibration.json, collisions_analysed.csv, collision.toml and the
+        /// figures k.png, phi.png, beta.png, written as one set like `run --out`: created if
+        /// missing, replaced if it holds only these files, refused if it holds anything else.
+        #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
         /// Keep collisions with every |k| at most this (the paper: 0.5).
         #[arg(long, default_value_t = 0.5)]
@@ -134,8 +151,10 @@ enum Command {
     },
     /// Measure the speed/accuracy trade (work–precision) of every integrator.
     Accuracy {
-        /// Output directory (work_precision.png, work_precision.csv, accuracy.md).
-        #[arg(long, default_value = "figures/accuracy")]
+        /// Output directory (work_precision.png, work_precision.csv, accuracy.md,
+        /// accuracy.json), written as one set like `run --out`: created if missing, replaced
+        /// if it holds only these files, refused if it holds anything else.
+        #[arg(long, value_name = "DIR", default_value = "figures/accuracy")]
         out: PathBuf,
         /// Fewer settings and shorter runs.
         #[arg(long)]
@@ -143,28 +162,163 @@ enum Command {
     },
     /// Regenerate the paper's Figs. 11–13 and the fits of Eqs. 15–16, single vs multi.
     Reproduce {
-        /// Output directory.
-        #[arg(long, default_value = "figures")]
+        /// Output directory. Its fig11.png, fig12.png, fig13.png, report.json and report.md are
+        /// replaced only once all five were produced (an interrupted or failed run replaces
+        /// none); everything else in it (e.g. figures/accuracy/) is left alone.
+        #[arg(long, value_name = "DIR", default_value = "figures")]
         out: PathBuf,
         /// Seed of every run.
         #[arg(long, default_value_t = 1)]
         seed: u64,
-        /// A reduced matrix (4 conditions, 3 s) for smoke tests.
+        /// A reduced matrix for smoke tests: 5 conditions (4 of the regression matrix and run
+        /// C-3), each run single and multi for 3 s of simulated time.
         #[arg(long)]
         quick: bool,
         /// Cap β (default: the paper's lognormal, uncapped).
         #[arg(long)]
         beta_max: Option<f64>,
     },
+    /// Print the help of saltation, or of a command (`saltation help run`).
+    Help {
+        /// The command to describe.
+        command: Vec<String>,
+    },
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if let Err(e) = ctrlc::set_handler(on_signal) {
+        eprintln!(
+            "saltation: warning: cannot catch Ctrl-C/SIGTERM ({e}); an interrupted run may leave \
+             a hidden staging directory behind"
+        );
+    }
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
+        Err(e) if e.is::<Interrupted>() => {
+            eprintln!("saltation: interrupted; the output directory was left as it was");
+            ExitCode::from(130)
+        }
         Err(e) => {
             eprintln!("saltation: error: {e:#}");
             ExitCode::FAILURE
+        }
+    }
+}
+
+/// The run was stopped by SIGINT or SIGTERM (exit status 130).
+#[derive(Debug)]
+struct Interrupted;
+
+impl std::fmt::Display for Interrupted {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("interrupted")
+    }
+}
+
+impl std::error::Error for Interrupted {}
+
+/// What the SIGINT/SIGTERM handler must know.
+struct SignalState {
+    /// The staging directory of the set being written: removed on a signal.
+    staging: Option<PathBuf>,
+    /// A simulation that stops by itself when cancelled (`run`): the first signal cancels it
+    /// and the main thread cleans up; a second one exits at once.
+    cooperative: Option<Arc<Progress>>,
+    /// A signal arrived.
+    interrupted: bool,
+    /// The set is in place: a signal now changes nothing.
+    finished: bool,
+}
+
+static SIGNAL: Mutex<SignalState> = Mutex::new(SignalState {
+    staging: None,
+    cooperative: None,
+    interrupted: false,
+    finished: false,
+});
+
+fn signal_state() -> MutexGuard<'static, SignalState> {
+    SIGNAL.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// SIGINT/SIGTERM (on the handler's own thread): cancel a cooperative simulation, or remove
+/// the staging directory and exit with 130. Holding the lock, it waits for a commit in
+/// progress to end, and after a commit it does nothing.
+fn on_signal() {
+    let mut s = signal_state();
+    if s.finished {
+        return;
+    }
+    let first = !s.interrupted;
+    s.interrupted = true;
+    if let (true, Some(p)) = (first, &s.cooperative) {
+        p.cancel();
+        return;
+    }
+    if let Some(dir) = s.staging.take() {
+        remove_tree(&dir);
+    }
+    eprintln!("saltation: interrupted; the output directory was left as it was");
+    std::process::exit(130);
+}
+
+/// Removes a directory tree, retrying while the main thread may still be adding to it.
+fn remove_tree(dir: &Path) {
+    for _ in 0..50 {
+        match std::fs::remove_dir_all(dir) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                std::thread::sleep(Duration::from_millis(10))
+            }
+            _ => return,
+        }
+    }
+}
+
+/// An output set known to the signal handler, which removes its staging directory on
+/// SIGINT/SIGTERM; dropped uncommitted, it removes it itself.
+struct Staged(Option<OutputSet>);
+
+impl Staged {
+    /// Makes the set (checking the output directory before any work) and registers it, under
+    /// the handler's lock so that no signal falls between the two.
+    fn create(
+        make: impl FnOnce() -> Result<OutputSet, output::OutputError>,
+    ) -> anyhow::Result<Self> {
+        let mut s = signal_state();
+        let set = make()?;
+        s.staging = Some(set.dir().to_path_buf());
+        Ok(Self(Some(set)))
+    }
+
+    fn set(&self) -> &OutputSet {
+        self.0.as_ref().expect("a set until committed")
+    }
+
+    fn dir(&self) -> &Path {
+        self.set().dir()
+    }
+
+    /// Puts the set in place, unless a signal came first.
+    fn commit(mut self) -> anyhow::Result<()> {
+        let set = self.0.take().expect("a set until committed");
+        let mut s = signal_state();
+        s.staging = None;
+        if s.interrupted {
+            drop(set);
+            return Err(Interrupted.into());
+        }
+        set.commit()?;
+        s.finished = true;
+        Ok(())
+    }
+}
+
+impl Drop for Staged {
+    fn drop(&mut self) {
+        if let Some(set) = self.0.take() {
+            signal_state().staging = None;
+            drop(set);
         }
     }
 }
@@ -225,8 +379,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
         Command::Accuracy { out, quick } => {
+            let staged = Staged::create(|| OutputSet::replace(&out, ACCURACY_FILES))?;
             let t = Instant::now();
-            let s = saltation::accuracy::study(&out, quick)?;
+            let s = saltation::accuracy::study(staged.dir(), quick)?;
+            staged.commit()?;
             eprintln!(
                 "saltation: {} points in {:.1} s; sampling error of mean SH {:.2} %, crossover rtol {:?}; wrote {}",
                 s.rows.len(),
@@ -247,6 +403,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             if !(k_threshold.is_finite() && k_threshold > 0.0) {
                 anyhow::bail!("--k-threshold = {k_threshold}: must be a finite number > 0");
             }
+            let staged = out
+                .as_deref()
+                .map(|d| Staged::create(|| OutputSet::replace(d, CALIBRATE_FILES)))
+                .transpose()?;
             let (rows, bad) = cal::read_csv(&file)?;
             for b in &bad {
                 eprintln!(
@@ -257,8 +417,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 );
             }
             let c = cal::calibrate(&rows, bad, k_threshold, 9.81)?;
-            if let Some(dir) = &out {
-                cal::write_outputs(dir, &c).map_err(|e| anyhow::anyhow!("{e}"))?;
+            if let Some(staged) = staged {
+                cal::write_outputs(staged.dir(), &c).map_err(|e| anyhow::anyhow!("{e}"))?;
+                staged.commit()?;
             }
             if json {
                 println!(
@@ -308,14 +469,16 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     anyhow::bail!("--beta-max = {b}: must be a finite number > 0");
                 }
             }
+            let staged = Staged::create(|| OutputSet::merge(&out, REPRODUCE_FILES))?;
             let opts = saltation::reproduce::Options {
-                out: out.clone(),
+                out: staged.dir().to_path_buf(),
                 seed,
                 quick,
                 progress: true,
                 beta_max,
             };
             let r = saltation::reproduce::reproduce(&opts)?;
+            staged.commit()?;
             eprintln!(
                 "saltation: {} conditions in {:.1} s; SH/D mean fit a = {:.3}, b = {:.3}, c = {:.3} \
                  (paper 1.112, 0.325, 0.511); multi/single SH {:.2}; wrote {}",
@@ -327,6 +490,18 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 r.single_vs_multi.sh_mean.mean,
                 out.display()
             );
+            Ok(())
+        }
+        Command::Help { command } => {
+            let mut cmd = Cli::command();
+            cmd.build();
+            let mut c = &cmd;
+            for name in &command {
+                c = c.find_subcommand(name).ok_or_else(|| {
+                    anyhow::anyhow!("no command `{name}`: `saltation --help` lists them")
+                })?;
+            }
+            c.clone().print_long_help()?;
             Ok(())
         }
     }
@@ -346,10 +521,18 @@ fn load_scene(path: &Path, seed: Option<u64>) -> anyhow::Result<Scene> {
 
 fn run_scene(path: &Path, out: &Path, seed: Option<u64>) -> anyhow::Result<()> {
     let scene = load_scene(path, seed)?;
+    // The output directory is checked, and the staging directory made, before simulating.
+    let staged = Staged::create(|| OutputSet::replace(out, RUN_FILES))?;
+    let progress = Arc::new(Progress::new());
+    signal_state().cooperative = Some(Arc::clone(&progress));
     let start = Instant::now();
-    let result = saltation::sim::simulate_scene(&scene)?;
+    let result = match simulate_with_bar(&scene, &progress) {
+        Err(SimError::Cancelled) => return Err(Interrupted.into()),
+        r => r?,
+    };
     let wall = start.elapsed().as_secs_f64();
-    saltation::output::write_run(out, &scene, &result, wall)?;
+    output::write_run_into(staged.set(), &scene, &result, wall)?;
+    staged.commit()?;
     let c = result.run.counters();
     eprintln!(
         "saltation: {} grains, {} hops ({} counted), {} grain-grain collisions, {} relaunches, {} surface hits, {:.3} s -> {}",
@@ -363,6 +546,52 @@ fn run_scene(path: &Path, out: &Path, seed: Option<u64>) -> anyhow::Result<()> {
         out.display()
     );
     Ok(())
+}
+
+/// Steps of the progress bar.
+const BAR_STEPS: u64 = 1000;
+
+/// Simulates on a worker thread; on a terminal, draws the progress (simulated time over the
+/// duration, grains, hops) every 100 ms. Nothing is drawn when stderr is not a terminal.
+fn simulate_with_bar(scene: &Scene, progress: &Progress) -> Result<WorldOutput, SimError> {
+    let bar = if std::io::stderr().is_terminal() {
+        let b = ProgressBar::with_draw_target(Some(BAR_STEPS), ProgressDrawTarget::stderr());
+        b.set_style(
+            ProgressStyle::with_template("run {bar:30} {percent:>3}% of {msg} [{elapsed}]")
+                .expect("a valid template"),
+        );
+        b
+    } else {
+        ProgressBar::hidden()
+    };
+    let draw = || {
+        bar.set_message(format!(
+            "{} s simulated, {} grains, {} hops",
+            scene.duration,
+            scene.count,
+            progress.hops()
+        ));
+        bar.set_position((progress.fraction() * BAR_STEPS as f64) as u64);
+    };
+    std::thread::scope(|s| {
+        let (done, wait) = std::sync::mpsc::channel::<()>();
+        let worker = s.spawn(move || {
+            let r = saltation::sim::simulate_scene_with_progress(scene, progress);
+            let _ = done.send(());
+            r
+        });
+        loop {
+            draw();
+            match wait.recv_timeout(Duration::from_millis(100)) {
+                Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {}
+                _ => break,
+            }
+        }
+        bar.finish_and_clear();
+        worker
+            .join()
+            .unwrap_or_else(|p| std::panic::resume_unwind(p))
+    })
 }
 
 #[allow(clippy::too_many_arguments)]

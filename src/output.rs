@@ -1,9 +1,52 @@
-//! Writing a run's outputs: `summary.json`, `hops.csv`, `trajectories.csv`, each written
-//! atomically (a temporary file in the same directory, then a rename), so an interrupted run
-//! never leaves a truncated file where a complete one was expected.
+//! Writing a command's outputs as **one set, or nothing**.
+//!
+//! A command that writes several files (`saltation run`: `summary.json`, `hops.csv`,
+//! `collisions.csv`, `trajectories.csv`) writes them through an [`OutputSet`]:
+//!
+//! 1. [`OutputSet::replace`] checks the output directory *before* any work is done and creates a
+//!    fresh, hidden staging directory beside it (same parent, so the final renames stay on one
+//!    file system): `.<DIR>.saltation-staging.<pid>.<n>`.
+//! 2. The command writes every file into [`OutputSet::dir`], the staging directory.
+//! 3. [`OutputSet::commit`] fsyncs every file and the staging directory, then swaps the set in:
+//!    the previous `DIR` (if any) is renamed aside to `.<DIR>.saltation-old.<pid>.<n>`, the
+//!    staging directory is renamed to `DIR`, and the old one is removed. A reader therefore sees
+//!    the complete old set, then (for the instant between the two renames) no `DIR`, then the
+//!    complete new set; never a mix.
+//! 4. Dropping an uncommitted set removes its staging directory, so an error, or a cancelled
+//!    run, leaves `DIR` exactly as it was.
+//!
+//! ## What may be replaced
+//! `DIR` may be missing (it is created, with any missing parents), or an empty directory, or a
+//! directory holding nothing but regular files with the names the command writes (a previous
+//! set of the same command, whole or partial, from this version or an earlier one). Anything
+//! else, a file of another name, a subdirectory, a symbolic link, refuses the set *before* the
+//! work starts, naming the entry: the user's unrelated files are never deleted. A `DIR` that is
+//! itself a regular file is refused; a `DIR` that is a symbolic link to a directory is resolved
+//! and the directory it points to is the one replaced. Replacing `DIR` replaces the directory
+//! itself: its permissions become the default ones.
+//!
+//! ## Merging into a shared directory
+//! `saltation reproduce` writes into `figures/`, which also holds other commands' files. Its
+//! set is made with [`OutputSet::merge`]: staged in `DIR/.saltation-staging.<pid>.<n>`, and on
+//! commit each of its files is renamed over the same-named file in `DIR`, one atomic rename per
+//! file, only once all of them were produced. Other entries of `DIR` are left alone. A
+//! same-named entry that is not a regular file refuses the set up front.
+//!
+//! ## Leftovers
+//! Staging and old directories are hidden, carry `.saltation-staging.` or `.saltation-old.` in
+//! their name and are never inside `DIR` (except a merge set's staging directory, which is
+//! hidden and skipped by nothing but this module). They are removed on any error and, by the
+//! CLI, on SIGINT/SIGTERM. A process killed outright (SIGKILL, power loss) can leave one
+//! behind; the next set made for the same `DIR` removes those whose process is gone (Linux).
+//!
+//! Files are created like any `File::create`: mode 0666 less the umask (0644 under the usual
+//! umask 022), directories 0777 less the umask.
 
+use std::ffi::OsStr;
+use std::fs::File;
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use serde::Serialize;
 
@@ -11,6 +54,41 @@ use crate::analysis::Summary;
 use crate::physics::{numbers, DragLaw};
 use crate::scene::{IntegratorChoice, Scene, SceneFile};
 use crate::sim::{CollisionStats, RunCounters, RunOutput, WorldOutput};
+
+/// The files `saltation run` writes ([`write_run`]).
+pub const RUN_FILES: &[&str] = &[
+    "summary.json",
+    "hops.csv",
+    "collisions.csv",
+    "trajectories.csv",
+];
+/// The files `saltation calibrate --out` writes.
+pub const CALIBRATE_FILES: &[&str] = &[
+    "calibration.json",
+    "collisions_analysed.csv",
+    "collision.toml",
+    "k.png",
+    "phi.png",
+    "beta.png",
+];
+/// The files `saltation accuracy` writes.
+pub const ACCURACY_FILES: &[&str] = &[
+    "work_precision.csv",
+    "work_precision.png",
+    "accuracy.md",
+    "accuracy.json",
+];
+/// The files `saltation reproduce` writes (merged into its directory).
+pub const REPRODUCE_FILES: &[&str] = &[
+    "fig11.png",
+    "fig12.png",
+    "fig13.png",
+    "report.json",
+    "report.md",
+];
+
+const STAGING: &str = "saltation-staging.";
+const OLD: &str = "saltation-old.";
 
 /// An output failure, naming the file.
 #[derive(Debug, thiserror::Error)]
@@ -25,23 +103,416 @@ pub enum OutputError {
     /// Encoding failed.
     #[error("cannot encode {path}: {detail}")]
     Encode { path: PathBuf, detail: String },
+    /// The output directory exists and is not a directory.
+    #[error("output directory {path} exists and is not a directory")]
+    NotADirectory { path: PathBuf },
+    /// The output path has no final name (`/`, a path ending in `..`).
+    #[error("{path} cannot be an output directory: give a directory name")]
+    NoName { path: PathBuf },
+    /// The output directory holds something the command does not write: it is not replaced.
+    #[error(
+        "output directory {dir} holds {entry}, which is not one of the files this command \
+         writes ({allowed}); refusing to replace it: choose another directory, or empty this one"
+    )]
+    Foreign {
+        dir: PathBuf,
+        entry: String,
+        allowed: String,
+    },
+    /// The parent of the output directory cannot take the staging directory.
+    #[error("cannot prepare output directory {target}: cannot create a directory in {parent}")]
+    Staging {
+        target: PathBuf,
+        parent: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    /// A writer put a file into the set that the set does not declare (a bug, reported rather
+    /// than letting the next run refuse the directory).
+    #[error("internal: {entry} was written into the set for {dir} but is not one of its files")]
+    Undeclared { dir: PathBuf, entry: String },
 }
 
-/// Writes `bytes` to `path` atomically.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
-    let io = |source| OutputError::Io {
+fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> OutputError + '_ {
+    move |source| OutputError::Io {
         path: path.to_path_buf(),
         source,
-    };
+    }
+}
+
+static COUNTER: AtomicU64 = AtomicU64::new(0);
+
+/// A name unique to this process and call: `<pid>.<n>`.
+fn unique() -> String {
+    format!(
+        "{}.{}",
+        std::process::id(),
+        COUNTER.fetch_add(1, Ordering::Relaxed)
+    )
+}
+
+/// Writes `bytes` to `path` atomically: a temporary file beside it (created like
+/// `File::create`, so with the usual permissions), fsynced, then renamed over `path`.
+/// The parent directory is created if missing.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
+    let io = io_err(path);
     let dir = path
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir).map_err(io)?;
-    let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(io)?;
-    tmp.write_all(bytes).map_err(io)?;
-    tmp.as_file().sync_all().map_err(io)?;
-    tmp.persist(path).map_err(|e| io(e.error))?;
+    let name = path.file_name().unwrap_or(OsStr::new("file"));
+    loop {
+        let mut tmp_name = std::ffi::OsString::from(".");
+        tmp_name.push(name);
+        tmp_name.push(format!(".tmp.{}", unique()));
+        let tmp = dir.join(tmp_name);
+        let mut f = match File::options().write(true).create_new(true).open(&tmp) {
+            Ok(f) => f,
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+            Err(e) => return Err(io_err(path)(e)),
+        };
+        let r = f
+            .write_all(bytes)
+            .and_then(|()| f.sync_all())
+            .and_then(|()| std::fs::rename(&tmp, path));
+        if let Err(e) = r {
+            let _ = std::fs::remove_file(&tmp);
+            return Err(io_err(path)(e));
+        }
+        return Ok(());
+    }
+}
+
+/// How a set lands in its directory.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Mode {
+    /// The set replaces the whole directory.
+    Replace,
+    /// The set's files replace same-named files; the rest of the directory stays.
+    Merge,
+}
+
+/// A set of output files written into a staging directory and put in place as a whole by
+/// [`OutputSet::commit`] (see the module documentation for the rules). Dropping it without a
+/// commit removes the staging directory and leaves the output directory as it was.
+#[derive(Debug)]
+pub struct OutputSet {
+    /// The output directory as given (for messages).
+    shown: PathBuf,
+    /// The output directory, absolute, symbolic links resolved.
+    target: PathBuf,
+    staging: PathBuf,
+    files: &'static [&'static str],
+    mode: Mode,
+    committed: bool,
+}
+
+impl OutputSet {
+    /// A set that will replace the directory `dir` as a whole, whose files are among `files`.
+    /// Checks now that `dir` may be replaced (module documentation) and creates the staging
+    /// directory beside it, so an unusable `dir` fails before any work is done.
+    pub fn replace(dir: &Path, files: &'static [&'static str]) -> Result<Self, OutputError> {
+        let target = resolve(dir)?;
+        check_replaceable(dir, &target, files)?;
+        let parent = target.parent().expect("a resolved path has a parent");
+        let staging_err = |source| OutputError::Staging {
+            target: dir.to_path_buf(),
+            parent: parent.to_path_buf(),
+            source,
+        };
+        std::fs::create_dir_all(parent).map_err(staging_err)?;
+        let prefix = hidden_prefix(&target);
+        remove_stale(parent, &prefix);
+        let staging =
+            make_unique_dir(parent, &format!("{prefix}{STAGING}")).map_err(staging_err)?;
+        Ok(Self {
+            shown: dir.to_path_buf(),
+            target,
+            staging,
+            files,
+            mode: Mode::Replace,
+            committed: false,
+        })
+    }
+
+    /// A set whose files will be renamed into `dir` one by one once all were written, leaving
+    /// the other entries of `dir` alone. Checks now that `dir` is (or can be) a directory and
+    /// that no entry named like one of `files` is anything but a regular file; creates `dir`
+    /// and the staging directory inside it.
+    pub fn merge(dir: &Path, files: &'static [&'static str]) -> Result<Self, OutputError> {
+        let target = resolve(dir)?;
+        check_mergeable(dir, &target, files)?;
+        let staging_err = |source| OutputError::Staging {
+            target: dir.to_path_buf(),
+            parent: dir.to_path_buf(),
+            source,
+        };
+        std::fs::create_dir_all(&target).map_err(staging_err)?;
+        remove_stale(&target, ".");
+        let staging = make_unique_dir(&target, &format!(".{STAGING}")).map_err(staging_err)?;
+        Ok(Self {
+            shown: dir.to_path_buf(),
+            target,
+            staging,
+            files,
+            mode: Mode::Merge,
+            committed: false,
+        })
+    }
+
+    /// The staging directory: write the set's files here.
+    pub fn dir(&self) -> &Path {
+        &self.staging
+    }
+
+    /// The output directory the set is for (absolute, symbolic links resolved).
+    pub fn target(&self) -> &Path {
+        &self.target
+    }
+
+    /// Writes one file of the set (created like `File::create`; fsynced at the commit).
+    pub fn write(&self, name: &str, bytes: &[u8]) -> Result<(), OutputError> {
+        if !self.files.contains(&name) {
+            return Err(OutputError::Undeclared {
+                dir: self.shown.clone(),
+                entry: name.to_string(),
+            });
+        }
+        let p = self.staging.join(name);
+        File::create(&p)
+            .and_then(|mut f| f.write_all(bytes))
+            .map_err(io_err(&p))
+    }
+
+    /// Puts the set in place: fsyncs every staged file and the staging directory, checks the
+    /// output directory again, then swaps (replace) or renames the files in (merge).
+    pub fn commit(mut self) -> Result<(), OutputError> {
+        let mut staged = Vec::new();
+        for entry in std::fs::read_dir(&self.staging).map_err(io_err(&self.staging))? {
+            let entry = entry.map_err(io_err(&self.staging))?;
+            let name = entry.file_name();
+            let declared = name.to_str().is_some_and(|n| self.files.contains(&n));
+            if !declared || !entry.file_type().is_ok_and(|t| t.is_file()) {
+                return Err(OutputError::Undeclared {
+                    dir: self.shown.clone(),
+                    entry: name.to_string_lossy().into_owned(),
+                });
+            }
+            let p = entry.path();
+            File::open(&p)
+                .and_then(|f| f.sync_all())
+                .map_err(io_err(&p))?;
+            staged.push(name);
+        }
+        sync_dir(&self.staging)?;
+        match self.mode {
+            Mode::Replace => {
+                check_replaceable(&self.shown, &self.target, self.files)?;
+                let parent = self.target.parent().expect("resolved").to_path_buf();
+                let old = if std::fs::symlink_metadata(&self.target).is_ok() {
+                    let old = loop {
+                        let p = parent.join(format!(
+                            "{}{OLD}{}",
+                            hidden_prefix(&self.target),
+                            unique()
+                        ));
+                        if std::fs::symlink_metadata(&p).is_err() {
+                            break p;
+                        }
+                    };
+                    std::fs::rename(&self.target, &old).map_err(io_err(&self.target))?;
+                    Some(old)
+                } else {
+                    None
+                };
+                if let Err(e) = std::fs::rename(&self.staging, &self.target) {
+                    if let Some(old) = &old {
+                        let _ = std::fs::rename(old, &self.target);
+                    }
+                    return Err(io_err(&self.target)(e));
+                }
+                self.committed = true;
+                let synced = sync_dir(&parent);
+                if let Some(old) = old {
+                    let _ = std::fs::remove_dir_all(old);
+                }
+                synced
+            }
+            Mode::Merge => {
+                staged.sort();
+                for name in &staged {
+                    let dest = self.target.join(name);
+                    std::fs::rename(self.staging.join(name), &dest).map_err(io_err(&dest))?;
+                }
+                self.committed = true;
+                let _ = std::fs::remove_dir(&self.staging);
+                sync_dir(&self.target)
+            }
+        }
+    }
+}
+
+impl Drop for OutputSet {
+    fn drop(&mut self) {
+        if !self.committed {
+            let _ = std::fs::remove_dir_all(&self.staging);
+        }
+    }
+}
+
+/// `dir` made absolute, symbolic links resolved when it exists; it must have a final name.
+fn resolve(dir: &Path) -> Result<PathBuf, OutputError> {
+    let p = if std::fs::symlink_metadata(dir).is_ok() {
+        std::fs::canonicalize(dir).map_err(io_err(dir))?
+    } else {
+        std::path::absolute(dir).map_err(io_err(dir))?
+    };
+    match (p.file_name(), p.parent()) {
+        (Some(n), Some(_)) if n != ".." => Ok(p),
+        _ => Err(OutputError::NoName {
+            path: dir.to_path_buf(),
+        }),
+    }
+}
+
+fn allowed(files: &[&str]) -> String {
+    files.join(", ")
+}
+
+/// `target` is missing, or a directory of nothing but regular files named like `files`.
+fn check_replaceable(shown: &Path, target: &Path, files: &[&str]) -> Result<(), OutputError> {
+    let meta = match std::fs::metadata(target) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => return Err(io_err(shown)(e)),
+        Ok(m) => m,
+    };
+    if !meta.is_dir() {
+        return Err(OutputError::NotADirectory {
+            path: shown.to_path_buf(),
+        });
+    }
+    let mut foreign = Vec::new();
+    for entry in std::fs::read_dir(target).map_err(io_err(shown))? {
+        let entry = entry.map_err(io_err(shown))?;
+        let name = entry.file_name();
+        let ours = name.to_str().is_some_and(|n| files.contains(&n))
+            && entry.file_type().is_ok_and(|t| t.is_file());
+        if !ours {
+            foreign.push(name.to_string_lossy().into_owned());
+        }
+    }
+    foreign.sort();
+    match foreign.len() {
+        0 => Ok(()),
+        n => Err(OutputError::Foreign {
+            dir: shown.to_path_buf(),
+            entry: if n == 1 {
+                format!("`{}`", foreign[0])
+            } else {
+                format!("`{}` (and {} more)", foreign[0], n - 1)
+            },
+            allowed: allowed(files),
+        }),
+    }
+}
+
+/// `target` is missing or a directory, and every entry named like `files` is a regular file.
+fn check_mergeable(shown: &Path, target: &Path, files: &[&str]) -> Result<(), OutputError> {
+    match std::fs::metadata(target) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => return Err(io_err(shown)(e)),
+        Ok(m) if !m.is_dir() => {
+            return Err(OutputError::NotADirectory {
+                path: shown.to_path_buf(),
+            })
+        }
+        Ok(_) => {}
+    }
+    for f in files {
+        if let Ok(m) = std::fs::symlink_metadata(target.join(f)) {
+            if !m.is_file() {
+                return Err(OutputError::Foreign {
+                    dir: shown.to_path_buf(),
+                    entry: format!("`{f}` (not a regular file)"),
+                    allowed: allowed(files),
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// `.<name>.`, the start of the hidden names beside `target` (the name cut to 100 bytes).
+fn hidden_prefix(target: &Path) -> String {
+    let name = target
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let mut cut = name.len().min(100);
+    while !name.is_char_boundary(cut) {
+        cut -= 1;
+    }
+    format!(".{}.", &name[..cut])
+}
+
+/// Creates `dir/<prefix><pid>.<n>` with a fresh `n`.
+fn make_unique_dir(dir: &Path, prefix: &str) -> std::io::Result<PathBuf> {
+    loop {
+        let p = dir.join(format!("{prefix}{}", unique()));
+        match std::fs::create_dir(&p) {
+            Ok(()) => return Ok(p),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+            Err(e) => return Err(e),
+        }
+    }
+}
+
+/// Removes the staging and old directories `dir/<prefix>saltation-{staging,old}.<pid>.<n>`
+/// left by processes that are gone (Linux: no `/proc/<pid>`; elsewhere none is removed).
+fn remove_stale(dir: &Path, prefix: &str) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        let Some(name) = name.to_str() else { continue };
+        let Some(rest) = name.strip_prefix(prefix) else {
+            continue;
+        };
+        let Some(rest) = rest
+            .strip_prefix(STAGING)
+            .or_else(|| rest.strip_prefix(OLD))
+        else {
+            continue;
+        };
+        let Some(Ok(pid)) = rest.split('.').next().map(str::parse::<u32>) else {
+            continue;
+        };
+        if pid != std::process::id()
+            && !process_alive(pid)
+            && entry.file_type().is_ok_and(|t| t.is_dir())
+        {
+            let _ = std::fs::remove_dir_all(entry.path());
+        }
+    }
+}
+
+fn process_alive(pid: u32) -> bool {
+    if cfg!(target_os = "linux") {
+        Path::new("/proc").join(pid.to_string()).exists()
+    } else {
+        true
+    }
+}
+
+/// Fsyncs a directory (its entries), where the platform allows it.
+fn sync_dir(dir: &Path) -> Result<(), OutputError> {
+    if cfg!(unix) {
+        File::open(dir)
+            .and_then(|f| f.sync_all())
+            .map_err(io_err(dir))?;
+    }
     Ok(())
 }
 
@@ -214,9 +685,10 @@ impl RunSummary {
 }
 
 /// Writes `summary.json`, `hops.csv`, `collisions.csv` (with a collision model) and (if the
-/// scene asks) `trajectories.csv` into `dir`.
-pub fn write_run(
-    dir: &Path,
+/// scene asks) `trajectories.csv` into the set (which must declare [`RUN_FILES`]); the caller
+/// commits it.
+pub fn write_run_into(
+    set: &OutputSet,
     scene: &Scene,
     world: &WorldOutput,
     wall_seconds: f64,
@@ -226,23 +698,37 @@ pub fn write_run(
     if scene.collision.is_some() {
         summary.collisions = Some(world.stats);
     }
-    let p = dir.join("summary.json");
+    let p = set.dir().join("summary.json");
     let mut json = serde_json::to_vec_pretty(&summary).map_err(|e| OutputError::Encode {
         path: p.clone(),
         detail: e.to_string(),
     })?;
     json.push(b'\n');
-    write_atomic(&p, &json)?;
-    let p = dir.join("hops.csv");
-    write_atomic(&p, &to_csv(&p, out.hops())?)?;
+    set.write("summary.json", &json)?;
+    let p = set.dir().join("hops.csv");
+    set.write("hops.csv", &to_csv(&p, out.hops())?)?;
     if scene.collision.is_some() {
-        let p = dir.join("collisions.csv");
-        write_atomic(&p, &to_csv(&p, world.collisions.iter())?)?;
+        let p = set.dir().join("collisions.csv");
+        set.write("collisions.csv", &to_csv(&p, world.collisions.iter())?)?;
     }
     if scene.trajectories_dt.is_some() {
-        let p = dir.join("trajectories.csv");
+        let p = set.dir().join("trajectories.csv");
         let rows = out.grains.iter().flat_map(|g| g.trajectory.iter());
-        write_atomic(&p, &to_csv(&p, rows)?)?;
+        set.write("trajectories.csv", &to_csv(&p, rows)?)?;
     }
     Ok(())
+}
+
+/// Writes a run's files ([`write_run_into`]) into `dir` as one set that replaces `dir`
+/// ([`OutputSet::replace`]): afterwards `dir` holds exactly this run's files, or, on an error,
+/// what it held before.
+pub fn write_run(
+    dir: &Path,
+    scene: &Scene,
+    world: &WorldOutput,
+    wall_seconds: f64,
+) -> Result<(), OutputError> {
+    let set = OutputSet::replace(dir, RUN_FILES)?;
+    write_run_into(&set, scene, world, wall_seconds)?;
+    set.commit()
 }
