@@ -90,3 +90,45 @@ fn scene_template_round_trips() {
     assert!(c.status.success());
     assert_eq!(String::from_utf8_lossy(&c.stdout).trim(), "ok");
 }
+
+/// `help` is a command like the others: `help --help` describes it, `help run` prints the
+/// help of `run`, an unknown name is an error.
+#[test]
+fn help_command_and_its_own_help() {
+    let o = saltation(&["help", "--help"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("Usage: saltation help"));
+    let o = saltation(&["help", "run"]);
+    assert!(o.status.success());
+    let t = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        t.contains("Usage: saltation run") && t.contains("--out <DIR>"),
+        "{t}"
+    );
+    let o = saltation(&["help", "no-such-command"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no-such-command"));
+}
+
+/// `reproduce --help` says how many conditions `--quick` runs, and that number is the one the
+/// library runs.
+#[test]
+fn reproduce_help_counts_the_quick_conditions() {
+    let n = saltation::reproduce::conditions(true).len();
+    assert_eq!(n, 5);
+    let o = saltation(&["reproduce", "--help"]);
+    assert!(o.status.success());
+    let t = String::from_utf8_lossy(&o.stdout);
+    assert!(t.contains(&format!("{n} conditions")), "{t}");
+}
+
+/// `run --help` states the rules for an existing `--out`.
+#[test]
+fn run_help_states_the_out_rules() {
+    let o = saltation(&["run", "--help"]);
+    let t = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        t.contains("refused") && t.contains("130") && t.contains("staging"),
+        "{t}"
+    );
+}
