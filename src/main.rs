@@ -256,10 +256,13 @@ fn on_signal() {
         p.cancel();
         return;
     }
-    if let Some(dir) = s.staging.take() {
-        remove_tree(&dir);
+    match s.staging.take() {
+        Some(dir) => {
+            remove_tree(&dir);
+            eprintln!("saltation: interrupted; the output directory was left as it was");
+        }
+        None => eprintln!("saltation: interrupted"),
     }
-    eprintln!("saltation: interrupted; the output directory was left as it was");
     std::process::exit(130);
 }
 

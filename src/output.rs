@@ -33,10 +33,10 @@
 //! same-named entry that is not a regular file refuses the set up front.
 //!
 //! ## Leftovers
-//! Staging and old directories are hidden, carry `.saltation-staging.` or `.saltation-old.` in
-//! their name and are never inside `DIR` (except a merge set's staging directory, which is
-//! hidden and skipped by nothing but this module). They are removed on any error and, by the
-//! CLI, on SIGINT/SIGTERM. A process killed outright (SIGKILL, power loss) can leave one
+//! Staging and old directories are hidden and carry `saltation-staging.` or `saltation-old.`
+//! in their name; a replace set's are beside `DIR`, never inside it, and a merge set's staging
+//! directory is a hidden entry of `DIR` that no command counts as an output. They are removed
+//! on any error and, by the CLI, on SIGINT/SIGTERM. A process killed outright (SIGKILL, power loss) can leave one
 //! behind; the next set made for the same `DIR` removes those whose process is gone (Linux).
 //!
 //! Files are created like any `File::create`: mode 0666 less the umask (0644 under the usual
@@ -119,6 +119,10 @@ pub enum OutputError {
         entry: String,
         allowed: String,
     },
+    /// An entry of a merge set's directory that has the name of one of the set's files is not
+    /// a regular file: it is not replaced.
+    #[error("{path} exists and is not a regular file; refusing to replace it")]
+    NotAFile { path: PathBuf },
     /// The parent of the output directory cannot take the staging directory.
     #[error("cannot prepare output directory {target}: cannot create a directory in {parent}")]
     Staging {
@@ -432,10 +436,8 @@ fn check_mergeable(shown: &Path, target: &Path, files: &[&str]) -> Result<(), Ou
     for f in files {
         if let Ok(m) = std::fs::symlink_metadata(target.join(f)) {
             if !m.is_file() {
-                return Err(OutputError::Foreign {
-                    dir: shown.to_path_buf(),
-                    entry: format!("`{f}` (not a regular file)"),
-                    allowed: allowed(files),
+                return Err(OutputError::NotAFile {
+                    path: shown.join(f),
                 });
             }
         }

@@ -51,14 +51,18 @@ fn write_scene(dir: &Path, name: &str, text: &str) -> PathBuf {
     p
 }
 
-/// Every entry of `dir` with its bytes (directories as `/`-suffixed names without bytes).
+/// Every entry of `dir` with its bytes (directories as `name/`, symbolic links as `name@`,
+/// without bytes).
 fn contents(dir: &Path) -> BTreeMap<String, Vec<u8>> {
     std::fs::read_dir(dir)
         .unwrap()
         .map(|e| {
             let e = e.unwrap();
             let name = e.file_name().to_string_lossy().into_owned();
-            if e.file_type().unwrap().is_dir() {
+            let t = e.file_type().unwrap();
+            if t.is_symlink() {
+                (format!("{name}@"), Vec::new())
+            } else if t.is_dir() {
                 (format!("{name}/"), Vec::new())
             } else {
                 (name, std::fs::read(e.path()).unwrap())
@@ -110,6 +114,31 @@ fn a_one_grain_run_replaces_a_multi_grain_set_exactly() {
         "one grain's hops only"
     );
     assert_eq!(names(tmp.path()), ["multi.toml", "one.toml", "out/"]);
+}
+
+/// A `--out` that is a symbolic link to a previous run: the directory it points to is
+/// replaced, and the link still points to it.
+#[test]
+fn a_symlinked_out_replaces_the_directory_it_points_to() {
+    let tmp = tempfile::tempdir().unwrap();
+    let multi = write_scene(tmp.path(), "multi.toml", MULTI_GRAIN);
+    let one = write_scene(tmp.path(), "one.toml", ONE_GRAIN);
+    let real = tmp.path().join("real");
+    let link = tmp.path().join("link");
+    let o = saltation(&["run", s(&multi), "--out", s(&real)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    std::os::unix::fs::symlink(&real, &link).unwrap();
+    let o = saltation(&["run", s(&one), "--out", s(&link)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(std::fs::symlink_metadata(&link)
+        .unwrap()
+        .file_type()
+        .is_symlink());
+    assert_eq!(names(&real), ["hops.csv", "summary.json"]);
+    assert_eq!(
+        names(tmp.path()),
+        ["link@", "multi.toml", "one.toml", "real/"]
+    );
 }
 
 /// A directory holding anything the run does not write is refused before the simulation
@@ -427,6 +456,27 @@ fn calibrate_writes_one_set() {
     assert!(leftovers(tmp.path()).is_empty());
 }
 
+/// `accuracy --quick --out` writes its four files as one set and replaces its own set.
+#[test]
+fn accuracy_writes_one_set() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("acc");
+    for _ in 0..2 {
+        let o = saltation(&["accuracy", "--quick", "--out", s(&out)]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert_eq!(
+            names(&out),
+            [
+                "accuracy.json",
+                "accuracy.md",
+                "work_precision.csv",
+                "work_precision.png"
+            ]
+        );
+    }
+    assert_eq!(names(tmp.path()), ["acc/"]);
+}
+
 /// The merge rule of `reproduce`: its files replace same-named files only at the commit, and
 /// everything else in the directory (another command's subdirectory, the user's files) stays.
 #[test]
@@ -472,7 +522,8 @@ fn a_merge_set_replaces_only_its_own_files_and_only_at_the_commit() {
     std::fs::remove_file(figures.join("report.md")).unwrap();
     std::fs::create_dir(figures.join("report.md")).unwrap();
     let e = OutputSet::merge(&figures, REPRODUCE_FILES).unwrap_err();
-    assert!(matches!(e, OutputError::Foreign { .. }), "{e}");
+    assert!(matches!(e, OutputError::NotAFile { .. }), "{e}");
+    assert!(e.to_string().contains("report.md"), "{e}");
 }
 
 /// The library's set refuses files it does not declare, and a dropped set leaves the previous
