@@ -242,13 +242,17 @@ fn output_files_get_the_usual_permissions() {
 /// has checked `--out` and is simulating or about to).
 fn start_long_run(tmp: &Path, out: &Path) -> std::process::Child {
     let long = write_scene(tmp, "long.toml", LONG);
+    start_and_wait_for_staging(&["run", s(&long), "--out", s(out)], out.parent().unwrap())
+}
+
+/// Starts the binary with `args` and waits until a staging directory appears in `parent`.
+fn start_and_wait_for_staging(args: &[&str], parent: &Path) -> std::process::Child {
     let mut child = Command::new(BIN)
-        .args(["run", s(&long), "--out", s(out)])
+        .args(args)
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let parent = out.parent().unwrap();
     loop {
         if !leftovers(parent).is_empty() {
             // Let the simulation itself start, so that the signal usually reaches a running
@@ -305,6 +309,24 @@ fn a_signal_mid_run_leaves_the_old_set_or_nothing() {
         assert!(!fresh.exists());
         assert!(leftovers(tmp.path()).is_empty());
     }
+}
+
+/// SIGTERM during `reproduce` (which cannot stop cooperatively: the handler removes the
+/// staging directory and exits): status 130, and its shared directory exactly as before.
+#[test]
+fn a_signal_during_reproduce_replaces_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let figures = tmp.path().join("figures");
+    std::fs::create_dir_all(figures.join("accuracy")).unwrap();
+    std::fs::write(figures.join("accuracy/accuracy.md"), "other set").unwrap();
+    std::fs::write(figures.join("report.md"), "old report").unwrap();
+    let before = contents(&figures);
+    let child = start_and_wait_for_staging(&["reproduce", "--out", s(&figures)], &figures);
+    signal(&child, "TERM");
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
+    assert_eq!(contents(&figures), before);
+    assert_eq!(names(tmp.path()), ["figures/"]);
 }
 
 /// Staging directories of a process that is gone (killed outright) are removed by the next
