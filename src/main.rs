@@ -504,8 +504,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     anyhow::anyhow!("no command `{name}`: `saltation --help` lists them")
                 })?;
             }
-            c.clone().print_long_help()?;
-            Ok(())
+            match c.clone().print_long_help() {
+                Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e.into()),
+                _ => Ok(()),
+            }
         }
     }
 }
