@@ -320,8 +320,11 @@ impl Staged {
 impl Drop for Staged {
     fn drop(&mut self) {
         if let Some(set) = self.0.take() {
-            signal_state().staging = None;
+            // Under the lock, so that a signal cannot exit between the two.
+            let mut s = signal_state();
+            s.staging = None;
             drop(set);
+            drop(s);
         }
     }
 }
