@@ -42,11 +42,13 @@ fn quick_accuracy_study() {
     };
     assert!(scene("rk4", 2e-3).rhs_evals > 10.0 * scene("dopri5", 1e-3).rhs_evals);
     // The sampling error of mean SH/D is the standard error of a mean, CV/√n, over the
-    // scene's counted hops (all hops but the few start-up ones: within 10 % of CV/√hops);
-    // the quick study's scene has fewer hops than the full one (README: 2.6 %).
+    // scene's counted hops; the quick study's scene has fewer hops than the full one
+    // (README: 2.6 %), here about 6.5 %.
     let se = s.sh_cv / (s.scene_hops as f64).sqrt();
     assert!(
-        s.sampling_error > se && s.sampling_error < 1.1 * se,
+        (s.sampling_error - se).abs() <= 1e-12 * se
+            && s.sampling_error > 0.03
+            && s.sampling_error < 0.1,
         "{} vs CV/√n = {se}",
         s.sampling_error
     );

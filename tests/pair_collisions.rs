@@ -379,11 +379,9 @@ fn dense_geometric(beta: &str) -> String {
 
 /// Geometric response in a dense 200-grain scene (β = 0.9): no pair ever overlaps by more than
 /// 1e-6 D at the trajectory samples (a pair that collides separates along the line of centres).
-/// Fails since main's 296e9d5 (multi-grain samples from the dense output): the deepest
-/// "overlap" is 5.0 mm, grains 136 and 155 at t = 2.408 s, because grain 155's samples are
-/// wrong (see `dense_scene_samples_are_continuous`).
+/// (A regression: at main's 296e9d5 the deepest "overlap" was 5.0 mm, grains 136 and 155 at
+/// t = 2.408 s, from wrong samples; see `dense_scene_samples_are_continuous`.)
 #[test]
-#[ignore = "bug: multi-grain trajectory samples jump and freeze since 296e9d5 (see dense_scene_samples_are_continuous)"]
 fn geometric_mode_dense_scene_has_no_overlaps() {
     let text = dense_geometric("beta = \"constant\"\nbeta_constant = 0.9");
     let out = run(&text);
@@ -416,14 +414,11 @@ fn geometric_mode_dense_scene_has_no_overlaps() {
 
 /// The dense scene's trajectory samples are those of a moving grain: successive samples of a
 /// grain (2 ms apart, speeds below 1 m/s in a C-3 flow) move it by less than 4 mm, and never
-/// repeat the same state exactly. Today (main at 296e9d5) 33 steps jump by more than 4 mm and
-/// 227 successive samples repeat the previous one bit for bit: grain 155 jumps from x =
-/// 0.38675 m at t = 2.404 s to 0.40599 m at 2.406 s and stays frozen there (same x, z, u, w)
-/// while its records show it flying; the first jump is grain 50's at t = 0.678 s. The
-/// samples are taken as the grain steps and dropped on rollback: a rolled-back step's
-/// samples seem to be kept or repeated.
+/// repeat the same state exactly. A regression: at main's 296e9d5 33 steps jumped by more than 4 mm and
+/// 227 successive samples repeated the previous one bit for bit (grain 155 jumped from x =
+/// 0.38675 m at t = 2.404 s to 0.40599 m at 2.406 s and stayed frozen there while its records
+/// showed it flying); fixed on main by 211e8de.
 #[test]
-#[ignore = "bug: multi-grain trajectory samples jump and then repeat the same state (src/sim/world.rs sampling since 296e9d5)"]
 fn dense_scene_samples_are_continuous() {
     let out = run(&dense_geometric("beta = \"constant\"\nbeta_constant = 0.9"));
     let (mut jumps, mut frozen) = (Vec::new(), 0);
