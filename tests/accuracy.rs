@@ -66,3 +66,37 @@ fn quick_accuracy_study() {
     let md = std::fs::read_to_string(dir.path().join("accuracy.md")).unwrap();
     assert!(md.contains("Crossover") && md.contains("0.01 %"));
 }
+
+/// `saltation accuracy --quick` through the binary: exits 0, writes its four files, and its
+/// accuracy.json carries the same sampling error as the committed reference.
+#[test]
+fn quick_accuracy_through_the_binary() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("a");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_saltation"))
+        .args(["accuracy", "--quick", "--out", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in [
+        "work_precision.png",
+        "work_precision.csv",
+        "accuracy.md",
+        "accuracy.json",
+    ] {
+        assert!(std::fs::metadata(out.join(f)).unwrap().len() > 0, "{f}");
+    }
+    let v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("accuracy.json")).unwrap()).unwrap();
+    let reference: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(common::golden::path("accuracy_quick")).unwrap(),
+    )
+    .unwrap();
+    for key in ["sampling_error", "sh_cv", "scene_hops"] {
+        let (a, b) = (v[key].as_f64(), reference[key].as_f64());
+        assert!(
+            a.is_some() && (a.unwrap() - b.unwrap()).abs() <= 1e-9 * b.unwrap().abs(),
+            "{key}: {a:?} vs {b:?}"
+        );
+    }
+}

@@ -206,3 +206,32 @@ fn quick_reproduction_end_to_end() {
     reproduce(&opts("b")).unwrap();
     assert_eq!(a, load("b"), "same seed, same report");
 }
+
+/// The README's main command through the binary, in quick form: `saltation reproduce --quick
+/// --out DIR` exits 0, writes its five files, and its report.json equals the library's, that
+/// is the committed reference (`tests/reference/reproduce_quick.json`, wall time left out).
+#[test]
+fn quick_reproduction_through_the_binary() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_saltation"))
+        .args(["reproduce", "--quick", "--out", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in [
+        "fig11.png",
+        "fig12.png",
+        "fig13.png",
+        "report.json",
+        "report.md",
+    ] {
+        assert!(std::fs::metadata(out.join(f)).unwrap().len() > 0, "{f}");
+    }
+    let mut v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    v["wall_seconds"] = serde_json::Value::Null;
+    if !common::golden::updating() {
+        common::golden::check("reproduce_quick", &v, 1e-9, 1e-12);
+    }
+}

@@ -66,7 +66,7 @@ pub mod reference {
 /// Regenerate them all after an intended change of the numbers with
 ///
 /// ```sh
-/// SALTATION_UPDATE_REFERENCE=1 cargo test --release --test run --test reproduce --test canonical_problems
+/// SALTATION_UPDATE_REFERENCE=1 cargo test --release --test run --test reproduce --test accuracy
 /// ```
 ///
 /// (then `git diff tests/reference/` shows what moved, and the commit says why). Without the
