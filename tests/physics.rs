@@ -92,9 +92,17 @@ fn table1_d_star_and_t_star() {
         let ds = numbers::d_star(&g, &WATER);
         let expected = if rho == 1.08 { 55.344 } else { 118.233 };
         assert!((ds - expected).abs() < 0.01, "{run}: D* = {ds}");
+        // T* = (u*² − u*c²)/u*c², worked out by hand from the printed columns.
+        let expected_ts = match run {
+            "C-1" => 2.905329,
+            "C-2" => 4.224490,
+            "C-3" => 5.520727,
+            "C-4" => 0.135844,
+            "C-5" => 8.107462,
+            _ => 0.510502,
+        };
         let ts = numbers::transport_stage(ustar / 100.0, ucrit / 100.0);
-        let direct = (ustar * ustar - ucrit * ucrit) / (ucrit * ucrit);
-        assert!((ts - direct).abs() < 1e-12, "{run}");
+        assert!((ts - expected_ts).abs() < 1e-6, "{run}: T* = {ts}");
     }
     // T* ranges over 0.136 (C-4) … 8.11 (C-5).
     let ts = |u: f64, c: f64| numbers::transport_stage(u, c);
@@ -206,7 +214,8 @@ fn flow_profiles() {
     .unwrap();
     assert!((fitted.mean_velocity().unwrap() - 0.603).abs() < 1e-12);
     let vr = LogLaw::with_roughness(ustar, 0.41, Roughness::VanRijn, ks, 1e-6, None).unwrap();
-    assert!((vr.z0 - (0.11e-6 / ustar + 0.033 * ks)).abs() < 1e-18);
+    // 0.11 · 1e-6/0.0429 + 0.033 · 0.006 = 2.5641e-6 + 1.98e-4 m, worked out by hand.
+    assert!((vr.z0 - 2.005641e-4).abs() < 1e-10, "{}", vr.z0);
     let rough = LogLaw::with_roughness(ustar, 0.41, Roughness::Rough, ks, 1e-6, Some(h)).unwrap();
     assert_eq!(rough.velocity(0.2), rough.velocity(h));
     assert_eq!(rough.velocity(rough.z0 * 0.5), 0.0);
