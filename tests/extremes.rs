@@ -363,11 +363,12 @@ fn simultaneous_bed_and_pair_events() {
 }
 
 /// The mirror grain B of `simultaneous_bed_and_pair_events` must land at T_b to the same
-/// honest tolerance as A, 1e-9 s (rtol 1e-10). Today it lands about 2e-7 s later: the
-/// contact is located on step-end Hermite records, whose interpolation error tilts the line
-/// of centres at the 1e-9 m level (the scale issue asks for 1e-12 s).
+/// honest tolerance as A, 1e-9 s (rtol 1e-10). Measured on main at 15f8248: B lands at
+/// 0.0724883194 s against T_b = 0.0724881069 s, 2.1e-7 s late, while A matches to 1e-12 s
+/// (the earlier note blamed contacts located on step-end Hermite records; multi-grain output
+/// is now dense, and the offset remains). The scale issue asks for 1e-12 s.
 #[test]
-#[ignore = "bug: pair contacts located on Hermite records put grain B's landing 2e-7 s off T_b"]
+#[ignore = "bug: grain B lands 2.1e-7 s after T_b when its pair contact coincides with its bed impact (A: 1e-12 s)"]
 fn simultaneous_bed_and_pair_events_grain_b() {
     let (d, v) = (0.006, 0.3);
     let common = "duration = 0.5\n[flow]\nshear_velocity = 1e-6\n[grains]\ndiameter = 0.006\ndensity = 2650.0\n\
