@@ -351,3 +351,22 @@ proptest! {
         check_hop_chain(&out, bed == "geometric");
     }
 }
+
+/// Several grains fail: the error reported is the first in grain order, every time (a
+/// short-circuiting parallel collect reported whichever failing grain a thread met first,
+/// found by the scene-space property test as "not deterministic").
+#[test]
+fn the_first_failing_grain_is_reported_whatever_the_threads() {
+    let text = "seed = 1\nduration = 0.5\n[flow]\nshear_velocity = 0.0429\ndepth = 0.05\n\
+        slope = 0.005\ncritical_shear_velocity = 0.0168\n\
+        [grains]\ndiameter = 1e-4\ndensity = 2650.0\ncount = 16\n\
+        [grains.release]\nschedule = \"uniform\"\ninterval = 0.001\n\
+        [integrator]\nmethod = \"rk4\"\ndt = 0.005\n";
+    let s = scene(text);
+    for _ in 0..10 {
+        match simulate_scene(&s) {
+            Err(SimError::Integration { particle, .. }) => assert_eq!(particle, 0),
+            other => panic!("expected grain 0's integration error, got {other:?}"),
+        }
+    }
+}

@@ -663,7 +663,6 @@ fn samples_before_a_reset_converge() {
 /// rose through the surface and came back within one step (the surface guard is negative at
 /// both step ends, so no crossing is seen), and the apex event then raised SH above the cap.
 #[test]
-#[ignore = "bug: a surface crossing within one step is missed (hop 2 of grain 5 rises 1.9e-5 m above the surface)"]
 fn surface_crossing_within_one_step() {
     let text =
         std::fs::read_to_string("tests/reference/scene_space_surface_crossing.toml").unwrap();

@@ -531,7 +531,7 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
                 let s = a + tau;
                 self.eval_guards_at(s, Buf::Hi);
                 if self.interval_crosses(true) {
-                    return Some(self.locate_all(lo, s, tol));
+                    return Some(self.locate_all(lo, s, tol, true));
                 }
                 lo = s;
             }
@@ -547,7 +547,7 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
                 s
             };
             if self.interval_crosses(false) {
-                return Some(self.locate_all(lo, hi, tol));
+                return Some(self.locate_all(lo, hi, tol, false));
             }
             lo = hi;
         }
@@ -584,7 +584,46 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
         any
     }
 
-    fn locate_all(&mut self, lo: f64, hi: f64, tol: f64) -> f64 {
+    /// Locates the earliest root(s) in `[lo, hi]`, whose crossings `interval_crosses` found.
+    ///
+    /// A guard that shows no crossing between the sampled values may still have crossed and
+    /// come back inside `[lo, hi]`: a narrow excursion between two samples, such as a grain's
+    /// top rising through the water surface and falling back within one sub-interval. Its
+    /// value at the located event tells: if it is across there, its root comes first, and the
+    /// search narrows to `[lo, t_event]` with it included. (The apex of such an excursion is an
+    /// event itself, so the excursion is seen.)
+    fn locate_all(&mut self, lo: f64, hi: f64, tol: f64, settle: bool) -> f64 {
+        let mut hi = hi;
+        for _ in 0..=self.n_ev {
+            let t_event = self.locate_earliest(lo, hi, tol);
+            if !(t_event < hi) {
+                return t_event;
+            }
+            self.eval_guards_at(t_event, Buf::Mid);
+            let missed = (0..self.n_ev).any(|k| {
+                self.crossed[k].is_none()
+                    && !(settle && self.settling[k])
+                    && self.dirs[k]
+                        .crossing(self.start_sign[k], self.g_mid[k])
+                        .is_some()
+            });
+            if !missed {
+                return t_event;
+            }
+            hi = t_event;
+            self.g_hi.copy_from_slice(&self.g_mid);
+            for k in 0..self.n_ev {
+                self.crossed[k] = if settle && self.settling[k] {
+                    None
+                } else {
+                    self.dirs[k].crossing(self.start_sign[k], self.g_hi[k])
+                };
+            }
+        }
+        self.locate_earliest(lo, hi, tol)
+    }
+
+    fn locate_earliest(&mut self, lo: f64, hi: f64, tol: f64) -> f64 {
         let mut t_min = f64::INFINITY;
         for k in 0..self.n_ev {
             if self.crossed[k].is_some() {

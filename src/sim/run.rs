@@ -178,10 +178,14 @@ pub fn run_scene(scene: &Scene) -> Result<RunOutput, SimError> {
 /// cancelled.
 pub fn run_scene_with_progress(scene: &Scene, progress: &Progress) -> Result<RunOutput, SimError> {
     progress.start(scene.count, scene.duration * scene.count as f64);
-    let grains: Result<Vec<GrainRun>, SimError> = (0..scene.count)
+    // Every grain runs to its end (or error) and the first error in grain order is reported:
+    // a short-circuiting parallel collect would report whichever failing grain a thread met
+    // first, and the same scene could fail differently from run to run.
+    let results: Vec<Result<GrainRun, SimError>> = (0..scene.count)
         .into_par_iter()
         .map(|i| run_grain_with_progress(scene, i, progress))
         .collect();
+    let grains: Result<Vec<GrainRun>, SimError> = results.into_iter().collect();
     Ok(RunOutput { grains: grains? })
 }
 

@@ -491,15 +491,20 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
 
     fn advance_all(&mut self, hi: f64) -> Result<(), SimError> {
         let res: Result<(), SimError> = if self.slots.len() >= 64 {
-            self.slots
+            // The first error in grain order, whatever the thread timing (a short-circuiting
+            // `try_for_each` reports whichever failing grain a thread met first).
+            let results: Vec<Result<(), SimError>> = self
+                .slots
                 .par_iter_mut()
                 .enumerate()
-                .try_for_each(|(i, s)| {
+                .map(|(i, s)| {
                     s.advance(hi).map_err(|source| SimError::Integration {
                         particle: i,
                         source,
                     })
                 })
+                .collect();
+            results.into_iter().collect()
         } else {
             self.slots.iter_mut().enumerate().try_for_each(|(i, s)| {
                 s.advance(hi).map_err(|source| SimError::Integration {
