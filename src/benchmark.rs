@@ -19,6 +19,88 @@ pub const DEFAULT_DT: f64 = 1e-4;
 /// Default relative tolerance of Dopri5.
 pub const DEFAULT_RTOL: f64 = 1e-6;
 
+/// Allowed fixed step `dt` of RK4 and Verlet (s). Below 1e-7 s the steps add nothing: RK4's
+/// error at dt = 1e-5 s is already at roundoff (docs/model.md §2 convergence study), and the
+/// hop (it lands at 0.456 s) then takes 4.6·10⁶ steps; above 0.1 s a step spans the whole flight. (`dt =
+/// 1e-300` ran for minutes.)
+pub const DT_RANGE: (f64, f64) = (1e-7, 0.1);
+/// Allowed relative tolerance of Dopri5: 1e-14 is about 45 ulp, the tightest a double can
+/// honour; above 0.1 the error control means nothing. (`rtol = 1e-300` ran for minutes.)
+pub const RTOL_RANGE: (f64, f64) = (1e-14, 0.1);
+/// Allowed absolute tolerance of Dopri5 (m, m/s): from 1e-100 (in effect pure relative
+/// control: the states of both problems are of order 0.01–1) to 1. Below about 1e-154 the
+/// squared scaled norms of Hairer's initial-step heuristic overflow for a component that
+/// starts at 0 (x): atol = 1e-300 failed with h = 0 at t = 0.
+pub const ATOL_RANGE: (f64, f64) = (1e-100, 1.0);
+/// Step budget of one canonical solve: twice what the finest allowed dt (1e-7 s) needs to
+/// reach the hop's 10 s landing horizon (10⁸ steps), so no in-range setting is refused; the
+/// hop itself lands at 0.456 s. A fixed step is refused up front when the horizon needs more
+/// (`IntegrationError::StepBudgetInsufficient`), an adaptive solve stops when it is spent.
+pub const MAX_STEPS: u64 = 200_000_000;
+
+/// A setting of [`solve`] outside its documented range.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("--{option} = {value:e}: must be in [{lo:e}, {hi:e}] ({why})")]
+pub struct RangeError {
+    /// `dt`, `rtol` or `atol` (the command-line option).
+    pub option: &'static str,
+    /// The value given.
+    pub value: f64,
+    /// Smallest allowed value.
+    pub lo: f64,
+    /// Largest allowed value.
+    pub hi: f64,
+    /// Where the range comes from.
+    pub why: &'static str,
+}
+
+impl MethodChoice {
+    /// Checks the settings against [`DT_RANGE`], [`RTOL_RANGE`] and [`ATOL_RANGE`].
+    pub fn check(&self) -> Result<(), RangeError> {
+        let check = |option, value: f64, (lo, hi): (f64, f64), why| {
+            if value.is_finite() && value >= lo && value <= hi {
+                Ok(())
+            } else {
+                Err(RangeError {
+                    option,
+                    value,
+                    lo,
+                    hi,
+                    why,
+                })
+            }
+        };
+        match *self {
+            MethodChoice::Rk4 { dt } | MethodChoice::Verlet { dt } => check(
+                "dt",
+                dt,
+                DT_RANGE,
+                "fixed step in seconds; smaller steps only add roundoff and time",
+            ),
+            MethodChoice::Dopri5 { rtol, atol } => {
+                check(
+                    "rtol",
+                    rtol,
+                    RTOL_RANGE,
+                    "1e-14 is about 45 ulp, the tightest a double honours",
+                )?;
+                check("atol", atol, ATOL_RANGE, "absolute tolerance of the state")
+            }
+        }
+    }
+}
+
+/// Why a canonical solve failed: a setting out of range, or the integration itself.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum BenchError {
+    /// A setting outside its documented range (nothing was computed).
+    #[error(transparent)]
+    Range(#[from] RangeError),
+    /// The integration failed (e.g. the step budget [`MAX_STEPS`] ran out).
+    #[error(transparent)]
+    Integration(#[from] IntegrationError),
+}
+
 /// Which canonical problem.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, clap::ValueEnum)]
 #[serde(rename_all = "snake_case")]
@@ -97,18 +179,42 @@ pub struct BenchOutput {
     pub seconds_per_solve: Option<f64>,
 }
 
-/// Solves `problem` once with the chosen method.
-pub fn solve(problem: Problem, method: MethodChoice) -> Result<BenchOutput, IntegrationError> {
+/// Solves `problem` once with the chosen method, after checking its settings
+/// ([`MethodChoice::check`]), within the step budget [`MAX_STEPS`].
+pub fn solve(problem: Problem, method: MethodChoice) -> Result<BenchOutput, BenchError> {
+    method.check()?;
+    solve_checked(problem, method, MAX_STEPS).map_err(BenchError::from)
+}
+
+/// [`solve`] without the range check and with a given step budget: for library users who
+/// explore outside the ranges; the budget still bounds the work.
+pub fn solve_with_budget(
+    problem: Problem,
+    method: MethodChoice,
+    max_steps: u64,
+) -> Result<BenchOutput, IntegrationError> {
+    solve_checked(problem, method, max_steps)
+}
+
+fn solve_checked(
+    problem: Problem,
+    method: MethodChoice,
+    max_steps: u64,
+) -> Result<BenchOutput, IntegrationError> {
     match method {
-        MethodChoice::Rk4 { dt } => solve_with(problem, method, Rk4::new(dt)),
+        MethodChoice::Rk4 { dt } => solve_with(problem, method, Rk4::new(dt), max_steps),
         MethodChoice::Dopri5 { rtol, atol } => solve_with(
             problem,
             method,
             Dopri5::new(Dopri5Options::with_tolerances(rtol, atol)),
+            max_steps,
         ),
-        MethodChoice::Verlet { dt } => {
-            solve_with(problem, method, StormerVerlet::new(VerletOptions::new(dt)))
-        }
+        MethodChoice::Verlet { dt } => solve_with(
+            problem,
+            method,
+            StormerVerlet::new(VerletOptions::new(dt)),
+            max_steps,
+        ),
     }
 }
 
@@ -118,7 +224,7 @@ pub fn solve_timed(
     problem: Problem,
     method: MethodChoice,
     repeat: usize,
-) -> Result<BenchOutput, IntegrationError> {
+) -> Result<BenchOutput, BenchError> {
     let repeat = repeat.max(1);
     let mut out = solve(problem, method)?;
     let batches = repeat.min(11);
@@ -140,6 +246,7 @@ fn solve_with<I: Integrator<Ref2002>>(
     problem: Problem,
     choice: MethodChoice,
     method: I,
+    max_steps: u64,
 ) -> Result<BenchOutput, IntegrationError> {
     let model = problem.model();
     let y0 = problem.initial_state(&model);
@@ -147,7 +254,11 @@ fn solve_with<I: Integrator<Ref2002>>(
         Problem::Flight => FLIGHT_T_END,
         Problem::Hop => HOP_HORIZON,
     };
-    let mut solver = Solver::new(model, method, 0.0, &y0, t_end, SolverOptions::default())?;
+    let opts = SolverOptions {
+        max_steps,
+        ..SolverOptions::default()
+    };
+    let mut solver = Solver::new(model, method, 0.0, &y0, t_end, opts)?;
     let end = solver.solve_until(|_| {})?;
     let c = solver.counters();
     let y = solver.y();

@@ -13,39 +13,89 @@ use crate::physics::{
 };
 
 /// What is wrong with a scene. Every variant names the field, the value and what is allowed.
+///
+/// Every message is one line of bounded length: a value is cut to [`MAX_ECHO_CHARS`]
+/// characters and any other part to [`MAX_PART_CHARS`] (with "…"), so a 20 MB string value or
+/// a parser error about a 10⁵-deep nesting does not flood the terminal.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SceneError {
     /// The TOML does not parse or does not fit the schema (includes unknown keys).
-    #[error("scene does not parse: {0}")]
+    #[error("scene does not parse: {}", clip(.0, MAX_PART_CHARS))]
     Parse(String),
     /// A field has a value outside its allowed range.
-    #[error("scene field `{field}` = {value}: {allowed}")]
+    #[error("scene field `{field}` = {}: {}", clip(.value, MAX_ECHO_CHARS), clip(.allowed, MAX_PART_CHARS))]
     Invalid {
         field: &'static str,
         value: String,
         allowed: String,
     },
     /// Options that cannot go together.
-    #[error("scene fields {fields}: {reason}")]
+    #[error("scene fields {fields}: {}", clip(.reason, MAX_PART_CHARS))]
     Contradiction {
         fields: &'static str,
         reason: String,
     },
 }
 
-fn invalid(field: &'static str, value: impl std::fmt::Display, allowed: &str) -> SceneError {
-    SceneError::Invalid {
-        field,
-        value: value.to_string(),
-        allowed: allowed.to_string(),
+/// Longest echo of a value in an error message (characters).
+pub const MAX_ECHO_CHARS: usize = 80;
+/// Longest explanation (or parser message) in an error message (characters).
+pub const MAX_PART_CHARS: usize = 400;
+
+/// `s` cut to at most `max` characters (on a character boundary), with "…" when cut; line
+/// breaks become spaces so the message stays one line.
+pub fn clip(s: &str, max: usize) -> String {
+    let mut out: String = s
+        .chars()
+        .take(max)
+        .map(|c| if c == '\n' || c == '\r' { ' ' } else { c })
+        .collect();
+    if s.chars().nth(max).is_some() {
+        out.push('…');
+    }
+    out
+}
+
+/// A number as a short string: plain in [1e-4, 1e15), else in exponent form (so 1e-300 is not
+/// echoed as 300 zeros).
+pub fn num(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() || (1e-4..1e15).contains(&v.abs()) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
     }
 }
 
-fn positive(field: &'static str, v: f64) -> Result<f64, SceneError> {
-    if v.is_finite() && v > 0.0 {
-        Ok(v)
-    } else {
-        Err(invalid(field, v, "must be a finite number > 0"))
+/// How a value is echoed in an error message.
+trait Echo {
+    fn echo(&self) -> String;
+}
+impl Echo for f64 {
+    fn echo(&self) -> String {
+        num(*self)
+    }
+}
+impl Echo for &str {
+    fn echo(&self) -> String {
+        clip(self, MAX_ECHO_CHARS)
+    }
+}
+impl Echo for usize {
+    fn echo(&self) -> String {
+        self.to_string()
+    }
+}
+impl Echo for u32 {
+    fn echo(&self) -> String {
+        self.to_string()
+    }
+}
+
+fn invalid(field: &'static str, value: impl Echo, allowed: &str) -> SceneError {
+    SceneError::Invalid {
+        field,
+        value: clip(&value.echo(), MAX_ECHO_CHARS),
+        allowed: allowed.to_string(),
     }
 }
 
@@ -53,8 +103,34 @@ fn in_range(field: &'static str, v: f64, lo: f64, hi: f64) -> Result<f64, SceneE
     if v.is_finite() && v >= lo && v <= hi {
         Ok(v)
     } else {
-        Err(invalid(field, v, &format!("must be in [{lo}, {hi}]")))
+        Err(invalid(
+            field,
+            v,
+            &format!("must be in [{}, {}]", num(lo), num(hi)),
+        ))
     }
+}
+
+/// `v` in the closed range `(lo, hi)`; a lower bound of 0 is exclusive (`> 0`).
+fn range(field: &'static str, v: f64, (lo, hi): (f64, f64)) -> Result<f64, SceneError> {
+    let ok = v.is_finite() && v <= hi && if lo == 0.0 { v > 0.0 } else { v >= lo };
+    if ok {
+        Ok(v)
+    } else if lo == 0.0 {
+        Err(invalid(field, v, &format!("must be in (0, {}]", num(hi))))
+    } else {
+        Err(invalid(
+            field,
+            v,
+            &format!("must be in [{}, {}]", num(lo), num(hi)),
+        ))
+    }
+}
+
+/// A release velocity component within ±[`limits::RELEASE_SPEED`] m/s.
+fn speed(field: &'static str, v: f64) -> Result<f64, SceneError> {
+    let m = limits::RELEASE_SPEED;
+    in_range(field, v, -m, m)
 }
 
 fn finite(field: &'static str, v: f64) -> Result<f64, SceneError> {
@@ -63,6 +139,77 @@ fn finite(field: &'static str, v: f64) -> Result<f64, SceneError> {
     } else {
         Err(invalid(field, v, "must be a finite number"))
     }
+}
+
+/// The documented ranges of the physical and numerical fields (SI units). Each bound says
+/// where it comes from; a value outside is refused by [`SceneFile::validate`] with the field's
+/// TOML path. The ranges are wide on purpose (the physics of the model holds over them); what
+/// they exclude are values that make a derived number (z0, settling velocity, D*, θ, mass,
+/// submerged weight) overflow, underflow to zero, or lose the precision of a step.
+pub mod limits {
+    /// `fluid.density` (kg/m³): from a dilute gas (0.1) to mercury (13 546) with margin.
+    pub const FLUID_DENSITY: (f64, f64) = (0.1, 2.0e4);
+    /// `fluid.kinematic_viscosity` (m²/s): liquid metals (~1e-7) to heavy oils and honey (~1e-2).
+    pub const KINEMATIC_VISCOSITY: (f64, f64) = (1.0e-7, 1.0e-2);
+    /// `fluid.gravity` (m/s²): small moons (0.1) to 10 Earth g (centrifuge experiments).
+    pub const GRAVITY: (f64, f64) = (0.1, 100.0);
+    /// Grain and bed grain diameters (m): fine silt (10 µm, below which grains are carried in
+    /// suspension, not saltation) to boulders (0.5 m).
+    pub const DIAMETER: (f64, f64) = (1.0e-5, 0.5);
+    /// Grain density (kg/m³), upper bound: osmium (22 590) with margin. The lower bound is the
+    /// fluid density (the grain must sink).
+    pub const GRAIN_DENSITY_MAX: f64 = 2.5e4;
+    /// `flow.shear_velocity`, `flow.critical_shear_velocity` (m/s): 1e-7 (still water for
+    /// every grain in range, used to study settling) to 10 (far above any river, ~0.3).
+    pub const SHEAR_VELOCITY: (f64, f64) = (1.0e-7, 10.0);
+    /// `flow.depth` (m), upper bound: the deepest ocean trench (~1.1e4).
+    pub const DEPTH_MAX: f64 = 1.1e4;
+    /// `flow.flume_width` (m): a 1 mm channel to a 10 km wide river.
+    pub const FLUME_WIDTH: (f64, f64) = (1.0e-3, 1.0e4);
+    /// `flow.roughness_height` (m): the grain-size range with a factor 0.1 below and 20 above
+    /// (bedforms).
+    pub const ROUGHNESS_HEIGHT: (f64, f64) = (1.0e-6, 10.0);
+    /// `flow.mean_velocity` (m/s): 0.1 mm/s to 100 m/s.
+    pub const MEAN_VELOCITY: (f64, f64) = (1.0e-4, 100.0);
+    /// `flow.z0` (m), lower bound (the upper bound is the grain centre at take-off).
+    pub const Z0_MIN: f64 = 1.0e-9;
+    /// Release velocities `u`, `w` (m/s): ±100, ten times the fastest speeds of water
+    /// saltation (issue 18: speeds to 10 m/s).
+    pub const RELEASE_SPEED: f64 = 100.0;
+    /// Release bottom height, in D: 10⁴ D, far above any saltation height (SH/D < 10 in the
+    /// paper's data); with a water surface the grain's top must also be below it.
+    pub const RELEASE_HEIGHT_MAX: f64 = 1.0e4;
+    /// Largest time (s) a grain lives to: release time plus `duration`. A step of a grain at
+    /// time t keeps the resolution of t, ulp(t) ≈ 2.2e-16 t; at t = 10⁶ s that is 1.2e-10 s,
+    /// 1.2e-9 of a 0.1 s hop (C-3 hops last ~0.4 s), so event times keep about 1e-9 relative
+    /// precision over a hop. A 10⁶ s single-grain run (10⁶ hops, `tests/extremes.rs`) is at
+    /// the bound.
+    pub const TIME_MAX: f64 = 1.0e6;
+    /// Largest |x| of a release, in units of the grain's own D. A hop is at least about one D
+    /// long; at |x| = 10⁶ D the resolution of x, ulp(x) ≈ 2.2e-16 |x| = 2.2e-10 D, is below
+    /// 1e-9 of the shortest hop. (At x = 1e16 m every hop had `sl = 0`.)
+    pub const RELEASE_X_MAX_IN_D: f64 = 1.0e6;
+    /// Work bound: grains × duration (grain·s). Hop records are kept in memory (about 200 B
+    /// each; C-3 makes 2.3 hops per grain-second, small grains more): 10⁶ grain·s is about
+    /// 2.3·10⁶ C-3 records, ~0.5 GB. The paper's scene (30 grains × 10 s = 300 grain·s) is
+    /// 3000 times below; a 10⁶ s single-grain run (10⁶ hops, `tests/extremes.rs`) is at it.
+    pub const GRAIN_SECONDS_MAX: f64 = 1.0e6;
+    /// Work bound for the fixed-step methods (rk4, verlet): grains × duration / dt steps (and
+    /// duration / dt per grain at most the solver's step budget, 10⁸). At
+    /// about 0.3 µs a step (one grain, RK4) 10⁹ steps are some minutes; the paper's scene at
+    /// the default dt = 1e-4 s needs 3·10⁶.
+    pub const FIXED_STEPS_MAX: f64 = 1.0e9;
+    /// Trajectory samples kept in memory (grains × duration / dt_out): 2·10⁷ samples of 48 B
+    /// are about 1 GB.
+    pub const TRAJECTORY_SAMPLES_MAX: f64 = 2.0e7;
+    /// Memory of the many-grain world per grain (bytes), measured: the paper scene with 999
+    /// and 9999 grains for 0.05 s (`/usr/bin/time -v saltation run`, 13.6 MB and 89.4 MB
+    /// maximum resident set) gives 8.4 kB a grain (each grain holds about three solver clones
+    /// and its records).
+    pub const WORLD_BYTES_PER_GRAIN: f64 = 8.4e3;
+    /// Largest memory estimate of a world with collisions (bytes): 1 GiB, about 1.3·10⁵
+    /// grains (10⁶ grains grew past 6 GB).
+    pub const WORLD_BYTES_MAX: f64 = 1024.0 * 1024.0 * 1024.0;
 }
 
 /// The scene file as written.
@@ -397,27 +544,41 @@ pub struct Scene {
 impl SceneFile {
     /// Parses TOML text.
     pub fn parse(text: &str) -> Result<Self, SceneError> {
-        toml::from_str(text).map_err(|e| SceneError::Parse(e.to_string().trim().replace('\n', " ")))
+        toml::from_str(text).map_err(|e| {
+            // Cut before flattening: a parser message can quote the whole offending input.
+            let msg = e.to_string();
+            let head: String = msg.trim().chars().take(4 * MAX_PART_CHARS).collect();
+            SceneError::Parse(clip(&head.replace('\n', " "), MAX_PART_CHARS))
+        })
     }
 
     /// Checks every field and builds the scene.
     pub fn validate(&self) -> Result<Scene, SceneError> {
         let seed = self.seed.unwrap_or(1);
-        let duration = positive("duration", self.duration.unwrap_or(10.0))?;
+        let duration = range(
+            "duration",
+            self.duration.unwrap_or(10.0),
+            (0.0, limits::TIME_MAX),
+        )?;
 
         let f = &self.fluid;
         let fluid = Fluid {
-            density: positive("fluid.density", f.density.unwrap_or(1000.0))?,
-            kinematic_viscosity: positive(
+            density: range("fluid.density", f.density.unwrap_or(1000.0), limits::FLUID_DENSITY)?,
+            kinematic_viscosity: range(
                 "fluid.kinematic_viscosity",
                 f.kinematic_viscosity.unwrap_or(1.0e-6),
+                limits::KINEMATIC_VISCOSITY,
             )?,
-            gravity: positive("fluid.gravity", f.gravity.unwrap_or(9.81))?,
+            gravity: range("fluid.gravity", f.gravity.unwrap_or(9.81), limits::GRAVITY)?,
         };
 
         let g = &self.grains;
-        let diameter = positive("grains.diameter", g.diameter.unwrap_or(0.006))?;
-        let density = positive("grains.density", g.density.unwrap_or(1080.0))?;
+        let diameter = range("grains.diameter", g.diameter.unwrap_or(0.006), limits::DIAMETER)?;
+        let density = range(
+            "grains.density",
+            g.density.unwrap_or(1080.0),
+            (0.0, limits::GRAIN_DENSITY_MAX),
+        )?;
         if density <= fluid.density {
             return Err(invalid(
                 "grains.density",
@@ -473,8 +634,13 @@ impl SceneFile {
                         "needs at least one height",
                     ));
                 }
+                let height_field = if r.heights.is_some() {
+                    "grains.release.heights"
+                } else {
+                    "grains.release.height"
+                };
                 for h in &heights {
-                    in_range("grains.release.heights", *h, 0.0, 1e6)?;
+                    in_range(height_field, *h, 0.0, limits::RELEASE_HEIGHT_MAX)?;
                 }
                 if paper && r.height.is_some() {
                     return Err(SceneError::Contradiction {
@@ -503,11 +669,11 @@ impl SceneFile {
                     "grains.release.interval",
                     r.interval.unwrap_or(if paper { 0.1 } else { 0.0 }),
                     0.0,
-                    1e9,
+                    limits::TIME_MAX,
                 )?;
                 let x = finite("grains.release.x", r.x.unwrap_or(0.0))?;
-                let u = r.u.map(|u| finite("grains.release.u", u)).transpose()?;
-                let w = finite("grains.release.w", r.w.unwrap_or(0.0))?;
+                let u = r.u.map(|u| speed("grains.release.u", u)).transpose()?;
+                let w = speed("grains.release.w", r.w.unwrap_or(0.0))?;
                 if paper && (r.u.is_some() || r.w.is_some()) {
                     return Err(SceneError::Contradiction {
                         fields: "grains.release.u/w, grains.release.schedule",
@@ -571,12 +737,16 @@ impl SceneFile {
                 let mut releases = Vec::with_capacity(list.len());
                 for e in list {
                     let own = if e.diameter.is_some() || e.density.is_some() {
-                        let d = positive(
+                        let d = range(
                             "grains.release.grain.diameter",
                             e.diameter.unwrap_or(diameter),
+                            limits::DIAMETER,
                         )?;
-                        let rho =
-                            positive("grains.release.grain.density", e.density.unwrap_or(density))?;
+                        let rho = range(
+                            "grains.release.grain.density",
+                            e.density.unwrap_or(density),
+                            (0.0, limits::GRAIN_DENSITY_MAX),
+                        )?;
                         if rho <= fluid.density {
                             return Err(invalid(
                                 "grains.release.grain.density",
@@ -592,13 +762,18 @@ impl SceneFile {
                         None
                     };
                     releases.push(Release {
-                        t: in_range("grains.release.grain.t", e.t, 0.0, 1e9)?,
+                        t: in_range("grains.release.grain.t", e.t, 0.0, limits::TIME_MAX)?,
                         x: finite("grains.release.grain.x", e.x)?,
-                        height: in_range("grains.release.grain.height", e.height, 0.0, 1e6)?,
+                        height: in_range(
+                            "grains.release.grain.height",
+                            e.height,
+                            0.0,
+                            limits::RELEASE_HEIGHT_MAX,
+                        )?,
                         u: e.u
-                            .map(|u| finite("grains.release.grain.u", u))
+                            .map(|u| speed("grains.release.grain.u", u))
                             .transpose()?,
-                        w: finite("grains.release.grain.w", e.w.unwrap_or(0.0))?,
+                        w: speed("grains.release.grain.w", e.w.unwrap_or(0.0))?,
                         grain: own,
                     });
                 }
@@ -616,7 +791,7 @@ impl SceneFile {
 
         // Bed geometry first: the roughness height defaults to the bed grain size.
         let b = &self.bed;
-        let d_bed = positive("bed.diameter", b.diameter.unwrap_or(diameter))?;
+        let d_bed = range("bed.diameter", b.diameter.unwrap_or(diameter), limits::DIAMETER)?;
         let crest = in_range(
             "bed.crest_level",
             b.crest_level.unwrap_or(0.2 * d_bed),
@@ -631,7 +806,10 @@ impl SceneFile {
         let fl = &self.flow;
         let slope = in_range("flow.slope", fl.slope.unwrap_or(0.0), 0.0, 1.0)?;
         let kappa = in_range("flow.kappa", fl.kappa.unwrap_or(0.41), 0.1, 1.0)?;
-        let depth = fl.depth.map(|h| positive("flow.depth", h)).transpose()?;
+        let depth = fl
+            .depth
+            .map(|h| range("flow.depth", h, (0.0, limits::DEPTH_MAX)))
+            .transpose()?;
         if let Some(h) = depth {
             let d_max = releases
                 .iter()
@@ -647,9 +825,9 @@ impl SceneFile {
             }
         }
         let shear_velocity = match (fl.shear_velocity, fl.flume_width) {
-            (Some(u), _) => positive("flow.shear_velocity", u)?,
+            (Some(u), _) => range("flow.shear_velocity", u, limits::SHEAR_VELOCITY)?,
             (None, Some(b)) => {
-                let b = positive("flow.flume_width", b)?;
+                let b = range("flow.flume_width", b, limits::FLUME_WIDTH)?;
                 let h = depth.ok_or(SceneError::Contradiction {
                     fields: "flow.flume_width, flow.depth",
                     reason: "u* from the flume geometry needs the depth too".into(),
@@ -671,27 +849,30 @@ impl SceneFile {
                 })
             }
         };
-        let ks = positive(
+        let ks = range(
             "flow.roughness_height",
             fl.roughness_height.unwrap_or(d_bed),
+            limits::ROUGHNESS_HEIGHT,
         )?;
         let roughness_name = fl.roughness.as_deref().unwrap_or("rough");
         let roughness = match roughness_name {
             "rough" => Roughness::Rough,
             "van_rijn" => Roughness::VanRijn,
-            "fitted" => Roughness::FittedToMeanVelocity(positive(
+            "fitted" => Roughness::FittedToMeanVelocity(range(
                 "flow.mean_velocity",
                 fl.mean_velocity.ok_or(SceneError::Contradiction {
                     fields: "flow.roughness, flow.mean_velocity",
                     reason: "roughness = \"fitted\" needs mean_velocity".into(),
                 })?,
+                limits::MEAN_VELOCITY,
             )?),
-            "given" => Roughness::Given(positive(
+            "given" => Roughness::Given(range(
                 "flow.z0",
                 fl.z0.ok_or(SceneError::Contradiction {
                     fields: "flow.roughness, flow.z0",
                     reason: "roughness = \"given\" needs z0".into(),
                 })?,
+                (limits::Z0_MIN, 1.0),
             )?),
             other => {
                 return Err(invalid(
@@ -741,7 +922,10 @@ impl SceneFile {
         }
         let (critical_shear_velocity, critical_shear_velocity_source) =
             match fl.critical_shear_velocity {
-                Some(u) => (positive("flow.critical_shear_velocity", u)?, "scene"),
+                Some(u) => (
+                    range("flow.critical_shear_velocity", u, limits::SHEAR_VELOCITY)?,
+                    "scene",
+                ),
                 None => {
                     let ds = numbers::d_star(&grain, &fluid);
                     let tc = numbers::critical_shields_van_rijn(ds);
@@ -906,7 +1090,7 @@ impl SceneFile {
                                 10.0,
                             )?,
                             max: match c.beta_max {
-                                Some(b) => positive("collision.beta_max", b)?,
+                                Some(b) => in_range("collision.beta_max", b, 1e-6, 1e6)?,
                                 None => f64::INFINITY,
                             },
                         }
@@ -980,7 +1164,7 @@ impl SceneFile {
                 let atol = in_range(
                     "integrator.atol",
                     it.atol.unwrap_or(rtol * 1e-3),
-                    1e-300,
+                    1e-100,
                     1.0,
                 )?;
                 IntegratorChoice::Dopri5 { rtol, atol }
@@ -1037,7 +1221,7 @@ impl SceneFile {
             None
         };
 
-        Ok(Scene {
+        let scene = Scene {
             file: self.clone(),
             seed,
             duration,
@@ -1055,8 +1239,309 @@ impl SceneFile {
             bed,
             integrator,
             trajectories_dt,
-        })
+        };
+        let fields = ReleaseFields::of(schedule);
+        check_releases(&scene, fields)?;
+        check_derived(&scene)?;
+        check_work(&scene)?;
+        Ok(scene)
     }
+}
+
+/// The TOML paths of a release's fields under its schedule.
+#[derive(Clone, Copy)]
+struct ReleaseFields {
+    t: &'static str,
+    x: &'static str,
+    height: &'static str,
+    list: bool,
+}
+
+impl ReleaseFields {
+    fn of(schedule: &str) -> Self {
+        match schedule {
+            "list" => Self {
+                t: "grains.release.grain.t",
+                x: "grains.release.grain.x",
+                height: "grains.release.grain.height",
+                list: true,
+            },
+            "paper" => Self {
+                t: "grains.release.interval",
+                x: "grains.release.x",
+                height: "grains.release.heights",
+                list: false,
+            },
+            _ => Self {
+                t: "grains.release.interval",
+                x: "grains.release.x",
+                height: "grains.release.height",
+                list: false,
+            },
+        }
+    }
+}
+
+/// Where each grain starts: its top below the water surface, |x| and the time it lives to
+/// within [`limits`], and, with a collision model, no two grains released at the same time
+/// overlapping (centre distance below the contact distance (D_a + D_b)/2). Grains released at
+/// different times are not compared: the earlier one has moved on.
+fn check_releases(scene: &Scene, f: ReleaseFields) -> Result<(), SceneError> {
+    let geometry = scene.bed.geometry;
+    let which = |i: usize| {
+        if f.list {
+            format!("grain {i}: ")
+        } else {
+            String::new()
+        }
+    };
+    for (i, r) in scene.releases.iter().enumerate() {
+        let d = scene.grain_of(i).diameter;
+        if let Some(h) = scene.flow.depth {
+            // Centre at Δ + D/2 + height·D (`sim::release_state`), top D/2 above it.
+            let top = geometry.takeoff_height(d) + r.height * d + 0.5 * d;
+            if !(top < h) {
+                let max = (h - geometry.takeoff_height(d) - 0.5 * d) / d;
+                return Err(invalid(
+                    f.height,
+                    r.height,
+                    &format!(
+                        "{}the grain's top (crest level + D + height·D = {top:.6} m) must be below the water surface (flow.depth = {h} m): height < {max:.6} (in D = {d} m)",
+                        which(i)
+                    ),
+                ));
+            }
+        }
+        let x_max = limits::RELEASE_X_MAX_IN_D * d;
+        if !(r.x.abs() <= x_max) {
+            return Err(invalid(
+                f.x,
+                r.x,
+                &format!(
+                    "{}|x| must be <= {x_max:e} m (10⁶ D: beyond it f64 loses 1e-9 of a hop)",
+                    which(i)
+                ),
+            ));
+        }
+        if !(r.t + scene.duration <= limits::TIME_MAX) {
+            let value = if f.list {
+                r.t
+            } else {
+                scene.file.grains.release.interval.unwrap_or(f64::NAN)
+            };
+            return Err(invalid(
+                f.t,
+                value,
+                &format!(
+                    "grain {i} is released at {} s; release time + duration ({} s) must be <= {:e} s (beyond it f64 time loses 1e-9 of a hop)",
+                    r.t,
+                    scene.duration,
+                    limits::TIME_MAX
+                ),
+            ));
+        }
+    }
+    if scene.collision.is_some() && scene.count > 1 {
+        check_overlaps(scene, f)?;
+    }
+    Ok(())
+}
+
+/// Grains released at the same time must not overlap. Sorted by (t, x), each grain is compared
+/// with the later ones of its time whose x is within the largest contact distance.
+fn check_overlaps(scene: &Scene, f: ReleaseFields) -> Result<(), SceneError> {
+    let n = scene.count;
+    let centre = |i: usize| {
+        let r = &scene.releases[i];
+        let d = scene.grain_of(i).diameter;
+        (
+            r.x,
+            scene.bed.geometry.takeoff_height(d) + r.height * d,
+            d,
+        )
+    };
+    let d_max = (0..n)
+        .map(|i| scene.grain_of(i).diameter)
+        .fold(0.0, f64::max);
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&a, &b| {
+        let (ra, rb) = (&scene.releases[a], &scene.releases[b]);
+        ra.t.total_cmp(&rb.t).then(ra.x.total_cmp(&rb.x))
+    });
+    for (k, &a) in order.iter().enumerate() {
+        let (xa, za, da) = centre(a);
+        for &b in &order[k + 1..] {
+            if scene.releases[b].t != scene.releases[a].t || scene.releases[b].x - xa >= d_max {
+                break;
+            }
+            let (xb, zb, db) = centre(b);
+            let dist = (xb - xa).hypot(zb - za);
+            let contact = 0.5 * (da + db);
+            if dist < contact {
+                let (lo, hi) = (a.min(b), a.max(b));
+                let field = if f.list {
+                    "grains.release.grain, collision.model"
+                } else if scene.releases[a].height == scene.releases[b].height {
+                    "grains.release.interval, collision.model"
+                } else {
+                    "grains.release.heights, collision.model"
+                };
+                return Err(SceneError::Contradiction {
+                    fields: field,
+                    reason: format!(
+                        "grains {lo} and {hi} are released at the same time t = {} s with their centres {dist:e} m apart, less than the contact distance (D_a + D_b)/2 = {contact:e} m: with a collision model, grains must not start overlapping (give them distinct times or positions{})",
+                        scene.releases[a].t,
+                        if f.list { "" } else { ", e.g. interval > 0" }
+                    ),
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The derived numbers every run uses must be finite and positive; each failure names the
+/// field most responsible. With every field inside [`limits`] these hold; the check is the
+/// backstop that keeps `null` out of `summary.json`.
+fn check_derived(scene: &Scene) -> Result<(), SceneError> {
+    let fluid = &scene.fluid;
+    let bad = |field: &'static str, value: f64, what: &str, v: f64| {
+        invalid(
+            field,
+            value,
+            &format!("gives a non-finite or non-positive {what} ({v}); choose a value inside its documented range"),
+        )
+    };
+    let mut grains = vec![(scene.grain, "grains.diameter", "grains.density")];
+    for r in &scene.releases {
+        if let Some(g) = r.grain {
+            grains.push((g, "grains.release.grain.diameter", "grains.release.grain.density"));
+        }
+    }
+    for (g, d_field, rho_field) in grains {
+        let mass = g.mass();
+        if !(mass.is_finite() && mass > 0.0) {
+            return Err(bad(d_field, g.diameter, "grain mass", mass));
+        }
+        let weight = (g.density - fluid.density) * g.volume() * fluid.gravity;
+        if !(weight.is_finite() && weight > 0.0) {
+            return Err(bad(rho_field, g.density, "submerged weight", weight));
+        }
+        let ds = numbers::d_star(&g, fluid);
+        if !(ds.is_finite() && ds > 0.0) {
+            return Err(bad(d_field, g.diameter, "D*", ds));
+        }
+        let theta = numbers::shields(&g, fluid, scene.flow.shear_velocity);
+        if !(theta.is_finite() && theta > 0.0) {
+            return Err(bad("flow.shear_velocity", scene.flow.shear_velocity, "Shields number θ", theta));
+        }
+        match numbers::settling_velocity(&g, fluid, scene.forces.drag) {
+            Ok(ws) if ws.is_finite() && ws > 0.0 => {}
+            Ok(ws) => return Err(bad(d_field, g.diameter, "settling velocity", ws)),
+            Err(e) => {
+                return Err(invalid(
+                    d_field,
+                    g.diameter,
+                    &format!("no settling velocity: {e}"),
+                ))
+            }
+        }
+    }
+    let z0 = scene.flow.z0;
+    if !(z0.is_finite() && z0 > 0.0) {
+        let field = match scene.file.flow.roughness.as_deref() {
+            Some("given") => "flow.z0",
+            Some("fitted") => "flow.mean_velocity",
+            _ => "flow.roughness_height",
+        };
+        return Err(bad(field, z0, "roughness length z0", z0));
+    }
+    let top = scene.flow.depth.unwrap_or(scene.bed.geometry.crest_level + 100.0 * scene.grain.diameter);
+    let u_top = scene.flow.velocity(top);
+    if !u_top.is_finite() {
+        return Err(bad("flow.shear_velocity", scene.flow.shear_velocity, "flow velocity", u_top));
+    }
+    let uc = scene.critical_shear_velocity;
+    let t_star = numbers::transport_stage(scene.flow.shear_velocity, uc);
+    if !(uc.is_finite() && uc > 0.0 && t_star.is_finite()) {
+        return Err(bad("flow.critical_shear_velocity", uc, "critical shear velocity or T*", uc));
+    }
+    Ok(())
+}
+
+/// Bounds the work up front (see [`limits`]): grains × duration, steps of a fixed-step method,
+/// trajectory samples and the memory of a world with collisions. Each refusal gives the
+/// estimate and the field to change.
+fn check_work(scene: &Scene) -> Result<(), SceneError> {
+    let n = scene.count as f64;
+    if scene.collision.is_some() {
+        let bytes = n * limits::WORLD_BYTES_PER_GRAIN;
+        if bytes > limits::WORLD_BYTES_MAX {
+            return Err(invalid(
+                "grains.count",
+                scene.count,
+                &format!(
+                    "with a collision model the world needs about {:.2} GB ({} B a grain, measured), more than the limit {:.2} GB: at most {} grains",
+                    bytes / 1e9,
+                    limits::WORLD_BYTES_PER_GRAIN,
+                    limits::WORLD_BYTES_MAX / 1e9,
+                    (limits::WORLD_BYTES_MAX / limits::WORLD_BYTES_PER_GRAIN).floor()
+                ),
+            ));
+        }
+    }
+    let grain_seconds = n * scene.duration;
+    if grain_seconds > limits::GRAIN_SECONDS_MAX {
+        return Err(invalid(
+            "duration",
+            scene.duration,
+            &format!(
+                "grains.count × duration = {} × {} s = {grain_seconds:e} grain·s exceeds the work bound {:e} grain·s (hop records are kept in memory: about {:.1e} records at C-3's 2.3 hops/s); lower duration or grains.count",
+                scene.count,
+                scene.duration,
+                limits::GRAIN_SECONDS_MAX,
+                2.3 * grain_seconds
+            ),
+        ));
+    }
+    if let IntegratorChoice::Rk4 { dt } | IntegratorChoice::Verlet { dt, .. } = scene.integrator {
+        let per_grain = scene.duration / dt;
+        let budget = crate::integrators::SolverOptions::default().max_steps as f64;
+        if per_grain > budget {
+            return Err(invalid(
+                "integrator.dt",
+                dt,
+                &format!(
+                    "duration / dt = {per_grain:.3e} steps per grain exceeds the solver's step budget {budget:e}; raise dt or lower duration"
+                ),
+            ));
+        }
+        let steps = grain_seconds / dt;
+        if steps > limits::FIXED_STEPS_MAX {
+            return Err(invalid(
+                "integrator.dt",
+                dt,
+                &format!(
+                    "grains.count × duration / dt = {steps:.3e} steps exceeds the work bound {:e} (minutes of work at ~0.3 µs a step); raise dt or lower duration or grains.count",
+                    limits::FIXED_STEPS_MAX
+                ),
+            ));
+        }
+    }
+    if let Some(dt_out) = scene.trajectories_dt {
+        let samples = grain_seconds / dt_out;
+        if samples > limits::TRAJECTORY_SAMPLES_MAX {
+            return Err(invalid(
+                "output.dt_out",
+                dt_out,
+                &format!(
+                    "grains.count × duration / dt_out = {samples:.3e} trajectory samples exceeds {:e} (~1 GB in memory); raise dt_out or lower duration or grains.count",
+                    limits::TRAJECTORY_SAMPLES_MAX
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 impl Scene {

@@ -458,6 +458,9 @@ impl<S: System + ?Sized> Integrator<S> for Dopri5 {
     fn next_step_size(&self) -> f64 {
         self.h
     }
+    fn is_fixed_step(&self) -> bool {
+        self.opts.fixed_step.is_some()
+    }
 }
 
 impl Dopri5 {

@@ -57,7 +57,10 @@ pub struct SolverOptions {
     pub events: EventOptions,
     /// The Zeno guard (default on, [`ZenoGuard::default`]).
     pub zeno: Option<ZenoGuard>,
-    /// Budget of step attempts (accepted + rejected) over the solver's life (default 10⁸).
+    /// Budget of step attempts (accepted + rejected) over the solver's life (default 10⁸:
+    /// sized for long single-grain runs, 10⁶ hops of Dopri5 take some 10⁷ steps). A fixed-step
+    /// method is refused up front ([`IntegrationError::StepBudgetInsufficient`]) when reaching
+    /// `t_end` needs more steps than are left; an adaptive one stops when the budget is spent.
     pub max_steps: u64,
 }
 
@@ -447,6 +450,22 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
                     t: self.method.t(),
                     steps: attempts,
                 });
+            }
+            if self.method.is_fixed_step() {
+                // The steps to `t_end` are known: refuse now what the budget cannot finish
+                // (one step of slack for the landing rule).
+                let dt = self.method.next_step_size();
+                let needed = (self.t_end - t) / dt;
+                let left = self.opts.max_steps - attempts;
+                if !(needed <= left as f64 + 1.0) {
+                    return Err(IntegrationError::StepBudgetInsufficient {
+                        t,
+                        t_end: self.t_end,
+                        dt,
+                        needed,
+                        left,
+                    });
+                }
             }
             self.method.step(&self.system, self.t_end, &mut self.ctr)?;
             if self.n_ev == 0 {

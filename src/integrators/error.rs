@@ -17,6 +17,22 @@ pub enum IntegrationError {
     )]
     StepBudgetExhausted { t: f64, steps: u64 },
 
+    /// A fixed-step method would need more steps to reach `t_end` than the step budget has
+    /// left: refused before any of them is taken (a `dt` of 1e-300 would otherwise run until
+    /// the budget is spent, minutes for the default budget of 10⁸).
+    #[error(
+        "step budget too small: reaching t_end = {t_end:e} s from t = {t:e} s with dt = {dt:e} s \
+         takes {needed:e} steps, {left} left of the budget; raise dt or max_steps, or shorten \
+         the run"
+    )]
+    StepBudgetInsufficient {
+        t: f64,
+        t_end: f64,
+        dt: f64,
+        needed: f64,
+        left: u64,
+    },
+
     /// A component of the state became NaN or infinite.
     #[error(
         "non-finite state at t = {t:e} s: component {component} = {value}; with a fixed-step \

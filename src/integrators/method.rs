@@ -51,6 +51,12 @@ pub trait Integrator<S: System + ?Sized> {
     fn dense(&self, t: f64, out: &mut [f64]);
     /// The step size the method would try next.
     fn next_step_size(&self) -> f64;
+    /// Whether every step has the size [`Integrator::next_step_size`] (RK4, Verlet, Dopri5 in
+    /// fixed-step mode): the driver then knows up front how many steps reaching `t_end` takes
+    /// and refuses a run its step budget cannot finish (default `false`: adaptive).
+    fn is_fixed_step(&self) -> bool {
+        false
+    }
 }
 
 /// Calls `$self.$kernel::<N, S>(args…)` with the dimension as a compile-time constant for the

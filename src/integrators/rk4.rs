@@ -221,4 +221,7 @@ impl<S: System + ?Sized> Integrator<S> for Rk4 {
     fn next_step_size(&self) -> f64 {
         self.dt
     }
+    fn is_fixed_step(&self) -> bool {
+        true
+    }
 }

@@ -308,6 +308,9 @@ impl<S: SecondOrder + ?Sized> Integrator<S> for StormerVerlet {
     fn next_step_size(&self) -> f64 {
         self.opts.dt
     }
+    fn is_fixed_step(&self) -> bool {
+        true
+    }
 }
 
 /// Solves `v = v½ + h/2·a(t1, q1, v)` by Newton's method, `J = I − h/2 ∂a/∂v` by forward
