@@ -55,25 +55,30 @@ fn cli_refuses_out_of_range_settings() {
 /// The ranges' ends are accepted and solve (the hop lands): no in-range setting is refused.
 #[test]
 fn range_ends_are_accepted() {
-    for m in [
-        MethodChoice::Rk4 { dt: DT_RANGE.1 / 10.0 },
-        MethodChoice::Dopri5 {
-            rtol: RTOL_RANGE.0,
-            atol: ATOL_RANGE.0,
-        },
-        MethodChoice::Dopri5 {
-            rtol: RTOL_RANGE.1,
-            atol: ATOL_RANGE.1,
-        },
+    // The hop lands at 0.45558121 s (Dopri5 at rtol 1e-6 gives 0.4555812070, at 1e-12
+    // 0.4555812098: `saltation bench-problem --problem hop --integrator dopri5 --rtol R`). RK4 at dt = 0.01 s and the tightest tolerances stay
+    // close to it; the loosest tolerances (rtol 0.1, atol 1: 4 accepted steps) still land, at
+    // 0.567 s, within 25 %.
+    for (m, tol) in [
+        (MethodChoice::Rk4 { dt: DT_RANGE.1 / 10.0 }, 1e-4),
+        (
+            MethodChoice::Dopri5 {
+                rtol: RTOL_RANGE.0,
+                atol: ATOL_RANGE.0,
+            },
+            1e-8,
+        ),
+        (
+            MethodChoice::Dopri5 {
+                rtol: RTOL_RANGE.1,
+                atol: ATOL_RANGE.1,
+            },
+            0.12,
+        ),
     ] {
         let h = benchmark::solve(Problem::Hop, m).unwrap_or_else(|e| panic!("{m:?}: {e}"));
-        // The hop lands at 0.455581 s (Dopri5 at the default rtol 1e-6, `saltation bench-problem
-        // --problem hop --integrator dopri5`); the loosest settings stay within 1e-3 s of it.
-        assert!(
-            (h.event_time.unwrap() - 0.455581).abs() < 1e-3,
-            "{m:?}: {:?}",
-            h.event_time
-        );
+        let t = h.event_time.unwrap();
+        assert!((t - 0.455_581_21).abs() < tol, "{m:?}: {t}");
     }
     // The finest dt against the budget: the landing horizon at dt = 1e-7 is within MAX_STEPS.
     assert!(benchmark::HOP_HORIZON / DT_RANGE.0 <= MAX_STEPS as f64);

@@ -3,7 +3,7 @@
 
 use saltation::analysis::calibration::{
     analyse, calibrate, chi_square_angles, gamma_q, min_norm_k, momentum_system, parse_csv,
-    synthesize, synthesize_with_truth, Measurement,
+    synthesize, synthesize_with_truth, CalibrationError, Measurement,
 };
 
 const G: f64 = 9.81;
@@ -197,16 +197,8 @@ fn synth_and_calibrate_commands_close_the_loop() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    for key in ["n_rows", "n_kept", "k_share_05", "k_share_1"] {
-        assert!(v[key].is_number(), "{key}");
-    }
-    for key in ["mu_ln", "sigma_ln", "se_mu", "se_sigma"] {
-        assert!(v["beta"][key].is_number(), "beta.{key}");
-    }
-    for key in ["chi2", "dof", "p_value"] {
-        assert!(v["angle"][key].is_number(), "angle.{key}");
-    }
-    assert_eq!(v["n_rows"], 300);
+    // The numbers against the committed reference (seed-fixed); a change must be explained.
+    compare_with_reference(&v, "calibrate-synth-n300-seed9.json");
     for name in [
         "calibration.json",
         "collision.toml",
@@ -229,4 +221,197 @@ fn synth_and_calibrate_commands_close_the_loop() {
         .unwrap();
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("missing column"));
+}
+
+/// Compares `got` with the committed reference `tests/reference/{name}`, numbers to 1e-9
+/// relative (the calculation is deterministic; the slack only absorbs libm differences between
+/// platforms). Regenerate with `SALTATION_UPDATE_REFERENCE=1 cargo test --release --test
+/// calibration` and explain the change in the commit message.
+fn compare_with_reference(got: &serde_json::Value, name: &str) {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/reference")
+        .join(name);
+    if std::env::var_os("SALTATION_UPDATE_REFERENCE").is_some() {
+        std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+        let mut text = serde_json::to_string_pretty(got).unwrap();
+        text.push('\n');
+        std::fs::write(&path, text).unwrap();
+        return;
+    }
+    let want: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(&path)
+            .unwrap_or_else(|e| panic!("{}: {e} (SALTATION_UPDATE_REFERENCE=1 writes it)", path.display())),
+    )
+    .unwrap();
+    fn walk(at: &str, got: &serde_json::Value, want: &serde_json::Value) {
+        use serde_json::Value::*;
+        match (got, want) {
+            (Number(a), Number(b)) => {
+                let (a, b) = (a.as_f64().unwrap(), b.as_f64().unwrap());
+                assert!(
+                    a == b || (a - b).abs() <= 1e-9 * a.abs().max(b.abs()),
+                    "{at}: {a} vs reference {b}"
+                );
+            }
+            (Object(a), Object(b)) => {
+                let ka: Vec<_> = a.keys().collect();
+                let kb: Vec<_> = b.keys().collect();
+                assert_eq!(ka, kb, "{at}: keys");
+                for (k, va) in a {
+                    walk(&format!("{at}.{k}"), va, &b[k]);
+                }
+            }
+            (Array(a), Array(b)) => {
+                assert_eq!(a.len(), b.len(), "{at}: length");
+                for (i, (x, y)) in a.iter().zip(b).enumerate() {
+                    walk(&format!("{at}[{i}]"), x, y);
+                }
+            }
+            (a, b) => assert_eq!(a, b, "{at}"),
+        }
+    }
+    walk("", got, &want);
+}
+
+/// One collision worked by hand through Eqs. 3–8 and 12 (module convention: frames dt apart,
+/// contact halfway). Equal grains, ρs = 2000, ρf = 1000 kg/m³, g = 10 m/s², dt = 0.02 s, so
+/// the drift over dt/2 is (1 − ρf/ρs) g dt/2 = 0.05 m/s and the pair's impulse J/m = −0.2 m/s.
+/// Before: A (1.0, 0.1), B (0.2, 0.1); after: A (0.4, 0.0), B (0.7, 0.0) m/s; B lies on the
+/// x axis from A (φ = 0).
+///
+/// Eqs. 7–8, M k = r: M = [[1, 0.2, −0.4, −0.7], [0.1, 0.1, 0, 0]],
+/// r = [0.4 + 0.7 − 1.0 − 0.2, 0 + 0 − 0.1 − 0.1 + 0.2] = [−0.1, 0].
+/// Min-norm k = Mᵀ (M Mᵀ)⁻¹ r: M Mᵀ = [[1.69, 0.12], [0.12, 0.02]], det = 0.0194,
+/// y = (−10/97, 60/97), k = (−4/97, 4/97, 4/97, 7/97).
+/// Adjusted, at contact: v_A = (93/97, 9.3/97 − 0.05), v_B = (20.2/97, 10.1/97 − 0.05),
+/// w_A = (40.4/97, 0.05), w_B = (72.8/97, 0.05).
+/// Eq. 3 along n = (1, 0): β = −(72.8 − 40.4)/(20.2 − 93) = 32.4/72.8 = 81/182.
+/// Eq. 12: Φ = (φ − atan2(−0.8, 72.8))/π = 0.010988569/π = 0.0034977700.
+/// Tangential residual |0.05 − (9.3/97 − 0.05)| + |0.05 − (10.1/97 − 0.05)| = 0.8/97.
+#[test]
+fn one_collision_worked_by_hand() {
+    let m = Measurement {
+        id: 7,
+        dt: 0.02,
+        m: None,
+        d: 0.006,
+        rho_s: 2000.0,
+        rho_f: 1000.0,
+        xa: 0.0,
+        za: 0.01,
+        xb: 0.006,
+        zb: 0.01,
+        uai: 1.0,
+        wai: 0.1,
+        ubi: 0.2,
+        wbi: 0.1,
+        uaf: 0.4,
+        waf: 0.0,
+        ubf: 0.7,
+        wbf: 0.0,
+    };
+    let (mm, r) = momentum_system(&m, 10.0);
+    assert_eq!(mm, [[1.0, 0.2, -0.4, -0.7], [0.1, 0.1, -0.0, -0.0]]);
+    assert!((r[0] + 0.1).abs() < 1e-15 && r[1].abs() < 1e-15, "r = {r:?}");
+    let a = analyse(&m, 0.5, 10.0);
+    let k = [-4.0 / 97.0, 4.0 / 97.0, 4.0 / 97.0, 7.0 / 97.0];
+    for j in 0..4 {
+        assert!((a.k[j] - k[j]).abs() < 1e-14, "k[{j}] = {} vs {}", a.k[j], k[j]);
+    }
+    assert!(a.kept);
+    assert_eq!(a.phi, 0.0);
+    assert!((a.beta - 81.0 / 182.0).abs() < 1e-13, "β = {}", a.beta);
+    assert!((a.big_phi - 0.003_497_770_046_723_7).abs() < 1e-13, "Φ = {}", a.big_phi);
+    assert!((a.tangential_residual - 0.8 / 97.0).abs() < 1e-14);
+}
+
+/// Line numbers are physical lines: a blank line and a quoted field with a line break before
+/// a bad row move it; the reported line is where the row starts in an editor.
+#[test]
+fn bad_rows_are_reported_at_their_physical_line() {
+    let good = csv_of(&synthesize(3, 1, 0.0, G));
+    let mut lines: Vec<String> = good.lines().map(String::from).collect();
+    // Line 2: a good row; then a blank line 3; line 4–5: a row whose id cell is a quoted
+    // two-line string (bad id); line 6: a row with a bad uai.
+    let header: Vec<&str> = lines[0].split(',').collect();
+    let uai = header.iter().position(|c| *c == "uai").unwrap();
+    let mut cells: Vec<String> = lines[2].split(',').map(String::from).collect();
+    cells[0] = "\"1\n2\"".into();
+    let quoted = cells.join(",");
+    let mut cells: Vec<String> = lines[3].split(',').map(String::from).collect();
+    cells[uai] = "fast".into();
+    let bad_uai = cells.join(",");
+    lines.truncate(2);
+    let text = format!("{}\n\n{quoted}\n{bad_uai}\n", lines.join("\n"));
+    assert_eq!(text.lines().nth(5).unwrap(), bad_uai, "row at line 6");
+    let (rows, bad) = parse_csv(&text, "t.csv").unwrap();
+    assert_eq!(rows.len(), 1);
+    let got: Vec<usize> = bad.iter().map(|b| b.line).collect();
+    assert_eq!(got, vec![4, 6], "{bad:?}");
+    assert!(bad[1].reason.contains("uai"), "{}", bad[1].reason);
+}
+
+/// Rows whose velocities are the same before and after are no collisions: refused, not fitted
+/// with standard errors of 0.
+#[test]
+fn unchanged_velocities_are_refused() {
+    let rows: Vec<Measurement> = synthesize(50, 3, 0.0, G)
+        .into_iter()
+        .map(|mut r| {
+            (r.uaf, r.waf, r.ubf, r.wbf) = (r.uai, r.wai, r.ubi, r.wbi);
+            r
+        })
+        .collect();
+    match calibrate(&rows, Vec::new(), 0.5, G) {
+        Err(CalibrationError::NoVelocityChange { rows: 50 }) => {}
+        Err(e) => panic!("expected NoVelocityChange, got {e}"),
+        Ok(c) => panic!("expected NoVelocityChange, got a fit of {} kept", c.n_kept),
+    }
+    // Through the binary: exit 1, the reason on stderr.
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("same.csv");
+    std::fs::write(&f, csv_of(&rows)).unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_saltation"))
+        .args(["calibrate", f.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("no collision in the data"), "{err}");
+}
+
+/// Absurd velocities are refused per row naming the column (1e300 m/s); handed to the library
+/// directly, velocities whose momentum sums overflow (1e307 m/s) end in a fit failure that says
+/// why, not "only N kept".
+#[test]
+fn a_failed_fit_says_why() {
+    let scaled = |f: f64| -> Vec<Measurement> {
+        synthesize(200, 5, 0.0, G)
+            .into_iter()
+            .map(|mut r| {
+                for v in [
+                    &mut r.uai, &mut r.wai, &mut r.ubi, &mut r.wbi, &mut r.uaf, &mut r.waf,
+                    &mut r.ubf, &mut r.wbf,
+                ] {
+                    *v *= f;
+                }
+                r
+            })
+            .collect()
+    };
+    let e = parse_csv(&csv_of(&scaled(1e300)), "h.csv")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("no usable collision") && e.contains("line 2") && e.contains("within ±1e3 m/s"),
+        "{e}"
+    );
+    match calibrate(&scaled(1e307), Vec::new(), 0.5, G) {
+        Err(e @ CalibrationError::FitFailed { .. }) => {
+            let msg = e.to_string();
+            assert!(msg.contains("overflow") && msg.contains("e307"), "{msg}");
+        }
+        Err(e) => panic!("expected FitFailed, got {e}"),
+        Ok(c) => panic!("expected FitFailed, got a fit of {} kept", c.n_kept),
+    }
 }

@@ -34,8 +34,7 @@ fn dopri5_reports_step_size_too_small_at_a_singularity() {
             assert!((t - 1.0).abs() < 1e-6, "t = {t}");
             assert!(h < 1e-12);
         }
-        Err(IntegrationError::NonFinite { t, .. }) => assert!((t - 1.0).abs() < 1e-3),
-        other => panic!("expected a step-size failure near t = 1, got {other:?}"),
+        other => panic!("expected StepSizeTooSmall near t = 1, got {other:?}"),
     }
 }
 
@@ -87,14 +86,15 @@ fn verlet_above_the_drag_limit_fails_with_no_convergence() {
     )
     .unwrap();
     match s.solve_until(|_| {}) {
+        // The first half kick fails: at the end of the first step, t = dt.
         Err(IntegrationError::NoConvergence { t, iterations: 50 }) => {
-            assert!((t - 0.01).abs() < 1e-15)
+            assert!((t - 0.01).abs() < 1e-15, "t = {t}")
         }
-        Err(IntegrationError::NonFinite { .. }) => {}
-        other => panic!("expected NoConvergence, got {other:?}"),
+        other => panic!("expected NoConvergence after 50 iterations, got {other:?}"),
     }
 }
 
+/// An adaptive method stops when the budget is spent: exactly `max_steps` attempts.
 #[test]
 fn step_budget_is_enforced() {
     let opts = SolverOptions {
@@ -103,19 +103,83 @@ fn step_budget_is_enforced() {
     };
     let mut s = Solver::new(
         ExponentialDecay { lambda: 1.0 },
-        Rk4::new(0.01),
+        Dopri5::new(Dopri5Options::with_rtol(1e-12)),
+        0.0,
+        &[1.0],
+        100.0,
+        opts,
+    )
+    .unwrap();
+    match s.solve_until(|_| {}) {
+        Err(IntegrationError::StepBudgetExhausted { t, steps: 10 }) => {
+            let c = s.counters();
+            assert_eq!(c.steps_accepted + c.steps_rejected, 10);
+            // It stopped where the accepted steps got to, far short of t_end.
+            assert_eq!(t, s.t());
+            assert!(t > 0.0 && t < 100.0, "t = {t}");
+        }
+        other => panic!("expected StepBudgetExhausted, got {other:?}"),
+    }
+}
+
+/// A fixed step is refused before any step when reaching `t_end` needs more steps than the
+/// budget: 1 s at dt = 0.01 s is 100 steps, the budget 10.
+#[test]
+fn fixed_step_beyond_the_budget_is_refused_up_front() {
+    let opts = SolverOptions {
+        max_steps: 10,
+        ..SolverOptions::default()
+    };
+    for method in [Rk4::new(0.01)] {
+        let mut s = Solver::new(
+            ExponentialDecay { lambda: 1.0 },
+            method,
+            0.0,
+            &[1.0],
+            1.0,
+            opts,
+        )
+        .unwrap();
+        match s.solve_until(|_| {}) {
+            Err(IntegrationError::StepBudgetInsufficient {
+                t,
+                t_end,
+                dt,
+                needed,
+                left,
+            }) => {
+                assert_eq!((t, t_end, dt, left), (0.0, 1.0, 0.01, 10));
+                assert!((needed - 100.0).abs() < 1e-9, "needed = {needed}");
+                assert_eq!(s.counters().steps_accepted, 0);
+            }
+            other => panic!("expected StepBudgetInsufficient, got {other:?}"),
+        }
+    }
+    let mut v = Solver::new(
+        LinearDragProjectile { g: 9.81, k: 1.0 },
+        StormerVerlet::with_dt(0.01),
+        0.0,
+        &[0.0, 0.0, 1.0, 1.0],
+        1.0,
+        opts,
+    )
+    .unwrap();
+    assert!(matches!(
+        v.solve_until(|_| {}),
+        Err(IntegrationError::StepBudgetInsufficient { left: 10, .. })
+    ));
+    // Exactly at the budget (10 steps of 0.1 s) it runs to the end.
+    let mut ok = Solver::new(
+        ExponentialDecay { lambda: 1.0 },
+        Rk4::new(0.1),
         0.0,
         &[1.0],
         1.0,
         opts,
     )
     .unwrap();
-    match s.solve_until(|_| {}) {
-        Err(IntegrationError::StepBudgetExhausted { t, steps: 10 }) => {
-            assert!((t - 0.1).abs() < 1e-12)
-        }
-        other => panic!("expected StepBudgetExhausted, got {other:?}"),
-    }
+    ok.solve_until(|_| {}).unwrap();
+    assert_eq!(ok.counters().steps_accepted, 10);
 }
 
 #[test]
@@ -193,5 +257,20 @@ fn per_component_tolerances_are_accepted() {
     .unwrap();
     s.solve_until(|_| {}).unwrap();
     let exact = p.exact(y0, 1.0);
-    assert!((s.y()[0] - exact[0]).abs() < 1e-8);
+    let err: Vec<f64> = (0..4).map(|i| (s.y()[i] - exact[i]).abs()).collect();
+    // Component 0 at rtol 1e-10, the others at 1e-4: each within its own tolerance times
+    // the scale of its component (|y| ≤ 5 here) over the unit interval.
+    assert!(err[0] < 1e-8, "x: {}", err[0]);
+    for i in 1..4 {
+        assert!(err[i] < 1e-3, "component {i}: {}", err[i]);
+    }
+    // The tight component is really tighter: a loose-only run misses it by more.
+    let loose = Dopri5Options {
+        rtol: Tolerance::Scalar(1e-4),
+        atol: Tolerance::Scalar(1e-12),
+        ..Dopri5Options::default()
+    };
+    let mut l = Solver::new(p, Dopri5::new(loose), 0.0, &y0, 1.0, SolverOptions::default()).unwrap();
+    l.solve_until(|_| {}).unwrap();
+    assert!((l.y()[0] - exact[0]).abs() > 10.0 * err[0]);
 }

@@ -78,7 +78,8 @@ pub struct Analysed {
     pub tangential_residual: f64,
 }
 
-/// A row that could not be used, with its line number in the file (header = line 1).
+/// A row that could not be used, with its line number in the file: the physical line where
+/// the row starts (header = line 1; blank lines and quoted line breaks count).
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct BadRow {
     /// Line number.
@@ -106,7 +107,20 @@ pub enum CalibrationError {
     /// Fewer kept collisions than a fit needs.
     #[error("only {kept} collisions kept (|k| ≤ {threshold}); the fits need at least 5")]
     TooFewKept { kept: usize, threshold: f64 },
+    /// Every row has the same velocities before and after: nothing collided, and a fit would
+    /// report β with standard errors of 0.
+    #[error("no collision in the data: on all {rows} rows the velocities after equal those before (uaf = uai, waf = wai, ubf = ubi, wbf = wbi); give measured collisions")]
+    NoVelocityChange { rows: usize },
+    /// The fit of β could not be made; `reason` says why (e.g. overflow).
+    #[error("the fit of β failed: {reason}")]
+    FitFailed { reason: String },
 }
+
+/// Largest speed accepted in a row (m/s): a thousand times the ~1 m/s of the flume grains;
+/// above about 1e150 m/s the products of Eqs. 3–8 overflow.
+pub const MAX_SPEED: f64 = 1e3;
+/// Largest |position| accepted in a row (m).
+pub const MAX_POSITION: f64 = 1e3;
 
 const REQUIRED: [&str; 17] = [
     "id", "dt", "d", "rho_s", "rho_f", "xa", "za", "xb", "zb", "uai", "wai", "ubi", "wbi", "uaf",
@@ -150,11 +164,15 @@ pub fn parse_csv(
     let m_col = col("m");
     let mut good = Vec::new();
     let mut bad = Vec::new();
-    for (i, rec) in rdr.records().enumerate() {
-        let line = i + 2;
+    // Line numbers are physical lines of the file (blank lines and line breaks inside quoted
+    // fields count), as an editor shows them: from the byte offset where the csv reader says
+    // a record starts, skipping the blank lines it skipped, counting line breaks before it.
+    let mut lines = LineCounter::new(text);
+    for rec in rdr.records() {
         let rec = match rec {
             Ok(r) => r,
             Err(e) => {
+                let line = lines.line_at(e.position().map(|p| p.byte()));
                 bad.push(BadRow {
                     line,
                     reason: e.to_string(),
@@ -162,6 +180,7 @@ pub fn parse_csv(
                 continue;
             }
         };
+        let line = lines.line_at(rec.position().map(|p| p.byte()));
         let get = |k: usize| -> Result<f64, String> {
             let c = REQUIRED[k];
             let cell = rec
@@ -227,6 +246,29 @@ pub fn parse_csv(
                     r.rho_s, r.rho_f
                 ));
             }
+            for (name, v) in [
+                ("uai", r.uai),
+                ("wai", r.wai),
+                ("ubi", r.ubi),
+                ("wbi", r.wbi),
+                ("uaf", r.uaf),
+                ("waf", r.waf),
+                ("ubf", r.ubf),
+                ("wbf", r.wbf),
+            ] {
+                if v.abs() > MAX_SPEED {
+                    return Err(format!(
+                        "{name} = {v:e} m/s: a velocity must be within ±{MAX_SPEED:e} m/s"
+                    ));
+                }
+            }
+            for (name, v) in [("xa", r.xa), ("za", r.za), ("xb", r.xb), ("zb", r.zb)] {
+                if v.abs() > MAX_POSITION {
+                    return Err(format!(
+                        "{name} = {v:e} m: a position must be within ±{MAX_POSITION:e} m"
+                    ));
+                }
+            }
             if r.xa == r.xb && r.za == r.zb {
                 return Err(
                     "identical positions of A and B: the contact normal is undefined".into(),
@@ -246,6 +288,40 @@ pub fn parse_csv(
         });
     }
     Ok((good, bad))
+}
+
+/// Physical line numbers from byte offsets, counted incrementally (offsets only grow).
+struct LineCounter<'a> {
+    text: &'a [u8],
+    byte: usize,
+    line: usize,
+}
+
+impl<'a> LineCounter<'a> {
+    fn new(text: &'a str) -> Self {
+        Self {
+            text: text.as_bytes(),
+            byte: 0,
+            line: 1,
+        }
+    }
+
+    /// The line of the first non-blank character at or after `byte` (the record start); with
+    /// no offset, the line after the last one.
+    fn line_at(&mut self, byte: Option<u64>) -> usize {
+        let Some(b) = byte else {
+            return self.line + 1;
+        };
+        let mut b = (b as usize).min(self.text.len());
+        while b < self.text.len() && matches!(self.text[b], b'\n' | b'\r') {
+            b += 1;
+        }
+        if b >= self.byte {
+            self.line += self.text[self.byte..b].iter().filter(|c| **c == b'\n').count();
+            self.byte = b;
+        }
+        self.line
+    }
 }
 
 /// The 2×4 system of Eqs. 7–8, `M k = r`.
@@ -573,10 +649,27 @@ pub fn calibrate(
     threshold: f64,
     gravity: f64,
 ) -> Result<Calibration, CalibrationError> {
+    if !rows.is_empty()
+        && rows.iter().all(|r| {
+            r.uai == r.uaf && r.wai == r.waf && r.ubi == r.ubf && r.wbi == r.wbf
+        })
+    {
+        return Err(CalibrationError::NoVelocityChange { rows: rows.len() });
+    }
     let all: Vec<Analysed> = rows
         .iter()
         .map(|r| analyse(r, threshold, gravity))
         .collect();
+    if let Some(a) = all.iter().find(|a| !a.k.iter().all(|k| k.is_finite())) {
+        return Err(CalibrationError::FitFailed {
+            reason: format!(
+                "the adjustment k (Eqs. 5–8) of collision id {} is not finite ({:?}): its momentum sums overflow or the system is degenerate (|v| up to {:e} m/s over the rows)",
+                a.id,
+                a.k,
+                max_speed(rows)
+            ),
+        });
+    }
     let ks: Vec<f64> = all.iter().flat_map(|a| a.k).collect();
     let share = |lim: f64| ks.iter().filter(|k| k.abs() <= lim).count() as f64 / ks.len() as f64;
     let kept: Vec<&Analysed> = all.iter().filter(|a| a.kept).collect();
@@ -587,10 +680,36 @@ pub fn calibrate(
         });
     }
     let betas: Vec<f64> = kept.iter().map(|a| a.beta).collect();
-    let beta = fit_lognormal(&betas).ok_or(CalibrationError::TooFewKept {
-        kept: kept.len(),
-        threshold,
+    let non_finite = betas.iter().filter(|b| !b.is_finite()).count();
+    if non_finite > 0 {
+        return Err(CalibrationError::FitFailed {
+            reason: format!(
+                "β (Eq. 3) is not finite for {non_finite} of the {} kept collisions (the normal relative velocity before is 0, or the products overflow: |v| up to {:e} m/s)",
+                kept.len(),
+                max_speed(rows)
+            ),
+        });
+    }
+    let positive = betas.iter().filter(|b| **b > 0.0).count();
+    let beta = fit_lognormal(&betas).ok_or_else(|| CalibrationError::FitFailed {
+        reason: format!(
+            "only {positive} of the {} kept collisions have β > 0; the lognormal fit needs at least 2",
+            kept.len()
+        ),
     })?;
+    if !(beta.sigma_ln > 0.0
+        && beta.sigma_ln.is_finite()
+        && beta.mu_ln.is_finite()
+        && beta.se_mu > 0.0
+        && beta.se_sigma > 0.0)
+    {
+        return Err(CalibrationError::FitFailed {
+            reason: format!(
+                "the fitted lognormal is degenerate (μ_ln = {}, σ_ln = {}, standard errors {} and {}): every kept β is the same value",
+                beta.mu_ln, beta.sigma_ln, beta.se_mu, beta.se_sigma
+            ),
+        });
+    }
     let angle = chi_square_angles(&kept.iter().map(|a| a.big_phi).collect::<Vec<_>>());
     Ok(Calibration {
         n_rows: rows.len() + bad.len(),
@@ -603,6 +722,14 @@ pub fn calibrate(
         bad_rows: bad,
         collisions: all,
     })
+}
+
+/// The largest |velocity| of the rows (m/s).
+fn max_speed(rows: &[Measurement]) -> f64 {
+    rows.iter()
+        .flat_map(|r| [r.uai, r.wai, r.ubi, r.wbi, r.uaf, r.waf, r.ubf, r.wbf])
+        .map(f64::abs)
+        .fold(0.0, f64::max)
 }
 
 /// Synthetic measurements from the forward model: equal grains (D = 6 mm, ρs = 1080 kg/m³,
