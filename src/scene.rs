@@ -185,6 +185,9 @@ pub mod limits {
     /// precision over a hop. A 10⁶ s single-grain run (10⁶ hops, `tests/extremes.rs`) is at
     /// the bound.
     pub const TIME_MAX: f64 = 1.0e6;
+    /// Shortest `duration` (s): one window of the Zeno guard (1 µs, `ZenoGuard::default`);
+    /// below it not even one bed event can be resolved.
+    pub const DURATION_MIN: f64 = 1.0e-6;
     /// Largest |x| of a release, in units of the grain's own D. A hop is at least about one D
     /// long; at |x| = 10⁶ D the resolution of x, ulp(x) ≈ 2.2e-16 |x| = 2.2e-10 D, is below
     /// 1e-9 of the shortest hop. (At x = 1e16 m every hop had `sl = 0`.)
@@ -558,7 +561,7 @@ impl SceneFile {
         let duration = range(
             "duration",
             self.duration.unwrap_or(10.0),
-            (0.0, limits::TIME_MAX),
+            (limits::DURATION_MIN, limits::TIME_MAX),
         )?;
 
         let f = &self.fluid;
