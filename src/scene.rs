@@ -221,7 +221,10 @@ pub mod limits {
 pub struct SceneFile {
     /// Seed of all random streams (default 1).
     pub seed: Option<u64>,
-    /// Simulated time per grain (s), counted from its release (default 10).
+    /// Simulated time per grain (s), counted from its release (default 10). Range
+    /// [[`limits::DURATION_MIN`], [`limits::TIME_MAX`]] = [1e-6, 1e6] s (release time +
+    /// duration ≤ 1e6 s: f64 time resolution); grains × duration ≤
+    /// [`limits::GRAIN_SECONDS_MAX`] (work bound).
     pub duration: Option<f64>,
     #[serde(default)]
     pub fluid: FluidSection,
@@ -245,11 +248,13 @@ pub struct SceneFile {
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FluidSection {
-    /// ρ (kg/m³), default 1000.
+    /// ρ (kg/m³), default 1000. Range [0.1, 2e4] ([`limits::FLUID_DENSITY`]: dilute gas to
+    /// mercury).
     pub density: Option<f64>,
-    /// ν (m²/s), default 1.0e-6.
+    /// ν (m²/s), default 1.0e-6. Range [1e-7, 1e-2] ([`limits::KINEMATIC_VISCOSITY`]: liquid
+    /// metals to heavy oils).
     pub kinematic_viscosity: Option<f64>,
-    /// g (m/s²), default 9.81.
+    /// g (m/s²), default 9.81. Range [0.1, 100] ([`limits::GRAVITY`]: small moons to 10 g).
     pub gravity: Option<f64>,
 }
 
@@ -258,25 +263,34 @@ pub struct FluidSection {
 #[serde(deny_unknown_fields)]
 pub struct FlowSection {
     /// u* (m/s). If absent, computed from the flume: `√(g R_h S0)` with `flume_width`,
-    /// `depth`, `slope`.
+    /// `depth`, `slope`. Range [1e-7, 10] m/s ([`limits::SHEAR_VELOCITY`]: still water to far
+    /// above any river).
     pub shear_velocity: Option<f64>,
-    /// Flume width B (m), for u* from the flume geometry.
+    /// Flume width B (m), for u* from the flume geometry. Range [1e-3, 1e4] m
+    /// ([`limits::FLUME_WIDTH`]).
     pub flume_width: Option<f64>,
     /// Flow depth H (m): free surface (velocity capped, grains reflected). Default: none.
+    /// Range: above the crest level + the largest grain diameter, at most 1.1e4 m
+    /// ([`limits::DEPTH_MAX`], the deepest ocean); every released grain's top must be below it.
     pub depth: Option<f64>,
-    /// Bed slope S0 (default 0).
+    /// Bed slope S0 (default 0). Range [0, 1].
     pub slope: Option<f64>,
-    /// κ (default 0.41).
+    /// κ (default 0.41). Range [0.1, 1] (von Kármán's constant is 0.40–0.41).
     pub kappa: Option<f64>,
     /// `rough` (z0 = k_s/30, default), `van_rijn`, `fitted` (to `mean_velocity`), `given` (`z0`).
     pub roughness: Option<String>,
-    /// Roughness height k_s (m), default the bed grain diameter.
+    /// Roughness height k_s (m), default the bed grain diameter. Range [1e-6, 10] m
+    /// ([`limits::ROUGHNESS_HEIGHT`]); the resulting z0 must lie below the grain centre at
+    /// take-off.
     pub roughness_height: Option<f64>,
-    /// Measured depth-averaged velocity (m/s), for `roughness = "fitted"`.
+    /// Measured depth-averaged velocity (m/s), for `roughness = "fitted"`. Range [1e-4, 100]
+    /// m/s ([`limits::MEAN_VELOCITY`]).
     pub mean_velocity: Option<f64>,
-    /// z0 (m), for `roughness = "given"`.
+    /// z0 (m), for `roughness = "given"`. Range [1e-9 m ([`limits::Z0_MIN`]), crest level +
+    /// D/2).
     pub z0: Option<f64>,
-    /// Critical shear velocity u*c (m/s) for T*; default from van Rijn's Shields curve.
+    /// Critical shear velocity u*c (m/s) for T*; default from van Rijn's Shields curve. Range
+    /// [1e-7, 10] m/s ([`limits::SHEAR_VELOCITY`]).
     pub critical_shear_velocity: Option<f64>,
 }
 
@@ -284,12 +298,16 @@ pub struct FlowSection {
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GrainsSection {
-    /// D (m), default 0.006 (the paper's flume grains).
+    /// D (m), default 0.006 (the paper's flume grains). Range [1e-5, 0.5] m
+    /// ([`limits::DIAMETER`]: fine silt to boulders).
     pub diameter: Option<f64>,
-    /// ρs (kg/m³), default 1080 (s = 1.08, Table 1).
+    /// ρs (kg/m³), default 1080 (s = 1.08, Table 1). Range (fluid.density, 2.5e4]
+    /// ([`limits::GRAIN_DENSITY_MAX`]: osmium with margin).
     pub density: Option<f64>,
     /// Number of grains (default 1). Grains do not see each other unless a collision model is
-    /// selected.
+    /// selected. Range [1, 10⁶]; with a collision model the world's memory estimate
+    /// (count × [`limits::WORLD_BYTES_PER_GRAIN`], measured) must stay below
+    /// [`limits::WORLD_BYTES_MAX`] (1 GiB, about 1.3·10⁵ grains).
     pub count: Option<usize>,
     #[serde(default)]
     pub release: ReleaseSection,
@@ -309,21 +327,28 @@ pub struct GrainsSection {
 pub struct ReleaseSection {
     /// `uniform` (default), `paper` or `list`.
     pub schedule: Option<String>,
-    /// Bottom heights of a batch, in D (schedule `paper`).
+    /// Bottom heights of a batch, in D (schedule `paper`). Each as `height`; with a collision
+    /// model, two heights of a batch at least 1 D apart (the grains must not overlap).
     pub heights: Option<Vec<f64>>,
-    /// Jitter of x, in D (schedule `paper`).
+    /// Jitter of x, in D (schedule `paper`). Range [0, 10].
     pub jitter: Option<f64>,
     /// The grains (schedule `list`).
     pub grain: Option<Vec<ReleaseEntry>>,
-    /// Streamwise position (m), default 0.
+    /// Streamwise position (m), default 0. Range |x| ≤ 10⁶ D
+    /// ([`limits::RELEASE_X_MAX_IN_D`]: f64 keeps 1e-9 of a hop).
     pub x: Option<f64>,
-    /// Bottom height above the crest level, in grain diameters (default 0.5).
+    /// Bottom height above the crest level, in grain diameters (default 0.5): the centre
+    /// starts at Δ + D/2 + height·D. Range [0, 10⁴] ([`limits::RELEASE_HEIGHT_MAX`]); with a
+    /// water surface the grain's top, Δ + D + height·D, must be below `flow.depth`.
     pub height: Option<f64>,
-    /// Streamwise velocity (m/s); default the flow velocity at the grain centre.
+    /// Streamwise velocity (m/s); default the flow velocity at the grain centre. Range ±100
+    /// m/s ([`limits::RELEASE_SPEED`]).
     pub u: Option<f64>,
-    /// Vertical velocity (m/s), default 0.
+    /// Vertical velocity (m/s), default 0. Range ±100 m/s ([`limits::RELEASE_SPEED`]).
     pub w: Option<f64>,
-    /// Release interval between grains (s), default 0.
+    /// Release interval between grains (s), default 0. Range [0, 1e6] s; the last release +
+    /// duration ≤ 1e6 s ([`limits::TIME_MAX`]). With a collision model and grains at one
+    /// place, 0 makes them overlap and is refused.
     pub interval: Option<f64>,
 }
 
@@ -331,19 +356,21 @@ pub struct ReleaseSection {
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ReleaseEntry {
-    /// Release time (s).
+    /// Release time (s). Range [0, 1e6 s − duration] ([`limits::TIME_MAX`]).
     pub t: f64,
-    /// Streamwise position (m).
+    /// Streamwise position (m). Range |x| ≤ 10⁶ D of this grain
+    /// ([`limits::RELEASE_X_MAX_IN_D`]).
     pub x: f64,
-    /// Bottom height above the crest level, in D.
+    /// Bottom height above the crest level, in D; as `grains.release.height`. With a
+    /// collision model, grains listed at one time must be at least (D_a + D_b)/2 apart.
     pub height: f64,
-    /// Streamwise velocity (m/s); default the flow velocity at the centre.
+    /// Streamwise velocity (m/s); default the flow velocity at the centre. Range ±100 m/s.
     pub u: Option<f64>,
-    /// Vertical velocity (m/s), default 0.
+    /// Vertical velocity (m/s), default 0. Range ±100 m/s.
     pub w: Option<f64>,
-    /// This grain's diameter (m); default `grains.diameter`.
+    /// This grain's diameter (m); default `grains.diameter`. Range [1e-5, 0.5] m.
     pub diameter: Option<f64>,
-    /// This grain's density (kg/m³); default `grains.density`.
+    /// This grain's density (kg/m³); default `grains.density`. Range (fluid.density, 2.5e4].
     pub density: Option<f64>,
 }
 
@@ -353,13 +380,13 @@ pub struct ReleaseEntry {
 pub struct BedSection {
     /// `stochastic` (default) or `geometric`.
     pub model: Option<BedModel>,
-    /// D_bed (m), default the grain diameter.
+    /// D_bed (m), default the grain diameter. Range [1e-5, 0.5] m ([`limits::DIAMETER`]).
     pub diameter: Option<f64>,
-    /// Crest level Δ (m), default 0.2 D_bed.
+    /// Crest level Δ (m), default 0.2 D_bed. Range [0, D_bed].
     pub crest_level: Option<f64>,
-    /// e, default 0.65.
+    /// e, default 0.65. Range [0, 1] (a rebound cannot gain energy).
     pub restitution: Option<f64>,
-    /// f, default 0.1.
+    /// f, default 0.1. Range [0, 10].
     pub friction: Option<f64>,
     /// Stokes-number damping of e, default false.
     pub stokes_damping: Option<bool>,
@@ -394,11 +421,11 @@ pub struct CollisionSection {
     pub beta_mu_ln: Option<f64>,
     /// σ of ln β (default 1.761, Eq. 10).
     pub beta_sigma_ln: Option<f64>,
-    /// Upper bound of β (default none).
+    /// Upper bound of β (default none). Range [1e-6, 1e6].
     pub beta_max: Option<f64>,
-    /// β for `beta = "constant"`.
+    /// β for `beta = "constant"`. Range [0, 100].
     pub beta_constant: Option<f64>,
-    /// Longest synchronisation window (s), default 5e-3.
+    /// Longest synchronisation window (s), default 5e-3. Range [1e-6, 1] s.
     pub window_max: Option<f64>,
 }
 
@@ -426,11 +453,14 @@ pub struct ForcesSection {
 pub struct IntegratorSection {
     /// `dopri5` (default), `rk4`, `verlet`.
     pub method: Option<String>,
-    /// Fixed step (s) for rk4/verlet, default 1e-4.
+    /// Fixed step (s) for rk4/verlet, default 1e-4. Range [1e-9, 0.1] s, and duration/dt ≤
+    /// 10⁸ steps per grain (the solver's step budget), grains × duration/dt ≤
+    /// [`limits::FIXED_STEPS_MAX`] = 10⁹ steps in all (work bound).
     pub dt: Option<f64>,
-    /// rtol for dopri5, default 1e-6.
+    /// rtol for dopri5, default 1e-6. Range [1e-14, 0.1] (1e-14 ≈ 45 ulp).
     pub rtol: Option<f64>,
-    /// atol for dopri5, default rtol·1e-3.
+    /// atol for dopri5, default rtol·1e-3. Range [1e-100, 1]: below ~1e-154 the scaled norms
+    /// of Hairer's initial-step heuristic overflow for a component that starts at 0.
     pub atol: Option<f64>,
     /// verlet only: how the implicit velocity half kick is solved, `fixed_point` (default) or
     /// `newton` (stable for stiff drag, e.g. tiny grains, at any dt).
@@ -443,7 +473,8 @@ pub struct IntegratorSection {
 pub struct OutputSection {
     /// Write `trajectories.csv` (default false).
     pub trajectories: Option<bool>,
-    /// Sampling interval of the trajectories (s), default 1e-3.
+    /// Sampling interval of the trajectories (s), default 1e-3. Range [1e-7 s, duration], and
+    /// grains × duration / dt_out ≤ [`limits::TRAJECTORY_SAMPLES_MAX`] = 2·10⁷ samples.
     pub dt_out: Option<f64>,
 }
 
@@ -566,7 +597,11 @@ impl SceneFile {
 
         let f = &self.fluid;
         let fluid = Fluid {
-            density: range("fluid.density", f.density.unwrap_or(1000.0), limits::FLUID_DENSITY)?,
+            density: range(
+                "fluid.density",
+                f.density.unwrap_or(1000.0),
+                limits::FLUID_DENSITY,
+            )?,
             kinematic_viscosity: range(
                 "fluid.kinematic_viscosity",
                 f.kinematic_viscosity.unwrap_or(1.0e-6),
@@ -576,7 +611,11 @@ impl SceneFile {
         };
 
         let g = &self.grains;
-        let diameter = range("grains.diameter", g.diameter.unwrap_or(0.006), limits::DIAMETER)?;
+        let diameter = range(
+            "grains.diameter",
+            g.diameter.unwrap_or(0.006),
+            limits::DIAMETER,
+        )?;
         let density = range(
             "grains.density",
             g.density.unwrap_or(1080.0),
@@ -794,7 +833,11 @@ impl SceneFile {
 
         // Bed geometry first: the roughness height defaults to the bed grain size.
         let b = &self.bed;
-        let d_bed = range("bed.diameter", b.diameter.unwrap_or(diameter), limits::DIAMETER)?;
+        let d_bed = range(
+            "bed.diameter",
+            b.diameter.unwrap_or(diameter),
+            limits::DIAMETER,
+        )?;
         let crest = in_range(
             "bed.crest_level",
             b.crest_level.unwrap_or(0.2 * d_bed),
@@ -1357,11 +1400,7 @@ fn check_overlaps(scene: &Scene, f: ReleaseFields) -> Result<(), SceneError> {
     let centre = |i: usize| {
         let r = &scene.releases[i];
         let d = scene.grain_of(i).diameter;
-        (
-            r.x,
-            scene.bed.geometry.takeoff_height(d) + r.height * d,
-            d,
-        )
+        (r.x, scene.bed.geometry.takeoff_height(d) + r.height * d, d)
     };
     let d_max = (0..n)
         .map(|i| scene.grain_of(i).diameter)
@@ -1418,7 +1457,11 @@ fn check_derived(scene: &Scene) -> Result<(), SceneError> {
     let mut grains = vec![(scene.grain, "grains.diameter", "grains.density")];
     for r in &scene.releases {
         if let Some(g) = r.grain {
-            grains.push((g, "grains.release.grain.diameter", "grains.release.grain.density"));
+            grains.push((
+                g,
+                "grains.release.grain.diameter",
+                "grains.release.grain.density",
+            ));
         }
     }
     for (g, d_field, rho_field) in grains {
@@ -1436,7 +1479,12 @@ fn check_derived(scene: &Scene) -> Result<(), SceneError> {
         }
         let theta = numbers::shields(&g, fluid, scene.flow.shear_velocity);
         if !(theta.is_finite() && theta > 0.0) {
-            return Err(bad("flow.shear_velocity", scene.flow.shear_velocity, "Shields number θ", theta));
+            return Err(bad(
+                "flow.shear_velocity",
+                scene.flow.shear_velocity,
+                "Shields number θ",
+                theta,
+            ));
         }
         match numbers::settling_velocity(&g, fluid, scene.forces.drag) {
             Ok(ws) if ws.is_finite() && ws > 0.0 => {}
@@ -1459,15 +1507,28 @@ fn check_derived(scene: &Scene) -> Result<(), SceneError> {
         };
         return Err(bad(field, z0, "roughness length z0", z0));
     }
-    let top = scene.flow.depth.unwrap_or(scene.bed.geometry.crest_level + 100.0 * scene.grain.diameter);
+    let top = scene
+        .flow
+        .depth
+        .unwrap_or(scene.bed.geometry.crest_level + 100.0 * scene.grain.diameter);
     let u_top = scene.flow.velocity(top);
     if !u_top.is_finite() {
-        return Err(bad("flow.shear_velocity", scene.flow.shear_velocity, "flow velocity", u_top));
+        return Err(bad(
+            "flow.shear_velocity",
+            scene.flow.shear_velocity,
+            "flow velocity",
+            u_top,
+        ));
     }
     let uc = scene.critical_shear_velocity;
     let t_star = numbers::transport_stage(scene.flow.shear_velocity, uc);
     if !(uc.is_finite() && uc > 0.0 && t_star.is_finite()) {
-        return Err(bad("flow.critical_shear_velocity", uc, "critical shear velocity or T*", uc));
+        return Err(bad(
+            "flow.critical_shear_velocity",
+            uc,
+            "critical shear velocity or T*",
+            uc,
+        ));
     }
     Ok(())
 }

@@ -33,12 +33,28 @@ fn cli_refuses_out_of_range_settings() {
             "[1e-7, 1e-1]",
         ),
         (
-            &["--problem", "hop", "--integrator", "dopri5", "--rtol", "1e-300"][..],
+            &[
+                "--problem",
+                "hop",
+                "--integrator",
+                "dopri5",
+                "--rtol",
+                "1e-300",
+            ][..],
             "--rtol = 1e-300",
             "[1e-14, 1e-1]",
         ),
         (
-            &["--problem", "flight", "--integrator", "dopri5", "--rtol", "1e-6", "--atol", "10"][..],
+            &[
+                "--problem",
+                "flight",
+                "--integrator",
+                "dopri5",
+                "--rtol",
+                "1e-6",
+                "--atol",
+                "10",
+            ][..],
             "--atol = 1e1",
             "[1e-100, 1e0]",
         ),
@@ -47,7 +63,10 @@ fn cli_refuses_out_of_range_settings() {
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
         assert!(out.stdout.is_empty(), "{args:?} printed a result");
-        assert!(err.contains(option) && err.contains(range), "{args:?}: {err}");
+        assert!(
+            err.contains(option) && err.contains(range),
+            "{args:?}: {err}"
+        );
         assert_eq!(err.trim_end().lines().count(), 1, "{err}");
     }
 }
@@ -60,7 +79,12 @@ fn range_ends_are_accepted() {
     // close to it; the loosest tolerances (rtol 0.1, atol 1: 4 accepted steps) still land, at
     // 0.567 s, within 25 %.
     for (m, tol) in [
-        (MethodChoice::Rk4 { dt: DT_RANGE.1 / 10.0 }, 1e-4),
+        (
+            MethodChoice::Rk4 {
+                dt: DT_RANGE.1 / 10.0,
+            },
+            1e-4,
+        ),
         (
             MethodChoice::Dopri5 {
                 rtol: RTOL_RANGE.0,
@@ -88,7 +112,11 @@ fn range_ends_are_accepted() {
 #[test]
 fn library_refuses_out_of_range_settings() {
     match benchmark::solve(Problem::Hop, MethodChoice::Rk4 { dt: 1e-300 }) {
-        Err(BenchError::Range(RangeError { option: "dt", value, .. })) => {
+        Err(BenchError::Range(RangeError {
+            option: "dt",
+            value,
+            ..
+        })) => {
             assert_eq!(value, 1e-300)
         }
         other => panic!("expected a dt range error, got {other:?}"),

@@ -238,11 +238,14 @@ fn compare_with_reference(got: &serde_json::Value, name: &str) {
         std::fs::write(&path, text).unwrap();
         return;
     }
-    let want: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(&path)
-            .unwrap_or_else(|e| panic!("{}: {e} (SALTATION_UPDATE_REFERENCE=1 writes it)", path.display())),
-    )
-    .unwrap();
+    let want: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap_or_else(|e| {
+            panic!(
+                "{}: {e} (SALTATION_UPDATE_REFERENCE=1 writes it)",
+                path.display()
+            )
+        }))
+        .unwrap();
     fn walk(at: &str, got: &serde_json::Value, want: &serde_json::Value) {
         use serde_json::Value::*;
         match (got, want) {
@@ -312,16 +315,28 @@ fn one_collision_worked_by_hand() {
     };
     let (mm, r) = momentum_system(&m, 10.0);
     assert_eq!(mm, [[1.0, 0.2, -0.4, -0.7], [0.1, 0.1, -0.0, -0.0]]);
-    assert!((r[0] + 0.1).abs() < 1e-15 && r[1].abs() < 1e-15, "r = {r:?}");
+    assert!(
+        (r[0] + 0.1).abs() < 1e-15 && r[1].abs() < 1e-15,
+        "r = {r:?}"
+    );
     let a = analyse(&m, 0.5, 10.0);
     let k = [-4.0 / 97.0, 4.0 / 97.0, 4.0 / 97.0, 7.0 / 97.0];
     for j in 0..4 {
-        assert!((a.k[j] - k[j]).abs() < 1e-14, "k[{j}] = {} vs {}", a.k[j], k[j]);
+        assert!(
+            (a.k[j] - k[j]).abs() < 1e-14,
+            "k[{j}] = {} vs {}",
+            a.k[j],
+            k[j]
+        );
     }
     assert!(a.kept);
     assert_eq!(a.phi, 0.0);
     assert!((a.beta - 81.0 / 182.0).abs() < 1e-13, "β = {}", a.beta);
-    assert!((a.big_phi - 0.003_497_770_046_723_7).abs() < 1e-13, "Φ = {}", a.big_phi);
+    assert!(
+        (a.big_phi - 0.003_497_770_046_723_7).abs() < 1e-13,
+        "Φ = {}",
+        a.big_phi
+    );
     assert!((a.tangential_residual - 0.8 / 97.0).abs() < 1e-14);
 }
 

@@ -130,30 +130,28 @@ fn fixed_step_beyond_the_budget_is_refused_up_front() {
         max_steps: 10,
         ..SolverOptions::default()
     };
-    for method in [Rk4::new(0.01)] {
-        let mut s = Solver::new(
-            ExponentialDecay { lambda: 1.0 },
-            method,
-            0.0,
-            &[1.0],
-            1.0,
-            opts,
-        )
-        .unwrap();
-        match s.solve_until(|_| {}) {
-            Err(IntegrationError::StepBudgetInsufficient {
-                t,
-                t_end,
-                dt,
-                needed,
-                left,
-            }) => {
-                assert_eq!((t, t_end, dt, left), (0.0, 1.0, 0.01, 10));
-                assert!((needed - 100.0).abs() < 1e-9, "needed = {needed}");
-                assert_eq!(s.counters().steps_accepted, 0);
-            }
-            other => panic!("expected StepBudgetInsufficient, got {other:?}"),
+    let mut s = Solver::new(
+        ExponentialDecay { lambda: 1.0 },
+        Rk4::new(0.01),
+        0.0,
+        &[1.0],
+        1.0,
+        opts,
+    )
+    .unwrap();
+    match s.solve_until(|_| {}) {
+        Err(IntegrationError::StepBudgetInsufficient {
+            t,
+            t_end,
+            dt,
+            needed,
+            left,
+        }) => {
+            assert_eq!((t, t_end, dt, left), (0.0, 1.0, 0.01, 10));
+            assert!((needed - 100.0).abs() < 1e-9, "needed = {needed}");
+            assert_eq!(s.counters().steps_accepted, 0);
         }
+        other => panic!("expected StepBudgetInsufficient, got {other:?}"),
     }
     let mut v = Solver::new(
         LinearDragProjectile { g: 9.81, k: 1.0 },
@@ -270,7 +268,15 @@ fn per_component_tolerances_are_accepted() {
         atol: Tolerance::Scalar(1e-12),
         ..Dopri5Options::default()
     };
-    let mut l = Solver::new(p, Dopri5::new(loose), 0.0, &y0, 1.0, SolverOptions::default()).unwrap();
+    let mut l = Solver::new(
+        p,
+        Dopri5::new(loose),
+        0.0,
+        &y0,
+        1.0,
+        SolverOptions::default(),
+    )
+    .unwrap();
     l.solve_until(|_| {}).unwrap();
     assert!((l.y()[0] - exact[0]).abs() > 10.0 * err[0]);
 }

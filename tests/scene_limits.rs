@@ -29,7 +29,10 @@ fn accepted(text: &str) -> Scene {
 fn a_grain_released_above_the_surface_is_refused() {
     let (field, msg) = refused(&format!("{FLOW}[grains.release]\nheight = 20\n"));
     assert_eq!(field, "grains.release.height");
-    assert!(msg.contains("= 20:") && msg.contains("height < 7.133333"), "{msg}");
+    assert!(
+        msg.contains("= 20:") && msg.contains("height < 7.133333"),
+        "{msg}"
+    );
     accepted(&format!("{FLOW}[grains.release]\nheight = 7.13\n"));
     refused(&format!("{FLOW}[grains.release]\nheight = 7.134\n"));
     // Paper schedule: the `heights` list is named.
@@ -60,9 +63,13 @@ fn overlapping_releases_with_collisions_are_refused() {
     // Without collisions the same scene is fine (grains do not see each other).
     accepted(&format!("{FLOW}[grains]\ncount = 3\n"));
     // With an interval they are released one after the other: accepted.
-    accepted(&format!("{FLOW}[grains]\ncount = 3\n[grains.release]\ninterval = 0.1\n{coll}"));
+    accepted(&format!(
+        "{FLOW}[grains]\ncount = 3\n[grains.release]\ninterval = 0.1\n{coll}"
+    ));
     // Paper batches 1.5 D apart are fine; 0.5 D apart overlap.
-    accepted(&format!("{FLOW}[grains]\ncount = 30\n[grains.release]\nschedule = \"paper\"\n{coll}"));
+    accepted(&format!(
+        "{FLOW}[grains]\ncount = 30\n[grains.release]\nschedule = \"paper\"\n{coll}"
+    ));
     let (fields, _) = refused(&format!(
         "{FLOW}[grains]\ncount = 6\n[grains.release]\nschedule = \"paper\"\nheights = [0.5, 1.0, 3.0]\n{coll}"
     ));
@@ -76,14 +83,20 @@ fn overlapping_releases_with_collisions_are_refused() {
     };
     let (fields, msg) = refused(&list(0.005));
     assert_eq!(fields, "grains.release.grain, collision.model");
-    assert!(msg.contains("grains 0 and 2") && msg.contains("5e-3 m apart"), "{msg}");
+    assert!(
+        msg.contains("grains 0 and 2") && msg.contains("5e-3 m apart"),
+        "{msg}"
+    );
     accepted(&list(0.006));
     // Unequal sizes: contact (6 + 10)/2 = 8 mm; centres at z = 1.2 + 3 + 3 = 7.2 mm and
     // 1.2 + 5 + 5 = 11.2 mm, 6 mm apart in x: distance √(36 + 16) = 7.21 mm.
     let (_, msg) = refused(&format!(
         "{FLOW}[grains.release]\nschedule = \"list\"\n[[grains.release.grain]]\nt = 0.0\nx = 0.0\nheight = 0.5\n[[grains.release.grain]]\nt = 0.0\nx = 0.006\nheight = 0.5\ndiameter = 0.01\ndensity = 1080.0\n{coll}"
     ));
-    assert!(msg.contains("7.2111025509279") && msg.contains("= 8e-3 m"), "{msg}");
+    assert!(
+        msg.contains("7.2111025509279") && msg.contains("= 8e-3 m"),
+        "{msg}"
+    );
 }
 
 /// |x| ≤ 10⁶ D (6000 m for D = 6 mm) and release time + duration ≤ 10⁶ s.
@@ -118,10 +131,28 @@ fn positions_and_times_that_lose_precision_are_refused() {
 #[test]
 fn extreme_physical_values_name_their_field() {
     for (section, key, value, field, range) in [
-        ("fluid", "density", "1e-300", "fluid.density", "[0.1, 20000]"),
+        (
+            "fluid",
+            "density",
+            "1e-300",
+            "fluid.density",
+            "[0.1, 20000]",
+        ),
         ("fluid", "gravity", "1e300", "fluid.gravity", "[0.1, 100]"),
-        ("fluid", "kinematic_viscosity", "1e-300", "fluid.kinematic_viscosity", "[1e-7, 0.01]"),
-        ("grains", "diameter", "5e-324", "grains.diameter", "[1e-5, 0.5]"),
+        (
+            "fluid",
+            "kinematic_viscosity",
+            "1e-300",
+            "fluid.kinematic_viscosity",
+            "[1e-7, 0.01]",
+        ),
+        (
+            "grains",
+            "diameter",
+            "5e-324",
+            "grains.diameter",
+            "[1e-5, 0.5]",
+        ),
         ("grains", "density", "1e300", "grains.density", "(0, 25000]"),
         ("bed", "diameter", "1e-300", "bed.diameter", "[1e-5, 0.5]"),
     ] {
@@ -132,9 +163,14 @@ fn extreme_physical_values_name_their_field() {
     }
     let (got, msg) = refused("[flow]\nshear_velocity = 1e300\n");
     assert_eq!(got, "flow.shear_velocity");
-    assert!(msg.contains("= 1e300:") && msg.contains("[1e-7, 10]"), "{msg}");
+    assert!(
+        msg.contains("= 1e300:") && msg.contains("[1e-7, 10]"),
+        "{msg}"
+    );
     // The ends of a range are accepted.
-    accepted(&format!("{FLOW}[fluid]\ngravity = 100.0\n[grains]\ndensity = 25000.0\n"));
+    accepted(&format!(
+        "{FLOW}[fluid]\ngravity = 100.0\n[grains]\ndensity = 25000.0\n"
+    ));
 }
 
 /// The work bounds: grains × duration, fixed steps, trajectory samples, world memory.
@@ -144,11 +180,16 @@ fn work_beyond_the_bounds_is_refused_with_its_estimate() {
         "duration = 2000.0\n{FLOW}[grains]\ncount = 1000\n[grains.release]\ninterval = 0.1\n"
     ));
     assert_eq!(field, "duration");
-    assert!(msg.contains("2e6 grain·s") && msg.contains("1e6 grain·s"), "{msg}");
+    assert!(
+        msg.contains("2e6 grain·s") && msg.contains("1e6 grain·s"),
+        "{msg}"
+    );
     // The paper's scene is far below (30 × 10 s).
     accepted(&std::fs::read_to_string("scenes/paper-multi.toml").unwrap());
     // RK4 at dt = 1e-9 for 10 s: 10¹⁰ steps per grain, beyond the solver's budget of 10⁸.
-    let (field, msg) = refused(&format!("{FLOW}[integrator]\nmethod = \"rk4\"\ndt = 1e-9\n"));
+    let (field, msg) = refused(&format!(
+        "{FLOW}[integrator]\nmethod = \"rk4\"\ndt = 1e-9\n"
+    ));
     assert_eq!(field, "integrator.dt");
     assert!(msg.contains("1.000e10 steps"), "{msg}");
     // 30 grains × 10 s at dt = 2e-7: 5·10⁷ per grain (within the budget), 1.5·10⁹ in all.
@@ -156,7 +197,10 @@ fn work_beyond_the_bounds_is_refused_with_its_estimate() {
         "{FLOW}[grains]\ncount = 30\n[integrator]\nmethod = \"verlet\"\ndt = 2e-7\n"
     ));
     assert_eq!(field, "integrator.dt");
-    assert!(msg.contains("1.500e9 steps") && msg.contains("1e9"), "{msg}");
+    assert!(
+        msg.contains("1.500e9 steps") && msg.contains("1e9"),
+        "{msg}"
+    );
     let (field, msg) = refused(&format!(
         "duration = 1000.0\n{FLOW}[output]\ntrajectories = true\ndt_out = 1e-5\n"
     ));
@@ -178,12 +222,20 @@ fn error_lines_are_bounded() {
     let long = "a".repeat(20_000_000);
     let (field, msg) = refused(&format!("{FLOW}[forces]\ndrag = \"{long}\"\n"));
     assert_eq!(field, "forces.drag");
-    assert!(msg.contains(&format!("{}…", "a".repeat(MAX_ECHO_CHARS))), "{}", &msg[..200]);
+    assert!(
+        msg.contains(&format!("{}…", "a".repeat(MAX_ECHO_CHARS))),
+        "{}",
+        &msg[..200]
+    );
     assert!(msg.len() < 400, "{} bytes", msg.len());
     let deep = format!("x = {}{}\n", "[".repeat(100_000), "]".repeat(100_000));
     let (field, msg) = refused(&deep);
     assert_eq!(field, "parse");
-    assert!(msg.chars().count() <= MAX_PART_CHARS + 40, "{} chars", msg.chars().count());
+    assert!(
+        msg.chars().count() <= MAX_PART_CHARS + 40,
+        "{} chars",
+        msg.chars().count()
+    );
     assert!(!msg.contains('\n'));
 }
 
@@ -194,9 +246,21 @@ fn the_cli_refuses_and_writes_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let bin = env!("CARGO_BIN_EXE_saltation");
     for (name, text, field) in [
-        ("surface", format!("{FLOW}[grains.release]\nheight = 20\n"), "grains.release.height"),
-        ("far", format!("{FLOW}[grains.release]\nx = 1e16\n"), "grains.release.x"),
-        ("rho", format!("{FLOW}[fluid]\ndensity = 1e-300\n"), "fluid.density"),
+        (
+            "surface",
+            format!("{FLOW}[grains.release]\nheight = 20\n"),
+            "grains.release.height",
+        ),
+        (
+            "far",
+            format!("{FLOW}[grains.release]\nx = 1e16\n"),
+            "grains.release.x",
+        ),
+        (
+            "rho",
+            format!("{FLOW}[fluid]\ndensity = 1e-300\n"),
+            "fluid.density",
+        ),
         ("long", format!("duration = 1e9\n{FLOW}"), "duration"),
         (
             "overlap",
@@ -225,7 +289,12 @@ fn the_cli_refuses_and_writes_nothing() {
 const FIELDS: &[(&str, &str, &str, bool)] = &[
     ("", "duration", "duration", true),
     ("fluid", "density", "fluid.density", true),
-    ("fluid", "kinematic_viscosity", "fluid.kinematic_viscosity", true),
+    (
+        "fluid",
+        "kinematic_viscosity",
+        "fluid.kinematic_viscosity",
+        true,
+    ),
     ("fluid", "gravity", "fluid.gravity", true),
     ("grains", "diameter", "grains.diameter", true),
     ("grains", "density", "grains.density", true),
@@ -233,7 +302,12 @@ const FIELDS: &[(&str, &str, &str, bool)] = &[
     ("flow", "slope", "flow.slope", false),
     ("flow", "kappa", "flow.kappa", true),
     ("flow", "roughness_height", "flow.roughness_height", true),
-    ("flow", "critical_shear_velocity", "flow.critical_shear_velocity", true),
+    (
+        "flow",
+        "critical_shear_velocity",
+        "flow.critical_shear_velocity",
+        true,
+    ),
     ("bed", "diameter", "bed.diameter", true),
     ("bed", "restitution", "bed.restitution", false),
     ("bed", "friction", "bed.friction", false),
@@ -253,7 +327,10 @@ fn scene_with(field: usize, value: &str, count: usize, interval: f64) -> String 
             vec!["shear_velocity = 0.0429".into(), "depth = 0.05".into()],
         ),
         ("grains".into(), vec![format!("count = {count}")]),
-        ("grains.release".into(), vec![format!("interval = {interval}")]),
+        (
+            "grains.release".into(),
+            vec![format!("interval = {interval}")],
+        ),
         ("collision".into(), vec!["model = \"paper\"".into()]),
     ];
     let line = format!("{key} = {value}");

@@ -317,7 +317,10 @@ impl<'a> LineCounter<'a> {
             b += 1;
         }
         if b >= self.byte {
-            self.line += self.text[self.byte..b].iter().filter(|c| **c == b'\n').count();
+            self.line += self.text[self.byte..b]
+                .iter()
+                .filter(|c| **c == b'\n')
+                .count();
             self.byte = b;
         }
         self.line
@@ -650,9 +653,9 @@ pub fn calibrate(
     gravity: f64,
 ) -> Result<Calibration, CalibrationError> {
     if !rows.is_empty()
-        && rows.iter().all(|r| {
-            r.uai == r.uaf && r.wai == r.waf && r.ubi == r.ubf && r.wbi == r.wbf
-        })
+        && rows
+            .iter()
+            .all(|r| r.uai == r.uaf && r.wai == r.waf && r.ubi == r.ubf && r.wbi == r.wbf)
     {
         return Err(CalibrationError::NoVelocityChange { rows: rows.len() });
     }
