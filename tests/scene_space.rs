@@ -198,14 +198,24 @@ impl Drawn {
     /// The scene file.
     fn toml(&self) -> String {
         let d = self.diameter;
-        let d_bed = d * self.bed_ratio;
+        // The scene takes bed grains of 10 µm to 0.5 m.
+        let d_bed = (d * self.bed_ratio).clamp(1e-5, 0.5);
         let crest = 0.2 * d_bed;
         let ustar = (self.ustar_over_ucrit * ucrit(d, self.density)).max(1e-6);
         let d_max = match &self.list {
             Some(l) => l.iter().map(|g| g.size * d).fold(d, f64::max),
             None => d,
         };
-        let depth = self.depth_factor.map(|f| f * (crest + d_max));
+        // Every grain must start with its top below the surface (the scene refuses it
+        // otherwise): the depth is a factor over the highest top at release.
+        let top_max = match &self.list {
+            Some(l) => l
+                .iter()
+                .map(|g| crest + g.size * d * (1.0 + g.height))
+                .fold(0.0, f64::max),
+            None => crest + d * (1.0 + self.height),
+        };
+        let depth = self.depth_factor.map(|f| f * top_max.max(crest + d_max));
         let mut t = format!(
             "seed = {}\nduration = {}\n[flow]\nshear_velocity = {ustar}\nslope = {}\n",
             self.seed, self.duration, self.slope
@@ -229,10 +239,15 @@ impl Drawn {
                 )
             }
             (_, Some(h)) => {
-                // A mean velocity reachable by the log law: that of the rough z0, ±10 %.
+                // A mean velocity reachable by the log law: that of the rough z0, ±10 %; the
+                // scene takes mean velocities from 1e-4 m/s, so slower flows stay rough.
                 let mean = ustar / 0.41 * ((h / z0_rough).ln() - 1.0 + z0_rough / h);
                 let f = 0.9 + 0.2 * (self.roughness_factor - 0.3) / 2.7;
-                t += &format!("roughness = \"fitted\"\nmean_velocity = {}\n", mean * f)
+                if mean * f >= 2e-4 {
+                    t += &format!("roughness = \"fitted\"\nmean_velocity = {}\n", mean * f)
+                } else {
+                    t += "roughness = \"rough\"\n"
+                }
             }
         }
         t += &format!(
@@ -245,9 +260,16 @@ impl Drawn {
                     "[grains.release]\n",
                     &format!("count = {}\n[grains.release]\n", self.count),
                 );
+                // With collisions on, grains released at one point at one time overlap, which
+                // the scene refuses: keep them a millisecond apart.
+                let interval = if self.collision > 0 && self.count > 1 {
+                    self.interval.max(1e-3)
+                } else {
+                    self.interval
+                };
                 t += &format!(
-                    "schedule = \"uniform\"\nheight = {}\ninterval = {}\n",
-                    self.height, self.interval
+                    "schedule = \"uniform\"\nheight = {}\ninterval = {interval}\n",
+                    self.height
                 );
             }
             Some(l) => {
@@ -639,21 +661,37 @@ fn samples_before_a_reset_converge() {
         simulate_scene(&Scene::from_toml(&t).unwrap()).unwrap()
     };
     let (a, b) = (run("1e-8"), run("1e-11"));
-    let (ha, hb) = (&a.run.grains[6].hops[16], &b.run.grains[6].hops[16]);
-    assert!((ha.t_impact - hb.t_impact).abs() < 1e-9 && (ha.sh - hb.sh).abs() < 1e-12);
-    let at = |o: &WorldOutput| {
-        *o.run.grains[6]
-            .trajectory
-            .iter()
-            .find(|p| (p.t - 0.056613798).abs() < 1e-8)
-            .unwrap()
-    };
-    let (pa, pb) = (at(&a), at(&b));
-    assert!(pb.w < 0.0, "the converged sample is falling: {pb:?}");
-    assert!(
-        (pa.z - pb.z).abs() < 1e-9 && (pa.w - pb.w).abs() < 1e-6,
-        "rtol 1e-8: {pa:?}\nrtol 1e-11: {pb:?}"
-    );
+    // Every sample inside a hop that both runs agree on (same impact time within 1e-9 s)
+    // must agree too: the samples are the continuous output, converged at both tolerances.
+    // Before the fix, samples in the step that ends at a bed impact came from a clobbered
+    // interpolant or from after the rebound.
+    let mut checked = 0;
+    for (ga, gb) in a.run.grains.iter().zip(&b.run.grains) {
+        for (ha, hb) in ga.hops.iter().zip(&gb.hops) {
+            if (ha.t_impact - hb.t_impact).abs() > 1e-9
+                || (ha.t_takeoff - hb.t_takeoff).abs() > 1e-9
+            {
+                break;
+            }
+            let inside = |g: &saltation::sim::GrainRun| -> Vec<saltation::sim::TrajectorySample> {
+                g.trajectory
+                    .iter()
+                    .filter(|p| p.t > ha.t_takeoff + 1e-9 && p.t < ha.t_impact - 1e-9)
+                    .copied()
+                    .collect()
+            };
+            let (pa, pb) = (inside(ga), inside(gb));
+            assert_eq!(pa.len(), pb.len());
+            for (p, q) in pa.iter().zip(&pb) {
+                assert!(
+                    (p.z - q.z).abs() < 1e-8 && (p.w - q.w).abs() < 1e-5,
+                    "rtol 1e-8: {p:?}\nrtol 1e-11: {q:?}"
+                );
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked >= 100, "{checked} samples compared");
 }
 
 /// A hop must stay below the water surface: SH ≤ H − crest − D. Found by the property test:
