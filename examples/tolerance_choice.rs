@@ -37,7 +37,7 @@ fn run(method: &str) -> (f64, usize, f64, f64, f64) {
 
 fn main() {
     let (reference, n, _, _, se) = run("dopri5 rtol = 1e-12");
-    println!("reference dopri5 rtol 1e-12: mean SH/D = {reference:.6} over {n} hops (standard error {se:.4})");
+    println!("reference dopri5 rtol 1e-12: mean SH/D = {reference:.6} over the counted of {n} hops (standard error {se:.4})");
     println!("| setting | mean SH/D | rel. diff vs 1e-12 | RHS/hop | µs/hop |");
     for m in [
         "dopri5 rtol = 1e-3",

@@ -393,7 +393,10 @@ pub struct BedSection {
     /// A rebound whose predicted apex is below this fraction of D means the grain stopped
     /// (default 0.01).
     pub stop_apex_fraction: Option<f64>,
-    /// Repeated impacts drawn when a rebound still points into the bed (default 10).
+    /// Stochastic bed: contact draws per impact, the first included (default 10): a rebound
+    /// still pointing into the bed meets the next bed grain, so at most 9 repeated impacts
+    /// follow the first before the grain counts as stopped. Unused on the geometric bed,
+    /// where every contact is a located event.
     pub max_repeated_impacts: Option<u32>,
     /// `relaunch` (default: (u, w) = (2u*, 2u*) from the crest, van Rijn 1984) or `rest`.
     pub on_stop: Option<OnStop>,
@@ -530,7 +533,7 @@ pub struct BedConfig {
     pub rebound: ReboundLaw,
     /// Stop threshold on the predicted apex, in D.
     pub stop_apex_fraction: f64,
-    /// Repeated impacts allowed.
+    /// Contact draws per impact on the stochastic bed, the first included.
     pub max_repeated_impacts: u32,
     /// What a stopped grain does.
     pub on_stop: OnStop,
@@ -1676,7 +1679,7 @@ restitution = 0.65        # e (Moreno-Casas et al. 2020)
 friction = 0.1            # f (Moreno-Casas et al. 2020)
 stokes_damping = false    # e_wet = e exp(-35/St) (Legendre et al. 2006)
 stop_apex_fraction = 0.01 # a rebound whose apex is below this x D has stopped
-max_repeated_impacts = 10
+max_repeated_impacts = 10  # stochastic bed: contact draws per impact, the first included
 on_stop = "relaunch"      # relaunch with (u, w) = (2u*, 2u*) (van Rijn 1984) | rest
 
 [collision]

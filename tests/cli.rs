@@ -32,11 +32,13 @@ fn numbers_for_table1_c3() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let f = |k: &str| v[k].as_f64().unwrap_or_else(|| panic!("{k}: {v}"));
-    assert!((f("shear_velocity") - 0.042888).abs() < 1e-6);
-    assert!((f("d_star") - 55.344).abs() < 1e-3);
-    let ustar = f("shear_velocity");
-    assert!((f("t_star") - (ustar * ustar - 0.0168f64.powi(2)) / 0.0168f64.powi(2)).abs() < 1e-12);
-    assert!((f("theta") - ustar * ustar / (0.08 * 9.81 * 0.006)).abs() < 1e-12);
+    // Worked by hand (python, double precision): R_h = 0.3·0.05/0.4 = 0.0375 m,
+    // u* = √(9.81·0.0375·0.005) = 0.0428879354 m/s; T* = (u*² − 0.0168²)/0.0168² = 5.51705995;
+    // θ = u*²/((1.08 − 1)·9.81·0.006) = 0.390625 exactly; D* = 0.006·(0.08·9.81/1e-12)^(1/3).
+    assert!((f("shear_velocity") - 0.042_887_935_366).abs() < 1e-11);
+    assert!((f("d_star") - 55.344_047_215).abs() < 1e-8);
+    assert!((f("t_star") - 5.517_059_949).abs() < 1e-8);
+    assert!((f("theta") - 0.390_625).abs() < 1e-12);
     assert_eq!(f("critical_shear_velocity"), 0.0168);
     assert!((f("settling_velocity") - 0.1091).abs() < 1e-3);
 }
@@ -55,7 +57,10 @@ fn numbers_without_a_flow() {
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert!(v["theta"].is_null() && v["t_star"].is_null() && v["shear_velocity"].is_null());
     assert!((v["critical_shear_velocity"].as_f64().unwrap() - 0.0140).abs() < 1e-4);
-    assert!(v["theta_c"].as_f64().unwrap() > 0.04);
+    // van Rijn (1984): θc = 0.013 D*^0.29 for 20 < D* ≤ 150; D* = 55.344047 gives
+    // θc = 0.0416326368 and u*c = √(θc·0.08·9.81·0.006) = 0.0140014 m/s (worked by hand).
+    assert!((v["theta_c"].as_f64().unwrap() - 0.041_632_637).abs() < 1e-8);
+    assert!((v["critical_shear_velocity"].as_f64().unwrap() - 0.014_001_42).abs() < 1e-7);
 }
 
 #[test]
