@@ -1416,13 +1416,14 @@ fn check_overlaps(scene: &Scene, f: ReleaseFields) -> Result<(), SceneError> {
     for (k, &a) in order.iter().enumerate() {
         let (xa, za, da) = centre(a);
         for &b in &order[k + 1..] {
-            if scene.releases[b].t != scene.releases[a].t || scene.releases[b].x - xa >= d_max {
+            if scene.releases[b].t != scene.releases[a].t || scene.releases[b].x - xa > d_max {
                 break;
             }
             let (xb, zb, db) = centre(b);
             let dist = (xb - xa).hypot(zb - za);
             let contact = 0.5 * (da + db);
-            if dist < contact {
+            // Touching counts: a gap that starts at zero is not seen as a contact.
+            if dist <= contact {
                 let (lo, hi) = (a.min(b), a.max(b));
                 let field = if f.list {
                     "grains.release.grain, collision.model"
@@ -1434,9 +1435,9 @@ fn check_overlaps(scene: &Scene, f: ReleaseFields) -> Result<(), SceneError> {
                 return Err(SceneError::Contradiction {
                     fields: field,
                     reason: format!(
-                        "grains {lo} and {hi} are released at the same time t = {} s with their centres {dist:e} m apart, less than the contact distance (D_a + D_b)/2 = {contact:e} m: with a collision model, grains must not start overlapping (give them distinct times or positions{})",
+                        "grains {lo} and {hi} are released at the same time t = {} s with their centres {dist:e} m apart, not more than the contact distance (D_a + D_b)/2 = {contact:e} m: with a collision model, grains must not start overlapping or touching (give them distinct positions{})",
                         scene.releases[a].t,
-                        if f.list { "" } else { ", e.g. interval > 0" }
+                        if f.list { "" } else { ", or an interval long enough for each grain to leave the release point" }
                     ),
                 });
             }

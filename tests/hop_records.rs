@@ -370,3 +370,48 @@ fn the_first_failing_grain_is_reported_whatever_the_threads() {
         }
     }
 }
+
+/// Found by a new user: a grain released onto a grain already in flight (uniform releases
+/// 5 ms apart, the first grain 1.9 mm downstream) overlapped it for 0.14 s with no collision,
+/// since a contact is the gap going from positive to zero. Refused at the release, naming both.
+#[test]
+fn a_release_onto_a_grain_in_flight_is_refused() {
+    let text = |interval: f64| {
+        format!(
+            "duration = 1.0\n[flow]\nshear_velocity = 0.0429\ndepth = 0.05\n\
+             [grains]\ndiameter = 0.006\ndensity = 1080.0\ncount = 5\n\
+             [grains.release]\ninterval = {interval}\n\
+             [collision]\nmodel = \"geometric\"\nbeta_max = 1.0\n"
+        )
+    };
+    match simulate_scene(&scene(&text(0.005))) {
+        Err(SimError::ReleaseOverlap {
+            particle,
+            other,
+            t,
+            distance,
+            contact,
+        }) => {
+            assert_eq!((particle, other), (1, 0));
+            assert_eq!(t, 0.005);
+            assert!(
+                distance <= contact && contact == 0.006,
+                "{distance} {contact}"
+            );
+        }
+        other => panic!("expected a release overlap, got {other:?}"),
+    }
+    // 50 ms apart the first grain has moved on (about 15 mm at 0.3 m/s): accepted.
+    assert!(simulate_scene(&scene(&text(0.05))).is_ok());
+    // Released exactly touching, at one time: the scene refuses it (the gap starts at zero).
+    let touching = "duration = 0.5\n[flow]\nshear_velocity = 0.0429\ndepth = 0.05\n\
+        [grains]\ndiameter = 0.006\ndensity = 1080.0\n[grains.release]\nschedule = \"list\"\n\
+        [[grains.release.grain]]\nt = 0.0\nx = 0.0\nheight = 1.0\nu = 0.3\n\
+        [[grains.release.grain]]\nt = 0.0\nx = 0.006\nheight = 1.0\nu = 0.2\n\
+        [collision]\nmodel = \"geometric\"\n";
+    let e = Scene::from_toml(touching).unwrap_err().to_string();
+    assert!(
+        e.contains("grains 0 and 1") && e.contains("touching"),
+        "{e}"
+    );
+}

@@ -87,7 +87,10 @@ fn overlapping_releases_with_collisions_are_refused() {
         msg.contains("grains 0 and 2") && msg.contains("5e-3 m apart"),
         "{msg}"
     );
-    accepted(&list(0.006));
+    // Exactly touching (6 mm apart, contact 6 mm) is refused too: a gap that starts at zero
+    // is never seen to close (a new user found such a pair overlapping for 0.28 s).
+    refused(&list(0.006));
+    accepted(&list(0.0061));
     // Unequal sizes: contact (6 + 10)/2 = 8 mm; centres at z = 1.2 + 3 + 3 = 7.2 mm and
     // 1.2 + 5 + 5 = 11.2 mm, 6 mm apart in x: distance √(36 + 16) = 7.21 mm.
     let (_, msg) = refused(&format!(

@@ -606,6 +606,18 @@ fn run_case(d: &Drawn, sh_vs_samples: bool) -> Result<(), TestCaseError> {
         Err(SimError::Integration { particle, .. }) | Err(SimError::Runaway { particle, .. }) => {
             prop_assert!(particle < scene.count, "{particle}\n{text}")
         }
+        // A random release onto a grain in flight, with collisions on, is refused at the
+        // release; it names two grains of the scene that really touch there.
+        Err(SimError::ReleaseOverlap {
+            particle,
+            other,
+            distance,
+            contact,
+            ..
+        }) => prop_assert!(
+            particle < scene.count && other < scene.count && distance <= contact,
+            "{particle} {other}\n{text}"
+        ),
     }
     Ok(())
 }

@@ -35,6 +35,20 @@ pub enum SimError {
         speed: f64,
         beta: f64,
     },
+    /// A grain was released overlapping (or touching) a grain already in flight: with a
+    /// collision model the pair would never be seen to collide.
+    #[error(
+        "grain {particle} is released at t = {t} s with its centre {distance:.3e} m from grain {other} \
+         (in flight), not more than their contact distance {contact:.3e} m: grains must not start \
+         overlapping; lengthen grains.release.interval (or separate the listed releases)"
+    )]
+    ReleaseOverlap {
+        particle: usize,
+        other: usize,
+        t: f64,
+        distance: f64,
+        contact: f64,
+    },
     /// The run was cancelled through its [`Progress`] (Ctrl-C in the CLI).
     #[error("cancelled")]
     Cancelled,

@@ -480,6 +480,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                 .filter(|&r| r > t)
                 .fold(f64::INFINITY, f64::min);
             let hi = (t + dt).min(t_last).min(next_release.max(t + 1e-9));
+            self.check_releases(t)?;
             self.window(t, hi)?;
             let hops: usize = self.slots.iter().map(|s| s.hops.len()).sum();
             progress.add(hi - t, (hops - hops_reported) as u64);
@@ -487,6 +488,48 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             t = hi;
         }
         self.finish()
+    }
+
+    /// Grains released at `t` must not overlap (or touch) a grain already in flight: a pair
+    /// that starts in contact is never seen to collide (the gap must go from positive to
+    /// zero). Grains released together were checked by the scene. Candidates come from the
+    /// previous window's boxes sorted by `x_min` (binary search): O(log N + k) a release.
+    fn check_releases(&self, t: f64) -> Result<(), SimError> {
+        for (i, s) in self.slots.iter().enumerate() {
+            if s.t_release != t {
+                continue;
+            }
+            let (p, _) = s.state_at(t);
+            let reach = 0.5 * s.diameter;
+            let start = self
+                .sorted
+                .partition_point(|&(x, _)| x < p[0] - reach - self.widest);
+            for &(x_min, j) in &self.sorted[start..] {
+                if x_min > p[0] + reach {
+                    break;
+                }
+                let o = &self.slots[j];
+                if j == i || o.t_release >= t || o.finished_at.is_some_and(|f| f <= t) {
+                    continue;
+                }
+                if o.record.first().is_none_or(|r| r.t > t) {
+                    continue;
+                }
+                let (q, _) = o.state_at(t);
+                let contact = 0.5 * (s.diameter + o.diameter);
+                let distance = (q[0] - p[0]).hypot(q[1] - p[1]);
+                if distance <= contact {
+                    return Err(SimError::ReleaseOverlap {
+                        particle: i,
+                        other: j,
+                        t,
+                        distance,
+                        contact,
+                    });
+                }
+            }
+        }
+        Ok(())
     }
 
     fn advance_all(&mut self, hi: f64) -> Result<(), SimError> {
