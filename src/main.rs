@@ -390,11 +390,12 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             let s = saltation::accuracy::study(staged.dir(), quick)?;
             staged.commit()?;
             eprintln!(
-                "saltation: {} points in {:.1} s; sampling error of mean SH {:.2} %, crossover rtol {:?}; wrote {}",
+                "saltation: {} points in {:.1} s; sampling error of mean SH {:.2} %, crossover rtol {}; wrote {}",
                 s.rows.len(),
                 t.elapsed().as_secs_f64(),
                 100.0 * s.sampling_error,
-                s.crossover_rtol,
+                s.crossover_rtol
+                    .map_or_else(|| "none in the sweep".to_string(), |r| format!("{r:e}")),
                 out.display()
             );
             Ok(())
@@ -543,8 +544,9 @@ fn run_scene(path: &Path, out: &Path, seed: Option<u64>) -> anyhow::Result<()> {
     staged.commit()?;
     let c = result.run.counters();
     eprintln!(
-        "saltation: {} grains, {} hops ({} counted), {} grain-grain collisions, {} relaunches, {} surface hits, {:.3} s -> {}",
+        "saltation: {} grain{}, {} hops ({} counted), {} grain-grain collisions, {} relaunches, {} surface hits, {:.3} s -> {}",
         scene.count,
+        if scene.count == 1 { "" } else { "s" },
         c.hops,
         c.hops_counted,
         result.collisions.len(),

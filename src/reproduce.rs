@@ -694,11 +694,14 @@ fn markdown(r: &Report) -> String {
     if !failed.is_empty() {
         let _ = writeln!(
             s,
-            "\n## Failed runs (left out of the fits)\n\nWith the paper's uncapped lognormal β \
-             (σ_ln = 1.761), about 3.5 % of collisions draw β > 17. One such draw multiplies the \
-             pair's normal relative velocity by β and can launch a grain at tens of m/s. A run \
-             stops when a grain passes max(1000 u*, 10 m/s), far beyond anything a grain reaches \
-             in water. Rerun with `--beta-max 1` to cap β.\n\n{}",
+            "\n## Failed runs (left out of the fits)\n\nEach run below stopped with the error \
+             it names. A runaway: with the paper's uncapped lognormal β (σ_ln = 1.761), about \
+             3.5 % of collisions draw β > 17; one such draw multiplies the pair's normal relative \
+             velocity by β and can launch a grain at tens of m/s, and a run stops when a grain \
+             passes max(1000 u*, 10 m/s), far beyond anything a grain reaches in water (rerun \
+             with `--beta-max 1` to cap β). A release overlap: in a weak flow a grain of an \
+             earlier batch can still sit at the inlet when the next batch is released onto it; \
+             such a pair would never be seen to collide, so the run is refused.\n\n{}",
             failed.join("\n")
         );
     }
@@ -721,12 +724,23 @@ fn discussion(r: &Report) -> String {
          SV/u* has b = {:.2} and c = {:.2} (paper 0.163 and 0.193). ",
         f.b, f.c, r.fits.sv_mean.b, r.fits.sv_mean.c
     );
+    // What β can do in this run: the paper's uncapped lognormal adds energy in about 42 % of
+    // draws; a cap at or below 1 never does.
+    let capped = r.beta_max.is_some_and(|b| b <= 1.0);
+    let energy = if capped {
+        format!(
+            "With β capped at {}, no collision adds kinetic energy.",
+            r.beta_max.unwrap_or(1.0)
+        )
+    } else {
+        "Its β > 1 draws (about 42 % under the paper's lognormal) do add energy.".to_string()
+    };
     if sh.mean < 1.5 {
         out += &format!(
             "Grain–grain collisions change the mean saltation height by a factor of {:.2} \
              (range {:.2}–{:.2}), far from the paper's 2–2.5. In this model a collision \
              redistributes momentum between two hopping grains. It does not by itself lift \
-             grains higher on average, though its β > 1 draws (about 42 %) do add energy. ",
+             grains higher on average. {energy} ",
             sh.mean, sh.min, sh.max
         );
     } else {
@@ -752,14 +766,23 @@ fn discussion(r: &Report) -> String {
         .iter()
         .filter(|x| x.condition.in_matrix && x.multi.is_some())
         .count();
-    out += &format!(
+    out +=
+        &format!(
         "The abstract speaks of the *maximum* saltation height. The largest hop of a multi run is \
          {:.2} × the single run's on average (range {:.2}–{:.2}), but that statistic is dominated \
-         by a few grains flung up by large-β collisions: in {at_surface} of {n_matrix} multi runs \
+         by a few grains {} by collisions: in {at_surface} of {n_matrix} multi runs \
          the largest hop reaches the water surface (SH/D = H/D − 1.2), so the ratio measures \
-         the depth, not the saltation. Of our three SH statistics, the 95th percentile comes \
+         the depth, not the saltation. Of our three SH statistics, {} comes \
          closest to Eq. 15's coefficients. ",
-        smax.mean, smax.min, smax.max
+        smax.mean,
+        smax.min,
+        smax.max,
+        if capped { "sent up" } else { "flung up by large-β draws" },
+        match r.closest_to_paper["statistic"].as_str() {
+            Some("sh_p95") => "the 95th percentile",
+            Some("sh_max") => "the largest hop",
+            _ => "the mean",
+        }
     );
     out += &format!(
         "The saltation velocity ratio multi/single is {:.2} on average ({}: the paper says \
