@@ -109,6 +109,13 @@ pub enum OutputError {
     /// The output path has no final name (`/`, a path ending in `..`).
     #[error("{path} cannot be an output directory: give a directory name")]
     NoName { path: PathBuf },
+    /// A set that replaces its directory was pointed at the working directory or one that
+    /// holds it: the swap would leave the shell in a deleted directory.
+    #[error(
+        "{path} is the working directory or contains it: a run replaces its output directory \
+         as a whole, which would leave you in a deleted directory; give a subdirectory, e.g. out/run1"
+    )]
+    WorkingDirectory { path: PathBuf },
     /// The output directory holds something the command does not write: it is not replaced.
     #[error(
         "output directory {dir} holds {entry}, which is not one of the files this command \
@@ -218,6 +225,14 @@ impl OutputSet {
     /// directory beside it, so an unusable `dir` fails before any work is done.
     pub fn replace(dir: &Path, files: &'static [&'static str]) -> Result<Self, OutputError> {
         let target = resolve(dir)?;
+        if std::env::current_dir()
+            .and_then(std::fs::canonicalize)
+            .is_ok_and(|cwd| cwd.starts_with(&target))
+        {
+            return Err(OutputError::WorkingDirectory {
+                path: dir.to_path_buf(),
+            });
+        }
         check_replaceable(dir, &target, files)?;
         let parent = target.parent().expect("a resolved path has a parent");
         let staging_err = |source| OutputError::Staging {

@@ -572,3 +572,26 @@ fn a_replace_set_is_all_or_nothing_in_the_library() {
     assert_eq!(contents(&out), before);
     assert_eq!(names(tmp.path()), ["out/"]);
 }
+
+/// Found by a new-user trial: `run --out .` swapped out the working directory, leaving the
+/// shell in a deleted directory. Refused before simulating, for `.` and for an ancestor; the
+/// directory keeps what it held.
+#[test]
+fn the_working_directory_is_not_an_output_directory() {
+    let tmp = tempfile::tempdir().unwrap();
+    let wd = tmp.path().join("wd");
+    std::fs::create_dir(&wd).unwrap();
+    std::fs::write(wd.join("summary.json"), b"{}").unwrap();
+    let scene = format!("{}/scenes/C-3.toml", env!("CARGO_MANIFEST_DIR"));
+    for out in [".", ".."] {
+        let o = Command::new(BIN)
+            .args(["run", &scene, "--out", out])
+            .current_dir(&wd)
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(1), "{out}: {}", stderr(&o));
+        assert!(stderr(&o).contains("working directory"), "{}", stderr(&o));
+    }
+    assert_eq!(names(&wd), vec!["summary.json".to_string()]);
+    assert_eq!(std::fs::read(wd.join("summary.json")).unwrap(), b"{}");
+}
