@@ -2,7 +2,8 @@
 //! outcome: a clean run with finite results, or a clear typed error — never garbage.
 
 use saltation::integrators::IntegrationError;
-use saltation::physics::{numbers, Fluid, Grain};
+mod common;
+use common::ucrit;
 use saltation::scene::Scene;
 use saltation::sim::{simulate_scene, SimError, WorldOutput};
 
@@ -17,22 +18,6 @@ fn finite(out: &WorldOutput) -> bool {
             .iter()
             .all(|v| v.is_finite())
     })
-}
-
-/// u*c of a grain by van Rijn's curve (m/s).
-fn ucrit(d: f64, rho: f64) -> f64 {
-    let (g, f) = (
-        Grain {
-            diameter: d,
-            density: rho,
-        },
-        Fluid::default(),
-    );
-    numbers::critical_shear_velocity(
-        &g,
-        &f,
-        numbers::critical_shields_van_rijn(numbers::d_star(&g, &f)),
-    )
 }
 
 fn tiny(integrator: &str) -> String {
@@ -314,24 +299,7 @@ fn a_million_hops() {
 /// everything stays finite.
 #[test]
 fn simultaneous_bed_and_pair_events() {
-    let (d, v) = (0.006, 0.3);
-    let common = "duration = 0.5\n[flow]\nshear_velocity = 1e-6\n[grains]\ndiameter = 0.006\ndensity = 2650.0\n\
-                  [integrator]\nmethod = \"dopri5\"\nrtol = 1e-10\n";
-    let one = format!(
-        "{common}[grains.release]\nschedule = \"list\"\n[[grains.release.grain]]\nt = 0.0\nx = 0.0\nheight = 2.0\nu = {v}\n"
-    );
-    let solo = simulate_scene(&scene(&one)).unwrap();
-    let h0 = &solo.run.grains[0].hops[0];
-    let (t_b, dx) = (h0.t_impact, h0.x_impact);
-    let half = dx + 0.5 * d; // each grain travels dx; the centres meet at distance d
-    let two = format!(
-        "{common}[grains.release]\nschedule = \"list\"\n\
-         [[grains.release.grain]]\nt = 0.0\nx = {}\nheight = 2.0\nu = {v}\n\
-         [[grains.release.grain]]\nt = 0.0\nx = {half}\nheight = 2.0\nu = -{v}\n\
-         [collision]\nmodel = \"geometric\"\nbeta = \"constant\"\nbeta_constant = 0.8\n",
-        -half
-    );
-    let out = simulate_scene(&scene(&two)).unwrap();
+    let (t_b, out) = mirror_runs();
     assert!(finite(&out));
     let (a, b) = (&out.run.grains[0].hops[0], &out.run.grains[1].hops[0]);
     // Grain A lands at T_b to 1e-9 s (rtol 1e-10 over 0.1 s: 1e-11 s, with room for the
@@ -362,14 +330,10 @@ fn simultaneous_bed_and_pair_events() {
     assert!((q0 - q1).abs() < 1e-15);
 }
 
-/// The mirror grain B of `simultaneous_bed_and_pair_events` must land at T_b to the same
-/// honest tolerance as A, 1e-9 s (rtol 1e-10). Measured on main at 15f8248: B lands at
-/// 0.0724883194 s against T_b = 0.0724881069 s, 2.1e-7 s late, while A matches to 1e-12 s
-/// (the earlier note blamed contacts located on step-end Hermite records; multi-grain output
-/// is now dense, and the offset remains). The scale issue asks for 1e-12 s.
-#[test]
-#[ignore = "bug: grain B lands 2.1e-7 s after T_b when its pair contact coincides with its bed impact (A: 1e-12 s)"]
-fn simultaneous_bed_and_pair_events_grain_b() {
+/// The mirror construction of `simultaneous_bed_and_pair_events`: a lone grain's first landing
+/// (time T_b, distance dx), then two such grains released mirror-wise so that their centres
+/// are one diameter apart at T_b. Returns T_b and the two-grain run.
+fn mirror_runs() -> (f64, WorldOutput) {
     let (d, v) = (0.006, 0.3);
     let common = "duration = 0.5\n[flow]\nshear_velocity = 1e-6\n[grains]\ndiameter = 0.006\ndensity = 2650.0\n\
                   [integrator]\nmethod = \"dopri5\"\nrtol = 1e-10\n";
@@ -379,7 +343,7 @@ fn simultaneous_bed_and_pair_events_grain_b() {
     let solo = simulate_scene(&scene(&one)).unwrap();
     let h0 = &solo.run.grains[0].hops[0];
     let (t_b, dx) = (h0.t_impact, h0.x_impact);
-    let half = dx + 0.5 * d;
+    let half = dx + 0.5 * d; // each grain travels dx; the centres meet at distance d
     let two = format!(
         "{common}[grains.release]\nschedule = \"list\"\n\
          [[grains.release.grain]]\nt = 0.0\nx = {}\nheight = 2.0\nu = {v}\n\
@@ -387,7 +351,18 @@ fn simultaneous_bed_and_pair_events_grain_b() {
          [collision]\nmodel = \"geometric\"\nbeta = \"constant\"\nbeta_constant = 0.8\n",
         -half
     );
-    let out = simulate_scene(&scene(&two)).unwrap();
+    (t_b, simulate_scene(&scene(&two)).unwrap())
+}
+
+/// The mirror grain B of `simultaneous_bed_and_pair_events` must land at T_b to the same
+/// honest tolerance as A, 1e-9 s (rtol 1e-10). Measured on main at 15f8248: B lands at
+/// 0.0724883194 s against T_b = 0.0724881069 s, 2.1e-7 s late, while A matches to 1e-12 s
+/// (the earlier note blamed contacts located on step-end Hermite records; multi-grain output
+/// is now dense, and the offset remains). The scale issue asks for 1e-12 s.
+#[test]
+#[ignore = "bug: grain B lands 2.1e-7 s after T_b when its pair contact coincides with its bed impact (A: 1e-12 s)"]
+fn simultaneous_bed_and_pair_events_grain_b() {
+    let (t_b, out) = mirror_runs();
     let b = &out.run.grains[1].hops[0];
     assert!((b.t_impact - t_b).abs() < 1e-9, "{} vs {t_b}", b.t_impact);
 }

@@ -24,7 +24,8 @@
 //! first on every run); commit that file with the fix.
 
 use proptest::prelude::*;
-use saltation::physics::{numbers, Fluid, Grain};
+mod common;
+use common::ucrit;
 use saltation::scene::{IntegratorChoice, Scene};
 use saltation::sim::{simulate_scene, SimError, WorldOutput};
 
@@ -171,22 +172,6 @@ fn drawn() -> impl Strategy<Value = Drawn> {
             interval,
             samples,
         },
-    )
-}
-
-/// u*c of the scene's grain by van Rijn's Shields curve (m/s).
-fn ucrit(d: f64, rho: f64) -> f64 {
-    let (g, f) = (
-        Grain {
-            diameter: d,
-            density: rho,
-        },
-        Fluid::default(),
-    );
-    numbers::critical_shear_velocity(
-        &g,
-        &f,
-        numbers::critical_shields_van_rijn(numbers::d_star(&g, &f)),
     )
 }
 

@@ -2,6 +2,7 @@
 #![allow(dead_code)]
 
 use saltation::integrators::{Integrator, Solver, SolverOptions, StepOutcome, System};
+use saltation::physics::{numbers, Fluid, Grain};
 
 /// Least-squares slope of `ln(err)` against `ln(h)`.
 pub fn loglog_slope(h: &[f64], err: &[f64]) -> f64 {
@@ -180,4 +181,21 @@ pub mod golden {
             .collect();
         serde_json::json!({ "header": header, "rows": rows })
     }
+}
+
+/// u*c of a grain of diameter `d` (m) and density `rho` (kg/m³) in water, by van Rijn's (1984)
+/// Shields curve (m/s).
+pub fn ucrit(d: f64, rho: f64) -> f64 {
+    let (g, f) = (
+        Grain {
+            diameter: d,
+            density: rho,
+        },
+        Fluid::default(),
+    );
+    numbers::critical_shear_velocity(
+        &g,
+        &f,
+        numbers::critical_shields_van_rijn(numbers::d_star(&g, &f)),
+    )
 }
