@@ -9,9 +9,9 @@ use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use ode_solvers::{Dopri5 as PeerDopri5, OutputType, Rk4 as PeerRk4, Vector4};
-use saltation::benchmark::{self, MethodChoice, Problem};
 use saltation::integrators::System;
 use saltation::physics::reference::{Ref2002, Ref2002Params};
+use saltation::studies::canonical::{self, MethodChoice, Problem};
 
 const RTOLS: [f64; 6] = [1e-3, 1e-4, 1e-6, 1e-8, 1e-10, 1e-12];
 const DTS: [f64; 3] = [1e-3, 1e-4, 1e-5];
@@ -44,7 +44,7 @@ fn peer_rk4(dt: f64) -> f64 {
 }
 
 fn print_work(problem: Problem, m: MethodChoice, label: &str) {
-    let o = benchmark::solve(problem, m).unwrap();
+    let o = canonical::solve(problem, m).unwrap();
     eprintln!(
         "work {:?}/{}/{label}: rhs_evals {} steps {} rejected {}",
         problem,
@@ -70,7 +70,7 @@ fn bench(c: &mut Criterion) {
             g.bench_with_input(
                 BenchmarkId::new("dopri5", format!("{rtol:e}")),
                 &m,
-                |b, m| b.iter(|| benchmark::solve(problem, *m).unwrap()),
+                |b, m| b.iter(|| canonical::solve(problem, *m).unwrap()),
             );
             if problem == Problem::Flight {
                 g.bench_with_input(
@@ -84,7 +84,7 @@ fn bench(c: &mut Criterion) {
             for m in [MethodChoice::Rk4 { dt }, MethodChoice::Verlet { dt }] {
                 print_work(problem, m, &format!("{dt:e}"));
                 g.bench_with_input(BenchmarkId::new(m.name(), format!("{dt:e}")), &m, |b, m| {
-                    b.iter(|| benchmark::solve(problem, *m).unwrap())
+                    b.iter(|| canonical::solve(problem, *m).unwrap())
                 });
             }
             if problem == Problem::Flight {

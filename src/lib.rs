@@ -9,17 +9,17 @@
 //! - **Define a scene**: [`scene::SceneFile`] (TOML; [`scene::TEMPLATE`] lists every option)
 //!   and its [`scene::SceneFile::validate`], which names every bad field.
 //! - **Run** it: [`sim::run_scene`] → [`sim::RunOutput`] (hop records per grain), then
-//!   [`output::write_run`] for `summary.json`, `hops.csv`, `trajectories.csv`.
+//!   [`io::write_run`] for `summary.json`, `hops.csv`, `trajectories.csv`.
 //! - **Physics** of one grain: flow profiles, force laws and dimensionless numbers in
 //!   [`physics`]; the bed and the rebound law in [`collision`]; the grain as a system with
 //!   events in [`sim::GrainSystem`].
 //! - **Statistics** of hops: [`analysis::Summary`].
 //! - **Fit** the paper's regressions (Eqs. 15–16): [`analysis::fit_power_law`].
 //! - **Plot** the paper's figures: [`analysis::figures`].
-//! - **Reproduce** the paper in one call: [`reproduce::reproduce`].
+//! - **Reproduce** the paper in one call: [`studies::reproduce::reproduce`].
 //! - **Calibrate** the collision law from measurements (Eqs. 4–10):
 //!   [`analysis::calibration`].
-//! - **Measure** the speed/accuracy trade: [`accuracy::study`].
+//! - **Measure** the speed/accuracy trade: [`studies::accuracy::study`].
 //! - **Integrate** a state-space system: implement [`integrators::System`] (and
 //!   [`integrators::SecondOrder`] for Störmer–Verlet), pick [`integrators::Rk4`],
 //!   [`integrators::Dopri5`] or [`integrators::StormerVerlet`], and drive it with
@@ -27,20 +27,18 @@
 //! - **Events** (bed contact, apex): guards, directions and reset maps on the `System`;
 //!   the solver locates them on the continuous output ([`integrators::EventRecord`]).
 //! - **The canonical problems** of the project (`flight`, `hop`, force model "ref-2002"):
-//!   [`physics::reference`] and [`benchmark`].
+//!   [`physics::reference`] and [`studies::canonical`].
 //!
 //! The model as implemented, with every default and its source, is in `docs/model.md`.
 
-pub mod accuracy;
 pub mod analysis;
-pub mod benchmark;
 pub mod collision;
 pub mod integrators;
-pub mod output;
+pub mod io;
 pub mod physics;
-pub mod reproduce;
 pub mod scene;
 pub mod sim;
+pub mod studies;
 
 /// An error with its chain of sources, one line: `outer: inner: innermost`.
 pub fn error_chain(e: &(dyn std::error::Error + 'static)) -> String {

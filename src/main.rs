@@ -10,13 +10,11 @@ use std::time::{Duration, Instant};
 use anyhow::Context;
 use clap::{CommandFactory, Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use saltation::benchmark::{self, MethodChoice, Problem};
-use saltation::output::{
-    self, OutputSet, ACCURACY_FILES, CALIBRATE_FILES, REPRODUCE_FILES, RUN_FILES,
-};
+use saltation::io::{OutputSet, ACCURACY_FILES, CALIBRATE_FILES, REPRODUCE_FILES, RUN_FILES};
 use saltation::physics::{flume_shear_velocity, numbers, DragLaw, Fluid, Grain};
 use saltation::scene::{Scene, TEMPLATE};
 use saltation::sim::{Progress, SimError, WorldOutput};
+use saltation::studies::canonical::{self, MethodChoice, Problem};
 
 #[derive(Parser)]
 #[command(
@@ -286,7 +284,7 @@ impl Staged {
     /// Makes the set (checking the output directory before any work) and registers it, under
     /// the handler's lock so that no signal falls between the two.
     fn create(
-        make: impl FnOnce() -> Result<OutputSet, output::OutputError>,
+        make: impl FnOnce() -> Result<OutputSet, saltation::io::OutputError>,
     ) -> anyhow::Result<Self> {
         let mut s = signal_state();
         let set = make()?;
@@ -342,8 +340,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         } => {
             let method = method_choice(integrator, rtol, atol, dt)?;
             let out = match repeat {
-                Some(n) => benchmark::solve_timed(problem, method, n)?,
-                None => benchmark::solve(problem, method)?,
+                Some(n) => canonical::solve_timed(problem, method, n)?,
+                None => canonical::solve(problem, method)?,
             };
             println!("{}", serde_json::to_string(&out)?);
             Ok(())
@@ -387,7 +385,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Accuracy { out, quick } => {
             let staged = Staged::create(|| OutputSet::replace(&out, ACCURACY_FILES))?;
             let t = Instant::now();
-            let s = saltation::accuracy::study(staged.dir(), quick)?;
+            let s = saltation::studies::accuracy::study(staged.dir(), quick)?;
             staged.commit()?;
             eprintln!(
                 "saltation: {} points in {:.1} s; sampling error of mean SH {:.2} %, crossover rtol {}; wrote {}",
@@ -477,14 +475,14 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 }
             }
             let staged = Staged::create(|| OutputSet::merge(&out, REPRODUCE_FILES))?;
-            let opts = saltation::reproduce::Options {
+            let opts = saltation::studies::reproduce::Options {
                 out: staged.dir().to_path_buf(),
                 seed,
                 quick,
                 progress: true,
                 beta_max,
             };
-            let r = saltation::reproduce::reproduce(&opts)?;
+            let r = saltation::studies::reproduce::reproduce(&opts)?;
             staged.commit()?;
             eprintln!(
                 "saltation: {} conditions in {:.1} s; SH/D mean fit a = {:.3}, b = {:.3}, c = {:.3} \
@@ -540,7 +538,7 @@ fn run_scene(path: &Path, out: &Path, seed: Option<u64>) -> anyhow::Result<()> {
         r => r?,
     };
     let wall = start.elapsed().as_secs_f64();
-    output::write_run_into(staged.set(), &scene, &result, wall)?;
+    saltation::io::write_run_into(staged.set(), &scene, &result, wall)?;
     staged.commit()?;
     let c = result.run.counters();
     eprintln!(
@@ -682,7 +680,7 @@ fn method_choice(
             if dt.is_some() {
                 anyhow::bail!("--dt applies to rk4 and verlet; dopri5 takes --rtol/--atol");
             }
-            let rtol = positive("rtol", rtol.unwrap_or(benchmark::DEFAULT_RTOL))?;
+            let rtol = positive("rtol", rtol.unwrap_or(canonical::DEFAULT_RTOL))?;
             let atol = positive("atol", atol.unwrap_or(rtol * 1e-3))?;
             MethodChoice::Dopri5 { rtol, atol }
         }
@@ -690,7 +688,7 @@ fn method_choice(
             if rtol.is_some() || atol.is_some() {
                 anyhow::bail!("--rtol/--atol apply to dopri5; rk4 and verlet take --dt");
             }
-            let dt = positive("dt", dt.unwrap_or(benchmark::DEFAULT_DT))?;
+            let dt = positive("dt", dt.unwrap_or(canonical::DEFAULT_DT))?;
             match name {
                 IntegratorName::Rk4 => MethodChoice::Rk4 { dt },
                 _ => MethodChoice::Verlet { dt },

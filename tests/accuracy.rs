@@ -7,7 +7,7 @@ mod common;
 #[test]
 fn quick_accuracy_study() {
     let dir = tempfile::tempdir().unwrap();
-    let s = saltation::accuracy::study(dir.path(), true).unwrap();
+    let s = saltation::studies::accuracy::study(dir.path(), true).unwrap();
     for f in [
         "work_precision.png",
         "work_precision.csv",

@@ -1,14 +1,14 @@
 //! `bench-problem` cannot run forever (issue 10, "Hangs"): settings outside the documented
-//! ranges of `saltation::benchmark` are refused with the option named, and behind the ranges
+//! ranges of `saltation::studies::canonical` are refused with the option named, and behind the ranges
 //! the step budget ends any solve with bounded work.
 
 use std::process::Command;
 
-use saltation::benchmark::{
+use saltation::integrators::IntegrationError;
+use saltation::studies::canonical::{
     self, BenchError, MethodChoice, Problem, RangeError, ATOL_RANGE, DT_RANGE, MAX_STEPS,
     RTOL_RANGE,
 };
-use saltation::integrators::IntegrationError;
 
 fn bench(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_saltation"))
@@ -100,18 +100,18 @@ fn range_ends_are_accepted() {
             0.12,
         ),
     ] {
-        let h = benchmark::solve(Problem::Hop, m).unwrap_or_else(|e| panic!("{m:?}: {e}"));
+        let h = canonical::solve(Problem::Hop, m).unwrap_or_else(|e| panic!("{m:?}: {e}"));
         let t = h.event_time.unwrap();
         assert!((t - 0.455_581_21).abs() < tol, "{m:?}: {t}");
     }
     // The finest dt against the budget: the landing horizon at dt = 1e-7 is within MAX_STEPS.
-    assert!(benchmark::HOP_HORIZON / DT_RANGE.0 <= MAX_STEPS as f64);
+    assert!(canonical::HOP_HORIZON / DT_RANGE.0 <= MAX_STEPS as f64);
 }
 
 /// Through the library: the range error names the option.
 #[test]
 fn library_refuses_out_of_range_settings() {
-    match benchmark::solve(Problem::Hop, MethodChoice::Rk4 { dt: 1e-300 }) {
+    match canonical::solve(Problem::Hop, MethodChoice::Rk4 { dt: 1e-300 }) {
         Err(BenchError::Range(RangeError {
             option: "dt",
             value,
@@ -121,7 +121,7 @@ fn library_refuses_out_of_range_settings() {
         }
         other => panic!("expected a dt range error, got {other:?}"),
     }
-    match benchmark::solve(
+    match canonical::solve(
         Problem::Hop,
         MethodChoice::Dopri5 {
             rtol: 1e-300,
@@ -131,7 +131,7 @@ fn library_refuses_out_of_range_settings() {
         Err(BenchError::Range(RangeError { option: "rtol", .. })) => {}
         other => panic!("expected an rtol range error, got {other:?}"),
     }
-    match benchmark::solve(
+    match canonical::solve(
         Problem::Flight,
         MethodChoice::Dopri5 {
             rtol: 1e-6,
@@ -147,7 +147,7 @@ fn library_refuses_out_of_range_settings() {
 /// 10 s horizon needs 10³⁰¹ steps, more than MAX_STEPS), with no work done.
 #[test]
 fn budget_refuses_a_fixed_step_it_cannot_finish() {
-    match benchmark::solve_with_budget(Problem::Hop, MethodChoice::Rk4 { dt: 1e-300 }, MAX_STEPS) {
+    match canonical::solve_with_budget(Problem::Hop, MethodChoice::Rk4 { dt: 1e-300 }, MAX_STEPS) {
         Err(IntegrationError::StepBudgetInsufficient {
             t, needed, left, ..
         }) => {
@@ -165,7 +165,7 @@ fn budget_refuses_a_fixed_step_it_cannot_finish() {
 #[test]
 fn budget_ends_an_adaptive_solve_that_does_not_advance() {
     let budget = 20_000;
-    match benchmark::solve_with_budget(
+    match canonical::solve_with_budget(
         Problem::Hop,
         MethodChoice::Dopri5 {
             rtol: 1e-300,

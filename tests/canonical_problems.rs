@@ -6,9 +6,9 @@ mod common;
 
 use common::reference;
 use ode_solvers::{Dopri5 as PeerDopri5, OutputType, Rk4 as PeerRk4, Vector4};
-use saltation::benchmark::{self, MethodChoice, Problem};
 use saltation::integrators::System;
 use saltation::physics::reference::{Ref2002, Ref2002Params};
+use saltation::studies::canonical::{self, MethodChoice, Problem};
 
 fn rel(a: f64, b: f64) -> f64 {
     ((a - b) / b).abs()
@@ -30,10 +30,10 @@ fn dopri5_agrees_with_the_reference_to_about_the_tolerance() {
             rtol,
             atol: rtol * 1e-3,
         };
-        let f = benchmark::solve(Problem::Flight, m).unwrap();
+        let f = canonical::solve(Problem::Flight, m).unwrap();
         let e = max_rel_state(&f.state, &reference::FLIGHT_STATE);
         assert!(e < 20.0 * rtol + 1e-13, "flight rtol {rtol:e}: error {e:e}");
-        let h = benchmark::solve(Problem::Hop, m).unwrap();
+        let h = canonical::solve(Problem::Hop, m).unwrap();
         let et = rel(h.event_time.unwrap(), reference::HOP_EVENT_TIME);
         let ea = rel(h.apex_z.unwrap(), reference::HOP_APEX_Z);
         let es = max_rel_state(&h.state, &reference::HOP_STATE);
@@ -55,14 +55,14 @@ fn dopri5_agrees_with_the_reference_to_about_the_tolerance() {
 /// RK4 (error ∝ dt⁴) and Verlet (∝ dt²) converge to the same reference.
 #[test]
 fn fixed_step_methods_converge_to_the_reference() {
-    let f = benchmark::solve(Problem::Flight, MethodChoice::Rk4 { dt: 1e-3 }).unwrap();
+    let f = canonical::solve(Problem::Flight, MethodChoice::Rk4 { dt: 1e-3 }).unwrap();
     assert!(max_rel_state(&f.state, &reference::FLIGHT_STATE) < 1e-9);
-    let h = benchmark::solve(Problem::Hop, MethodChoice::Rk4 { dt: 1e-3 }).unwrap();
+    let h = canonical::solve(Problem::Hop, MethodChoice::Rk4 { dt: 1e-3 }).unwrap();
     assert!(rel(h.event_time.unwrap(), reference::HOP_EVENT_TIME) < 1e-9);
     assert!(rel(h.apex_z.unwrap(), reference::HOP_APEX_Z) < 1e-9);
-    let f = benchmark::solve(Problem::Flight, MethodChoice::Verlet { dt: 1e-4 }).unwrap();
+    let f = canonical::solve(Problem::Flight, MethodChoice::Verlet { dt: 1e-4 }).unwrap();
     assert!(max_rel_state(&f.state, &reference::FLIGHT_STATE) < 1e-6);
-    let h = benchmark::solve(Problem::Hop, MethodChoice::Verlet { dt: 1e-4 }).unwrap();
+    let h = canonical::solve(Problem::Hop, MethodChoice::Verlet { dt: 1e-4 }).unwrap();
     assert!(rel(h.event_time.unwrap(), reference::HOP_EVENT_TIME) < 1e-7);
     assert!(rel(h.apex_z.unwrap(), reference::HOP_APEX_Z) < 1e-7);
 }
@@ -82,7 +82,7 @@ fn peer_dopri5(rtol: f64) -> [f64; 4] {
     let mut s = PeerDopri5::new(
         Peer(model),
         0.0,
-        benchmark::FLIGHT_T_END,
+        canonical::FLIGHT_T_END,
         0.25,
         y0,
         rtol,
@@ -91,7 +91,7 @@ fn peer_dopri5(rtol: f64) -> [f64; 4] {
     s.set_output(OutputType::Sparse);
     s.integrate().unwrap();
     let (t, y) = (s.x_out(), s.y_out());
-    assert_eq!(*t.last().unwrap(), benchmark::FLIGHT_T_END);
+    assert_eq!(*t.last().unwrap(), canonical::FLIGHT_T_END);
     let y = y.last().unwrap();
     [y[0], y[1], y[2], y[3]]
 }
@@ -101,7 +101,7 @@ fn peer_dopri5(rtol: f64) -> [f64; 4] {
 #[test]
 fn dopri5_matches_ode_solvers_dopri5_on_flight() {
     for rtol in [1e-6, 1e-8, 1e-10] {
-        let ours = benchmark::solve(
+        let ours = canonical::solve(
             Problem::Flight,
             MethodChoice::Dopri5 {
                 rtol,
@@ -124,7 +124,7 @@ fn dopri5_matches_ode_solvers_dopri5_on_flight() {
 #[test]
 fn rk4_matches_ode_solvers_rk4_on_flight() {
     let dt = 1e-3;
-    let ours = benchmark::solve(Problem::Flight, MethodChoice::Rk4 { dt }).unwrap();
+    let ours = canonical::solve(Problem::Flight, MethodChoice::Rk4 { dt }).unwrap();
     let model = Ref2002::new(Ref2002Params::default(), false);
     let mut s = PeerRk4::new(
         Peer(model),
@@ -144,7 +144,7 @@ fn rk4_matches_ode_solvers_rk4_on_flight() {
 /// the FSAL start and the two of HINIT.
 #[test]
 fn dopri5_work_counts_are_consistent() {
-    let f = benchmark::solve(
+    let f = canonical::solve(
         Problem::Flight,
         MethodChoice::Dopri5 {
             rtol: 1e-6,
@@ -153,7 +153,7 @@ fn dopri5_work_counts_are_consistent() {
     )
     .unwrap();
     assert_eq!(f.rhs_evals, 6 * (f.steps_accepted + f.steps_rejected) + 2);
-    let r = benchmark::solve(Problem::Flight, MethodChoice::Rk4 { dt: 1e-3 }).unwrap();
+    let r = canonical::solve(Problem::Flight, MethodChoice::Rk4 { dt: 1e-3 }).unwrap();
     assert_eq!(r.rhs_evals, 4 * 250 + 1);
 }
 
@@ -209,7 +209,7 @@ fn bench_problem_command_prints_the_documented_json() {
     assert!(max_rel_state(&state.try_into().unwrap(), &reference::HOP_STATE) < 1e-8);
     assert!(rel(v["apex_z"].as_f64().unwrap(), reference::HOP_APEX_Z) < 1e-9);
     // And the counts are the library's for the same solve (the command adds nothing).
-    let lib = benchmark::solve(
+    let lib = canonical::solve(
         Problem::Hop,
         MethodChoice::Dopri5 {
             rtol: 1e-10,
@@ -247,7 +247,7 @@ fn bench_problem_command_prints_the_documented_json() {
     // The state printed is the library's Verlet solve at dt = 1e-3 (JSON floats round-trip
     // exactly), and that solve is second-order accurate against SciPy's DOP853: its error
     // at dt = 1e-3 is 4 × (within 5 %) its error at 5e-4, and below 2e-5 relative (1.19e-5).
-    let lib = benchmark::solve(Problem::Flight, MethodChoice::Verlet { dt: 1e-3 }).unwrap();
+    let lib = canonical::solve(Problem::Flight, MethodChoice::Verlet { dt: 1e-3 }).unwrap();
     let printed: Vec<f64> = v["state"]
         .as_array()
         .unwrap()
@@ -255,7 +255,7 @@ fn bench_problem_command_prints_the_documented_json() {
         .map(|x| x.as_f64().unwrap())
         .collect();
     assert_eq!(printed, lib.state.to_vec());
-    let half = benchmark::solve(Problem::Flight, MethodChoice::Verlet { dt: 5e-4 }).unwrap();
+    let half = canonical::solve(Problem::Flight, MethodChoice::Verlet { dt: 5e-4 }).unwrap();
     let (e1, e2) = (
         max_rel_state(&lib.state, &reference::FLIGHT_STATE),
         max_rel_state(&half.state, &reference::FLIGHT_STATE),

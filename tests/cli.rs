@@ -119,7 +119,7 @@ fn help_command_and_its_own_help() {
 /// library runs.
 #[test]
 fn reproduce_help_counts_the_quick_conditions() {
-    let n = saltation::reproduce::conditions(true).len();
+    let n = saltation::studies::reproduce::conditions(true).len();
     assert_eq!(n, 5);
     let o = saltation(&["reproduce", "--help"]);
     assert!(o.status.success());

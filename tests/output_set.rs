@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::Duration;
 
-use saltation::output::{OutputError, OutputSet, REPRODUCE_FILES, RUN_FILES};
+use saltation::io::{OutputError, OutputSet, REPRODUCE_FILES, RUN_FILES};
 
 const BIN: &str = env!("CARGO_BIN_EXE_saltation");
 

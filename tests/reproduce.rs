@@ -4,7 +4,7 @@
 mod common;
 
 use saltation::analysis::{fit_power_law, FitError};
-use saltation::reproduce::{reproduce, Options};
+use saltation::studies::reproduce::{reproduce, Options};
 
 fn grid(n_per_axis: usize) -> (Vec<f64>, Vec<f64>) {
     let mut d = Vec::new();

@@ -806,7 +806,7 @@ pub fn synthesize_with_truth(
 /// `dir`.
 pub fn write_outputs(dir: &Path, cal: &Calibration) -> Result<(), Box<dyn std::error::Error>> {
     use crate::analysis::figures;
-    use crate::output::write_atomic;
+    use crate::io::write_atomic;
     std::fs::create_dir_all(dir)?;
     let mut json = serde_json::to_vec_pretty(cal)?;
     json.push(b'\n');

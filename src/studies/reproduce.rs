@@ -19,13 +19,13 @@ use serde::Serialize;
 
 use crate::analysis::figures::{self, Point};
 use crate::analysis::{fit_power_law, FitError, PowerLawFit, Summary};
-use crate::output::{write_atomic, OutputError};
+use crate::io::{write_atomic, OutputError};
 use crate::physics::{numbers, Fluid, Grain};
 use crate::scene::{CollisionSection, Scene, SceneError, SceneFile};
 use crate::sim::{simulate_scene, WorldOutput};
 
 /// The paper's scene, the template of every run.
-pub const PAPER_SCENE: &str = include_str!("../scenes/paper-multi.toml");
+pub const PAPER_SCENE: &str = include_str!("../../scenes/paper-multi.toml");
 
 /// The paper's coefficients: Eq. 15 (SH/D) and Eq. 16 (SV/u*), as `(a, b, c)`.
 pub const PAPER_EQ15: (f64, f64, f64) = (1.112, 0.325, 0.511);

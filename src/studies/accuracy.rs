@@ -15,10 +15,10 @@ use std::time::Instant;
 use plotters::prelude::*;
 use serde::Serialize;
 
-use crate::benchmark::{self, MethodChoice, Problem};
-use crate::output::{to_csv, write_atomic, OutputError};
+use crate::io::{to_csv, write_atomic, OutputError};
 use crate::scene::{Scene, TEMPLATE};
 use crate::sim::simulate_scene;
+use crate::studies::canonical::{self, MethodChoice, Problem};
 
 /// SciPy 1.17.1 DOP853 at rtol 1e-13 (`tools/reference_ref2002.py`): hop landing time (s).
 pub const SCIPY_HOP_EVENT_TIME: f64 = 0.4555812097629946;
@@ -169,7 +169,7 @@ pub fn study(out_dir: &Path, quick: bool) -> Result<Study, AccuracyError> {
         all
     };
     // (a) The hop problem.
-    let r13 = benchmark::solve(
+    let r13 = canonical::solve(
         Problem::Hop,
         MethodChoice::Dopri5 {
             rtol: 1e-13,
@@ -177,7 +177,7 @@ pub fn study(out_dir: &Path, quick: bool) -> Result<Study, AccuracyError> {
         },
     )
     .map_err(|e| AccuracyError::Solve(e.to_string()))?;
-    let r12 = benchmark::solve(
+    let r12 = canonical::solve(
         Problem::Hop,
         MethodChoice::Dopri5 {
             rtol: 1e-12,
@@ -196,7 +196,7 @@ pub fn study(out_dir: &Path, quick: bool) -> Result<Study, AccuracyError> {
             MethodChoice::Dopri5 { .. } => 200,
             _ => 3,
         };
-        let o = benchmark::solve_timed(Problem::Hop, *m, if quick { 1 } else { repeat })
+        let o = canonical::solve_timed(Problem::Hop, *m, if quick { 1 } else { repeat })
             .map_err(|e| AccuracyError::Solve(e.to_string()))?;
         rows.push(Row {
             case: "hop",
@@ -254,7 +254,7 @@ pub fn study(out_dir: &Path, quick: bool) -> Result<Study, AccuracyError> {
     // (c) The 30-grain paper scene.
     // β capped at 1: this measures integration accuracy, and an uncapped draw can fling a grain
     // out of the water in one run and not in another (see `reproduce`).
-    let multi_base = crate::reproduce::PAPER_SCENE
+    let multi_base = crate::studies::reproduce::PAPER_SCENE
         .replace("model = \"paper\"", "model = \"paper\"\nbeta_max = 1.0");
     let multi_duration = if quick { 2.0 } else { 10.0 };
     let multi_ref_scene = scene_with(

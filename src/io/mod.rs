@@ -1,0 +1,65 @@
+//! Files out: the atomic output-set writer ([`OutputSet`], [`write_atomic`]), the files of a run
+//! ([`write_run`]: `summary.json`, `hops.csv`, `collisions.csv`, `trajectories.csv`) and the
+//! encoders they share. Nothing below `io` and `studies` imports this module.
+
+mod run;
+mod set;
+
+use std::path::Path;
+
+use serde::Serialize;
+
+pub use run::{
+    write_run, write_run_into, HopStats, HopStatsPhysical, Numbers, RunSummary, SummaryCounters,
+};
+pub use set::{write_atomic, OutputError, OutputSet};
+
+/// The files `saltation run` writes ([`write_run`]).
+pub const RUN_FILES: &[&str] = &[
+    "summary.json",
+    "hops.csv",
+    "collisions.csv",
+    "trajectories.csv",
+];
+/// The files `saltation calibrate --out` writes.
+pub const CALIBRATE_FILES: &[&str] = &[
+    "calibration.json",
+    "collisions_analysed.csv",
+    "collision.toml",
+    "k.png",
+    "phi.png",
+    "beta.png",
+];
+/// The files `saltation accuracy` writes.
+pub const ACCURACY_FILES: &[&str] = &[
+    "work_precision.csv",
+    "work_precision.png",
+    "accuracy.md",
+    "accuracy.json",
+];
+/// The files `saltation reproduce` writes (merged into its directory).
+pub const REPRODUCE_FILES: &[&str] = &[
+    "fig11.png",
+    "fig12.png",
+    "fig13.png",
+    "report.json",
+    "report.md",
+];
+
+/// Encodes records as CSV with a header row.
+pub fn to_csv<T: Serialize>(
+    path: &Path,
+    rows: impl IntoIterator<Item = T>,
+) -> Result<Vec<u8>, OutputError> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    for r in rows {
+        w.serialize(r).map_err(|e| OutputError::Encode {
+            path: path.to_path_buf(),
+            detail: e.to_string(),
+        })?;
+    }
+    w.into_inner().map_err(|e| OutputError::Encode {
+        path: path.to_path_buf(),
+        detail: e.to_string(),
+    })
+}
