@@ -126,8 +126,8 @@ pub struct Dopri5Options {
 impl Default for Dopri5Options {
     fn default() -> Self {
         Self {
-            rtol: Tolerance::Scalar(1e-6),
-            atol: Tolerance::Scalar(1e-9),
+            rtol: Tolerance::Scalar(super::DEFAULT_RTOL),
+            atol: Tolerance::Scalar(super::DEFAULT_RTOL * super::ATOL_PER_RTOL),
             h0: None,
             h_max: f64::INFINITY,
             h_min: 0.0,
@@ -144,7 +144,7 @@ impl Default for Dopri5Options {
 impl Dopri5Options {
     /// `rtol` with the project's default `atol = rtol · 1e-3`.
     pub fn with_rtol(rtol: f64) -> Self {
-        Self::with_tolerances(rtol, rtol * 1e-3)
+        Self::with_tolerances(rtol, rtol * super::ATOL_PER_RTOL)
     }
     /// Scalar `rtol` and `atol`.
     pub fn with_tolerances(rtol: f64, atol: f64) -> Self {

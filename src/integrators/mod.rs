@@ -23,3 +23,16 @@ pub use method::Integrator;
 pub use rk4::Rk4;
 pub use system::{Direction, FiredEvent, ResetAction, SecondOrder, System, ZenoAction};
 pub use verlet::{ImplicitSolve, StormerVerlet, VerletOptions};
+
+/// Default relative tolerance of the adaptive methods (Hairer's DOPRI5 code uses 1e-6 in its
+/// examples; `docs/model.md` §4 measures that it resolves mean SH far below its sampling error).
+/// The one home of this default: scenes, `bench-problem`, `accuracy` and [`Dopri5Options`]
+/// read it from here.
+pub const DEFAULT_RTOL: f64 = 1e-6;
+/// Default absolute tolerance per unit of relative tolerance: `atol = rtol · ATOL_PER_RTOL`
+/// (positions of millimetres and speeds of decimetres per second are resolved to about three
+/// digits below `rtol`). The one home of this rule.
+pub const ATOL_PER_RTOL: f64 = 1e-3;
+/// Default step (s) of the fixed-step methods (RK4, Störmer–Verlet): 1e-4 s resolves a C-3
+/// hop (~0.4 s) in ~4000 steps. The one home of this default.
+pub const DEFAULT_DT: f64 = 1e-4;
