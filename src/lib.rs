@@ -31,6 +31,34 @@
 //!
 //! The model as implemented, with every default and its source, is in `docs/model.md`.
 
+/// Implements `Clone` for a struct from the list of all its fields, with a `clone_from` that
+/// calls `clone_from` field by field, so the buffers (`Vec`s) of the destination are reused:
+/// checkpointing a solver (the many-grain world does it at every window) then allocates
+/// nothing once the buffers are sized. The list is checked to be complete: both methods
+/// destructure `Self` exhaustively, so a field added to the struct and not to the list is a
+/// compile error.
+///
+/// `clone_reusing!(impl for Rk4 { dt, n, t })`, or with generics
+/// `clone_reusing!(impl [S: System + Clone] for Solver<S> { system, t })`.
+macro_rules! clone_reusing {
+    (impl for $ty:ty { $($f:ident),* $(,)? }) => {
+        $crate::clone_reusing!(impl [] for $ty { $($f),* });
+    };
+    (impl [$($g:tt)*] for $ty:ty { $($f:ident),* $(,)? }) => {
+        impl<$($g)*> Clone for $ty {
+            fn clone(&self) -> Self {
+                let Self { $($f),* } = self;
+                Self { $($f: Clone::clone($f)),* }
+            }
+            fn clone_from(&mut self, src: &Self) {
+                let Self { $($f),* } = src;
+                $( self.$f.clone_from($f); )*
+            }
+        }
+    };
+}
+pub(crate) use clone_reusing;
+
 pub mod analysis;
 pub mod collision;
 pub mod integrators;

@@ -209,27 +209,19 @@ pub struct Dopri5 {
     w: Vec<f64>,
 }
 
-impl Clone for Dopri5 {
-    fn clone(&self) -> Self {
-        let mut c = Self::new(self.opts.clone());
-        c.clone_from(self);
-        c
-    }
-    /// Reuses the work array (no allocation once sized).
-    fn clone_from(&mut self, src: &Self) {
-        self.opts.clone_from(&src.opts);
-        self.n = src.n;
-        self.t = src.t;
-        self.t_prev = src.t_prev;
-        self.h = src.h;
-        self.h_used = src.h_used;
-        self.facold = src.facold;
-        self.reject = src.reject;
-        self.iasti = src.iasti;
-        self.nonsti = src.nonsti;
-        self.w.clone_from(&src.w);
-    }
-}
+crate::clone_reusing!(impl for Dopri5 {
+    opts,
+    n,
+    t,
+    t_prev,
+    h,
+    h_used,
+    facold,
+    reject,
+    iasti,
+    nonsti,
+    w,
+});
 
 impl Dopri5 {
     /// A Dopri5 with the given settings (checked at `start`).

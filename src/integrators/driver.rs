@@ -109,26 +109,14 @@ pub struct EventRecord {
     pub zeno: bool,
 }
 
-impl Clone for EventRecord {
-    fn clone(&self) -> Self {
-        Self {
-            t: self.t,
-            fired: self.fired.clone(),
-            y_before: self.y_before.clone(),
-            y_after: self.y_after.clone(),
-            action: self.action,
-            zeno: self.zeno,
-        }
-    }
-    fn clone_from(&mut self, src: &Self) {
-        self.t = src.t;
-        self.fired.clone_from(&src.fired);
-        self.y_before.clone_from(&src.y_before);
-        self.y_after.clone_from(&src.y_after);
-        self.action = src.action;
-        self.zeno = src.zeno;
-    }
-}
+crate::clone_reusing!(impl for EventRecord {
+    t,
+    fired,
+    y_before,
+    y_after,
+    action,
+    zeno,
+});
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Status {
@@ -180,71 +168,37 @@ pub struct Solver<S: System, I: Integrator<S>> {
     zeno_len: usize,
 }
 
-/// A clone is a checkpoint; `clone_from` reuses the buffers (no allocation once sized), which
-/// the many-grain world relies on.
-impl<S: System + Clone, I: Integrator<S> + Clone> Clone for Solver<S, I> {
-    fn clone(&self) -> Self {
-        Self {
-            system: self.system.clone(),
-            method: self.method.clone(),
-            t_end: self.t_end,
-            opts: self.opts,
-            ctr: self.ctr,
-            status: self.status,
-            n_ev: self.n_ev,
-            dirs: self.dirs.clone(),
-            g_start: self.g_start.clone(),
-            g_end: self.g_end.clone(),
-            g_lo: self.g_lo.clone(),
-            g_hi: self.g_hi.clone(),
-            g_mid: self.g_mid.clone(),
-            y_tmp: self.y_tmp.clone(),
-            bracket_lo: self.bracket_lo.clone(),
-            bracket_hi: self.bracket_hi.clone(),
-            crossed: self.crossed.clone(),
-            sign_mem: self.sign_mem.clone(),
-            start_sign: self.start_sign.clone(),
-            settling: self.settling.clone(),
-            settle_pending: self.settle_pending,
-            scan_from: self.scan_from,
-            scan_pending: self.scan_pending,
-            record: self.record.clone(),
-            zeno_times: self.zeno_times.clone(),
-            zeno_head: self.zeno_head,
-            zeno_len: self.zeno_len,
-        }
-    }
-
-    fn clone_from(&mut self, src: &Self) {
-        self.system.clone_from(&src.system);
-        self.method.clone_from(&src.method);
-        self.t_end = src.t_end;
-        self.opts = src.opts;
-        self.ctr = src.ctr;
-        self.status = src.status;
-        self.n_ev = src.n_ev;
-        self.dirs.clone_from(&src.dirs);
-        self.g_start.clone_from(&src.g_start);
-        self.g_end.clone_from(&src.g_end);
-        self.g_lo.clone_from(&src.g_lo);
-        self.g_hi.clone_from(&src.g_hi);
-        self.g_mid.clone_from(&src.g_mid);
-        self.y_tmp.clone_from(&src.y_tmp);
-        self.bracket_lo.clone_from(&src.bracket_lo);
-        self.bracket_hi.clone_from(&src.bracket_hi);
-        self.crossed.clone_from(&src.crossed);
-        self.sign_mem.clone_from(&src.sign_mem);
-        self.start_sign.clone_from(&src.start_sign);
-        self.settling.clone_from(&src.settling);
-        self.settle_pending = src.settle_pending;
-        self.scan_from = src.scan_from;
-        self.scan_pending = src.scan_pending;
-        self.record.clone_from(&src.record);
-        self.zeno_times.clone_from(&src.zeno_times);
-        self.zeno_head = src.zeno_head;
-        self.zeno_len = src.zeno_len;
-    }
-}
+// A clone is a checkpoint; `clone_from` reuses the buffers (no allocation once sized), which
+// the many-grain world relies on.
+crate::clone_reusing!(impl [S: System + Clone, I: Integrator<S> + Clone] for Solver<S, I> {
+    system,
+    method,
+    t_end,
+    opts,
+    ctr,
+    status,
+    n_ev,
+    dirs,
+    g_start,
+    g_end,
+    g_lo,
+    g_hi,
+    g_mid,
+    y_tmp,
+    bracket_lo,
+    bracket_hi,
+    crossed,
+    sign_mem,
+    start_sign,
+    settling,
+    settle_pending,
+    scan_from,
+    scan_pending,
+    record,
+    zeno_times,
+    zeno_head,
+    zeno_len,
+});
 
 impl<S: System, I: Integrator<S>> Solver<S, I> {
     /// Starts `method` on `system` at `(t0, y0)`, to integrate until `t_end`.

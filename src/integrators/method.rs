@@ -91,21 +91,14 @@ pub(crate) struct Hermite {
     pub f1: Vec<f64>,
 }
 
-impl Clone for Hermite {
-    fn clone(&self) -> Self {
-        let mut c = Self::default();
-        c.clone_from(self);
-        c
-    }
-    fn clone_from(&mut self, src: &Self) {
-        self.t0 = src.t0;
-        self.h = src.h;
-        self.y0.clone_from(&src.y0);
-        self.f0.clone_from(&src.f0);
-        self.y1.clone_from(&src.y1);
-        self.f1.clone_from(&src.f1);
-    }
-}
+crate::clone_reusing!(impl for Hermite {
+    t0,
+    h,
+    y0,
+    f0,
+    y1,
+    f1,
+});
 
 impl Hermite {
     pub fn resize(&mut self, n: usize) {

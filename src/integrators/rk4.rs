@@ -47,24 +47,16 @@ pub struct Rk4 {
     clock: FixedClock,
 }
 
-impl Clone for Rk4 {
-    fn clone(&self) -> Self {
-        let mut c = Self::new(self.dt);
-        c.clone_from(self);
-        c
-    }
-    /// Reuses the work array (no allocation once sized).
-    fn clone_from(&mut self, src: &Self) {
-        self.dt = src.dt;
-        self.n = src.n;
-        self.t = src.t;
-        self.t0 = src.t0;
-        self.h = src.h;
-        self.end_is_current = src.end_is_current;
-        self.w.clone_from(&src.w);
-        self.clock = src.clock;
-    }
-}
+crate::clone_reusing!(impl for Rk4 {
+    dt,
+    n,
+    t,
+    t0,
+    h,
+    end_is_current,
+    w,
+    clock,
+});
 
 impl Rk4 {
     /// RK4 with step `dt` (s). `dt` must be finite and positive (checked at `start`).

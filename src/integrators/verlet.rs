@@ -81,25 +81,17 @@ pub struct StormerVerlet {
     clock: FixedClock,
 }
 
-impl Clone for StormerVerlet {
-    fn clone(&self) -> Self {
-        let mut c = Self::new(self.opts);
-        c.clone_from(self);
-        c
-    }
-    /// Reuses the buffers (no allocation once sized).
-    fn clone_from(&mut self, src: &Self) {
-        self.opts = src.opts;
-        self.t = src.t;
-        self.y.clone_from(&src.y);
-        self.a.clone_from(&src.a);
-        self.a_new.clone_from(&src.a_new);
-        self.v_half.clone_from(&src.v_half);
-        self.v_iter.clone_from(&src.v_iter);
-        self.herm.clone_from(&src.herm);
-        self.clock = src.clock;
-    }
-}
+crate::clone_reusing!(impl for StormerVerlet {
+    opts,
+    t,
+    y,
+    a,
+    a_new,
+    v_half,
+    v_iter,
+    herm,
+    clock,
+});
 
 impl StormerVerlet {
     /// Verlet with the given settings (checked at `start`).

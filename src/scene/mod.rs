@@ -481,17 +481,8 @@ pub struct OutputSection {
     pub dt_out: Option<f64>,
 }
 
-/// A validated integrator choice.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-#[serde(tag = "method", rename_all = "snake_case")]
-pub enum IntegratorChoice {
-    /// RK4 with step `dt`.
-    Rk4 { dt: f64 },
-    /// Dopri5 with tolerances.
-    Dopri5 { rtol: f64, atol: f64 },
-    /// Störmer–Verlet with step `dt`; `newton`: the implicit half kick by Newton's method.
-    Verlet { dt: f64, newton: bool },
-}
+/// A validated integrator choice: the crate-wide [`Method`](crate::integrators::Method).
+pub use crate::integrators::Method as IntegratorChoice;
 
 /// Where and when one grain is released.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

@@ -149,39 +149,20 @@ pub struct GrainSystem {
     awaiting_takeoff: bool,
 }
 
-impl Clone for GrainSystem {
-    fn clone(&self) -> Self {
-        Self {
-            flight: self.flight.clone(),
-            bed: self.bed,
-            takeoff_z: self.takeoff_z,
-            surface_z: self.surface_z,
-            relaunch_velocity: self.relaunch_velocity,
-            rng: self.rng.clone(),
-            particle: self.particle,
-            hop: self.hop,
-            hops: self.hops.clone(),
-            counters: self.counters,
-            resting: self.resting,
-            awaiting_takeoff: self.awaiting_takeoff,
-        }
-    }
-    /// Reuses the hop buffer (no allocation once sized).
-    fn clone_from(&mut self, src: &Self) {
-        self.flight.clone_from(&src.flight);
-        self.bed = src.bed;
-        self.takeoff_z = src.takeoff_z;
-        self.surface_z = src.surface_z;
-        self.relaunch_velocity = src.relaunch_velocity;
-        self.rng.clone_from(&src.rng);
-        self.particle = src.particle;
-        self.hop = src.hop;
-        self.hops.clone_from(&src.hops);
-        self.counters = src.counters;
-        self.resting = src.resting;
-        self.awaiting_takeoff = src.awaiting_takeoff;
-    }
-}
+crate::clone_reusing!(impl for GrainSystem {
+    flight,
+    bed,
+    takeoff_z,
+    surface_z,
+    relaunch_velocity,
+    rng,
+    particle,
+    hop,
+    hops,
+    counters,
+    resting,
+    awaiting_takeoff,
+});
 
 /// Draws of one contact's normal before giving up on shadowing.
 const MAX_SHADOW_DRAWS: u32 = 100;

@@ -7,10 +7,9 @@ use rayon::prelude::*;
 use super::grain::{GrainCounters, GrainSystem, HopRecord};
 use super::Progress;
 use crate::integrators::{
-    Counters, Dopri5, Dopri5Options, IntegrationError, Integrator, Rk4, Solver, SolverOptions,
-    StepOutcome, StormerVerlet, VerletOptions,
+    Counters, IntegrationError, Integrator, MethodVisitor, Solver, SolverOptions, StepOutcome,
 };
-use crate::scene::{IntegratorChoice, Scene};
+use crate::scene::Scene;
 
 /// A simulation failure, naming the grain.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -213,25 +212,25 @@ fn run_grain_with_progress(
         particle: i,
         source,
     };
-    match scene.integrator {
-        IntegratorChoice::Rk4 { dt } => simulate(scene, i, Rk4::new(dt), progress),
-        IntegratorChoice::Dopri5 { rtol, atol } => simulate(
-            scene,
-            i,
-            Dopri5::new(Dopri5Options::with_tolerances(rtol, atol)),
-            progress,
-        ),
-        IntegratorChoice::Verlet { dt, newton } => simulate(
-            scene,
-            i,
-            StormerVerlet::new(verlet_options(dt, newton)),
-            progress,
-        ),
+    /// Runs the grain with the scene's method.
+    struct Visit<'a> {
+        scene: &'a Scene,
+        i: usize,
+        progress: &'a Progress,
     }
-    .map_err(|e| match e {
-        Interrupt::Cancelled => SimError::Cancelled,
-        Interrupt::Failed(source) => wrap(source),
-    })
+    impl MethodVisitor<GrainSystem> for Visit<'_> {
+        type Output = Result<GrainRun, Interrupt>;
+        fn visit<I: Integrator<GrainSystem> + Clone + Send>(self, method: I) -> Self::Output {
+            simulate(self.scene, self.i, method, self.progress)
+        }
+    }
+    scene
+        .integrator
+        .visit(Visit { scene, i, progress })
+        .map_err(|e| match e {
+            Interrupt::Cancelled => SimError::Cancelled,
+            Interrupt::Failed(source) => wrap(source),
+        })
 }
 
 /// Why a grain's loop ended early.
@@ -341,17 +340,5 @@ pub fn simulate_scene_with_progress(
             collisions: Vec::new(),
             stats: Default::default(),
         }),
-    }
-}
-
-/// Verlet settings of a scene: the step and the implicit solver.
-pub(crate) fn verlet_options(dt: f64, newton: bool) -> VerletOptions {
-    VerletOptions {
-        implicit: if newton {
-            crate::integrators::ImplicitSolve::Newton
-        } else {
-            crate::integrators::ImplicitSolve::FixedPoint
-        },
-        ..VerletOptions::new(dt)
     }
 }

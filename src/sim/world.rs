@@ -30,16 +30,15 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 use super::grain::{GrainSystem, HopRecord};
-use super::run::{release_state, verlet_options, GrainRun, RunOutput, TrajectorySample};
+use super::run::{release_state, GrainRun, RunOutput, TrajectorySample};
 use super::{Progress, SimError, PAIR_STREAM};
 use crate::collision::broad::{sweep, SweptBox};
 use crate::collision::pair::{geometric_response, kinetic_energy, paper_response, sample_phi};
 use crate::collision::PairModel;
 use crate::integrators::{
-    Dopri5, Dopri5Options, IntegrationError, Integrator, ResetAction, Rk4, Solver, SolverOptions,
-    StepOutcome, StormerVerlet,
+    IntegrationError, Integrator, MethodVisitor, ResetAction, Solver, SolverOptions, StepOutcome,
 };
-use crate::scene::{CollisionConfig, IntegratorChoice, Scene};
+use crate::scene::{CollisionConfig, Scene};
 
 /// One grain–grain collision, as written to `collisions.csv` (SI).
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -353,17 +352,23 @@ pub fn run_world_with_progress(
     cfg: &CollisionConfig,
     progress: &Progress,
 ) -> Result<WorldOutput, SimError> {
-    match scene.integrator {
-        IntegratorChoice::Rk4 { dt } => World::new(scene, cfg, || Rk4::new(dt))?.run(progress),
-        IntegratorChoice::Dopri5 { rtol, atol } => World::new(scene, cfg, || {
-            Dopri5::new(Dopri5Options::with_tolerances(rtol, atol))
-        })?
-        .run(progress),
-        IntegratorChoice::Verlet { dt, newton } => World::new(scene, cfg, || {
-            StormerVerlet::new(verlet_options(dt, newton))
-        })?
-        .run(progress),
+    /// Runs the world with the scene's method.
+    struct Visit<'a> {
+        scene: &'a Scene,
+        cfg: &'a CollisionConfig,
+        progress: &'a Progress,
     }
+    impl MethodVisitor<GrainSystem> for Visit<'_> {
+        type Output = Result<WorldOutput, SimError>;
+        fn visit<I: Integrator<GrainSystem> + Clone + Send>(self, method: I) -> Self::Output {
+            World::new(self.scene, self.cfg, || method.clone())?.run(self.progress)
+        }
+    }
+    scene.integrator.visit(Visit {
+        scene,
+        cfg,
+        progress,
+    })
 }
 
 struct World<'s, I: Integrator<GrainSystem>> {

@@ -1,0 +1,216 @@
+//! The one choice of integration method used everywhere: scenes (`[integrator]`),
+//! `bench-problem`, `accuracy` and the benches all name a method with its settings as a
+//! [`Method`], and run it through [`Method::visit`], the only place where a method's name
+//! becomes its type.
+//!
+//! Adding a method takes its own file (an [`Integrator`]) plus its registration here: a
+//! variant of [`Method`], its name in [`Method::NAMES`] and [`Method::name`], and one arm of
+//! [`Method::visit`] (and of [`Method::from_settings`] if its settings differ from the
+//! existing groups). Scenes, the CLI and the studies reach it from there.
+
+use serde::Serialize;
+
+use super::{
+    Dopri5, Dopri5Options, ImplicitSolve, Integrator, Rk4, SecondOrder, StormerVerlet,
+    VerletOptions, ATOL_PER_RTOL, DEFAULT_DT, DEFAULT_RTOL,
+};
+
+/// An integration method with its settings.
+///
+/// Serialised (in `summary.json`) as `{"method": "dopri5", "rtol": …, "atol": …}`,
+/// `{"method": "rk4", "dt": …}` or `{"method": "verlet", "dt": …, "newton": …}`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(tag = "method", rename_all = "snake_case")]
+#[non_exhaustive]
+pub enum Method {
+    /// Classical fixed-step RK4 ([`Rk4`]) with step `dt` (s).
+    Rk4 {
+        /// Fixed step (s).
+        dt: f64,
+    },
+    /// Adaptive Dormand–Prince 5(4) ([`Dopri5`]) with scalar tolerances.
+    Dopri5 {
+        /// Relative tolerance.
+        rtol: f64,
+        /// Absolute tolerance (units of the state: m, m/s).
+        atol: f64,
+    },
+    /// Störmer–Verlet ([`StormerVerlet`]) with step `dt` (s); `newton`: the implicit velocity
+    /// half kick solved by Newton's method instead of fixed-point iteration.
+    Verlet {
+        /// Fixed step (s).
+        dt: f64,
+        /// Newton's method for the implicit half kick.
+        newton: bool,
+    },
+}
+
+/// A caller that wants to run "the chosen method" with its concrete type (static dispatch):
+/// [`Method::visit`] builds the integrator and hands it to [`MethodVisitor::visit`].
+pub trait MethodVisitor<S: SecondOrder> {
+    /// What the visit returns.
+    type Output;
+    /// Runs with the integrator `method` (a fresh, unstarted one).
+    fn visit<I: Integrator<S> + Clone + Send>(self, method: I) -> Self::Output;
+}
+
+/// Which setting a [`MethodSettingError`] is about.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum Setting {
+    /// The method's name.
+    Method,
+    /// Relative tolerance.
+    Rtol,
+    /// Absolute tolerance.
+    Atol,
+    /// Fixed step.
+    Dt,
+    /// Verlet's implicit solver.
+    Implicit,
+}
+
+/// A method choice that cannot be built: an unknown name, or a setting the method does not
+/// take. Range checks are the caller's (a scene and `bench-problem` have their own ranges,
+/// each stated next to its field).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum MethodSettingError {
+    /// No method of that name.
+    #[error("no method `{name}`: must be one of {}", Method::NAMES.join(", "))]
+    Unknown {
+        /// The name given.
+        name: String,
+    },
+    /// A setting given to a method that does not take it.
+    #[error("`{method}` does not take {setting:?}")]
+    NotApplicable {
+        /// The method.
+        method: &'static str,
+        /// The setting.
+        setting: Setting,
+    },
+    /// Verlet's implicit solver is neither `fixed_point` nor `newton`.
+    #[error("implicit = `{value}`: must be one of fixed_point, newton")]
+    UnknownImplicit {
+        /// The value given.
+        value: String,
+    },
+}
+
+/// The settings of a method as a user gives them (scene file or command line); `None` takes
+/// the default ([`DEFAULT_RTOL`], `atol = rtol ·` [`ATOL_PER_RTOL`], [`DEFAULT_DT`],
+/// fixed-point iteration).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct MethodSettings<'a> {
+    /// Relative tolerance (adaptive methods).
+    pub rtol: Option<f64>,
+    /// Absolute tolerance (adaptive methods).
+    pub atol: Option<f64>,
+    /// Fixed step in seconds (fixed-step methods).
+    pub dt: Option<f64>,
+    /// Verlet's implicit solver: `fixed_point` or `newton`.
+    pub implicit: Option<&'a str>,
+}
+
+impl Method {
+    /// The names of every method, as scenes and the command line spell them.
+    pub const NAMES: &'static [&'static str] = &["dopri5", "rk4", "verlet"];
+
+    /// The name of the method (`"rk4"`, `"dopri5"`, `"verlet"`).
+    pub fn name(&self) -> &'static str {
+        match self {
+            Method::Rk4 { .. } => "rk4",
+            Method::Dopri5 { .. } => "dopri5",
+            Method::Verlet { .. } => "verlet",
+        }
+    }
+
+    /// Whether the method chooses its own steps (and takes `rtol`/`atol`, not `dt`).
+    pub fn is_adaptive(&self) -> bool {
+        matches!(self, Method::Dopri5 { .. })
+    }
+
+    /// The fixed step (s) of a fixed-step method.
+    pub fn fixed_step(&self) -> Option<f64> {
+        match *self {
+            Method::Rk4 { dt } | Method::Verlet { dt, .. } => Some(dt),
+            Method::Dopri5 { .. } => None,
+        }
+    }
+
+    /// `(rtol, atol)` of an adaptive method.
+    pub fn tolerances(&self) -> Option<(f64, f64)> {
+        match *self {
+            Method::Dopri5 { rtol, atol } => Some((rtol, atol)),
+            _ => None,
+        }
+    }
+
+    /// Builds the method `name` from the settings given, defaults filled in. Settings are
+    /// checked in this order: a setting the method does not take (`implicit` first, then
+    /// `dt` for an adaptive method, `rtol`/`atol` for a fixed-step one), then the implicit
+    /// solver's name. Values are not range-checked here.
+    pub fn from_settings(name: &str, s: MethodSettings<'_>) -> Result<Method, MethodSettingError> {
+        let not = |method, setting| MethodSettingError::NotApplicable { method, setting };
+        match name {
+            "dopri5" | "rk4" if s.implicit.is_some() => Err(not(
+                if name == "rk4" { "rk4" } else { "dopri5" },
+                Setting::Implicit,
+            )),
+            "dopri5" => {
+                if s.dt.is_some() {
+                    return Err(not("dopri5", Setting::Dt));
+                }
+                let rtol = s.rtol.unwrap_or(DEFAULT_RTOL);
+                let atol = s.atol.unwrap_or(rtol * ATOL_PER_RTOL);
+                Ok(Method::Dopri5 { rtol, atol })
+            }
+            "rk4" | "verlet" => {
+                let method = if name == "rk4" { "rk4" } else { "verlet" };
+                if s.rtol.is_some() {
+                    return Err(not(method, Setting::Rtol));
+                }
+                if s.atol.is_some() {
+                    return Err(not(method, Setting::Atol));
+                }
+                let dt = s.dt.unwrap_or(DEFAULT_DT);
+                if name == "rk4" {
+                    return Ok(Method::Rk4 { dt });
+                }
+                let newton = match s.implicit.unwrap_or("fixed_point") {
+                    "fixed_point" => false,
+                    "newton" => true,
+                    other => {
+                        return Err(MethodSettingError::UnknownImplicit {
+                            value: other.to_string(),
+                        })
+                    }
+                };
+                Ok(Method::Verlet { dt, newton })
+            }
+            other => Err(MethodSettingError::Unknown {
+                name: other.to_string(),
+            }),
+        }
+    }
+
+    /// Builds the integrator and runs `visitor` with it: the one place a method's name becomes
+    /// its type.
+    pub fn visit<S: SecondOrder, V: MethodVisitor<S>>(&self, visitor: V) -> V::Output {
+        match *self {
+            Method::Rk4 { dt } => visitor.visit(Rk4::new(dt)),
+            Method::Dopri5 { rtol, atol } => {
+                visitor.visit(Dopri5::new(Dopri5Options::with_tolerances(rtol, atol)))
+            }
+            Method::Verlet { dt, newton } => visitor.visit(StormerVerlet::new(VerletOptions {
+                implicit: if newton {
+                    ImplicitSolve::Newton
+                } else {
+                    ImplicitSolve::FixedPoint
+                },
+                ..VerletOptions::new(dt)
+            })),
+        }
+    }
+}
