@@ -5,6 +5,7 @@
 
 pub mod bed;
 pub mod broad;
+pub mod narrow;
 pub mod pair;
 
 pub use bed::{BedGeometry, BedModel, ReboundLaw};

@@ -3,16 +3,22 @@
 
 mod grain;
 mod progress;
+mod records;
 mod run;
+mod slot;
 mod world;
 
 pub use grain::{guard, GrainCounters, GrainSystem, HopRecord};
 pub use progress::Progress;
+pub use records::{
+    CollisionRecord, CollisionStats, GrainRun, RunCounters, RunOutput, TrajectorySample,
+    WorldOutput,
+};
 pub use run::{
     release_state, run_scene, run_scene_with_progress, simulate_scene,
-    simulate_scene_with_progress, GrainRun, RunCounters, RunOutput, SimError, TrajectorySample,
+    simulate_scene_with_progress, SimError,
 };
-pub use world::{run_world, CollisionRecord, CollisionStats, WorldOutput};
+pub use world::run_world;
 
 /// Random streams. Every stream is ChaCha8 keyed by the scene's seed; the stream number says
 /// whose it is, so no two users share one: grain `i`'s bed draws use stream `i`, its release

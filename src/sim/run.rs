@@ -4,10 +4,11 @@
 
 use rayon::prelude::*;
 
-use super::grain::{GrainCounters, GrainSystem, HopRecord};
+use super::grain::GrainSystem;
+use super::records::{GrainRun, RunOutput, TrajectorySample};
 use super::Progress;
 use crate::integrators::{
-    Counters, IntegrationError, Integrator, MethodVisitor, Solver, SolverOptions, StepOutcome,
+    IntegrationError, Integrator, MethodVisitor, Solver, SolverOptions, StepOutcome,
 };
 use crate::scene::Scene;
 
@@ -51,115 +52,6 @@ pub enum SimError {
     /// The run was cancelled through its [`Progress`] (Ctrl-C in the CLI).
     #[error("cancelled")]
     Cancelled,
-}
-
-/// One sample of a trajectory, from the continuous output.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
-pub struct TrajectorySample {
-    /// Grain index.
-    pub particle: usize,
-    /// Time (s).
-    pub t: f64,
-    /// Position (m).
-    pub x: f64,
-    /// Height of the centre (m).
-    pub z: f64,
-    /// Velocity (m/s).
-    pub u: f64,
-    /// Velocity (m/s).
-    pub w: f64,
-}
-
-/// What one grain produced.
-#[derive(Debug, Clone, PartialEq)]
-pub struct GrainRun {
-    /// The grain's diameter D (m): its own for a `list` release, else the scene's.
-    pub diameter: f64,
-    /// Completed hops.
-    pub hops: Vec<HopRecord>,
-    /// Trajectory samples (empty unless requested).
-    pub trajectory: Vec<TrajectorySample>,
-    /// Grain counters.
-    pub grain: GrainCounters,
-    /// Integrator counters.
-    pub integrator: Counters,
-    /// Whether the grain came to rest.
-    pub resting: bool,
-}
-
-/// Counters summed over the grains of a run.
-#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
-pub struct RunCounters {
-    /// Completed hops (all, counted or not).
-    pub hops: u64,
-    /// Hops entering the statistics.
-    pub hops_counted: u64,
-    /// Bed impacts.
-    pub bed_impacts: u64,
-    /// Repeated impacts.
-    pub repeated_impacts: u64,
-    /// Stops.
-    pub stops: u64,
-    /// Relaunches.
-    pub relaunches: u64,
-    /// Surface reflections.
-    pub surface_hits: u64,
-    /// Grains at rest at the end.
-    pub grains_resting: u64,
-    /// RHS evaluations.
-    pub rhs_evals: u64,
-    /// Accepted steps.
-    pub steps_accepted: u64,
-    /// Rejected steps.
-    pub steps_rejected: u64,
-    /// Dopri5 stiffness flags.
-    pub stiffness_flags: u64,
-}
-
-/// The records of a run, in grain order.
-#[derive(Debug, Clone, PartialEq)]
-pub struct RunOutput {
-    /// Per grain.
-    pub grains: Vec<GrainRun>,
-}
-
-impl RunOutput {
-    /// All hops, grain by grain.
-    pub fn hops(&self) -> impl Iterator<Item = &HopRecord> {
-        self.grains.iter().flat_map(|g| g.hops.iter())
-    }
-
-    /// SH/D and SV/u* of the counted hops, grain by grain (the samples every statistic of a
-    /// run is computed from). Each hop is normalised by its own grain's diameter; u* is the
-    /// scene's.
-    pub fn counted_sh_sv(&self, ustar: f64) -> (Vec<f64>, Vec<f64>) {
-        self.grains
-            .iter()
-            .flat_map(|g| g.hops.iter().map(move |h| (g.diameter, h)))
-            .filter(|(_, h)| h.counted)
-            .map(|(d, h)| (h.sh / d, h.sv / ustar))
-            .unzip()
-    }
-
-    /// Summed counters.
-    pub fn counters(&self) -> RunCounters {
-        let mut c = RunCounters::default();
-        for g in &self.grains {
-            c.hops += g.hops.len() as u64;
-            c.hops_counted += g.hops.iter().filter(|h| h.counted).count() as u64;
-            c.bed_impacts += g.grain.bed_impacts;
-            c.repeated_impacts += g.grain.repeated_impacts;
-            c.stops += g.grain.stops;
-            c.relaunches += g.grain.relaunches;
-            c.surface_hits += g.grain.surface_hits;
-            c.grains_resting += u64::from(g.resting);
-            c.rhs_evals += g.integrator.rhs_evals;
-            c.steps_accepted += g.integrator.steps_accepted;
-            c.steps_rejected += g.integrator.steps_rejected;
-            c.stiffness_flags += g.integrator.stiffness_flags;
-        }
-        c
-    }
 }
 
 /// Initial state and release time of grain `i`: bottom `height·D` above the crests at `x`

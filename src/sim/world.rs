@@ -29,316 +29,17 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
-use super::grain::{GrainSystem, HopRecord};
-use super::run::{release_state, GrainRun, RunOutput, TrajectorySample};
+use super::grain::GrainSystem;
+use super::records::{CollisionRecord, CollisionStats, GrainRun, RunOutput, WorldOutput};
+use super::run::release_state;
+use super::slot::{RecPoint, Slot};
 use super::{Progress, SimError, PAIR_STREAM};
 use crate::collision::broad::{sweep, SweptBox};
+use crate::collision::narrow;
 use crate::collision::pair::{geometric_response, kinetic_energy, paper_response, sample_phi};
 use crate::collision::PairModel;
-use crate::integrators::{
-    IntegrationError, Integrator, MethodVisitor, ResetAction, Solver, SolverOptions, StepOutcome,
-};
+use crate::integrators::{Integrator, MethodVisitor, Solver, SolverOptions};
 use crate::scene::{CollisionConfig, Scene};
-
-/// One grain–grain collision, as written to `collisions.csv` (SI).
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
-pub struct CollisionRecord {
-    /// Time (s).
-    pub t: f64,
-    /// First grain (the lower index).
-    pub a: usize,
-    /// Second grain.
-    pub b: usize,
-    /// Masses ρs V (kg): the momentum balance uses the grain masses without added mass.
-    pub m_a: f64,
-    /// See `m_a`.
-    pub m_b: f64,
-    /// Velocities before (m/s).
-    pub ua_before: f64,
-    /// See `ua_before`.
-    pub wa_before: f64,
-    /// See `ua_before`.
-    pub ub_before: f64,
-    /// See `ua_before`.
-    pub wb_before: f64,
-    /// Velocities after (m/s).
-    pub ua_after: f64,
-    /// See `ua_after`.
-    pub wa_after: f64,
-    /// See `ua_after`.
-    pub ub_after: f64,
-    /// See `ua_after`.
-    pub wb_after: f64,
-    /// Angle of the collision normal (A → B) to the x axis (rad).
-    pub phi: f64,
-    /// Dimensionless angle Φ of Eq. 12 (NaN for the geometric response).
-    #[serde(rename = "Phi")]
-    pub big_phi: f64,
-    /// β.
-    pub beta: f64,
-    /// Kinetic energy of the pair before and after (J).
-    pub ke_before: f64,
-    /// See `ke_before`.
-    pub ke_after: f64,
-}
-
-#[derive(Debug, Clone, Copy)]
-struct RecPoint {
-    t: f64,
-    y: [f64; 4],
-}
-
-struct Slot<I: Integrator<GrainSystem>> {
-    live: Solver<GrainSystem, I>,
-    /// State at or before the current window's start: where a collision rolls back to.
-    cp_now: Solver<GrainSystem, I>,
-    /// Taken before the step that crosses the current window's end: the next `cp_now`.
-    cp_next: Solver<GrainSystem, I>,
-    /// Step-end states from `cp_now`'s time on.
-    record: Vec<RecPoint>,
-    t_release: f64,
-    t_end: f64,
-    diameter: f64,
-    mass: f64,
-    hops: Vec<HopRecord>,
-    /// Grain index (for trajectory samples).
-    id: usize,
-    /// `Some(dt_out)` when the scene asks for trajectories.
-    dt_out: Option<f64>,
-    /// Committed trajectory samples (final).
-    trajectory: Vec<TrajectorySample>,
-    /// Samples taken since the last commit, from the integrator's dense output as the grain
-    /// steps; a rollback drops those after the checkpoint. Sample indices
-    /// `committed_samples .. committed_samples + pending.len()`.
-    pending: Vec<TrajectorySample>,
-    committed_samples: u64,
-    finished_at: Option<f64>,
-}
-
-impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
-    fn y(&self) -> [f64; 4] {
-        let y = self.live.y();
-        [y[0], y[1], y[2], y[3]]
-    }
-
-    fn push_record(&mut self) {
-        let (t, y) = (self.live.t(), self.y());
-        match self.record.last() {
-            Some(last) if last.t >= t => {}
-            _ => self.record.push(RecPoint { t, y }),
-        }
-    }
-
-    /// Records an event at `t` (before and after the reset), dropping any tentative record
-    /// beyond it (an observed event earlier in the step had recorded the step end).
-    fn push_event(&mut self, t: f64, before: &[f64], after: &[f64]) {
-        while self.record.last().is_some_and(|p| p.t > t) {
-            self.record.pop();
-        }
-        let b = [before[0], before[1], before[2], before[3]];
-        let a = [after[0], after[1], after[2], after[3]];
-        self.record.push(RecPoint { t, y: b });
-        self.record.push(RecPoint { t, y: a });
-    }
-
-    /// Trajectory samples `t_release + k·dt_out` that the last step (or its part up to an
-    /// event) covers, from the integrator's continuous output, as a lone grain's run takes
-    /// them.
-    fn sample_step(&mut self) {
-        let Some(dt) = self.dt_out else {
-            return;
-        };
-        let mut buf = [0.0; 4];
-        loop {
-            let k = self.committed_samples + self.pending.len() as u64;
-            let ts = self.t_release + k as f64 * dt;
-            if ts > self.live.t_final() {
-                break;
-            }
-            self.live.interpolate(ts.max(self.live.t_prev()), &mut buf);
-            self.pending.push(TrajectorySample {
-                particle: self.id,
-                t: ts,
-                x: buf[0],
-                z: buf[1],
-                u: buf[2],
-                w: buf[3],
-            });
-        }
-    }
-
-    /// Steps until the grain's trajectory is final past `target` (or it ended), recording as
-    /// it goes; saves `cp_next` before the step that crosses `target`.
-    ///
-    /// "Final" is [`Solver::t_final`], not the step end: after an observed event (the apex)
-    /// the rest of its step is still to be scanned, and a bed impact found there cuts the
-    /// step back. Stopping at the step end once dropped that rest when a collision restarted
-    /// the grain at `target`: events in it were lost, and so were its trajectory samples.
-    fn advance(&mut self, target: f64) -> Result<(), IntegrationError> {
-        while self.finished_at.is_none() && self.live.t_final() < target {
-            let scanned = self.live.t_final() == self.live.t();
-            if scanned && self.live.t() + self.live.method().next_step_size() >= target {
-                self.cp_next.clone_from(&self.live);
-            }
-            let outcome = self.live.step()?;
-            self.sample_step();
-            match outcome {
-                StepOutcome::Advanced => self.push_record(),
-                StepOutcome::Event => {
-                    let ev = self.live.last_event();
-                    if ev.action == Some(ResetAction::Restart) {
-                        let (t, b, a) = (ev.t, four(&ev.y_before), four(&ev.y_after));
-                        self.push_event(t, &b, &a);
-                    } else {
-                        self.push_record();
-                    }
-                }
-                StepOutcome::Stopped => {
-                    let ev = self.live.last_event();
-                    let (t, b, a) = (ev.t, four(&ev.y_before), four(&ev.y_after));
-                    self.push_event(t, &b, &a);
-                    self.finished_at = Some(self.live.t());
-                }
-                StepOutcome::ReachedEnd => {
-                    self.push_record();
-                    if self.live.t() >= self.t_end {
-                        self.finished_at = Some(self.t_end);
-                    } else {
-                        break;
-                    }
-                }
-            }
-        }
-        Ok(())
-    }
-
-    /// Position and velocity at `t` from the record (cubic Hermite of position; velocity its
-    /// derivative). `t` must lie within the record.
-    fn state_at(&self, t: f64) -> ([f64; 2], [f64; 2]) {
-        let r = &self.record;
-        // The segment [i, i+1] with r[i].t ≤ t ≤ r[i+1].t and r[i].t < r[i+1].t.
-        let mut i = r.partition_point(|p| p.t <= t).saturating_sub(1);
-        while i + 1 < r.len() && r[i + 1].t <= r[i].t {
-            i += 1;
-        }
-        if i + 1 >= r.len() {
-            let p = r[r.len() - 1].y;
-            return ([p[0], p[1]], [p[2], p[3]]);
-        }
-        let (a, b) = (r[i], r[i + 1]);
-        let h = b.t - a.t;
-        let s = ((t - a.t) / h).clamp(0.0, 1.0);
-        let s2 = s * s;
-        let s3 = s2 * s;
-        let (h00, h10, h01, h11) = (
-            2.0 * s3 - 3.0 * s2 + 1.0,
-            s3 - 2.0 * s2 + s,
-            -2.0 * s3 + 3.0 * s2,
-            s3 - s2,
-        );
-        let (d00, d10, d01, d11) = (
-            6.0 * (s2 - s),
-            3.0 * s2 - 4.0 * s + 1.0,
-            6.0 * (s - s2),
-            3.0 * s2 - 2.0 * s,
-        );
-        let mut p = [0.0; 2];
-        let mut v = [0.0; 2];
-        for k in 0..2 {
-            p[k] = h00 * a.y[k] + h10 * h * a.y[k + 2] + h01 * b.y[k] + h11 * h * b.y[k + 2];
-            v[k] = (d00 * a.y[k] + d01 * b.y[k]) / h + d10 * a.y[k + 2] + d11 * b.y[k + 2];
-        }
-        (p, v)
-    }
-
-    /// The part of `[lo, hi]` the grain is alive in.
-    fn alive(&self, lo: f64, hi: f64) -> Option<(f64, f64)> {
-        let start = self.record.first()?.t.max(self.t_release).max(lo);
-        let end = self
-            .finished_at
-            .unwrap_or(f64::INFINITY)
-            .min(self.t_end)
-            .min(hi);
-        let end = end.min(self.record.last()?.t);
-        (start < end).then_some((start, end))
-    }
-
-    fn swept_box(&self, id: usize, lo: f64, hi: f64, margin: f64) -> Option<SweptBox> {
-        let (a, b) = self.alive(lo, hi)?;
-        let mut bx = SweptBox {
-            id,
-            x_min: f64::INFINITY,
-            x_max: f64::NEG_INFINITY,
-            z_min: f64::INFINITY,
-            z_max: f64::NEG_INFINITY,
-        };
-        let mut add = |p: [f64; 2]| {
-            bx.x_min = bx.x_min.min(p[0]);
-            bx.x_max = bx.x_max.max(p[0]);
-            bx.z_min = bx.z_min.min(p[1]);
-            bx.z_max = bx.z_max.max(p[1]);
-        };
-        add(self.state_at(a).0);
-        add(self.state_at(b).0);
-        for p in self.record.iter().filter(|p| p.t > a && p.t < b) {
-            add([p.y[0], p.y[1]]);
-        }
-        let m = 0.5 * self.diameter + margin;
-        bx.x_min -= m;
-        bx.x_max += m;
-        bx.z_min -= m;
-        bx.z_max += m;
-        Some(bx)
-    }
-}
-
-/// Counters of grain–grain collisions in a run.
-#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
-pub struct CollisionStats {
-    /// Collisions.
-    pub count: u64,
-    /// Collisions a grain takes part in per second of its life: `2 · count / Σ lifetimes`.
-    pub per_grain_second: f64,
-    /// Share of collisions with β > 1 (they add kinetic energy).
-    pub beta_gt_1_fraction: f64,
-    /// Net kinetic energy added by the collisions with β > 1 (J).
-    pub energy_added: f64,
-    /// Net change of kinetic energy over all collisions (J).
-    pub energy_change: f64,
-    /// Synchronisation windows used.
-    pub windows: u64,
-}
-
-impl CollisionStats {
-    /// Summarises collision records over the grains' total lifetime (s).
-    pub fn of(records: &[CollisionRecord], lifetime: f64, windows: u64) -> Self {
-        let n = records.len() as f64;
-        let gt1: Vec<_> = records.iter().filter(|c| c.beta > 1.0).collect();
-        Self {
-            count: records.len() as u64,
-            per_grain_second: if lifetime > 0.0 {
-                2.0 * n / lifetime
-            } else {
-                0.0
-            },
-            beta_gt_1_fraction: if n > 0.0 { gt1.len() as f64 / n } else { 0.0 },
-            energy_added: gt1.iter().map(|c| c.ke_after - c.ke_before).sum(),
-            energy_change: records.iter().map(|c| c.ke_after - c.ke_before).sum(),
-            windows,
-        }
-    }
-}
-
-/// What a run with grain–grain collisions produced.
-#[derive(Debug, Clone, PartialEq)]
-pub struct WorldOutput {
-    /// Per-grain records, as for a run without collisions.
-    pub run: RunOutput,
-    /// Every collision, in the order resolved (time order).
-    pub collisions: Vec<CollisionRecord>,
-    /// Summary.
-    pub stats: CollisionStats,
-}
 
 /// Runs a scene whose grains collide. Errors name the grain.
 pub fn run_world(scene: &Scene, cfg: &CollisionConfig) -> Result<WorldOutput, SimError> {
@@ -689,60 +390,16 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         let (sa, sb) = (&self.slots[a], &self.slots[b]);
         let (a0, a1) = sa.alive(lo, hi)?;
         let (b0, b1) = sb.alive(lo, hi)?;
-        let (t0, t1) = (a0.max(b0), a1.min(b1));
-        if t0 >= t1 {
-            return None;
-        }
-        let gap_at = |t: f64| {
-            let (pa, _) = sa.state_at(t);
-            let (pb, _) = sb.state_at(t);
-            crate::collision::pair::gap(pa, pb, sa.diameter, sb.diameter)
-        };
-        // Breakpoints: both records' times inside, plus the ends; between them also the
-        // linearised closest approach.
-        pts.clear();
-        pts.push(t0);
-        pts.extend(sa.record.iter().map(|p| p.t).filter(|&t| t > t0 && t < t1));
-        pts.extend(sb.record.iter().map(|p| p.t).filter(|&t| t > t0 && t < t1));
-        pts.push(t1);
-        pts.sort_by(f64::total_cmp);
-        pts.dedup();
-        let mut separated = !self.excluded.contains(&(a, b));
-        let mut prev_t = pts[0];
-        let mut prev_g = gap_at(prev_t);
-        if prev_g > 0.0 {
-            separated = true;
-        }
-        for w in pts.windows(2) {
-            let (s0, s1) = (w[0], w[1]);
-            let (pa, va) = sa.state_at(s0);
-            let (pb, vb) = sb.state_at(s0);
-            let (dx, dz) = (pb[0] - pa[0], pb[1] - pa[1]);
-            let (dvx, dvz) = (vb[0] - va[0], vb[1] - va[1]);
-            let dv2 = dvx * dvx + dvz * dvz;
-            let mut samples = [s1, s1];
-            let mut n_samples = 1;
-            if dv2 > 0.0 {
-                let tau = -(dx * dvx + dz * dvz) / dv2;
-                if tau > 0.0 && s0 + tau < s1 {
-                    samples = [s0 + tau, s1];
-                    n_samples = 2;
-                }
-            }
-            for &s in &samples[..n_samples] {
-                let g = gap_at(s);
-                if !separated {
-                    if g > 0.0 {
-                        separated = true;
-                    }
-                } else if prev_g > 0.0 && g <= 0.0 {
-                    return Some(bisect(&gap_at, prev_t, s));
-                }
-                prev_t = s;
-                prev_g = g;
-            }
-        }
-        None
+        narrow::earliest_contact(
+            sa,
+            sb,
+            sa.diameter,
+            sb.diameter,
+            a0.max(b0),
+            a1.min(b1),
+            self.excluded.contains(&(a, b)),
+            pts,
+        )
     }
 
     fn resolve(&mut self, tc: f64, a: usize, b: usize, hi: f64) -> Result<(), SimError> {
@@ -912,31 +569,9 @@ fn runaway_limit(shear_velocity: f64) -> f64 {
     (1000.0 * shear_velocity).max(10.0)
 }
 
-fn four(y: &[f64]) -> [f64; 4] {
-    [y[0], y[1], y[2], y[3]]
-}
-
 fn earliest(pending: &[(f64, usize, usize)]) -> Option<usize> {
     (0..pending.len()).min_by(|&i, &j| {
         let (x, y) = (pending[i], pending[j]);
         x.0.total_cmp(&y.0).then((x.1, x.2).cmp(&(y.1, y.2)))
     })
-}
-
-/// Bisection for the first zero of `g` on `[a, b]` with `g(a) > 0 ≥ g(b)`, to a time
-/// tolerance of `1e-13 (|t| + 1)`. Returns the right end (the pair is in contact there).
-fn bisect(g: &impl Fn(f64) -> f64, mut a: f64, mut b: f64) -> f64 {
-    let tol = 1e-13 * (b.abs() + 1.0);
-    for _ in 0..200 {
-        if b - a <= tol {
-            break;
-        }
-        let m = 0.5 * (a + b);
-        if g(m) > 0.0 {
-            a = m;
-        } else {
-            b = m;
-        }
-    }
-    b
 }

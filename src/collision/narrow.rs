@@ -1,0 +1,173 @@
+//! Narrow phase: when, within a window, two grains first touch (Eq. 11: the gap
+//! `|p_A − p_B| − (D_A + D_B)/2` goes from positive to zero), located on their trajectories.
+//!
+//! A trajectory is anything that gives position and velocity at a time and the times where
+//! its pieces join ([`Track`]); the simulation's many-grain world passes its grains'
+//! step-end records.
+
+use super::pair::gap;
+
+/// A grain's path over a time interval, as the narrow phase reads it.
+pub trait Track {
+    /// Position `[x, z]` (m) and velocity `[u, w]` (m/s) at `t`.
+    fn state_at(&self, t: f64) -> ([f64; 2], [f64; 2]);
+    /// Appends the times strictly inside `(t0, t1)` where the path's pieces join (in
+    /// increasing order).
+    fn breakpoints(&self, t0: f64, t1: f64, out: &mut Vec<f64>);
+}
+
+/// The earliest time in `[t0, t1]` at which the gap of grains `a` (diameter `da`) and `b`
+/// (`db`) goes from positive to zero, or `None`. `excluded`: the pair has just collided and
+/// counts only once its gap has been positive again (it must separate first). `pts` is
+/// scratch space (reused between calls).
+///
+/// The interval is cut at both tracks' breakpoints; in each piece the gap is sampled at its
+/// end and at the linearised closest approach, and the first positive-to-non-positive change
+/// is bisected ([`bisect`]).
+#[allow(clippy::too_many_arguments)]
+pub fn earliest_contact(
+    a: &impl Track,
+    b: &impl Track,
+    da: f64,
+    db: f64,
+    t0: f64,
+    t1: f64,
+    excluded: bool,
+    pts: &mut Vec<f64>,
+) -> Option<f64> {
+    if t0 >= t1 {
+        return None;
+    }
+    let gap_at = |t: f64| {
+        let (pa, _) = a.state_at(t);
+        let (pb, _) = b.state_at(t);
+        gap(pa, pb, da, db)
+    };
+    // Breakpoints: both tracks' joins inside, plus the ends; between them also the
+    // linearised closest approach.
+    pts.clear();
+    pts.push(t0);
+    a.breakpoints(t0, t1, pts);
+    b.breakpoints(t0, t1, pts);
+    pts.push(t1);
+    pts.sort_by(f64::total_cmp);
+    pts.dedup();
+    let mut separated = !excluded;
+    let mut prev_t = pts[0];
+    let mut prev_g = gap_at(prev_t);
+    if prev_g > 0.0 {
+        separated = true;
+    }
+    for w in pts.windows(2) {
+        let (s0, s1) = (w[0], w[1]);
+        let (pa, va) = a.state_at(s0);
+        let (pb, vb) = b.state_at(s0);
+        let (dx, dz) = (pb[0] - pa[0], pb[1] - pa[1]);
+        let (dvx, dvz) = (vb[0] - va[0], vb[1] - va[1]);
+        let dv2 = dvx * dvx + dvz * dvz;
+        let mut samples = [s1, s1];
+        let mut n_samples = 1;
+        if dv2 > 0.0 {
+            let tau = -(dx * dvx + dz * dvz) / dv2;
+            if tau > 0.0 && s0 + tau < s1 {
+                samples = [s0 + tau, s1];
+                n_samples = 2;
+            }
+        }
+        for &s in &samples[..n_samples] {
+            let g = gap_at(s);
+            if !separated {
+                if g > 0.0 {
+                    separated = true;
+                }
+            } else if prev_g > 0.0 && g <= 0.0 {
+                return Some(bisect(&gap_at, prev_t, s));
+            }
+            prev_t = s;
+            prev_g = g;
+        }
+    }
+    None
+}
+
+/// Bisection for the first zero of `g` on `[a, b]` with `g(a) > 0 ≥ g(b)`, to a time
+/// tolerance of `1e-13 (|t| + 1)`. Returns the right end (the pair is in contact there).
+pub fn bisect(g: &impl Fn(f64) -> f64, mut a: f64, mut b: f64) -> f64 {
+    let tol = 1e-13 * (b.abs() + 1.0);
+    for _ in 0..200 {
+        if b - a <= tol {
+            break;
+        }
+        let m = 0.5 * (a + b);
+        if g(m) > 0.0 {
+            a = m;
+        } else {
+            b = m;
+        }
+    }
+    b
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A grain in uniform motion: `p(t) = p0 + v t`.
+    struct Line {
+        p0: [f64; 2],
+        v: [f64; 2],
+    }
+
+    impl Track for Line {
+        fn state_at(&self, t: f64) -> ([f64; 2], [f64; 2]) {
+            (
+                [self.p0[0] + self.v[0] * t, self.p0[1] + self.v[1] * t],
+                self.v,
+            )
+        }
+        fn breakpoints(&self, _t0: f64, _t1: f64, _out: &mut Vec<f64>) {}
+    }
+
+    /// Head-on approach at closing speed 2 m/s from a gap of 1 m: contact at exactly 0.5 s
+    /// (analytic), found within the bisection tolerance.
+    #[test]
+    fn head_on_contact_time_is_analytic() {
+        let a = Line {
+            p0: [0.0, 0.0],
+            v: [1.0, 0.0],
+        };
+        let b = Line {
+            p0: [2.0, 0.0],
+            v: [-1.0, 0.0],
+        };
+        let t = earliest_contact(&a, &b, 1.0, 1.0, 0.0, 1.0, false, &mut Vec::new()).unwrap();
+        assert!((t - 0.5).abs() <= 2e-13, "t = {t}");
+    }
+
+    /// A pass with closest approach wider than the contact distance never touches; a pair
+    /// that starts overlapping and is excluded is not reported until it has separated.
+    #[test]
+    fn misses_and_exclusions() {
+        let a = Line {
+            p0: [0.0, 0.0],
+            v: [1.0, 0.0],
+        };
+        let b = Line {
+            p0: [2.0, 1.5],
+            v: [-1.0, 0.0],
+        };
+        assert_eq!(
+            earliest_contact(&a, &b, 1.0, 1.0, 0.0, 2.0, false, &mut Vec::new()),
+            None
+        );
+        // Overlapping (gap −0.5) and closing: excluded, so no contact is reported.
+        let c = Line {
+            p0: [0.5, 0.0],
+            v: [-1.0, 0.0],
+        };
+        assert_eq!(
+            earliest_contact(&a, &c, 1.0, 1.0, 0.0, 0.2, true, &mut Vec::new()),
+            None
+        );
+    }
+}
