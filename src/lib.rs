@@ -31,6 +31,8 @@
 //!
 //! The model as implemented, with every default and its source, is in `docs/model.md`.
 
+#![warn(missing_docs)]
+
 /// Implements `Clone` for a struct from the list of all its fields, with a `clone_from` that
 /// calls `clone_from` field by field, so the buffers (`Vec`s) of the destination are reused:
 /// checkpointing a solver (the many-grain world does it at every window) then allocates

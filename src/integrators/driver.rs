@@ -625,74 +625,26 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
         t_event
     }
 
-    /// Anderson–Björck regula falsi on guard `k` over `[a, b]`: `g(a)` is on the starting
-    /// `side` (or exactly zero: then the root is `a`) and `g(b)` strictly across. Returns the
-    /// final bracket.
+    /// Anderson–Björck regula falsi ([`super::roots::anderson_bjorck`]) on guard `k` over
+    /// `[a, b]`: `g(a)` is on the starting `side` (or exactly zero: then the root is `a`) and
+    /// `g(b)` strictly across. Returns the final bracket.
     #[allow(clippy::too_many_arguments)]
     fn locate(
         &mut self,
         k: usize,
-        mut a: f64,
-        mut b: f64,
-        mut ga: f64,
-        mut gb: f64,
+        a: f64,
+        b: f64,
+        ga: f64,
+        gb: f64,
         side: f64,
         tol: f64,
     ) -> (f64, f64) {
-        if ga == 0.0 {
-            return (a, a);
-        }
-        // Which end was replaced last: +1 = a, -1 = b, 0 = none.
-        let mut last = 0i8;
-        let mut slow = 0u32;
-        for _ in 0..self.opts.events.max_iterations {
-            let width = b - a;
-            if width <= tol {
-                break;
-            }
-            let mut c = if slow >= 20 {
-                0.5 * (a + b)
-            } else {
-                b - gb * (b - a) / (gb - ga)
-            };
-            let margin = 0.25 * tol;
-            if !(c > a + margin && c < b - margin) {
-                c = if c.is_finite() && c <= a + margin {
-                    a + margin.min(0.5 * width)
-                } else if c.is_finite() && c >= b - margin {
-                    b - margin.min(0.5 * width)
-                } else {
-                    0.5 * (a + b)
-                };
-            }
+        let max_iterations = self.opts.events.max_iterations;
+        let g = |c: f64| {
             self.eval_guards_at(c, Buf::Mid);
-            let gc = self.g_mid[k];
-            if gc * side > 0.0 {
-                // Not crossed yet: the root is in [c, b].
-                if last == 1 {
-                    let m = 1.0 - gc / ga;
-                    gb *= if m > 0.0 { m } else { 0.5 };
-                }
-                a = c;
-                ga = gc;
-                last = 1;
-            } else {
-                if gc == 0.0 {
-                    return (c, c);
-                }
-                if last == -1 {
-                    let m = 1.0 - gc / gb;
-                    ga *= if m > 0.0 { m } else { 0.5 };
-                }
-                b = c;
-                gb = gc;
-                last = -1;
-            }
-            if b - a > 0.5 * width {
-                slow += 1;
-            }
-        }
-        (a, b)
+            self.g_mid[k]
+        };
+        super::roots::anderson_bjorck(g, a, b, ga, gb, side, tol, max_iterations)
     }
 
     fn handle_event(&mut self, t_event: f64) -> Result<StepOutcome, IntegrationError> {

@@ -2,20 +2,33 @@
 
 /// Why an integration could not go on. Every variant carries the data needed to act on it.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum IntegrationError {
     /// The adaptive controller asked for a step below `h_min` (or below what `t` can resolve).
     #[error(
         "step size too small at t = {t:e} s: h = {h:e} s (h_min = {h_min:e} s); \
          the problem may be stiff or discontinuous there — loosen rtol/atol or lower h_min"
     )]
-    StepSizeTooSmall { t: f64, h: f64, h_min: f64 },
+    StepSizeTooSmall {
+        /// Time reached (s).
+        t: f64,
+        /// The step the controller asked for (s).
+        h: f64,
+        /// The smallest step allowed (s).
+        h_min: f64,
+    },
 
     /// More steps (accepted + rejected) than the budget allows.
     #[error(
         "step budget exhausted at t = {t:e} s after {steps} steps; raise max_steps or \
          shorten the run"
     )]
-    StepBudgetExhausted { t: f64, steps: u64 },
+    StepBudgetExhausted {
+        /// Time reached (s).
+        t: f64,
+        /// Steps taken (accepted + rejected).
+        steps: u64,
+    },
 
     /// A fixed-step method would need more steps to reach `t_end` than the step budget has
     /// left: refused before any of them is taken (a `dt` of 1e-300 would otherwise run until
@@ -26,10 +39,15 @@ pub enum IntegrationError {
          the run"
     )]
     StepBudgetInsufficient {
+        /// Current time (s).
         t: f64,
+        /// End time asked for (s).
         t_end: f64,
+        /// The fixed step (s).
         dt: f64,
+        /// Steps needed to reach `t_end`.
         needed: f64,
+        /// Steps left of the budget.
         left: u64,
     },
 
@@ -39,8 +57,11 @@ pub enum IntegrationError {
          method this usually means dt is above the stability limit — reduce dt or use dopri5"
     )]
     NonFinite {
+        /// Time (s).
         t: f64,
+        /// Index of the first non-finite component.
         component: usize,
+        /// Its value.
         value: f64,
     },
 
@@ -50,17 +71,32 @@ pub enum IntegrationError {
          {iterations} iterations; dt is above the limit (about twice the drag relaxation time) \
          — reduce dt or use dopri5"
     )]
-    NoConvergence { t: f64, iterations: u32 },
+    NoConvergence {
+        /// Time (s).
+        t: f64,
+        /// Iterations taken.
+        iterations: u32,
+    },
 
     /// The Zeno guard tripped and the system chose [`crate::integrators::ZenoAction::Error`].
     #[error("Zeno behaviour at t = {t:e} s: {events} state-changing events within {window:e} s")]
-    Zeno { t: f64, events: usize, window: f64 },
+    Zeno {
+        /// Time (s).
+        t: f64,
+        /// State-changing events within the window.
+        events: usize,
+        /// The guard's window (s).
+        window: f64,
+    },
 
     /// Invalid solver settings or initial data.
     #[error("invalid solver setting `{field}` = {value}: {reason}")]
     InvalidSetting {
+        /// The setting.
         field: &'static str,
+        /// Its value, as text.
         value: String,
+        /// What is wrong with it.
         reason: &'static str,
     },
 }

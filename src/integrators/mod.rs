@@ -12,6 +12,7 @@ mod driver;
 mod error;
 mod method;
 mod rk4;
+pub mod roots;
 mod system;
 mod verlet;
 

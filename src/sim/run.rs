@@ -14,11 +14,14 @@ use crate::scene::Scene;
 
 /// A simulation failure, naming the grain.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum SimError {
     /// The integration of one grain failed.
     #[error("grain {particle}")]
     Integration {
+        /// The grain.
         particle: usize,
+        /// What went wrong.
         #[source]
         source: IntegrationError,
     },
@@ -30,9 +33,13 @@ pub enum SimError {
          collision.beta_max (e.g. 1) or use a constant beta"
     )]
     Runaway {
+        /// The grain.
         particle: usize,
+        /// Time of the collision (s).
         t: f64,
+        /// Its speed after it (m/s).
         speed: f64,
+        /// β of the collision.
         beta: f64,
     },
     /// A grain was released overlapping (or touching) a grain already in flight: with a
@@ -43,10 +50,15 @@ pub enum SimError {
          overlapping; lengthen grains.release.interval (or separate the listed releases)"
     )]
     ReleaseOverlap {
+        /// The grain released.
         particle: usize,
+        /// The grain in flight it overlaps.
         other: usize,
+        /// Release time (s).
         t: f64,
+        /// Distance of the centres (m).
         distance: f64,
+        /// Contact distance (D_a + D_b)/2 (m).
         contact: f64,
     },
     /// The run was cancelled through its [`Progress`] (Ctrl-C in the CLI).
