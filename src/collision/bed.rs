@@ -14,16 +14,60 @@
 use rand::RngExt;
 
 /// Which bed model.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum BedModel {
     /// Impact when the grain's bottom reaches the crest level; the bed grain hit sits at a
     /// random horizontal offset `X ~ U(−D_bed/2, D_bed/2)` (the Lee-group and Niño–García
     /// models). The default.
+    #[default]
     Stochastic,
     /// The row of bed grains is explicit and contact is `|p − c_k| = (D + D_bed)/2`.
     /// Deterministic given the state.
     Geometric,
+}
+
+/// Default crest level Δ in units of the bed grain diameter: Δ = 0.2 D_bed. The one home of
+/// the scene's `bed.crest_level` default.
+pub const DEFAULT_CREST_LEVEL_IN_D_BED: f64 = 0.2;
+
+/// Default stop threshold: a rebound whose predicted apex is below 0.01 D means the grain
+/// stopped. The one home of the scene's `bed.stop_apex_fraction` default.
+pub const DEFAULT_STOP_APEX_FRACTION: f64 = 0.01;
+
+/// Default contact draws per impact on the stochastic bed, the first included (at most 9
+/// repeated impacts follow the first). The one home of the scene's `bed.max_repeated_impacts`
+/// default.
+pub const DEFAULT_MAX_REPEATED_IMPACTS: u32 = 10;
+
+/// What a grain that stopped does.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OnStop {
+    /// Relaunched with `(u, w) = (2u*, 2u*)` from the crest level (counted; van Rijn 1984).
+    /// The default.
+    #[default]
+    Relaunch,
+    /// Rests on the bed for the rest of the run.
+    Rest,
+}
+
+/// The bed as validated (a scene's `[bed]`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BedConfig {
+    /// Which model (default [`BedModel::Stochastic`]).
+    pub model: BedModel,
+    /// Geometry.
+    pub geometry: BedGeometry,
+    /// Rebound law (default [`ReboundLaw::default`]).
+    pub rebound: ReboundLaw,
+    /// Stop threshold on the predicted apex, in D (default [`DEFAULT_STOP_APEX_FRACTION`]).
+    pub stop_apex_fraction: f64,
+    /// Contact draws per impact on the stochastic bed, the first included (default
+    /// [`DEFAULT_MAX_REPEATED_IMPACTS`]).
+    pub max_repeated_impacts: u32,
+    /// What a stopped grain does (default [`OnStop::Relaunch`]).
+    pub on_stop: OnStop,
 }
 
 /// The geometry of the bed.
@@ -115,6 +159,8 @@ pub struct ReboundLaw {
 }
 
 impl Default for ReboundLaw {
+    /// e = 0.65, f = 0.1, no Stokes damping: the one home of the scene's `bed.restitution`,
+    /// `bed.friction` and `bed.stokes_damping` defaults.
     fn default() -> Self {
         Self {
             restitution: 0.65,

@@ -7,5 +7,5 @@ pub mod bed;
 pub mod broad;
 pub mod pair;
 
-pub use bed::{BedGeometry, BedModel, ReboundLaw};
+pub use bed::{BedConfig, BedGeometry, BedModel, OnStop, ReboundLaw};
 pub use pair::{BetaLaw, PairModel};

@@ -3,6 +3,10 @@
 
 use super::PhysicsError;
 
+/// Default von Kármán constant κ (measured values are 0.40–0.41). The one home
+/// of the scene's `flow.kappa` default.
+pub const DEFAULT_KAPPA: f64 = 0.41;
+
 /// How the log-law origin `z0` is chosen.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Roughness {
@@ -21,7 +25,7 @@ pub enum Roughness {
 pub struct LogLaw {
     /// Shear velocity u* (m/s).
     pub shear_velocity: f64,
-    /// von Kármán constant κ (default 0.41).
+    /// von Kármán constant κ (default 0.41, [`DEFAULT_KAPPA`]).
     pub kappa: f64,
     /// Log-law origin offset z0 (m): `u_f(z0) = 0`.
     pub z0: f64,

@@ -13,6 +13,7 @@ pub struct Fluid {
 }
 
 impl Default for Fluid {
+    /// Water near 20 °C under Earth's gravity: the one home of the scene's `[fluid]` defaults.
     fn default() -> Self {
         Self {
             density: 1000.0,
@@ -32,10 +33,21 @@ impl Fluid {
 /// A spherical grain.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Grain {
-    /// Diameter D (m).
+    /// Diameter D (m). Default 0.006 (the paper's flume grains, Table 1).
     pub diameter: f64,
-    /// Density ρs (kg/m³).
+    /// Density ρs (kg/m³). Default 1080 (s = 1.08, the paper's Table 1).
     pub density: f64,
+}
+
+impl Default for Grain {
+    /// The paper's flume grain (Lee, You & Lin 2002, Table 1): D = 6 mm, s = 1.08 in water.
+    /// The one home of the scene's `grains.diameter` and `grains.density` defaults.
+    fn default() -> Self {
+        Self {
+            diameter: 0.006,
+            density: 1080.0,
+        }
+    }
 }
 
 impl Grain {

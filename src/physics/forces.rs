@@ -1,6 +1,16 @@
 //! Force laws on a grain. Each is a separate term a scene switches on; a term switched off is
 //! a match arm that returns at once (measured as no cost in the benches).
 
+/// Default lift coefficient C_L of [`LiftModel::WibergSmith`] (0.2, the project's reference
+/// model). The one home of the scene's `forces.lift_coefficient` default.
+pub const DEFAULT_LIFT_COEFFICIENT: f64 = 0.2;
+/// Default coefficient α_L of [`LiftModel::Saffman`] (20, the project's reference model). The one home of
+/// the scene's `forces.saffman_alpha` default.
+pub const DEFAULT_SAFFMAN_ALPHA: f64 = 20.0;
+/// Default added-mass coefficient C_m: 0.5, the potential-flow value of a sphere. The one home
+/// of the scene's `forces.added_mass_coefficient` default.
+pub const DEFAULT_ADDED_MASS_COEFFICIENT: f64 = 0.5;
+
 /// Drag law: `C_D(Re)`, evaluated as `C_D·|v_r|` so that it stays finite at `Re = 0`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum DragLaw {
@@ -58,13 +68,14 @@ pub enum LiftModel {
     /// No lift.
     None,
     /// Wiberg & Smith (1985): `F_L = ½ρ C_L A (u_T² − u_B²)`, `u_T`, `u_B` the relative
-    /// streamwise velocities at the grain's top and bottom. Default `C_L = 0.2`.
+    /// streamwise velocities at the grain's top and bottom. Default `C_L = 0.2`
+    /// ([`DEFAULT_LIFT_COEFFICIENT`]).
     WibergSmith {
         /// Lift coefficient C_L.
         coefficient: f64,
     },
     /// Saffman-type shear lift (van Rijn 1984): `F_L = α_L ρ ν^½ D² u_r |du_f/dz|^½`.
-    /// Default `α_L = 20`.
+    /// Default `α_L = 20` ([`DEFAULT_SAFFMAN_ALPHA`]).
     Saffman {
         /// Coefficient α_L.
         alpha: f64,

@@ -38,6 +38,14 @@ pub fn critical_shear_velocity(grain: &Grain, fluid: &Fluid, theta_c: f64) -> f6
     (theta_c * (s - 1.0) * fluid.gravity * grain.diameter).sqrt()
 }
 
+/// Critical shear velocity by van Rijn's (1984) chain: `D*` ([`d_star`]) → `θc`
+/// ([`critical_shields_van_rijn`]) → `u*c = √(θc (s − 1) g D)` ([`critical_shear_velocity`])
+/// (m/s). The scene's default `flow.critical_shear_velocity`.
+pub fn critical_shear_velocity_van_rijn(grain: &Grain, fluid: &Fluid) -> f64 {
+    let theta_c = critical_shields_van_rijn(d_star(grain, fluid));
+    critical_shear_velocity(grain, fluid, theta_c)
+}
+
 /// Transport-stage parameter `T* = (u*² − u*c²)/u*c²` (van Rijn 1984).
 pub fn transport_stage(shear_velocity: f64, critical_shear_velocity: f64) -> f64 {
     (shear_velocity.powi(2) - critical_shear_velocity.powi(2)) / critical_shear_velocity.powi(2)
