@@ -15,6 +15,7 @@ fn refused(text: &str) -> (String, String) {
         Err(e @ SceneError::Invalid { field, .. }) => (field.to_string(), e.to_string()),
         Err(e @ SceneError::Contradiction { fields, .. }) => (fields.to_string(), e.to_string()),
         Err(e @ SceneError::Parse(_)) => ("parse".into(), e.to_string()),
+        Err(e) => panic!("an unknown kind of error: {e}"),
         Ok(_) => panic!("accepted:\n{text}"),
     }
 }

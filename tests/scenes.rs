@@ -10,6 +10,7 @@ fn field_of(text: &str) -> String {
         Err(SceneError::Invalid { field, .. }) => field.to_string(),
         Err(SceneError::Contradiction { fields, .. }) => fields.to_string(),
         Err(SceneError::Parse(msg)) => format!("parse: {msg}"),
+        Err(e) => panic!("an unknown kind of error: {e}"),
         Ok(_) => panic!("accepted:\n{text}"),
     }
 }
