@@ -7,15 +7,16 @@
 use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use saltation::scene::{Scene, TEMPLATE};
+use saltation::scene::{IntegratorSection, Scene, SceneFile};
 use saltation::sim::run_scene;
 
-fn scene(method: &str, setting: &str) -> Scene {
-    let text = TEMPLATE
-        .replace("duration = 10.0", "duration = 480.0")
-        .replace("method = \"dopri5\"", &format!("method = \"{method}\""))
-        .replace("rtol = 1e-6 ", setting);
-    Scene::from_toml(&text).unwrap()
+/// The template (run C-3, one grain) for 480 s with the given integrator.
+fn scene(integrator: IntegratorSection) -> Scene {
+    SceneFile::template()
+        .with_duration(480.0)
+        .with_integrator(integrator)
+        .validate()
+        .unwrap()
 }
 
 fn bench(c: &mut Criterion) {
@@ -23,14 +24,26 @@ fn bench(c: &mut Criterion) {
     g.sample_size(10);
     g.warm_up_time(Duration::from_millis(500));
     g.measurement_time(Duration::from_secs(3));
-    for (method, setting) in [
-        ("dopri5", "rtol = 1e-4"),
-        ("dopri5", "rtol = 1e-6"),
-        ("dopri5", "rtol = 1e-8"),
-        ("rk4", "dt = 1e-3"),
-        ("verlet", "dt = 1e-3"),
+    for (method, setting, integrator) in [
+        (
+            "dopri5",
+            "rtol = 1e-4",
+            IntegratorSection::dopri5(1e-4, None),
+        ),
+        (
+            "dopri5",
+            "rtol = 1e-6",
+            IntegratorSection::dopri5(1e-6, None),
+        ),
+        (
+            "dopri5",
+            "rtol = 1e-8",
+            IntegratorSection::dopri5(1e-8, None),
+        ),
+        ("rk4", "dt = 1e-3", IntegratorSection::rk4(1e-3)),
+        ("verlet", "dt = 1e-3", IntegratorSection::verlet(1e-3)),
     ] {
-        let s = scene(method, setting);
+        let s = scene(integrator);
         let out = run_scene(&s).unwrap();
         let c = out.counters();
         eprintln!(

@@ -16,7 +16,7 @@ use plotters::prelude::*;
 use serde::Serialize;
 
 use crate::io::{to_csv, write_atomic, OutputError};
-use crate::scene::{Scene, TEMPLATE};
+use crate::scene::{IntegratorSection, Scene, SceneFile};
 use crate::sim::simulate_scene;
 use crate::studies::canonical::{self, MethodChoice, Problem};
 
@@ -88,27 +88,33 @@ fn setting_of(m: &MethodChoice) -> f64 {
     }
 }
 
-fn scene_with(base: &str, m: &MethodChoice, duration: f64) -> Scene {
+/// A base scene for [`scene_with`]: a built file, or TOML text (parsed; it must be valid).
+trait SceneBase {
+    fn scene_file(&self) -> SceneFile;
+}
+impl SceneBase for SceneFile {
+    fn scene_file(&self) -> SceneFile {
+        self.clone()
+    }
+}
+impl SceneBase for String {
+    fn scene_file(&self) -> SceneFile {
+        SceneFile::parse(self).expect("valid base scene")
+    }
+}
+
+/// `base` with the integrator `m` (its whole `[integrator]` section replaced) and `duration`.
+fn scene_with(base: &impl SceneBase, m: &MethodChoice, duration: f64) -> Scene {
     let integrator = match *m {
-        MethodChoice::Rk4 { dt } => format!("[integrator]\nmethod = \"rk4\"\ndt = {dt:e}\n"),
-        MethodChoice::Verlet { dt } => format!("[integrator]\nmethod = \"verlet\"\ndt = {dt:e}\n"),
-        MethodChoice::Dopri5 { rtol, atol } => {
-            format!("[integrator]\nmethod = \"dopri5\"\nrtol = {rtol:e}\natol = {atol:e}\n")
-        }
+        MethodChoice::Rk4 { dt } => IntegratorSection::rk4(dt),
+        MethodChoice::Verlet { dt } => IntegratorSection::verlet(dt),
+        MethodChoice::Dopri5 { rtol, atol } => IntegratorSection::dopri5(rtol, Some(atol)),
     };
-    // Replace the scene's [integrator] section (it is the last but one section in both bases).
-    let start = base
-        .find("[integrator]")
-        .expect("the base scene has an integrator section");
-    let rest = &base[start + 1..];
-    let end = rest
-        .find("\n[")
-        .map(|i| start + 1 + i + 1)
-        .unwrap_or(base.len());
-    let text = format!("{}{}{}", &base[..start], integrator, &base[end..]);
-    let mut f = crate::scene::SceneFile::parse(&text).expect("valid base scene");
-    f.duration = Some(duration);
-    f.validate().expect("valid accuracy scene")
+    base.scene_file()
+        .with_integrator(integrator)
+        .with_duration(duration)
+        .validate()
+        .expect("valid accuracy scene")
 }
 
 /// Mean SH/D, mean SV/u*, standard deviation of SH/D, counted hops, RHS evals, seconds.
@@ -211,7 +217,7 @@ pub fn study(out_dir: &Path, quick: bool) -> Result<Study, AccuracyError> {
     }
     // (b) One grain, ~500 hops.
     let duration = if quick { 40.0 } else { 235.0 };
-    let base = TEMPLATE.replace("duration = 10.0", "duration = 235.0");
+    let base = SceneFile::template().with_duration(235.0);
     let reference = scene_stats(&scene_with(
         &base,
         &MethodChoice::Dopri5 {
