@@ -630,6 +630,32 @@ proptest! {
     }
 }
 
+/// 512 cases: validation only, no run (well under a second).
+fn config_validate_only() -> ProptestConfig {
+    let mut c = config();
+    if std::env::var_os("PROPTEST_CASES").is_none() {
+        c.cases = 512;
+    }
+    c
+}
+
+proptest! {
+    #![proptest_config(config_validate_only())]
+
+    /// `Scene::file` (every default filled in, issue 11) validates to the same scene, over
+    /// the whole scene space, and so does its TOML echo (as `summary.json`'s `scene` shows it).
+    #[test]
+    fn the_filled_in_file_validates_to_the_same_scene(d in drawn()) {
+        let text = d.toml();
+        let scene = Scene::from_toml(&text).map_err(|e| TestCaseError::fail(format!("{e}\n{text}")))?;
+        let again = scene.file.validate();
+        prop_assert!(again.as_ref() == Ok(&scene), "{:?}\n{}", again, text);
+        let echo = toml::to_string(&scene.file).unwrap();
+        let echoed = Scene::from_toml(&echo);
+        prop_assert!(echoed.as_ref() == Ok(&scene), "{:?}\n{}", echoed, echo);
+    }
+}
+
 /// Trajectory samples converge with the tolerance like the hop records do (a regression:
 /// found by the property test above on main at 2b4e728, fixed by 296e9d5): 17 grains of 120–440 µm in
 /// 0.5 mm of water, Dopri5. At rtol 1e-8 and 1e-11 the hop records agree (grain 6, hop 16 lands
