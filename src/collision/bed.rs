@@ -75,7 +75,8 @@ pub struct BedConfig {
 pub struct BedGeometry {
     /// Diameter of the bed grains D_bed (m).
     pub diameter: f64,
-    /// Crest level Δ above the theoretical bed level (m).
+    /// Crest level Δ above the theoretical bed level (m). A scene's default is
+    /// [`DEFAULT_CREST_LEVEL_IN_D_BED`] · D_bed.
     pub crest_level: f64,
 }
 
