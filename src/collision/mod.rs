@@ -8,5 +8,5 @@ pub mod broad;
 pub mod narrow;
 pub mod pair;
 
-pub use bed::{BedGeometry, BedModel, ReboundLaw};
+pub use bed::{BedConfig, BedGeometry, BedModel, OnStop, ReboundLaw};
 pub use pair::{BetaLaw, PairModel};
