@@ -1,6 +1,6 @@
 //! How measurement noise biases the calibrated β law (docs/model.md §8, "measurement noise
 //! inflates σ_ln"). For each noise level, 20 seeds of 2000 synthetic collisions
-//! (`saltation::analysis::calibration::synthesize`, the same generator as
+//! (`saltation::studies::synth::synthesize`, the same generator as
 //! `saltation synth-collisions`) are calibrated exactly as `saltation calibrate` does
 //! (|k| ≤ 0.5, censored lognormal fit), and the fitted μ_ln and σ_ln are tabulated against the
 //! true −0.354 and 1.761 of Eq. 10.
@@ -10,8 +10,9 @@
 
 use std::fmt::Write as _;
 
-use saltation::analysis::calibration::{calibrate, synthesize};
+use saltation::analysis::calibration::calibrate;
 use saltation::collision::pair::{PAPER_MU_LN, PAPER_SIGMA_LN};
+use saltation::studies::synth::synthesize;
 
 const N: usize = 2000;
 const SEEDS: u64 = 20;

@@ -16,9 +16,11 @@
 //! - **Statistics** of hops: [`analysis::Summary`].
 //! - **Fit** the paper's regressions (Eqs. 15–16): [`analysis::fit_power_law`].
 //! - **Plot** the paper's figures: [`analysis::figures`].
-//! - **Reproduce** the paper in one call: [`studies::reproduce::reproduce`].
+//! - **Reproduce** the paper in one call: [`studies::reproduce::reproduce`] (with a progress
+//!   report: [`studies::reproduce::reproduce_with_progress`] and a [`studies::ProgressSink`]).
 //! - **Calibrate** the collision law from measurements (Eqs. 4–10):
-//!   [`analysis::calibration`].
+//!   [`analysis::calibration`] (pure), its files with [`io::write_calibration`], synthetic
+//!   measurements with [`studies::synth::synthesize`].
 //! - **Measure** the speed/accuracy trade: [`studies::accuracy::study`].
 //! - **Integrate** a state-space system: implement [`integrators::System`] (and
 //!   [`integrators::SecondOrder`] for Störmer–Verlet), pick [`integrators::Rk4`],
@@ -28,6 +30,8 @@
 //!   the solver locates them on the continuous output ([`integrators::EventRecord`]).
 //! - **The canonical problems** of the project (`flight`, `hop`, force model "ref-2002"):
 //!   [`physics::reference`] and [`studies::canonical`].
+//!
+//! - **Errors**: each layer has its own error type; [`Error`] gathers them all.
 //!
 //! The model as implemented, with every default and its source, is in `docs/model.md`.
 
@@ -39,6 +43,47 @@ pub mod physics;
 pub mod scene;
 pub mod sim;
 pub mod studies;
+
+/// Any error of the library, for a caller that handles them all alike (the layers' own error
+/// types carry the details; match on them to act). Each layer's error converts into it with
+/// `?`; [`error_chain`] prints it with its sources.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// A scene could not be parsed or validated.
+    #[error(transparent)]
+    Scene(#[from] scene::SceneError),
+    /// A simulation stopped.
+    #[error(transparent)]
+    Sim(#[from] sim::SimError),
+    /// An integration failed.
+    #[error(transparent)]
+    Integration(#[from] integrators::IntegrationError),
+    /// A physical quantity has no value for the inputs.
+    #[error(transparent)]
+    Physics(#[from] physics::PhysicsError),
+    /// Writing outputs failed.
+    #[error(transparent)]
+    Output(#[from] io::OutputError),
+    /// A figure could not be drawn or written.
+    #[error(transparent)]
+    Figure(#[from] analysis::figures::FigureError),
+    /// A power-law fit was refused.
+    #[error(transparent)]
+    Fit(#[from] analysis::FitError),
+    /// A calibration failed.
+    #[error(transparent)]
+    Calibration(#[from] analysis::calibration::CalibrationError),
+    /// A canonical solve (`bench-problem`) failed.
+    #[error(transparent)]
+    Bench(#[from] studies::canonical::BenchError),
+    /// `reproduce` failed.
+    #[error(transparent)]
+    Reproduce(#[from] studies::reproduce::ReproduceError),
+    /// `accuracy` failed.
+    #[error(transparent)]
+    Accuracy(#[from] studies::accuracy::AccuracyError),
+}
 
 /// An error with its chain of sources, one line: `outer: inner: innermost`.
 pub fn error_chain(e: &(dyn std::error::Error + 'static)) -> String {

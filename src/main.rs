@@ -4,7 +4,7 @@
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::{Arc, Mutex, MutexGuard};
+use std::sync::{Arc, Mutex, MutexGuard, OnceLock};
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
@@ -15,6 +15,7 @@ use saltation::physics::{flume_shear_velocity, numbers, DragLaw, Fluid, Grain};
 use saltation::scene::{Scene, TEMPLATE};
 use saltation::sim::{Progress, SimError, WorldOutput};
 use saltation::studies::canonical::{self, MethodChoice, Problem};
+use saltation::studies::ProgressSink;
 
 #[derive(Parser)]
 #[command(
@@ -423,7 +424,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             }
             let c = cal::calibrate(&rows, bad, k_threshold, 9.81)?;
             if let Some(staged) = staged {
-                cal::write_outputs(staged.dir(), &c).map_err(|e| anyhow::anyhow!("{e}"))?;
+                saltation::io::write_calibration_into(staged.set(), &c)?;
                 staged.commit()?;
             }
             if json {
@@ -455,7 +456,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             if n == 0 {
                 anyhow::bail!("--n = 0: must be at least 1");
             }
-            let rows = saltation::analysis::calibration::synthesize(n, seed, noise, 9.81);
+            let rows = saltation::studies::synth::synthesize(n, seed, noise, 9.81);
             let mut w = csv::Writer::from_writer(std::io::stdout().lock());
             for r in rows {
                 w.serialize(r)?;
@@ -479,10 +480,14 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 out: staged.dir().to_path_buf(),
                 seed,
                 quick,
-                progress: true,
                 beta_max,
             };
-            let r = saltation::studies::reproduce::reproduce(&opts)?;
+            let r = if std::io::stderr().is_terminal() {
+                let bar = Bar::new("reproduce");
+                saltation::studies::reproduce::reproduce_with_progress(&opts, &bar)?
+            } else {
+                saltation::studies::reproduce::reproduce(&opts)?
+            };
             staged.commit()?;
             eprintln!(
                 "saltation: {} conditions in {:.1} s; SH/D mean fit a = {:.3}, b = {:.3}, c = {:.3} \
@@ -554,6 +559,53 @@ fn run_scene(path: &Path, out: &Path, seed: Option<u64>) -> anyhow::Result<()> {
         out.display()
     );
     Ok(())
+}
+
+/// A study's progress drawn as a bar on stderr: `<prefix> [bar] pos/len <what> <elapsed>`.
+/// Cleared when the study finishes, or when it is dropped (the study failed).
+struct Bar {
+    prefix: &'static str,
+    bar: OnceLock<ProgressBar>,
+}
+
+impl Bar {
+    fn new(prefix: &'static str) -> Self {
+        Self {
+            prefix,
+            bar: OnceLock::new(),
+        }
+    }
+}
+
+impl ProgressSink for Bar {
+    fn start(&self, total: u64, what: &str) {
+        let b = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
+        b.set_style(
+            ProgressStyle::with_template("{prefix} {bar:40} {pos}/{len} {msg} {elapsed}")
+                .expect("a valid template"),
+        );
+        b.set_prefix(self.prefix);
+        b.set_message(what.to_string());
+        let _ = self.bar.set(b);
+    }
+
+    fn inc(&self, n: u64) {
+        if let Some(b) = self.bar.get() {
+            b.inc(n);
+        }
+    }
+
+    fn finish(&self) {
+        if let Some(b) = self.bar.get() {
+            b.finish_and_clear();
+        }
+    }
+}
+
+impl Drop for Bar {
+    fn drop(&mut self) {
+        self.finish();
+    }
 }
 
 /// Steps of the progress bar.

@@ -3,8 +3,9 @@
 
 use saltation::analysis::calibration::{
     analyse, calibrate, chi_square_angles, gamma_q, min_norm_k, momentum_system, parse_csv,
-    synthesize, synthesize_with_truth, CalibrationError, Measurement,
+    CalibrationError, Measurement,
 };
+use saltation::studies::synth::{synthesize, synthesize_with_truth};
 
 const G: f64 = 9.81;
 

@@ -154,7 +154,6 @@ fn quick_reproduction_end_to_end() {
         out: dir.path().join(sub),
         seed: 1,
         quick: true,
-        progress: false,
         beta_max: None,
     };
     let r = reproduce(&opts("a")).unwrap();

@@ -90,30 +90,54 @@ pub struct BadRow {
 
 /// Why a calibration failed.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum CalibrationError {
     /// The file could not be read.
     #[error("cannot read {path}")]
     Io {
+        /// The file (or the name given to [`parse_csv`]).
         path: String,
+        /// What the system (or the CSV reader) said.
         #[source]
         source: std::io::Error,
     },
     /// The header lacks a required column.
     #[error("{path}: missing column `{column}` (required: id, dt, d, rho_s, rho_f, xa, za, xb, zb, uai, wai, ubi, wbi, uaf, waf, ubf, wbf; optional: m)")]
-    MissingColumn { path: String, column: &'static str },
+    MissingColumn {
+        /// The file.
+        path: String,
+        /// The first required column missing.
+        column: &'static str,
+    },
     /// No usable row (the bad ones are listed).
     #[error("{path}: no usable collision ({} bad rows; first: line {}: {})", bad.len(), bad.first().map_or(0, |b| b.line), bad.first().map_or("", |b| b.reason.as_str()))]
-    NoUsableRows { path: String, bad: Vec<BadRow> },
+    NoUsableRows {
+        /// The file.
+        path: String,
+        /// Every row, with why it could not be used.
+        bad: Vec<BadRow>,
+    },
     /// Fewer kept collisions than a fit needs.
     #[error("only {kept} collisions kept (|k| ≤ {threshold}); the fits need at least 5")]
-    TooFewKept { kept: usize, threshold: f64 },
+    TooFewKept {
+        /// Collisions kept.
+        kept: usize,
+        /// The |k| threshold used.
+        threshold: f64,
+    },
     /// Every row has the same velocities before and after: nothing collided, and a fit would
     /// report β with standard errors of 0.
     #[error("no collision in the data: on all {rows} rows the velocities after equal those before (uaf = uai, waf = wai, ubf = ubi, wbf = wbi); give measured collisions")]
-    NoVelocityChange { rows: usize },
+    NoVelocityChange {
+        /// Rows read.
+        rows: usize,
+    },
     /// The fit of β could not be made; `reason` says why (e.g. overflow).
     #[error("the fit of β failed: {reason}")]
-    FitFailed { reason: String },
+    FitFailed {
+        /// Why, with the numbers.
+        reason: String,
+    },
 }
 
 /// Largest speed accepted in a row (m/s): a thousand times the ~1 m/s of the flume grains;
@@ -733,166 +757,4 @@ fn max_speed(rows: &[Measurement]) -> f64 {
         .flat_map(|r| [r.uai, r.wai, r.ubi, r.wbi, r.uaf, r.waf, r.ubf, r.wbf])
         .map(f64::abs)
         .fold(0.0, f64::max)
-}
-
-/// Synthetic measurements from the forward model: equal grains (D = 6 mm, ρs = 1080 kg/m³,
-/// water), `dt = 1/30 s`, velocities before from U(0.2, 0.6) (u) and U(−0.2, 0.2) (w) m/s,
-/// the paper's response with its Φ and β laws, gravity drift over ±dt/2, and multiplicative
-/// velocity noise: each measured velocity *vector* is scaled by `(1 + noise·N(0, 1))`, the
-/// error model the paper's adjustment factors `(1 + k)` are built for (Eq. 4).
-pub fn synthesize(n: usize, seed: u64, noise: f64, gravity: f64) -> Vec<Measurement> {
-    synthesize_with_truth(n, seed, noise, gravity)
-        .into_iter()
-        .map(|s| s.0)
-        .collect()
-}
-
-/// [`synthesize`], with the true `(Φ, β)` of every collision.
-pub fn synthesize_with_truth(
-    n: usize,
-    seed: u64,
-    noise: f64,
-    gravity: f64,
-) -> Vec<(Measurement, f64, f64)> {
-    use rand::{RngExt, SeedableRng};
-    use rand_distr::{Distribution, StandardNormal};
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    let (d, rho_s, rho_f, dt) = (0.006, 1080.0, 1000.0, 1.0 / 30.0);
-    let half = (1.0 - rho_f / rho_s) * gravity * dt / 2.0;
-    let law = crate::collision::BetaLaw::default();
-    let mut out = Vec::with_capacity(n);
-    for id in 0..n as u64 {
-        let va = [rng.random_range(0.2..0.6), rng.random_range(-0.2..0.2)];
-        let vb = [rng.random_range(0.2..0.6), rng.random_range(-0.2..0.2)];
-        let big_phi = crate::collision::pair::sample_phi(&mut rng);
-        let beta = law.sample(&mut rng);
-        let (a2, b2, phi) = crate::collision::pair::paper_response(va, vb, 1.0, 1.0, big_phi, beta);
-        let (xa, za) = (rng.random_range(0.0..0.1), rng.random_range(0.005..0.03));
-        let mut factor = || {
-            let e: f64 = StandardNormal.sample(&mut rng);
-            1.0 + noise * e
-        };
-        let (fa, fb, fc, fd) = (factor(), factor(), factor(), factor());
-        out.push((
-            Measurement {
-                id,
-                dt,
-                m: None,
-                d,
-                rho_s,
-                rho_f,
-                xa,
-                za,
-                xb: xa + d * phi.cos(),
-                zb: za + d * phi.sin(),
-                uai: fa * va[0],
-                wai: fa * (va[1] + half),
-                ubi: fb * vb[0],
-                wbi: fb * (vb[1] + half),
-                uaf: fc * a2[0],
-                waf: fc * (a2[1] - half),
-                ubf: fd * b2[0],
-                wbf: fd * (b2[1] - half),
-            },
-            big_phi,
-            beta,
-        ));
-    }
-    out
-}
-
-/// Writes `calibration.json`, `collisions_analysed.csv`, `collision.toml` (the fitted values
-/// as a scene's `[collision]` section) and the figures `k.png`, `phi.png`, `beta.png` into
-/// `dir`.
-pub fn write_outputs(dir: &Path, cal: &Calibration) -> Result<(), Box<dyn std::error::Error>> {
-    use crate::analysis::figures;
-    use crate::io::write_atomic;
-    std::fs::create_dir_all(dir)?;
-    let mut json = serde_json::to_vec_pretty(cal)?;
-    json.push(b'\n');
-    write_atomic(&dir.join("calibration.json"), &json)?;
-    let p = dir.join("collisions_analysed.csv");
-    let rows = cal.collisions.iter().map(|a| {
-        (
-            a.id,
-            a.k[0],
-            a.k[1],
-            a.k[2],
-            a.k[3],
-            a.kept,
-            a.phi,
-            a.big_phi,
-            a.beta,
-            a.tangential_residual,
-        )
-    });
-    let mut w = csv::Writer::from_writer(Vec::new());
-    w.write_record([
-        "id",
-        "k_a",
-        "k_b",
-        "k_c",
-        "k_d",
-        "kept",
-        "phi",
-        "Phi",
-        "beta",
-        "tangential_residual",
-    ])?;
-    for r in rows {
-        w.serialize(r)?;
-    }
-    write_atomic(&p, &w.into_inner()?)?;
-    let toml = format!(
-        "# Fitted by `saltation calibrate` from {} collisions ({} kept, |k| <= {}).\n\
-         # Paste into a scene to simulate with the measured collision law.\n\
-         [collision]\nmodel = \"paper\"\nbeta = \"lognormal\"\nbeta_mu_ln = {}\nbeta_sigma_ln = {}\n",
-        cal.n_rows, cal.n_kept, cal.k_threshold, cal.beta.mu_ln, cal.beta.sigma_ln
-    );
-    write_atomic(&dir.join("collision.toml"), toml.as_bytes())?;
-    let ks: Vec<f64> = cal.collisions.iter().flat_map(|a| a.k).collect();
-    figures::histogram(
-        &dir.join("k.png"),
-        "Adjustment factors k (Eqs. 4–8; paper Fig. 4)",
-        "k",
-        &ks,
-        40,
-        (-2.0, 2.0),
-        None,
-    )?;
-    let kept: Vec<&Analysed> = cal.collisions.iter().filter(|a| a.kept).collect();
-    let phis: Vec<f64> = kept.iter().map(|a| a.big_phi.abs()).collect();
-    let sin2_density = |x: f64| {
-        // |Φ| = φ/π with F(φ) = sin²φ: density π sin(2πx) on [0, ½].
-        std::f64::consts::PI * (2.0 * std::f64::consts::PI * x).sin()
-    };
-    figures::histogram(
-        &dir.join("phi.png"),
-        "Dimensionless collision angle |Φ| (Eq. 12; paper Fig. 5)",
-        "|Φ|",
-        &phis,
-        20,
-        (0.0, 0.5),
-        Some(("F(φ) = sin²φ (Eq. 9, normalised)", &sin2_density)),
-    )?;
-    let (mu, s) = (cal.beta.mu_ln, cal.beta.sigma_ln);
-    let lognormal = move |x: f64| {
-        if x <= 0.0 {
-            0.0
-        } else {
-            (-(x.ln() - mu).powi(2) / (2.0 * s * s)).exp()
-                / (x * s * (2.0 * std::f64::consts::PI).sqrt())
-        }
-    };
-    let betas: Vec<f64> = kept.iter().map(|a| a.beta).collect();
-    figures::histogram(
-        &dir.join("beta.png"),
-        "Coefficient β (Eq. 3; paper Figs. 6, 8)",
-        "β",
-        &betas,
-        40,
-        (0.0, 4.0),
-        Some(("fitted lognormal (Eq. 10)", &lognormal)),
-    )?;
-    Ok(())
 }

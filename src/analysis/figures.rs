@@ -3,7 +3,7 @@
 //! pixels on every machine. Each PNG is written to a temporary file beside its target and
 //! renamed (atomic).
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Once;
 
 use plotters::prelude::*;
@@ -15,19 +15,42 @@ use super::PowerLawFit;
 static FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
 static REGISTER: Once = Once::new();
 
+/// What plotters reports when drawing on the bitmap backend fails.
+pub type DrawError =
+    plotters::drawing::DrawingAreaErrorKind<<BitMapBackend<'static> as DrawingBackend>::ErrorType>;
+
 /// A figure could not be drawn or written.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum FigureError {
     /// plotters failed.
-    #[error("cannot draw {path}: {detail}")]
-    Draw { path: String, detail: String },
+    #[error("cannot draw {path}")]
+    Draw {
+        /// The figure's file.
+        path: PathBuf,
+        /// What plotters said.
+        #[source]
+        source: DrawError,
+    },
     /// The file could not be moved into place.
     #[error("cannot write {path}")]
     Io {
-        path: String,
+        /// The figure's file.
+        path: PathBuf,
+        /// What the system said.
         #[source]
         source: std::io::Error,
     },
+}
+
+impl FigureError {
+    /// A drawing failure of the figure `path`.
+    pub fn draw(path: &Path, source: DrawError) -> Self {
+        Self::Draw {
+            path: path.to_path_buf(),
+            source,
+        }
+    }
 }
 
 /// Registers the embedded font (idempotent); for other modules that draw.
@@ -54,19 +77,12 @@ const COLORS: [RGBColor; 6] = [
     RGBColor(86, 180, 233),
 ];
 
-fn draw_err(path: &Path, e: impl std::fmt::Display) -> FigureError {
-    FigureError::Draw {
-        path: path.display().to_string(),
-        detail: e.to_string(),
-    }
-}
-
 /// Draws the series labels in the figures' common style.
 pub(crate) fn legend<'a, DB, CT>(
     chart: &mut ChartContext<'a, DB, CT>,
     size: u32,
     position: SeriesLabelPosition,
-) -> Result<(), String>
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>>
 where
     DB: DrawingBackend + 'a,
     CT: plotters::coord::CoordTranslate,
@@ -78,13 +94,12 @@ where
         .border_style(BLACK)
         .position(position)
         .draw()
-        .map_err(|e| e.to_string())
 }
 
 /// Renders with `draw` into `path` atomically.
 fn render(
     path: &Path,
-    draw: impl FnOnce(&DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>) -> Result<(), String>,
+    draw: impl FnOnce(&DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>) -> Result<(), DrawError>,
 ) -> Result<(), FigureError> {
     register_font();
     // The encoder picks the format from the extension, so the temporary name ends in .png.
@@ -95,12 +110,12 @@ fn render(
     let tmp = path.with_file_name(format!(".{stem}.tmp{}.png", std::process::id()));
     {
         let root = BitMapBackend::new(&tmp, SIZE).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| draw_err(path, e))?;
-        draw(&root).map_err(|e| draw_err(path, e))?;
-        root.present().map_err(|e| draw_err(path, e))?;
+        root.fill(&WHITE).map_err(|e| FigureError::draw(path, e))?;
+        draw(&root).map_err(|e| FigureError::draw(path, e))?;
+        root.present().map_err(|e| FigureError::draw(path, e))?;
     }
     std::fs::rename(&tmp, path).map_err(|source| FigureError::Io {
-        path: path.display().to_string(),
+        path: path.to_path_buf(),
         source,
     })
 }
@@ -121,29 +136,24 @@ pub fn trajectories(
             .margin(20)
             .x_label_area_size(60)
             .y_label_area_size(80)
-            .build_cartesian_2d(0.0..x_max, 0.0..z_max)
-            .map_err(|e| e.to_string())?;
+            .build_cartesian_2d(0.0..x_max, 0.0..z_max)?;
         chart
             .configure_mesh()
             .x_desc("streamwise distance x (m)")
             .y_desc("height of the grain bottom above the crests (mm)")
             .label_style(("sans-serif", 20))
             .axis_desc_style(("sans-serif", 22))
-            .draw()
-            .map_err(|e| e.to_string())?;
+            .draw()?;
         for (i, g) in grains.iter().enumerate() {
             let c = COLORS[i % COLORS.len()];
-            chart
-                .draw_series(LineSeries::new(g.iter().copied(), c.stroke_width(1)))
-                .map_err(|e| e.to_string())?;
+            chart.draw_series(LineSeries::new(g.iter().copied(), c.stroke_width(1)))?;
         }
         chart
             .draw_series(
                 collisions
                     .iter()
                     .map(|&p| Circle::new(p, 5, BLACK.stroke_width(2))),
-            )
-            .map_err(|e| e.to_string())?
+            )?
             .label("grain–grain collision")
             .legend(|(x, y)| Circle::new((x + 10, y), 5, BLACK.stroke_width(2)));
         legend(&mut chart, 20, SeriesLabelPosition::UpperLeft)
@@ -219,8 +229,7 @@ pub fn regression(
             .margin(20)
             .x_label_area_size(60)
             .y_label_area_size(90)
-            .build_cartesian_2d((t_lo..t_hi).log_scale(), (y_lo..y_hi).log_scale())
-            .map_err(|e| e.to_string())?;
+            .build_cartesian_2d((t_lo..t_hi).log_scale(), (y_lo..y_hi).log_scale())?;
         chart
             .configure_mesh()
             .x_desc("flow transport parameter T* = (u*² − u*c²)/u*c²")
@@ -229,28 +238,24 @@ pub fn regression(
             .y_labels(10)
             .label_style(("sans-serif", 20))
             .axis_desc_style(("sans-serif", 22))
-            .draw()
-            .map_err(|e| e.to_string())?;
+            .draw()?;
         for (i, &d) in d_stars.iter().enumerate() {
             let c = COLORS[i % COLORS.len()];
             chart
                 .draw_series(LineSeries::new(
                     curve(&|t| ours.predict(d, t)),
                     c.stroke_width(2),
-                ))
-                .map_err(|e| e.to_string())?
+                ))?
                 .label(format!("D* = {d:.1}: fit (solid), {paper_label} (dashed)"))
                 .legend(move |(x, y)| {
                     PathElement::new(vec![(x, y), (x + 30, y)], c.stroke_width(2))
                 });
-            chart
-                .draw_series(DashedLineSeries::new(
-                    curve(&|t| paper_at(d, t)),
-                    8,
-                    6,
-                    c.stroke_width(2),
-                ))
-                .map_err(|e| e.to_string())?;
+            chart.draw_series(DashedLineSeries::new(
+                curve(&|t| paper_at(d, t)),
+                8,
+                6,
+                c.stroke_width(2),
+            ))?;
         }
         chart
             .draw_series(multi.iter().map(|p| {
@@ -259,8 +264,7 @@ pub fn regression(
                     7,
                     COLORS[nearest(p.d_star) % COLORS.len()].filled(),
                 )
-            }))
-            .map_err(|e| e.to_string())?
+            }))?
             .label("multi-particle model (collisions on)")
             .legend(|(x, y)| Circle::new((x + 15, y), 7, BLACK.filled()));
         chart
@@ -270,8 +274,7 @@ pub fn regression(
                     9,
                     COLORS[nearest(p.d_star) % COLORS.len()].stroke_width(2),
                 )
-            }))
-            .map_err(|e| e.to_string())?
+            }))?
             .label("single-particle model (collisions off)")
             .legend(|(x, y)| TriangleMarker::new((x + 15, y), 9, BLACK.stroke_width(2)));
         legend(&mut chart, 18, SeriesLabelPosition::UpperLeft)
@@ -317,22 +320,19 @@ pub fn histogram(
             .margin(20)
             .x_label_area_size(60)
             .y_label_area_size(80)
-            .build_cartesian_2d(lo..hi, 0.0..y_max)
-            .map_err(|e| e.to_string())?;
+            .build_cartesian_2d(lo..hi, 0.0..y_max)?;
         chart
             .configure_mesh()
             .x_desc(x_desc)
             .y_desc("probability density")
             .label_style(("sans-serif", 20))
             .axis_desc_style(("sans-serif", 22))
-            .draw()
-            .map_err(|e| e.to_string())?;
+            .draw()?;
         chart
             .draw_series(dens.iter().enumerate().map(|(i, d)| {
                 let x0 = lo + i as f64 * w;
                 Rectangle::new([(x0, 0.0), (x0 + w, *d)], COLORS[0].mix(0.6).filled())
-            }))
-            .map_err(|e| e.to_string())?
+            }))?
             .label(format!("measured (n = {})", values.len()))
             .legend(|(x, y)| {
                 Rectangle::new([(x, y - 6), (x + 20, y + 6)], COLORS[0].mix(0.6).filled())
@@ -344,8 +344,7 @@ pub fn histogram(
                         .copied()
                         .filter(|p| p.1.is_finite() && p.1 <= y_max),
                     COLORS[1].stroke_width(3),
-                ))
-                .map_err(|e| e.to_string())?
+                ))?
                 .label(label)
                 .legend(|(x, y)| {
                     PathElement::new(vec![(x, y), (x + 30, y)], COLORS[1].stroke_width(3))

@@ -1,5 +1,8 @@
-//! Analysis of simulation records: hop statistics (and, in later issues, regressions,
-//! figures, calibration). Reads plain records; never reaches into a running simulation.
+//! Analysis, pure: plain slices and records in, numbers and pictures out — hop statistics
+//! ([`stats`]), the paper's power-law regressions ([`regression`]), its figures ([`figures`])
+//! and the experimental collision analysis ([`calibration`]). It imports nothing else of the
+//! crate: simulations feed it from above (`sim`, `studies`), and the files it is written to
+//! are `io`'s.
 
 pub mod calibration;
 pub mod figures;

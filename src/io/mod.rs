@@ -1,7 +1,9 @@
 //! Files out: the atomic output-set writer ([`OutputSet`], [`write_atomic`]), the files of a run
-//! ([`write_run`]: `summary.json`, `hops.csv`, `collisions.csv`, `trajectories.csv`) and the
-//! encoders they share. Nothing below `io` and `studies` imports this module.
+//! ([`write_run`]: `summary.json`, `hops.csv`, `collisions.csv`, `trajectories.csv`), the files
+//! of a calibration ([`write_calibration`]) and the encoders they share ([`to_csv`],
+//! [`to_json`], [`write_json_atomic`]). Nothing below `io` and `studies` imports this module.
 
+mod calibration;
 mod run;
 mod set;
 
@@ -9,6 +11,7 @@ use std::path::Path;
 
 use serde::Serialize;
 
+pub use calibration::{write_calibration, write_calibration_into};
 pub use run::{
     write_run, write_run_into, HopStats, HopStatsPhysical, Numbers, RunSummary, SummaryCounters,
 };
@@ -62,4 +65,21 @@ pub fn to_csv<T: Serialize>(
         path: path.to_path_buf(),
         detail: e.to_string(),
     })
+}
+
+/// Encodes `value` as pretty-printed JSON with a trailing newline: the bytes of every JSON file
+/// the crate writes (`summary.json`, `report.json`, `accuracy.json`, `calibration.json`).
+/// `path` names the file in an error.
+pub fn to_json<T: Serialize + ?Sized>(path: &Path, value: &T) -> Result<Vec<u8>, OutputError> {
+    let mut json = serde_json::to_vec_pretty(value).map_err(|e| OutputError::Encode {
+        path: path.to_path_buf(),
+        detail: e.to_string(),
+    })?;
+    json.push(b'\n');
+    Ok(json)
+}
+
+/// Writes `value` to `path` as [`to_json`] encodes it, atomically ([`write_atomic`]).
+pub fn write_json_atomic<T: Serialize + ?Sized>(path: &Path, value: &T) -> Result<(), OutputError> {
+    write_atomic(path, &to_json(path, value)?)
 }

@@ -175,13 +175,7 @@ pub fn write_run_into(
     if scene.collision.is_some() {
         summary.collisions = Some(world.stats);
     }
-    let p = set.dir().join("summary.json");
-    let mut json = serde_json::to_vec_pretty(&summary).map_err(|e| OutputError::Encode {
-        path: p.clone(),
-        detail: e.to_string(),
-    })?;
-    json.push(b'\n');
-    set.write("summary.json", &json)?;
+    set.write_json("summary.json", &summary)?;
     let p = set.dir().join("hops.csv");
     set.write("hops.csv", &to_csv(&p, out.hops())?)?;
     if scene.collision.is_some() {

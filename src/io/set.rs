@@ -53,56 +53,90 @@ const OLD: &str = "saltation-old.";
 
 /// An output failure, naming the file.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum OutputError {
     /// Creating the directory, writing or renaming failed.
     #[error("cannot write {path}")]
     Io {
+        /// The file or directory.
         path: PathBuf,
+        /// What the system said.
         #[source]
         source: std::io::Error,
     },
     /// Encoding failed.
     #[error("cannot encode {path}: {detail}")]
-    Encode { path: PathBuf, detail: String },
+    Encode {
+        /// The file being encoded.
+        path: PathBuf,
+        /// The encoder's message.
+        detail: String,
+    },
     /// The output directory exists and is not a directory.
     #[error("output directory {path} exists and is not a directory")]
-    NotADirectory { path: PathBuf },
+    NotADirectory {
+        /// The output directory as given.
+        path: PathBuf,
+    },
     /// The output path has no final name (`/`, a path ending in `..`).
     #[error("{path} cannot be an output directory: give a directory name")]
-    NoName { path: PathBuf },
+    NoName {
+        /// The output path as given.
+        path: PathBuf,
+    },
     /// A set that replaces its directory was pointed at the working directory or one that
     /// holds it: the swap would leave the shell in a deleted directory.
     #[error(
         "{path} is the working directory or contains it: a run replaces its output directory \
          as a whole, which would leave you in a deleted directory; give a subdirectory, e.g. out/run1"
     )]
-    WorkingDirectory { path: PathBuf },
+    WorkingDirectory {
+        /// The output directory as given.
+        path: PathBuf,
+    },
     /// The output directory holds something the command does not write: it is not replaced.
     #[error(
         "output directory {dir} holds {entry}, which is not one of the files this command \
          writes ({allowed}); refusing to replace it: choose another directory, or empty this one"
     )]
     Foreign {
+        /// The output directory as given.
         dir: PathBuf,
+        /// The first foreign entry, quoted (and how many more there are).
         entry: String,
+        /// The files the command writes, comma-separated.
         allowed: String,
     },
     /// An entry of a merge set's directory that has the name of one of the set's files is not
     /// a regular file: it is not replaced.
     #[error("{path} exists and is not a regular file; refusing to replace it")]
-    NotAFile { path: PathBuf },
+    NotAFile {
+        /// The entry.
+        path: PathBuf,
+    },
     /// The parent of the output directory cannot take the staging directory.
     #[error("cannot prepare output directory {target}: cannot create a directory in {parent}")]
     Staging {
+        /// The output directory as given.
         target: PathBuf,
+        /// Where the staging directory was to be made.
         parent: PathBuf,
+        /// What the system said.
         #[source]
         source: std::io::Error,
     },
     /// A writer put a file into the set that the set does not declare (a bug, reported rather
     /// than letting the next run refuse the directory).
     #[error("internal: {entry} was written into the set for {dir} but is not one of its files")]
-    Undeclared { dir: PathBuf, entry: String },
+    Undeclared {
+        /// The output directory as given.
+        dir: PathBuf,
+        /// The undeclared entry.
+        entry: String,
+    },
+    /// A figure of the set could not be drawn or written.
+    #[error(transparent)]
+    Figure(#[from] crate::analysis::figures::FigureError),
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> OutputError + '_ {
@@ -263,6 +297,16 @@ impl OutputSet {
         File::create(&p)
             .and_then(|mut f| f.write_all(bytes))
             .map_err(io_err(&p))
+    }
+
+    /// Writes one file of the set as pretty JSON with a trailing newline ([`super::to_json`]).
+    pub fn write_json<T: serde::Serialize + ?Sized>(
+        &self,
+        name: &str,
+        value: &T,
+    ) -> Result<(), OutputError> {
+        let json = super::to_json(&self.staging.join(name), value)?;
+        self.write(name, &json)
     }
 
     /// Puts the set in place: fsyncs every staged file and the staging directory, checks the

@@ -15,9 +15,10 @@ use std::time::Instant;
 use plotters::prelude::*;
 use serde::Serialize;
 
-use crate::io::{to_csv, write_atomic, OutputError};
+use crate::analysis::figures::FigureError;
+use crate::io::{to_csv, write_atomic, write_json_atomic, OutputError};
 use crate::scene::{Scene, TEMPLATE};
-use crate::sim::simulate_scene;
+use crate::sim::{simulate_scene, SimError};
 use crate::studies::canonical::{self, MethodChoice, Problem};
 
 /// SciPy 1.17.1 DOP853 at rtol 1e-13 (`tools/reference_ref2002.py`): hop landing time (s).
@@ -32,16 +33,20 @@ const DEPART_DT: f64 = 1e-4;
 
 /// Why `accuracy` failed.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum AccuracyError {
-    /// A solve failed.
-    #[error("{0}")]
-    Solve(String),
+    /// A solve of the canonical hop problem failed.
+    #[error(transparent)]
+    Bench(#[from] canonical::BenchError),
+    /// A scene simulation failed.
+    #[error(transparent)]
+    Sim(#[from] SimError),
     /// Writing failed.
     #[error(transparent)]
     Output(#[from] OutputError),
-    /// Drawing failed.
-    #[error("cannot draw work_precision.png: {0}")]
-    Figure(String),
+    /// Drawing `work_precision.png` failed.
+    #[error(transparent)]
+    Figure(#[from] FigureError),
 }
 
 /// One measured point.
@@ -114,7 +119,7 @@ fn scene_with(base: &str, m: &MethodChoice, duration: f64) -> Scene {
 /// Mean SH/D, mean SV/u*, standard deviation of SH/D, counted hops, RHS evals, seconds.
 fn scene_stats(scene: &Scene) -> Result<(f64, f64, f64, usize, u64, f64), AccuracyError> {
     let t = Instant::now();
-    let out = simulate_scene(scene).map_err(|e| AccuracyError::Solve(crate::error_chain(&e)))?;
+    let out = simulate_scene(scene)?;
     let secs = t.elapsed().as_secs_f64();
     let (sh, sv) = out.run.counted_sh_sv(scene.flow.shear_velocity);
     let s = crate::analysis::Summary::of(&sh);
@@ -175,16 +180,14 @@ pub fn study(out_dir: &Path, quick: bool) -> Result<Study, AccuracyError> {
             rtol: 1e-13,
             atol: 1e-16,
         },
-    )
-    .map_err(|e| AccuracyError::Solve(e.to_string()))?;
+    )?;
     let r12 = canonical::solve(
         Problem::Hop,
         MethodChoice::Dopri5 {
             rtol: 1e-12,
             atol: 1e-15,
         },
-    )
-    .map_err(|e| AccuracyError::Solve(e.to_string()))?;
+    )?;
     let (te, xe, ae) = (
         r13.event_time.unwrap_or(f64::NAN),
         r13.state[0],
@@ -196,8 +199,7 @@ pub fn study(out_dir: &Path, quick: bool) -> Result<Study, AccuracyError> {
             MethodChoice::Dopri5 { .. } => 200,
             _ => 3,
         };
-        let o = canonical::solve_timed(Problem::Hop, *m, if quick { 1 } else { repeat })
-            .map_err(|e| AccuracyError::Solve(e.to_string()))?;
+        let o = canonical::solve_timed(Problem::Hop, *m, if quick { 1 } else { repeat })?;
         rows.push(Row {
             case: "hop",
             integrator: m.name(),
@@ -265,8 +267,7 @@ pub fn study(out_dir: &Path, quick: bool) -> Result<Study, AccuracyError> {
         },
         multi_duration,
     );
-    let multi_ref = simulate_scene(&multi_ref_scene)
-        .map_err(|e| AccuracyError::Solve(crate::error_chain(&e)))?;
+    let multi_ref = simulate_scene(&multi_ref_scene)?;
     let mean_sh = |o: &crate::sim::WorldOutput| {
         let (v, _) = o.run.counted_sh_sv(1.0);
         v.iter().sum::<f64>() / v.len().max(1) as f64
@@ -281,7 +282,7 @@ pub fn study(out_dir: &Path, quick: bool) -> Result<Study, AccuracyError> {
         };
         let s = scene_with(&multi_base, &m, multi_duration);
         let t = Instant::now();
-        let o = simulate_scene(&s).map_err(|e| AccuracyError::Solve(crate::error_chain(&e)))?;
+        let o = simulate_scene(&s)?;
         let secs = t.elapsed().as_secs_f64();
         let hops = o.run.counters().hops.max(1) as f64;
         // The first collision of either run without a partner in the other (same pair within
@@ -335,9 +336,7 @@ fn write(dir: &Path, s: &Study) -> Result<(), AccuracyError> {
     let p = dir.join("work_precision.csv");
     write_atomic(&p, &to_csv(&p, s.rows.iter())?)?;
     write_atomic(&dir.join("accuracy.md"), markdown(s).as_bytes())?;
-    let mut json = serde_json::to_vec_pretty(s).map_err(|e| AccuracyError::Solve(e.to_string()))?;
-    json.push(b'\n');
-    write_atomic(&dir.join("accuracy.json"), &json)?;
+    write_json_atomic(&dir.join("accuracy.json"), s)?;
     figure(&dir.join("work_precision.png"), s)
 }
 
@@ -473,10 +472,10 @@ fn figure(path: &Path, s: &Study) -> Result<(), AccuracyError> {
     let tmp: PathBuf =
         path.with_file_name(format!(".work_precision.tmp{}.png", std::process::id()));
     crate::analysis::figures::ensure_font();
+    let draw = |e| FigureError::draw(path, e);
     {
         let root = BitMapBackend::new(&tmp, (1600, 760)).into_drawing_area();
-        root.fill(&WHITE)
-            .map_err(|e| AccuracyError::Figure(e.to_string()))?;
+        root.fill(&WHITE).map_err(draw)?;
         let panels = root.split_evenly((1, 2));
         for (pi, (case, x_desc, y_desc)) in [
             (
@@ -525,7 +524,7 @@ fn figure(path: &Path, s: &Study) -> Result<(), AccuracyError> {
                     (x0 / 1.5..x1 * 1.5).log_scale(),
                     (y0 / 3.0..y1 * 3.0).log_scale(),
                 )
-                .map_err(|e| AccuracyError::Figure(e.to_string()))?;
+                .map_err(draw)?;
             chart
                 .configure_mesh()
                 .x_desc(*x_desc)
@@ -535,7 +534,7 @@ fn figure(path: &Path, s: &Study) -> Result<(), AccuracyError> {
                 .label_style(("sans-serif", 18))
                 .axis_desc_style(("sans-serif", 20))
                 .draw()
-                .map_err(|e| AccuracyError::Figure(e.to_string()))?;
+                .map_err(draw)?;
             for (k, integ) in ["rk4", "verlet", "dopri5"].iter().enumerate() {
                 let c = [
                     RGBColor(0, 114, 178),
@@ -550,14 +549,14 @@ fn figure(path: &Path, s: &Study) -> Result<(), AccuracyError> {
                 line.sort_by(|a, b| a.0.total_cmp(&b.0));
                 chart
                     .draw_series(LineSeries::new(line.clone(), c.stroke_width(2)))
-                    .map_err(|e| AccuracyError::Figure(e.to_string()))?
+                    .map_err(draw)?
                     .label(*integ)
                     .legend(move |(x, y)| {
                         PathElement::new(vec![(x, y), (x + 30, y)], c.stroke_width(2))
                     });
                 chart
                     .draw_series(line.iter().map(|p| Circle::new(*p, 4, c.filled())))
-                    .map_err(|e| AccuracyError::Figure(e.to_string()))?;
+                    .map_err(draw)?;
             }
             if *case == "scene" {
                 let se = s.sampling_error;
@@ -568,17 +567,16 @@ fn figure(path: &Path, s: &Study) -> Result<(), AccuracyError> {
                         6,
                         BLACK.stroke_width(2),
                     ))
-                    .map_err(|e| AccuracyError::Figure(e.to_string()))?
+                    .map_err(draw)?
                     .label(format!("sampling error of the mean, {} hops", s.scene_hops))
                     .legend(|(x, y)| {
                         PathElement::new(vec![(x, y), (x + 30, y)], BLACK.stroke_width(2))
                     });
             }
             crate::analysis::figures::legend(&mut chart, 18, SeriesLabelPosition::UpperRight)
-                .map_err(AccuracyError::Figure)?;
+                .map_err(draw)?;
         }
-        root.present()
-            .map_err(|e| AccuracyError::Figure(e.to_string()))?;
+        root.present().map_err(draw)?;
     }
     std::fs::rename(&tmp, path).map_err(|source| OutputError::Io {
         path: path.to_path_buf(),

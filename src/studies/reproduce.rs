@@ -13,16 +13,16 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use serde::Serialize;
 
+use super::{NoProgress, ProgressSink};
 use crate::analysis::figures::{self, Point};
 use crate::analysis::{fit_power_law, FitError, PowerLawFit, Summary};
-use crate::io::{write_atomic, OutputError};
+use crate::io::{write_atomic, write_json_atomic, OutputError};
 use crate::physics::{numbers, Fluid, Grain};
 use crate::scene::{CollisionSection, Scene, SceneError, SceneFile};
-use crate::sim::{simulate_scene, WorldOutput};
+use crate::sim::{simulate_scene, SimError, WorldOutput};
 
 /// The paper's scene, the template of every run.
 pub const PAPER_SCENE: &str = include_str!("../../scenes/paper-multi.toml");
@@ -36,22 +36,37 @@ pub const PAPER_EQ16: (f64, f64, f64) = (3.019, 0.163, 0.193);
 const FLUME_WIDTH: f64 = 0.30;
 const FLUME_DEPTH: f64 = 0.05;
 
-/// Why `reproduce` failed.
+/// Why `reproduce` failed. A run of the matrix that fails is not an error of the
+/// reproduction: it is reported in [`RunRow::error`] and left out of the fits.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum ReproduceError {
     /// A generated scene was invalid (a bug: the matrix is fixed).
     #[error("generated scene for {label}")]
     Scene {
+        /// The condition.
         label: String,
+        /// Why the scene was refused.
         #[source]
         source: SceneError,
     },
     /// A regression could not be fitted.
     #[error("fit of {what}")]
     Fit {
+        /// The statistic fitted, e.g. `SH/D (mean)`.
         what: &'static str,
+        /// Why the fit was refused.
         #[source]
         source: FitError,
+    },
+    /// The run drawn as Fig. 11 (the paper scene under run C-3, collisions on) failed.
+    #[error("the run {label} of Fig. 11")]
+    Fig11 {
+        /// The condition.
+        label: String,
+        /// Why the run stopped.
+        #[source]
+        source: SimError,
     },
     /// Writing an output failed.
     #[error(transparent)]
@@ -73,8 +88,6 @@ pub struct Options {
     pub seed: u64,
     /// A reduced matrix (4 conditions, 3 s) for smoke tests.
     pub quick: bool,
-    /// Show a progress bar on stderr.
-    pub progress: bool,
     /// Cap of β (`None`: the paper's lognormal, uncapped).
     pub beta_max: Option<f64>,
 }
@@ -239,8 +252,59 @@ pub struct RunRow {
     pub multi: Option<RunStats>,
     /// Without.
     pub single: Option<RunStats>,
-    /// Why a run failed, if one did.
-    pub error: Option<String>,
+    /// Why a run failed, if one did (the multi run's failure if both did); in `report.json`
+    /// its text, `multi: <error>` or `single: <error>`.
+    pub error: Option<RunFailure>,
+}
+
+/// Which of a condition's two runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RunKind {
+    /// Grain–grain collisions on.
+    Multi,
+    /// Grain–grain collisions off.
+    Single,
+}
+
+impl RunKind {
+    /// `multi` or `single`.
+    pub fn name(self) -> &'static str {
+        match self {
+            RunKind::Multi => "multi",
+            RunKind::Single => "single",
+        }
+    }
+}
+
+impl std::fmt::Display for RunKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A run of the matrix that stopped with an error: left out of the fits and listed in the
+/// report. Its text (`Display`, and its form in `report.json`) is `<kind>: <error chain>`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunFailure {
+    /// The condition.
+    pub label: String,
+    /// Which of its runs.
+    pub kind: RunKind,
+    /// Why it stopped.
+    pub error: SimError,
+}
+
+impl std::fmt::Display for RunFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}: {}", self.kind, crate::error_chain(&self.error))
+    }
+}
+
+impl Serialize for RunFailure {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
 }
 
 /// A ratio multi/single summarised over the conditions.
@@ -311,52 +375,54 @@ pub struct Ratios {
 /// Runs the reproduction and writes `fig11.png`, `fig12.png`, `fig13.png`, `report.json`
 /// and `report.md` into `opts.out`.
 pub fn reproduce(opts: &Options) -> Result<Report, ReproduceError> {
+    reproduce_with_progress(opts, &NoProgress)
+}
+
+/// [`reproduce`], reporting to `progress`: `2 × conditions + 1` steps of `"runs"` (each
+/// simulation, then the figures).
+pub fn reproduce_with_progress(
+    opts: &Options,
+    progress: &dyn ProgressSink,
+) -> Result<Report, ReproduceError> {
     let start = Instant::now();
     let duration = if opts.quick { 3.0 } else { 10.0 };
     let conds = conditions(opts.quick);
     let fluid = Fluid::default();
-    let bar = if opts.progress {
-        let b = ProgressBar::new(2 * conds.len() as u64 + 1);
-        b.set_style(
-            ProgressStyle::with_template("reproduce {bar:40} {pos}/{len} runs {elapsed}")
-                .expect("a valid template"),
-        );
-        b
-    } else {
-        ProgressBar::hidden()
-    };
-    let jobs: Vec<(usize, bool)> = (0..conds.len())
-        .flat_map(|i| [(i, true), (i, false)])
-        .collect();
-    let results: Vec<Result<Result<RunStats, String>, ReproduceError>> = jobs
+    // Every condition's two runs: multi (index 2i), then single (2i + 1).
+    let scenes: Vec<Scene> = conds
+        .iter()
+        .flat_map(|c| [(c, true), (c, false)])
+        .map(|(c, multi)| scene_for(c, opts.seed, multi, duration, false, opts.beta_max))
+        .collect::<Result<_, _>>()?;
+    progress.start(2 * conds.len() as u64 + 1, "runs");
+    let results: Vec<Result<RunStats, SimError>> = scenes
         .par_iter()
-        .map(|&(i, multi)| {
-            let c = &conds[i];
-            let scene = scene_for(c, opts.seed, multi, duration, false, opts.beta_max)?;
-            let r = simulate_scene(&scene)
-                .map(|o| stats_of(&o, c.u_star))
-                .map_err(|e| crate::error_chain(&e));
-            bar.inc(1);
-            Ok(r)
+        .enumerate()
+        .map(|(k, scene)| {
+            let r = simulate_scene(scene).map(|o| stats_of(&o, conds[k / 2].u_star));
+            progress.inc(1);
+            r
         })
         .collect();
     let mut rows = Vec::with_capacity(conds.len());
-    for (i, c) in conds.iter().enumerate() {
+    let mut results = results.into_iter();
+    for c in &conds {
         let grain = Grain {
             diameter: c.d,
             density: c.s * fluid.density,
         };
-        let take = |r: &Result<Result<RunStats, String>, ReproduceError>| -> Result<Result<RunStats, String>, String> {
-            match r {
-                Ok(x) => Ok(x.clone()),
-                Err(e) => Err(crate::error_chain(e)),
-            }
+        let (m, s) = (
+            results.next().expect("a multi run per condition"),
+            results.next().expect("a single run per condition"),
+        );
+        let failure = |kind, error: &SimError| RunFailure {
+            label: c.label.clone(),
+            kind,
+            error: error.clone(),
         };
-        let m = take(&results[2 * i]).and_then(|x| x);
-        let s = take(&results[2 * i + 1]).and_then(|x| x);
         let error = match (&m, &s) {
-            (Err(e), _) => Some(format!("multi: {e}")),
-            (_, Err(e)) => Some(format!("single: {e}")),
+            (Err(e), _) => Some(failure(RunKind::Multi, e)),
+            (_, Err(e)) => Some(failure(RunKind::Single, e)),
             _ => None,
         };
         rows.push(RunRow {
@@ -367,9 +433,6 @@ pub fn reproduce(opts: &Options) -> Result<Report, ReproduceError> {
             single: s.ok(),
             error,
         });
-    }
-    if let Some(Err(e)) = results.into_iter().find(|r| r.is_err()) {
-        return Err(e);
     }
     let fit = |pick: fn(&RunStats) -> f64,
                multi: bool,
@@ -498,8 +561,8 @@ pub fn reproduce(opts: &Options) -> Result<Report, ReproduceError> {
         "paper Eq. 16",
     )?;
     fig11(opts, duration)?;
-    bar.inc(1);
-    bar.finish_and_clear();
+    progress.inc(1);
+    progress.finish();
 
     let report = Report {
         version: env!("CARGO_PKG_VERSION"),
@@ -522,13 +585,7 @@ pub fn reproduce(opts: &Options) -> Result<Report, ReproduceError> {
         runs: rows,
         wall_seconds: start.elapsed().as_secs_f64(),
     };
-    let p = opts.out.join("report.json");
-    let mut json = serde_json::to_vec_pretty(&report).map_err(|e| OutputError::Encode {
-        path: p.clone(),
-        detail: e.to_string(),
-    })?;
-    json.push(b'\n');
-    write_atomic(&p, &json)?;
+    write_json_atomic(&opts.out.join("report.json"), &report)?;
     write_atomic(&opts.out.join("report.md"), markdown(&report).as_bytes())?;
     Ok(report)
 }
@@ -547,7 +604,10 @@ fn fig11(opts: &Options, duration: f64) -> Result<(), ReproduceError> {
         true,
         opts.beta_max,
     )?;
-    let out = simulate_scene(&scene).map_err(|_| ReproduceError::NoRuns)?;
+    let out = simulate_scene(&scene).map_err(|source| ReproduceError::Fig11 {
+        label: c3.label.clone(),
+        source,
+    })?;
     let (d, crest) = (
         scene.grain.diameter,
         scene.bed.geometry.takeoff_height(scene.grain.diameter),
