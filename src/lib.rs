@@ -101,3 +101,25 @@ pub fn error_chain(e: &(dyn std::error::Error + 'static)) -> String {
 #[cfg(doctest)]
 #[doc = include_str!("../README.md")]
 struct ReadmeDoctests;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every layer's error converts into [`Error`] with `?`, keeping its text and sources.
+    #[test]
+    fn layer_errors_convert_keeping_text_and_chain() {
+        let fit = analysis::FitError::TooFewPoints { n: 3 };
+        let e: Error = fit.clone().into();
+        assert_eq!(e.to_string(), fit.to_string());
+        let failing = || -> Result<(), Error> {
+            Err(io::OutputError::Io {
+                path: "x".into(),
+                source: std::io::Error::other("disk full"),
+            })?
+        };
+        let e = failing().unwrap_err();
+        assert!(matches!(e, Error::Output(_)));
+        assert_eq!(error_chain(&e), "cannot write x: disk full");
+    }
+}

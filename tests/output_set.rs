@@ -8,7 +8,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::Duration;
 
-use saltation::io::{OutputError, OutputSet, REPRODUCE_FILES, RUN_FILES};
+use saltation::io::{
+    to_json, write_json_atomic, OutputError, OutputSet, REPRODUCE_FILES, RUN_FILES,
+};
 
 const BIN: &str = env!("CARGO_BIN_EXE_saltation");
 
@@ -594,4 +596,33 @@ fn the_working_directory_is_not_an_output_directory() {
     }
     assert_eq!(names(&wd), vec!["summary.json".to_string()]);
     assert_eq!(std::fs::read(wd.join("summary.json")).unwrap(), b"{}");
+}
+
+/// Every JSON file is pretty-printed with a trailing newline, whether written into a set
+/// (`OutputSet::write_json`) or on its own (`write_json_atomic`): the bytes of `to_json`.
+#[test]
+fn json_files_are_pretty_with_a_trailing_newline() {
+    let value = serde_json::json!({"a": [1, 2], "b": {"c": "d"}, "e": null});
+    let mut expected = serde_json::to_vec_pretty(&value).unwrap();
+    expected.push(b'\n');
+    assert_eq!(to_json(Path::new("x.json"), &value).unwrap(), expected);
+    let tmp = tempfile::tempdir().unwrap();
+    let single = tmp.path().join("deep").join("x.json");
+    write_json_atomic(&single, &value).unwrap();
+    assert_eq!(std::fs::read(&single).unwrap(), expected);
+    let out = tmp.path().join("set");
+    let set = OutputSet::replace(&out, RUN_FILES).unwrap();
+    set.write_json("summary.json", &value).unwrap();
+    assert!(matches!(
+        set.write_json("other.json", &value),
+        Err(OutputError::Undeclared { .. })
+    ));
+    set.commit().unwrap();
+    assert_eq!(std::fs::read(out.join("summary.json")).unwrap(), expected);
+    // A map with non-string keys has no JSON form: the error names the file.
+    let bad: BTreeMap<(u8, u8), u8> = [((1, 2), 3)].into_iter().collect();
+    match to_json(Path::new("bad.json"), &bad) {
+        Err(OutputError::Encode { path, .. }) => assert_eq!(path, Path::new("bad.json")),
+        other => panic!("{other:?}"),
+    }
 }

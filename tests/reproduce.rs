@@ -4,7 +4,31 @@
 mod common;
 
 use saltation::analysis::{fit_power_law, FitError};
-use saltation::studies::reproduce::{reproduce, Options};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Mutex;
+
+use saltation::studies::reproduce::{reproduce, reproduce_with_progress, Options};
+use saltation::studies::ProgressSink;
+
+/// Records what a study reports: `start`'s arguments, the steps, the `finish` calls.
+#[derive(Default)]
+struct Counting {
+    started: Mutex<Vec<(u64, String)>>,
+    steps: AtomicU64,
+    finished: AtomicU64,
+}
+
+impl ProgressSink for Counting {
+    fn start(&self, total: u64, what: &str) {
+        self.started.lock().unwrap().push((total, what.to_string()));
+    }
+    fn inc(&self, n: u64) {
+        self.steps.fetch_add(n, Ordering::Relaxed);
+    }
+    fn finish(&self) {
+        self.finished.fetch_add(1, Ordering::Relaxed);
+    }
+}
 
 fn grid(n_per_axis: usize) -> (Vec<f64>, Vec<f64>) {
     let mut d = Vec::new();
@@ -146,7 +170,8 @@ fn decode(path: &std::path::Path) -> image::RgbImage {
 /// (`tests/reference/reproduce_quick.json`, every fit, run and ratio to 1e-9 relative: the run
 /// is deterministic, so a change in them is a change of the model and must be explained;
 /// regenerate as described in `tests/common/mod.rs`); the same seed gives the same
-/// report.json (wall time excluded).
+/// report.json (wall time excluded), and reports its progress (one step per run and one for
+/// the figures) without changing the report.
 #[test]
 fn quick_reproduction_end_to_end() {
     let dir = tempfile::tempdir().unwrap();
@@ -202,8 +227,16 @@ fn quick_reproduction_end_to_end() {
             .contains("Where we agree")
     );
     common::golden::check("reproduce_quick", &a, 1e-9, 1e-12);
-    reproduce(&opts("b")).unwrap();
+    let progress = Counting::default();
+    let rb = reproduce_with_progress(&opts("b"), &progress).unwrap();
     assert_eq!(a, load("b"), "same seed, same report");
+    let total = 2 * rb.runs.len() as u64 + 1;
+    assert_eq!(
+        *progress.started.lock().unwrap(),
+        [(total, "runs".to_string())]
+    );
+    assert_eq!(progress.steps.load(Ordering::Relaxed), total);
+    assert_eq!(progress.finished.load(Ordering::Relaxed), 1);
 }
 
 /// The README's main command through the binary, in quick form: `saltation reproduce --quick

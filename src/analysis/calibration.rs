@@ -174,7 +174,7 @@ pub fn parse_csv(
         .headers()
         .map_err(|e| CalibrationError::Io {
             path: name.into(),
-            source: std::io::Error::other(e.to_string()),
+            source: std::io::Error::other(e),
         })?
         .clone();
     let col = |c: &str| headers.iter().position(|h| h == c);

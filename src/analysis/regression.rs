@@ -6,15 +6,22 @@ use faer::Mat;
 
 /// Why a fit was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum FitError {
     /// Fewer points than coefficients + 1 (no residual degree of freedom).
     #[error("a power-law fit needs at least 4 points (3 coefficients + 1), got {n}")]
-    TooFewPoints { n: usize },
+    TooFewPoints {
+        /// Points given.
+        n: usize,
+    },
     /// A value whose logarithm is needed is not positive (or not finite).
     #[error("{what}[{index}] = {value}: a power-law fit needs finite values > 0")]
     NotPositive {
+        /// The column: `D*`, `T*` or `Y`.
         what: &'static str,
+        /// The point's index.
         index: usize,
+        /// Its value.
         value: f64,
     },
     /// The design matrix is rank-deficient: D* or T* does not vary enough.
@@ -22,7 +29,10 @@ pub enum FitError {
         "rank-deficient design (pivot ratio {ratio:e}): D* and T* must each take at least two \
          values and not be proportional"
     )]
-    RankDeficient { ratio: f64 },
+    RankDeficient {
+        /// Smallest over largest pivot of the QR factorisation.
+        ratio: f64,
+    },
 }
 
 /// A fitted `Y = a D*^b T*^c`.

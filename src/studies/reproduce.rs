@@ -865,3 +865,32 @@ fn discussion(r: &Report) -> String {
 pub fn default_out() -> &'static Path {
     Path::new("figures")
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A failed run reads `<kind>: <error chain>` in report.md and report.json, as the
+    /// string it was before failures became values.
+    #[test]
+    fn a_run_failure_reads_kind_then_error_chain() {
+        let error = SimError::Runaway {
+            particle: 3,
+            t: 1.5,
+            speed: 12.0,
+            beta: 20.0,
+        };
+        let f = RunFailure {
+            label: "C-1".into(),
+            kind: RunKind::Single,
+            error: error.clone(),
+        };
+        let text = format!("single: {}", crate::error_chain(&error));
+        assert_eq!(f.to_string(), text);
+        assert_eq!(
+            serde_json::to_value(&f).unwrap(),
+            serde_json::Value::String(text)
+        );
+        assert_eq!(RunKind::Multi.to_string(), "multi");
+    }
+}
