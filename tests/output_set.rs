@@ -9,7 +9,7 @@ use std::process::{Command, Output, Stdio};
 use std::time::Duration;
 
 use saltation::io::{
-    to_json, write_json_atomic, OutputError, OutputSet, REPRODUCE_FILES, RUN_FILES,
+    to_json, write_json_atomic, EncodeError, OutputError, OutputSet, REPRODUCE_FILES, RUN_FILES,
 };
 
 const BIN: &str = env!("CARGO_BIN_EXE_saltation");
@@ -619,10 +619,14 @@ fn json_files_are_pretty_with_a_trailing_newline() {
     ));
     set.commit().unwrap();
     assert_eq!(std::fs::read(out.join("summary.json")).unwrap(), expected);
-    // A map with non-string keys has no JSON form: the error names the file.
+    // A map with non-string keys has no JSON form: the error names the file, and keeps the
+    // encoder's error as its source.
     let bad: BTreeMap<(u8, u8), u8> = [((1, 2), 3)].into_iter().collect();
     match to_json(Path::new("bad.json"), &bad) {
-        Err(OutputError::Encode { path, .. }) => assert_eq!(path, Path::new("bad.json")),
+        Err(OutputError::Encode {
+            path,
+            source: EncodeError::Json(_),
+        }) => assert_eq!(path, Path::new("bad.json")),
         other => panic!("{other:?}"),
     }
 }

@@ -89,10 +89,7 @@ pub fn write_calibration(dir: &Path, cal: &Calibration) -> Result<(), OutputErro
 
 /// `collisions_analysed.csv`: one row per collision, `k` spread over four columns.
 fn analysed_csv(path: &Path, rows: &[Analysed]) -> Result<Vec<u8>, OutputError> {
-    let encode = |e: csv::Error| OutputError::Encode {
-        path: path.to_path_buf(),
-        detail: e.to_string(),
-    };
+    let encode = |e: csv::Error| OutputError::encode(path, e);
     let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record(ANALYSED_HEADER).map_err(encode)?;
     for a in rows {
@@ -110,10 +107,8 @@ fn analysed_csv(path: &Path, rows: &[Analysed]) -> Result<Vec<u8>, OutputError> 
         ))
         .map_err(encode)?;
     }
-    w.into_inner().map_err(|e| OutputError::Encode {
-        path: path.to_path_buf(),
-        detail: e.to_string(),
-    })
+    w.into_inner()
+        .map_err(|e| OutputError::encode(path, e.into_error()))
 }
 
 /// `collision.toml`: the fitted β law as a scene's `[collision]` section.

@@ -15,7 +15,7 @@ pub use calibration::{write_calibration, write_calibration_into};
 pub use run::{
     write_run, write_run_into, HopStats, HopStatsPhysical, Numbers, RunSummary, SummaryCounters,
 };
-pub use set::{write_atomic, OutputError, OutputSet};
+pub use set::{write_atomic, EncodeError, OutputError, OutputSet};
 
 /// The files `saltation run` writes ([`write_run`]).
 pub const RUN_FILES: &[&str] = &[
@@ -56,25 +56,17 @@ pub fn to_csv<T: Serialize>(
 ) -> Result<Vec<u8>, OutputError> {
     let mut w = csv::Writer::from_writer(Vec::new());
     for r in rows {
-        w.serialize(r).map_err(|e| OutputError::Encode {
-            path: path.to_path_buf(),
-            detail: e.to_string(),
-        })?;
+        w.serialize(r).map_err(|e| OutputError::encode(path, e))?;
     }
-    w.into_inner().map_err(|e| OutputError::Encode {
-        path: path.to_path_buf(),
-        detail: e.to_string(),
-    })
+    w.into_inner()
+        .map_err(|e| OutputError::encode(path, e.into_error()))
 }
 
 /// Encodes `value` as pretty-printed JSON with a trailing newline: the bytes of every JSON file
 /// the crate writes (`summary.json`, `report.json`, `accuracy.json`, `calibration.json`).
 /// `path` names the file in an error.
 pub fn to_json<T: Serialize + ?Sized>(path: &Path, value: &T) -> Result<Vec<u8>, OutputError> {
-    let mut json = serde_json::to_vec_pretty(value).map_err(|e| OutputError::Encode {
-        path: path.to_path_buf(),
-        detail: e.to_string(),
-    })?;
+    let mut json = serde_json::to_vec_pretty(value).map_err(|e| OutputError::encode(path, e))?;
     json.push(b'\n');
     Ok(json)
 }

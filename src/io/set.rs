@@ -65,12 +65,13 @@ pub enum OutputError {
         source: std::io::Error,
     },
     /// Encoding failed.
-    #[error("cannot encode {path}: {detail}")]
+    #[error("cannot encode {path}")]
     Encode {
         /// The file being encoded.
         path: PathBuf,
-        /// The encoder's message.
-        detail: String,
+        /// What the encoder said.
+        #[source]
+        source: EncodeError,
     },
     /// The output directory exists and is not a directory.
     #[error("output directory {path} exists and is not a directory")]
@@ -137,6 +138,31 @@ pub enum OutputError {
     /// A figure of the set could not be drawn or written.
     #[error(transparent)]
     Figure(#[from] crate::analysis::figures::FigureError),
+}
+
+/// Why a file's contents could not be encoded (the source of [`OutputError::Encode`]).
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum EncodeError {
+    /// The CSV encoder failed.
+    #[error(transparent)]
+    Csv(#[from] csv::Error),
+    /// The JSON encoder failed.
+    #[error(transparent)]
+    Json(#[from] serde_json::Error),
+    /// Flushing the encoder's buffer failed.
+    #[error(transparent)]
+    Io(#[from] std::io::Error),
+}
+
+impl OutputError {
+    /// An encoding failure of the file `path`.
+    pub fn encode(path: &Path, source: impl Into<EncodeError>) -> Self {
+        Self::Encode {
+            path: path.to_path_buf(),
+            source: source.into(),
+        }
+    }
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> OutputError + '_ {
