@@ -431,3 +431,34 @@ fn a_failed_fit_says_why() {
         Ok(c) => panic!("expected FitFailed, got a fit of {} kept", c.n_kept),
     }
 }
+
+/// The library writes a calibration as one set (`io::write_calibration`): exactly
+/// `CALIBRATE_FILES`, `calibration.json` the pretty JSON of the result, the CSV one row per
+/// collision; a second call replaces the first set.
+#[test]
+fn write_calibration_writes_its_files_as_one_set() {
+    let c = calibrate(&synthesize(300, 9, 0.02, G), Vec::new(), 0.5, G).unwrap();
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("cal");
+    for _ in 0..2 {
+        saltation::io::write_calibration(&out, &c).unwrap();
+    }
+    let mut names: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    names.sort();
+    let mut expected: Vec<String> = saltation::io::CALIBRATE_FILES
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    expected.sort();
+    assert_eq!(names, expected);
+    let json = std::fs::read(out.join("calibration.json")).unwrap();
+    assert_eq!(
+        json,
+        saltation::io::to_json(std::path::Path::new("calibration.json"), &c).unwrap()
+    );
+    let csv = std::fs::read_to_string(out.join("collisions_analysed.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + c.collisions.len());
+}
