@@ -579,13 +579,15 @@ impl Bar {
 
 impl ProgressSink for Bar {
     fn start(&self, total: u64, what: &str) {
-        let b = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
-        b.set_style(
-            ProgressStyle::with_template("{prefix} {bar:40} {pos}/{len} {msg} {elapsed}")
-                .expect("a valid template"),
-        );
-        b.set_prefix(self.prefix);
-        b.set_message(what.to_string());
+        // Configured while hidden, so that the first frame already has its text.
+        let b = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::hidden())
+            .with_style(
+                ProgressStyle::with_template("{prefix} {bar:40} {pos}/{len} {msg} {elapsed}")
+                    .expect("a valid template"),
+            )
+            .with_prefix(self.prefix)
+            .with_message(what.to_string());
+        b.set_draw_target(ProgressDrawTarget::stderr());
         let _ = self.bar.set(b);
     }
 
