@@ -6,6 +6,7 @@
 //! of [`catalogue`] alone.
 
 pub mod catalogue;
+mod dop853;
 mod dopri5;
 mod driver;
 mod error;
@@ -14,6 +15,7 @@ mod rk4;
 mod system;
 mod verlet;
 
+pub use dop853::{Dop853, Dop853Options};
 pub use dopri5::{Dopri5, Dopri5Options, Tolerance};
 pub use driver::{
     EventOptions, EventRecord, Solver, SolverOptions, StepOutcome, ZenoGuard, SETTLE_FACTOR,
