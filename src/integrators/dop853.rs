@@ -297,15 +297,19 @@ const ATOL: usize = 21;
 const ROWS: usize = 22;
 
 /// Splits the work array into its rows (exact-length slices, so the loops over them need no
-/// bounds checks).
+/// bounds checks). Written out (not `array::from_fn`) so that with `n = N` known every row's
+/// length is a constant after inlining.
 #[inline(always)]
 fn rows(w: &mut [f64], n: usize) -> [&mut [f64]; ROWS] {
-    let mut rest = w;
-    std::array::from_fn(|_| {
-        let (r, tail) = std::mem::take(&mut rest).split_at_mut(n);
-        rest = tail;
-        r
-    })
+    macro_rules! split {
+        ($w:ident; $($r:ident),*) => {{
+            $(let ($r, $w) = $w.split_at_mut(n);)*
+            let _ = $w;
+            [$($r),*]
+        }};
+    }
+    split!(w; r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, r14, r15, r16, r17,
+        r18, r19, r20, r21)
 }
 
 /// Hairer's DOP853: adaptive explicit Runge–Kutta 8(5,3) with dense output of order 7. See the
