@@ -603,3 +603,162 @@ fn stiffness_test_flags_a_stiff_decay_only() {
     assert!(f1 >= f1000);
     assert_eq!(flags(&run_osc, Some(1)), 0);
 }
+
+/// Counts this thread's allocations (the test harness runs tests on several threads).
+struct CountingAlloc;
+
+thread_local! {
+    static ALLOCATIONS: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+
+unsafe impl std::alloc::GlobalAlloc for CountingAlloc {
+    unsafe fn alloc(&self, layout: std::alloc::Layout) -> *mut u8 {
+        ALLOCATIONS.with(|c| c.set(c.get() + 1));
+        std::alloc::System.alloc(layout)
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: std::alloc::Layout) {
+        std::alloc::System.dealloc(ptr, layout)
+    }
+}
+
+#[global_allocator]
+static GLOBAL: CountingAlloc = CountingAlloc;
+
+fn allocations() -> u64 {
+    ALLOCATIONS.with(|c| c.get())
+}
+
+/// The `Integrator` contract: no allocation after `start` — not in `step` (adaptive, with
+/// rejections, and fixed), `dense`, `restart` or `clone_from` into a sized clone — here over
+/// 2000 steps of the oscillator at several dimensions' kernels (2 and a runtime 3).
+#[test]
+fn no_allocation_after_start() {
+    struct Three;
+    impl System for Three {
+        fn dim(&self) -> usize {
+            3
+        }
+        fn rhs(&self, _t: f64, y: &[f64], d: &mut [f64]) {
+            d[0] = y[1];
+            d[1] = -y[0];
+            d[2] = -y[2];
+        }
+    }
+    fn run<S: System>(sys: &S, y0: &[f64], opts: Dop853Options) {
+        let mut m = Dop853::new(opts);
+        let mut ctr = Counters::default();
+        m.start(sys, 0.0, y0, &mut ctr).unwrap();
+        let mut copy = m.clone();
+        let mut out = vec![0.0; y0.len()];
+        let y_reset = y0.to_vec();
+        let before = allocations();
+        for k in 0..1000 {
+            m.step(sys, 1e3, &mut ctr).unwrap();
+            let t_mid = 0.5 * (Integrator::<S>::t_prev(&m) + Integrator::<S>::t(&m));
+            Integrator::<S>::dense(&m, t_mid, &mut out);
+            if k % 100 == 99 {
+                m.restart(sys, t_mid, &y_reset, &mut ctr).unwrap();
+                copy.clone_from(&m);
+            }
+        }
+        assert_eq!(allocations() - before, 0, "allocations after start");
+    }
+    run(&OSC, &[1.0, 0.0], Dop853Options::with_rtol(1e-9));
+    run(&OSC, &[1.0, 0.0], Dop853Options::fixed(0.01));
+    run(&Three, &[1.0, 0.0, 1.0], Dop853Options::with_rtol(1e-9));
+}
+
+/// A reset that changes the state (the oscillator's velocity reversed when `q` falls through
+/// 0 at t = π/2, from `q = cos t`): the method restarts at the event, and the dense output of
+/// the cut step still interpolates the pre-event trajectory (closed form) on
+/// `[t_prev, t_event)` to the method's accuracy (measured 1.1e-11 at rtol 1e-10, bound 1e-10);
+/// after it, from `(q, v) = (0, +1)` at π/2, the solution is `q = −cos t`, `v = sin t`
+/// (closed form), reached at t = 3 to 1e-9.
+#[test]
+fn restart_keeps_the_cut_steps_dense_output_and_continues_exactly() {
+    struct Reflect(HarmonicOscillator);
+    impl System for Reflect {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn rhs(&self, t: f64, y: &[f64], d: &mut [f64]) {
+            self.0.rhs(t, y, d)
+        }
+        fn n_events(&self) -> usize {
+            1
+        }
+        fn event_direction(&self, _k: usize) -> Direction {
+            Direction::Falling
+        }
+        fn guards(&self, _t: f64, y: &[f64], g: &mut [f64]) {
+            g[0] = y[0];
+        }
+        fn reset(&mut self, _t: f64, y: &mut [f64], _f: &[FiredEvent]) -> ResetAction {
+            y[1] = -y[1];
+            ResetAction::Restart
+        }
+    }
+    let mut s = Solver::new(
+        Reflect(OSC),
+        Dop853::new(Dop853Options::with_rtol(1e-10)),
+        0.0,
+        &[1.0, 0.0],
+        3.0,
+        SolverOptions::default(),
+    )
+    .unwrap();
+    while s.step().unwrap() != StepOutcome::Event {}
+    let t_ev = s.last_event().t;
+    assert!((t_ev - std::f64::consts::FRAC_PI_2).abs() < 1e-10, "{t_ev}");
+    let t_prev = s.t_prev();
+    assert!(t_prev < t_ev);
+    let mut y = [0.0; 2];
+    let mut worst = 0.0f64;
+    // Up to just before the event: at t_event itself the solver returns the current state,
+    // which is the state after the reset.
+    for th in [0.0, 0.25, 0.5, 0.75, 0.999] {
+        let t = t_prev + th * (t_ev - t_prev);
+        s.interpolate(t, &mut y);
+        worst = worst.max(max_abs_diff(&y, &OSC.exact([1.0, 0.0], t)));
+    }
+    eprintln!("cut step [{t_prev}, {t_ev}]: largest dense-output error {worst:.2e}");
+    assert!(
+        worst < 1e-10,
+        "dense output of the cut step: error {worst:e}"
+    );
+    // After the reflection at π/2 (q = 0, v = +1): q = sin(t − π/2) = −cos t.
+    assert_eq!(s.solve_until(|_| {}).unwrap(), StepOutcome::ReachedEnd);
+    let (q, v) = (s.y()[0], s.y()[1]);
+    assert!(
+        (q + 3.0f64.cos()).abs() < 1e-9,
+        "q(3) = {q} vs {}",
+        -3.0f64.cos()
+    );
+    assert!(
+        (v - 3.0f64.sin()).abs() < 1e-9,
+        "v(3) = {v} vs {}",
+        3.0f64.sin()
+    );
+}
+
+/// A clone is a checkpoint: continuing from it gives the same trajectory, bit for bit.
+#[test]
+fn a_clone_continues_identically() {
+    let mut a = Solver::new(
+        OSC,
+        Dop853::new(Dop853Options::with_rtol(1e-8)),
+        0.0,
+        &[1.0, 0.0],
+        10.0,
+        SolverOptions::default(),
+    )
+    .unwrap();
+    for _ in 0..3 {
+        a.step().unwrap();
+    }
+    let mut b = a.clone();
+    a.solve_until(|_| {}).unwrap();
+    b.solve_until(|_| {}).unwrap();
+    assert_eq!(a.y(), b.y());
+    assert_eq!(a.counters(), b.counters());
+}
