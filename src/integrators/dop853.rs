@@ -1,7 +1,7 @@
 //! Adaptive Dormand–Prince 8(5,3) with seventh-order dense output, following Hairer's `DOP853`
 //! (Hairer, Nørsett & Wanner, *Solving Ordinary Differential Equations I*, 2nd ed., Springer
-//! 1993, §II.10 "Numerical Experiments" and §II.6 for the dense output; the Fortran code
-//! `dop853.f` of 2004, subroutines `DP86CO`, `HINIT` and `CONTD8`).
+//! 1993, §II.10 for the method, §II.6 for the dense output; the Fortran code `dop853.f`,
+//! subroutines `DP86CO`, `HINIT` and `CONTD8`, whose statement labels are cited below).
 //!
 //! * The 12-stage explicit Runge–Kutta method of order 8 of Prince & Dormand ("High order
 //!   embedded Runge–Kutta formulae", *J. Comput. Appl. Math.* 7, 1981, 67–75) with Hairer's
@@ -22,11 +22,12 @@
 //!   on fifteen tested steps without six non-stiff ones in between counts one flag in
 //!   [`Counters::stiffness_flags`] (as [`super::Dopri5`] counts its own test).
 //!
-//! The coefficients are those of `dop853.f` (30 digits, as distributed by E. Hairer at
-//! <http://www.unige.ch/~hairer/software.html>); they were checked digit for digit against two
-//! faithful ports (the `ode_solvers` crate's `butcher_tableau.rs` and the C port `dopri_853.c`
-//! of the R package `dde`), and the unit tests below check the row sums `Σ_j a_ij = c_i`,
-//! `Σ b_i = 1` and `Σ ER_i = 0`.
+//! The coefficients are the 30-digit literals of `dop853.f` (distributed by E. Hairer at
+//! <http://www.unige.ch/~hairer/software.html>), transcribed from a faithful C port of it
+//! (`dopri_853.c`, which keeps the Fortran's names and statement labels) and checked value for
+//! value (as parsed `f64`) against a second port, the `ode_solvers` crate's
+//! `butcher_tableau.rs`; the unit test below checks the row sums `Σ_j a_ij = c_i`, `Σ b_i = 1`,
+//! `Σ ER_i = 0`, `Σ BHH_i = 1` and `Σ_j d_ij = 0`, and `tests/dop853.rs` measures the orders.
 
 // The coefficients keep the 30 digits of dop853.f so that they can be compared with it digit
 // for digit; the literals round to the nearest f64 all the same.
