@@ -7,6 +7,7 @@
 
 pub mod catalogue;
 mod choice;
+mod dop853;
 mod dopri5;
 mod driver;
 mod error;
@@ -17,6 +18,7 @@ mod system;
 mod verlet;
 
 pub use choice::{Method, MethodSettingError, MethodSettings, MethodVisitor, Setting};
+pub use dop853::{Dop853, Dop853Options};
 pub use dopri5::{Dopri5, Dopri5Options, Tolerance};
 pub use driver::{
     EventOptions, EventRecord, Solver, SolverOptions, StepOutcome, ZenoGuard, SETTLE_FACTOR,
