@@ -703,7 +703,7 @@ fn numbers_json(
     let theta_c = numbers::critical_shields_van_rijn(d_star);
     let ucrit = match critical {
         Some(u) => check("critical-shear-velocity", u)?,
-        None => numbers::critical_shear_velocity(&grain, &fluid, theta_c),
+        None => numbers::critical_shear_velocity_van_rijn(&grain, &fluid),
     };
     Ok(serde_json::json!({
         "d_star": d_star,

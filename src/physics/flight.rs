@@ -30,8 +30,10 @@ impl Default for ForceSet {
     fn default() -> Self {
         Self {
             drag: DragLaw::CliftGauvin,
-            lift: LiftModel::WibergSmith { coefficient: 0.2 },
-            added_mass_coefficient: 0.5,
+            lift: LiftModel::WibergSmith {
+                coefficient: super::forces::DEFAULT_LIFT_COEFFICIENT,
+            },
+            added_mass_coefficient: super::forces::DEFAULT_ADDED_MASS_COEFFICIENT,
         }
     }
 }

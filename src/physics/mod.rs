@@ -16,11 +16,20 @@ pub use forces::{DragLaw, LiftModel};
 
 /// Errors of physical computations with no solution for the given inputs.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum PhysicsError {
     /// A quantity needs the flow depth.
     #[error("{what} needs the flow depth (flow.depth)")]
-    NeedsDepth { what: &'static str },
+    NeedsDepth {
+        /// The quantity.
+        what: &'static str,
+    },
     /// A root solve had no solution.
     #[error("{what} has no solution: {detail}")]
-    NoSolution { what: &'static str, detail: String },
+    NoSolution {
+        /// The quantity solved for.
+        what: &'static str,
+        /// Why there is none (the bracket and its values).
+        detail: String,
+    },
 }

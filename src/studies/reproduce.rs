@@ -127,8 +127,7 @@ pub fn conditions(quick: bool) -> Vec<Condition> {
                 diameter: d,
                 density: s * fluid.density,
             };
-            let tc = numbers::critical_shields_van_rijn(numbers::d_star(&grain, &fluid));
-            let ucrit = numbers::critical_shear_velocity(&grain, &fluid, tc);
+            let ucrit = numbers::critical_shear_velocity_van_rijn(&grain, &fluid);
             for &t in ts {
                 let u = ucrit * (1.0 + t).sqrt();
                 out.push(Condition {
