@@ -9,9 +9,10 @@ use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use ode_solvers::{Dopri5 as PeerDopri5, OutputType, Rk4 as PeerRk4, Vector4};
+use saltation::integrators::Method;
 use saltation::integrators::System;
 use saltation::physics::reference::{Ref2002, Ref2002Params};
-use saltation::studies::canonical::{self, MethodChoice, Problem};
+use saltation::studies::canonical::{self, Problem};
 
 const RTOLS: [f64; 6] = [1e-3, 1e-4, 1e-6, 1e-8, 1e-10, 1e-12];
 const DTS: [f64; 3] = [1e-3, 1e-4, 1e-5];
@@ -43,7 +44,7 @@ fn peer_rk4(dt: f64) -> f64 {
     std::hint::black_box(s.y_out().last().unwrap()[2])
 }
 
-fn print_work(problem: Problem, m: MethodChoice, label: &str) {
+fn print_work(problem: Problem, m: Method, label: &str) {
     let o = canonical::solve(problem, m).unwrap();
     eprintln!(
         "work {:?}/{}/{label}: rhs_evals {} steps {} rejected {}",
@@ -62,7 +63,7 @@ fn bench(c: &mut Criterion) {
         g.measurement_time(Duration::from_secs(2));
         g.sample_size(20);
         for rtol in RTOLS {
-            let m = MethodChoice::Dopri5 {
+            let m = Method::Dopri5 {
                 rtol,
                 atol: rtol * 1e-3,
             };
@@ -81,7 +82,7 @@ fn bench(c: &mut Criterion) {
             }
         }
         for dt in DTS {
-            for m in [MethodChoice::Rk4 { dt }, MethodChoice::Verlet { dt }] {
+            for m in [Method::Rk4 { dt }, Method::Verlet { dt, newton: false }] {
                 print_work(problem, m, &format!("{dt:e}"));
                 g.bench_with_input(BenchmarkId::new(m.name(), format!("{dt:e}")), &m, |b, m| {
                     b.iter(|| canonical::solve(problem, *m).unwrap())

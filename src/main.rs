@@ -8,13 +8,14 @@ use std::sync::{Arc, Mutex, MutexGuard, OnceLock};
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
-use clap::{CommandFactory, Parser, Subcommand, ValueEnum};
+use clap::{CommandFactory, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use saltation::integrators::Method;
 use saltation::io::{OutputSet, ACCURACY_FILES, CALIBRATE_FILES, REPRODUCE_FILES, RUN_FILES};
 use saltation::physics::{flume_shear_velocity, numbers, DragLaw, Fluid, Grain};
 use saltation::scene::{Scene, TEMPLATE};
 use saltation::sim::{Progress, SimError, WorldOutput};
-use saltation::studies::canonical::{self, MethodChoice, Problem};
+use saltation::studies::canonical::{self, Problem};
 use saltation::studies::ProgressSink;
 
 #[derive(Parser)]
@@ -29,13 +30,6 @@ struct Cli {
     command: Command,
 }
 
-#[derive(Clone, Copy, ValueEnum)]
-enum IntegratorName {
-    Rk4,
-    Dopri5,
-    Verlet,
-}
-
 #[derive(Subcommand)]
 enum Command {
     /// Solve a canonical problem (force model "ref-2002", docs/model.md §2) and print the result.
@@ -43,9 +37,9 @@ enum Command {
         /// Which problem.
         #[arg(long, value_enum)]
         problem: Problem,
-        /// Which integrator.
-        #[arg(long, value_enum)]
-        integrator: IntegratorName,
+        /// Which integrator (every method of `saltation::integrators::Method`).
+        #[arg(long, value_parser = clap::builder::PossibleValuesParser::new(Method::NAMES))]
+        integrator: String,
         /// Relative tolerance (dopri5). Default 1e-6.
         #[arg(long)]
         rtol: Option<f64>,
@@ -339,7 +333,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             repeat,
             json: _,
         } => {
-            let method = method_choice(integrator, rtol, atol, dt)?;
+            let method = method_choice(&integrator, rtol, atol, dt)?;
             let out = match repeat {
                 Some(n) => canonical::solve_timed(problem, method, n)?,
                 None => canonical::solve(problem, method)?,
@@ -717,36 +711,40 @@ fn numbers_json(
 }
 
 fn method_choice(
-    name: IntegratorName,
+    name: &str,
     rtol: Option<f64>,
     atol: Option<f64>,
     dt: Option<f64>,
-) -> anyhow::Result<MethodChoice> {
-    let positive = |flag: &str, v: f64| -> anyhow::Result<f64> {
-        if v.is_finite() && v > 0.0 {
-            Ok(v)
-        } else {
-            anyhow::bail!("--{flag} = {v}: must be a finite number > 0")
+) -> anyhow::Result<Method> {
+    use saltation::integrators::{MethodSettingError, MethodSettings, Setting};
+    let positive = |flag: &str, v: Option<f64>| -> anyhow::Result<()> {
+        match v {
+            Some(v) if !(v.is_finite() && v > 0.0) => {
+                anyhow::bail!("--{flag} = {v}: must be a finite number > 0")
+            }
+            _ => Ok(()),
         }
     };
-    Ok(match name {
-        IntegratorName::Dopri5 => {
-            if dt.is_some() {
-                anyhow::bail!("--dt applies to rk4 and verlet; dopri5 takes --rtol/--atol");
-            }
-            let rtol = positive("rtol", rtol.unwrap_or(canonical::DEFAULT_RTOL))?;
-            let atol = positive("atol", atol.unwrap_or(rtol * 1e-3))?;
-            MethodChoice::Dopri5 { rtol, atol }
-        }
-        IntegratorName::Rk4 | IntegratorName::Verlet => {
-            if rtol.is_some() || atol.is_some() {
-                anyhow::bail!("--rtol/--atol apply to dopri5; rk4 and verlet take --dt");
-            }
-            let dt = positive("dt", dt.unwrap_or(canonical::DEFAULT_DT))?;
-            match name {
-                IntegratorName::Rk4 => MethodChoice::Rk4 { dt },
-                _ => MethodChoice::Verlet { dt },
-            }
-        }
-    })
+    let settings = MethodSettings {
+        rtol,
+        atol,
+        dt,
+        implicit: None,
+    };
+    let method = Method::from_settings(name, settings).map_err(|e| match e {
+        MethodSettingError::NotApplicable {
+            method,
+            setting: Setting::Dt,
+        } => anyhow::anyhow!(
+            "--dt applies to the fixed-step methods (rk4, verlet); {method} takes --rtol/--atol"
+        ),
+        MethodSettingError::NotApplicable { method, .. } => anyhow::anyhow!(
+            "--rtol/--atol apply to the adaptive methods; {method} has a fixed step: give --dt"
+        ),
+        other => anyhow::Error::new(other),
+    })?;
+    positive("rtol", method.tolerances().map(|t| t.0))?;
+    positive("atol", method.tolerances().map(|t| t.1))?;
+    positive("dt", method.fixed_step())?;
+    Ok(method)
 }

@@ -4,10 +4,9 @@
 
 use std::process::Command;
 
-use saltation::integrators::IntegrationError;
+use saltation::integrators::{IntegrationError, Method};
 use saltation::studies::canonical::{
-    self, BenchError, MethodChoice, Problem, RangeError, ATOL_RANGE, DT_RANGE, MAX_STEPS,
-    RTOL_RANGE,
+    self, BenchError, Problem, RangeError, ATOL_RANGE, DT_RANGE, MAX_STEPS, RTOL_RANGE,
 };
 
 fn bench(args: &[&str]) -> std::process::Output {
@@ -80,20 +79,20 @@ fn range_ends_are_accepted() {
     // 0.567 s, within 25 %.
     for (m, tol) in [
         (
-            MethodChoice::Rk4 {
+            Method::Rk4 {
                 dt: DT_RANGE.1 / 10.0,
             },
             1e-4,
         ),
         (
-            MethodChoice::Dopri5 {
+            Method::Dopri5 {
                 rtol: RTOL_RANGE.0,
                 atol: ATOL_RANGE.0,
             },
             1e-8,
         ),
         (
-            MethodChoice::Dopri5 {
+            Method::Dopri5 {
                 rtol: RTOL_RANGE.1,
                 atol: ATOL_RANGE.1,
             },
@@ -111,7 +110,7 @@ fn range_ends_are_accepted() {
 /// Through the library: the range error names the option.
 #[test]
 fn library_refuses_out_of_range_settings() {
-    match canonical::solve(Problem::Hop, MethodChoice::Rk4 { dt: 1e-300 }) {
+    match canonical::solve(Problem::Hop, Method::Rk4 { dt: 1e-300 }) {
         Err(BenchError::Range(RangeError {
             option: "dt",
             value,
@@ -123,7 +122,7 @@ fn library_refuses_out_of_range_settings() {
     }
     match canonical::solve(
         Problem::Hop,
-        MethodChoice::Dopri5 {
+        Method::Dopri5 {
             rtol: 1e-300,
             atol: 1e-303,
         },
@@ -133,7 +132,7 @@ fn library_refuses_out_of_range_settings() {
     }
     match canonical::solve(
         Problem::Flight,
-        MethodChoice::Dopri5 {
+        Method::Dopri5 {
             rtol: 1e-6,
             atol: f64::NAN,
         },
@@ -147,7 +146,7 @@ fn library_refuses_out_of_range_settings() {
 /// 10 s horizon needs 10³⁰¹ steps, more than MAX_STEPS), with no work done.
 #[test]
 fn budget_refuses_a_fixed_step_it_cannot_finish() {
-    match canonical::solve_with_budget(Problem::Hop, MethodChoice::Rk4 { dt: 1e-300 }, MAX_STEPS) {
+    match canonical::solve_with_budget(Problem::Hop, Method::Rk4 { dt: 1e-300 }, MAX_STEPS) {
         Err(IntegrationError::StepBudgetInsufficient {
             t, needed, left, ..
         }) => {
@@ -167,7 +166,7 @@ fn budget_ends_an_adaptive_solve_that_does_not_advance() {
     let budget = 20_000;
     match canonical::solve_with_budget(
         Problem::Hop,
-        MethodChoice::Dopri5 {
+        Method::Dopri5 {
             rtol: 1e-300,
             atol: 1e-303,
         },

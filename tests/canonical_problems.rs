@@ -6,9 +6,10 @@ mod common;
 
 use common::reference;
 use ode_solvers::{Dopri5 as PeerDopri5, OutputType, Rk4 as PeerRk4, Vector4};
+use saltation::integrators::Method;
 use saltation::integrators::System;
 use saltation::physics::reference::{Ref2002, Ref2002Params};
-use saltation::studies::canonical::{self, MethodChoice, Problem};
+use saltation::studies::canonical::{self, Problem};
 
 fn rel(a: f64, b: f64) -> f64 {
     ((a - b) / b).abs()
@@ -26,7 +27,7 @@ fn max_rel_state(a: &[f64; 4], b: &[f64; 4]) -> f64 {
 #[test]
 fn dopri5_agrees_with_the_reference_to_about_the_tolerance() {
     for rtol in [1e-4, 1e-6, 1e-8, 1e-10, 1e-12] {
-        let m = MethodChoice::Dopri5 {
+        let m = Method::Dopri5 {
             rtol,
             atol: rtol * 1e-3,
         };
@@ -55,14 +56,28 @@ fn dopri5_agrees_with_the_reference_to_about_the_tolerance() {
 /// RK4 (error ∝ dt⁴) and Verlet (∝ dt²) converge to the same reference.
 #[test]
 fn fixed_step_methods_converge_to_the_reference() {
-    let f = canonical::solve(Problem::Flight, MethodChoice::Rk4 { dt: 1e-3 }).unwrap();
+    let f = canonical::solve(Problem::Flight, Method::Rk4 { dt: 1e-3 }).unwrap();
     assert!(max_rel_state(&f.state, &reference::FLIGHT_STATE) < 1e-9);
-    let h = canonical::solve(Problem::Hop, MethodChoice::Rk4 { dt: 1e-3 }).unwrap();
+    let h = canonical::solve(Problem::Hop, Method::Rk4 { dt: 1e-3 }).unwrap();
     assert!(rel(h.event_time.unwrap(), reference::HOP_EVENT_TIME) < 1e-9);
     assert!(rel(h.apex_z.unwrap(), reference::HOP_APEX_Z) < 1e-9);
-    let f = canonical::solve(Problem::Flight, MethodChoice::Verlet { dt: 1e-4 }).unwrap();
+    let f = canonical::solve(
+        Problem::Flight,
+        Method::Verlet {
+            dt: 1e-4,
+            newton: false,
+        },
+    )
+    .unwrap();
     assert!(max_rel_state(&f.state, &reference::FLIGHT_STATE) < 1e-6);
-    let h = canonical::solve(Problem::Hop, MethodChoice::Verlet { dt: 1e-4 }).unwrap();
+    let h = canonical::solve(
+        Problem::Hop,
+        Method::Verlet {
+            dt: 1e-4,
+            newton: false,
+        },
+    )
+    .unwrap();
     assert!(rel(h.event_time.unwrap(), reference::HOP_EVENT_TIME) < 1e-7);
     assert!(rel(h.apex_z.unwrap(), reference::HOP_APEX_Z) < 1e-7);
 }
@@ -103,7 +118,7 @@ fn dopri5_matches_ode_solvers_dopri5_on_flight() {
     for rtol in [1e-6, 1e-8, 1e-10] {
         let ours = canonical::solve(
             Problem::Flight,
-            MethodChoice::Dopri5 {
+            Method::Dopri5 {
                 rtol,
                 atol: rtol * 1e-3,
             },
@@ -124,7 +139,7 @@ fn dopri5_matches_ode_solvers_dopri5_on_flight() {
 #[test]
 fn rk4_matches_ode_solvers_rk4_on_flight() {
     let dt = 1e-3;
-    let ours = canonical::solve(Problem::Flight, MethodChoice::Rk4 { dt }).unwrap();
+    let ours = canonical::solve(Problem::Flight, Method::Rk4 { dt }).unwrap();
     let model = Ref2002::new(Ref2002Params::default(), false);
     let mut s = PeerRk4::new(
         Peer(model),
@@ -146,14 +161,14 @@ fn rk4_matches_ode_solvers_rk4_on_flight() {
 fn dopri5_work_counts_are_consistent() {
     let f = canonical::solve(
         Problem::Flight,
-        MethodChoice::Dopri5 {
+        Method::Dopri5 {
             rtol: 1e-6,
             atol: 1e-9,
         },
     )
     .unwrap();
     assert_eq!(f.rhs_evals, 6 * (f.steps_accepted + f.steps_rejected) + 2);
-    let r = canonical::solve(Problem::Flight, MethodChoice::Rk4 { dt: 1e-3 }).unwrap();
+    let r = canonical::solve(Problem::Flight, Method::Rk4 { dt: 1e-3 }).unwrap();
     assert_eq!(r.rhs_evals, 4 * 250 + 1);
 }
 
@@ -211,7 +226,7 @@ fn bench_problem_command_prints_the_documented_json() {
     // And the counts are the library's for the same solve (the command adds nothing).
     let lib = canonical::solve(
         Problem::Hop,
-        MethodChoice::Dopri5 {
+        Method::Dopri5 {
             rtol: 1e-10,
             atol: 1e-13,
         },
@@ -247,7 +262,14 @@ fn bench_problem_command_prints_the_documented_json() {
     // The state printed is the library's Verlet solve at dt = 1e-3 (JSON floats round-trip
     // exactly), and that solve is second-order accurate against SciPy's DOP853: its error
     // at dt = 1e-3 is 4 × (within 5 %) its error at 5e-4, and below 2e-5 relative (1.19e-5).
-    let lib = canonical::solve(Problem::Flight, MethodChoice::Verlet { dt: 1e-3 }).unwrap();
+    let lib = canonical::solve(
+        Problem::Flight,
+        Method::Verlet {
+            dt: 1e-3,
+            newton: false,
+        },
+    )
+    .unwrap();
     let printed: Vec<f64> = v["state"]
         .as_array()
         .unwrap()
@@ -255,7 +277,14 @@ fn bench_problem_command_prints_the_documented_json() {
         .map(|x| x.as_f64().unwrap())
         .collect();
     assert_eq!(printed, lib.state.to_vec());
-    let half = canonical::solve(Problem::Flight, MethodChoice::Verlet { dt: 5e-4 }).unwrap();
+    let half = canonical::solve(
+        Problem::Flight,
+        Method::Verlet {
+            dt: 5e-4,
+            newton: false,
+        },
+    )
+    .unwrap();
     let (e1, e2) = (
         max_rel_state(&lib.state, &reference::FLIGHT_STATE),
         max_rel_state(&half.state, &reference::FLIGHT_STATE),

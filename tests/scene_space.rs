@@ -26,7 +26,7 @@
 use proptest::prelude::*;
 mod common;
 use common::ucrit;
-use saltation::scene::{IntegratorChoice, Scene};
+use saltation::scene::Scene;
 use saltation::sim::{simulate_scene, SimError, WorldOutput};
 
 /// One drawn scene, before it is written as TOML.
@@ -352,11 +352,10 @@ fn check(out: &WorldOutput, scene: &Scene, dt_out: f64, sh_vs_samples: bool) -> 
     // interpolant), for Dopri5 rtol·D (its dense output is accurate to the tolerance). A
     // wrong SH (taken at take-off, at a step end, or reset) is off by a fraction of the hop.
     let sample_tol = 1e-9
-        + match scene.integrator {
-            IntegratorChoice::Dopri5 { rtol, .. } => rtol * scene.min_diameter(),
-            IntegratorChoice::Rk4 { dt } | IntegratorChoice::Verlet { dt, .. } => {
-                1e-2 * scene.fluid.gravity * dt * dt
-            }
+        + match (scene.integrator.tolerances(), scene.integrator.fixed_step()) {
+            (Some((rtol, _)), _) => rtol * scene.min_diameter(),
+            (_, Some(dt)) => 1e-2 * scene.fluid.gravity * dt * dt,
+            _ => unreachable!("a method has tolerances or a fixed step"),
         };
     for (i, g) in out.run.grains.iter().enumerate() {
         let zt = scene.bed.geometry.takeoff_height(g.diameter);
@@ -603,6 +602,7 @@ fn run_case(d: &Drawn, sh_vs_samples: bool) -> Result<(), TestCaseError> {
             particle < scene.count && other < scene.count && distance <= contact,
             "{particle} {other}\n{text}"
         ),
+        Err(e) => prop_assert!(false, "unexpected failure {e}\n{text}"),
     }
     Ok(())
 }

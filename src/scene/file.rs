@@ -430,4 +430,23 @@ impl IntegratorSection {
             ..Self::default()
         }
     }
+
+    /// The section that validates to `method`, every setting written out (name, tolerances
+    /// or step, Verlet's implicit solver).
+    pub fn from_method(method: &crate::integrators::Method) -> Self {
+        let (rtol, atol) = method.tolerances().unzip();
+        let implicit = match *method {
+            crate::integrators::Method::Verlet { newton, .. } => {
+                Some(if newton { "newton" } else { "fixed_point" }.to_string())
+            }
+            _ => None,
+        };
+        Self {
+            method: Some(method.name().into()),
+            dt: method.fixed_step(),
+            rtol,
+            atol,
+            implicit,
+        }
+    }
 }

@@ -897,19 +897,7 @@ fn filled(file: &SceneFile, scene: &Scene) -> SceneFile {
     }
     fo.added_mass_coefficient = Some(scene.forces.added_mass_coefficient);
 
-    let it = &mut f.integrator;
-    it.method.get_or_insert_with(|| "dopri5".into());
-    match scene.integrator {
-        IntegratorChoice::Dopri5 { rtol, atol } => {
-            it.rtol = Some(rtol);
-            it.atol = Some(atol);
-        }
-        IntegratorChoice::Rk4 { dt } => it.dt = Some(dt),
-        IntegratorChoice::Verlet { dt, newton } => {
-            it.dt = Some(dt);
-            it.implicit = Some(if newton { "newton" } else { "fixed_point" }.into());
-        }
-    }
+    f.integrator = IntegratorSection::from_method(&scene.integrator);
 
     f.output = OutputSection {
         trajectories: Some(scene.trajectories_dt.is_some()),

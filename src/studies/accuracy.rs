@@ -16,10 +16,11 @@ use plotters::prelude::*;
 use serde::Serialize;
 
 use crate::analysis::figures::FigureError;
+use crate::integrators::Method;
 use crate::io::{to_csv, write_atomic, write_json_atomic, OutputError};
 use crate::scene::{IntegratorSection, Scene, SceneFile};
 use crate::sim::{simulate_scene, SimError};
-use crate::studies::canonical::{self, MethodChoice, Problem};
+use crate::studies::canonical::{self, Problem};
 
 /// SciPy 1.17.1 DOP853 at rtol 1e-13 (`tools/reference_ref2002.py`): hop landing time (s).
 pub const SCIPY_HOP_EVENT_TIME: f64 = 0.4555812097629946;
@@ -70,15 +71,15 @@ pub struct Row {
     pub seconds: f64,
 }
 
-fn settings() -> Vec<MethodChoice> {
+fn settings() -> Vec<Method> {
     let mut v = Vec::new();
     for dt in [2e-3, 1e-3, 5e-4, 2e-4, 1e-4, 5e-5] {
-        v.push(MethodChoice::Rk4 { dt });
-        v.push(MethodChoice::Verlet { dt });
+        v.push(Method::Rk4 { dt });
+        v.push(Method::Verlet { dt, newton: false });
     }
     for k in 3..=12 {
         let rtol = 10f64.powi(-k);
-        v.push(MethodChoice::Dopri5 {
+        v.push(Method::Dopri5 {
             rtol,
             atol: rtol * 1e-3,
         });
@@ -86,11 +87,10 @@ fn settings() -> Vec<MethodChoice> {
     v
 }
 
-fn setting_of(m: &MethodChoice) -> f64 {
-    match *m {
-        MethodChoice::Rk4 { dt } | MethodChoice::Verlet { dt } => dt,
-        MethodChoice::Dopri5 { rtol, .. } => rtol,
-    }
+fn setting_of(m: &Method) -> f64 {
+    m.fixed_step()
+        .or(m.tolerances().map(|(rtol, _)| rtol))
+        .expect("a method has a step or tolerances")
 }
 
 /// A base scene for [`scene_with`]: a built file, or TOML text (parsed; it must be valid).
@@ -109,12 +109,8 @@ impl SceneBase for String {
 }
 
 /// `base` with the integrator `m` (its whole `[integrator]` section replaced) and `duration`.
-fn scene_with(base: &impl SceneBase, m: &MethodChoice, duration: f64) -> Scene {
-    let integrator = match *m {
-        MethodChoice::Rk4 { dt } => IntegratorSection::rk4(dt),
-        MethodChoice::Verlet { dt } => IntegratorSection::verlet(dt),
-        MethodChoice::Dopri5 { rtol, atol } => IntegratorSection::dopri5(rtol, Some(atol)),
-    };
+fn scene_with(base: &impl SceneBase, m: &Method, duration: f64) -> Scene {
+    let integrator = IntegratorSection::from_method(m);
     base.scene_file()
         .with_integrator(integrator)
         .with_duration(duration)
@@ -169,11 +165,11 @@ pub fn study(out_dir: &Path, quick: bool) -> Result<Study, AccuracyError> {
     })?;
     let mut rows = Vec::new();
     let all = settings();
-    let sweep: Vec<MethodChoice> = if quick {
+    let sweep: Vec<Method> = if quick {
         all.into_iter()
             .filter(|m| {
-                matches!(m, MethodChoice::Dopri5 { rtol, .. } if *rtol >= 1e-8)
-                    || matches!(m, MethodChoice::Rk4 { dt } if *dt >= 5e-4)
+                matches!(m, Method::Dopri5 { rtol, .. } if *rtol >= 1e-8)
+                    || matches!(m, Method::Rk4 { dt } if *dt >= 5e-4)
             })
             .collect()
     } else {
@@ -182,14 +178,14 @@ pub fn study(out_dir: &Path, quick: bool) -> Result<Study, AccuracyError> {
     // (a) The hop problem.
     let r13 = canonical::solve(
         Problem::Hop,
-        MethodChoice::Dopri5 {
+        Method::Dopri5 {
             rtol: 1e-13,
             atol: 1e-16,
         },
     )?;
     let r12 = canonical::solve(
         Problem::Hop,
-        MethodChoice::Dopri5 {
+        Method::Dopri5 {
             rtol: 1e-12,
             atol: 1e-15,
         },
@@ -202,7 +198,7 @@ pub fn study(out_dir: &Path, quick: bool) -> Result<Study, AccuracyError> {
     let rel = |a: f64, b: f64| ((a - b) / b).abs();
     for m in &sweep {
         let repeat = match m {
-            MethodChoice::Dopri5 { .. } => 200,
+            Method::Dopri5 { .. } => 200,
             _ => 3,
         };
         let o = canonical::solve_timed(Problem::Hop, *m, if quick { 1 } else { repeat })?;
@@ -222,7 +218,7 @@ pub fn study(out_dir: &Path, quick: bool) -> Result<Study, AccuracyError> {
     let base = SceneFile::template().with_duration(235.0);
     let reference = scene_stats(&scene_with(
         &base,
-        &MethodChoice::Dopri5 {
+        &Method::Dopri5 {
             rtol: 1e-13,
             atol: 1e-16,
         },
@@ -230,7 +226,7 @@ pub fn study(out_dir: &Path, quick: bool) -> Result<Study, AccuracyError> {
     ))?;
     let check12 = scene_stats(&scene_with(
         &base,
-        &MethodChoice::Dopri5 {
+        &Method::Dopri5 {
             rtol: 1e-12,
             atol: 1e-15,
         },
@@ -267,7 +263,7 @@ pub fn study(out_dir: &Path, quick: bool) -> Result<Study, AccuracyError> {
     let multi_duration = if quick { 2.0 } else { 10.0 };
     let multi_ref_scene = scene_with(
         &multi_base,
-        &MethodChoice::Dopri5 {
+        &Method::Dopri5 {
             rtol: 1e-13,
             atol: 1e-16,
         },
@@ -282,7 +278,7 @@ pub fn study(out_dir: &Path, quick: bool) -> Result<Study, AccuracyError> {
     let mut multi_divergence = Vec::new();
     for k in if quick { 3..=6 } else { 3..=12 } {
         let rtol = 10f64.powi(-k);
-        let m = MethodChoice::Dopri5 {
+        let m = Method::Dopri5 {
             rtol,
             atol: rtol * 1e-3,
         };

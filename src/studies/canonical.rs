@@ -5,8 +5,7 @@
 use std::time::Instant;
 
 use crate::integrators::{
-    Dopri5, Dopri5Options, IntegrationError, Integrator, Rk4, Solver, SolverOptions, StepOutcome,
-    StormerVerlet, VerletOptions,
+    IntegrationError, Integrator, Method, MethodVisitor, Solver, SolverOptions, StepOutcome,
 };
 use crate::physics::reference::{Ref2002, Ref2002Params};
 
@@ -14,10 +13,12 @@ use crate::physics::reference::{Ref2002, Ref2002Params};
 pub const FLIGHT_T_END: f64 = 0.25;
 /// Safety horizon of the `hop` problem (s): a hop that has not landed by then is an error.
 pub const HOP_HORIZON: f64 = 10.0;
-/// Default fixed step of RK4 and Verlet (s).
-pub const DEFAULT_DT: f64 = 1e-4;
-/// Default relative tolerance of Dopri5.
-pub const DEFAULT_RTOL: f64 = 1e-6;
+/// Default fixed step of RK4 and Verlet (s): the crate's one default,
+/// [`crate::integrators::DEFAULT_DT`].
+pub const DEFAULT_DT: f64 = crate::integrators::DEFAULT_DT;
+/// Default relative tolerance of the adaptive methods: the crate's one default,
+/// [`crate::integrators::DEFAULT_RTOL`].
+pub const DEFAULT_RTOL: f64 = crate::integrators::DEFAULT_RTOL;
 
 /// Allowed fixed step `dt` of RK4 and Verlet (s). Below 1e-7 s the steps add nothing: RK4's
 /// error at dt = 1e-5 s is already at roundoff (docs/model.md §2 convergence study), and the
@@ -54,9 +55,9 @@ pub struct RangeError {
     pub why: &'static str,
 }
 
-impl MethodChoice {
-    /// Checks the settings against [`DT_RANGE`], [`RTOL_RANGE`] and [`ATOL_RANGE`].
-    pub fn check(&self) -> Result<(), RangeError> {
+/// Checks a method's settings against [`DT_RANGE`], [`RTOL_RANGE`] and [`ATOL_RANGE`].
+pub fn check(method: &Method) -> Result<(), RangeError> {
+    {
         let check = |option, value: f64, (lo, hi): (f64, f64), why| {
             if value.is_finite() && value >= lo && value <= hi {
                 Ok(())
@@ -70,23 +71,24 @@ impl MethodChoice {
                 })
             }
         };
-        match *self {
-            MethodChoice::Rk4 { dt } | MethodChoice::Verlet { dt } => check(
+        if let Some(dt) = method.fixed_step() {
+            check(
                 "dt",
                 dt,
                 DT_RANGE,
                 "fixed step in seconds; smaller steps only add roundoff and time",
-            ),
-            MethodChoice::Dopri5 { rtol, atol } => {
-                check(
-                    "rtol",
-                    rtol,
-                    RTOL_RANGE,
-                    "1e-14 is about 45 ulp, the tightest a double honours",
-                )?;
-                check("atol", atol, ATOL_RANGE, "absolute tolerance of the state")
-            }
+            )?;
         }
+        if let Some((rtol, atol)) = method.tolerances() {
+            check(
+                "rtol",
+                rtol,
+                RTOL_RANGE,
+                "1e-14 is about 45 ulp, the tightest a double honours",
+            )?;
+            check("atol", atol, ATOL_RANGE, "absolute tolerance of the state")?;
+        }
+        Ok(())
     }
 }
 
@@ -125,28 +127,6 @@ impl Problem {
     }
 }
 
-/// Which integrator, with its settings.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum MethodChoice {
-    /// Fixed-step RK4 with step `dt` (s).
-    Rk4 { dt: f64 },
-    /// Adaptive Dopri5 with scalar tolerances.
-    Dopri5 { rtol: f64, atol: f64 },
-    /// Störmer–Verlet with step `dt` (s).
-    Verlet { dt: f64 },
-}
-
-impl MethodChoice {
-    /// The name used on the command line and in JSON.
-    pub fn name(&self) -> &'static str {
-        match self {
-            MethodChoice::Rk4 { .. } => "rk4",
-            MethodChoice::Dopri5 { .. } => "dopri5",
-            MethodChoice::Verlet { .. } => "verlet",
-        }
-    }
-}
-
 /// The result of one canonical solve, as printed by `bench-problem --json`.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct BenchOutput {
@@ -180,9 +160,9 @@ pub struct BenchOutput {
 }
 
 /// Solves `problem` once with the chosen method, after checking its settings
-/// ([`MethodChoice::check`]), within the step budget [`MAX_STEPS`].
-pub fn solve(problem: Problem, method: MethodChoice) -> Result<BenchOutput, BenchError> {
-    method.check()?;
+/// ([`check`]), within the step budget [`MAX_STEPS`].
+pub fn solve(problem: Problem, method: Method) -> Result<BenchOutput, BenchError> {
+    check(&method)?;
     solve_checked(problem, method, MAX_STEPS).map_err(BenchError::from)
 }
 
@@ -190,7 +170,7 @@ pub fn solve(problem: Problem, method: MethodChoice) -> Result<BenchOutput, Benc
 /// explore outside the ranges; the budget still bounds the work.
 pub fn solve_with_budget(
     problem: Problem,
-    method: MethodChoice,
+    method: Method,
     max_steps: u64,
 ) -> Result<BenchOutput, IntegrationError> {
     solve_checked(problem, method, max_steps)
@@ -198,31 +178,33 @@ pub fn solve_with_budget(
 
 fn solve_checked(
     problem: Problem,
-    method: MethodChoice,
+    method: Method,
     max_steps: u64,
 ) -> Result<BenchOutput, IntegrationError> {
-    match method {
-        MethodChoice::Rk4 { dt } => solve_with(problem, method, Rk4::new(dt), max_steps),
-        MethodChoice::Dopri5 { rtol, atol } => solve_with(
-            problem,
-            method,
-            Dopri5::new(Dopri5Options::with_tolerances(rtol, atol)),
-            max_steps,
-        ),
-        MethodChoice::Verlet { dt } => solve_with(
-            problem,
-            method,
-            StormerVerlet::new(VerletOptions::new(dt)),
-            max_steps,
-        ),
+    /// Solves with the chosen method's type.
+    struct Visit {
+        problem: Problem,
+        choice: Method,
+        max_steps: u64,
     }
+    impl MethodVisitor<Ref2002> for Visit {
+        type Output = Result<BenchOutput, IntegrationError>;
+        fn visit<I: Integrator<Ref2002> + Clone + Send>(self, method: I) -> Self::Output {
+            solve_with(self.problem, self.choice, method, self.max_steps)
+        }
+    }
+    method.visit(Visit {
+        problem,
+        choice: method,
+        max_steps,
+    })
 }
 
 /// Solves `problem` `repeat` times (≥ 1) in-process and adds `seconds_per_solve`, the median
 /// of the per-solve times of up to 11 batches.
 pub fn solve_timed(
     problem: Problem,
-    method: MethodChoice,
+    method: Method,
     repeat: usize,
 ) -> Result<BenchOutput, BenchError> {
     let repeat = repeat.max(1);
@@ -244,7 +226,7 @@ pub fn solve_timed(
 
 fn solve_with<I: Integrator<Ref2002>>(
     problem: Problem,
-    choice: MethodChoice,
+    choice: Method,
     method: I,
     max_steps: u64,
 ) -> Result<BenchOutput, IntegrationError> {
@@ -263,10 +245,8 @@ fn solve_with<I: Integrator<Ref2002>>(
     let c = solver.counters();
     let y = solver.y();
     let state = [y[0], y[1], y[2], y[3]];
-    let (rtol, atol, dt) = match choice {
-        MethodChoice::Rk4 { dt } | MethodChoice::Verlet { dt } => (None, None, Some(dt)),
-        MethodChoice::Dopri5 { rtol, atol } => (Some(rtol), Some(atol), None),
-    };
+    let (rtol, atol) = choice.tolerances().unzip();
+    let dt = choice.fixed_step();
     let (t_end_out, event_time, apex_z) = match problem {
         Problem::Flight => (Some(solver.t()), None, None),
         Problem::Hop => {
