@@ -129,9 +129,11 @@ impl Hermite {
 }
 
 /// Evaluates the cubic Hermite interpolant of a step `[t0, t0 + h]` from `[y0, f0, y1, f1]`
-/// at `t`; a zero-length step gives `y0`.
+/// (values and derivatives at both ends) at `t`; a zero-length step gives `y0`. The one
+/// Hermite of the crate: the fixed-step methods' continuous output and the many-grain world's
+/// step-end records use it.
 #[inline]
-pub(crate) fn hermite(t0: f64, h: f64, ends: [&[f64]; 4], t: f64, out: &mut [f64]) {
+pub fn hermite(t0: f64, h: f64, ends: [&[f64]; 4], t: f64, out: &mut [f64]) {
     let [y0, f0, y1, f1] = ends;
     if h == 0.0 {
         out.copy_from_slice(y0);
@@ -145,6 +147,26 @@ pub(crate) fn hermite(t0: f64, h: f64, ends: [&[f64]; 4], t: f64, out: &mut [f64
     let h11 = -th * th * th1 * h;
     for i in 0..out.len() {
         out[i] = h00 * y0[i] + h10 * f0[i] + h01 * y1[i] + h11 * f1[i];
+    }
+}
+
+/// The time derivative of [`hermite`] at `t` (a zero-length step gives `f0`).
+#[inline]
+pub fn hermite_derivative(t0: f64, h: f64, ends: [&[f64]; 4], t: f64, out: &mut [f64]) {
+    let [y0, f0, y1, f1] = ends;
+    if h == 0.0 {
+        out.copy_from_slice(f0);
+        return;
+    }
+    let th = (t - t0) / h;
+    let th1 = 1.0 - th;
+    // d/dt of the basis above: (d/dθ)/h for the value weights, d/dθ for the slope weights.
+    let d00 = -6.0 * th * th1 / h;
+    let d10 = th1 * (1.0 - 3.0 * th);
+    let d01 = 6.0 * th * th1 / h;
+    let d11 = th * (3.0 * th - 2.0);
+    for i in 0..out.len() {
+        out[i] = d00 * y0[i] + d10 * f0[i] + d01 * y1[i] + d11 * f1[i];
     }
 }
 
@@ -174,6 +196,29 @@ impl FixedClock {
             t_limit
         } else {
             self.t_base + self.n as f64 * dt
+        }
+    }
+}
+
+#[cfg(test)]
+mod hermite_tests {
+    use super::{hermite, hermite_derivative};
+
+    /// A cubic is its own Hermite interpolant: y = t³ − 2t on [0.5, 2] is reproduced, and so is
+    /// its derivative 3t² − 2, to roundoff (analytic reference).
+    #[test]
+    fn reproduces_a_cubic_and_its_derivative() {
+        let y = |t: f64| t * t * t - 2.0 * t;
+        let f = |t: f64| 3.0 * t * t - 2.0;
+        let (t0, t1) = (0.5, 2.0);
+        let ends = [&[y(t0)][..], &[f(t0)][..], &[y(t1)][..], &[f(t1)][..]];
+        for k in 0..=10 {
+            let t = t0 + (t1 - t0) * k as f64 / 10.0;
+            let (mut p, mut v) = ([0.0], [0.0]);
+            hermite(t0, t1 - t0, ends, t, &mut p);
+            hermite_derivative(t0, t1 - t0, ends, t, &mut v);
+            assert!((p[0] - y(t)).abs() < 1e-14, "y({t}): {} vs {}", p[0], y(t));
+            assert!((v[0] - f(t)).abs() < 1e-13, "f({t}): {} vs {}", v[0], f(t));
         }
     }
 }

@@ -22,7 +22,7 @@ pub use driver::{
     EventOptions, EventRecord, Solver, SolverOptions, StepOutcome, ZenoGuard, SETTLE_FACTOR,
 };
 pub use error::{Counters, IntegrationError};
-pub use method::Integrator;
+pub use method::{hermite, hermite_derivative, Integrator};
 pub use rk4::Rk4;
 pub use system::{Direction, FiredEvent, ResetAction, SecondOrder, System, ZenoAction};
 pub use verlet::{ImplicitSolve, StormerVerlet, VerletOptions};

@@ -5,7 +5,9 @@ use super::grain::{GrainSystem, HopRecord};
 use super::records::TrajectorySample;
 use crate::collision::broad::SweptBox;
 use crate::collision::narrow::Track;
-use crate::integrators::{IntegrationError, Integrator, ResetAction, Solver, StepOutcome};
+use crate::integrators::{
+    hermite, hermite_derivative, IntegrationError, Integrator, ResetAction, Solver, StepOutcome,
+};
 
 #[derive(Debug, Clone, Copy)]
 pub(super) struct RecPoint {
@@ -150,29 +152,15 @@ impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
             let p = r[r.len() - 1].y;
             return ([p[0], p[1]], [p[2], p[3]]);
         }
-        let (a, b) = (r[i], r[i + 1]);
-        let h = b.t - a.t;
-        let s = ((t - a.t) / h).clamp(0.0, 1.0);
-        let s2 = s * s;
-        let s3 = s2 * s;
-        let (h00, h10, h01, h11) = (
-            2.0 * s3 - 3.0 * s2 + 1.0,
-            s3 - 2.0 * s2 + s,
-            -2.0 * s3 + 3.0 * s2,
-            s3 - s2,
-        );
-        let (d00, d10, d01, d11) = (
-            6.0 * (s2 - s),
-            3.0 * s2 - 4.0 * s + 1.0,
-            6.0 * (s - s2),
-            3.0 * s2 - 2.0 * s,
-        );
+        let (a, b) = (&r[i], &r[i + 1]);
+        // Position is the cubic Hermite of the end positions with the end velocities as its
+        // slopes; velocity is its derivative.
+        let ends = [&a.y[0..2], &a.y[2..4], &b.y[0..2], &b.y[2..4]];
+        let t = t.clamp(a.t, b.t);
         let mut p = [0.0; 2];
         let mut v = [0.0; 2];
-        for k in 0..2 {
-            p[k] = h00 * a.y[k] + h10 * h * a.y[k + 2] + h01 * b.y[k] + h11 * h * b.y[k + 2];
-            v[k] = (d00 * a.y[k] + d01 * b.y[k]) / h + d10 * a.y[k + 2] + d11 * b.y[k + 2];
-        }
+        hermite(a.t, b.t - a.t, ends, t, &mut p);
+        hermite_derivative(a.t, b.t - a.t, ends, t, &mut v);
         (p, v)
     }
 
