@@ -11,13 +11,14 @@
 use serde::Serialize;
 
 use super::{
-    Dopri5, Dopri5Options, ImplicitSolve, Integrator, Rk4, SecondOrder, StormerVerlet,
+    Dop853, Dop853Options, Dopri5, Dopri5Options, ImplicitSolve, Integrator, Rk4, SecondOrder, StormerVerlet,
     VerletOptions, ATOL_PER_RTOL, DEFAULT_DT, DEFAULT_RTOL,
 };
 
 /// An integration method with its settings.
 ///
-/// Serialised (in `summary.json`) as `{"method": "dopri5", "rtol": …, "atol": …}`,
+/// Serialised (in `summary.json`) as `{"method": "dopri5", "rtol": …, "atol": …}` (also
+/// `"dop853"`),
 /// `{"method": "rk4", "dt": …}` or `{"method": "verlet", "dt": …, "newton": …}`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 #[serde(tag = "method", rename_all = "snake_case")]
@@ -30,6 +31,14 @@ pub enum Method {
     },
     /// Adaptive Dormand–Prince 5(4) ([`Dopri5`]) with scalar tolerances.
     Dopri5 {
+        /// Relative tolerance.
+        rtol: f64,
+        /// Absolute tolerance (units of the state: m, m/s).
+        atol: f64,
+    },
+    /// Adaptive Dormand–Prince 8(5,3) ([`Dop853`], Hairer's DOP853) with scalar tolerances
+    /// and its 7th-order dense output.
+    Dop853 {
         /// Relative tolerance.
         rtol: f64,
         /// Absolute tolerance (units of the state: m, m/s).
@@ -115,34 +124,35 @@ pub struct MethodSettings<'a> {
 
 impl Method {
     /// The names of every method, as scenes and the command line spell them.
-    pub const NAMES: &'static [&'static str] = &["dopri5", "rk4", "verlet"];
+    pub const NAMES: &'static [&'static str] = &["dopri5", "dop853", "rk4", "verlet"];
 
     /// The name of the method (`"rk4"`, `"dopri5"`, `"verlet"`).
     pub fn name(&self) -> &'static str {
         match self {
             Method::Rk4 { .. } => "rk4",
             Method::Dopri5 { .. } => "dopri5",
+            Method::Dop853 { .. } => "dop853",
             Method::Verlet { .. } => "verlet",
         }
     }
 
     /// Whether the method chooses its own steps (and takes `rtol`/`atol`, not `dt`).
     pub fn is_adaptive(&self) -> bool {
-        matches!(self, Method::Dopri5 { .. })
+        self.tolerances().is_some()
     }
 
     /// The fixed step (s) of a fixed-step method.
     pub fn fixed_step(&self) -> Option<f64> {
         match *self {
             Method::Rk4 { dt } | Method::Verlet { dt, .. } => Some(dt),
-            Method::Dopri5 { .. } => None,
+            Method::Dopri5 { .. } | Method::Dop853 { .. } => None,
         }
     }
 
     /// `(rtol, atol)` of an adaptive method.
     pub fn tolerances(&self) -> Option<(f64, f64)> {
         match *self {
-            Method::Dopri5 { rtol, atol } => Some((rtol, atol)),
+            Method::Dopri5 { rtol, atol } | Method::Dop853 { rtol, atol } => Some((rtol, atol)),
             _ => None,
         }
     }
@@ -153,18 +163,28 @@ impl Method {
     /// solver's name. Values are not range-checked here.
     pub fn from_settings(name: &str, s: MethodSettings<'_>) -> Result<Method, MethodSettingError> {
         let not = |method, setting| MethodSettingError::NotApplicable { method, setting };
+        let adaptive = match name {
+            "dopri5" => Some("dopri5"),
+            "dop853" => Some("dop853"),
+            _ => None,
+        };
         match name {
-            "dopri5" | "rk4" if s.implicit.is_some() => Err(not(
-                if name == "rk4" { "rk4" } else { "dopri5" },
+            "dopri5" | "dop853" | "rk4" if s.implicit.is_some() => Err(not(
+                adaptive.unwrap_or("rk4"),
                 Setting::Implicit,
             )),
-            "dopri5" => {
+            "dopri5" | "dop853" => {
+                let method = adaptive.expect("an adaptive name");
                 if s.dt.is_some() {
-                    return Err(not("dopri5", Setting::Dt));
+                    return Err(not(method, Setting::Dt));
                 }
                 let rtol = s.rtol.unwrap_or(DEFAULT_RTOL);
                 let atol = s.atol.unwrap_or(rtol * ATOL_PER_RTOL);
-                Ok(Method::Dopri5 { rtol, atol })
+                Ok(if method == "dopri5" {
+                    Method::Dopri5 { rtol, atol }
+                } else {
+                    Method::Dop853 { rtol, atol }
+                })
             }
             "rk4" | "verlet" => {
                 let method = if name == "rk4" { "rk4" } else { "verlet" };
@@ -202,6 +222,9 @@ impl Method {
             Method::Rk4 { dt } => visitor.visit(Rk4::new(dt)),
             Method::Dopri5 { rtol, atol } => {
                 visitor.visit(Dopri5::new(Dopri5Options::with_tolerances(rtol, atol)))
+            }
+            Method::Dop853 { rtol, atol } => {
+                visitor.visit(Dop853::new(Dop853Options::with_tolerances(rtol, atol)))
             }
             Method::Verlet { dt, newton } => visitor.visit(StormerVerlet::new(VerletOptions {
                 implicit: if newton {

@@ -285,16 +285,16 @@ pub struct ForcesSection {
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct IntegratorSection {
-    /// `dopri5` (default), `rk4`, `verlet`.
+    /// `dopri5` (default), `dop853`, `rk4`, `verlet` ([`crate::integrators::Method::NAMES`]).
     pub method: Option<String>,
     /// Fixed step (s) for rk4/verlet. Default 1e-4 s ([`DEFAULT_DT`]). Range [1e-9, 0.1] s
     /// ([`limits::DT`]), and duration/dt ≤ 10⁸ steps per grain (the solver's step budget),
     /// grains × duration/dt ≤ [`limits::FIXED_STEPS_MAX`] = 10⁹ steps in all (work bound).
     pub dt: Option<f64>,
-    /// rtol for dopri5. Default 1e-6 ([`DEFAULT_RTOL`]). Range [1e-14, 0.1] ([`limits::RTOL`]:
+    /// rtol for the adaptive methods (dopri5, dop853). Default 1e-6 ([`DEFAULT_RTOL`]). Range [1e-14, 0.1] ([`limits::RTOL`]:
     /// 1e-14 ≈ 45 ulp).
     pub rtol: Option<f64>,
-    /// atol for dopri5. Default rtol·1e-3 ([`ATOL_PER_RTOL`]). Range [1e-100, 1]
+    /// atol for the adaptive methods (dopri5, dop853). Default rtol·1e-3 ([`ATOL_PER_RTOL`]). Range [1e-100, 1]
     /// ([`limits::ATOL`]): below ~1e-154 the scaled norms of Hairer's initial-step heuristic
     /// overflow for a component that starts at 0.
     pub atol: Option<f64>,

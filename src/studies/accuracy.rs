@@ -79,10 +79,9 @@ fn settings() -> Vec<Method> {
     }
     for k in 3..=12 {
         let rtol = 10f64.powi(-k);
-        v.push(Method::Dopri5 {
-            rtol,
-            atol: rtol * 1e-3,
-        });
+        let atol = rtol * crate::integrators::ATOL_PER_RTOL;
+        v.push(Method::Dopri5 { rtol, atol });
+        v.push(Method::Dop853 { rtol, atol });
     }
     v
 }
@@ -93,25 +92,10 @@ fn setting_of(m: &Method) -> f64 {
         .expect("a method has a step or tolerances")
 }
 
-/// A base scene for [`scene_with`]: a built file, or TOML text (parsed; it must be valid).
-trait SceneBase {
-    fn scene_file(&self) -> SceneFile;
-}
-impl SceneBase for SceneFile {
-    fn scene_file(&self) -> SceneFile {
-        self.clone()
-    }
-}
-impl SceneBase for String {
-    fn scene_file(&self) -> SceneFile {
-        SceneFile::parse(self).expect("valid base scene")
-    }
-}
-
 /// `base` with the integrator `m` (its whole `[integrator]` section replaced) and `duration`.
-fn scene_with(base: &impl SceneBase, m: &Method, duration: f64) -> Scene {
+fn scene_with(base: &SceneFile, m: &Method, duration: f64) -> Scene {
     let integrator = IntegratorSection::from_method(m);
-    base.scene_file()
+    base.clone()
         .with_integrator(integrator)
         .with_duration(duration)
         .validate()
@@ -168,7 +152,7 @@ pub fn study(out_dir: &Path, quick: bool) -> Result<Study, AccuracyError> {
     let sweep: Vec<Method> = if quick {
         all.into_iter()
             .filter(|m| {
-                matches!(m, Method::Dopri5 { rtol, .. } if *rtol >= 1e-8)
+                m.tolerances().is_some_and(|(rtol, _)| rtol >= 1e-8)
                     || matches!(m, Method::Rk4 { dt } if *dt >= 5e-4)
             })
             .collect()
@@ -197,10 +181,7 @@ pub fn study(out_dir: &Path, quick: bool) -> Result<Study, AccuracyError> {
     );
     let rel = |a: f64, b: f64| ((a - b) / b).abs();
     for m in &sweep {
-        let repeat = match m {
-            Method::Dopri5 { .. } => 200,
-            _ => 3,
-        };
+        let repeat = if m.is_adaptive() { 200 } else { 3 };
         let o = canonical::solve_timed(Problem::Hop, *m, if quick { 1 } else { repeat })?;
         rows.push(Row {
             case: "hop",
@@ -258,8 +239,9 @@ pub fn study(out_dir: &Path, quick: bool) -> Result<Study, AccuracyError> {
     // (c) The 30-grain paper scene.
     // β capped at 1: this measures integration accuracy, and an uncapped draw can fling a grain
     // out of the water in one run and not in another (see `reproduce`).
-    let multi_base = crate::studies::reproduce::PAPER_SCENE
-        .replace("model = \"paper\"", "model = \"paper\"\nbeta_max = 1.0");
+    let mut multi_base = SceneFile::parse(crate::studies::reproduce::PAPER_SCENE)
+        .expect("the paper scene is valid");
+    multi_base.collision.beta_max = Some(1.0);
     let multi_duration = if quick { 2.0 } else { 10.0 };
     let multi_ref_scene = scene_with(
         &multi_base,
@@ -367,7 +349,7 @@ fn cheapest_pair(s: &Study, target: f64) -> Option<(&Row, f64, f64)> {
 
 fn label(r: &Row) -> String {
     match r.integrator {
-        "dopri5" => format!("dopri5, rtol {:.0e}", r.setting),
+        "dopri5" | "dop853" => format!("{}, rtol {:.0e}", r.integrator, r.setting),
         other => format!("{other}, dt {:.0e} s", r.setting),
     }
 }
@@ -537,11 +519,12 @@ fn figure(path: &Path, s: &Study) -> Result<(), AccuracyError> {
                 .axis_desc_style(("sans-serif", 20))
                 .draw()
                 .map_err(draw)?;
-            for (k, integ) in ["rk4", "verlet", "dopri5"].iter().enumerate() {
+            for (k, integ) in ["rk4", "verlet", "dopri5", "dop853"].iter().enumerate() {
                 let c = [
                     RGBColor(0, 114, 178),
                     RGBColor(213, 94, 0),
                     RGBColor(0, 158, 115),
+                    RGBColor(204, 121, 167),
                 ][k];
                 let mut line: Vec<(f64, f64)> = pts
                     .iter()
