@@ -13,6 +13,7 @@ mod driver;
 mod error;
 mod method;
 mod rk4;
+mod rodas;
 pub mod roots;
 mod system;
 mod verlet;
@@ -26,6 +27,7 @@ pub use driver::{
 pub use error::{Counters, IntegrationError};
 pub use method::Integrator;
 pub use rk4::Rk4;
+pub use rodas::{Rodas, RodasOptions};
 pub use system::{Direction, FiredEvent, ResetAction, SecondOrder, System, ZenoAction};
 pub use verlet::{ImplicitSolve, StormerVerlet, VerletOptions};
 

@@ -114,6 +114,16 @@ pub trait System {
     fn on_zeno(&mut self, _t: f64, _y: &mut [f64]) -> ZenoAction {
         ZenoAction::Error
     }
+
+    /// Writes the Jacobian `∂f/∂y` at `(t, y)` into `jac`, row-major `dim × dim`
+    /// (`jac[i·dim + j] = ∂f_i/∂y_j`), and returns `true`; must not allocate. The default
+    /// writes nothing and returns `false`: the system has no analytic Jacobian, and a method
+    /// that needs one ([`crate::integrators::Rodas`]) forms it by forward differences of
+    /// [`System::rhs`] (`dim` extra evaluations, counted in
+    /// [`crate::integrators::Counters::rhs_evals`]).
+    fn jacobian(&self, _t: f64, _y: &[f64], _jac: &mut [f64]) -> bool {
+        false
+    }
 }
 
 /// Second-order structure `q'' = a(t, q, q')` with the state laid out as `y = [q, v]`,
