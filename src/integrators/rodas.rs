@@ -148,15 +148,20 @@ impl RodasOptions {
 // Rows of the work array, each of length n, in one allocation. The continuous output has rows
 // of its own (Y0, Y1, H2, H3), written only when a step is accepted, so a restart (which
 // rewrites Y and F) leaves the last step's interpolant valid on [t_prev, t].
-const Y: usize = 0; // current state
-// Row 1, F: f(t, y) at the current state.
-const Y0: usize = 2; // dense output: start of the last accepted step
-const Y1: usize = 3; // dense output: its end
-const H2: usize = 4; // dense output: Σ h_2j k_j
-const H3: usize = 5; // dense output: Σ h_3j k_j
-// Rows 6..=11, K1…K6: the stages.
-// Row 12, YS: stage argument, then the new state.
-// Row 13, FT: ∂f/∂t (forward difference), zero when autonomous.
+//   row 0        Y     the current state
+//   row 1        F     f(t, y) at the current state
+//   row 2        Y0    dense output: the start of the last accepted step
+//   row 3        Y1    dense output: its end
+//   rows 4, 5    H2,H3 dense output: Σ h_2j k_j and Σ h_3j k_j
+//   rows 6..=11  K1…K6 the stages
+//   row 12       YS    the stage argument, then the new state
+//   row 13       FT    ∂f/∂t (forward difference), zero when autonomous
+//   rows 14, 15  RTOL, ATOL
+const Y: usize = 0;
+const Y0: usize = 2;
+const Y1: usize = 3;
+const H2: usize = 4;
+const H3: usize = 5;
 const RTOL: usize = 14;
 const ATOL: usize = 15;
 const ROWS: usize = 16;
@@ -724,8 +729,8 @@ impl Rodas {
                 check_finite(t1, ys)?;
                 if self.opts.predictive {
                     if self.n_accepted >= 1 {
-                        let facgus = (self.h_acc / h) * (err * err / self.err_acc).powf(0.25)
-                            / safe;
+                        let facgus =
+                            (self.h_acc / h) * (err * err / self.err_acc).powf(0.25) / safe;
                         let facgus = fac2.max(fac1.min(facgus));
                         h_new = h / fac.max(facgus);
                     }

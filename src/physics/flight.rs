@@ -130,4 +130,114 @@ impl Flight {
         dydt[2] = du;
         dydt[3] = dw;
     }
+
+    /// The Jacobian `∂f/∂y` of [`Flight::rhs`] at `y = [x, z, u, w]` (length 4) into `jac`
+    /// (length 16, row-major: `jac[4i + j] = ∂f_i/∂y_j`), term by term as the right-hand side:
+    /// drag through `C_D·|v_r|` and its derivative in `|v_r|` (the chain rule through `Re`),
+    /// the lift model, and the log law's gradient `du_f/dz`. `f` does not depend on `x`, and
+    /// `(dx/dt, dz/dt) = (u, w)`.
+    ///
+    /// Where the right-hand side has kinks the Jacobian is one-sided, as
+    /// [`LogLaw::gradient`]: at the log law's floor (`z = z0` for drag and Saffman lift,
+    /// `z − D/2 = z0` for the bottom velocity of Wiberg–Smith lift) it is the side below
+    /// (`du_f/dz = 0`), at the free surface (`z = H`, or `z + D/2 = H` for the top velocity)
+    /// the side above (`du_f/dz = 0`); Schiller–Naumann at `Re = 1000` takes the branch
+    /// the right-hand side takes (`C_D = 0.44` at and above). At zero relative speed, where
+    /// `d(C_D|v_r|)/d|v_r|` is infinite for the viscous laws, the drag's speed derivative is
+    /// dropped (the Jacobian of linear Stokes drag).
+    pub fn jacobian(&self, y: &[f64], jac: &mut [f64]) {
+        let (z, u, w) = (y[1], y[2], y[3]);
+        let uf = self.flow.velocity(z);
+        let gz = self.flow.gradient(z);
+        let ur = uf - u;
+        let wr = -w;
+        let speed = (ur * ur + wr * wr).sqrt();
+        let (g, dg) = cd_times_speed_and_derivative(
+            self.forces.drag,
+            speed,
+            self.grain.diameter,
+            self.fluid.kinematic_viscosity,
+        );
+        // ∂(G ur, G wr)/∂(ur, wr), with G = C_D|v_r| and ∂|v_r|/∂(ur, wr) = (ur, wr)/|v_r|.
+        let (mut a_uu, mut a_uw, mut a_wu, mut a_ww) = (g, 0.0, 0.0, g);
+        if speed > 0.0 {
+            let q = dg / speed;
+            a_uu += q * ur * ur;
+            a_uw = q * ur * wr;
+            a_wu = a_uw;
+            a_ww += q * wr * wr;
+        }
+        let k = self.drag_k * self.inv_meff;
+        // ∂ur/∂z = du_f/dz, ∂ur/∂u = −1, ∂wr/∂w = −1.
+        let (mut l_z, mut l_u) = (0.0, 0.0);
+        match self.forces.lift {
+            LiftModel::None => {}
+            LiftModel::WibergSmith { .. } => {
+                let u_top = self.flow.velocity(z + self.half_d) - u;
+                let u_bot = self.flow.velocity(z - self.half_d) - u;
+                l_z = 2.0
+                    * self.lift_k
+                    * (u_top * self.flow.gradient(z + self.half_d)
+                        - u_bot * self.flow.gradient(z - self.half_d));
+                l_u = 2.0 * self.lift_k * (u_bot - u_top);
+            }
+            LiftModel::Saffman { .. } => {
+                // d√(g)/dz = −√g/(2z) where g = (u*/κ)/z, 0 where g = 0.
+                let sg = gz.sqrt();
+                let dsg = if gz > 0.0 { -0.5 * sg / z } else { 0.0 };
+                l_z = self.lift_k * (gz * sg + ur * dsg);
+                l_u = -self.lift_k * sg;
+            }
+        }
+        jac[..16].fill(0.0);
+        jac[2] = 1.0;
+        jac[7] = 1.0;
+        jac[9] = k * a_uu * gz;
+        jac[10] = -k * a_uu;
+        jac[11] = -k * a_uw;
+        jac[13] = k * a_wu * gz + l_z * self.inv_meff;
+        jac[14] = -k * a_wu + l_u * self.inv_meff;
+        jac[15] = -k * a_ww;
+    }
+}
+
+/// `C_D·|v_r|` and its derivative in `|v_r|`, branch for branch as
+/// [`DragLaw::cd_times_speed`] (same expressions, so the value is bit-identical).
+/// The viscous term's derivative is `visc·0.15·0.687·Re^0.687/|v_r|` (infinite at rest: the
+/// caller drops it there); Clift–Gauvin's Newton term `0.42|v_r|q`, `q = Re^1.16/(Re^1.16 +
+/// 42500)`, has the derivative `0.42 q (1 + 1.16·42500/(Re^1.16 + 42500))`.
+fn cd_times_speed_and_derivative(drag: DragLaw, speed: f64, d: f64, nu: f64) -> (f64, f64) {
+    let re = speed * d / nu;
+    let visc = 24.0 * nu / d;
+    match drag {
+        DragLaw::CliftGauvin => {
+            if re > 0.0 {
+                let ln_re = re.ln();
+                let re687 = (0.687 * ln_re).exp();
+                let re116 = (1.16 * ln_re).exp();
+                let den = re116 + 42500.0;
+                let q = re116 / den;
+                (
+                    visc * (1.0 + 0.15 * re687) + 0.42 * speed * re116 / den,
+                    visc * 0.15 * 0.687 * re687 / speed + 0.42 * q * (1.0 + 1.16 * 42500.0 / den),
+                )
+            } else {
+                (visc, 0.0)
+            }
+        }
+        DragLaw::SchillerNaumann => {
+            if re < 1000.0 {
+                let re687 = re.powf(0.687);
+                let dg = if speed > 0.0 {
+                    visc * 0.15 * 0.687 * re687 / speed
+                } else {
+                    0.0
+                };
+                (visc * (1.0 + 0.15 * re687), dg)
+            } else {
+                (0.44 * speed, 0.44)
+            }
+        }
+        DragLaw::Constant(cd) => (cd * speed, cd),
+    }
 }
