@@ -673,3 +673,67 @@ fn flight_jacobian_matches_central_differences() {
         cases.len()
     );
 }
+
+/// At the kinks of the right-hand side `Flight::jacobian` is the one-sided derivative its
+/// documentation names: the side below at the log law's floor (`z = z0` for drag, `z − D/2 =
+/// z0` for Wiberg–Smith's bottom velocity), the side above at the surface (`z = H`, `z + D/2 =
+/// H`). Checked against one-sided differences of `Flight::rhs` on that side (and shown to
+/// differ from the other side's). Binary-exact `z0 = 2⁻¹³`, `D = 2⁻⁸`, `H = 2⁻⁵` m, so that
+/// `z ± D/2` lands exactly on the kink.
+#[test]
+fn flight_jacobian_is_one_sided_at_the_kinks() {
+    let base = ref_flight();
+    let (z0, d, depth) = (2f64.powi(-13), 2f64.powi(-8), 2f64.powi(-5));
+    let grain = Grain {
+        diameter: d,
+        density: 2650.0,
+    };
+    let flow = LogLaw::new(0.05, 0.41, z0, Some(depth));
+    let make = |lift| {
+        let forces = ForceSet {
+            lift,
+            ..ForceSet::default()
+        };
+        Flight::new(grain, base.fluid, flow, forces, 0.0)
+    };
+    let ws = LiftModel::WibergSmith { coefficient: 0.2 };
+    // (name, flight, z, side: −1 below, +1 above)
+    let cases = [
+        ("drag at z = z0", make(LiftModel::None), z0, -1.0),
+        ("lift bottom at z − D/2 = z0", make(ws), z0 + 0.5 * d, -1.0),
+        ("drag at z = H", make(LiftModel::None), depth, 1.0),
+        ("lift top at z + D/2 = H", make(ws), depth - 0.5 * d, 1.0),
+    ];
+    for (name, f, z, side) in cases {
+        let y = [0.0, z, 0.05, 0.02];
+        let mut jac = [0.0; 16];
+        f.jacobian(&y, &mut jac);
+        let one_sided = |s: f64| {
+            let eps = 1e-9 * s;
+            let mut yp = y;
+            yp[1] += eps;
+            let (mut a, mut b) = ([0.0; 4], [0.0; 4]);
+            f.rhs(&yp, &mut a);
+            f.rhs(&y, &mut b);
+            [(a[2] - b[2]) / eps, (a[3] - b[3]) / eps]
+        };
+        let (this, other) = (one_sided(side), one_sided(-side));
+        eprintln!(
+            "{name}: J[·][z] = ({:.6e}, {:.6e}), this side ({:.6e}, {:.6e}), other side \
+             ({:.6e}, {:.6e})",
+            jac[9], jac[13], this[0], this[1], other[0], other[1]
+        );
+        for (k, row) in [9, 13].into_iter().enumerate() {
+            let scale = jac[row].abs().max(this[k].abs()).max(other[k].abs());
+            assert!(
+                (jac[row] - this[k]).abs() <= 1e-4 * scale,
+                "{name}: J = {} vs one-sided {}",
+                jac[row],
+                this[k]
+            );
+        }
+        let differs =
+            (0..2).any(|k| (this[k] - other[k]).abs() > 1e-2 * this[k].abs().max(other[k].abs()));
+        assert!(differs, "{name}: no kink seen ({this:?} vs {other:?})");
+    }
+}
