@@ -6,6 +6,19 @@
 //! analytic Jacobian (`Flight::jacobian`) and with finite differences.
 //!
 //! `cargo run --release --example stiff_grain`
+//!
+//! Measured (2026-12-13, shared 2-core machine, wall times ±50 % between runs):
+//!
+//! | case | Dopri5 steps / RHS / µs | Rodas (analytic J) steps / RHS / J / µs | Rodas (FD J) RHS / µs |
+//! |---|---|---|---|
+//! | 50 µm, one hop (6.1 ms ≈ 14 τ) | 37 / 226 / 31–50 | 53 / 332 / 53 / 96–126 | 544 / 151–172 |
+//! | 50 µm, 0.3 s of flight (≈ 700 τ) | 272 / 1640 / 240–304 | 64 / 391 / 64 / 85–88 | 647 / 105–179 |
+//! | 6 mm ref-2002, 0.25 s | 14 / 86 / 11–12 | 29 / 176 / 29 / 38–78 | 292 / 47–74 |
+//!
+//! A hop of a tiny grain is too short to be stiff: Dopri5's step is set by accuracy there and
+//! it is 2–4× cheaper. Over long flights Dopri5 is held at its stability limit (h ≈ 1.1 ms ≈
+//! 2.5 τ, without a single stiffness flag) and Rodas takes 4× fewer steps and RHS
+//! evaluations and about 3× less time.
 use std::time::Instant;
 
 use saltation::integrators::{
