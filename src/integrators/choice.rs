@@ -11,8 +11,9 @@
 use serde::Serialize;
 
 use super::{
-    Dop853, Dop853Options, Dopri5, Dopri5Options, ImplicitSolve, Integrator, Rk4, SecondOrder, StormerVerlet,
-    VerletOptions, ATOL_PER_RTOL, DEFAULT_DT, DEFAULT_RTOL,
+    Dop853, Dop853Options, Dopri5, Dopri5Options, ImplicitSolve, Integrator, Rk4, Rodas,
+    RodasOptions, SecondOrder, StormerVerlet, VerletOptions, ATOL_PER_RTOL, DEFAULT_DT,
+    DEFAULT_RTOL,
 };
 
 /// An integration method with its settings.
@@ -39,6 +40,16 @@ pub enum Method {
     /// Adaptive Dormand–Prince 8(5,3) ([`Dop853`], Hairer's DOP853) with scalar tolerances
     /// and its 7th-order dense output.
     Dop853 {
+        /// Relative tolerance.
+        rtol: f64,
+        /// Absolute tolerance (units of the state: m, m/s).
+        atol: f64,
+    },
+    /// The stiff method: Rosenbrock Rodas4 ([`Rodas`], Hairer's RODAS, order 4(3) with an
+    /// order-3 dense output), with the system's Jacobian (analytic for a grain, forward
+    /// differences otherwise). Pays off on long flights of tiny grains, where the explicit
+    /// methods are held at their stability limit (`examples/stiff_grain.rs`).
+    Rodas {
         /// Relative tolerance.
         rtol: f64,
         /// Absolute tolerance (units of the state: m, m/s).
@@ -124,7 +135,7 @@ pub struct MethodSettings<'a> {
 
 impl Method {
     /// The names of every method, as scenes and the command line spell them.
-    pub const NAMES: &'static [&'static str] = &["dopri5", "dop853", "rk4", "verlet"];
+    pub const NAMES: &'static [&'static str] = &["dopri5", "dop853", "rodas", "rk4", "verlet"];
 
     /// The name of the method (`"rk4"`, `"dopri5"`, `"verlet"`).
     pub fn name(&self) -> &'static str {
@@ -132,6 +143,7 @@ impl Method {
             Method::Rk4 { .. } => "rk4",
             Method::Dopri5 { .. } => "dopri5",
             Method::Dop853 { .. } => "dop853",
+            Method::Rodas { .. } => "rodas",
             Method::Verlet { .. } => "verlet",
         }
     }
@@ -145,14 +157,16 @@ impl Method {
     pub fn fixed_step(&self) -> Option<f64> {
         match *self {
             Method::Rk4 { dt } | Method::Verlet { dt, .. } => Some(dt),
-            Method::Dopri5 { .. } | Method::Dop853 { .. } => None,
+            Method::Dopri5 { .. } | Method::Dop853 { .. } | Method::Rodas { .. } => None,
         }
     }
 
     /// `(rtol, atol)` of an adaptive method.
     pub fn tolerances(&self) -> Option<(f64, f64)> {
         match *self {
-            Method::Dopri5 { rtol, atol } | Method::Dop853 { rtol, atol } => Some((rtol, atol)),
+            Method::Dopri5 { rtol, atol }
+            | Method::Dop853 { rtol, atol }
+            | Method::Rodas { rtol, atol } => Some((rtol, atol)),
             _ => None,
         }
     }
@@ -166,24 +180,24 @@ impl Method {
         let adaptive = match name {
             "dopri5" => Some("dopri5"),
             "dop853" => Some("dop853"),
+            "rodas" => Some("rodas"),
             _ => None,
         };
         match name {
-            "dopri5" | "dop853" | "rk4" if s.implicit.is_some() => Err(not(
-                adaptive.unwrap_or("rk4"),
-                Setting::Implicit,
-            )),
-            "dopri5" | "dop853" => {
+            "dopri5" | "dop853" | "rodas" | "rk4" if s.implicit.is_some() => {
+                Err(not(adaptive.unwrap_or("rk4"), Setting::Implicit))
+            }
+            "dopri5" | "dop853" | "rodas" => {
                 let method = adaptive.expect("an adaptive name");
                 if s.dt.is_some() {
                     return Err(not(method, Setting::Dt));
                 }
                 let rtol = s.rtol.unwrap_or(DEFAULT_RTOL);
                 let atol = s.atol.unwrap_or(rtol * ATOL_PER_RTOL);
-                Ok(if method == "dopri5" {
-                    Method::Dopri5 { rtol, atol }
-                } else {
-                    Method::Dop853 { rtol, atol }
+                Ok(match method {
+                    "dopri5" => Method::Dopri5 { rtol, atol },
+                    "dop853" => Method::Dop853 { rtol, atol },
+                    _ => Method::Rodas { rtol, atol },
                 })
             }
             "rk4" | "verlet" => {
@@ -225,6 +239,9 @@ impl Method {
             }
             Method::Dop853 { rtol, atol } => {
                 visitor.visit(Dop853::new(Dop853Options::with_tolerances(rtol, atol)))
+            }
+            Method::Rodas { rtol, atol } => {
+                visitor.visit(Rodas::new(RodasOptions::with_tolerances(rtol, atol)))
             }
             Method::Verlet { dt, newton } => visitor.visit(StormerVerlet::new(VerletOptions {
                 implicit: if newton {

@@ -359,6 +359,13 @@ impl System for GrainSystem {
         self.flight.rhs(y, dydt);
     }
 
+    /// The analytic Jacobian of the grain's equations ([`crate::physics::Flight::jacobian`]),
+    /// for the stiff method.
+    fn jacobian(&self, _t: f64, y: &[f64], jac: &mut [f64]) -> bool {
+        self.flight.jacobian(y, jac);
+        true
+    }
+
     fn n_events(&self) -> usize {
         if self.surface_z.is_some() {
             3

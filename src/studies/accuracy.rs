@@ -239,8 +239,8 @@ pub fn study(out_dir: &Path, quick: bool) -> Result<Study, AccuracyError> {
     // (c) The 30-grain paper scene.
     // β capped at 1: this measures integration accuracy, and an uncapped draw can fling a grain
     // out of the water in one run and not in another (see `reproduce`).
-    let mut multi_base = SceneFile::parse(crate::studies::reproduce::PAPER_SCENE)
-        .expect("the paper scene is valid");
+    let mut multi_base =
+        SceneFile::parse(crate::studies::reproduce::PAPER_SCENE).expect("the paper scene is valid");
     multi_base.collision.beta_max = Some(1.0);
     let multi_duration = if quick { 2.0 } else { 10.0 };
     let multi_ref_scene = scene_with(
