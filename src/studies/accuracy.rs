@@ -82,6 +82,10 @@ fn settings() -> Vec<Method> {
         let atol = rtol * crate::integrators::ATOL_PER_RTOL;
         v.push(Method::Dopri5 { rtol, atol });
         v.push(Method::Dop853 { rtol, atol });
+        // Order 4: its tightest settings cost tens of thousands of steps and add nothing.
+        if k <= 10 {
+            v.push(Method::Rodas { rtol, atol });
+        }
     }
     v
 }
@@ -349,7 +353,7 @@ fn cheapest_pair(s: &Study, target: f64) -> Option<(&Row, f64, f64)> {
 
 fn label(r: &Row) -> String {
     match r.integrator {
-        "dopri5" | "dop853" => format!("{}, rtol {:.0e}", r.integrator, r.setting),
+        "dopri5" | "dop853" | "rodas" => format!("{}, rtol {:.0e}", r.integrator, r.setting),
         other => format!("{other}, dt {:.0e} s", r.setting),
     }
 }
@@ -519,12 +523,13 @@ fn figure(path: &Path, s: &Study) -> Result<(), AccuracyError> {
                 .axis_desc_style(("sans-serif", 20))
                 .draw()
                 .map_err(draw)?;
-            for (k, integ) in ["rk4", "verlet", "dopri5", "dop853"].iter().enumerate() {
+            for (k, integ) in ["rk4", "verlet", "dopri5", "dop853", "rodas"].iter().enumerate() {
                 let c = [
                     RGBColor(0, 114, 178),
                     RGBColor(213, 94, 0),
                     RGBColor(0, 158, 115),
                     RGBColor(204, 121, 167),
+                    RGBColor(86, 180, 233),
                 ][k];
                 let mut line: Vec<(f64, f64)> = pts
                     .iter()
