@@ -97,7 +97,10 @@ pub fn earliest_contact(
 /// now: tried here, it returns contact times that sit within ~1e-20 s of the root instead of
 /// up to 1e-13 s inside the contact, the exclusion-until-separated rule then sees pairs in
 /// lasting contact separate and re-touch, and the dense geometric scene of
-/// `tests/pair_collisions.rs` showed a 1.6e-5 D overlap. The contact search moves to the
+/// `tests/pair_collisions.rs` showed a 1.6e-5 D overlap (1.8e-5 D also when the time returned
+/// was moved half the tolerance into the contact, as bisection's is: so the depth of the
+/// returned time is not the cause; more likely the other trajectory meets the geometric
+/// response's known pass-through of pairs in lasting contact, `docs/model.md` §5.1). The contact search moves to the
 /// methods' own dense output with issue 12, and takes the shared finder with a contact-side
 /// rule there.
 pub fn bisect(g: &impl Fn(f64) -> f64, mut a: f64, mut b: f64) -> f64 {

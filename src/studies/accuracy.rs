@@ -523,7 +523,10 @@ fn figure(path: &Path, s: &Study) -> Result<(), AccuracyError> {
                 .axis_desc_style(("sans-serif", 20))
                 .draw()
                 .map_err(draw)?;
-            for (k, integ) in ["rk4", "verlet", "dopri5", "dop853", "rodas"].iter().enumerate() {
+            for (k, integ) in ["rk4", "verlet", "dopri5", "dop853", "rodas"]
+                .iter()
+                .enumerate()
+            {
                 let c = [
                     RGBColor(0, 114, 178),
                     RGBColor(213, 94, 0),
