@@ -40,13 +40,13 @@ enum Command {
         /// Which integrator (every method of `saltation::integrators::Method`).
         #[arg(long, value_parser = clap::builder::PossibleValuesParser::new(Method::NAMES))]
         integrator: String,
-        /// Relative tolerance (dopri5). Default 1e-6.
+        /// Relative tolerance (the adaptive methods: dopri5, dop853, rodas). Default 1e-6.
         #[arg(long)]
         rtol: Option<f64>,
-        /// Absolute tolerance (dopri5). Default rtol·1e-3.
+        /// Absolute tolerance (the adaptive methods). Default rtol·1e-3.
         #[arg(long)]
         atol: Option<f64>,
-        /// Fixed step in seconds (rk4, verlet). Default 1e-4.
+        /// Fixed step in seconds (the fixed-step methods: rk4, verlet). Default 1e-4.
         #[arg(long)]
         dt: Option<f64>,
         /// Solve N times in-process and add `seconds_per_solve` (median over batches).
@@ -334,6 +334,11 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             json: _,
         } => {
             let method = method_choice(&integrator, rtol, atol, dt)?;
+            if repeat == Some(0) {
+                anyhow::bail!(
+                    "--repeat = 0: must be at least 1 (leave it out for one untimed solve)"
+                );
+            }
             let out = match repeat {
                 Some(n) => canonical::solve_timed(problem, method, n)?,
                 None => canonical::solve(problem, method)?,
@@ -465,8 +470,11 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             beta_max,
         } => {
             if let Some(b) = beta_max {
-                if !(b.is_finite() && b > 0.0) {
-                    anyhow::bail!("--beta-max = {b}: must be a finite number > 0");
+                let (lo, hi) = saltation::scene::limits::BETA_MAX;
+                if !(b.is_finite() && (lo..=hi).contains(&b)) {
+                    anyhow::bail!(
+                        "--beta-max = {b}: must be in [{lo:e}, {hi:e}] (the range of collision.beta_max)"
+                    );
                 }
             }
             let staged = Staged::create(|| OutputSet::merge(&out, REPRODUCE_FILES))?;
@@ -689,9 +697,12 @@ fn numbers_json(
         (None, None, None) => None,
         _ => anyhow::bail!("--flume-width, --depth and --slope go together"),
     };
-    let ustar = match shear_velocity {
-        Some(u) => Some(check("shear-velocity", u)?),
-        None => flume,
+    let ustar = match (shear_velocity, flume) {
+        (Some(_), Some(_)) => anyhow::bail!(
+            "--shear-velocity and --flume-width/--depth/--slope both give u*: give one of them"
+        ),
+        (Some(u), None) => Some(check("shear-velocity", u)?),
+        (None, flume) => flume,
     };
     let d_star = numbers::d_star(&grain, &fluid);
     let theta_c = numbers::critical_shields_van_rijn(d_star);

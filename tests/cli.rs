@@ -137,3 +137,75 @@ fn run_help_states_the_out_rules() {
         "{t}"
     );
 }
+
+/// Contradictory or out-of-range flags and keys that were accepted silently or failed late
+/// (new-user trial): each is refused up front with a non-zero exit and a message naming it.
+#[test]
+fn contradictions_and_ranges_refused_up_front() {
+    let refused = |args: &[&str], needle: &str| {
+        let o = saltation(args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{args:?} was accepted");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    };
+    // numbers: u* given twice.
+    refused(
+        &[
+            "numbers",
+            "--diameter",
+            "0.006",
+            "--density",
+            "1080",
+            "--shear-velocity",
+            "0.0429",
+            "--flume-width",
+            "0.3",
+            "--depth",
+            "0.05",
+            "--slope",
+            "0.005",
+        ],
+        "--shear-velocity and --flume-width",
+    );
+    // bench-problem --repeat 0.
+    refused(
+        &[
+            "bench-problem",
+            "--problem",
+            "hop",
+            "--integrator",
+            "dopri5",
+            "--repeat",
+            "0",
+        ],
+        "--repeat = 0",
+    );
+    // reproduce --beta-max outside the scene's range, before anything runs (--out is never
+    // created).
+    let out = std::env::temp_dir().join(format!("saltation-cli-beta-{}", std::process::id()));
+    refused(
+        &[
+            "reproduce",
+            "--beta-max",
+            "1e9",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        "--beta-max = 1000000000: must be in [1e-6, 1e6]",
+    );
+    assert!(!out.exists());
+    // A scene with u* and the flume geometry both.
+    let scene =
+        std::env::temp_dir().join(format!("saltation-cli-flume-{}.toml", std::process::id()));
+    std::fs::write(
+        &scene,
+        "[flow]\nshear_velocity = 0.0429\nflume_width = 0.3\ndepth = 0.05\nslope = 0.005\n",
+    )
+    .unwrap();
+    refused(
+        &["scene", "--check", scene.to_str().unwrap()],
+        "flow.shear_velocity, flow.flume_width",
+    );
+    std::fs::remove_file(&scene).unwrap();
+}

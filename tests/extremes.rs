@@ -209,6 +209,54 @@ fn grain_released_resting_on_the_bed() {
     assert!(c.hops >= 3 || c.relaunches > 0, "{c:?}");
 }
 
+/// A grain released with its bottom on the crests (`height = 0`) moving with the flow
+/// (`u = u_f(z)`, `w = 0`): it is on the bed at its release, so the release is a bed contact
+/// (new-user trial: it used to sink through the bed at its settling velocity, 20 cm in 2 s,
+/// with no bed impact). For both beds, Dopri5 and RK4, one grain and three colliding ones
+/// (the paper schedule with a batch height of 0), and both stop rules. Expected: a bed impact
+/// at the release, and no trajectory sample lower than a bed grain's top minus one grain
+/// diameter (the pockets between geometric bed grains are shallower than that).
+#[test]
+fn grain_released_on_the_crests_does_not_sink() {
+    for bed in ["stochastic", "geometric"] {
+        for method in ["method = \"dopri5\"", "method = \"rk4\"\ndt = 1e-4"] {
+            for (count, release, collision) in [
+                (1, "height = 0.0", "model = \"none\""),
+                (
+                    3,
+                    "schedule = \"paper\"\nheights = [0.0, 2.0, 3.5]",
+                    "model = \"paper\"\nbeta_max = 1.0",
+                ),
+            ] {
+                for on_stop in ["relaunch", "rest"] {
+                    let text = format!(
+                        "duration = 1.0\n[flow]\nshear_velocity = 0.0429\ndepth = 0.05\n\
+                         [grains]\ncount = {count}\n[grains.release]\n{release}\n[bed]\nmodel = \"{bed}\"\non_stop = \"{on_stop}\"\n\
+                         [collision]\n{collision}\n[integrator]\n{method}\n\
+                         [output]\ntrajectories = true\ndt_out = 1e-3\n"
+                    );
+                    let s = scene(&text);
+                    let out = simulate_scene(&s).unwrap_or_else(|e| panic!("{e}\n{text}"));
+                    assert!(finite(&out), "{text}");
+                    assert!(out.run.counters().bed_impacts >= 1, "{text}");
+                    let floor = s.bed.geometry.crest_level - s.grain.diameter;
+                    let lowest = out
+                        .run
+                        .grains
+                        .iter()
+                        .flat_map(|g| g.trajectory.iter())
+                        .map(|p| p.z)
+                        .fold(f64::INFINITY, f64::min);
+                    assert!(
+                        lowest > floor,
+                        "lowest centre {lowest} m below {floor} m\n{text}"
+                    );
+                }
+            }
+        }
+    }
+}
+
 /// A grazing grain–grain contact: two grains at the same fall, centres exactly one diameter
 /// apart vertically, passing each other horizontally in still water. The gap touches zero
 /// without going negative. With the geometric response the approach along the line of

@@ -114,7 +114,7 @@ pub struct Counters {
     pub guard_evals: u64,
     /// Events reported (each reported event counts once, however many guards fired in it).
     pub events: u64,
-    /// Accepted steps at which Hairer's stiffness test flagged the problem (Dopri5 only).
+    /// Accepted steps at which Hairer's stiffness test flagged the problem (Dopri5 and DOP853).
     pub stiffness_flags: u64,
 }
 

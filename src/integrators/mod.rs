@@ -1,6 +1,7 @@
-//! Integrators: the [`System`] trait, the methods ([`Rk4`], [`Dopri5`], [`StormerVerlet`])
-//! behind one stepping interface ([`Integrator`]), and the caller-owned driver ([`Solver`])
-//! that finds events on the continuous output and applies resets.
+//! Integrators: the [`System`] trait, the methods ([`Rk4`], [`Dopri5`], [`Dop853`], the stiff
+//! [`Rodas`], [`StormerVerlet`]) behind one stepping interface ([`Integrator`]), the one choice
+//! of method with its settings ([`Method`]), and the caller-owned driver ([`Solver`]) that
+//! finds events on the continuous output (with [`roots`]) and applies resets.
 //!
 //! This module knows nothing of sediment: it is tested and benchmarked on the exact problems
 //! of [`catalogue`] alone.

@@ -101,7 +101,8 @@ pub struct SummaryCounters {
 pub struct RunSummary {
     /// The crate version that produced it.
     pub version: &'static str,
-    /// The scene as given.
+    /// The scene with every applicable default filled in (`Scene::file`): validating it gives
+    /// the same scene, so the file reruns the run; a `--seed` override is written into it.
     pub scene: SceneFile,
     /// The seed used.
     pub seed: u64,

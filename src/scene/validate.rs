@@ -406,7 +406,15 @@ fn flow(
         }
     }
     let shear_velocity = match (fl.shear_velocity, fl.flume_width) {
-        (Some(u), _) => range("flow.shear_velocity", u, limits::SHEAR_VELOCITY)?,
+        (Some(_), Some(_)) => {
+            return Err(SceneError::Contradiction {
+                fields: "flow.shear_velocity, flow.flume_width",
+                reason: "give the shear velocity or the flume geometry (flume_width with depth \
+                         and slope), not both: one of the two values of u* would be ignored"
+                    .into(),
+            })
+        }
+        (Some(u), None) => range("flow.shear_velocity", u, limits::SHEAR_VELOCITY)?,
         (None, Some(b)) => {
             let b = range("flow.flume_width", b, limits::FLUME_WIDTH)?;
             let h = depth.ok_or(SceneError::Contradiction {

@@ -349,6 +349,29 @@ impl GrainSystem {
     }
 }
 
+impl GrainSystem {
+    /// A grain released with its bottom on (or below) the bed and not rising is on the bed at
+    /// its release: the bed contact is applied at `t0` before the first step (rebound, stop,
+    /// relaunch or rest, as at any impact), and `y` becomes the state after it. Without this a
+    /// grain released at `height = 0` falling with the flow never crossed the bed guard (it
+    /// starts at zero, and a guard that is zero at `t0` does not fire, `docs/model.md` §1.3)
+    /// and sank through the bed. Returns the contact's [`ResetAction`] (`Stop`: the grain
+    /// rests from its release), or `None` when the grain is above the bed or rising.
+    pub fn settle_release(&mut self, t0: f64, y: &mut [f64; 4]) -> Option<ResetAction> {
+        let mut g = [0.0; 3];
+        let n = self.n_events();
+        self.guards(t0, y, &mut g[..n]);
+        if g[guard::BED] > 0.0 || y[3] > 0.0 {
+            return None;
+        }
+        let fired = [FiredEvent {
+            index: guard::BED,
+            direction: Direction::Falling,
+        }];
+        Some(self.reset(t0, y, &fired))
+    }
+}
+
 impl System for GrainSystem {
     fn dim(&self) -> usize {
         4

@@ -8,7 +8,7 @@ use super::grain::GrainSystem;
 use super::records::{GrainRun, RunOutput, TrajectorySample};
 use super::Progress;
 use crate::integrators::{
-    IntegrationError, Integrator, MethodVisitor, Solver, SolverOptions, StepOutcome,
+    IntegrationError, Integrator, MethodVisitor, ResetAction, Solver, SolverOptions, StepOutcome,
 };
 use crate::scene::Scene;
 
@@ -158,8 +158,9 @@ fn simulate<I: Integrator<GrainSystem>>(
     method: I,
     progress: &Progress,
 ) -> Result<GrainRun, Interrupt> {
-    let (t0, y0) = release_state(scene, i);
-    let system = GrainSystem::new(scene, i, t0, &y0);
+    let (t0, mut y0) = release_state(scene, i);
+    let mut system = GrainSystem::new(scene, i, t0, &y0);
+    let rests = system.settle_release(t0, &mut y0) == Some(ResetAction::Stop);
     let mut solver = Solver::new(
         system,
         method,
@@ -172,7 +173,7 @@ fn simulate<I: Integrator<GrainSystem>>(
     let mut next_sample = 0u64;
     let mut buf = [0.0; 4];
     let (mut t_reported, mut hops_reported, mut since_report) = (t0, 0usize, 0u32);
-    loop {
+    while !rests {
         let outcome = solver.step()?;
         since_report += 1;
         if since_report >= PROGRESS_EVERY {

@@ -38,7 +38,7 @@ use crate::collision::broad::{sweep, SweptBox};
 use crate::collision::narrow;
 use crate::collision::pair::{geometric_response, kinetic_energy, paper_response, sample_phi};
 use crate::collision::PairModel;
-use crate::integrators::{Integrator, MethodVisitor, Solver, SolverOptions};
+use crate::integrators::{Integrator, MethodVisitor, ResetAction, Solver, SolverOptions};
 use crate::scene::{CollisionConfig, Scene};
 
 /// Runs a scene whose grains collide. Errors name the grain.
@@ -102,8 +102,9 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
     ) -> Result<Self, SimError> {
         let mut slots = Vec::with_capacity(scene.count);
         for i in 0..scene.count {
-            let (t0, y0) = release_state(scene, i);
-            let system = GrainSystem::new(scene, i, t0, &y0);
+            let (t0, mut y0) = release_state(scene, i);
+            let mut system = GrainSystem::new(scene, i, t0, &y0);
+            let rests = system.settle_release(t0, &mut y0) == Some(ResetAction::Stop);
             let t_end = t0 + scene.duration;
             let live = Solver::new(system, make(), t0, &y0, t_end, SolverOptions::default())
                 .map_err(|source| SimError::Integration {
@@ -125,7 +126,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                 trajectory: Vec::new(),
                 pending: Vec::new(),
                 committed_samples: 0,
-                finished_at: None,
+                finished_at: rests.then_some(t0),
             });
         }
         Ok(Self {
