@@ -173,7 +173,10 @@ fn simulate<I: Integrator<GrainSystem>>(
     let mut next_sample = 0u64;
     let mut buf = [0.0; 4];
     let (mut t_reported, mut hops_reported, mut since_report) = (t0, 0usize, 0u32);
-    while !rests {
+    loop {
+        if rests {
+            break;
+        }
         let outcome = solver.step()?;
         since_report += 1;
         if since_report >= PROGRESS_EVERY {
