@@ -96,8 +96,9 @@ pub struct RodasOptions {
     /// `IWORK(2) = 1`); off: the classical controller.
     pub predictive: bool,
     /// The system does not depend on `t` explicitly: skip the forward difference of `∂f/∂t`
-    /// (one right-hand side evaluation per step). Default `false` (always correct); the
-    /// grain's equations of motion are autonomous.
+    /// (one right-hand side evaluation per step). Default `false`; a system that says it is
+    /// autonomous ([`System::is_autonomous`], e.g. the grain's equations of motion) is
+    /// treated so whatever this says.
     pub autonomous: bool,
     /// Fixed-step mode (no error control; every step accepted), as
     /// [`super::Dopri5Options::fixed_step`]: for convergence studies of the fourth-order
@@ -401,7 +402,7 @@ impl Rodas {
             }
             ctr.rhs_evals += n as u64;
         }
-        if self.opts.autonomous {
+        if self.opts.autonomous || sys.is_autonomous() {
             ft.fill(0.0);
         } else {
             let delta = (f64::EPSILON * t.abs().max(1e-5)).sqrt();

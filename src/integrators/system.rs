@@ -115,6 +115,13 @@ pub trait System {
         ZenoAction::Error
     }
 
+    /// Whether `f` does not depend on `t` (default `false`). A method that needs `∂f/∂t`
+    /// (Rosenbrock, [`crate::integrators::Rodas`]) then takes it as zero instead of spending
+    /// one RHS evaluation per step on a difference.
+    fn is_autonomous(&self) -> bool {
+        false
+    }
+
     /// Writes the Jacobian `∂f/∂y` at `(t, y)` into `jac`, row-major `dim × dim`
     /// (`jac[i·dim + j] = ∂f_i/∂y_j`), and returns `true`; must not allocate. The default
     /// writes nothing and returns `false`: the system has no analytic Jacobian, and a method

@@ -188,6 +188,11 @@ impl System for Ref2002 {
         dydt[3] = dw;
     }
 
+    /// Steady flow: the model does not depend on time.
+    fn is_autonomous(&self) -> bool {
+        true
+    }
+
     fn n_events(&self) -> usize {
         if self.with_events {
             2

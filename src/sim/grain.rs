@@ -382,6 +382,11 @@ impl System for GrainSystem {
         self.flight.rhs(y, dydt);
     }
 
+    /// The flow is steady: the grain's equations do not depend on time.
+    fn is_autonomous(&self) -> bool {
+        true
+    }
+
     /// The analytic Jacobian of the grain's equations ([`crate::physics::Flight::jacobian`]),
     /// for the stiff method.
     fn jacobian(&self, _t: f64, y: &[f64], jac: &mut [f64]) -> bool {
