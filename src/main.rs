@@ -668,11 +668,25 @@ fn numbers_json(
     depth: Option<f64>,
     slope: Option<f64>,
 ) -> anyhow::Result<serde_json::Value> {
+    use saltation::scene::limits;
+    // The ranges of the scene fields these flags stand for (`saltation::scene::limits`); a
+    // lower bound of 0 is exclusive.
     let check = |flag: &str, v: f64| -> anyhow::Result<f64> {
-        if v.is_finite() && v > 0.0 {
+        let (lo, hi) = match flag {
+            "diameter" => limits::DIAMETER,
+            "density" => limits::GRAIN_DENSITY,
+            "shear-velocity" | "critical-shear-velocity" => limits::SHEAR_VELOCITY,
+            "flume-width" => limits::FLUME_WIDTH,
+            "depth" => limits::DEPTH,
+            _ => limits::SLOPE,
+        };
+        let ok = v.is_finite() && v <= hi && if lo == 0.0 { v > 0.0 } else { v >= lo };
+        if ok {
             Ok(v)
+        } else if lo == 0.0 {
+            anyhow::bail!("--{flag} = {v:e}: must be in (0, {hi:e}] (the scene's range)")
         } else {
-            anyhow::bail!("--{flag} = {v}: must be a finite number > 0")
+            anyhow::bail!("--{flag} = {v:e}: must be in [{lo:e}, {hi:e}] (the scene's range)")
         }
     };
     let fluid = Fluid::default();
