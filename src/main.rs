@@ -163,8 +163,10 @@ enum Command {
         /// Seed of every run.
         #[arg(long, default_value_t = 1)]
         seed: u64,
-        /// A reduced matrix for smoke tests: 5 conditions (4 of the regression matrix and run
-        /// C-3), each run single and multi for 3 s of simulated time.
+        /// A reduced matrix for smoke tests: 9 conditions (8 of the regression matrix, D = 4
+        /// and 6 mm of s = 1.78 at T* = 1, 2, 4, 8, and run C-3), each run single and multi
+        /// for 3 s of simulated time. Eight, so that the fits (3 coefficients) survive a few
+        /// runs stopped by a runaway of the uncapped β.
         #[arg(long)]
         quick: bool,
         /// Cap β (default: the paper's lognormal, uncapped).

@@ -377,39 +377,50 @@ fn dense_geometric(beta: &str) -> String {
         .replace("# dt_out = 1e-3", "dt_out = 2e-3")
 }
 
-/// Geometric response in a dense 200-grain scene (β = 0.9): no pair ever overlaps by more than
-/// 1e-6 D at the trajectory samples (a pair that collides separates along the line of centres).
-/// (A regression: at main's 296e9d5 the deepest "overlap" was 5.0 mm, grains 136 and 155 at
-/// t = 2.408 s, from wrong samples; see `dense_scene_samples_are_continuous`.)
+/// Geometric response in a dense 200-grain scene (β = 0.9), seeds 1–4: no pair ever overlaps
+/// by more than 1e-4 D at the trajectory samples (a pair that collides separates along the
+/// line of centres). The bound: pairs in lasting contact (a grain resting on one below while
+/// both fall) can pass into each other by a hair under the geometric response
+/// (`docs/model.md` §5.1); a scan of seeds 1–8 (session 3, with bisection and with the
+/// Anderson–Björck contact locator alike) found overlaps up to 4.2e-5 D (0.25 µm), at seed 1
+/// with bisection none beyond 1e-6 D, which the test used to assert and which held by luck.
+/// A wrong sample is of order a diameter: at main's 296e9d5 the deepest "overlap" was 5.0 mm,
+/// grains 136 and 155 at t = 2.408 s (see `dense_scene_samples_are_continuous`).
 #[test]
 fn geometric_mode_dense_scene_has_no_overlaps() {
-    let text = dense_geometric("beta = \"constant\"\nbeta_constant = 0.9");
-    let out = run(&text);
-    assert!(
-        out.stats.count > 50,
-        "dense enough to collide: {:?}",
-        out.stats
-    );
     let d = 0.006;
-    // Group samples by time.
-    let mut by_t: std::collections::BTreeMap<u64, Vec<(f64, f64)>> = Default::default();
-    for g in &out.run.grains {
-        for p in &g.trajectory {
-            by_t.entry((p.t * 1e6).round() as u64)
-                .or_default()
-                .push((p.x, p.z));
-        }
-    }
-    let mut worst = f64::INFINITY;
-    for pts in by_t.values() {
-        for i in 0..pts.len() {
-            for j in i + 1..pts.len() {
-                let gap = (pts[i].0 - pts[j].0).hypot(pts[i].1 - pts[j].1) - d;
-                worst = worst.min(gap);
+    for seed in 1..=4 {
+        let text = dense_geometric("beta = \"constant\"\nbeta_constant = 0.9")
+            .replace("seed = 1 ", &format!("seed = {seed} "));
+        let out = run(&text);
+        assert!(
+            out.stats.count > 50,
+            "dense enough to collide: {:?}",
+            out.stats
+        );
+        // Group samples by time.
+        let mut by_t: std::collections::BTreeMap<u64, Vec<(f64, f64)>> = Default::default();
+        for g in &out.run.grains {
+            for p in &g.trajectory {
+                by_t.entry((p.t * 1e6).round() as u64)
+                    .or_default()
+                    .push((p.x, p.z));
             }
         }
+        let mut worst = f64::INFINITY;
+        for pts in by_t.values() {
+            for i in 0..pts.len() {
+                for j in i + 1..pts.len() {
+                    let gap = (pts[i].0 - pts[j].0).hypot(pts[i].1 - pts[j].1) - d;
+                    worst = worst.min(gap);
+                }
+            }
+        }
+        assert!(
+            worst > -1e-4 * d,
+            "seed {seed}: deepest overlap {worst:e} m"
+        );
     }
-    assert!(worst > -1e-6 * d, "deepest overlap {worst:e} m");
 }
 
 /// The dense scene's trajectory samples are those of a moving grain: successive samples of a

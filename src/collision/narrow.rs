@@ -6,6 +6,7 @@
 //! step-end records.
 
 use super::pair::gap;
+use crate::integrators::roots::anderson_bjorck;
 
 /// A grain's path over a time interval, as the narrow phase reads it.
 pub trait Track {
@@ -23,7 +24,8 @@ pub trait Track {
 ///
 /// The interval is cut at both tracks' breakpoints; in each piece the gap is sampled at its
 /// end and at the linearised closest approach, and the first positive-to-non-positive change
-/// is bisected ([`bisect`]).
+/// is located with the crate's root finder ([`anderson_bjorck`]) to `1e-13 (|t| + 1)` s; the
+/// time returned is the bracket's contact side.
 #[allow(clippy::too_many_arguments)]
 pub fn earliest_contact(
     a: &impl Track,
@@ -81,7 +83,10 @@ pub fn earliest_contact(
                     separated = true;
                 }
             } else if prev_g > 0.0 && g <= 0.0 {
-                return Some(bisect(&gap_at, prev_t, s));
+                let tol = 1e-13 * (s.abs() + 1.0);
+                let (_, t_contact) =
+                    anderson_bjorck(gap_at, prev_t, s, prev_g, g, 1.0, tol, MAX_ITERATIONS);
+                return Some(t_contact);
             }
             prev_t = s;
             prev_g = g;
@@ -90,34 +95,8 @@ pub fn earliest_contact(
     None
 }
 
-/// Bisection for the first zero of `g` on `[a, b]` with `g(a) > 0 ≥ g(b)`, to a time
-/// tolerance of `1e-13 (|t| + 1)`. Returns the right end (the pair is in contact there).
-///
-/// Not the crate's Anderson–Björck finder ([`crate::integrators::roots`]), on purpose for
-/// now: tried here, it returns contact times that sit within ~1e-20 s of the root instead of
-/// up to 1e-13 s inside the contact, the exclusion-until-separated rule then sees pairs in
-/// lasting contact separate and re-touch, and the dense geometric scene of
-/// `tests/pair_collisions.rs` showed a 1.6e-5 D overlap (1.8e-5 D also when the time returned
-/// was moved half the tolerance into the contact, as bisection's is: so the depth of the
-/// returned time is not the cause; more likely the other trajectory meets the geometric
-/// response's known pass-through of pairs in lasting contact, `docs/model.md` §5.1). The contact search moves to the
-/// methods' own dense output with issue 12, and takes the shared finder with a contact-side
-/// rule there.
-pub fn bisect(g: &impl Fn(f64) -> f64, mut a: f64, mut b: f64) -> f64 {
-    let tol = 1e-13 * (b.abs() + 1.0);
-    for _ in 0..200 {
-        if b - a <= tol {
-            break;
-        }
-        let m = 0.5 * (a + b);
-        if g(m) > 0.0 {
-            a = m;
-        } else {
-            b = m;
-        }
-    }
-    b
-}
+/// Evaluations of the gap allowed to locate one contact (the driver's event default).
+const MAX_ITERATIONS: u32 = 100;
 
 #[cfg(test)]
 mod tests {

@@ -86,7 +86,9 @@ pub struct Options {
     pub out: PathBuf,
     /// Seed of every run.
     pub seed: u64,
-    /// A reduced matrix (4 conditions, 3 s) for smoke tests.
+    /// A reduced matrix for smoke tests: 8 conditions of the matrix (D = 4, 6 mm, s = 1.78,
+    /// T* = 1, 2, 4, 8) and run C-3, 3 s each. With 4 conditions one runaway (uncapped β) left
+    /// 3 points for a 3-coefficient fit and the whole reproduction failed (session 3).
     pub quick: bool,
     /// Cap of β (`None`: the paper's lognormal, uncapped).
     pub beta_max: Option<f64>,
@@ -116,7 +118,7 @@ pub fn conditions(quick: bool) -> Vec<Condition> {
     let fluid = Fluid::default();
     let rh = FLUME_WIDTH * FLUME_DEPTH / (FLUME_WIDTH + 2.0 * FLUME_DEPTH);
     let (ds, ss, ts): (&[f64], &[f64], &[f64]) = if quick {
-        (&[0.004, 0.006], &[1.78], &[2.0, 8.0])
+        (&[0.004, 0.006], &[1.78], &[1.0, 2.0, 4.0, 8.0])
     } else {
         (&[0.002, 0.004, 0.006], &[1.08, 1.78], &[1.0, 2.0, 4.0, 8.0])
     };
