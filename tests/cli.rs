@@ -120,7 +120,7 @@ fn help_command_and_its_own_help() {
 #[test]
 fn reproduce_help_counts_the_quick_conditions() {
     let n = saltation::studies::reproduce::conditions(true).len();
-    assert_eq!(n, 5);
+    assert_eq!(n, 9);
     let o = saltation(&["reproduce", "--help"]);
     assert!(o.status.success());
     let t = String::from_utf8_lossy(&o.stdout);
