@@ -33,6 +33,7 @@
 // for digit; the literals round to the nearest f64 all the same.
 #![allow(clippy::excessive_precision)]
 
+use super::dopri5::StepControl;
 use super::error::check_finite;
 use super::method::{dispatch_dim, Integrator, LANDING_SLACK};
 use super::{Counters, IntegrationError, System, Tolerance};
@@ -337,61 +338,22 @@ pub struct Dop853 {
     w: Vec<f64>,
 }
 
-impl Clone for Dop853 {
-    fn clone(&self) -> Self {
-        let mut c = Self::new(self.opts.clone());
-        c.clone_from(self);
-        c
-    }
-    /// Reuses the work array (no allocation once sized).
-    fn clone_from(&mut self, src: &Self) {
-        self.opts.clone_from(&src.opts);
-        self.n = src.n;
-        self.t = src.t;
-        self.t_prev = src.t_prev;
-        self.h = src.h;
-        self.h_used = src.h_used;
-        self.facold = src.facold;
-        self.reject = src.reject;
-        self.naccpt = src.naccpt;
-        self.hlamb = src.hlamb;
-        self.iasti = src.iasti;
-        self.nonsti = src.nonsti;
-        self.w.clone_from(&src.w);
-    }
-}
-
-/// Expands a tolerance to one value per component (as `Dopri5` does; that helper is private
-/// to its module).
-fn expand(
-    tol: &Tolerance,
-    n: usize,
-    field: &'static str,
-    out: &mut Vec<f64>,
-) -> Result<(), IntegrationError> {
-    out.clear();
-    match tol {
-        Tolerance::Scalar(v) => out.resize(n, *v),
-        Tolerance::PerComponent(v) => {
-            if v.len() != n {
-                return Err(IntegrationError::InvalidSetting {
-                    field,
-                    value: format!("{} components", v.len()),
-                    reason: "a per-component tolerance needs one value per state component",
-                });
-            }
-            out.extend_from_slice(v)
-        }
-    }
-    if out.iter().any(|v| !(v.is_finite() && *v >= 0.0)) {
-        return Err(IntegrationError::InvalidSetting {
-            field,
-            value: format!("{tol:?}"),
-            reason: "tolerances must be finite and >= 0",
-        });
-    }
-    Ok(())
-}
+// A clone is a checkpoint; `clone_from` reuses the work array (no allocation once sized).
+crate::clone_reusing!(impl for Dop853 {
+    opts,
+    n,
+    t,
+    t_prev,
+    h,
+    h_used,
+    facold,
+    reject,
+    naccpt,
+    hlamb,
+    iasti,
+    nonsti,
+    w,
+});
 
 impl Dop853 {
     /// A Dop853 with the given settings (checked at `start`).
@@ -436,31 +398,15 @@ impl Dop853 {
                 reason,
             })
         };
-        if !(o.h_max > 0.0) {
-            return bad("h_max", o.h_max, "must be > 0");
-        }
-        if !(o.h_min >= 0.0 && o.h_min.is_finite()) {
-            return bad("h_min", o.h_min, "must be finite and >= 0");
-        }
-        if let Some(h0) = o.h0 {
-            if !(h0.is_finite() && h0 > 0.0) {
-                return bad("h0", h0, "must be finite and > 0");
-            }
-        }
-        if let Some(h) = o.fixed_step {
-            if !(h.is_finite() && h > 0.0) {
-                return bad("fixed_step", h, "must be finite and > 0");
-            }
-        }
-        if !(o.safety > 0.0 && o.safety < 1.0) {
-            return bad("safety", o.safety, "must be in (0, 1)");
-        }
-        if !(o.fac_min > 0.0 && o.fac_min < 1.0) {
-            return bad("fac_min", o.fac_min, "must be in (0, 1)");
-        }
-        if !(o.fac_max > 1.0) {
-            return bad("fac_max", o.fac_max, "must be > 1");
-        }
+        super::dopri5::check_step_control(StepControl {
+            h_max: o.h_max,
+            h_min: o.h_min,
+            h0: o.h0,
+            fixed_step: o.fixed_step,
+            safety: o.safety,
+            fac_min: o.fac_min,
+            fac_max: o.fac_max,
+        })?;
         if !(0.0..0.2).contains(&o.beta) {
             return bad("beta", o.beta, "must be in [0, 0.2)");
         }
@@ -559,8 +505,8 @@ impl<S: System + ?Sized> Integrator<S> for Dop853 {
         self.validate()?;
         let n = y.len();
         let (mut rtol, mut atol) = (Vec::new(), Vec::new());
-        expand(&self.opts.rtol, n, "rtol", &mut rtol)?;
-        expand(&self.opts.atol, n, "atol", &mut atol)?;
+        self.opts.rtol.expand(n, "rtol", &mut rtol)?;
+        self.opts.atol.expand(n, "atol", &mut atol)?;
         if rtol.iter().zip(&atol).any(|(r, a)| *r == 0.0 && *a == 0.0) {
             return Err(IntegrationError::InvalidSetting {
                 field: "rtol/atol",

@@ -63,7 +63,9 @@ impl From<f64> for Tolerance {
 }
 
 impl Tolerance {
-    fn expand(
+    /// One value per component, checked finite and `>= 0`, into `out` (its buffer reused);
+    /// `field` names the setting in the error. Shared by every adaptive method.
+    pub(crate) fn expand(
         &self,
         n: usize,
         field: &'static str,
@@ -92,6 +94,55 @@ impl Tolerance {
         }
         Ok(())
     }
+}
+
+/// The step-control settings every adaptive method shares, for [`check_step_control`].
+pub(crate) struct StepControl {
+    pub h_max: f64,
+    pub h_min: f64,
+    pub h0: Option<f64>,
+    pub fixed_step: Option<f64>,
+    pub safety: f64,
+    pub fac_min: f64,
+    pub fac_max: f64,
+}
+
+/// Checks the shared step-control settings (Dopri5, DOP853, Rodas): the first bad one is
+/// reported, naming it.
+pub(crate) fn check_step_control(o: StepControl) -> Result<(), IntegrationError> {
+    let bad = |field, value: f64, reason| {
+        Err(IntegrationError::InvalidSetting {
+            field,
+            value: value.to_string(),
+            reason,
+        })
+    };
+    if !(o.h_max > 0.0) {
+        return bad("h_max", o.h_max, "must be > 0");
+    }
+    if !(o.h_min >= 0.0 && o.h_min.is_finite()) {
+        return bad("h_min", o.h_min, "must be finite and >= 0");
+    }
+    if let Some(h0) = o.h0 {
+        if !(h0.is_finite() && h0 > 0.0) {
+            return bad("h0", h0, "must be finite and > 0");
+        }
+    }
+    if let Some(h) = o.fixed_step {
+        if !(h.is_finite() && h > 0.0) {
+            return bad("fixed_step", h, "must be finite and > 0");
+        }
+    }
+    if !(o.safety > 0.0 && o.safety < 1.0) {
+        return bad("safety", o.safety, "must be in (0, 1)");
+    }
+    if !(o.fac_min > 0.0 && o.fac_min < 1.0) {
+        return bad("fac_min", o.fac_min, "must be in (0, 1)");
+    }
+    if !(o.fac_max > 1.0) {
+        return bad("fac_max", o.fac_max, "must be > 1");
+    }
+    Ok(())
 }
 
 /// Settings of [`Dopri5`]. Defaults are Hairer's unless stated.
@@ -264,31 +315,15 @@ impl Dopri5 {
                 reason,
             })
         };
-        if !(o.h_max > 0.0) {
-            return bad("h_max", o.h_max, "must be > 0");
-        }
-        if !(o.h_min >= 0.0 && o.h_min.is_finite()) {
-            return bad("h_min", o.h_min, "must be finite and >= 0");
-        }
-        if let Some(h0) = o.h0 {
-            if !(h0.is_finite() && h0 > 0.0) {
-                return bad("h0", h0, "must be finite and > 0");
-            }
-        }
-        if let Some(h) = o.fixed_step {
-            if !(h.is_finite() && h > 0.0) {
-                return bad("fixed_step", h, "must be finite and > 0");
-            }
-        }
-        if !(o.safety > 0.0 && o.safety < 1.0) {
-            return bad("safety", o.safety, "must be in (0, 1)");
-        }
-        if !(o.fac_min > 0.0 && o.fac_min < 1.0) {
-            return bad("fac_min", o.fac_min, "must be in (0, 1)");
-        }
-        if !(o.fac_max > 1.0) {
-            return bad("fac_max", o.fac_max, "must be > 1");
-        }
+        check_step_control(StepControl {
+            h_max: o.h_max,
+            h_min: o.h_min,
+            h0: o.h0,
+            fixed_step: o.fixed_step,
+            safety: o.safety,
+            fac_min: o.fac_min,
+            fac_max: o.fac_max,
+        })?;
         if !(0.0..0.2).contains(&o.beta) {
             return bad("beta", o.beta, "must be in [0, 0.2)");
         }

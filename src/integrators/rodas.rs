@@ -20,6 +20,7 @@
 //! Gustafsson's predictive controller on accepted steps. The Jacobian (and `∂f/∂t`) is formed
 //! once per step and kept over its rejected attempts.
 
+use super::dopri5::StepControl;
 use super::error::check_finite;
 use super::method::{dispatch_dim, Integrator, LANDING_SLACK};
 use super::{Counters, IntegrationError, System, Tolerance};
@@ -281,39 +282,15 @@ impl Rodas {
 
     fn validate(&self) -> Result<(), IntegrationError> {
         let o = &self.opts;
-        let bad = |field, value: f64, reason| {
-            Err(IntegrationError::InvalidSetting {
-                field,
-                value: value.to_string(),
-                reason,
-            })
-        };
-        if !(o.h_max > 0.0) {
-            return bad("h_max", o.h_max, "must be > 0");
-        }
-        if !(o.h_min >= 0.0 && o.h_min.is_finite()) {
-            return bad("h_min", o.h_min, "must be finite and >= 0");
-        }
-        if let Some(h0) = o.h0 {
-            if !(h0.is_finite() && h0 > 0.0) {
-                return bad("h0", h0, "must be finite and > 0");
-            }
-        }
-        if let Some(h) = o.fixed_step {
-            if !(h.is_finite() && h > 0.0) {
-                return bad("fixed_step", h, "must be finite and > 0");
-            }
-        }
-        if !(o.safety > 0.0 && o.safety < 1.0) {
-            return bad("safety", o.safety, "must be in (0, 1)");
-        }
-        if !(o.fac_min > 0.0 && o.fac_min < 1.0) {
-            return bad("fac_min", o.fac_min, "must be in (0, 1)");
-        }
-        if !(o.fac_max > 1.0) {
-            return bad("fac_max", o.fac_max, "must be > 1");
-        }
-        Ok(())
+        super::dopri5::check_step_control(StepControl {
+            h_max: o.h_max,
+            h_min: o.h_min,
+            h0: o.h0,
+            fixed_step: o.fixed_step,
+            safety: o.safety,
+            fac_min: o.fac_min,
+            fac_max: o.fac_max,
+        })
     }
 
     /// Hairer's initial step (`HINIT` of dopri5.f) with the exponent of an error estimate of
@@ -503,8 +480,8 @@ impl<S: System + ?Sized> Integrator<S> for Rodas {
             });
         }
         let (mut rtol, mut atol) = (Vec::new(), Vec::new());
-        expand(&self.opts.rtol, n, "rtol", &mut rtol)?;
-        expand(&self.opts.atol, n, "atol", &mut atol)?;
+        self.opts.rtol.expand(n, "rtol", &mut rtol)?;
+        self.opts.atol.expand(n, "atol", &mut atol)?;
         if rtol.iter().zip(&atol).any(|(r, a)| *r == 0.0 && *a == 0.0) {
             return Err(IntegrationError::InvalidSetting {
                 field: "rtol/atol",
@@ -784,38 +761,6 @@ impl Rodas {
         ctr.steps_accepted += 1;
         check_finite(t1, f)
     }
-}
-
-/// Expands a tolerance to one value per component (as `Dopri5` does; that helper is private
-/// to its module).
-fn expand(
-    tol: &Tolerance,
-    n: usize,
-    field: &'static str,
-    out: &mut Vec<f64>,
-) -> Result<(), IntegrationError> {
-    out.clear();
-    match tol {
-        Tolerance::Scalar(v) => out.resize(n, *v),
-        Tolerance::PerComponent(v) => {
-            if v.len() != n {
-                return Err(IntegrationError::InvalidSetting {
-                    field,
-                    value: format!("{} components", v.len()),
-                    reason: "a per-component tolerance needs one value per state component",
-                });
-            }
-            out.extend_from_slice(v)
-        }
-    }
-    if out.iter().any(|v| !(v.is_finite() && *v >= 0.0)) {
-        return Err(IntegrationError::InvalidSetting {
-            field,
-            value: format!("{tol:?}"),
-            reason: "tolerances must be finite and >= 0",
-        });
-    }
-    Ok(())
 }
 
 #[cfg(test)]
