@@ -33,7 +33,7 @@
 // for digit; the literals round to the nearest f64 all the same.
 #![allow(clippy::excessive_precision)]
 
-use super::dopri5::StepControl;
+use super::adaptive::{HinitRows, StepControl};
 use super::error::check_finite;
 use super::method::{dispatch_dim, Integrator, LANDING_SLACK};
 use super::{Counters, IntegrationError, System, Tolerance};
@@ -398,7 +398,7 @@ impl Dop853 {
                 reason,
             })
         };
-        super::dopri5::check_step_control(StepControl {
+        super::adaptive::check_step_control(StepControl {
             h_max: o.h_max,
             h_min: o.h_min,
             h0: o.h0,
@@ -424,37 +424,21 @@ impl Dop853 {
         let t = self.t;
         let h_max = self.opts.h_max;
         let [y, f, f1, y1, .., rtol, atol] = rows(&mut self.w, n);
-        let (mut dnf, mut dny) = (0.0, 0.0);
-        for i in 0..n {
-            let sk = atol[i] + rtol[i] * y[i].abs();
-            dnf += (f[i] / sk).powi(2);
-            dny += (y[i] / sk).powi(2);
-        }
-        let mut h = if dnf <= 1e-10 || dny <= 1e-10 {
-            1e-6
-        } else {
-            (dny / dnf).sqrt() * 0.01
-        };
-        h = h.min(h_max);
-        // Explicit Euler step, then an estimate of the second derivative.
-        for i in 0..n {
-            y1[i] = y[i] + h * f[i];
-        }
-        sys.rhs(t + h, y1, f1);
-        ctr.rhs_evals += 1;
-        let mut der2 = 0.0;
-        for i in 0..n {
-            let sk = atol[i] + rtol[i] * y[i].abs();
-            der2 += ((f1[i] - f[i]) / sk).powi(2);
-        }
-        let der2 = der2.sqrt() / h;
-        let der12 = der2.abs().max(dnf.sqrt());
-        let h1 = if der12 <= 1e-15 || !der12.is_finite() {
-            (h * 1e-3).max(1e-6)
-        } else {
-            (0.01 / der12).powf(1.0 / 8.0)
-        };
-        (100.0 * h).min(h1).min(h_max)
+        super::adaptive::initial_step(
+            sys,
+            t,
+            HinitRows {
+                y,
+                f,
+                rtol,
+                atol,
+                y1,
+                f1,
+            },
+            8,
+            h_max,
+            ctr,
+        )
     }
 
     /// Moves to `(t, y)`: state, FSAL derivative, controller memory. Leaves the dense-output

@@ -3,6 +3,7 @@
 //! FSAL, the mixed error norm, the PI step-size controller, the initial-step heuristic,
 //! Shampine's fourth-order dense output and the stiffness test as a diagnostic.
 
+use super::adaptive::{HinitRows, StepControl};
 use super::error::check_finite;
 use super::method::{dispatch_dim, Integrator, LANDING_SLACK};
 use super::{Counters, IntegrationError, System};
@@ -94,55 +95,6 @@ impl Tolerance {
         }
         Ok(())
     }
-}
-
-/// The step-control settings every adaptive method shares, for [`check_step_control`].
-pub(crate) struct StepControl {
-    pub h_max: f64,
-    pub h_min: f64,
-    pub h0: Option<f64>,
-    pub fixed_step: Option<f64>,
-    pub safety: f64,
-    pub fac_min: f64,
-    pub fac_max: f64,
-}
-
-/// Checks the shared step-control settings (Dopri5, DOP853, Rodas): the first bad one is
-/// reported, naming it.
-pub(crate) fn check_step_control(o: StepControl) -> Result<(), IntegrationError> {
-    let bad = |field, value: f64, reason| {
-        Err(IntegrationError::InvalidSetting {
-            field,
-            value: value.to_string(),
-            reason,
-        })
-    };
-    if !(o.h_max > 0.0) {
-        return bad("h_max", o.h_max, "must be > 0");
-    }
-    if !(o.h_min >= 0.0 && o.h_min.is_finite()) {
-        return bad("h_min", o.h_min, "must be finite and >= 0");
-    }
-    if let Some(h0) = o.h0 {
-        if !(h0.is_finite() && h0 > 0.0) {
-            return bad("h0", h0, "must be finite and > 0");
-        }
-    }
-    if let Some(h) = o.fixed_step {
-        if !(h.is_finite() && h > 0.0) {
-            return bad("fixed_step", h, "must be finite and > 0");
-        }
-    }
-    if !(o.safety > 0.0 && o.safety < 1.0) {
-        return bad("safety", o.safety, "must be in (0, 1)");
-    }
-    if !(o.fac_min > 0.0 && o.fac_min < 1.0) {
-        return bad("fac_min", o.fac_min, "must be in (0, 1)");
-    }
-    if !(o.fac_max > 1.0) {
-        return bad("fac_max", o.fac_max, "must be > 1");
-    }
-    Ok(())
 }
 
 /// Settings of [`Dopri5`]. Defaults are Hairer's unless stated.
@@ -315,7 +267,7 @@ impl Dopri5 {
                 reason,
             })
         };
-        check_step_control(StepControl {
+        super::adaptive::check_step_control(StepControl {
             h_max: o.h_max,
             h_min: o.h_min,
             h0: o.h0,
@@ -339,37 +291,21 @@ impl Dopri5 {
         // the last step's interpolant must stay valid (it used Y1 here and was clobbered, so
         // trajectory samples between a step's start and a reset inside it were wrong).
         let [y, f, _, _, k2, _, _, _, _, _, _, y1, rtol, atol] = rows(&mut self.w, n);
-        let (mut dnf, mut dny) = (0.0, 0.0);
-        for i in 0..n {
-            let sk = atol[i] + rtol[i] * y[i].abs();
-            dnf += (f[i] / sk).powi(2);
-            dny += (y[i] / sk).powi(2);
-        }
-        let mut h = if dnf <= 1e-10 || dny <= 1e-10 {
-            1e-6
-        } else {
-            (dny / dnf).sqrt() * 0.01
-        };
-        h = h.min(h_max);
-        // Explicit Euler step, then an estimate of the second derivative.
-        for i in 0..n {
-            y1[i] = y[i] + h * f[i];
-        }
-        sys.rhs(t + h, y1, k2);
-        ctr.rhs_evals += 1;
-        let mut der2 = 0.0;
-        for i in 0..n {
-            let sk = atol[i] + rtol[i] * y[i].abs();
-            der2 += ((k2[i] - f[i]) / sk).powi(2);
-        }
-        let der2 = der2.sqrt() / h;
-        let der12 = der2.abs().max(dnf.sqrt());
-        let h1 = if der12 <= 1e-15 || !der12.is_finite() {
-            (h * 1e-3).max(1e-6)
-        } else {
-            (0.01 / der12).powf(1.0 / 5.0)
-        };
-        (100.0 * h).min(h1).min(h_max)
+        super::adaptive::initial_step(
+            sys,
+            t,
+            HinitRows {
+                y,
+                f,
+                rtol,
+                atol,
+                y1,
+                f1: k2,
+            },
+            5,
+            h_max,
+            ctr,
+        )
     }
 }
 

@@ -6,6 +6,7 @@
 //! This module knows nothing of sediment: it is tested and benchmarked on the exact problems
 //! of [`catalogue`] alone.
 
+mod adaptive;
 pub mod catalogue;
 mod choice;
 mod dop853;

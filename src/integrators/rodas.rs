@@ -20,7 +20,7 @@
 //! Gustafsson's predictive controller on accepted steps. The Jacobian (and `∂f/∂t`) is formed
 //! once per step and kept over its rejected attempts.
 
-use super::dopri5::StepControl;
+use super::adaptive::{HinitRows, StepControl};
 use super::error::check_finite;
 use super::method::{dispatch_dim, Integrator, LANDING_SLACK};
 use super::{Counters, IntegrationError, System, Tolerance};
@@ -282,7 +282,7 @@ impl Rodas {
 
     fn validate(&self) -> Result<(), IntegrationError> {
         let o = &self.opts;
-        super::dopri5::check_step_control(StepControl {
+        super::adaptive::check_step_control(StepControl {
             h_max: o.h_max,
             h_min: o.h_min,
             h0: o.h0,
@@ -302,36 +302,21 @@ impl Rodas {
         let h_max = self.opts.h_max;
         let r = rows(&mut self.w, n);
         let [y, f, _, _, _, _, k1, _, _, _, _, _, ys, _, rtol, atol] = r;
-        let (mut dnf, mut dny) = (0.0, 0.0);
-        for i in 0..n {
-            let sk = atol[i] + rtol[i] * y[i].abs();
-            dnf += (f[i] / sk).powi(2);
-            dny += (y[i] / sk).powi(2);
-        }
-        let mut h = if dnf <= 1e-10 || dny <= 1e-10 {
-            1e-6
-        } else {
-            (dny / dnf).sqrt() * 0.01
-        };
-        h = h.min(h_max);
-        for i in 0..n {
-            ys[i] = y[i] + h * f[i];
-        }
-        sys.rhs(t + h, ys, k1);
-        ctr.rhs_evals += 1;
-        let mut der2 = 0.0;
-        for i in 0..n {
-            let sk = atol[i] + rtol[i] * y[i].abs();
-            der2 += ((k1[i] - f[i]) / sk).powi(2);
-        }
-        let der2 = der2.sqrt() / h;
-        let der12 = der2.abs().max(dnf.sqrt());
-        let h1 = if der12 <= 1e-15 || !der12.is_finite() {
-            (h * 1e-3).max(1e-6)
-        } else {
-            (0.01 / der12).powf(0.25)
-        };
-        (100.0 * h).min(h1).min(h_max)
+        super::adaptive::initial_step(
+            sys,
+            t,
+            HinitRows {
+                y,
+                f,
+                rtol,
+                atol,
+                y1: ys,
+                f1: k1,
+            },
+            4,
+            h_max,
+            ctr,
+        )
     }
 
     /// Moves to `(t, y)`: state, derivative, controller memory. Leaves the continuous output's

@@ -1,0 +1,118 @@
+//! What the adaptive methods (Dopri5, DOP853, Rodas) share: the check of their step-control
+//! settings and Hairer's initial step.
+
+use super::{Counters, IntegrationError, System};
+
+/// The step-control settings every adaptive method shares, for [`check_step_control`].
+pub(crate) struct StepControl {
+    pub h_max: f64,
+    pub h_min: f64,
+    pub h0: Option<f64>,
+    pub fixed_step: Option<f64>,
+    pub safety: f64,
+    pub fac_min: f64,
+    pub fac_max: f64,
+}
+
+/// Checks the shared step-control settings (Dopri5, DOP853, Rodas): the first bad one is
+/// reported, naming it.
+pub(crate) fn check_step_control(o: StepControl) -> Result<(), IntegrationError> {
+    let bad = |field, value: f64, reason| {
+        Err(IntegrationError::InvalidSetting {
+            field,
+            value: value.to_string(),
+            reason,
+        })
+    };
+    if !(o.h_max > 0.0) {
+        return bad("h_max", o.h_max, "must be > 0");
+    }
+    if !(o.h_min >= 0.0 && o.h_min.is_finite()) {
+        return bad("h_min", o.h_min, "must be finite and >= 0");
+    }
+    if let Some(h0) = o.h0 {
+        if !(h0.is_finite() && h0 > 0.0) {
+            return bad("h0", h0, "must be finite and > 0");
+        }
+    }
+    if let Some(h) = o.fixed_step {
+        if !(h.is_finite() && h > 0.0) {
+            return bad("fixed_step", h, "must be finite and > 0");
+        }
+    }
+    if !(o.safety > 0.0 && o.safety < 1.0) {
+        return bad("safety", o.safety, "must be in (0, 1)");
+    }
+    if !(o.fac_min > 0.0 && o.fac_min < 1.0) {
+        return bad("fac_min", o.fac_min, "must be in (0, 1)");
+    }
+    if !(o.fac_max > 1.0) {
+        return bad("fac_max", o.fac_max, "must be > 1");
+    }
+    Ok(())
+}
+
+/// The rows Hairer's initial step reads (`y`, `f = f(t, y)`, the tolerances) and the two
+/// scratch rows it writes (an Euler step and its derivative), which must not be rows the
+/// method's continuous output reads (a restart keeps the last step's interpolant).
+pub(crate) struct HinitRows<'a> {
+    pub y: &'a [f64],
+    pub f: &'a [f64],
+    pub rtol: &'a [f64],
+    pub atol: &'a [f64],
+    pub y1: &'a mut [f64],
+    pub f1: &'a mut [f64],
+}
+
+/// Hairer's initial step (`HINIT` of dopri5.f and dop853.f) for a method whose error estimate
+/// has order `order` (`IORD`): `h` with `h^order · max(‖f‖, ‖f'‖) = 0.01` in the scaled norm,
+/// at most 100 times the Euler-based guess and `h_max`. One RHS evaluation.
+pub(crate) fn initial_step<S: System + ?Sized>(
+    sys: &S,
+    t: f64,
+    r: HinitRows<'_>,
+    order: u32,
+    h_max: f64,
+    ctr: &mut Counters,
+) -> f64 {
+    let HinitRows {
+        y,
+        f,
+        rtol,
+        atol,
+        y1,
+        f1,
+    } = r;
+    let n = y.len();
+    let (mut dnf, mut dny) = (0.0, 0.0);
+    for i in 0..n {
+        let sk = atol[i] + rtol[i] * y[i].abs();
+        dnf += (f[i] / sk).powi(2);
+        dny += (y[i] / sk).powi(2);
+    }
+    let mut h = if dnf <= 1e-10 || dny <= 1e-10 {
+        1e-6
+    } else {
+        (dny / dnf).sqrt() * 0.01
+    };
+    h = h.min(h_max);
+    // Explicit Euler step, then an estimate of the second derivative.
+    for i in 0..n {
+        y1[i] = y[i] + h * f[i];
+    }
+    sys.rhs(t + h, y1, f1);
+    ctr.rhs_evals += 1;
+    let mut der2 = 0.0;
+    for i in 0..n {
+        let sk = atol[i] + rtol[i] * y[i].abs();
+        der2 += ((f1[i] - f[i]) / sk).powi(2);
+    }
+    let der2 = der2.sqrt() / h;
+    let der12 = der2.abs().max(dnf.sqrt());
+    let h1 = if der12 <= 1e-15 || !der12.is_finite() {
+        (h * 1e-3).max(1e-6)
+    } else {
+        (0.01 / der12).powf(1.0 / order as f64)
+    };
+    (100.0 * h).min(h1).min(h_max)
+}
