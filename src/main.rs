@@ -173,6 +173,53 @@ enum Command {
         #[arg(long)]
         beta_max: Option<f64>,
     },
+    /// Run a sweep: a base scene over axes of scene keys × seeds, each run in DIR/runs/<id>/.
+    ///
+    /// The sweep file names a base scene (`base = "scene.toml"`, relative to the sweep file, or
+    /// an inline [scene]), `seeds` (a count or a list), and [axes] of dotted scene keys
+    /// (`"grains.diameter" = [0.004, 0.006]`, the derived `t_star = [1, 4]`) or [[points]].
+    /// Every point is validated before anything runs. Each run is written as one set
+    /// (scene.toml, summary.json or failure.json, and with `records = true` its CSV files);
+    /// a run already in DIR is skipped, so a killed sweep resumes. `saltation merge DIR` then
+    /// gathers the runs. On Ctrl-C the runs in progress are dropped (exit status 130) and the
+    /// complete ones kept.
+    Sweep {
+        /// The sweep file (TOML).
+        file: PathBuf,
+        /// Output directory: created if missing; its sweep.json must be this sweep's.
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// Run only shard K of N (runs whose index is K mod N), K in 0..N. Default: from
+        /// SLURM_ARRAY_TASK_ID/_MIN/_MAX (or _COUNT) inside a Slurm job array, else all runs.
+        #[arg(long, value_name = "K/N")]
+        shard: Option<String>,
+        /// Worker threads (default: one per core). Results do not depend on it.
+        #[arg(long, value_name = "J")]
+        threads: Option<usize>,
+        /// Check the sweep file and print its points and runs without running anything.
+        #[arg(long)]
+        check: bool,
+    },
+    /// Gather a sweep's runs: DIR/runs.csv (one row per run), DIR/points.csv (per point: mean
+    /// over seeds with a 95 % bootstrap interval resampling seeds) and, with --fit, DIR/fits.json.
+    ///
+    /// Refuses a directory with missing runs or runs that do not match its sweep.json, naming
+    /// them. The bootstrap is seeded: merging twice gives the same bytes.
+    Merge {
+        /// The sweep's output directory.
+        dir: PathBuf,
+        /// Fit a power law a·D*^b·T*^c (Eqs. 15–16's form) of this statistic (a column of
+        /// runs.csv, e.g. stats.sh_over_d.mean) over the points, with bootstrap intervals over
+        /// seeds. May be repeated.
+        #[arg(long, value_name = "STATISTIC")]
+        fit: Vec<String>,
+        /// Bootstrap resamples.
+        #[arg(long, default_value_t = saltation::analysis::bootstrap::DEFAULT_RESAMPLES)]
+        resamples: usize,
+        /// Seed of the bootstrap.
+        #[arg(long, default_value_t = saltation::analysis::bootstrap::DEFAULT_SEED)]
+        bootstrap_seed: u64,
+    },
     /// Print the help of saltation, or of a command (`saltation help run`).
     Help {
         /// The command to describe.
@@ -191,7 +238,7 @@ fn main() -> ExitCode {
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) if e.is::<Interrupted>() => {
-            eprintln!("saltation: interrupted; the output directory was left as it was");
+            eprintln!("saltation: {e}");
             ExitCode::from(130)
         }
         Err(e) => {
@@ -203,11 +250,21 @@ fn main() -> ExitCode {
 
 /// The run was stopped by SIGINT or SIGTERM (exit status 130).
 #[derive(Debug)]
-struct Interrupted;
+struct Interrupted {
+    /// What became of the outputs.
+    note: &'static str,
+}
+
+impl Interrupted {
+    /// A command that writes one set.
+    const ONE_SET: Interrupted = Interrupted {
+        note: "the output directory was left as it was",
+    };
+}
 
 impl std::fmt::Display for Interrupted {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str("interrupted")
+        write!(f, "interrupted; {}", self.note)
     }
 }
 
@@ -304,7 +361,7 @@ impl Staged {
         s.staging = None;
         if s.interrupted {
             drop(set);
-            return Err(Interrupted.into());
+            return Err(Interrupted::ONE_SET.into());
         }
         set.commit()?;
         s.finished = true;
@@ -506,6 +563,50 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             );
             Ok(())
         }
+        Command::Sweep {
+            file,
+            out,
+            shard,
+            threads,
+            check,
+        } => sweep(&file, &out, shard.as_deref(), threads, check),
+        Command::Merge {
+            dir,
+            fit,
+            resamples,
+            bootstrap_seed,
+        } => {
+            if resamples < 100 {
+                anyhow::bail!("--resamples = {resamples}: must be at least 100");
+            }
+            let boot = saltation::analysis::bootstrap::Bootstrap {
+                resamples,
+                seed: bootstrap_seed,
+                ..Default::default()
+            };
+            let m = saltation::studies::merge::merge(&dir, &fit, &boot)?;
+            eprintln!(
+                "saltation: merged {} runs ({} failed) of {} points -> {}",
+                m.runs,
+                m.failed,
+                m.points,
+                dir.join("runs.csv").display()
+            );
+            for f in &m.fits {
+                let iv = |i: Option<saltation::analysis::bootstrap::Interval>| {
+                    i.map_or_else(
+                        || "(no interval: fewer than 4 seeds)".to_string(),
+                        |i| format!("[{:.3}, {:.3}]", i.lo, i.hi),
+                    )
+                };
+                eprintln!(
+                    "saltation: {} = {:.4} D*^{:.3} T*^{:.3}; 95 % intervals a {}, b {}, c {} ({} points, {} seeds)",
+                    f.statistic, f.fit.fit.a, f.fit.fit.b, f.fit.fit.c,
+                    iv(f.fit.a), iv(f.fit.b), iv(f.fit.c), f.points_used, f.fit.seeds
+                );
+            }
+            Ok(())
+        }
         Command::Help { command } => {
             let mut cmd = Cli::command();
             cmd.build();
@@ -521,6 +622,75 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             }
         }
     }
+}
+
+fn sweep(
+    file: &Path,
+    out: &Path,
+    shard: Option<&str>,
+    threads: Option<usize>,
+    check: bool,
+) -> anyhow::Result<()> {
+    use saltation::studies::sweep::{execute, Shard, Sweep, SweepError};
+    let sweep = Sweep::from_path(file).with_context(|| format!("{}", file.display()))?;
+    let shard = match shard {
+        Some(s) => Shard::parse(s)?,
+        None => Shard::from_slurm(|v| std::env::var(v).ok())?.unwrap_or(Shard::ALL),
+    };
+    if threads == Some(0) {
+        anyhow::bail!("--threads = 0: must be at least 1");
+    }
+    if check {
+        for p in &sweep.points {
+            println!("point {}: {}", p.index, p.label());
+        }
+        println!(
+            "ok: {} points × {} seeds = {} runs; shard {shard}: {} runs",
+            sweep.points.len(),
+            sweep.seeds.len(),
+            sweep.runs.len(),
+            sweep.shard(shard).count()
+        );
+        return Ok(());
+    }
+    let progress = Arc::new(Progress::new());
+    signal_state().cooperative = Some(Arc::clone(&progress));
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        .build()?;
+    let start = Instant::now();
+    let result = pool.install(|| {
+        if std::io::stderr().is_terminal() {
+            execute(&sweep, out, shard, &Bar::new("sweep"), &progress)
+        } else {
+            execute(
+                &sweep,
+                out,
+                shard,
+                &saltation::studies::NoProgress,
+                &progress,
+            )
+        }
+    });
+    let r = match result {
+        Err(SweepError::Cancelled) => {
+            return Err(Interrupted {
+                note: "the runs completed so far are kept; run the sweep again to resume",
+            }
+            .into())
+        }
+        r => r?,
+    };
+    eprintln!(
+        "saltation: shard {shard}: {} runs, {} complete before, {} run now ({} failed) in {:.1} s -> {}",
+        r.runs,
+        r.skipped,
+        r.done + r.failed,
+        r.failed,
+        start.elapsed().as_secs_f64(),
+        out.display()
+    );
+    Ok(())
 }
 
 fn load_scene(path: &Path, seed: Option<u64>) -> anyhow::Result<Scene> {
@@ -543,7 +713,7 @@ fn run_scene(path: &Path, out: &Path, seed: Option<u64>) -> anyhow::Result<()> {
     signal_state().cooperative = Some(Arc::clone(&progress));
     let start = Instant::now();
     let result = match simulate_with_bar(&scene, &progress) {
-        Err(SimError::Cancelled) => return Err(Interrupted.into()),
+        Err(SimError::Cancelled) => return Err(Interrupted::ONE_SET.into()),
         r => r?,
     };
     let wall = start.elapsed().as_secs_f64();

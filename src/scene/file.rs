@@ -249,7 +249,8 @@ pub struct CollisionSection {
     /// σ of ln β. Default 1.761, Eq. 10 ([`pair::PAPER_SIGMA_LN`]). Range [1e-6, 10]
     /// ([`limits::BETA_SIGMA_LN`]).
     pub beta_sigma_ln: Option<f64>,
-    /// Upper bound of β. Default none. Range [1e-6, 1e6] ([`limits::BETA_MAX`]).
+    /// Upper bound of β. Default none. Range [1e-6, 1e6] ([`limits::BETA_MAX`]), or `inf`
+    /// (no cap, the same as leaving it out).
     pub beta_max: Option<f64>,
     /// β for `beta = "constant"`. No default. Range [0, 100] ([`limits::BETA_CONSTANT`]).
     pub beta_constant: Option<f64>,

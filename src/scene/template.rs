@@ -58,7 +58,7 @@ model = "none"            # grain-grain collisions: none | paper (Eqs. 11-14, ra
 # beta = "lognormal"      # lognormal (Eq. 10) | constant (needs beta_constant)
 # beta_mu_ln = -0.354     # Eq. 10
 # beta_sigma_ln = 1.761   # Eq. 10
-# beta_max = 1.0          # cap beta (beta > 1 adds kinetic energy); default none
+# beta_max = 1.0          # cap beta (beta > 1 adds kinetic energy); default none (= inf)
 # window_max = 5e-3       # s, longest synchronisation window for locating contacts
 
 [forces]

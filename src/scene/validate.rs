@@ -3,7 +3,7 @@
 //! numbers and the work. Every default is read from its one home (see the module doc of
 //! [`super`]); every range from [`limits`].
 
-use super::error::{finite, in_range, invalid, range, speed, SceneError};
+use super::error::{finite, in_range, invalid, num, range, speed, SceneError};
 use super::file::{
     BedSection, CollisionSection, FlowSection, FluidSection, ForcesSection, GrainsSection,
     IntegratorSection, OutputSection, SceneFile,
@@ -696,7 +696,21 @@ fn collision(c: &CollisionSection) -> Result<Option<CollisionConfig>, SceneError
                             limits::BETA_SIGMA_LN,
                         )?,
                         max: match c.beta_max {
-                            Some(b) => in_range("collision.beta_max", b, limits::BETA_MAX)?,
+                            // `inf` is the absent cap, written out (a sweep axis over caps
+                            // names it as a value).
+                            Some(b) if b == f64::INFINITY => f64::INFINITY,
+                            Some(b) => in_range("collision.beta_max", b, limits::BETA_MAX)
+                                .map_err(|_| {
+                                    invalid(
+                                        "collision.beta_max",
+                                        b,
+                                        &format!(
+                                            "must be in [{}, {}], or inf (no cap)",
+                                            num(limits::BETA_MAX.0),
+                                            num(limits::BETA_MAX.1)
+                                        ),
+                                    )
+                                })?,
                             None => f64::INFINITY,
                         },
                     }

@@ -1,6 +1,7 @@
 //! The project's studies, each one command: [`reproduce`] (the paper's figures and fits),
 //! [`accuracy`] (work–precision of every integrator), [`canonical`] (the canonical problems
-//! `flight` and `hop` of `bench-problem`) and [`synth`] (synthetic collision measurements for
+//! `flight` and `hop` of `bench-problem`), [`sweep`] and [`merge`] (ensembles over seeds and
+//! scene keys, in shards for Slurm job arrays) and [`synth`] (synthetic collision measurements for
 //! `calibrate`). They sit on top of everything else: nothing in the library imports them.
 //!
 //! A long study reports its progress to a [`ProgressSink`] and draws nothing itself; the
@@ -8,7 +9,9 @@
 
 pub mod accuracy;
 pub mod canonical;
+pub mod merge;
 pub mod reproduce;
+pub mod sweep;
 pub mod synth;
 
 /// Where a long study reports how far it got (the CLI draws a bar from it; the library draws
