@@ -105,7 +105,7 @@ pub enum SweepError {
         source: std::io::Error,
     },
     /// A point's scene is not a valid scene.
-    #[error("sweep point {index} ({}): {source}", clip(.label, MAX_PART_CHARS))]
+    #[error("sweep point {index} ({})", clip(.label, MAX_PART_CHARS))]
     Point {
         /// The point's index (from 0).
         index: usize,
