@@ -172,6 +172,11 @@ enum Command {
         /// Cap β (default: the paper's lognormal, uncapped).
         #[arg(long)]
         beta_max: Option<f64>,
+        /// Seeds per run (seed, seed + 1, …): each condition's statistics are means over its
+        /// seeds, and the fits and the multi/single ratios get 95 % bootstrap intervals over
+        /// seeds (at least 4 seeds for an interval).
+        #[arg(long, default_value_t = saltation::studies::reproduce::DEFAULT_SEEDS)]
+        seeds: usize,
     },
     /// Run a sweep: a base scene over axes of scene keys × seeds, each run in DIR/runs/<id>/.
     ///
@@ -527,7 +532,11 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             seed,
             quick,
             beta_max,
+            seeds,
         } => {
+            if !(1..=1000).contains(&seeds) {
+                anyhow::bail!("--seeds = {seeds}: must be in [1, 1000]");
+            }
             if let Some(b) = beta_max {
                 let (lo, hi) = saltation::scene::limits::BETA_MAX;
                 if !(b.is_finite() && (lo..=hi).contains(&b)) {
@@ -542,6 +551,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 seed,
                 quick,
                 beta_max,
+                seeds,
+                bootstrap: Default::default(),
             };
             let r = if std::io::stderr().is_terminal() {
                 let bar = Bar::new("reproduce");

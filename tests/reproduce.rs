@@ -176,10 +176,9 @@ fn decode(path: &std::path::Path) -> image::RgbImage {
 fn quick_reproduction_end_to_end() {
     let dir = tempfile::tempdir().unwrap();
     let opts = |sub: &str| Options {
-        out: dir.path().join(sub),
-        seed: 1,
         quick: true,
-        beta_max: None,
+        seeds: 1,
+        ..Options::new(dir.path().join(sub))
     };
     let r = reproduce(&opts("a")).unwrap();
     for name in ["fig11.png", "fig12.png", "fig13.png"] {
@@ -239,15 +238,22 @@ fn quick_reproduction_end_to_end() {
     assert_eq!(progress.finished.load(Ordering::Relaxed), 1);
 }
 
-/// The README's main command through the binary, in quick form: `saltation reproduce --quick
-/// --out DIR` exits 0, writes its five files, and its report.json equals the library's, that
+/// The README's main command through the binary, in quick form with one seed (the committed
+/// reference's): `saltation reproduce --quick --seeds 1 --out DIR` exits 0, writes its five files, and its report.json equals the library's, that
 /// is the committed reference (`tests/reference/reproduce_quick.json`, wall time left out).
 #[test]
 fn quick_reproduction_through_the_binary() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("r");
     let o = std::process::Command::new(env!("CARGO_BIN_EXE_saltation"))
-        .args(["reproduce", "--quick", "--out", out.to_str().unwrap()])
+        .args([
+            "reproduce",
+            "--quick",
+            "--seeds",
+            "1",
+            "--out",
+            out.to_str().unwrap(),
+        ])
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -266,4 +272,43 @@ fn quick_reproduction_through_the_binary() {
     if !common::golden::updating() {
         common::golden::check("reproduce_quick", &v, 1e-9, 1e-12);
     }
+}
+
+/// `reproduce --quick --seeds 4`: each condition is the mean over its four seeds, and the
+/// fits, the condition means and the multi/single ratios carry 95 % bootstrap intervals over
+/// seeds that bracket their estimates; the seed-1 condition of the 4-seed report is the mean
+/// of seeds 1..4, so with one seed (the test above) the numbers are the committed reference.
+#[test]
+fn quick_reproduction_with_seeds_has_intervals() {
+    let dir = tempfile::tempdir().unwrap();
+    let r = reproduce(&Options {
+        quick: true,
+        seeds: 4,
+        ..Options::new(dir.path())
+    })
+    .unwrap();
+    assert_eq!(r.seeds, 4);
+    for f in [
+        r.fits_ci.sh_mean,
+        r.fits_ci.sv_mean,
+        r.fits_single_ci.sh_mean,
+    ] {
+        assert_eq!(f.seeds, 4);
+        for (est, ci) in [(f.fit.a, f.a), (f.fit.b, f.b), (f.fit.c, f.c)] {
+            let ci = ci.expect("an interval at 4 seeds");
+            assert!(ci.lo <= est && est <= ci.hi, "{est} not in {ci:?}");
+        }
+    }
+    let ratio = r.single_vs_multi.sh_mean;
+    let ci = ratio.ci.expect("a ratio interval at 4 seeds");
+    assert!(ci.lo <= ratio.mean && ratio.mean <= ci.hi, "{ratio:?}");
+    let c3 = r.runs.iter().find(|x| x.condition.label == "C-3").unwrap();
+    assert_eq!(c3.seeds_ok, [4, 4]);
+    let m = c3.multi_ci.sh_mean.expect("C-3 interval");
+    assert!(m.lo <= c3.multi.unwrap().sh_mean && c3.multi.unwrap().sh_mean <= m.hi);
+    let md = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
+    assert!(
+        md.contains("4 seeds from 1") && md.contains("95 % bootstrap interval"),
+        "{md}"
+    );
 }

@@ -103,11 +103,7 @@ fn ids_follow_the_scene_not_the_position() {
 /// The derived axis: `t_star` sets u* = u*c √(1 + T*) with the scene's u*c (C-3: 1.68 cm/s).
 #[test]
 fn t_star_sets_the_shear_velocity() {
-    let s = Sweep::parse(
-        "base = \"C-3.toml\"\n[axes]\nt_star = [3.0]\n",
-        &scenes(),
-    )
-    .unwrap();
+    let s = Sweep::parse("base = \"C-3.toml\"\n[axes]\nt_star = [3.0]\n", &scenes()).unwrap();
     let u = s.points[0].scene.flow.shear_velocity.unwrap();
     assert!((u - 0.0168 * 2.0).abs() < 1e-15, "{u}");
 }
@@ -122,11 +118,25 @@ fn sharded_sweep_merges_to_the_whole_sweeps_bytes() {
     let f = file.to_str().unwrap();
     let whole = tmp.path().join("whole");
     let parts = tmp.path().join("parts");
-    ok(&saltation(&["sweep", f, "--out", whole.to_str().unwrap(), "--threads", "2"]));
+    ok(&saltation(&[
+        "sweep",
+        f,
+        "--out",
+        whole.to_str().unwrap(),
+        "--threads",
+        "2",
+    ]));
     for k in [2, 0, 1] {
         let shard = format!("{k}/3");
         ok(&saltation(&[
-            "sweep", f, "--out", parts.to_str().unwrap(), "--shard", &shard, "--threads", "1",
+            "sweep",
+            f,
+            "--out",
+            parts.to_str().unwrap(),
+            "--shard",
+            &shard,
+            "--threads",
+            "1",
         ]));
     }
     for d in [&whole, &parts] {
@@ -146,7 +156,12 @@ fn a_run_in_a_sweep_is_the_run_alone() {
     let tmp = tempfile::tempdir().unwrap();
     let file = small_sweep(tmp.path(), 1);
     let out = tmp.path().join("sw");
-    ok(&saltation(&["sweep", file.to_str().unwrap(), "--out", out.to_str().unwrap()]));
+    ok(&saltation(&[
+        "sweep",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]));
     let sweep = Sweep::from_path(&file).unwrap();
     let id = &sweep.runs[3].id;
     let dir = out.join("runs").join(id);
@@ -162,7 +177,10 @@ fn a_run_in_a_sweep_is_the_run_alone() {
         v["counters"]["wall_seconds"] = serde_json::Value::Null;
         v
     };
-    assert_eq!(strip(&dir.join("summary.json")), strip(&alone.join("summary.json")));
+    assert_eq!(
+        strip(&dir.join("summary.json")),
+        strip(&alone.join("summary.json"))
+    );
     assert_eq!(read(&dir.join("hops.csv")), read(&alone.join("hops.csv")));
 }
 
@@ -183,7 +201,14 @@ fn a_killed_sweep_resumes_without_recomputing() {
     .unwrap();
     let out = tmp.path().join("sw");
     let mut child = Command::new(env!("CARGO_BIN_EXE_saltation"))
-        .args(["sweep", file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--threads", "1"])
+        .args([
+            "sweep",
+            file.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--threads",
+            "1",
+        ])
         .stderr(std::process::Stdio::null())
         .spawn()
         .unwrap();
@@ -216,7 +241,12 @@ fn a_killed_sweep_resumes_without_recomputing() {
     child.wait().unwrap();
     let before = complete(&out);
     assert!(!before.is_empty());
-    let stderr = ok(&saltation(&["sweep", file.to_str().unwrap(), "--out", out.to_str().unwrap()]));
+    let stderr = ok(&saltation(&[
+        "sweep",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]));
     assert!(
         stderr.contains(&format!("{} complete before", before.len())),
         "{stderr}"
@@ -235,7 +265,12 @@ fn a_killed_sweep_resumes_without_recomputing() {
         .collect();
     assert!(hidden.is_empty(), "{hidden:?}");
     let clean = tmp.path().join("clean");
-    ok(&saltation(&["sweep", file.to_str().unwrap(), "--out", clean.to_str().unwrap()]));
+    ok(&saltation(&[
+        "sweep",
+        file.to_str().unwrap(),
+        "--out",
+        clean.to_str().unwrap(),
+    ]));
     for d in [&out, &clean] {
         ok(&saltation(&["merge", d.to_str().unwrap()]));
     }
@@ -249,13 +284,27 @@ fn merge_refuses_missing_and_inconsistent_runs() {
     let file = small_sweep(tmp.path(), 2);
     let out = tmp.path().join("sw");
     let o = out.to_str().unwrap();
-    ok(&saltation(&["sweep", file.to_str().unwrap(), "--out", o, "--shard", "0/2"]));
+    ok(&saltation(&[
+        "sweep",
+        file.to_str().unwrap(),
+        "--out",
+        o,
+        "--shard",
+        "0/2",
+    ]));
     let e = saltation(&["merge", o]);
     assert!(!e.status.success());
     let msg = String::from_utf8_lossy(&e.stderr);
     assert!(msg.contains("4 of 8 runs are missing: p"), "{msg}");
     assert!(!out.join("runs.csv").exists());
-    ok(&saltation(&["sweep", file.to_str().unwrap(), "--out", o, "--shard", "1/2"]));
+    ok(&saltation(&[
+        "sweep",
+        file.to_str().unwrap(),
+        "--out",
+        o,
+        "--shard",
+        "1/2",
+    ]));
     // Swap two runs' summaries: both are now inconsistent with the manifest.
     let sweep = Sweep::from_path(&file).unwrap();
     let (a, b) = (&sweep.runs[0].id, &sweep.runs[2].id);
@@ -269,13 +318,25 @@ fn merge_refuses_missing_and_inconsistent_runs() {
     let e = saltation(&["merge", o]);
     let msg = String::from_utf8_lossy(&e.stderr);
     assert!(!e.status.success());
-    assert!(msg.contains("2 runs do not match sweep.json") && msg.contains(a.as_str()), "{msg}");
+    assert!(
+        msg.contains("2 runs do not match sweep.json") && msg.contains(a.as_str()),
+        "{msg}"
+    );
     // A sweep file changed under the same --out is refused.
     let other = tmp.path().join("other.toml");
-    std::fs::write(&other, std::fs::read_to_string(&file).unwrap().replace("seeds = 2", "seeds = 3")).unwrap();
+    std::fs::write(
+        &other,
+        std::fs::read_to_string(&file)
+            .unwrap()
+            .replace("seeds = 2", "seeds = 3"),
+    )
+    .unwrap();
     let e = saltation(&["sweep", other.to_str().unwrap(), "--out", o]);
     let msg = String::from_utf8_lossy(&e.stderr);
-    assert!(!e.status.success() && msg.contains("holds a different sweep"), "{msg}");
+    assert!(
+        !e.status.success() && msg.contains("holds a different sweep"),
+        "{msg}"
+    );
 }
 
 /// Bad sweep files: one line naming the field (or the point and the scene field), the value
@@ -313,8 +374,18 @@ fn bad_sweep_files_are_refused_naming_the_field() {
     let o = saltation(&["sweep", missing.to_str().unwrap(), "--out", "/tmp/unused"]);
     assert!(String::from_utf8_lossy(&o.stderr).contains("sweep field `base`"));
     for shard in ["3/3", "x/2", "1/0", "1"] {
-        let o = saltation(&["sweep", small_sweep(tmp.path(), 1).to_str().unwrap(), "--out", "/tmp/unused", "--shard", shard]);
-        assert!(String::from_utf8_lossy(&o.stderr).contains("must be K/N with 0 <= K < N"), "{shard}");
+        let o = saltation(&[
+            "sweep",
+            small_sweep(tmp.path(), 1).to_str().unwrap(),
+            "--out",
+            "/tmp/unused",
+            "--shard",
+            shard,
+        ]);
+        assert!(
+            String::from_utf8_lossy(&o.stderr).contains("must be K/N with 0 <= K < N"),
+            "{shard}"
+        );
     }
 }
 
@@ -323,20 +394,35 @@ fn bad_sweep_files_are_refused_naming_the_field() {
 #[test]
 fn slurm_array_variables_choose_the_shard() {
     let env = |vars: &'static [(&'static str, &'static str)]| {
-        move |k: &str| vars.iter().find(|(n, _)| *n == k).map(|(_, v)| v.to_string())
+        move |k: &str| {
+            vars.iter()
+                .find(|(n, _)| *n == k)
+                .map(|(_, v)| v.to_string())
+        }
     };
     let s = |vars| Shard::from_slurm(env(vars)).unwrap();
     assert_eq!(s(&[]), None);
     assert_eq!(
-        s(&[("SLURM_ARRAY_TASK_ID", "2"), ("SLURM_ARRAY_TASK_MIN", "0"), ("SLURM_ARRAY_TASK_MAX", "3")]),
+        s(&[
+            ("SLURM_ARRAY_TASK_ID", "2"),
+            ("SLURM_ARRAY_TASK_MIN", "0"),
+            ("SLURM_ARRAY_TASK_MAX", "3")
+        ]),
         Shard::new(2, 4)
     );
     assert_eq!(
-        s(&[("SLURM_ARRAY_TASK_ID", "4"), ("SLURM_ARRAY_TASK_MIN", "1"), ("SLURM_ARRAY_TASK_MAX", "4")]),
+        s(&[
+            ("SLURM_ARRAY_TASK_ID", "4"),
+            ("SLURM_ARRAY_TASK_MIN", "1"),
+            ("SLURM_ARRAY_TASK_MAX", "4")
+        ]),
         Shard::new(3, 4)
     );
     assert_eq!(
-        s(&[("SLURM_ARRAY_TASK_ID", "1"), ("SLURM_ARRAY_TASK_COUNT", "3")]),
+        s(&[
+            ("SLURM_ARRAY_TASK_ID", "1"),
+            ("SLURM_ARRAY_TASK_COUNT", "3")
+        ]),
         Shard::new(1, 3)
     );
     assert!(Shard::from_slurm(env(&[("SLURM_ARRAY_TASK_ID", "1")])).is_err());
@@ -363,7 +449,13 @@ fn bootstrap_intervals_cover_at_the_nominal_rate() {
         let mut hits = 0;
         for _ in 0..1000 {
             let v: Vec<f64> = (0..n)
-                .map(|_| if skewed { logn.sample(&mut rng) } else { normal.sample(&mut rng) })
+                .map(|_| {
+                    if skewed {
+                        logn.sample(&mut rng)
+                    } else {
+                        normal.sample(&mut rng)
+                    }
+                })
                 .collect();
             if boot.mean(&v).unwrap().contains(truth) {
                 hits += 1;
@@ -371,6 +463,10 @@ fn bootstrap_intervals_cover_at_the_nominal_rate() {
         }
         hits as f64 / 1000.0
     };
+    for n in [4, 5, 6] {
+        // Reported, not asserted: too few replicates for a percentile-type interval.
+        eprintln!("normal n = {n}: coverage {}", coverage(n, false));
+    }
     for n in [8, 16] {
         let c = coverage(n, false);
         eprintln!("normal n = {n}: coverage {c}");

@@ -116,7 +116,7 @@ impl Bootstrap {
     /// The interval of the mean of `values` (one per replicate).
     pub fn mean(&self, values: &[f64]) -> Option<Interval> {
         let n = values.len();
-        if n == 0 {
+        if n < MIN_REPLICATES {
             return None;
         }
         let estimate = values.iter().sum::<f64>() / n as f64;
@@ -180,6 +180,15 @@ pub fn power_law(
         crate::analysis::fit_power_law(&d, &t, &v)
     };
     let fit = fit_at(&all)?;
+    if seeds < MIN_REPLICATES {
+        return Ok(PowerLawIntervals {
+            fit,
+            a: None,
+            b: None,
+            c: None,
+            seeds,
+        });
+    }
     let mut reps: [Vec<f64>; 3] = Default::default();
     boot.for_each_resample(seeds, |idx| {
         let (a, b, c) = match fit_at(idx) {

@@ -169,11 +169,15 @@ pub struct Point {
     pub t_star: f64,
     /// SH/D or SV/u*.
     pub value: f64,
+    /// Its 95 % interval `(lo, hi)`, drawn as an error bar (none: no bar).
+    pub interval: Option<(f64, f64)>,
 }
 
 /// Figs. 12–13: `value` against T* (log–log), one colour per D*. Multi-particle points are
-/// filled circles, single-particle points hollow triangles; our fit solid, the paper's
-/// regression dashed, each drawn at every D* of the data.
+/// filled circles, single-particle points hollow triangles (drawn 4 % to the right in T* so
+/// that the two error bars of a condition do not hide each other), with their intervals as
+/// vertical error bars; our fit solid, the paper's regression dashed, each drawn at every D*
+/// of the data.
 #[allow(clippy::too_many_arguments)]
 pub fn regression(
     path: &Path,
@@ -194,14 +198,17 @@ pub fn regression(
         .fold((f64::INFINITY, 0.0f64), |(lo, hi), p| {
             (lo.min(p.t_star), hi.max(p.t_star))
         });
-    let (t_lo, t_hi) = (t_lo / 1.3, t_hi * 1.3);
+    let (t_lo, t_hi) = (t_lo / 1.3, t_hi * 1.3 * 1.04);
     let paper_at = |d: f64, t: f64| paper.0 * d.powf(paper.1) * t.powf(paper.2);
     let mut y_lo = f64::INFINITY;
     let mut y_hi = 0.0f64;
     for p in multi.iter().chain(single) {
-        y_lo = y_lo.min(p.value);
-        y_hi = y_hi.max(p.value);
+        let (lo, hi) = p.interval.unwrap_or((p.value, p.value));
+        y_lo = y_lo.min(p.value).min(lo);
+        y_hi = y_hi.max(p.value).max(hi);
     }
+    /// Shift of the single-particle points along T* (a factor).
+    const SINGLE_SHIFT: f64 = 1.04;
     for &d in &d_stars {
         for t in [t_lo, t_hi] {
             y_lo = y_lo.min(paper_at(d, t)).min(ours.predict(d, t));
@@ -257,6 +264,25 @@ pub fn regression(
                 c.stroke_width(2),
             ))?;
         }
+        // Error bars: a vertical line with short caps (in pixels) at each end.
+        for (points, shift, width) in [(multi, 1.0, 2), (single, SINGLE_SHIFT, 1)] {
+            for p in points {
+                let Some((lo, hi)) = p
+                    .interval
+                    .filter(|(l, h)| l.is_finite() && h.is_finite() && *l > 0.0)
+                else {
+                    continue;
+                };
+                let c = COLORS[nearest(p.d_star) % COLORS.len()].stroke_width(width);
+                let t = p.t_star * shift;
+                chart.draw_series(std::iter::once(PathElement::new(vec![(t, lo), (t, hi)], c)))?;
+                for y in [lo, hi] {
+                    chart.draw_series(std::iter::once(
+                        EmptyElement::at((t, y)) + PathElement::new(vec![(-5, 0), (5, 0)], c),
+                    ))?;
+                }
+            }
+        }
         chart
             .draw_series(multi.iter().map(|p| {
                 Circle::new(
@@ -270,7 +296,7 @@ pub fn regression(
         chart
             .draw_series(single.iter().map(|p| {
                 TriangleMarker::new(
-                    (p.t_star, p.value),
+                    (p.t_star * SINGLE_SHIFT, p.value),
                     9,
                     COLORS[nearest(p.d_star) % COLORS.len()].stroke_width(2),
                 )

@@ -13,16 +13,17 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use rayon::prelude::*;
 use serde::Serialize;
 
+use super::sweep::{run_in_memory, RunSpec, Sweep, SweepError};
 use super::{NoProgress, ProgressSink};
+use crate::analysis::bootstrap::{self, Bootstrap, Interval, PowerLawIntervals};
 use crate::analysis::figures::{self, Point};
-use crate::analysis::{fit_power_law, FitError, PowerLawFit, Summary};
-use crate::io::{write_atomic, write_json_atomic, OutputError};
+use crate::analysis::{FitError, PowerLawFit};
+use crate::io::{write_atomic, write_json_atomic, OutputError, RunSummary};
 use crate::physics::{numbers, Fluid, Grain};
 use crate::scene::{CollisionSection, Scene, SceneError, SceneFile};
-use crate::sim::{simulate_scene, SimError, WorldOutput};
+use crate::sim::{simulate_scene, Progress, SimError};
 
 /// The paper's scene, the template of every run.
 pub const PAPER_SCENE: &str = include_str!("../../scenes/paper-multi.toml");
@@ -74,10 +75,16 @@ pub enum ReproduceError {
     /// Drawing a figure failed.
     #[error(transparent)]
     Figure(#[from] figures::FigureError),
-    /// Every run of the matrix failed.
+    /// Every run of the matrix failed (or no seed was asked for).
     #[error("no run of the matrix succeeded")]
     NoRuns,
+    /// The matrix could not be built as a sweep (a bug: the matrix is fixed).
+    #[error("the matrix as a sweep")]
+    Sweep(#[from] SweepError),
 }
+
+/// Default number of seeds of `reproduce` (`--seeds`): see [`Options::seeds`].
+pub const DEFAULT_SEEDS: usize = 4;
 
 /// Settings of a reproduction.
 #[derive(Debug, Clone, PartialEq)]
@@ -92,6 +99,27 @@ pub struct Options {
     pub quick: bool,
     /// Cap of β (`None`: the paper's lognormal, uncapped).
     pub beta_max: Option<f64>,
+    /// Number of seeds: every run is repeated with seeds `seed, seed + 1, …`; each condition's
+    /// statistics are means over its seeds, and the fits and ratios get bootstrap intervals
+    /// over seeds (none below [`bootstrap::MIN_REPLICATES`]). Default [`DEFAULT_SEEDS`].
+    pub seeds: usize,
+    /// The bootstrap of the intervals.
+    pub bootstrap: Bootstrap,
+}
+
+impl Options {
+    /// The defaults, writing into `out`: seed 1, [`DEFAULT_SEEDS`] seeds, the full matrix, β
+    /// uncapped.
+    pub fn new(out: impl Into<PathBuf>) -> Self {
+        Self {
+            out: out.into(),
+            seed: 1,
+            quick: false,
+            beta_max: None,
+            seeds: DEFAULT_SEEDS,
+            bootstrap: Bootstrap::default(),
+        }
+    }
 }
 
 /// One condition of the matrix.
@@ -206,7 +234,8 @@ pub fn scene_for(
     })
 }
 
-/// The statistics of one run (dimensionless).
+/// The statistics of one run (dimensionless). In a row of [`RunRow`] with several seeds:
+/// the means over the successful seeds, and `hops` and `collisions` their sums.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct RunStats {
     /// SH/D: mean over the counted hops of all grains.
@@ -225,17 +254,151 @@ pub struct RunStats {
     pub beta_gt_1_fraction: f64,
 }
 
-fn stats_of(out: &WorldOutput, ustar: f64) -> RunStats {
-    let (sh, sv) = out.run.counted_sh_sv(ustar);
-    let s = Summary::of(&sh);
+/// The statistics of a run from its summary (what `summary.json` holds).
+fn stats_of_summary(s: &RunSummary, _ustar: f64) -> RunStats {
+    let (sh, sv) = (&s.stats.sh_over_d, &s.stats.sv_over_ustar);
     RunStats {
-        sh_mean: s.mean,
-        sh_p95: s.p95,
-        sh_max: s.max,
-        sv_mean: Summary::of(&sv).mean,
-        hops: sh.len(),
-        collisions: out.stats.count,
-        beta_gt_1_fraction: out.stats.beta_gt_1_fraction,
+        sh_mean: sh.mean,
+        sh_p95: sh.p95,
+        sh_max: sh.max,
+        sv_mean: sv.mean,
+        hops: sh.n,
+        collisions: s.collisions.map_or(0, |c| c.count),
+        beta_gt_1_fraction: s.collisions.map_or(0.0, |c| c.beta_gt_1_fraction),
+    }
+}
+
+/// The means over the successful seeds (`None` if every seed failed).
+fn mean_stats(v: &[Option<RunStats>]) -> Option<RunStats> {
+    let ok: Vec<&RunStats> = v.iter().flatten().collect();
+    if ok.is_empty() {
+        return None;
+    }
+    let n = ok.len() as f64;
+    let m = |f: fn(&RunStats) -> f64| ok.iter().map(|s| f(s)).sum::<f64>() / n;
+    Some(RunStats {
+        sh_mean: m(|s| s.sh_mean),
+        sh_p95: m(|s| s.sh_p95),
+        sh_max: m(|s| s.sh_max),
+        sv_mean: m(|s| s.sv_mean),
+        hops: ok.iter().map(|s| s.hops).sum(),
+        collisions: ok.iter().map(|s| s.collisions).sum(),
+        beta_gt_1_fraction: m(|s| s.beta_gt_1_fraction),
+    })
+}
+
+/// 95 % bootstrap intervals (over seeds) of a condition's mean statistics.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct StatIntervals {
+    /// SH/D mean.
+    pub sh_mean: Option<Interval>,
+    /// SH/D 95th percentile.
+    pub sh_p95: Option<Interval>,
+    /// SH/D largest hop.
+    pub sh_max: Option<Interval>,
+    /// SV/u* mean.
+    pub sv_mean: Option<Interval>,
+}
+
+impl StatIntervals {
+    fn of(v: &[Option<RunStats>], boot: &Bootstrap) -> Self {
+        let ok: Vec<&RunStats> = v.iter().flatten().collect();
+        let iv = |f: fn(&RunStats) -> f64| boot.mean(&ok.iter().map(|s| f(s)).collect::<Vec<_>>());
+        Self {
+            sh_mean: iv(|s| s.sh_mean),
+            sh_p95: iv(|s| s.sh_p95),
+            sh_max: iv(|s| s.sh_max),
+            sv_mean: iv(|s| s.sv_mean),
+        }
+    }
+}
+
+/// The paper's matrix as a sweep: per condition a multi point (2i) and a single point
+/// (2i + 1, `collision = {}`), over `seeds`.
+fn matrix_sweep(
+    conds: &[Condition],
+    duration: f64,
+    beta_max: Option<f64>,
+    seeds: Vec<u64>,
+) -> Result<Sweep, ReproduceError> {
+    let base: toml::Table = PAPER_SCENE.parse().expect("the paper scene parses");
+    let f = toml::Value::Float;
+    let mut points = Vec::with_capacity(2 * conds.len());
+    for c in conds {
+        let common = vec![
+            ("duration".to_string(), f(duration)),
+            ("grains.diameter".to_string(), f(c.d)),
+            ("grains.density".to_string(), f(c.s * 1000.0)),
+            ("flow.shear_velocity".to_string(), f(c.u_star)),
+            ("flow.critical_shear_velocity".to_string(), f(c.u_star_c)),
+            ("flow.slope".to_string(), f(c.slope)),
+            ("flow.depth".to_string(), f(FLUME_DEPTH)),
+        ];
+        let mut multi = common.clone();
+        if let Some(b) = beta_max {
+            multi.push(("collision.beta_max".to_string(), f(b)));
+        }
+        let mut single = common;
+        single.push((
+            "collision".to_string(),
+            toml::Value::Table(toml::Table::new()),
+        ));
+        points.push(multi);
+        points.push(single);
+    }
+    Ok(Sweep::from_points(&base, points, seeds)?)
+}
+
+/// The multi/single ratio of `pick` over the matrix: per condition the ratio of its means over
+/// seeds, summarised over the conditions, with a bootstrap interval of the mean that resamples
+/// the seeds (the same seeds for both runs of a condition: they share their releases).
+fn ratio_summary(
+    matrix: &[&[Vec<Option<RunStats>>; 2]],
+    pick: fn(&RunStats) -> f64,
+    n_seeds: usize,
+    boot: &Bootstrap,
+) -> RatioSummary {
+    let mean_at = |v: &[Option<RunStats>], idx: &[usize]| {
+        let (mut s, mut k) = (0.0, 0usize);
+        for &i in idx {
+            if let Some(x) = &v[i] {
+                s += pick(x);
+                k += 1;
+            }
+        }
+        (k > 0).then(|| s / k as f64)
+    };
+    let ratios_at = |idx: &[usize]| -> Vec<f64> {
+        matrix
+            .iter()
+            .filter_map(|[m, s]| Some(mean_at(m, idx)? / mean_at(s, idx)?))
+            .collect()
+    };
+    let all: Vec<usize> = (0..n_seeds).collect();
+    let v = ratios_at(&all);
+    let mean = v.iter().sum::<f64>() / v.len() as f64;
+    let mut reps = Vec::with_capacity(boot.resamples);
+    if n_seeds < bootstrap::MIN_REPLICATES {
+        return RatioSummary {
+            mean,
+            min: v.iter().copied().fold(f64::INFINITY, f64::min),
+            max: v.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            ci: None,
+        };
+    }
+    boot.for_each_resample(n_seeds, |idx| {
+        let r = ratios_at(idx);
+        reps.push(if r.is_empty() {
+            f64::NAN
+        } else {
+            r.iter().sum::<f64>() / r.len() as f64
+        });
+    });
+    RatioSummary {
+        mean,
+        min: v.iter().copied().fold(f64::INFINITY, f64::min),
+        max: v.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        ci: boot.interval(mean, &mut reps, n_seeds),
     }
 }
 
@@ -249,13 +412,22 @@ pub struct RunRow {
     pub d_star: f64,
     /// T*.
     pub t_star: f64,
-    /// With grain–grain collisions; `None` if the run failed (see `error`).
+    /// With grain–grain collisions: means over the successful seeds; `None` if every seed
+    /// failed (see `failures`).
     pub multi: Option<RunStats>,
     /// Without.
     pub single: Option<RunStats>,
-    /// Why a run failed, if one did (the multi run's failure if both did); in `report.json`
-    /// its text, `multi: <error>` or `single: <error>`.
+    /// 95 % intervals of `multi`'s means, over seeds (`None` below 4 seeds).
+    pub multi_ci: StatIntervals,
+    /// The same for `single`.
+    pub single_ci: StatIntervals,
+    /// Successful seeds: `[multi, single]`.
+    pub seeds_ok: [usize; 2],
+    /// The first failed run, if one failed (multi before single, then by seed); in
+    /// `report.json` its text, `multi: <error>` or `single: <error>`.
     pub error: Option<RunFailure>,
+    /// Every failed run of the condition.
+    pub failures: Vec<RunFailure>,
 }
 
 /// Which of a condition's two runs.
@@ -292,6 +464,8 @@ pub struct RunFailure {
     pub label: String,
     /// Which of its runs.
     pub kind: RunKind,
+    /// Its seed.
+    pub seed: u64,
     /// Why it stopped.
     pub error: SimError,
 }
@@ -317,6 +491,8 @@ pub struct RatioSummary {
     pub min: f64,
     /// Largest.
     pub max: f64,
+    /// 95 % bootstrap interval of `mean`, resampling seeds (`None` below 4 seeds).
+    pub ci: Option<Interval>,
 }
 
 /// `report.json`.
@@ -324,8 +500,12 @@ pub struct RatioSummary {
 pub struct Report {
     /// Crate version.
     pub version: &'static str,
-    /// Seed.
+    /// First seed.
     pub seed: u64,
+    /// Number of seeds (`seed`, `seed + 1`, …).
+    pub seeds: usize,
+    /// The bootstrap of the intervals.
+    pub bootstrap: Bootstrap,
     /// Reduced matrix?
     pub quick: bool,
     /// Cap of β, if one was set (`null`: the paper's lognormal, uncapped).
@@ -334,6 +514,10 @@ pub struct Report {
     pub fits: Fits,
     /// The same fits of the single-particle runs.
     pub fits_single: Fits,
+    /// `fits` with 95 % bootstrap intervals of a, b and c over seeds.
+    pub fits_ci: FitsCi,
+    /// `fits_single` with its intervals.
+    pub fits_single_ci: FitsCi,
     /// The paper's coefficients.
     pub paper: serde_json::Value,
     /// Multi/single ratios of each statistic over the matrix.
@@ -360,6 +544,31 @@ pub struct Fits {
     pub sv_mean: PowerLawFit,
 }
 
+/// The four fits with their bootstrap intervals.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct FitsCi {
+    /// SH/D mean over hops.
+    pub sh_mean: PowerLawIntervals,
+    /// SH/D 95th percentile.
+    pub sh_p95: PowerLawIntervals,
+    /// SH/D largest hop.
+    pub sh_max: PowerLawIntervals,
+    /// SV/u* mean.
+    pub sv_mean: PowerLawIntervals,
+}
+
+impl FitsCi {
+    /// The fits alone.
+    pub fn plain(&self) -> Fits {
+        Fits {
+            sh_mean: self.sh_mean.fit,
+            sh_p95: self.sh_p95.fit,
+            sh_max: self.sh_max.fit,
+            sv_mean: self.sv_mean.fit,
+        }
+    }
+}
+
 /// The four ratios.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Ratios {
@@ -379,8 +588,8 @@ pub fn reproduce(opts: &Options) -> Result<Report, ReproduceError> {
     reproduce_with_progress(opts, &NoProgress)
 }
 
-/// [`reproduce`], reporting to `progress`: `2 × conditions + 1` steps of `"runs"` (each
-/// simulation, then the figures).
+/// [`reproduce`], reporting to `progress`: `2 × conditions × seeds + 1` steps of `"runs"`
+/// (each simulation, then the figures).
 pub fn reproduce_with_progress(
     opts: &Options,
     progress: &dyn ProgressSink,
@@ -389,93 +598,114 @@ pub fn reproduce_with_progress(
     let duration = if opts.quick { 3.0 } else { 10.0 };
     let conds = conditions(opts.quick);
     let fluid = Fluid::default();
-    // Every condition's two runs: multi (index 2i), then single (2i + 1).
-    let scenes: Vec<Scene> = conds
-        .iter()
-        .flat_map(|c| [(c, true), (c, false)])
-        .map(|(c, multi)| scene_for(c, opts.seed, multi, duration, false, opts.beta_max))
-        .collect::<Result<_, _>>()?;
-    progress.start(2 * conds.len() as u64 + 1, "runs");
-    let results: Vec<Result<RunStats, SimError>> = scenes
-        .par_iter()
-        .enumerate()
-        .map(|(k, scene)| {
-            let r = simulate_scene(scene).map(|o| stats_of(&o, conds[k / 2].u_star));
-            progress.inc(1);
-            r
-        })
+    if opts.seeds == 0 {
+        return Err(ReproduceError::NoRuns);
+    }
+    let seeds: Vec<u64> = (0..opts.seeds as u64)
+        .map(|k| opts.seed.wrapping_add(k))
         .collect();
+    // The matrix as a sweep: every condition's two points, multi (2i) then single (2i + 1),
+    // each with every seed; the same scenes `saltation sweep` would run.
+    let sweep = matrix_sweep(&conds, duration, opts.beta_max, seeds.clone())?;
+    let runs: Vec<&RunSpec> = sweep.runs.iter().collect();
+    progress.start(runs.len() as u64 + 1, "runs");
+    let results = run_in_memory(&sweep, &runs, progress, &Progress::new());
+    let n_seeds = seeds.len();
+    // results[(2i + kind)·n_seeds + j]: condition i, kind (0 multi, 1 single), seed j.
+    let per_seed = |i: usize, kind: usize| -> Vec<Result<RunStats, SimError>> {
+        (0..n_seeds)
+            .map(|j| {
+                results[(2 * i + kind) * n_seeds + j]
+                    .as_ref()
+                    .map(|sum| stats_of_summary(sum, conds[i].u_star))
+                    .map_err(Clone::clone)
+            })
+            .collect()
+    };
     let mut rows = Vec::with_capacity(conds.len());
-    let mut results = results.into_iter();
-    for c in &conds {
+    let mut samples = Vec::with_capacity(conds.len());
+    for (i, c) in conds.iter().enumerate() {
         let grain = Grain {
             diameter: c.d,
             density: c.s * fluid.density,
         };
-        let (m, s) = (
-            results.next().expect("a multi run per condition"),
-            results.next().expect("a single run per condition"),
-        );
-        let failure = |kind, error: &SimError| RunFailure {
-            label: c.label.clone(),
-            kind,
-            error: error.clone(),
+        let (m, s) = (per_seed(i, 0), per_seed(i, 1));
+        let mut failures = Vec::new();
+        for (kind, runs) in [(RunKind::Multi, &m), (RunKind::Single, &s)] {
+            for (j, r) in runs.iter().enumerate() {
+                if let Err(e) = r {
+                    failures.push(RunFailure {
+                        label: c.label.clone(),
+                        kind,
+                        seed: seeds[j],
+                        error: e.clone(),
+                    });
+                }
+            }
+        }
+        let ok = |v: &[Result<RunStats, SimError>]| -> Vec<Option<RunStats>> {
+            v.iter().map(|r| r.as_ref().ok().copied()).collect()
         };
-        let error = match (&m, &s) {
-            (Err(e), _) => Some(failure(RunKind::Multi, e)),
-            (_, Err(e)) => Some(failure(RunKind::Single, e)),
-            _ => None,
-        };
+        let (m, s) = (ok(&m), ok(&s));
         rows.push(RunRow {
             condition: c.clone(),
             d_star: numbers::d_star(&grain, &fluid),
             t_star: numbers::transport_stage(c.u_star, c.u_star_c),
-            multi: m.ok(),
-            single: s.ok(),
-            error,
+            multi: mean_stats(&m),
+            single: mean_stats(&s),
+            multi_ci: StatIntervals::of(&m, &opts.bootstrap),
+            single_ci: StatIntervals::of(&s, &opts.bootstrap),
+            seeds_ok: [m.iter().flatten().count(), s.iter().flatten().count()],
+            error: failures.first().cloned(),
+            failures,
         });
+        samples.push([m, s]);
     }
+    let boot = &opts.bootstrap;
     let fit = |pick: fn(&RunStats) -> f64,
                multi: bool,
                what: &'static str|
-     -> Result<PowerLawFit, ReproduceError> {
-        let pts: Vec<_> = rows
-            .iter()
-            .filter(|r| r.condition.in_matrix)
-            .filter_map(|r| {
-                let st = if multi { r.multi } else { r.single }?;
-                Some((r.d_star, r.t_star, pick(&st)))
-            })
-            .collect();
-        if pts.is_empty() {
+     -> Result<PowerLawIntervals, ReproduceError> {
+        let (mut d, mut t, mut y) = (Vec::new(), Vec::new(), Vec::new());
+        for (r, smp) in rows.iter().zip(&samples) {
+            if !r.condition.in_matrix {
+                continue;
+            }
+            let row: Vec<Option<f64>> = smp[usize::from(!multi)]
+                .iter()
+                .map(|x| x.map(|st| pick(&st)))
+                .collect();
+            if row.iter().all(Option::is_none) {
+                continue;
+            }
+            d.push(r.d_star);
+            t.push(r.t_star);
+            y.push(row);
+        }
+        if y.is_empty() {
             return Err(ReproduceError::NoRuns);
         }
-        let (d, (t, y)): (Vec<f64>, (Vec<f64>, Vec<f64>)) =
-            pts.into_iter().map(|(a, b, c)| (a, (b, c))).unzip();
-        fit_power_law(&d, &t, &y).map_err(|source| ReproduceError::Fit { what, source })
+        bootstrap::power_law(&d, &t, &y, boot)
+            .map_err(|source| ReproduceError::Fit { what, source })
     };
-    let fits_for = |multi: bool| -> Result<Fits, ReproduceError> {
-        Ok(Fits {
+    let fits_for = |multi: bool| -> Result<FitsCi, ReproduceError> {
+        Ok(FitsCi {
             sh_mean: fit(|s| s.sh_mean, multi, "SH/D (mean)")?,
             sh_p95: fit(|s| s.sh_p95, multi, "SH/D (95th percentile)")?,
             sh_max: fit(|s| s.sh_max, multi, "SH/D (max)")?,
             sv_mean: fit(|s| s.sv_mean, multi, "SV/u* (mean)")?,
         })
     };
-    let fits = fits_for(true)?;
-    let fits_single = fits_for(false)?;
-    let ratio = |pick: fn(&RunStats) -> f64| {
-        let v: Vec<f64> = rows
-            .iter()
-            .filter(|r| r.condition.in_matrix)
-            .filter_map(|r| Some(pick(&r.multi?) / pick(&r.single?)))
-            .collect();
-        RatioSummary {
-            mean: v.iter().sum::<f64>() / v.len() as f64,
-            min: v.iter().copied().fold(f64::INFINITY, f64::min),
-            max: v.iter().copied().fold(f64::NEG_INFINITY, f64::max),
-        }
-    };
+    let fits_ci = fits_for(true)?;
+    let fits_single_ci = fits_for(false)?;
+    let (fits, fits_single) = (fits_ci.plain(), fits_single_ci.plain());
+    let matrix: Vec<&[Vec<Option<RunStats>>; 2]> = rows
+        .iter()
+        .zip(&samples)
+        .filter(|(r, _)| r.condition.in_matrix)
+        .map(|(_, s)| s)
+        .collect();
+    let ratio = |pick: fn(&RunStats) -> f64| ratio_summary(&matrix, pick, n_seeds, boot);
     let ratios = Ratios {
         sh_mean: ratio(|s| s.sh_mean),
         sh_p95: ratio(|s| s.sh_p95),
@@ -513,10 +743,10 @@ pub fn reproduce_with_progress(
     })?;
 
     // Figures.
-    let pick_sh: fn(&RunStats) -> f64 = match closest {
-        "sh_p95" => |s| s.sh_p95,
-        "sh_max" => |s| s.sh_max,
-        _ => |s| s.sh_mean,
+    let pick_sh: (Pick, PickCi) = match closest {
+        "sh_p95" => (|s| s.sh_p95, |c| c.sh_p95),
+        "sh_max" => (|s| s.sh_max, |c| c.sh_max),
+        _ => (|s| s.sh_mean, |c| c.sh_mean),
     };
     let sh_fit = match closest {
         "sh_p95" => fits.sh_p95,
@@ -528,15 +758,22 @@ pub fn reproduce_with_progress(
         "sh_max" => "largest hop",
         _ => "mean over the hops",
     };
-    let points = |pick: fn(&RunStats) -> f64, multi: bool| -> Vec<Point> {
+    type Pick = fn(&RunStats) -> f64;
+    type PickCi = fn(&StatIntervals) -> Option<Interval>;
+    let points = |(pick, pick_ci): (Pick, PickCi), multi: bool| -> Vec<Point> {
         rows.iter()
             .filter(|r| r.condition.in_matrix)
             .filter_map(|r| {
-                let st = if multi { r.multi } else { r.single }?;
+                let (st, ci) = if multi {
+                    (r.multi?, &r.multi_ci)
+                } else {
+                    (r.single?, &r.single_ci)
+                };
                 Some(Point {
                     d_star: r.d_star,
                     t_star: r.t_star,
                     value: pick(&st),
+                    interval: pick_ci(ci).map(|i| (i.lo, i.hi)),
                 })
             })
             .collect()
@@ -555,8 +792,8 @@ pub fn reproduce_with_progress(
         &opts.out.join("fig13.png"),
         "Fig. 13: saltation velocity against flow transport parameter",
         "SV/u* (mean over the hops)",
-        &points(|s| s.sv_mean, true),
-        &points(|s| s.sv_mean, false),
+        &points((|s| s.sv_mean, |c| c.sv_mean), true),
+        &points((|s| s.sv_mean, |c| c.sv_mean), false),
         &fits.sv_mean,
         PAPER_EQ16,
         "paper Eq. 16",
@@ -568,10 +805,14 @@ pub fn reproduce_with_progress(
     let report = Report {
         version: env!("CARGO_PKG_VERSION"),
         seed: opts.seed,
+        seeds: opts.seeds,
+        bootstrap: opts.bootstrap,
         quick: opts.quick,
         beta_max: opts.beta_max,
         fits,
         fits_single,
+        fits_ci,
+        fits_single_ci,
         paper: serde_json::json!({
             "sh": {"a": PAPER_EQ15.0, "b": PAPER_EQ15.1, "c": PAPER_EQ15.2, "equation": 15},
             "sv": {"a": PAPER_EQ16.0, "b": PAPER_EQ16.1, "c": PAPER_EQ16.2, "equation": 16},
@@ -654,10 +895,27 @@ fn fig11(opts: &Options, duration: f64) -> Result<(), ReproduceError> {
 fn markdown(r: &Report) -> String {
     use std::fmt::Write;
     let mut s = String::new();
-    let f = |x: &PowerLawFit| {
+    let iv = |i: Option<Interval>| {
+        i.map_or_else(
+            || "–".to_string(),
+            |i| format!("[{:.3}, {:.3}]", i.lo, i.hi),
+        )
+    };
+    let f = |x: &PowerLawIntervals| {
+        let p = &x.fit;
         format!(
-            "{:.3} ± {:.3} | {:.3} ± {:.3} | {:.3} ± {:.3} | {:.3} | {}",
-            x.a, x.se_a, x.b, x.se_b, x.c, x.se_c, x.r, x.n
+            "{:.3} ± {:.3} | {} | {:.3} ± {:.3} | {} | {:.3} ± {:.3} | {} | {:.3} | {}",
+            p.a,
+            p.se_a,
+            iv(x.a),
+            p.b,
+            p.se_b,
+            iv(x.b),
+            p.c,
+            p.se_c,
+            iv(x.c),
+            p.r,
+            p.n
         )
     };
     let _ = writeln!(
@@ -666,8 +924,10 @@ fn markdown(r: &Report) -> String {
     );
     let _ = writeln!(
         s,
-        "saltation {}, seed {}{}, β {}. Generated by `saltation reproduce`; every number here is in `report.json`.\n",
+        "saltation {}, {} seed{} from {}{}, β {}. Generated by `saltation reproduce`; every number here is in `report.json`.\n",
         r.version,
+        r.seeds,
+        if r.seeds == 1 { "" } else { "s" },
         r.seed,
         if r.quick { ", **quick (reduced) matrix**" } else { "" },
         r.beta_max.map_or("from the paper's lognormal, uncapped".to_string(), |b| format!("capped at {b}"))
@@ -676,31 +936,42 @@ fn markdown(r: &Report) -> String {
         s,
         "## Eq. 15 and Eq. 16: `Y = a D*^b T*^c` fitted to the multi-particle runs\n"
     );
-    let _ = writeln!(s, "| Y | a | b | c | R' | n |\n|---|---|---|---|---|---|");
+    let _ = writeln!(
+        s,
+        "Each condition's statistic is its mean over the seeds. `±`: the regression's standard \
+         error; `[lo, hi]`: a 95 % bootstrap interval over seeds ({} resamples, expanded \
+         percentile; none below 4 seeds; its coverage at n seeds is measured in \
+         `tests/sweep.rs`, docs/model.md §9).\n",
+        r.bootstrap.resamples
+    );
+    let _ = writeln!(
+        s,
+        "| Y | a | 95 % | b | 95 % | c | 95 % | R' | n |\n|---|---|---|---|---|---|---|---|---|"
+    );
     let (p15, p16) = (PAPER_EQ15, PAPER_EQ16);
     let _ = writeln!(
         s,
-        "| **paper Eq. 15**, SH/D | {} | {} | {} | | |",
+        "| **paper Eq. 15**, SH/D | {} | | {} | | {} | | | |",
         p15.0, p15.1, p15.2
     );
-    let _ = writeln!(s, "| SH/D, mean over hops | {} |", f(&r.fits.sh_mean));
-    let _ = writeln!(s, "| SH/D, 95th percentile | {} |", f(&r.fits.sh_p95));
-    let _ = writeln!(s, "| SH/D, largest hop | {} |", f(&r.fits.sh_max));
+    let _ = writeln!(s, "| SH/D, mean over hops | {} |", f(&r.fits_ci.sh_mean));
+    let _ = writeln!(s, "| SH/D, 95th percentile | {} |", f(&r.fits_ci.sh_p95));
+    let _ = writeln!(s, "| SH/D, largest hop | {} |", f(&r.fits_ci.sh_max));
     let _ = writeln!(
         s,
-        "| **paper Eq. 16**, SV/u* | {} | {} | {} | | |",
+        "| **paper Eq. 16**, SV/u* | {} | | {} | | {} | | | |",
         p16.0, p16.1, p16.2
     );
-    let _ = writeln!(s, "| SV/u*, mean | {} |\n", f(&r.fits.sv_mean));
-    let _ = writeln!(s, "Single-particle runs, the same fits:\n\n| Y | a | b | c | R' | n |\n|---|---|---|---|---|---|");
-    let _ = writeln!(s, "| SH/D, mean | {} |", f(&r.fits_single.sh_mean));
+    let _ = writeln!(s, "| SV/u*, mean | {} |\n", f(&r.fits_ci.sv_mean));
+    let _ = writeln!(s, "Single-particle runs, the same fits:\n\n| Y | a | 95 % | b | 95 % | c | 95 % | R' | n |\n|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "| SH/D, mean | {} |", f(&r.fits_single_ci.sh_mean));
     let _ = writeln!(
         s,
         "| SH/D, 95th percentile | {} |",
-        f(&r.fits_single.sh_p95)
+        f(&r.fits_single_ci.sh_p95)
     );
-    let _ = writeln!(s, "| SH/D, largest hop | {} |", f(&r.fits_single.sh_max));
-    let _ = writeln!(s, "| SV/u*, mean | {} |\n", f(&r.fits_single.sv_mean));
+    let _ = writeln!(s, "| SH/D, largest hop | {} |", f(&r.fits_single_ci.sh_max));
+    let _ = writeln!(s, "| SV/u*, mean | {} |\n", f(&r.fits_single_ci.sv_mean));
     let d = &r.closest_to_paper["rms_log_distance"];
     let _ = writeln!(
         s,
@@ -710,7 +981,7 @@ fn markdown(r: &Report) -> String {
         d["sh_p95"].as_f64().unwrap_or(f64::NAN),
         d["sh_max"].as_f64().unwrap_or(f64::NAN)
     );
-    let _ = writeln!(s, "## Multi / single (the paper: SH 2–2.5 ×, SV lower)\n\n| statistic | mean | min | max |\n|---|---|---|---|");
+    let _ = writeln!(s, "## Multi / single (the paper: SH 2–2.5 ×, SV lower)\n\nPer condition the ratio of its means over seeds; the mean over the matrix with a 95 % bootstrap interval (resampling seeds, the same seeds for a condition's two runs), and the smallest and largest condition.\n\n| statistic | mean | 95 % | min | max |\n|---|---|---|---|---|");
     for (name, x) in [
         ("SH mean", r.single_vs_multi.sh_mean),
         ("SH p95", r.single_vs_multi.sh_p95),
@@ -719,8 +990,11 @@ fn markdown(r: &Report) -> String {
     ] {
         let _ = writeln!(
             s,
-            "| {name} | {:.3} | {:.3} | {:.3} |",
-            x.mean, x.min, x.max
+            "| {name} | {:.3} | {} | {:.3} | {:.3} |",
+            x.mean,
+            iv(x.ci),
+            x.min,
+            x.max
         );
     }
     let _ = writeln!(s, "\n## The Table 1 runs (paper scene, 30 grains)\n\n| run | D* | T* | SH/D mean multi | single | SH/D max multi | single | SV/u* multi | single | collisions |\n|---|---|---|---|---|---|---|---|---|---|");
@@ -746,10 +1020,10 @@ fn markdown(r: &Report) -> String {
     let failed: Vec<_> = r
         .runs
         .iter()
-        .filter_map(|x| {
-            x.error
-                .as_ref()
-                .map(|e| format!("- {}: {e}", x.condition.label))
+        .flat_map(|x| {
+            x.failures
+                .iter()
+                .map(|e| format!("- {} (seed {}): {e}", x.condition.label, e.seed))
         })
         .collect();
     if !failed.is_empty() {
@@ -798,17 +1072,23 @@ fn discussion(r: &Report) -> String {
     };
     if sh.mean < 1.5 {
         out += &format!(
-            "Grain–grain collisions change the mean saltation height by a factor of {:.2} \
-             (range {:.2}–{:.2}), far from the paper's 2–2.5. In this model a collision \
+            "Grain–grain collisions change the mean saltation height by a factor of {:.2}{} \
+             (range over the conditions {:.2}–{:.2}), far from the paper's 2–2.5. In this model a collision \
              redistributes momentum between two hopping grains. It does not by itself lift \
              grains higher on average. {energy} ",
-            sh.mean, sh.min, sh.max
+            sh.mean,
+            ci_text(sh.ci),
+            sh.min,
+            sh.max
         );
     } else {
         out += &format!(
-            "Collisions raise the mean saltation height by {:.2} × (range {:.2}–{:.2}); the paper \
-             reports 2–2.5 ×. ",
-            sh.mean, sh.min, sh.max
+            "Collisions raise the mean saltation height by {:.2} ×{} (range over the conditions \
+             {:.2}–{:.2}); the paper reports 2–2.5 ×. ",
+            sh.mean,
+            ci_text(sh.ci),
+            sh.min,
+            sh.max
         );
     }
     let smax = r.single_vs_multi.sh_max;
@@ -846,13 +1126,14 @@ fn discussion(r: &Report) -> String {
         }
     );
     out += &format!(
-        "The saltation velocity ratio multi/single is {:.2} on average ({}: the paper says \
+        "The saltation velocity ratio multi/single is {:.2}{} on average ({}: the paper says \
          multi < single). The paper's single-particle and bed models are only cited (Lee & Hsu \
          1994; Lee et al. 2000), and so are its six particles and four flows. We reconstructed \
          them from the literature (`docs/model.md`), so the magnitudes can differ for reasons \
          outside the collision model: bed restitution and friction, lift, and the flows chosen. \
          Nothing here was tuned towards the paper's numbers.",
         sv.mean,
+        ci_text(sv.ci),
         if sv.mean < 1.0 {
             "agreeing"
         } else {
@@ -860,6 +1141,13 @@ fn discussion(r: &Report) -> String {
         }
     );
     out
+}
+
+/// ` (95 % interval lo–hi)`, or nothing without an interval.
+fn ci_text(ci: Option<Interval>) -> String {
+    ci.map_or_else(String::new, |i| {
+        format!(" (95 % interval {:.2}–{:.2})", i.lo, i.hi)
+    })
 }
 
 /// Output directory default of the command.
@@ -884,6 +1172,7 @@ mod tests {
         let f = RunFailure {
             label: "C-1".into(),
             kind: RunKind::Single,
+            seed: 1,
             error: error.clone(),
         };
         let text = format!("single: {}", crate::error_chain(&error));
