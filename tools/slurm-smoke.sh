@@ -87,8 +87,13 @@ cleanup() {
         kill -9 "$pid" 2>/dev/null || true
         wait "$pid" 2>/dev/null || true
     done
-    if [ -n "$munged_pid" ]; then
-        kill "$munged_pid" 2>/dev/null || true
+    if [ -n "$munged_pid" ] && kill "$munged_pid" 2>/dev/null; then
+        # Not our child (munged forks): wait until it is gone or a zombie.
+        for _ in $(seq 50); do
+            kill -0 "$munged_pid" 2>/dev/null || break
+            [ "$(awk '{print $3}' "/proc/$munged_pid/stat" 2>/dev/null)" != Z ] || break
+            sleep 0.1
+        done
     fi
     if [ "$rc" = 0 ] && [ "${SLURM_SMOKE_KEEP:-0}" != 1 ]; then
         rm -rf "$tmp"
