@@ -426,6 +426,40 @@ fn slurm_array_variables_choose_the_shard() {
         Shard::new(1, 3)
     );
     assert!(Shard::from_slurm(env(&[("SLURM_ARRAY_TASK_ID", "1")])).is_err());
+    // --array=0-6:2: tasks 0, 2, 4, 6 are shards 0..3 of 4 (none lost).
+    let step = |id: &'static str| -> &'static [(&'static str, &'static str)] {
+        match id {
+            "0" => &[
+                ("SLURM_ARRAY_TASK_ID", "0"),
+                ("SLURM_ARRAY_TASK_MIN", "0"),
+                ("SLURM_ARRAY_TASK_MAX", "6"),
+                ("SLURM_ARRAY_TASK_STEP", "2"),
+                ("SLURM_ARRAY_TASK_COUNT", "4"),
+            ],
+            _ => &[
+                ("SLURM_ARRAY_TASK_ID", "6"),
+                ("SLURM_ARRAY_TASK_MIN", "0"),
+                ("SLURM_ARRAY_TASK_MAX", "6"),
+                ("SLURM_ARRAY_TASK_STEP", "2"),
+                ("SLURM_ARRAY_TASK_COUNT", "4"),
+            ],
+        }
+    };
+    assert_eq!(s(step("0")), Shard::new(0, 4));
+    assert_eq!(s(step("6")), Shard::new(3, 4));
+    // --array=1,3 (a list: COUNT 2, MIN 1, MAX 3): refused, naming the variables.
+    let e = Shard::from_slurm(env(&[
+        ("SLURM_ARRAY_TASK_ID", "3"),
+        ("SLURM_ARRAY_TASK_MIN", "1"),
+        ("SLURM_ARRAY_TASK_MAX", "3"),
+        ("SLURM_ARRAY_TASK_COUNT", "2"),
+    ]))
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("SLURM_ARRAY_TASK_COUNT=2") && e.contains("--shard"),
+        "{e}"
+    );
 }
 
 /// The bootstrap's 95 % interval of a mean covers the true mean at about its nominal rate:

@@ -5,7 +5,8 @@
 # Then, all at once: the array resubmitted into the finished directory (every run skipped, the
 # runs' files unchanged); the sweep in 10 tasks for its 8 runs (two tasks with no runs, same
 # bytes); another sweep submitted into the finished directory (every task refused, its merge
-# cancelled, nothing changed); and a stepped array (0-6:2), which sweep-array.sh refuses.
+# cancelled, nothing changed); a stepped array (0-6:2), whose 4 tasks are the 4 shards; and a
+# list (1,3), which the binary refuses (its task ids do not say which shard they are).
 #
 #   sudo tools/slurm-smoke.sh            # as root: CI runs it from .ci/run
 #
@@ -269,7 +270,7 @@ say "runs.csv and points.csv equal the unsharded sweep's, byte for byte"
 
 before=$(tree_sum "$tmp/four")
 say "at once: the array resubmitted into the finished directory, the sweep in 10 tasks," \
-    "another sweep into the finished directory, and a stepped array (0-6:2)"
+    "another sweep into the finished directory, a stepped array (0-6:2) and a list (1,3)"
 submit "$sweep" "$tmp/four" 4
 a4b=$array_id m4b=$merge_id
 submit "$sweep" "$tmp/ten" 10
@@ -281,6 +282,10 @@ mkdir -p "$tmp/step/logs"
 astep=$(sbatch --parsable --array=0-6:2 --output="$tmp/step/logs/sweep-%A_%a.out" \
     "$root/examples/slurm/sweep-array.sh" "$sweep" "$tmp/step")
 jobs_submitted+=("$astep")
+mkdir -p "$tmp/list/logs"
+alist=$(sbatch --parsable --array=1,3 --output="$tmp/list/logs/sweep-%A_%a.out" \
+    "$root/examples/slurm/sweep-array.sh" "$sweep" "$tmp/list")
+jobs_submitted+=("$alist")
 wait_jobs COMPLETED "$a4b" "$m4b" "$a10" "$m10"
 say "arrays $a4b, $a10 and merges $m4b, $m10 completed"
 expect_lines "the resubmitted array skipped every run" "$(for k in 0 1 2 3; do
@@ -299,12 +304,15 @@ wait_jobs FAILED "$aother"
 wait_jobs CANCELLED "$mother"
 [ "$(grep -l 'holds a different sweep' "$tmp"/four/logs/sweep-"$aother"_*.out | wc -l)" = 4 ] ||
     fail "the other sweep's tasks did not all refuse the directory"
-wait_jobs FAILED "$astep"
-[ "$(grep -l 'not one contiguous range' "$tmp"/step/logs/sweep-"$astep"_*.out | wc -l)" = 4 ] ||
-    fail "the stepped array's 4 tasks did not all refuse to run"
-[ ! -e "$tmp/step/sweep.json" ] || fail "the stepped array ran a shard"
+wait_jobs COMPLETED "$astep"
+"$bin" merge "$tmp/step"
+same "$tmp/local/runs.csv" "$tmp/step/runs.csv"
+wait_jobs FAILED "$alist"
+[ "$(grep -l 'an array given as a list' "$tmp"/list/logs/sweep-"$alist"_*.out | wc -l)" = 2 ] ||
+    fail "the list array's 2 tasks did not both refuse to run"
+[ ! -e "$tmp/list/sweep.json" ] || fail "the list array ran a shard"
 [ "$before" = "$(tree_sum "$tmp/four")" ] || fail "the resubmissions changed files under runs/"
 same "$tmp/local/runs.csv" "$tmp/four/runs.csv"
 say "ok: another sweep into it failed every task (its merge cancelled, runs/ untouched);" \
-    "the stepped array refused to run"
+    "the stepped array's 4 tasks merged to the same bytes; the list refused to run"
 say "PASS in $((SECONDS - start)) s"

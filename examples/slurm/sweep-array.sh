@@ -5,13 +5,14 @@
 #       examples/slurm/sweep-array.sh /abs/sweep.toml /abs/out
 #
 # Each task runs `saltation sweep FILE --out DIR` without --shard: the binary takes its shard
-# from SLURM_ARRAY_TASK_ID/_MIN/_MAX (task i of 0-(N-1) runs the runs whose index is i mod N)
+# from SLURM_ARRAY_TASK_ID/_MIN/_MAX/_STEP (task i of 0-(N-1) runs the runs whose index is
+# i mod N; a stepped range 0-14:2 works the same way)
 # and skips runs already complete in DIR, so resubmitting the array resumes a sweep. Worker
 # threads: SLURM_CPUS_PER_TASK when set. The binary: $SALTATION, default `saltation` on PATH.
 #
-# The array must be one contiguous range (0-7, not 0-7:2 or 1,3): the shard is derived from
-# the range's ends, so a step or a list would leave runs to no task. To redo failed tasks,
-# resubmit the whole range: complete runs are skipped.
+# The array must be a range (0-7, or 0-14:2), not a list (1,3): a list's task ids do not say
+# which shard they are, and the binary refuses it. To redo failed tasks, resubmit the whole
+# range: complete runs are skipped.
 #SBATCH --job-name=saltation-sweep
 set -euo pipefail
 
@@ -30,14 +31,6 @@ if [ -z "${SLURM_ARRAY_TASK_ID:-}" ]; then
 fi
 min=${SLURM_ARRAY_TASK_MIN:-0}
 max=${SLURM_ARRAY_TASK_MAX:-}
-count=${SLURM_ARRAY_TASK_COUNT:-}
-step=${SLURM_ARRAY_TASK_STEP:-1}
-if [ "$step" != 1 ] || { [ -n "$max" ] && [ -n "$count" ] && [ "$((max - min + 1))" != "$count" ]; }; then
-    echo "sweep-array.sh: array ${SLURM_ARRAY_JOB_ID:-?} is not one contiguous range" \
-        "(min $min, max ${max:-?}, count ${count:-?}, step $step): shards would be lost;" \
-        "submit --array=0-<N-1> (to redo failed tasks, resubmit the whole range)" >&2
-    exit 2
-fi
 
 threads=()
 if [ -n "${SLURM_CPUS_PER_TASK:-}" ]; then

@@ -548,7 +548,15 @@ fn remove_stale(dir: &Path, prefix: &str) {
 
 fn process_alive(pid: u32) -> bool {
     if cfg!(target_os = "linux") {
-        Path::new("/proc").join(pid.to_string()).exists()
+        // A killed process not yet reaped (a zombie, state `Z` in /proc/<pid>/stat) writes
+        // nothing more: its leftovers are stale too.
+        match std::fs::read_to_string(Path::new("/proc").join(pid.to_string()).join("stat")) {
+            Ok(stat) => stat
+                .rsplit_once(')')
+                .and_then(|(_, rest)| rest.split_whitespace().next())
+                .is_none_or(|state| state != "Z" && state != "X"),
+            Err(_) => false,
+        }
     } else {
         true
     }

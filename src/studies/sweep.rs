@@ -171,10 +171,12 @@ impl Shard {
         (n >= 1 && k < n).then_some(Self { k, n })
     }
 
-    /// The shard of a Slurm array task, from `SLURM_ARRAY_TASK_ID` with `SLURM_ARRAY_TASK_MIN`
-    /// and `SLURM_ARRAY_TASK_MAX` (or `SLURM_ARRAY_TASK_COUNT`): task `id` of `min..=max` is
-    /// shard `id − min` of `max − min + 1`. `None` outside an array job. `var` reads a variable
-    /// (`std::env::var` in the CLI).
+    /// The shard of a Slurm array task, from `SLURM_ARRAY_TASK_ID` with `SLURM_ARRAY_TASK_MIN`,
+    /// `_MAX`, `_STEP` and `_COUNT`: task `id` of the range `min..=max` with step `step` is
+    /// shard `(id − min)/step` of `(max − min)/step + 1`. An array given as a list
+    /// (`--array=1,3`), whose `_COUNT` is not its range's, is refused: its task ids do not say
+    /// which shard they are (use `--shard`). `None` outside an array job. `var` reads a
+    /// variable (`std::env::var` in the CLI).
     pub fn from_slurm(var: impl Fn(&str) -> Option<String>) -> Result<Option<Self>, SweepError> {
         let Some(id) = var("SLURM_ARRAY_TASK_ID") else {
             return Ok(None);
@@ -190,8 +192,21 @@ impl Shard {
         };
         let id = get("SLURM_ARRAY_TASK_ID")?.ok_or_else(|| SweepError::Shard(id.clone()))?;
         let min = get("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
-        let n = match (get("SLURM_ARRAY_TASK_MAX")?, get("SLURM_ARRAY_TASK_COUNT")?) {
-            (Some(max), _) if max >= min => max - min + 1,
+        let step = get("SLURM_ARRAY_TASK_STEP")?.unwrap_or(1).max(1);
+        let count = get("SLURM_ARRAY_TASK_COUNT")?;
+        let n = match (get("SLURM_ARRAY_TASK_MAX")?, count) {
+            (Some(max), count) if max >= min => {
+                let n = (max - min) / step + 1;
+                if count.is_some_and(|c| c != n) {
+                    return Err(SweepError::Shard(format!(
+                        "SLURM_ARRAY_TASK_COUNT={} but _MIN={min} _MAX={max} _STEP={step} span {n} tasks \
+                         (an array given as a list?): submit a range such as --array=0-{}, or pass --shard",
+                        count.unwrap_or(0),
+                        n.saturating_sub(1)
+                    )));
+                }
+                n
+            }
             (_, Some(count)) => count,
             _ => {
                 return Err(SweepError::Shard(
@@ -199,9 +214,15 @@ impl Shard {
                 ))
             }
         };
-        let k = id
+        let off = id
             .checked_sub(min)
             .ok_or_else(|| SweepError::Shard(format!("SLURM_ARRAY_TASK_ID={id} < _MIN={min}")))?;
+        if off % step != 0 {
+            return Err(SweepError::Shard(format!(
+                "SLURM_ARRAY_TASK_ID={id} is not on the array's step {step} from _MIN={min}"
+            )));
+        }
+        let k = off / step;
         Self::new(k, n)
             .map(Some)
             .ok_or_else(|| SweepError::Shard(format!("{k}/{n} (from SLURM_ARRAY_TASK_*)")))
