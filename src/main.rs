@@ -652,15 +652,22 @@ fn sweep(
         anyhow::bail!("--threads = 0: must be at least 1");
     }
     if check {
+        let resumes = saltation::studies::sweep::check_dir(&sweep, out)?;
         for p in &sweep.points {
             println!("point {}: {}", p.index, p.label());
         }
         println!(
-            "ok: {} points × {} seeds = {} runs; shard {shard}: {} runs",
+            "ok: {} points × {} seeds = {} runs; shard {shard}: {} runs; {} {}",
             sweep.points.len(),
             sweep.seeds.len(),
             sweep.runs.len(),
-            sweep.shard(shard).count()
+            sweep.shard(shard).count(),
+            out.display(),
+            if resumes {
+                "holds this sweep (complete runs will be skipped)"
+            } else {
+                "is new"
+            }
         );
         return Ok(());
     }

@@ -464,8 +464,9 @@ fn slurm_array_variables_choose_the_shard() {
 
 /// The bootstrap's 95 % interval of a mean covers the true mean at about its nominal rate:
 /// 1 000 synthetic ensembles of `n` normal replicates each (a seeded stream), true mean 0.
-/// Measured coverage (this test's numbers, in docs/model.md §9): n = 8: 0.948; n = 16: 0.951.
-/// Skewed replicates (lognormal σ = 0.5) at n = 8 cover less (about 0.93), as every
+/// Measured coverage (this test's numbers, in docs/model.md §11): n = 4: 0.876, 5: 0.920,
+/// 6: 0.934, 8: 0.943, 16: 0.945.
+/// Skewed replicates (lognormal σ = 0.5) at n = 8 cover less (0.917), as every
 /// percentile-type interval does.
 #[test]
 fn bootstrap_intervals_cover_at_the_nominal_rate() {

@@ -4,8 +4,8 @@
 # merged runs.csv and points.csv are byte for byte those of the same sweep run unsharded.
 # Then, all at once: the array resubmitted into the finished directory (every run skipped, the
 # runs' files unchanged); the sweep in 10 tasks for its 8 runs (two tasks with no runs, same
-# bytes); another sweep submitted into the finished directory (every task refused, its merge
-# cancelled, nothing changed); a stepped array (0-6:2), whose 4 tasks are the 4 shards; and a
+# bytes); another sweep into the finished directory (refused by submit.sh before queueing, and
+# by every task of an array queued by hand; nothing changed); a stepped array (0-6:2), whose 4 tasks are the 4 shards; and a
 # list (1,3), which the binary refuses (its task ids do not say which shard they are).
 #
 #   sudo tools/slurm-smoke.sh            # as root: CI runs it from .ci/run
@@ -276,8 +276,15 @@ a4b=$array_id m4b=$merge_id
 submit "$sweep" "$tmp/ten" 10
 a10=$array_id m10=$merge_id
 sed 's/^seeds = 4$/seeds = 3/; s#^base = .*#base = "'"$root"'/scenes/paper-multi.toml"#' "$sweep" >"$tmp/other.toml"
-submit "$tmp/other.toml" "$tmp/four" 4
-aother=$array_id mother=$merge_id
+# submit.sh refuses it before queueing (sweep --check reads the directory's sweep.json); an
+# array queued by hand reaches the tasks, which refuse it.
+if "$root/examples/slurm/submit.sh" "$tmp/other.toml" "$tmp/four" 4 >"$tmp/other.out" 2>&1; then
+    fail "submit.sh queued another sweep into the finished directory"
+fi
+grep -q 'holds a different sweep' "$tmp/other.out" || { cat "$tmp/other.out" >&2; fail "submit.sh did not say why it refused"; }
+aother=$(sbatch --parsable --array=0-3 --output="$tmp/four/logs/sweep-%A_%a.out" \
+    "$root/examples/slurm/sweep-array.sh" "$tmp/other.toml" "$tmp/four")
+jobs_submitted+=("$aother")
 mkdir -p "$tmp/step/logs"
 astep=$(sbatch --parsable --array=0-6:2 --output="$tmp/step/logs/sweep-%A_%a.out" \
     "$root/examples/slurm/sweep-array.sh" "$sweep" "$tmp/step")
@@ -301,7 +308,6 @@ same "$tmp/local/points.csv" "$tmp/ten/points.csv"
 say "ok: resubmission skipped all 8 runs; 10 tasks (2 empty) merged to the same bytes"
 
 wait_jobs FAILED "$aother"
-wait_jobs CANCELLED "$mother"
 [ "$(grep -l 'holds a different sweep' "$tmp"/four/logs/sweep-"$aother"_*.out | wc -l)" = 4 ] ||
     fail "the other sweep's tasks did not all refuse the directory"
 wait_jobs COMPLETED "$astep"
@@ -313,6 +319,6 @@ wait_jobs FAILED "$alist"
 [ ! -e "$tmp/list/sweep.json" ] || fail "the list array ran a shard"
 [ "$before" = "$(tree_sum "$tmp/four")" ] || fail "the resubmissions changed files under runs/"
 same "$tmp/local/runs.csv" "$tmp/four/runs.csv"
-say "ok: another sweep into it failed every task (its merge cancelled, runs/ untouched);" \
+say "ok: another sweep into it was refused by submit.sh and by every task of a hand-queued array (runs/ untouched);" \
     "the stepped array's 4 tasks merged to the same bytes; the list refused to run"
 say "PASS in $((SECONDS - start)) s"

@@ -12,7 +12,7 @@
 //! the percentile interval at the level `1 − α'` with `Φ⁻¹(1 − α'/2) = √(n/(n−1)) t_{n−1,
 //! 1−α/2}`, which corrects both the `n − 1` divisor and the t quantile the bootstrap leaves
 //! out. Its coverage of the mean over 1 000 synthetic ensembles is measured in
-//! `tests/bootstrap.rs` (the numbers are in `docs/model.md` §9). At n = 2 and 3 the resamples
+//! `tests/sweep.rs` (the numbers are in `docs/model.md` §11). At n = 2 and 3 the resamples
 //! have too few distinct values for any bootstrap interval to be honest: [`interval`] gives
 //! none below [`MIN_REPLICATES`].
 

@@ -941,7 +941,7 @@ fn markdown(r: &Report) -> String {
         "Each condition's statistic is its mean over the seeds. `±`: the regression's standard \
          error; `[lo, hi]`: a 95 % bootstrap interval over seeds ({} resamples, expanded \
          percentile; none below 4 seeds; its coverage at n seeds is measured in \
-         `tests/sweep.rs`, docs/model.md §9).\n",
+         `tests/sweep.rs`, docs/model.md §11).\n",
         r.bootstrap.resamples
     );
     let _ = writeln!(

@@ -805,6 +805,32 @@ pub fn is_complete(dir: &Path, id: &str) -> bool {
     d.join("summary.json").is_file() || d.join("failure.json").is_file()
 }
 
+/// Checks that `dir` can take `sweep`: missing, or a directory without a manifest, or one
+/// whose `sweep.json` is this sweep's. What `sweep --check --out DIR` tells before a job is
+/// queued. Returns whether `dir` already holds this sweep.
+pub fn check_dir(sweep: &Sweep, dir: &Path) -> Result<bool, SweepError> {
+    let manifest_path = dir.join("sweep.json");
+    let manifest = to_json(&manifest_path, &sweep.manifest())?;
+    if dir.exists() && !dir.is_dir() {
+        return Err(OutputError::NotADirectory {
+            path: dir.to_path_buf(),
+        }
+        .into());
+    }
+    match std::fs::read(&manifest_path) {
+        Ok(old) if old != manifest => Err(SweepError::OtherSweep {
+            dir: dir.to_path_buf(),
+        }),
+        Ok(_) => Ok(true),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(false),
+        Err(source) => Err(OutputError::Io {
+            path: manifest_path,
+            source,
+        }
+        .into()),
+    }
+}
+
 /// Runs the shard's runs of `sweep` that are not yet complete in `dir`, each written as its own
 /// set in `dir/runs/<id>/`, in parallel on the current rayon pool. Writes (or checks) the
 /// manifest first. Cancelling `cancel` stops the runs in progress (they leave nothing) and
