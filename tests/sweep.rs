@@ -511,3 +511,24 @@ fn bootstrap_intervals_cover_at_the_nominal_rate() {
     eprintln!("lognormal n = 8: coverage {c}");
     assert!((0.89..=0.98).contains(&c), "skewed: {c}");
 }
+
+/// `t_star` on an inline base that gives no u* and no u*c: u* = u*c √(1 + T*) with van Rijn's
+/// u*c of each point's own grain (independent computation: `numbers::critical_shear_velocity_van_rijn`).
+#[test]
+fn t_star_uses_each_grains_van_rijn_critical_velocity() {
+    use saltation::physics::{numbers, Fluid, Grain};
+    let s = Sweep::parse(
+        "[scene]\nduration = 1.0\n[scene.grains]\ndensity = 1080.0\n[axes]\n\"grains.diameter\" = [0.004, 0.006]\nt_star = [2.0]\n",
+        Path::new("."),
+    )
+    .unwrap();
+    for (p, d) in s.points.iter().zip([0.004, 0.006]) {
+        let g = Grain {
+            diameter: d,
+            density: 1080.0,
+        };
+        let uc = numbers::critical_shear_velocity_van_rijn(&g, &Fluid::default());
+        let u = p.scene.flow.shear_velocity.unwrap();
+        assert!((u / (uc * 3f64.sqrt()) - 1.0).abs() < 1e-14, "{d}: {u} vs {uc}");
+    }
+}

@@ -706,7 +706,13 @@ fn point_scene(
             SceneError::Parse(clip(&e.to_string().replace('\n', " "), MAX_PART_CHARS))
         })?;
     if let Some(ts) = t_star {
-        let scene = file.validate()?;
+        // u*c does not depend on u*; a base that leaves u* to t_star gets a placeholder only
+        // to validate the rest and read u*c (u* enters validation only through finiteness).
+        let mut probe = file.clone();
+        if probe.flow.shear_velocity.is_none() && probe.flow.flume_width.is_none() {
+            probe.flow.shear_velocity = Some(0.05);
+        }
+        let scene = probe.validate()?;
         file.flow.shear_velocity = Some(scene.critical_shear_velocity * (1.0 + ts).sqrt());
         file.flow.flume_width = None;
     }
