@@ -848,35 +848,14 @@ pub fn execute(
     progress: &dyn ProgressSink,
     cancel: &Progress,
 ) -> Result<SweepReport, SweepError> {
-    let manifest_path = dir.join("sweep.json");
-    let manifest = to_json(&manifest_path, &sweep.manifest())?;
-    match std::fs::read(&manifest_path) {
-        Ok(old) if old != manifest => {
-            return Err(SweepError::OtherSweep {
-                dir: dir.to_path_buf(),
-            })
-        }
-        Ok(_) => {}
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-            if dir.exists() && !dir.is_dir() {
-                return Err(OutputError::NotADirectory {
-                    path: dir.to_path_buf(),
-                }
-                .into());
-            }
-            std::fs::create_dir_all(dir.join("runs")).map_err(|source| OutputError::Io {
-                path: dir.to_path_buf(),
-                source,
-            })?;
-            crate::io::write_atomic(&manifest_path, &manifest)?;
-        }
-        Err(source) => {
-            return Err(OutputError::Io {
-                path: manifest_path,
-                source,
-            }
-            .into())
-        }
+    if !check_dir(sweep, dir)? {
+        let manifest_path = dir.join("sweep.json");
+        let manifest = to_json(&manifest_path, &sweep.manifest())?;
+        std::fs::create_dir_all(dir.join("runs")).map_err(|source| OutputError::Io {
+            path: dir.to_path_buf(),
+            source,
+        })?;
+        crate::io::write_atomic(&manifest_path, &manifest)?;
     }
     std::fs::create_dir_all(dir.join("runs")).map_err(|source| OutputError::Io {
         path: dir.join("runs"),
