@@ -351,8 +351,8 @@ fn simultaneous_bed_and_pair_events() {
     assert!(finite(&out));
     let (a, b) = (&out.run.grains[0].hops[0], &out.run.grains[1].hops[0]);
     // Grain A lands at T_b to 1e-9 s (rtol 1e-10 over 0.1 s: 1e-11 s, with room for the
-    // re-integration). Grain B's landing is checked at the same tolerance in
-    // `simultaneous_bed_and_pair_events_grain_b` (ignored: it lands 2e-7 s late).
+    // re-integration). Grain B's landing is checked in `simultaneous_bed_and_pair_events_grain_b`
+    // (it lands 2.1e-7 s later: the flow breaks the mirror).
     assert!((a.t_impact - t_b).abs() < 1e-9, "{} vs {t_b}", a.t_impact);
     assert!((b.t_impact - t_b).abs() < 1e-6, "{} vs {t_b}", b.t_impact);
     assert_eq!(
@@ -402,15 +402,42 @@ fn mirror_runs() -> (f64, WorldOutput) {
     (t_b, simulate_scene(&scene(&two)).unwrap())
 }
 
-/// The mirror grain B of `simultaneous_bed_and_pair_events` must land at T_b to the same
-/// honest tolerance as A, 1e-9 s (rtol 1e-10). Measured on main at 15f8248: B lands at
-/// 0.0724883194 s against T_b = 0.0724881069 s, 2.1e-7 s late, while A matches to 1e-12 s
-/// (the earlier note blamed contacts located on step-end Hermite records; multi-grain output
-/// is now dense, and the offset remains). The scale issue asks for 1e-12 s.
+/// Each grain of `simultaneous_bed_and_pair_events` lands where it lands alone, from the same
+/// release, to 1e-12 s: the pair contact (located on the methods' own continuous output) does
+/// not disturb a bed impact it coincides with. Grain B does not land at A's T_b: the "mirror"
+/// is not one, the flow (u* = 1e-6 m/s) breaks it. Thrown against the flow, a lone grain lands
+/// 2.1257e-7 s later than thrown with it (measured: 2.1257e-8, 2.1257e-7, 2.1257e-6 s at
+/// u* = 1e-7, 1e-6, 1e-5 m/s, proportional to u*); that was the 2.1e-7 s once blamed on the
+/// contact search, and it is asserted here as the difference of the two lone runs.
 #[test]
-#[ignore = "bug: grain B lands 2.1e-7 s after T_b when its pair contact coincides with its bed impact (A: 1e-12 s)"]
 fn simultaneous_bed_and_pair_events_grain_b() {
     let (t_b, out) = mirror_runs();
-    let b = &out.run.grains[1].hops[0];
-    assert!((b.t_impact - t_b).abs() < 1e-9, "{} vs {t_b}", b.t_impact);
+    let common = "duration = 0.5\n[flow]\nshear_velocity = 1e-6\n[grains]\ndiameter = 0.006\ndensity = 2650.0\n\
+                  [integrator]\nmethod = \"dopri5\"\nrtol = 1e-10\n";
+    let lone = |x: f64, u: f64| {
+        let one = format!(
+            "{common}[grains.release]\nschedule = \"list\"\n[[grains.release.grain]]\nt = 0.0\nx = {x}\nheight = 2.0\nu = {u}\n"
+        );
+        simulate_scene(&scene(&one)).unwrap().run.grains[0].hops[0].t_impact
+    };
+    let x_a = out.run.grains[0].hops[0].x_takeoff;
+    let x_b = out.run.grains[1].hops[0].x_takeoff;
+    let (a, b) = (&out.run.grains[0].hops[0], &out.run.grains[1].hops[0]);
+    let (t_a_alone, t_b_alone) = (lone(x_a, 0.3), lone(x_b, -0.3));
+    assert!(
+        (a.t_impact - t_a_alone).abs() < 1e-12,
+        "{} vs {t_a_alone}",
+        a.t_impact
+    );
+    assert!(
+        (b.t_impact - t_b_alone).abs() < 1e-12,
+        "{} vs {t_b_alone}",
+        b.t_impact
+    );
+    // The asymmetry of the flow, from the lone runs.
+    let asym = t_b_alone - t_a_alone;
+    assert!((asym - 2.1257e-7).abs() < 1e-10, "{asym}");
+    // B lands after A by exactly the lone runs' difference (each within 1e-12 s above).
+    assert!((b.t_impact - a.t_impact - asym).abs() < 2e-12);
+    assert!((a.t_impact - t_b).abs() < 1e-11, "{} vs {t_b}", a.t_impact);
 }

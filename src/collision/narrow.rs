@@ -2,8 +2,8 @@
 //! `|p_A − p_B| − (D_A + D_B)/2` goes from positive to zero), located on their trajectories.
 //!
 //! A trajectory is anything that gives position and velocity at a time and the times where
-//! its pieces join ([`Track`]); the simulation's many-grain world passes its grains'
-//! step-end records.
+//! its pieces join ([`Track`]); the simulation's many-grain world passes its grains' records of
+//! their integrators' own continuous output, step by step.
 
 use super::pair::gap;
 use crate::integrators::roots::anderson_bjorck;

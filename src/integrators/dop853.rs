@@ -35,7 +35,7 @@
 
 use super::adaptive::{HinitRows, StepControl};
 use super::error::check_finite;
-use super::method::{dispatch_dim, Integrator, LANDING_SLACK};
+use super::method::{dispatch_dim, DenseBasis, Integrator, DENSE_TERMS, LANDING_SLACK};
 use super::{Counters, IntegrationError, System, Tolerance};
 
 // Nodes c_i (dop853.f, CDOP853; c1 = 0, c12 = c13 = 1).
@@ -565,6 +565,33 @@ impl<S: System + ?Sized> Integrator<S> for Dop853 {
         for i in 0..n {
             let cona = r(4, i) + s * (r(5, i) + s1 * (r(6, i) + s * r(7, i)));
             out[i] = r(0, i) + s * (r(1, i) + s1 * (r(2, i) + s * (r(3, i) + s1 * cona)));
+        }
+    }
+
+    /// The `CONTD8` rows (8 terms; 4 without dense output: its cubic Hermite).
+    fn export_dense(&self, out: &mut [[f64; DENSE_TERMS]]) -> DenseBasis {
+        let n = self.n;
+        if self.h_used == 0.0 {
+            for (i, o) in out.iter_mut().enumerate() {
+                o[0] = self.w[Y * n + i];
+            }
+            return DenseBasis {
+                t0: self.t,
+                h: 0.0,
+                terms: 1,
+            };
+        }
+        let terms = if self.opts.dense_output { 8 } else { 4 };
+        let c = &self.w[CONT * n..(CONT + 8) * n];
+        for (i, o) in out.iter_mut().enumerate() {
+            for k in 0..terms {
+                o[k] = c[k * n + i];
+            }
+        }
+        DenseBasis {
+            t0: self.t_prev,
+            h: self.h_used,
+            terms,
         }
     }
 

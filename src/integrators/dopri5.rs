@@ -5,7 +5,7 @@
 
 use super::adaptive::{HinitRows, StepControl};
 use super::error::check_finite;
-use super::method::{dispatch_dim, Integrator, LANDING_SLACK};
+use super::method::{dispatch_dim, DenseBasis, Integrator, DENSE_TERMS, LANDING_SLACK};
 use super::{Counters, IntegrationError, System};
 
 // Butcher tableau of DOPRI5 (Hairer's dopri5.f, CDOPRI).
@@ -418,6 +418,47 @@ impl<S: System + ?Sized> Integrator<S> for Dopri5 {
             let r4 = ydiff - h * k7 - bspl;
             let r5 = h * (D1 * k1 + D3 * k3 + D4 * k4 + D5 * k5 + D6 * k6 + D7 * k7);
             out[i] = y0 + th * (ydiff + th1 * (bspl + th * (r4 + th1 * r5)));
+        }
+    }
+
+    /// The coefficients [`Integrator::dense`] evaluates: `[y0, Δ, bspl, r4, r5]`.
+    fn export_dense(&self, out: &mut [[f64; DENSE_TERMS]]) -> DenseBasis {
+        let n = self.n;
+        let w = &self.w;
+        let r = |row: usize, i: usize| w[row * n + i];
+        if self.h_used == 0.0 {
+            for (i, o) in out.iter_mut().enumerate() {
+                o[0] = r(Y, i);
+            }
+            return DenseBasis {
+                t0: self.t,
+                h: 0.0,
+                terms: 1,
+            };
+        }
+        let h = self.h_used;
+        for (i, o) in out.iter_mut().enumerate() {
+            let (y0, y1) = (r(Y0, i), r(Y1, i));
+            let (k1, k3, k4, k5, k6, k7) = (
+                r(K1, i),
+                r(K1 + 2, i),
+                r(K1 + 3, i),
+                r(K1 + 4, i),
+                r(K1 + 5, i),
+                r(K1 + 6, i),
+            );
+            let ydiff = y1 - y0;
+            let bspl = h * k1 - ydiff;
+            o[0] = y0;
+            o[1] = ydiff;
+            o[2] = bspl;
+            o[3] = ydiff - h * k7 - bspl;
+            o[4] = h * (D1 * k1 + D3 * k3 + D4 * k4 + D5 * k5 + D6 * k6 + D7 * k7);
+        }
+        DenseBasis {
+            t0: self.t_prev,
+            h,
+            terms: 5,
         }
     }
 

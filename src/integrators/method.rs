@@ -49,6 +49,12 @@ pub trait Integrator<S: System + ?Sized> {
     fn t_prev(&self) -> f64;
     /// Evaluates the continuous output of the last step at `t ∈ [t_prev, t]`.
     fn dense(&self, t: f64, out: &mut [f64]);
+    /// Exports the continuous output of the last step (the one [`Integrator::dense`]
+    /// evaluates) for components `0..out.len()`, in Hairer's nested form ([`DenseBasis`]),
+    /// so that a caller can keep it and evaluate it after the method has moved on. The
+    /// coefficients beyond the returned [`DenseBasis::terms`] are not written. A zero-length
+    /// step (right after `start`) exports the current point: `h = 0`, one term.
+    fn export_dense(&self, out: &mut [[f64; DENSE_TERMS]]) -> DenseBasis;
     /// The step size the method would try next.
     fn next_step_size(&self) -> f64;
     /// Whether every step has the size [`Integrator::next_step_size`] (RK4, Verlet, Dopri5 in
@@ -56,6 +62,130 @@ pub trait Integrator<S: System + ?Sized> {
     /// and refuses a run its step budget cannot finish (default `false`: adaptive).
     fn is_fixed_step(&self) -> bool {
         false
+    }
+}
+
+/// Coefficients of the longest exported continuous output (DOP853's, degree 7).
+pub const DENSE_TERMS: usize = 8;
+
+/// The time basis of an exported continuous output ([`Integrator::export_dense`]): with
+/// `θ = (t − t0)/h` and `θ₁ = 1 − θ`, component `i` is Hairer's nested form
+/// `c0 + θ(c1 + θ₁(c2 + θ(c3 + θ₁(c4 + θ(c5 + θ₁(c6 + θ c7))))))` of its coefficients
+/// `c = out[i]`, truncated after `terms` coefficients. Every method of the crate has this form:
+/// DOP853's `CONTD8` (8 terms), Dopri5's `CONTD5` (5), Rodas' `CONTRO` and the cubic Hermite
+/// of RK4, Störmer–Verlet and DOP853 without dense output (4).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DenseBasis {
+    /// Start of the step (s).
+    pub t0: f64,
+    /// Length of the step the interpolant was built on (s); 0: a point.
+    pub h: f64,
+    /// Coefficients in use (1 ..= [`DENSE_TERMS`]).
+    pub terms: usize,
+}
+
+/// One step's continuous output for the first `M` components, kept by value (no allocation):
+/// what [`Integrator::export_dense`] wrote. Evaluates the value exactly as the nested form
+/// reads and its time derivative.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DenseStep<const M: usize> {
+    /// The time basis.
+    pub basis: DenseBasis,
+    /// The coefficients, per component.
+    pub c: [[f64; DENSE_TERMS]; M],
+}
+
+impl<const M: usize> DenseStep<M> {
+    /// The constant interpolant `y` (a point, `h = 0`) at `t`.
+    pub fn point(t: f64, y: [f64; M]) -> Self {
+        let mut c = [[0.0; DENSE_TERMS]; M];
+        for i in 0..M {
+            c[i][0] = y[i];
+        }
+        Self {
+            basis: DenseBasis {
+                t0: t,
+                h: 0.0,
+                terms: 1,
+            },
+            c,
+        }
+    }
+
+    /// Exports `method`'s last step.
+    pub fn of<S: System + ?Sized>(method: &impl Integrator<S>) -> Self {
+        let mut c = [[0.0; DENSE_TERMS]; M];
+        let basis = method.export_dense(&mut c);
+        Self { basis, c }
+    }
+
+    /// The value at `t`.
+    #[inline]
+    pub fn eval(&self, t: f64) -> [f64; M] {
+        let b = self.basis;
+        let mut out = [0.0; M];
+        if b.h == 0.0 {
+            for i in 0..M {
+                out[i] = self.c[i][0];
+            }
+            return out;
+        }
+        let th = (t - b.t0) / b.h;
+        let th1 = 1.0 - th;
+        for i in 0..M {
+            let c = &self.c[i];
+            let mut v = c[b.terms - 1];
+            for k in (0..b.terms - 1).rev() {
+                v = c[k] + if k % 2 == 0 { th } else { th1 } * v;
+            }
+            out[i] = v;
+        }
+        out
+    }
+
+    /// The value and its time derivative at `t` (a point: derivative 0).
+    #[inline]
+    pub fn eval_with_derivative(&self, t: f64) -> ([f64; M], [f64; M]) {
+        let b = self.basis;
+        let mut val = [0.0; M];
+        let mut der = [0.0; M];
+        if b.h == 0.0 {
+            for i in 0..M {
+                val[i] = self.c[i][0];
+            }
+            return (val, der);
+        }
+        let th = (t - b.t0) / b.h;
+        let th1 = 1.0 - th;
+        for i in 0..M {
+            let c = &self.c[i];
+            let mut v = c[b.terms - 1];
+            let mut dv = 0.0;
+            for k in (0..b.terms - 1).rev() {
+                // v_k = c_k + m v_{k+1}, m = θ (k even) or θ₁ (k odd), dm/dθ = ±1.
+                let (m, dm) = if k % 2 == 0 { (th, 1.0) } else { (th1, -1.0) };
+                dv = m * dv + dm * v;
+                v = c[k] + m * v;
+            }
+            val[i] = v;
+            der[i] = dv / b.h;
+        }
+        (val, der)
+    }
+}
+
+/// Writes the cubic Hermite of `[y0, f0, y1, f1]` over a step of length `h` in the nested
+/// form of [`DenseBasis`] (4 terms): `c0 = y0`, `c1 = Δ = y1 − y0`, `c2 = h f0 − Δ`,
+/// `c3 = Δ − h f1 − c2` (Hairer's `CONTD5` without its fifth-order term).
+pub(crate) fn hermite_nested(h: f64, ends: [&[f64]; 4], out: &mut [[f64; DENSE_TERMS]]) {
+    let [y0, f0, y1, f1] = ends;
+    for i in 0..out.len() {
+        let ydiff = y1[i] - y0[i];
+        let bspl = h * f0[i] - ydiff;
+        out[i][0] = y0[i];
+        out[i][1] = ydiff;
+        out[i][2] = bspl;
+        out[i][3] = ydiff - h * f1[i] - bspl;
     }
 }
 
@@ -220,5 +350,69 @@ mod hermite_tests {
             assert!((p[0] - y(t)).abs() < 1e-14, "y({t}): {} vs {}", p[0], y(t));
             assert!((v[0] - f(t)).abs() < 1e-13, "f({t}): {} vs {}", v[0], f(t));
         }
+    }
+}
+
+#[cfg(test)]
+mod export_tests {
+    use super::{DenseStep, Integrator};
+    use crate::integrators::catalogue::HarmonicOscillator;
+    use crate::integrators::{
+        Counters, Dop853, Dop853Options, Dopri5, Dopri5Options, Rk4, Rodas, RodasOptions,
+        StormerVerlet, VerletOptions,
+    };
+
+    /// The exported continuous output is the one `dense` evaluates, to roundoff (Rodas'
+    /// `CONTRO` is rewritten in the nested form: a few ulps), at the start point, after steps
+    /// and after a restart inside a step (the step's output stays valid up to the restart).
+    fn check(mut m: impl Integrator<HarmonicOscillator>) {
+        let sys = HarmonicOscillator { omega: 3.0 };
+        let mut ctr = Counters::default();
+        m.start(&sys, 0.0, &[1.0, 0.5], &mut ctr).unwrap();
+        let p = DenseStep::<2>::of(&m);
+        assert_eq!(p.eval(0.0), [1.0, 0.5], "{}", m.name());
+        let compare = |m: &dyn Fn(f64, &mut [f64]), p: &DenseStep<2>, a: f64, b: f64, name| {
+            for k in 0..=8 {
+                let t = a + (b - a) * k as f64 / 8.0;
+                let mut out = [0.0; 2];
+                m(t, &mut out);
+                let e = p.eval(t);
+                for i in 0..2 {
+                    assert!(
+                        (out[i] - e[i]).abs() < 1e-14,
+                        "{name} t = {t}: {out:?} vs {e:?}"
+                    );
+                }
+                // The derivative against a central difference of the value.
+                let (_, d) = p.eval_with_derivative(t);
+                let eps = 1e-6 * (b - a);
+                let fd = |i: usize| (p.eval(t + eps)[i] - p.eval(t - eps)[i]) / (2.0 * eps);
+                assert!((d[0] - fd(0)).abs() < 1e-6, "{name}: {} vs {}", d[0], fd(0));
+            }
+        };
+        for _ in 0..3 {
+            m.step(&sys, 10.0, &mut ctr).unwrap();
+            let (a, b) = (m.t_prev(), m.t());
+            compare(&|t, o| m.dense(t, o), &DenseStep::of(&m), a, b, m.name());
+        }
+        let (a, b) = (m.t_prev(), m.t());
+        let mid = 0.5 * (a + b);
+        let mut y = [0.0; 2];
+        m.dense(mid, &mut y);
+        m.restart(&sys, mid, &[y[0], -y[1]], &mut ctr).unwrap();
+        compare(&|t, o| m.dense(t, o), &DenseStep::of(&m), a, mid, m.name());
+    }
+
+    #[test]
+    fn export_matches_dense_for_every_method() {
+        check(Dopri5::new(Dopri5Options::with_tolerances(1e-6, 1e-9)));
+        check(Dop853::new(Dop853Options::with_tolerances(1e-6, 1e-9)));
+        check(Dop853::new(Dop853Options {
+            dense_output: false,
+            ..Dop853Options::with_tolerances(1e-6, 1e-9)
+        }));
+        check(Rodas::new(RodasOptions::with_tolerances(1e-6, 1e-9)));
+        check(Rk4::new(0.01));
+        check(StormerVerlet::new(VerletOptions::new(0.01)));
     }
 }

@@ -27,7 +27,7 @@ pub use driver::{
     EventOptions, EventRecord, Solver, SolverOptions, StepOutcome, ZenoGuard, SETTLE_FACTOR,
 };
 pub use error::{Counters, IntegrationError};
-pub use method::{hermite, hermite_derivative, Integrator};
+pub use method::{hermite, hermite_derivative, DenseBasis, DenseStep, Integrator, DENSE_TERMS};
 pub use rk4::Rk4;
 pub use rodas::{Rodas, RodasOptions};
 pub use system::{Direction, FiredEvent, ResetAction, SecondOrder, System, ZenoAction};

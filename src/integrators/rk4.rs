@@ -2,7 +2,9 @@
 //! output built from the values and derivatives at both ends of each step.
 
 use super::error::check_finite;
-use super::method::{dispatch_dim, hermite, FixedClock, Integrator};
+use super::method::{
+    dispatch_dim, hermite, hermite_nested, DenseBasis, FixedClock, Integrator, DENSE_TERMS,
+};
 use super::{Counters, IntegrationError, System};
 
 // Rows of the work array, each of length n, in one allocation: Y, F, K2, K3, K4, TMP, Y0, F0,
@@ -209,6 +211,31 @@ impl<S: System + ?Sized> Integrator<S> for Rk4 {
         };
         let ends = [self.row(Y0), self.row(F0), self.row(y1), self.row(f1)];
         hermite(self.t0, self.h, ends, t, out)
+    }
+    /// The cubic Hermite [`Integrator::dense`] evaluates.
+    fn export_dense(&self, out: &mut [[f64; DENSE_TERMS]]) -> DenseBasis {
+        let (y1, f1) = if self.end_is_current {
+            (Y, F)
+        } else {
+            (Y1, F1)
+        };
+        if self.h == 0.0 {
+            for (i, o) in out.iter_mut().enumerate() {
+                o[0] = self.row(Y0)[i];
+            }
+            return DenseBasis {
+                t0: self.t0,
+                h: 0.0,
+                terms: 1,
+            };
+        }
+        let ends = [self.row(Y0), self.row(F0), self.row(y1), self.row(f1)];
+        hermite_nested(self.h, ends, out);
+        DenseBasis {
+            t0: self.t0,
+            h: self.h,
+            terms: 4,
+        }
     }
     fn next_step_size(&self) -> f64 {
         self.dt

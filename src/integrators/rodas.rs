@@ -22,7 +22,7 @@
 
 use super::adaptive::{HinitRows, StepControl};
 use super::error::check_finite;
-use super::method::{dispatch_dim, Integrator, LANDING_SLACK};
+use super::method::{dispatch_dim, DenseBasis, Integrator, DENSE_TERMS, LANDING_SLACK};
 use super::{Counters, IntegrationError, System, Tolerance};
 
 // Coefficients of RODAS (rodas.f, ROCOEF, METH = 1), in the transformed form of HNW II
@@ -544,6 +544,35 @@ impl<S: System + ?Sized> Integrator<S> for Rodas {
         let r = |row: usize, i: usize| w[row * n + i];
         for i in 0..n {
             out[i] = s1 * r(Y0, i) + s * (r(Y1, i) + s1 * (r(H2, i) + s * r(H3, i)));
+        }
+    }
+
+    /// `CONTRO` rewritten in the nested form: `(1 − s) y0 + s (y1 + …)` is
+    /// `y0 + s ((y1 − y0) + (1 − s)(h2 + s h3))`.
+    fn export_dense(&self, out: &mut [[f64; DENSE_TERMS]]) -> DenseBasis {
+        let n = self.n;
+        let w = &self.w;
+        let r = |row: usize, i: usize| w[row * n + i];
+        if self.h_used == 0.0 {
+            for (i, o) in out.iter_mut().enumerate() {
+                o[0] = r(Y, i);
+            }
+            return DenseBasis {
+                t0: self.t,
+                h: 0.0,
+                terms: 1,
+            };
+        }
+        for (i, o) in out.iter_mut().enumerate() {
+            o[0] = r(Y0, i);
+            o[1] = r(Y1, i) - r(Y0, i);
+            o[2] = r(H2, i);
+            o[3] = r(H3, i);
+        }
+        DenseBasis {
+            t0: self.t_prev,
+            h: self.h_used,
+            terms: 4,
         }
     }
 

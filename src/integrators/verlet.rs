@@ -21,7 +21,7 @@
 //! is the cubic Hermite interpolant of `(q, v)` with derivatives `(v, a)` at both ends.
 
 use super::error::check_finite;
-use super::method::{FixedClock, Hermite, Integrator};
+use super::method::{hermite_nested, DenseBasis, FixedClock, Hermite, Integrator, DENSE_TERMS};
 use super::{Counters, IntegrationError, SecondOrder};
 
 /// How the implicit velocity half kick is solved.
@@ -296,6 +296,26 @@ impl<S: SecondOrder + ?Sized> Integrator<S> for StormerVerlet {
     }
     fn dense(&self, t: f64, out: &mut [f64]) {
         self.herm.eval(t, out)
+    }
+    /// The cubic Hermite [`Integrator::dense`] evaluates.
+    fn export_dense(&self, out: &mut [[f64; DENSE_TERMS]]) -> DenseBasis {
+        let hm = &self.herm;
+        if hm.h == 0.0 {
+            for (i, o) in out.iter_mut().enumerate() {
+                o[0] = hm.y0[i];
+            }
+            return DenseBasis {
+                t0: hm.t0,
+                h: 0.0,
+                terms: 1,
+            };
+        }
+        hermite_nested(hm.h, [&hm.y0, &hm.f0, &hm.y1, &hm.f1], out);
+        DenseBasis {
+            t0: hm.t0,
+            h: hm.h,
+            terms: 4,
+        }
     }
     fn next_step_size(&self) -> f64 {
         self.opts.dt

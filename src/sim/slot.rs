@@ -1,18 +1,34 @@
 //! One grain of the many-grain world: its live solver, the checkpoints a collision rolls back
-//! to, the step-end record its contacts are searched on, and its pending output.
+//! to, the record of its path that its contacts are searched on (the method's own continuous
+//! output, step by step) and its pending output.
 
 use super::grain::{GrainSystem, HopRecord};
 use super::records::TrajectorySample;
 use crate::collision::broad::SweptBox;
 use crate::collision::narrow::Track;
 use crate::integrators::{
-    hermite, hermite_derivative, IntegrationError, Integrator, ResetAction, Solver, StepOutcome,
+    DenseStep, IntegrationError, Integrator, ResetAction, Solver, StepOutcome,
 };
 
+/// One piece of a grain's recorded path: the method's own continuous output of one step
+/// (positions only), valid on `[t_a, t_b]` (a step cut back by a reset ends at the reset; a
+/// step scanned in parts is one piece). A point piece (`h = 0`) holds a state set from outside
+/// the step: the release, the state after a grain–grain collision, the rest position.
 #[derive(Debug, Clone, Copy)]
-pub(super) struct RecPoint {
-    pub(super) t: f64,
-    pub(super) y: [f64; 4],
+pub(super) struct Piece {
+    pub(super) t_a: f64,
+    pub(super) t_b: f64,
+    pub(super) path: DenseStep<2>,
+}
+
+impl Piece {
+    pub(super) fn point(t: f64, y: [f64; 4]) -> Self {
+        Self {
+            t_a: t,
+            t_b: t,
+            path: DenseStep::point(t, [y[0], y[1]]),
+        }
+    }
 }
 
 pub(super) struct Slot<I: Integrator<GrainSystem>> {
@@ -21,8 +37,8 @@ pub(super) struct Slot<I: Integrator<GrainSystem>> {
     pub(super) cp_now: Solver<GrainSystem, I>,
     /// Taken before the step that crosses the current window's end: the next `cp_now`.
     pub(super) cp_next: Solver<GrainSystem, I>,
-    /// Step-end states from `cp_now`'s time on.
-    pub(super) record: Vec<RecPoint>,
+    /// The path from `cp_now`'s time on, piece by piece, in time order and contiguous.
+    pub(super) record: Vec<Piece>,
     pub(super) t_release: f64,
     pub(super) t_end: f64,
     pub(super) diameter: f64,
@@ -48,24 +64,59 @@ impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
         [y[0], y[1], y[2], y[3]]
     }
 
-    pub(super) fn push_record(&mut self) {
-        let (t, y) = (self.live.t(), self.y());
-        match self.record.last() {
-            Some(last) if last.t >= t => {}
-            _ => self.record.push(RecPoint { t, y }),
+    /// Records the live solver's last step as a piece up to its current time: a new piece, or
+    /// the same step's piece (scanned in parts after an observed event) extended.
+    pub(super) fn push_step(&mut self) {
+        let m = self.live.method();
+        let t = m.t();
+        let t0 = m.t_prev();
+        if let Some(last) = self.record.last_mut() {
+            if last.path.basis.h != 0.0 && last.path.basis.t0 == t0 && last.t_a == t0 {
+                last.t_b = last.t_b.max(t);
+                return;
+            }
+            if last.t_b >= t {
+                return;
+            }
         }
+        let path = DenseStep::of(m);
+        if path.basis.h == 0.0 {
+            return;
+        }
+        self.record.push(Piece {
+            t_a: t0,
+            t_b: t,
+            path,
+        });
     }
 
-    /// Records an event at `t` (before and after the reset), dropping any tentative record
-    /// beyond it (an observed event earlier in the step had recorded the step end).
-    pub(super) fn push_event(&mut self, t: f64, before: &[f64], after: &[f64]) {
-        while self.record.last().is_some_and(|p| p.t > t) {
-            self.record.pop();
+    /// Records an event at `t` that reset the state: the step's piece ends at `t` (the step was
+    /// cut back there), and with `after` (a stop) a point piece holds the state after it.
+    pub(super) fn push_event(&mut self, t: f64, after: Option<[f64; 4]>) {
+        // The step the event cut back is the method's last (its interpolant stays valid on
+        // [t_prev, t]).
+        let m = self.live.method();
+        let t0 = m.t_prev();
+        match self.record.last_mut() {
+            Some(last)
+                if last.path.basis.h != 0.0 && last.path.basis.t0 == t0 && last.t_a == t0 =>
+            {
+                last.t_b = t;
+            }
+            _ => {
+                let path = DenseStep::of(m);
+                if path.basis.h != 0.0 && t0 < t {
+                    self.record.push(Piece {
+                        t_a: t0,
+                        t_b: t,
+                        path,
+                    });
+                }
+            }
         }
-        let b = [before[0], before[1], before[2], before[3]];
-        let a = [after[0], after[1], after[2], after[3]];
-        self.record.push(RecPoint { t, y: b });
-        self.record.push(RecPoint { t, y: a });
+        if let Some(a) = after {
+            self.record.push(Piece::point(t, a));
+        }
     }
 
     /// Trajectory samples `t_release + k·dt_out` that the last step (or its part up to an
@@ -110,24 +161,24 @@ impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
             let outcome = self.live.step()?;
             self.sample_step();
             match outcome {
-                StepOutcome::Advanced => self.push_record(),
+                StepOutcome::Advanced => self.push_step(),
                 StepOutcome::Event => {
                     let ev = self.live.last_event();
                     if ev.action == Some(ResetAction::Restart) {
-                        let (t, b, a) = (ev.t, four(&ev.y_before), four(&ev.y_after));
-                        self.push_event(t, &b, &a);
+                        let t = ev.t;
+                        self.push_event(t, None);
                     } else {
-                        self.push_record();
+                        self.push_step();
                     }
                 }
                 StepOutcome::Stopped => {
                     let ev = self.live.last_event();
-                    let (t, b, a) = (ev.t, four(&ev.y_before), four(&ev.y_after));
-                    self.push_event(t, &b, &a);
+                    let (t, a) = (ev.t, four(&ev.y_after));
+                    self.push_event(t, Some(a));
                     self.finished_at = Some(self.live.t());
                 }
                 StepOutcome::ReachedEnd => {
-                    self.push_record();
+                    self.push_step();
                     if self.live.t() >= self.t_end {
                         self.finished_at = Some(self.t_end);
                     } else {
@@ -139,40 +190,34 @@ impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
         Ok(())
     }
 
-    /// Position and velocity at `t` from the record (cubic Hermite of position; velocity its
-    /// derivative). `t` must lie within the record.
+    /// Position and velocity at `t` from the record: the method's continuous output of the
+    /// step that covers `t` (the later piece at a join: right-continuous, so at a reset the
+    /// state after it), velocity its time derivative. Before the record: its first point;
+    /// after it: its last.
     pub(super) fn state_at(&self, t: f64) -> ([f64; 2], [f64; 2]) {
         let r = &self.record;
-        // The segment [i, i+1] with r[i].t ≤ t ≤ r[i+1].t and r[i].t < r[i+1].t.
-        let mut i = r.partition_point(|p| p.t <= t).saturating_sub(1);
-        while i + 1 < r.len() && r[i + 1].t <= r[i].t {
-            i += 1;
-        }
-        if i + 1 >= r.len() {
-            let p = r[r.len() - 1].y;
-            return ([p[0], p[1]], [p[2], p[3]]);
-        }
-        let (a, b) = (&r[i], &r[i + 1]);
-        // Position is the cubic Hermite of the end positions with the end velocities as its
-        // slopes; velocity is its derivative.
-        let ends = [&a.y[0..2], &a.y[2..4], &b.y[0..2], &b.y[2..4]];
-        let t = t.clamp(a.t, b.t);
-        let mut p = [0.0; 2];
-        let mut v = [0.0; 2];
-        hermite(a.t, b.t - a.t, ends, t, &mut p);
-        hermite_derivative(a.t, b.t - a.t, ends, t, &mut v);
-        (p, v)
+        let i = r.partition_point(|p| p.t_a <= t).saturating_sub(1);
+        let p = &r[i];
+        p.path.eval_with_derivative(t.clamp(p.t_a, p.t_b))
+    }
+
+    /// Position at `t` (as [`Slot::state_at`]).
+    pub(super) fn position_at(&self, t: f64) -> [f64; 2] {
+        let r = &self.record;
+        let i = r.partition_point(|p| p.t_a <= t).saturating_sub(1);
+        let p = &r[i];
+        p.path.eval(t.clamp(p.t_a, p.t_b))
     }
 
     /// The part of `[lo, hi]` the grain is alive in.
     pub(super) fn alive(&self, lo: f64, hi: f64) -> Option<(f64, f64)> {
-        let start = self.record.first()?.t.max(self.t_release).max(lo);
+        let start = self.record.first()?.t_a.max(self.t_release).max(lo);
         let end = self
             .finished_at
             .unwrap_or(f64::INFINITY)
             .min(self.t_end)
             .min(hi);
-        let end = end.min(self.record.last()?.t);
+        let end = end.min(self.record.last()?.t_b);
         (start < end).then_some((start, end))
     }
 
@@ -191,10 +236,10 @@ impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
             bx.z_min = bx.z_min.min(p[1]);
             bx.z_max = bx.z_max.max(p[1]);
         };
-        add(self.state_at(a).0);
-        add(self.state_at(b).0);
-        for p in self.record.iter().filter(|p| p.t > a && p.t < b) {
-            add([p.y[0], p.y[1]]);
+        add(self.position_at(a));
+        add(self.position_at(b));
+        for p in self.record.iter().filter(|p| p.t_a > a && p.t_a < b) {
+            add(p.path.eval(p.t_a));
         }
         let m = 0.5 * self.diameter + margin;
         bx.x_min -= m;
@@ -217,7 +262,7 @@ impl<I: Integrator<GrainSystem> + Clone> Track for Slot<I> {
         out.extend(
             self.record
                 .iter()
-                .map(|p| p.t)
+                .map(|p| p.t_a)
                 .filter(|&t| t > t0 && t < t1),
         );
     }

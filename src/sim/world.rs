@@ -4,14 +4,16 @@
 //! Time is cut into windows `[T, T + Δ]`, with `Δ ≤ ¼ D_min / (2 v_max)` (no pair can pass
 //! through another within one) and `Δ ≤ window_max`. In each window:
 //! 1. every grain is advanced until it has passed `T + Δ`, taking its own steps (one step may
-//!    span many windows). It records its step-end states, with the states before and after
-//!    every reset. Between records its position is the cubic Hermite of position and velocity:
-//!    the trajectory on which contacts are found. Before the step that crosses the window end,
-//!    the grain saves a checkpoint (a clone of its solver);
+//!    span many windows). It records each step's own continuous output
+//!    ([`crate::integrators::Integrator::export_dense`]: Dopri5's order-4 interpolant,
+//!    DOP853's order-7, Rodas' `CONTRO`, the cubic Hermite of RK4 and Störmer–Verlet), cut at
+//!    every reset: the trajectory on which contacts are found, the same the grain's events and
+//!    trajectory samples are read from. Before the step that crosses the window end, the grain
+//!    saves a checkpoint (a clone of its solver);
 //! 2. broad phase: sort-and-sweep along x over the boxes the grains sweep in the window;
 //! 3. narrow phase: for each candidate pair, the earliest time its gap
-//!    `|p_A − p_B| − (D_A + D_B)/2` goes from positive to zero (Eq. 11), located by bisection
-//!    on the trajectories;
+//!    `|p_A − p_B| − (D_A + D_B)/2` goes from positive to zero (Eq. 11), located with the
+//!    crate's root finder on the trajectories;
 //! 4. the earliest contact of all is resolved. Only its two grains go back to their
 //!    checkpoints and integrate exactly to the contact time (landing on it). The response
 //!    (Eqs. 12–14 or the line of centres) replaces their velocities, and they restart there and
@@ -32,7 +34,7 @@ use rayon::prelude::*;
 use super::grain::GrainSystem;
 use super::records::{CollisionRecord, CollisionStats, GrainRun, RunOutput, WorldOutput};
 use super::run::release_state;
-use super::slot::{RecPoint, Slot};
+use super::slot::{Piece, Slot};
 use super::{Progress, SimError, PAIR_STREAM};
 use crate::collision::broad::{sweep, SweptBox};
 use crate::collision::narrow;
@@ -115,7 +117,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                 cp_now: live.clone(),
                 cp_next: live.clone(),
                 live,
-                record: vec![RecPoint { t: t0, y: y0 }],
+                record: vec![Piece::point(t0, y0)],
                 t_release: t0,
                 t_end,
                 diameter: scene.grain_of(i).diameter,
@@ -219,7 +221,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                 if j == i || o.t_release >= t || o.finished_at.is_some_and(|f| f <= t) {
                     continue;
                 }
-                if o.record.first().is_none_or(|r| r.t > t) {
+                if o.record.first().is_none_or(|r| r.t_a > t) {
                     continue;
                 }
                 let (q, _) = o.state_at(t);
@@ -410,7 +412,11 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             s.live.clone_from(&s.cp_now);
             s.finished_at = None;
             let t_cp = s.live.t();
-            s.record.retain(|p| p.t <= t_cp);
+            s.record.retain(|p| p.t_b <= t_cp);
+            if s.record.is_empty() {
+                let y = s.y();
+                s.record.push(Piece::point(t_cp, y));
+            }
             s.pending.retain(|p| p.t <= t_cp);
             s.live.set_t_end(tc);
             s.advance(tc).map_err(|source| SimError::Integration {
@@ -488,7 +494,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                     source,
                 })?;
             s.live.system_mut().note_pair_collision(&y);
-            s.record.push(RecPoint { t: tc, y: y_new });
+            s.record.push(Piece::point(tc, y_new));
         }
         self.excluded.insert((a, b));
         self.after_contact(a, b, tc, hi)
@@ -498,7 +504,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
     fn after_contact(&mut self, a: usize, b: usize, tc: f64, hi: f64) -> Result<(), SimError> {
         for g in [a, b] {
             let s = &mut self.slots[g];
-            s.record.retain(|p| p.t >= tc);
+            s.record.retain(|p| p.t_a >= tc);
             s.cp_now.clone_from(&s.live);
             s.cp_next.clone_from(&s.live);
             s.advance(hi).map_err(|source| SimError::Integration {
@@ -523,7 +529,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                 std::mem::swap(&mut s.cp_now, &mut s.cp_next);
                 let t_cp = s.cp_now.t();
                 // Keep the record from the new checkpoint on.
-                let first = s.record.partition_point(|p| p.t < t_cp);
+                let first = s.record.partition_point(|p| p.t_b < t_cp);
                 let first = first.min(s.record.len().saturating_sub(1));
                 s.record.drain(..first);
             }
