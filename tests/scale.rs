@@ -89,3 +89,128 @@ fn contact_time_converges_with_the_method_order() {
         assert!(errs[2] < 5e-9, "{method}: error {} at rtol 1e-6", errs[2]);
     }
 }
+
+/// The dense strip of `benches/world.rs` with `n` grains (3 D apart in x, bottoms at 0.5, 2
+/// and 3.5 D; C-3 flow, paper response with β ≤ 1), simulated for `duration` s.
+fn dense_strip(n: usize, duration: f64) -> Scene {
+    use saltation::scene::{ReleaseEntry, SceneFile};
+    let d = 0.006;
+    let mut file = SceneFile::parse(&format!(
+        "duration = {duration}\n[flow]\nshear_velocity = 0.0429\ndepth = 0.05\nslope = 0.005\n\
+         critical_shear_velocity = 0.0168\n[grains]\ndiameter = 0.006\ndensity = 1080.0\n\
+         [grains.release]\nschedule = \"list\"\n[collision]\nmodel = \"paper\"\nbeta_max = 1.0\n"
+    ))
+    .unwrap();
+    let heights = [0.5, 2.0, 3.5];
+    file.grains.release.grain = Some(
+        (0..n)
+            .map(|i| ReleaseEntry {
+                t: 0.0,
+                x: (i / 3) as f64 * 3.0 * d + (i % 3) as f64 * d,
+                height: heights[i % 3],
+                u: None,
+                w: None,
+                diameter: None,
+                density: None,
+            })
+            .collect(),
+    );
+    file.validate().unwrap()
+}
+
+/// The bytes of a run's output files (wall time written as 0).
+fn output_bytes(scene: &Scene) -> Vec<(String, Vec<u8>)> {
+    let out = simulate_scene(scene).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("run");
+    saltation::io::write_run(&p, scene, &out, 0.0).unwrap();
+    let mut files: Vec<(String, Vec<u8>)> = std::fs::read_dir(&p)
+        .unwrap()
+        .map(|e| {
+            let e = e.unwrap();
+            (
+                e.file_name().to_string_lossy().into_owned(),
+                std::fs::read(e.path()).unwrap(),
+            )
+        })
+        .collect();
+    files.sort();
+    files
+}
+
+/// Same scene and seed, same bytes, whatever the thread count: 3 000 grains of the dense strip
+/// for 0.03 s (several hundred collisions) in rayon pools of 1, 2 and 4 threads give identical
+/// `summary.json`, `hops.csv` and `collisions.csv`. Contacts are resolved in time order, ties
+/// by pair; each collision's draws come from its own stream; parallel work is collected in
+/// grain order.
+#[test]
+fn thread_count_does_not_change_the_bytes() {
+    let scene = dense_strip(3000, 0.03);
+    let runs: Vec<_> = [1, 2, 4]
+        .iter()
+        .map(|&k| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(k)
+                .build()
+                .unwrap()
+                .install(|| output_bytes(&scene))
+        })
+        .collect();
+    let names: Vec<&str> = runs[0].iter().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(names, ["collisions.csv", "hops.csv", "summary.json"]);
+    let collisions = runs[0][0].1.iter().filter(|&&c| c == b'\n').count() - 1;
+    assert!(collisions > 100, "{collisions} collisions");
+    for (k, r) in [2, 4].iter().zip(&runs[1..]) {
+        for ((name, a), (_, b)) in runs[0].iter().zip(r) {
+            assert!(a == b, "{name} differs between 1 and {k} threads");
+        }
+    }
+}
+
+/// A grain far from all others is integrated exactly as alone: same RHS evaluations, same
+/// steps, same hops to the bit. Grain 0 flies 10 m downstream of a dense cluster of 300 that
+/// collide among themselves; its lone run is the same scene with grain 0 only (its random
+/// stream is its index, 0 in both).
+#[test]
+fn a_grain_far_from_all_others_steps_as_alone() {
+    use saltation::scene::ReleaseEntry;
+    let build = |n: usize| {
+        let mut file = saltation::scene::SceneFile::parse(
+            "duration = 0.5\n[flow]\nshear_velocity = 0.0429\ndepth = 0.05\nslope = 0.005\n\
+             critical_shear_velocity = 0.0168\n[grains]\ndiameter = 0.006\ndensity = 1080.0\n\
+             [grains.release]\nschedule = \"list\"\n[collision]\nmodel = \"paper\"\nbeta_max = 1.0\n",
+        )
+        .unwrap();
+        let d = 0.006;
+        let mut grains = vec![ReleaseEntry {
+            t: 0.0,
+            x: -10.0,
+            height: 2.0,
+            u: None,
+            w: None,
+            diameter: None,
+            density: None,
+        }];
+        grains.extend((0..n).map(|i| ReleaseEntry {
+            t: 0.0,
+            x: (i / 3) as f64 * 3.0 * d + (i % 3) as f64 * d,
+            height: [0.5, 2.0, 3.5][i % 3],
+            u: None,
+            w: None,
+            diameter: None,
+            density: None,
+        }));
+        file.grains.release.grain = Some(grains);
+        file.validate().unwrap()
+    };
+    let (cluster, alone) = (build(300), build(0));
+    let world = simulate_scene(&cluster).unwrap();
+    assert!(world.stats.count > 50, "{} collisions", world.stats.count);
+    let lone = simulate_scene(&alone).unwrap();
+    let (g, l) = (&world.run.grains[0], &lone.run.grains[0]);
+    assert!(!g.hops.is_empty());
+    assert_eq!(g.integrator.rhs_evals, l.integrator.rhs_evals);
+    assert_eq!(g.integrator.steps_accepted, l.integrator.steps_accepted);
+    assert_eq!(g.integrator.steps_rejected, l.integrator.steps_rejected);
+    assert_eq!(g.hops, l.hops);
+}

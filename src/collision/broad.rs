@@ -41,3 +41,31 @@ pub fn sweep(boxes: &[SweptBox], order: &mut Vec<usize>, out: &mut Vec<(usize, u
     }
     out.sort_unstable();
 }
+
+/// [`sweep`] over boxes already sorted by `(x_min, id)`: `sorted[k] = (x_min, id)` with
+/// `boxes[id]` the box (`None`: no box). Candidate pairs `(a, b)`, `a < b`, are appended to
+/// `out` in sweep order (by the first box's place in `sorted`, then the second's): the same
+/// for any thread count. The scan runs in parallel over `sorted`.
+pub fn sweep_sorted(
+    sorted: &[(f64, usize)],
+    boxes: &[Option<SweptBox>],
+    out: &mut Vec<(usize, usize)>,
+) {
+    use rayon::prelude::*;
+    out.clear();
+    let pairs = sorted
+        .par_iter()
+        .enumerate()
+        .with_min_len(512)
+        .flat_map_iter(|(k, &(_, i))| {
+            let a = boxes[i].expect("a sorted box");
+            sorted[k + 1..]
+                .iter()
+                .take_while(move |&&(x, _)| x <= a.x_max)
+                .filter_map(move |&(_, j)| {
+                    let b = boxes[j].expect("a sorted box");
+                    (b.z_min <= a.z_max && a.z_min <= b.z_max).then_some((i.min(j), i.max(j)))
+                })
+        });
+    out.par_extend(pairs);
+}

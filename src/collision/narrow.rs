@@ -22,8 +22,9 @@ pub trait Track {
 /// counts only once its gap has been positive again (it must separate first). `pts` is
 /// scratch space (reused between calls).
 ///
-/// The interval is cut at both tracks' breakpoints; in each piece the gap is sampled at its
-/// end and at the linearised closest approach, and the first positive-to-non-positive change
+/// The interval is cut at both tracks' breakpoints, and each piece into sub-intervals over
+/// which the pair moves at most a quarter of the smaller diameter relative to each other; in
+/// each the gap is sampled at its end and at the linearised closest approach, and the first positive-to-non-positive change
 /// is located with the crate's root finder ([`anderson_bjorck`]) to `1e-13 (|t| + 1)` s; the
 /// time returned is the bracket's contact side.
 #[allow(clippy::too_many_arguments)]
@@ -60,36 +61,62 @@ pub fn earliest_contact(
     if prev_g > 0.0 {
         separated = true;
     }
-    for w in pts.windows(2) {
-        let (s0, s1) = (w[0], w[1]);
-        let (pa, va) = a.state_at(s0);
-        let (pb, vb) = b.state_at(s0);
-        let (dx, dz) = (pb[0] - pa[0], pb[1] - pa[1]);
-        let (dvx, dvz) = (vb[0] - va[0], vb[1] - va[1]);
-        let dv2 = dvx * dvx + dvz * dvz;
-        let mut samples = [s1, s1];
-        let mut n_samples = 1;
-        if dv2 > 0.0 {
-            let tau = -(dx * dvx + dz * dvz) / dv2;
-            if tau > 0.0 && s0 + tau < s1 {
-                samples = [s0 + tau, s1];
-                n_samples = 2;
-            }
-        }
-        for &s in &samples[..n_samples] {
-            let g = gap_at(s);
-            if !separated {
-                if g > 0.0 {
-                    separated = true;
+    // No sub-interval lets the pair move more than a quarter of the smaller diameter relative
+    // to each other (its relative speed bounded by 1.25 times the larger of its values at the
+    // piece's ends): a contact cannot hide between two samples. The world once imposed this
+    // bound on every grain through the window length; per pair, only pairs that may meet pay.
+    let reach = 0.25 * da.min(db);
+    let rel_speed = |t: f64| {
+        let (_, va) = a.state_at(t);
+        let (_, vb) = b.state_at(t);
+        (vb[0] - va[0]).hypot(vb[1] - va[1])
+    };
+    for k in 0..pts.len() - 1 {
+        let (p0, p1) = (pts[k], pts[k + 1]);
+        let v_rel = 1.25 * rel_speed(p0).max(rel_speed(p1));
+        let n_sub = if v_rel > 0.0 {
+            ((p1 - p0) * v_rel / reach).ceil().clamp(1.0, 1e6) as usize
+        } else {
+            1
+        };
+        for j in 0..n_sub {
+            let at = |j: usize| {
+                if j == n_sub {
+                    p1
+                } else {
+                    p0 + (p1 - p0) * j as f64 / n_sub as f64
                 }
-            } else if prev_g > 0.0 && g <= 0.0 {
-                let tol = 1e-13 * (s.abs() + 1.0);
-                let (_, t_contact) =
-                    anderson_bjorck(gap_at, prev_t, s, prev_g, g, 1.0, tol, MAX_ITERATIONS);
-                return Some(t_contact);
+            };
+            let (s0, s1) = (at(j), at(j + 1));
+            let (pa, va) = a.state_at(s0);
+            let (pb, vb) = b.state_at(s0);
+            let (dx, dz) = (pb[0] - pa[0], pb[1] - pa[1]);
+            let (dvx, dvz) = (vb[0] - va[0], vb[1] - va[1]);
+            let dv2 = dvx * dvx + dvz * dvz;
+            let mut samples = [s1, s1];
+            let mut n_samples = 1;
+            if dv2 > 0.0 {
+                let tau = -(dx * dvx + dz * dvz) / dv2;
+                if tau > 0.0 && s0 + tau < s1 {
+                    samples = [s0 + tau, s1];
+                    n_samples = 2;
+                }
             }
-            prev_t = s;
-            prev_g = g;
+            for &s in &samples[..n_samples] {
+                let g = gap_at(s);
+                if !separated {
+                    if g > 0.0 {
+                        separated = true;
+                    }
+                } else if prev_g > 0.0 && g <= 0.0 {
+                    let tol = 1e-13 * (s.abs() + 1.0);
+                    let (_, t_contact) =
+                        anderson_bjorck(gap_at, prev_t, s, prev_g, g, 1.0, tol, MAX_ITERATIONS);
+                    return Some(t_contact);
+                }
+                prev_t = s;
+                prev_g = g;
+            }
         }
     }
     None

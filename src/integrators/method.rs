@@ -8,7 +8,10 @@ use super::{Counters, IntegrationError, System};
 /// The method owns the current point `(t, y)`, the derivative there and the continuous output
 /// of its last accepted step `[t_prev, t]`. The driver ([`super::Solver`]) owns everything
 /// else: the end time, events, the Zeno guard and the step budget.
-pub trait Integrator<S: System + ?Sized> {
+///
+/// Methods are `Send + Sync` (plain numbers and buffers): the many-grain world reads many
+/// grains' solvers from several threads at once.
+pub trait Integrator<S: System + ?Sized>: Send + Sync {
     /// The literature's name of the method (`"rk4"`, `"dopri5"`, `"verlet"`).
     fn name(&self) -> &'static str;
     /// Classical order of the method (of the propagated solution).

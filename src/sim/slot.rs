@@ -238,8 +238,14 @@ impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
         };
         add(self.position_at(a));
         add(self.position_at(b));
-        for p in self.record.iter().filter(|p| p.t_a > a && p.t_a < b) {
-            add(p.path.eval(p.t_a));
+        // Each piece's joins and the middle of its part in [a, b]: between samples a path of
+        // acceleration g bulges at most g τ²/32 off the chords for a piece part of length τ
+        // (2e-5 m, 0.3 % of D, for τ = 5 ms at 25 m/s²; the margin covers it).
+        for p in self.record.iter().filter(|p| p.t_b > a && p.t_a < b) {
+            if p.t_a > a {
+                add(p.path.eval(p.t_a));
+            }
+            add(p.path.eval(0.5 * (p.t_a.max(a) + p.t_b.min(b))));
         }
         let m = 0.5 * self.diameter + margin;
         bx.x_min -= m;

@@ -1,8 +1,8 @@
 //! Many grains that collide (Eqs. 11–14): each grain integrated on its own, with its own
 //! adaptive steps, synchronised only to locate and resolve contacts.
 //!
-//! Time is cut into windows `[T, T + Δ]`, with `Δ ≤ ¼ D_min / (2 v_max)` (no pair can pass
-//! through another within one) and `Δ ≤ window_max`. In each window:
+//! Time is cut into windows `[T, T + Δ]`, `Δ = window_max` (shorter only to meet a release or
+//! the end), whatever the grains' speeds. In each window:
 //! 1. every grain is advanced until it has passed `T + Δ`, taking its own steps (one step may
 //!    span many windows). It records each step's own continuous output
 //!    ([`crate::integrators::Integrator::export_dense`]: Dopri5's order-4 interpolant,
@@ -10,22 +10,32 @@
 //!    every reset: the trajectory on which contacts are found, the same the grain's events and
 //!    trajectory samples are read from. Before the step that crosses the window end, the grain
 //!    saves a checkpoint (a clone of its solver);
-//! 2. broad phase: sort-and-sweep along x over the boxes the grains sweep in the window;
-//! 3. narrow phase: for each candidate pair, the earliest time its gap
-//!    `|p_A − p_B| − (D_A + D_B)/2` goes from positive to zero (Eq. 11), located with the
-//!    crate's root finder on the trajectories;
-//! 4. the earliest contact of all is resolved. Only its two grains go back to their
+//! 2. broad phase: sort-and-sweep along x over the boxes the grains sweep in the window (boxes
+//!    computed and swept in parallel);
+//! 3. narrow phase: for each candidate pair (in parallel, collected in candidate order), the
+//!    earliest time its gap `|p_A − p_B| − (D_A + D_B)/2` goes from positive to zero (Eq. 11),
+//!    located with the crate's root finder on the trajectories. Each pair's interval is cut so
+//!    that the pair moves at most `¼ min(D_A, D_B)` relative to each other between samples: the
+//!    bound that once set every grain's window length is now paid only by pairs that may meet;
+//! 4. the earliest contact of all (a heap ordered by time, then pair) is resolved. Only its two grains go back to their
 //!    checkpoints and integrate exactly to the contact time (landing on it). The response
 //!    (Eqs. 12–14 or the line of centres) replaces their velocities, and they restart there and
 //!    advance to the window end again. No other grain is rolled back. Their contacts are
-//!    searched again, and the next earliest contact is resolved, until none is left.
+//!    searched again (their boxes grow to cover their new paths), contacts found earlier that
+//!    involve them are stale (a per-grain count of resolved contacts tells), and the next
+//!    earliest contact is resolved, until none is left. Steps 1 and 5 (commit) run in parallel
+//!    over the grains, each grain's work independent of every other's.
 //!
 //! A pair that has collided is excluded until it has separated (its gap positive again).
 //! Random draws of the `k`-th collision of pair `(a, b)` come from that event's own stream
 //! ([`crate::sim::PAIR_STREAM`]), so the physics does not depend on the order in which
-//! threads finish. Contacts are resolved in time order, ties broken by `(a, b)`.
+//! threads finish. Contacts are resolved in time order, ties broken by `(a, b)`; parallel work
+//! is always collected in grain or candidate order. So the output does not depend on the
+//! thread count, byte for byte (`tests/scale.rs`). A grain no other comes near is never rolled
+//! back and takes exactly the steps it takes alone.
 
-use std::collections::{HashMap, HashSet};
+use std::cmp::{Ordering, Reverse};
+use std::collections::{BinaryHeap, HashMap, HashSet};
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -36,7 +46,7 @@ use super::records::{CollisionRecord, CollisionStats, GrainRun, RunOutput, World
 use super::run::release_state;
 use super::slot::{Piece, Slot};
 use super::{Progress, SimError, PAIR_STREAM};
-use crate::collision::broad::{sweep, SweptBox};
+use crate::collision::broad::{sweep_sorted, SweptBox};
 use crate::collision::narrow;
 use crate::collision::pair::{geometric_response, kinetic_energy, paper_response, sample_phi};
 use crate::collision::PairModel;
@@ -83,16 +93,20 @@ struct World<'s, I: Integrator<GrainSystem>> {
     collisions: Vec<CollisionRecord>,
     windows: u64,
     boxes: Vec<SweptBox>,
-    order: Vec<usize>,
     candidates: Vec<(usize, usize)>,
     /// Each grain's current box in this window (updated after it collides).
     box_of: Vec<Option<SweptBox>>,
     /// Window-start boxes sorted by `x_min`, and the widest of them.
     sorted: Vec<(f64, usize)>,
     widest: f64,
-    /// Grains that collided in this window (their boxes changed).
-    changed: Vec<usize>,
-    pending: Vec<(f64, usize, usize)>,
+    /// How far left of its sort key (its window-start `x_min`) a box that grew after a
+    /// collision reaches, at most (0 before any).
+    left_slack: f64,
+    /// Each grain's count of contacts resolved: a pending contact is stale once either of its
+    /// grains has collided since it was found.
+    version: Vec<u32>,
+    /// Contacts found and not yet resolved, earliest first (ties by pair).
+    pending: BinaryHeap<Reverse<Contact>>,
     scratch: Vec<f64>,
 }
 
@@ -140,13 +154,13 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             collisions: Vec::new(),
             windows: 0,
             boxes: Vec::new(),
-            order: Vec::new(),
             candidates: Vec::new(),
             box_of: vec![None; scene.count],
             sorted: Vec::new(),
             widest: 0.0,
-            changed: Vec::new(),
-            pending: Vec::new(),
+            left_slack: 0.0,
+            version: vec![0; scene.count],
+            pending: BinaryHeap::new(),
             scratch: Vec::new(),
         })
     }
@@ -158,7 +172,6 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             .map(|s| s.t_release)
             .fold(f64::INFINITY, f64::min);
         let t_last = self.slots.iter().map(|s| s.t_end).fold(0.0, f64::max);
-        let d_min = self.scene.min_diameter();
         progress.start(self.slots.len(), t_last - t_first);
         let mut hops_reported = 0usize;
         let mut t = t_first;
@@ -166,21 +179,11 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             if progress.is_cancelled() {
                 return Err(SimError::Cancelled);
             }
-            let v_max = self
-                .slots
-                .iter()
-                .filter(|s| s.finished_at.is_none() && s.t_release <= t)
-                .map(|s| {
-                    let y = s.y();
-                    y[2].hypot(y[3])
-                })
-                .fold(0.0, f64::max);
-            // A grain faster than the runaway limit (an unstable fixed step blowing up, say)
-            // must not shrink the windows below the resolution of t: that spun forever. Such a
-            // grain is about to fail on its own (non-finite state), exactly as it does with
-            // collisions off; contacts it might miss meanwhile do not matter.
-            let v_window = v_max.min(runaway_limit(self.scene.flow.shear_velocity));
-            let dt = (0.25 * d_min / (2.0 * v_window).max(1e-9)).min(self.cfg.window_max);
+            // The window is `window_max` whatever the grains' speeds: the narrow phase cuts each
+            // candidate pair's interval so that the pair cannot pass through each other between
+            // two samples (narrow::earliest_contact), so only pairs that may meet pay for fast
+            // grains, not every grain through short windows.
+            let dt = self.cfg.window_max;
             // Do not skip past a release: a new grain joins at its window's start.
             let next_release = self
                 .slots
@@ -273,42 +276,80 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         self.advance_all(hi)?;
         // Broad phase over the window.
         let margin = 0.05 * self.scene.min_diameter();
+        // Every grain's box, in parallel, collected in grain order.
+        let slots = &self.slots;
+        self.box_of
+            .par_iter_mut()
+            .enumerate()
+            .with_min_len(256)
+            .for_each(|(i, b)| *b = slots[i].swept_box(i, lo, hi, margin));
         self.boxes.clear();
         self.sorted.clear();
-        self.changed.clear();
         self.widest = 0.0;
-        for (i, s) in self.slots.iter().enumerate() {
-            let b = s.swept_box(i, lo, hi, margin);
-            self.box_of[i] = b;
-            if let Some(b) = b {
-                self.boxes.push(b);
-                self.sorted.push((b.x_min, i));
-                self.widest = self.widest.max(b.x_max - b.x_min);
-            }
+        self.left_slack = 0.0;
+        for b in self.box_of.iter().flatten() {
+            self.boxes.push(*b);
+            self.sorted.push((b.x_min, b.id));
+            self.widest = self.widest.max(b.x_max - b.x_min);
         }
         self.sorted
-            .sort_unstable_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
-        sweep(&self.boxes, &mut self.order, &mut self.candidates);
+            .par_sort_unstable_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+        sweep_sorted(&self.sorted, &self.box_of, &mut self.candidates);
         let mut pending = std::mem::take(&mut self.pending);
         pending.clear();
         let mut scratch = std::mem::take(&mut self.scratch);
-        for &(a, b) in &self.candidates {
-            if let Some(tc) = self.earliest_contact(a, b, lo, hi, &mut scratch) {
-                pending.push((tc, a, b));
+        // The candidates' earliest contacts, in parallel, collected in candidate order.
+        let found: Vec<Option<f64>> = {
+            let this = &*self;
+            this.candidates
+                .par_iter()
+                .with_min_len(64)
+                .map_init(Vec::new, |pts, &(a, b)| {
+                    this.earliest_contact(a, b, lo, hi, pts)
+                })
+                .collect()
+        };
+        for (&(a, b), tc) in self.candidates.iter().zip(found) {
+            if let Some(t) = tc {
+                pending.push(Reverse(Contact {
+                    t,
+                    a,
+                    b,
+                    va: self.version[a],
+                    vb: self.version[b],
+                }));
             }
         }
         // Resolve in time order; after each, search the two grains' contacts again.
         let mut floor = lo;
         let mut neighbours: Vec<usize> = Vec::new();
-        while let Some(k) = earliest(&pending) {
-            let (tc, a, b) = pending.swap_remove(k);
+        while let Some(Reverse(c)) = pending.pop() {
+            if c.va != self.version[c.a] || c.vb != self.version[c.b] {
+                continue;
+            }
+            let (tc, a, b) = (c.t, c.a, c.b);
             self.resolve(tc, a, b, hi)?;
             floor = floor.max(tc);
-            pending.retain(|&(_, x, y)| x != a && x != b && y != a && y != b);
+            self.version[a] += 1;
+            self.version[b] += 1;
             for g in [a, b] {
-                self.box_of[g] = self.slots[g].swept_box(g, floor, hi, margin);
-                if !self.changed.contains(&g) {
-                    self.changed.push(g);
+                // The box grows to cover the new path too (a superset: more candidates, never
+                // fewer); its sort key stays, so the search bounds widen instead.
+                if let Some(new) = self.slots[g].swept_box(g, floor, hi, margin) {
+                    let grown = match self.box_of[g] {
+                        Some(old) => SweptBox {
+                            id: g,
+                            x_min: old.x_min.min(new.x_min),
+                            x_max: old.x_max.max(new.x_max),
+                            z_min: old.z_min.min(new.z_min),
+                            z_max: old.z_max.max(new.z_max),
+                        },
+                        None => new,
+                    };
+                    let key = self.key_of(g).unwrap_or(grown.x_min);
+                    self.widest = self.widest.max(grown.x_max - key);
+                    self.left_slack = self.left_slack.max(key - grown.x_min);
+                    self.box_of[g] = Some(grown);
                 }
             }
             for g in [a, b] {
@@ -318,8 +359,14 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                         continue;
                     }
                     let (p, q) = (g.min(o), g.max(o));
-                    if let Some(tc2) = self.earliest_contact(p, q, floor, hi, &mut scratch) {
-                        pending.push((tc2, p, q));
+                    if let Some(t) = self.earliest_contact(p, q, floor, hi, &mut scratch) {
+                        pending.push(Reverse(Contact {
+                            t,
+                            a: p,
+                            b: q,
+                            va: self.version[p],
+                            vb: self.version[q],
+                        }));
                     }
                 }
             }
@@ -345,9 +392,16 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         Ok(())
     }
 
+    /// The window-start `x_min` of grain `g`'s box: its sort key in `sorted` (`None`: it had no
+    /// box at the window start).
+    fn key_of(&self, g: usize) -> Option<f64> {
+        let b = self.boxes.binary_search_by(|b| b.id.cmp(&g)).ok()?;
+        Some(self.boxes[b].x_min)
+    }
+
     /// Grains whose current box overlaps `g`'s: a binary search in the window-start boxes
-    /// sorted by `x_min` (a box of width at most `widest` starting up to `widest` before), plus
-    /// the grains that collided in this window. O(log N + k).
+    /// sorted by `x_min` (a box reaches at most `widest` right of its key and `left_slack` left
+    /// of it, boxes that grew after a collision included). O(log N + k).
     fn neighbours(&self, g: usize, out: &mut Vec<usize>) {
         out.clear();
         let Some(bg) = self.box_of[g] else {
@@ -365,14 +419,9 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             .sorted
             .partition_point(|&(x, _)| x < bg.x_min - self.widest);
         for &(x, o) in &self.sorted[start..] {
-            if x > bg.x_max {
+            if x > bg.x_max + self.left_slack {
                 break;
             }
-            if o != g && !self.changed.contains(&o) && overlaps(o) {
-                out.push(o);
-            }
-        }
-        for &o in &self.changed {
             if o != g && overlaps(o) {
                 out.push(o);
             }
@@ -519,7 +568,8 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
     /// checkpoints on, keep only the record the next window needs, and take the committed
     /// hops out.
     fn commit(&mut self, hi: f64) {
-        for s in self.slots.iter_mut() {
+        // Each grain's own bookkeeping: independent, so in parallel.
+        self.slots.par_iter_mut().with_min_len(256).for_each(|s| {
             let n = s.pending.partition_point(|p| p.t < hi);
             if n > 0 {
                 s.trajectory.extend(s.pending.drain(..n));
@@ -539,7 +589,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                 s.hops.extend(s.live.system_mut().hops.drain(..n));
                 s.cp_now.system_mut().hops.clear();
             }
-        }
+        });
     }
 
     fn finish(mut self) -> Result<WorldOutput, SimError> {
@@ -576,9 +626,34 @@ fn runaway_limit(shear_velocity: f64) -> f64 {
     (1000.0 * shear_velocity).max(10.0)
 }
 
-fn earliest(pending: &[(f64, usize, usize)]) -> Option<usize> {
-    (0..pending.len()).min_by(|&i, &j| {
-        let (x, y) = (pending[i], pending[j]);
-        x.0.total_cmp(&y.0).then((x.1, x.2).cmp(&(y.1, y.2)))
-    })
+/// A contact found in a window: pair `(a, b)` touches at `t`; `va`, `vb` are the grains'
+/// [`World::version`] when it was found. Ordered by time, ties by pair: the canonical order
+/// contacts are resolved in, whatever order they were found in.
+#[derive(Debug, Clone, Copy)]
+struct Contact {
+    t: f64,
+    a: usize,
+    b: usize,
+    va: u32,
+    vb: u32,
 }
+
+impl Ord for Contact {
+    fn cmp(&self, other: &Self) -> Ordering {
+        self.t
+            .total_cmp(&other.t)
+            .then((self.a, self.b).cmp(&(other.a, other.b)))
+            .then((self.va, self.vb).cmp(&(other.va, other.vb)))
+    }
+}
+impl PartialOrd for Contact {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+impl PartialEq for Contact {
+    fn eq(&self, other: &Self) -> bool {
+        self.cmp(other) == Ordering::Equal
+    }
+}
+impl Eq for Contact {}
