@@ -1,8 +1,10 @@
 //! Grain–grain collisions at scale: cost per grain per simulated second for N = 30, 300,
 //! 3000 and 30 000 grains at a fixed density. The grains are released together over a bed
 //! strip whose length grows with N (3 D apart in x, at bottom heights 0.5, 2 and 3.5 D),
-//! C-3 flow, paper response with β ≤ 1. The slope of log(time) against log(N) is printed at
-//! the end with PASS or FAIL against the goal of at most 1.15 (issue 4).
+//! C-3 flow, paper response with β ≤ 1. Each N is also run with collisions off (the ratio is
+//! the cost of the contacts), N = 3000 with 1 and 2 threads (the speed-up; the outputs must be
+//! equal), and the slope of log(time) against log(N) over N = 300 … 30 000 is printed at the
+//! end with PASS or FAIL against issue 12's goal of at most 1.05.
 //!
 //! `cargo bench --bench world` (about 1 minute).
 
@@ -52,30 +54,61 @@ beta_max = 1.0
     file.validate().unwrap()
 }
 
+/// Wall time of one run of `s` in a rayon pool of `threads` threads.
+fn timed(s: &Scene, threads: usize) -> (f64, saltation::sim::WorldOutput) {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap()
+        .install(|| {
+            let start = Instant::now();
+            let out = simulate_scene(s).unwrap();
+            (start.elapsed().as_secs_f64(), out)
+        })
+}
+
 fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("world_dense");
     g.sample_size(10);
     g.warm_up_time(Duration::from_millis(200));
     g.measurement_time(Duration::from_secs(2));
     let mut points = Vec::new();
+    let threads = rayon::current_num_threads();
     for n in [30usize, 300, 3000, 30_000] {
         let s = dense_scene(n);
-        let start = Instant::now();
-        let out = simulate_scene(&s).unwrap();
-        let once = start.elapsed().as_secs_f64();
+        let (once, out) = timed(&s, threads);
+        let mut off = s.clone();
+        off.collision = None;
+        let (once_off, _) = timed(&off, threads);
+        let per = |t: f64| t / (n as f64 * SIMULATED) * 1e6;
         eprintln!(
-            "work N = {n}: {} collisions, {} windows, {:.3} s once, {:.2} µs per grain per simulated second",
+            "work N = {n}: {} collisions, {} windows, {threads} threads: {:.3} s on, {:.3} s off; \
+             {:.2} / {:.2} µs per grain per simulated second, on/off = {:.2}",
             out.stats.count,
             out.stats.windows,
             once,
-            once / (n as f64 * SIMULATED) * 1e6
+            once_off,
+            per(once),
+            per(once_off),
+            once / once_off,
         );
+        if n == 3000 {
+            let (one, a) = timed(&s, 1);
+            let (two, b) = timed(&s, 2);
+            assert_eq!(a, b, "1 and 2 threads must agree");
+            eprintln!(
+                "threads N = {n}: 1 thread {one:.3} s, 2 threads {two:.3} s: {:.2}x",
+                one / two
+            );
+        }
         if n <= 3000 {
             g.bench_with_input(BenchmarkId::from_parameter(n), &s, |b, s| {
                 b.iter(|| simulate_scene(s).unwrap())
             });
         }
-        points.push((n as f64, once));
+        if n >= 300 {
+            points.push((n as f64, once));
+        }
     }
     g.finish();
     let (xs, ys): (Vec<f64>, Vec<f64>) = points.iter().map(|(n, t)| (n.ln(), t.ln())).unzip();
@@ -89,10 +122,11 @@ fn bench(c: &mut Criterion) {
         .map(|(x, y)| (x - mx) * (y - my))
         .sum::<f64>()
         / xs.iter().map(|x| (x - mx).powi(2)).sum::<f64>();
-    // The goal of issue 4: cost per grain nearly flat in N, a log-log slope of at most 1.15.
-    const LIMIT: f64 = 1.15;
+    // The goal of issue 12: cost per grain flat in N, a log-log slope of at most 1.05 over
+    // N = 300 … 30 000 (issue 4 asked 1.15).
+    const LIMIT: f64 = 1.05;
     let verdict = if slope <= LIMIT { "PASS" } else { "FAIL" };
-    eprintln!("scaling slope d ln(time) / d ln(N) = {slope:.3}: {verdict} (goal <= {LIMIT})");
+    eprintln!("scaling slope d ln(time) / d ln(N) over N = 300..30000 = {slope:.3}: {verdict} (goal <= {LIMIT})");
 }
 
 criterion_group!(benches, bench);
