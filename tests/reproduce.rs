@@ -7,7 +7,7 @@ use saltation::analysis::{fit_power_law, FitError};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Mutex;
 
-use saltation::studies::reproduce::{reproduce, reproduce_with_progress, Options};
+use saltation::studies::reproduce::{reproduce, reproduce_with_progress, Options, RunKind};
 use saltation::studies::ProgressSink;
 
 /// Records what a study reports: `start`'s arguments, the steps, the `finish` calls.
@@ -302,10 +302,25 @@ fn quick_reproduction_with_seeds_has_intervals() {
     let ratio = r.single_vs_multi.sh_mean;
     let ci = ratio.ci.expect("a ratio interval at 4 seeds");
     assert!(ci.lo <= ratio.mean && ratio.mean <= ci.hi, "{ratio:?}");
-    let c3 = r.runs.iter().find(|x| x.condition.label == "C-3").unwrap();
-    assert_eq!(c3.seeds_ok, [4, 4]);
-    let m = c3.multi_ci.sh_mean.expect("C-3 interval");
-    assert!(m.lo <= c3.multi.unwrap().sh_mean && c3.multi.unwrap().sh_mean <= m.hi);
+    // Every seed is either successful or listed as a failure; a condition has an interval
+    // exactly when at least 4 of its seeds succeeded, and it brackets the mean.
+    let mut with_interval = 0;
+    for row in &r.runs {
+        for (k, kind) in [(0, RunKind::Multi), (1, RunKind::Single)] {
+            let failed = row.failures.iter().filter(|f| f.kind == kind).count();
+            assert_eq!(row.seeds_ok[k] + failed, 4, "{}", row.condition.label);
+        }
+        let (mean, ci) = (row.multi.map(|m| m.sh_mean), row.multi_ci.sh_mean);
+        match (row.seeds_ok[0] >= 4, ci) {
+            (true, Some(i)) => {
+                assert!(i.lo <= mean.unwrap() && mean.unwrap() <= i.hi, "{}", row.condition.label);
+                with_interval += 1;
+            }
+            (false, None) => {}
+            other => panic!("{}: {other:?}", row.condition.label),
+        }
+    }
+    assert!(with_interval >= 4, "{with_interval} conditions with all seeds");
     let md = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
     assert!(
         md.contains("4 seeds from 1") && md.contains("95 % bootstrap interval"),
