@@ -174,7 +174,8 @@ enum Command {
         beta_max: Option<f64>,
         /// Seeds per run (seed, seed + 1, …): each condition's statistics are means over its
         /// seeds, and the fits and the multi/single ratios get 95 % bootstrap intervals over
-        /// seeds (at least 4 seeds for an interval).
+        /// seeds (at least 4 seeds for an interval; 6, the default, cover at about 93 %, 8 at
+        /// 94 %; report.md quotes the measured coverage).
         #[arg(long, default_value_t = saltation::studies::reproduce::DEFAULT_SEEDS)]
         seeds: usize,
     },

@@ -17,6 +17,7 @@
 //! none below [`MIN_REPLICATES`].
 
 use rand::{RngExt, SeedableRng};
+use rayon::prelude::*;
 use rand_chacha::ChaCha8Rng;
 use statrs::distribution::{ContinuousCDF, Normal, StudentsT};
 
@@ -128,6 +129,22 @@ impl Bootstrap {
     }
 }
 
+/// The coverage of [`Bootstrap::mean`]'s interval for `n` replicates, measured: the share of
+/// `ensembles` synthetic ensembles of `n` standard normal replicates (a ChaCha8 stream from
+/// `seed`) whose interval contains the true mean 0. What a report quotes beside its intervals.
+pub fn measured_coverage(boot: &Bootstrap, n: usize, ensembles: usize, seed: u64) -> f64 {
+    use rand_distr::{Distribution, StandardNormal};
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let data: Vec<Vec<f64>> = (0..ensembles)
+        .map(|_| (0..n).map(|_| StandardNormal.sample(&mut rng)).collect())
+        .collect();
+    let hits = data
+        .par_iter()
+        .filter(|v| boot.mean(v).is_some_and(|i| i.contains(0.0)))
+        .count();
+    hits as f64 / ensembles.max(1) as f64
+}
+
 /// A power-law fit `Y = a D*^b T*^c` over points whose `Y` is a mean over replicates, with
 /// bootstrap intervals that resample the replicates (seeds): the same seeds for every point,
 /// since one seed's runs share nothing but their seed.
@@ -189,17 +206,22 @@ pub fn power_law(
             seeds,
         });
     }
-    let mut reps: [Vec<f64>; 3] = Default::default();
-    boot.for_each_resample(seeds, |idx| {
-        let (a, b, c) = match fit_at(idx) {
-            Ok(f) => (f.a, f.b, f.c),
-            Err(_) => (f64::NAN, f64::NAN, f64::NAN),
-        };
-        reps[0].push(a);
-        reps[1].push(b);
-        reps[2].push(c);
-    });
-    let [mut ra, mut rb, mut rc] = reps;
+    // The resamples are drawn in order (one stream), then refitted in parallel and collected
+    // in order: the same intervals whatever the thread count.
+    let mut resamples = Vec::with_capacity(boot.resamples);
+    boot.for_each_resample(seeds, |idx| resamples.push(idx.to_vec()));
+    let fits: Vec<[f64; 3]> = resamples
+        .par_iter()
+        .map(|idx| match fit_at(idx) {
+            Ok(f) => [f.a, f.b, f.c],
+            Err(_) => [f64::NAN; 3],
+        })
+        .collect();
+    let (mut ra, mut rb, mut rc): (Vec<f64>, Vec<f64>, Vec<f64>) = (
+        fits.iter().map(|f| f[0]).collect(),
+        fits.iter().map(|f| f[1]).collect(),
+        fits.iter().map(|f| f[2]).collect(),
+    );
     Ok(PowerLawIntervals {
         fit,
         a: boot.interval(fit.a, &mut ra, seeds),

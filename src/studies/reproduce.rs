@@ -83,8 +83,13 @@ pub enum ReproduceError {
     Sweep(#[from] SweepError),
 }
 
-/// Default number of seeds of `reproduce` (`--seeds`): see [`Options::seeds`].
-pub const DEFAULT_SEEDS: usize = 4;
+/// Default number of seeds of `reproduce` (`--seeds`): see [`Options::seeds`]. Six: the
+/// bootstrap's 95 % interval of a mean covers at 0.934 with six normal replicates (0.876 at
+/// four, 0.920 at five, 0.943 at eight; `tests/sweep.rs`), and the README's first command
+/// stays within 10 s on two cores (one seed of the matrix costs about 2.5 s of CPU: 7.6 s of
+/// wall time for six, 10.2 s for eight, measured 13 Dec 2026). The report quotes the coverage
+/// it measures at its own number of seeds, so its intervals are read at their real level.
+pub const DEFAULT_SEEDS: usize = 6;
 
 /// Settings of a reproduction.
 #[derive(Debug, Clone, PartialEq)]
@@ -506,6 +511,9 @@ pub struct Report {
     pub seeds: usize,
     /// The bootstrap of the intervals.
     pub bootstrap: Bootstrap,
+    /// The measured coverage of that bootstrap's interval of a mean at `seeds` replicates
+    /// (1 000 synthetic normal ensembles; `None` below 4 seeds, where no interval is given).
+    pub bootstrap_coverage: Option<f64>,
     /// Reduced matrix?
     pub quick: bool,
     /// Cap of β, if one was set (`null`: the paper's lognormal, uncapped).
@@ -807,6 +815,8 @@ pub fn reproduce_with_progress(
         seed: opts.seed,
         seeds: opts.seeds,
         bootstrap: opts.bootstrap,
+        bootstrap_coverage: (opts.seeds >= bootstrap::MIN_REPLICATES)
+            .then(|| bootstrap::measured_coverage(&opts.bootstrap, opts.seeds, 1000, 7)),
         quick: opts.quick,
         beta_max: opts.beta_max,
         fits,
@@ -940,9 +950,18 @@ fn markdown(r: &Report) -> String {
         s,
         "Each condition's statistic is its mean over the seeds. `±`: the regression's standard \
          error; `[lo, hi]`: a 95 % bootstrap interval over seeds ({} resamples, expanded \
-         percentile; none below 4 seeds; its coverage at n seeds is measured in \
-         `tests/sweep.rs`, docs/model.md §11).\n",
-        r.bootstrap.resamples
+         percentile; none below 4 seeds; docs/model.md §11). {}\n",
+        r.bootstrap.resamples,
+        r.bootstrap_coverage.map_or_else(
+            || "With fewer than 4 seeds there are no intervals.".to_string(),
+            |c| format!(
+                "Measured now, the coverage of this interval of a mean at {} seeds is {:.3} \
+                 (1 000 synthetic normal ensembles): read the intervals as {:.0} % ones.",
+                r.seeds,
+                c,
+                100.0 * c
+            )
+        )
     );
     let _ = writeln!(
         s,
