@@ -119,28 +119,53 @@ enum Command {
         /// wai, ubi, wbi, uaf, waf, ubf, wbf; SI).
         file: PathBuf,
         /// Output directory for calibration.json, collisions_analysed.csv, collision.toml and the
-        /// figures k.png, phi.png, beta.png, written as one set like `run --out`: created if
+        /// figures k.png, phi.png, beta.png, beta_fits.png, written as one set like `run --out`: created if
         /// missing, replaced if it holds only these files, refused if it holds anything else.
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
         /// Keep collisions with every |k| at most this (the paper: 0.5).
         #[arg(long, default_value_t = 0.5)]
         k_threshold: f64,
+        /// The fit reported as `beta`: `corrected` for the measurement noise (indirect
+        /// inference, docs/model.md §8) or `naive` (the measured β as they are).
+        #[arg(long, default_value = "corrected", value_parser = ["corrected", "naive"])]
+        method: String,
+        /// The multiplicative velocity noise, if known (default: estimated from the k factors).
+        #[arg(long)]
+        noise: Option<f64>,
+        /// Bootstrap resamples of the 95 % intervals (0: none).
+        #[arg(long, default_value_t = 1000)]
+        resamples: usize,
+        /// Seed of the bootstrap and of the corrected fit's simulation.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
         /// Print the summary as JSON.
         #[arg(long)]
         json: bool,
     },
-    /// Write synthetic collision measurements from the forward model to stdout (CSV).
+    /// Write synthetic collision measurements to stdout (CSV): from the forward model (--n), or
+    /// filmed from a simulated run's collisions.csv (--from-run DIR).
     SynthCollisions {
-        /// Number of collisions.
-        #[arg(long)]
-        n: usize,
-        /// Seed.
-        #[arg(long)]
+        /// Number of collisions (from the forward model).
+        #[arg(
+            long,
+            required_unless_present = "from_run",
+            conflicts_with = "from_run"
+        )]
+        n: Option<usize>,
+        /// Seed (of the noise, and of the forward model's draws).
+        #[arg(long, default_value_t = 1)]
         seed: u64,
         /// Multiplicative velocity noise (standard deviation), default 0.
         #[arg(long, default_value_t = 0.0)]
         noise: f64,
+        /// A `saltation run --out` directory (collisions.csv, summary.json) of a scene with a
+        /// collision model: film its collisions of equal grains.
+        #[arg(long, value_name = "DIR")]
+        from_run: Option<PathBuf>,
+        /// Time between the two frames with --from-run (s); the contact is halfway.
+        #[arg(long, default_value_t = 1.0 / 30.0)]
+        dt: f64,
     },
     /// Measure the speed/accuracy trade (work–precision) of every integrator.
     Accuracy {
@@ -466,12 +491,37 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             file,
             out,
             k_threshold,
+            method,
+            noise,
+            resamples,
+            seed,
             json,
         } => {
             use saltation::analysis::calibration as cal;
             if !(k_threshold.is_finite() && k_threshold > 0.0) {
                 anyhow::bail!("--k-threshold = {k_threshold}: must be a finite number > 0");
             }
+            if let Some(x) = noise {
+                if !(x.is_finite() && (0.0..=0.5).contains(&x)) {
+                    anyhow::bail!("--noise = {x}: must be a number in [0, 0.5]");
+                }
+            }
+            if resamples > 100_000 {
+                anyhow::bail!("--resamples = {resamples}: must be in [0, 100000]");
+            }
+            let mut opts = cal::Options::new(k_threshold, 9.81);
+            opts.method = if method == "naive" {
+                cal::Method::Naive
+            } else {
+                cal::Method::Corrected
+            };
+            opts.noise = noise;
+            opts.eiv.seed = seed;
+            opts.bootstrap = (resamples > 0).then_some(saltation::analysis::bootstrap::Bootstrap {
+                resamples,
+                seed,
+                level: 0.95,
+            });
             let staged = out
                 .as_deref()
                 .map(|d| Staged::create(|| OutputSet::replace(d, CALIBRATE_FILES)))
@@ -485,41 +535,93 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     b.reason
                 );
             }
-            let c = cal::calibrate(&rows, bad, k_threshold, 9.81)?;
+            let c = cal::calibrate_with(&rows, bad, &opts)?;
             if let Some(staged) = staged {
                 saltation::io::write_calibration_into(staged.set(), &c)?;
                 staged.commit()?;
             }
+            let iv =
+                |f: fn(&cal::Intervals) -> Option<saltation::analysis::bootstrap::Interval>| {
+                    c.intervals
+                        .as_ref()
+                        .and_then(f)
+                        .map(|i| serde_json::json!([i.lo, i.hi]))
+                };
             if json {
                 println!(
                     "{}",
                     serde_json::json!({
                         "n_rows": c.n_rows, "n_kept": c.n_kept,
                         "k_share_05": c.k_share_05, "k_share_1": c.k_share_1,
+                        "method": c.method,
+                        "noise": {"sigma": c.noise.sigma, "n": c.noise.n, "given": c.noise.given},
                         "beta": {"mu_ln": c.beta.mu_ln, "sigma_ln": c.beta.sigma_ln,
                                  "se_mu": c.beta.se_mu, "se_sigma": c.beta.se_sigma,
-                                 "n_censored": c.beta.n_censored},
-                        "angle": {"chi2": c.angle.chi2, "dof": c.angle.dof, "p_value": c.angle.p_value},
+                                 "n_censored": c.beta.n_censored,
+                                 "mu_ln_ci": iv(|i| i.mu_ln), "sigma_ln_ci": iv(|i| i.sigma_ln),
+                                 "censored_share": c.censored_share,
+                                 "censored_share_ci": iv(|i| i.censored_share)},
+                        "beta_naive": {"mu_ln": c.beta_naive.mu_ln, "sigma_ln": c.beta_naive.sigma_ln,
+                                 "se_mu": c.beta_naive.se_mu, "se_sigma": c.beta_naive.se_sigma,
+                                 "n_censored": c.beta_naive.n_censored,
+                                 "mu_ln_ci": iv(|i| i.naive_mu_ln), "sigma_ln_ci": iv(|i| i.naive_sigma_ln)},
+                        "angle": {"chi2": c.angle.chi2, "dof": c.angle.dof, "p_value": c.angle.p_value,
+                                  "p_value_ci": iv(|i| i.angle_p_value)},
                     })
                 );
             } else {
+                let ci = |v: Option<serde_json::Value>| {
+                    v.and_then(|v| Some(format!(" [{:.3}, {:.3}]", v[0].as_f64()?, v[1].as_f64()?)))
+                        .unwrap_or_default()
+                };
                 println!(
-                    "{} rows, {} kept; k within ±0.5: {:.1} %, ±1: {:.1} %; beta lognormal mu_ln = {:.3} ± {:.3}, sigma_ln = {:.3} ± {:.3} ({} censored); angle chi2 = {:.2}, dof {}, p = {:.3}",
+                    "{} rows, {} kept; k within ±0.5: {:.1} %, ±1: {:.1} %; noise {:.4}{}; beta lognormal ({}) mu_ln = {:.3} ± {:.3}{}, sigma_ln = {:.3} ± {:.3}{} ({} censored, share {:.3}{}); naive mu_ln = {:.3}, sigma_ln = {:.3}; angle chi2 = {:.2}, dof {}, p = {:.3}{}",
                     c.n_rows, c.n_kept, 100.0 * c.k_share_05, 100.0 * c.k_share_1,
-                    c.beta.mu_ln, c.beta.se_mu, c.beta.sigma_ln, c.beta.se_sigma, c.beta.n_censored,
-                    c.angle.chi2, c.angle.dof, c.angle.p_value
+                    c.noise.sigma, if c.noise.given { " (given)" } else { " (estimated from k)" },
+                    method, c.beta.mu_ln, c.beta.se_mu, ci(iv(|i| i.mu_ln)),
+                    c.beta.sigma_ln, c.beta.se_sigma, ci(iv(|i| i.sigma_ln)),
+                    c.beta.n_censored, c.censored_share, ci(iv(|i| i.censored_share)),
+                    c.beta_naive.mu_ln, c.beta_naive.sigma_ln,
+                    c.angle.chi2, c.angle.dof, c.angle.p_value, ci(iv(|i| i.angle_p_value))
                 );
             }
             Ok(())
         }
-        Command::SynthCollisions { n, seed, noise } => {
-            if !(noise.is_finite() && noise >= 0.0) {
-                anyhow::bail!("--noise = {noise}: must be a finite number >= 0");
+        Command::SynthCollisions {
+            n,
+            seed,
+            noise,
+            from_run,
+            dt,
+        } => {
+            if !(noise.is_finite() && (0.0..=0.5).contains(&noise)) {
+                anyhow::bail!("--noise = {noise}: must be a number in [0, 0.5]");
             }
-            if n == 0 {
-                anyhow::bail!("--n = 0: must be at least 1");
-            }
-            let rows = saltation::studies::synth::synthesize(n, seed, noise, 9.81);
+            let rows = match from_run {
+                Some(dir) => {
+                    if !(dt.is_finite() && dt > 0.0 && dt <= 1.0) {
+                        anyhow::bail!("--dt = {dt}: must be a number in (0, 1] s");
+                    }
+                    let film = saltation::studies::synth::Film {
+                        dt,
+                        noise,
+                        seed,
+                        gravity: 9.81,
+                    };
+                    let (rows, unequal) = saltation::studies::synth::from_run(&dir, &film)?;
+                    if unequal > 0 {
+                        eprintln!("saltation: {unequal} collisions of unequal grains not filmed");
+                    }
+                    rows
+                }
+                None => {
+                    let n = n.unwrap_or(0);
+                    if n == 0 {
+                        anyhow::bail!("--n = 0: must be at least 1");
+                    }
+                    saltation::studies::synth::synthesize(n, seed, noise, 9.81)
+                }
+            };
             let mut w = csv::Writer::from_writer(std::io::stdout().lock());
             for r in rows {
                 w.serialize(r)?;

@@ -2,9 +2,10 @@
 //! forward model (`synth-collisions`), where the truth is known.
 
 use saltation::analysis::calibration::{
-    analyse, calibrate, chi_square_angles, gamma_q, min_norm_k, momentum_system, parse_csv,
-    CalibrationError, Measurement,
+    analyse, calibrate, calibrate_with, chi_square_angles, gamma_q, min_norm_k, momentum_system,
+    parse_csv, CalibrationError, Measurement, Method, Options,
 };
+use saltation::collision::pair::{PAPER_MU_LN, PAPER_SIGMA_LN};
 use saltation::studies::synth::{synthesize, synthesize_with_truth};
 
 const G: f64 = 9.81;
@@ -51,18 +52,273 @@ fn noisy_data_recovers_the_laws() {
     assert!(chi_square_angles(&uniform).p_value < 1e-6);
 }
 
-/// Measurement noise inflates σ_ln (errors in variables): larger noise, larger bias. At 5 %
-/// noise the fitted σ_ln is well above the true 1.761. A calibration from noisy films
-/// overstates the spread of β.
+/// Measurement noise inflates the naive σ_ln (errors in variables): at 5 % noise it is well
+/// above the true 1.761, while the corrected fit (the default) is within 3 of its standard
+/// errors of it, and of the paper's μ_ln −0.354.
 #[test]
 fn measurement_noise_inflates_sigma() {
     let c = calibrate(&synthesize(2000, 4, 0.05, G), Vec::new(), 0.5, G).unwrap();
-    assert!(c.beta.sigma_ln > 2.2, "{:?}", c.beta);
+    assert_eq!(c.method, Method::Corrected);
+    assert!(c.beta_naive.sigma_ln > 2.2, "{:?}", c.beta_naive);
     assert!(
-        c.beta.n_censored > 50,
+        c.beta_naive.n_censored > 50,
         "β ≤ 0 estimates are kept as censored: {:?}",
+        c.beta_naive
+    );
+    assert!(
+        (c.beta.sigma_ln - PAPER_SIGMA_LN).abs() < 3.0 * c.beta.se_sigma,
+        "{:?}",
         c.beta
     );
+    assert!(
+        (c.beta.mu_ln - PAPER_MU_LN).abs() < 3.0 * c.beta.se_mu,
+        "{:?}",
+        c.beta
+    );
+}
+
+/// The noise estimate ŝ = √(Σ|k|²/(2n)) (docs/model.md §8) against the noise s the films were
+/// made with: within 3 % for s from 0.5 % to 10 % (n = 2000; the relative sampling error of ŝ
+/// is about 1/√(4n) ≈ 1.1 %, and its O(s²) bias is below 1 % at 10 %); 0 without noise.
+#[test]
+fn the_noise_is_estimated_from_the_adjustment_factors() {
+    for s in [0.005, 0.02, 0.05, 0.1] {
+        let mut o = Options::new(0.5, G);
+        o.method = Method::Naive;
+        o.bootstrap = None;
+        let c = calibrate_with(&synthesize(2000, 11, s, G), Vec::new(), &o).unwrap();
+        assert!(
+            (c.noise.sigma / s - 1.0).abs() < 0.03,
+            "s = {s}: estimated {}",
+            c.noise.sigma
+        );
+        assert!(!c.noise.given);
+    }
+    let c = calibrate(&synthesize(360, 11, 0.0, G), Vec::new(), 0.5, G).unwrap();
+    assert!(c.noise.sigma < 1e-14, "{}", c.noise.sigma);
+}
+
+/// Without noise the corrected fit is the naive one, to 1e-9 (the binding function is then
+/// the identity by construction), and so are its intervals' bootstrap estimates.
+#[test]
+fn without_noise_the_corrected_fit_is_the_naive_one() {
+    for seed in [1, 2, 3] {
+        let c = calibrate(&synthesize(360, seed, 0.0, G), Vec::new(), 0.5, G).unwrap();
+        let (a, b) = (c.beta, c.beta_naive);
+        for (x, y, what) in [
+            (a.mu_ln, b.mu_ln, "mu_ln"),
+            (a.sigma_ln, b.sigma_ln, "sigma_ln"),
+            (a.se_mu, b.se_mu, "se_mu"),
+            (a.se_sigma, b.se_sigma, "se_sigma"),
+        ] {
+            assert!((x - y).abs() < 1e-9, "seed {seed}: {what} {x} vs naive {y}");
+        }
+        let i = c.intervals.unwrap();
+        let (p, q) = (i.sigma_ln.unwrap(), i.naive_sigma_ln.unwrap());
+        assert!((p.lo - q.lo).abs() < 1e-9 && (p.hi - q.hi).abs() < 1e-9);
+    }
+}
+
+/// The issue-16 goal at the paper's sample size: n = 360, 1 % noise, 50 datasets (seeds
+/// 1–50). The corrected σ_ln lies within 3 of its own standard errors of the true 1.761 in
+/// ≥ 90 % of them (measured: 98 %, `figures/studies/noise_bias.md`; naive: 76 %), and its
+/// bootstrap 95 % intervals (400 resamples here, 1 000 in the study) hold the truth in
+/// ≥ 86 % (measured 96 %; with 50 datasets a true 95 % gives fewer than 86 % with probability
+/// ≈ 1 %). The mean corrected σ_ln is within 0.05 of the truth (naive: +0.16).
+#[test]
+fn corrected_fit_at_one_percent_noise_meets_the_goal() {
+    let (mut within, mut cover, mut cover_mu, mut sum) = (0, 0, 0, 0.0);
+    let mut o = Options::new(0.5, G);
+    o.bootstrap = Some(saltation::analysis::bootstrap::Bootstrap {
+        resamples: 400,
+        seed: 1,
+        level: 0.95,
+    });
+    for seed in 1..=50 {
+        let c = calibrate_with(&synthesize(360, seed, 0.01, G), Vec::new(), &o).unwrap();
+        let i = c.intervals.unwrap();
+        within += ((c.beta.sigma_ln - PAPER_SIGMA_LN).abs() <= 3.0 * c.beta.se_sigma) as usize;
+        cover += i.sigma_ln.unwrap().contains(PAPER_SIGMA_LN) as usize;
+        cover_mu += i.mu_ln.unwrap().contains(PAPER_MU_LN) as usize;
+        sum += c.beta.sigma_ln;
+    }
+    assert!(within >= 45, "within 3 SE: {within} of 50");
+    assert!(cover >= 43, "σ_ln intervals cover: {cover} of 50");
+    assert!(cover_mu >= 43, "μ_ln intervals cover: {cover_mu} of 50");
+    let bias = sum / 50.0 - PAPER_SIGMA_LN;
+    assert!(bias.abs() < 0.05, "bias {bias}");
+}
+
+/// The issue-16 goal at 5 % noise: the corrected σ_ln's bias ≤ 0.2 (20 datasets of n = 360,
+/// seeds 1–20; the study's 50 give −0.05, naive +0.62). Also |bias of μ_ln| ≤ 0.1.
+#[test]
+fn corrected_fit_at_five_percent_noise_has_small_bias() {
+    let mut o = Options::new(0.5, G);
+    o.bootstrap = None;
+    let (mut s, mut m, mut sn) = (0.0, 0.0, 0.0);
+    for seed in 1..=20 {
+        let c = calibrate_with(&synthesize(360, seed, 0.05, G), Vec::new(), &o).unwrap();
+        s += c.beta.sigma_ln;
+        m += c.beta.mu_ln;
+        sn += c.beta_naive.sigma_ln;
+    }
+    let (bias, bias_mu, bias_naive) = (
+        s / 20.0 - PAPER_SIGMA_LN,
+        m / 20.0 - PAPER_MU_LN,
+        sn / 20.0 - PAPER_SIGMA_LN,
+    );
+    assert!(bias.abs() <= 0.2, "σ_ln bias {bias}");
+    assert!(bias_mu.abs() <= 0.1, "μ_ln bias {bias_mu}");
+    assert!(
+        bias_naive > 0.4,
+        "the naive bias {bias_naive} is what is corrected"
+    );
+}
+
+/// Determinism: the same data and seed give the same corrected fit and intervals, bit for bit.
+#[test]
+fn the_corrected_fit_is_deterministic() {
+    let rows = synthesize(200, 8, 0.02, G);
+    let a = calibrate(&rows, Vec::new(), 0.5, G).unwrap();
+    let b = calibrate(&rows, Vec::new(), 0.5, G).unwrap();
+    assert_eq!(a.beta, b.beta);
+    assert_eq!(a.intervals, b.intervals);
+}
+
+/// The round trip (issue 16): films of 360 synthetic collisions (1 % noise) → `calibrate
+/// --out` → its `collision.toml` in the paper's multi-particle scene → `run` → `synth-collisions
+/// --from-run` (1 % noise) → `calibrate --json`: the law it started from lies in the recovered
+/// 95 % intervals of μ_ln and σ_ln.
+#[test]
+fn round_trip_through_the_simulator_recovers_the_law() {
+    let dir = tempfile::tempdir().unwrap();
+    let bin = env!("CARGO_BIN_EXE_saltation");
+    let run = |args: &[&str]| {
+        let o = std::process::Command::new(bin).args(args).output().unwrap();
+        assert!(
+            o.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        o.stdout
+    };
+    let p = |name: &str| dir.path().join(name).to_str().unwrap().to_string();
+    std::fs::write(
+        p("films.csv"),
+        run(&[
+            "synth-collisions",
+            "--n",
+            "360",
+            "--seed",
+            "5",
+            "--noise",
+            "0.01",
+        ]),
+    )
+    .unwrap();
+    run(&["calibrate", &p("films.csv"), "--out", &p("cal")]);
+    let section = std::fs::read_to_string(dir.path().join("cal/collision.toml")).unwrap();
+    let num = |key: &str| -> f64 {
+        let line = section.lines().find(|l| l.starts_with(key)).unwrap();
+        line.split('=').nth(1).unwrap().trim().parse().unwrap()
+    };
+    let (mu0, sigma0) = (num("beta_mu_ln"), num("beta_sigma_ln"));
+    let scene = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper-multi.toml"),
+    )
+    .unwrap();
+    assert!(scene.contains("[collision]\nmodel = \"paper\"\n"));
+    let scene = scene.replace("[collision]\nmodel = \"paper\"\n", &section);
+    std::fs::write(p("scene.toml"), scene).unwrap();
+    run(&["run", &p("scene.toml"), "--out", &p("run")]);
+    std::fs::write(
+        p("refilmed.csv"),
+        run(&[
+            "synth-collisions",
+            "--from-run",
+            &p("run"),
+            "--noise",
+            "0.01",
+            "--seed",
+            "7",
+        ]),
+    )
+    .unwrap();
+    let v: serde_json::Value =
+        serde_json::from_slice(&run(&["calibrate", &p("refilmed.csv"), "--json"])).unwrap();
+    let n = v["n_kept"].as_u64().unwrap();
+    assert!(n > 300, "{n} collisions filmed");
+    let ci = |k: &str| {
+        (
+            v["beta"][k][0].as_f64().unwrap(),
+            v["beta"][k][1].as_f64().unwrap(),
+        )
+    };
+    let (m, s) = (ci("mu_ln_ci"), ci("sigma_ln_ci"));
+    assert!(m.0 <= mu0 && mu0 <= m.1, "μ_ln {mu0} not in {m:?}: {v}");
+    assert!(
+        s.0 <= sigma0 && sigma0 <= s.1,
+        "σ_ln {sigma0} not in {s:?}: {v}"
+    );
+    let noise = v["noise"]["sigma"].as_f64().unwrap();
+    assert!((noise / 0.01 - 1.0).abs() < 0.1, "noise {noise}");
+}
+
+/// `synth-collisions --from-run` without noise: the films of a run give back the β the run
+/// drew, collision by collision (to 1e-9), so the film convention matches the analysis.
+#[test]
+fn films_of_a_run_give_back_its_beta() {
+    let dir = tempfile::tempdir().unwrap();
+    let bin = env!("CARGO_BIN_EXE_saltation");
+    let scene = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper-multi.toml");
+    let out = dir.path().join("run");
+    let o = std::process::Command::new(bin)
+        .args([
+            "run",
+            scene.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let film = saltation::studies::synth::Film {
+        dt: 1.0 / 30.0,
+        noise: 0.0,
+        seed: 1,
+        gravity: G,
+    };
+    let (rows, unequal) = saltation::studies::synth::from_run(&out, &film).unwrap();
+    assert_eq!(unequal, 0);
+    let text = std::fs::read_to_string(out.join("collisions.csv")).unwrap();
+    let mut rdr = csv::Reader::from_reader(text.as_bytes());
+    let hdr = rdr.headers().unwrap().clone();
+    let col = hdr.iter().position(|h| h == "beta").unwrap();
+    let betas: Vec<f64> = rdr
+        .records()
+        .map(|r| r.unwrap()[col].parse().unwrap())
+        .collect();
+    assert_eq!(betas.len(), rows.len());
+    for (m, b) in rows.iter().zip(&betas) {
+        let a = analyse(m, 0.5, G);
+        assert!(a.k.iter().all(|k| k.abs() < 1e-9), "k {:?}", a.k);
+        assert!(
+            (a.beta - b).abs() < 1e-9 * b.max(1.0),
+            "β {} vs run {b}",
+            a.beta
+        );
+    }
+    // A directory without a run: one line naming the file, exit 1.
+    let o = std::process::Command::new(bin)
+        .args([
+            "synth-collisions",
+            "--from-run",
+            dir.path().to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("summary.json"));
 }
 
 /// The minimum-norm k satisfies Eqs. 7–8 exactly and equals the closed form
@@ -206,6 +462,7 @@ fn synth_and_calibrate_commands_close_the_loop() {
         "k.png",
         "phi.png",
         "beta.png",
+        "beta_fits.png",
         "collisions_analysed.csv",
     ] {
         assert!(out.join(name).exists(), "{name}");

@@ -17,6 +17,9 @@ use std::path::Path;
 
 use faer::Mat;
 
+use super::bootstrap::{Bootstrap, Interval};
+use super::eiv::{corrected_fit, estimate_noise, predictive, EivOptions, NoiseEstimate};
+
 /// One measured collision (a CSV row). SI units.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Measurement {
@@ -428,6 +431,8 @@ pub struct LogNormalFit {
     pub se_mu: f64,
     /// Standard error of σ.
     pub se_sigma: f64,
+    /// Covariance of the estimates of μ and σ.
+    pub cov_mu_sigma: f64,
     /// Estimates above the censoring point (used as observed).
     pub n_observed: usize,
     /// Estimates at or below it, treated as left-censored.
@@ -460,18 +465,26 @@ pub fn normal_cdf(x: f64) -> f64 {
 /// positive estimate, `P(β ≤ c) = Φ((ln c − μ)/σ)`. Newton's method on `(μ, ln σ)` from the
 /// uncensored estimates; standard errors from the inverse observed information.
 pub fn fit_lognormal(beta: &[f64]) -> Option<LogNormalFit> {
-    let obs: Vec<f64> = beta.iter().filter(|b| **b > 0.0).map(|b| b.ln()).collect();
+    fit_lognormal_at(beta, None)
+}
+
+/// [`fit_lognormal`] with a given censoring point `ln_censor` (of ln β): estimates with
+/// `ln β ≥ ln_censor` are observed, the others (and β ≤ 0) left-censored at it. `None`: the
+/// smallest positive estimate, as [`fit_lognormal`]. With the censoring point of a sample's
+/// own fit it gives that fit exactly (the corrected fit, [`super::eiv`], fits simulated data
+/// with the data's censoring point so that its binding function is continuous).
+pub fn fit_lognormal_at(beta: &[f64], ln_censor: Option<f64>) -> Option<LogNormalFit> {
+    let pos = beta.iter().filter(|b| **b > 0.0).map(|b| b.ln());
+    let obs: Vec<f64> = match ln_censor {
+        Some(c) => pos.filter(|x| *x >= c).collect(),
+        None => pos.collect(),
+    };
     let n_cens = beta.len() - obs.len();
     if obs.len() < 2 {
         return None;
     }
-    let c = obs.iter().copied().fold(f64::INFINITY, f64::min);
-    let (obs, n_cens) = if n_cens > 0 {
-        // The smallest positive estimate is the censoring point; it counts as observed.
-        (obs, n_cens)
-    } else {
-        (obs, 0)
-    };
+    // The smallest positive estimate is the censoring point; it counts as observed.
+    let c = ln_censor.unwrap_or_else(|| obs.iter().copied().fold(f64::INFINITY, f64::min));
     let loglik = |mu: f64, ls: f64| {
         let s = ls.exp();
         let mut l = 0.0;
@@ -528,12 +541,14 @@ pub fn fit_lognormal(beta: &[f64]) -> Option<LogNormalFit> {
     // Covariance of (μ, ln σ) = −H⁻¹; σ's standard error by the delta method.
     let var_mu = -hm[1][1] / det;
     let var_ls = -hm[0][0] / det;
+    let cov_mls = hm[0][1] / det;
     let sigma = ls.exp();
     Some(LogNormalFit {
         mu_ln: mu,
         sigma_ln: sigma,
         se_mu: var_mu.max(0.0).sqrt(),
         se_sigma: sigma * var_ls.max(0.0).sqrt(),
+        cov_mu_sigma: sigma * cov_mls,
         n_observed: obs.len(),
         n_censored: n_cens,
         censor_at: c.exp(),
@@ -646,6 +661,97 @@ pub fn ln_gamma(x: f64) -> f64 {
     0.5 * (2.0 * std::f64::consts::PI).ln() + (x + 0.5) * t.ln() - t + a.ln()
 }
 
+/// Which fit of β is reported as `beta`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// Corrected for measurement noise by indirect inference ([`super::eiv`]); the default.
+    #[default]
+    Corrected,
+    /// The lognormal fit of the measured β as they are ([`fit_lognormal`]).
+    Naive,
+}
+
+/// How to calibrate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Options {
+    /// Keep collisions with every |k| at most this (the paper: 0.5).
+    pub k_threshold: f64,
+    /// Gravity (m/s²).
+    pub gravity: f64,
+    /// The fit reported as `beta`.
+    pub method: Method,
+    /// The measurement noise, if known; `None`: estimated from the k factors.
+    pub noise: Option<f64>,
+    /// Settings of the corrected fit.
+    pub eiv: EivOptions,
+    /// Bootstrap over the kept collisions; `None`: no intervals.
+    pub bootstrap: Option<Bootstrap>,
+}
+
+impl Options {
+    /// The defaults (corrected fit, noise estimated, 1 000 bootstrap resamples, seed 1) with
+    /// the given threshold and gravity.
+    pub fn new(k_threshold: f64, gravity: f64) -> Self {
+        Self {
+            k_threshold,
+            gravity,
+            method: Method::Corrected,
+            noise: None,
+            eiv: EivOptions::default(),
+            bootstrap: Some(Bootstrap {
+                resamples: DEFAULT_RESAMPLES,
+                ..Bootstrap::default()
+            }),
+        }
+    }
+}
+
+/// Default number of bootstrap resamples of a calibration.
+pub const DEFAULT_RESAMPLES: usize = 1000;
+
+/// Bootstrap 95 % intervals (expanded percentile, [`Bootstrap::interval`]) over the kept
+/// collisions, resampled with replacement.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Intervals {
+    /// How they were computed.
+    pub bootstrap: Bootstrap,
+    /// μ_ln of the reported fit (`beta`).
+    pub mu_ln: Option<Interval>,
+    /// σ_ln of the reported fit.
+    pub sigma_ln: Option<Interval>,
+    /// μ_ln of the naive fit.
+    pub naive_mu_ln: Option<Interval>,
+    /// σ_ln of the naive fit.
+    pub naive_sigma_ln: Option<Interval>,
+    /// The angle law's χ² p-value.
+    pub angle_p_value: Option<Interval>,
+    /// The share of kept β that are censored (≤ 0).
+    pub censored_share: Option<Interval>,
+}
+
+/// What the corrected fit used and how it converged.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Correction {
+    /// Its settings.
+    pub options: EivOptions,
+    /// `∂b/∂θ` at the solution (rows: naive μ, σ; columns: true μ, σ).
+    pub jacobian: [[f64; 2]; 2],
+    /// Evaluations of the binding function.
+    pub evaluations: usize,
+    /// `|b(θ̂) − θ_naive|` at the end.
+    pub residual: f64,
+}
+
+/// Predictive distributions of measured β ([`super::eiv::predictive`]).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Predictive {
+    /// Under the naive fit.
+    pub naive: Vec<f64>,
+    /// Under the reported fit (`beta`).
+    pub reported: Vec<f64>,
+}
+
 /// The result of a calibration.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct Calibration {
@@ -659,23 +765,49 @@ pub struct Calibration {
     pub k_share_1: f64,
     /// The |k| threshold used.
     pub k_threshold: f64,
-    /// The β law.
+    /// The fit reported as `beta`.
+    pub method: Method,
+    /// The measurement-noise estimate.
+    pub noise: NoiseEstimate,
+    /// The β law: the corrected fit, or the naive one with `--method naive`.
     pub beta: LogNormalFit,
+    /// The naive fit of the measured β.
+    pub beta_naive: LogNormalFit,
+    /// The corrected fit's convergence (`None` with the naive method).
+    pub correction: Option<Correction>,
     /// The angle law's test.
     pub angle: ChiSquare,
+    /// The share of kept β censored (≤ 0).
+    pub censored_share: f64,
+    /// Bootstrap intervals (`None` when not asked for).
+    pub intervals: Option<Intervals>,
+    /// Simulated measured β under the naive and the reported fits, with the estimated noise
+    /// (the predictive distributions of the figure `beta_fits.png`; not serialised).
+    #[serde(skip)]
+    pub predictive: Predictive,
     /// Bad rows.
     pub bad_rows: Vec<BadRow>,
     /// Per collision.
     pub collisions: Vec<Analysed>,
 }
 
-/// Runs the analysis on measurements.
+/// Runs the analysis on measurements with the default [`Options`] (corrected fit, intervals).
 pub fn calibrate(
     rows: &[Measurement],
     bad: Vec<BadRow>,
     threshold: f64,
     gravity: f64,
 ) -> Result<Calibration, CalibrationError> {
+    calibrate_with(rows, bad, &Options::new(threshold, gravity))
+}
+
+/// Runs the analysis on measurements.
+pub fn calibrate_with(
+    rows: &[Measurement],
+    bad: Vec<BadRow>,
+    opts: &Options,
+) -> Result<Calibration, CalibrationError> {
+    let (threshold, gravity) = (opts.k_threshold, opts.gravity);
     if !rows.is_empty()
         && rows
             .iter()
@@ -699,6 +831,12 @@ pub fn calibrate(
     }
     let ks: Vec<f64> = all.iter().flat_map(|a| a.k).collect();
     let share = |lim: f64| ks.iter().filter(|k| k.abs() <= lim).count() as f64 / ks.len() as f64;
+    let kept_rows: Vec<Measurement> = rows
+        .iter()
+        .zip(&all)
+        .filter(|(_, a)| a.kept)
+        .map(|(r, _)| *r)
+        .collect();
     let kept: Vec<&Analysed> = all.iter().filter(|a| a.kept).collect();
     if kept.len() < 5 {
         return Err(CalibrationError::TooFewKept {
@@ -718,34 +856,118 @@ pub fn calibrate(
         });
     }
     let positive = betas.iter().filter(|b| **b > 0.0).count();
-    let beta = fit_lognormal(&betas).ok_or_else(|| CalibrationError::FitFailed {
+    let naive = fit_lognormal(&betas).ok_or_else(|| CalibrationError::FitFailed {
         reason: format!(
             "only {positive} of the {} kept collisions have β > 0; the lognormal fit needs at least 2",
             kept.len()
         ),
     })?;
-    if !(beta.sigma_ln > 0.0
-        && beta.sigma_ln.is_finite()
-        && beta.mu_ln.is_finite()
-        && beta.se_mu > 0.0
-        && beta.se_sigma > 0.0)
+    if !(naive.sigma_ln > 0.0
+        && naive.sigma_ln.is_finite()
+        && naive.mu_ln.is_finite()
+        && naive.se_mu > 0.0
+        && naive.se_sigma > 0.0)
     {
         return Err(CalibrationError::FitFailed {
             reason: format!(
                 "the fitted lognormal is degenerate (μ_ln = {}, σ_ln = {}, standard errors {} and {}): every kept β is the same value",
-                beta.mu_ln, beta.sigma_ln, beta.se_mu, beta.se_sigma
+                naive.mu_ln, naive.sigma_ln, naive.se_mu, naive.se_sigma
             ),
         });
     }
-    let angle = chi_square_angles(&kept.iter().map(|a| a.big_phi).collect::<Vec<_>>());
+    let mut noise = estimate_noise(&kept);
+    if let Some(s) = opts.noise {
+        noise.sigma = s;
+        noise.given = true;
+    }
+    let corrected = match opts.method {
+        Method::Naive => None,
+        Method::Corrected => Some(
+            corrected_fit(
+                &kept_rows,
+                &kept,
+                &naive,
+                noise.sigma,
+                threshold,
+                gravity,
+                &opts.eiv,
+            )
+            .map_err(|e| CalibrationError::FitFailed {
+                reason: e.to_string(),
+            })?,
+        ),
+    };
+    let beta = corrected.map_or(naive, |c| c.fit);
+    let phis: Vec<f64> = kept.iter().map(|a| a.big_phi).collect();
+    let angle = chi_square_angles(&phis);
+    let censored_share = naive.n_censored as f64 / kept.len() as f64;
+    let intervals = opts.bootstrap.map(|boot| {
+        let n = kept.len();
+        let mut reps: [Vec<f64>; 6] = Default::default();
+        let (mut bb, mut pp) = (Vec::with_capacity(n), Vec::with_capacity(n));
+        boot.for_each_resample(n, |idx| {
+            bb.clear();
+            pp.clear();
+            bb.extend(idx.iter().map(|&i| betas[i]));
+            pp.extend(idx.iter().map(|&i| phis[i]));
+            reps[4].push(chi_square_angles(&pp).p_value);
+            reps[5].push(bb.iter().filter(|b| **b <= 0.0).count() as f64 / n as f64);
+            let (m, s) = match fit_lognormal(&bb) {
+                Some(f) => (f.mu_ln, f.sigma_ln),
+                None => (f64::NAN, f64::NAN),
+            };
+            reps[2].push(m);
+            reps[3].push(s);
+            let c = corrected.map_or([m, s], |c| c.map(&naive, [m, s]));
+            reps[0].push(c[0]);
+            reps[1].push(c[1]);
+        });
+        let [r0, r1, r2, r3, r4, r5] = &mut reps;
+        Intervals {
+            bootstrap: boot,
+            mu_ln: boot.interval(beta.mu_ln, r0, n),
+            sigma_ln: boot.interval(beta.sigma_ln, r1, n),
+            naive_mu_ln: boot.interval(naive.mu_ln, r2, n),
+            naive_sigma_ln: boot.interval(naive.sigma_ln, r3, n),
+            angle_p_value: boot.interval(angle.p_value, r4, n),
+            censored_share: boot.interval(censored_share, r5, n),
+        }
+    });
+    let pred = |f: &LogNormalFit| {
+        predictive(
+            &kept_rows,
+            &kept,
+            [f.mu_ln, f.sigma_ln],
+            noise.sigma,
+            threshold,
+            gravity,
+            &opts.eiv,
+        )
+    };
+    let predictive = Predictive {
+        naive: pred(&naive),
+        reported: pred(&beta),
+    };
     Ok(Calibration {
         n_rows: rows.len() + bad.len(),
         n_kept: kept.len(),
         k_share_05: share(0.5),
         k_share_1: share(1.0),
         k_threshold: threshold,
+        method: opts.method,
+        noise,
         beta,
+        beta_naive: naive,
+        correction: corrected.map(|c| Correction {
+            options: opts.eiv,
+            jacobian: c.jacobian,
+            evaluations: c.evaluations,
+            residual: c.residual,
+        }),
         angle,
+        censored_share,
+        intervals,
+        predictive,
         bad_rows: bad,
         collisions: all,
     })

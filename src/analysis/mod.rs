@@ -7,6 +7,7 @@
 
 pub mod bootstrap;
 pub mod calibration;
+pub mod eiv;
 pub mod figures;
 pub mod regression;
 pub mod stats;

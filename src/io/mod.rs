@@ -32,6 +32,7 @@ pub const CALIBRATE_FILES: &[&str] = &[
     "k.png",
     "phi.png",
     "beta.png",
+    "beta_fits.png",
 ];
 /// The files `saltation accuracy` writes.
 pub const ACCURACY_FILES: &[&str] = &[

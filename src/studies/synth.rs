@@ -71,3 +71,144 @@ pub fn synthesize_with_truth(
     }
     out
 }
+
+/// The film parameters of [`from_run`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Film {
+    /// Time between the two frames (s); the contact is halfway.
+    pub dt: f64,
+    /// Multiplicative velocity noise (standard deviation of `e` in `1 + noise·e`).
+    pub noise: f64,
+    /// Seed of the noise.
+    pub seed: u64,
+    /// Gravity (m/s²).
+    pub gravity: f64,
+}
+
+/// Why a run's collisions could not be turned into films.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum FromRunError {
+    /// A file could not be read or parsed.
+    #[error("{path}: {reason}")]
+    Read {
+        /// The file.
+        path: String,
+        /// Why.
+        reason: String,
+    },
+    /// The run has no collision of two equal grains (the analysis needs equal grains).
+    #[error("{path}: no collision of two equal grains to film ({rows} rows, {unequal} of unequal masses); run a scene with `[collision] model = \"paper\"` and one grain size")]
+    NoCollisions {
+        /// The file.
+        path: String,
+        /// Rows read.
+        rows: usize,
+        /// Rows of unequal masses (not filmed).
+        unequal: usize,
+    },
+}
+
+/// One row of a run's `collisions.csv` (the columns [`from_run`] uses).
+#[derive(Debug, Clone, Copy, serde::Deserialize)]
+struct RunCollision {
+    m_a: f64,
+    m_b: f64,
+    ua_before: f64,
+    wa_before: f64,
+    ub_before: f64,
+    wb_before: f64,
+    ua_after: f64,
+    wa_after: f64,
+    ub_after: f64,
+    wb_after: f64,
+    phi: f64,
+}
+
+/// Films the grain–grain collisions of a simulated run (`saltation run --out DIR` of a scene
+/// with a collision model): for every collision of two equal grains in `DIR/collisions.csv`,
+/// the velocities before and after contact are moved to frames `dt/2` before and after it by
+/// the submerged weight (the convention of [`crate::analysis::calibration`]), each vector is
+/// scaled by `1 + noise·N(0, 1)`, and the positions put B at one diameter from A along the
+/// recorded normal. Diameter and densities come from `DIR/summary.json` (its scene). Returns
+/// the measurements and the number of collisions of unequal grains left out.
+pub fn from_run(
+    dir: &std::path::Path,
+    film: &Film,
+) -> Result<(Vec<Measurement>, usize), FromRunError> {
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, StandardNormal};
+    let read = |name: &str| {
+        let p = dir.join(name);
+        std::fs::read_to_string(&p).map_err(|e| FromRunError::Read {
+            path: p.display().to_string(),
+            reason: e.to_string(),
+        })
+    };
+    let summary_path = dir.join("summary.json").display().to_string();
+    let summary: serde_json::Value =
+        serde_json::from_str(&read("summary.json")?).map_err(|e| FromRunError::Read {
+            path: summary_path.clone(),
+            reason: e.to_string(),
+        })?;
+    let num = |ptr: &str| summary.pointer(ptr).and_then(serde_json::Value::as_f64);
+    let d = num("/scene/grains/diameter").ok_or_else(|| FromRunError::Read {
+        path: summary_path.clone(),
+        reason: "no scene.grains.diameter (a mixed-size scene cannot be filmed)".into(),
+    })?;
+    let rho_s = num("/scene/grains/density").ok_or_else(|| FromRunError::Read {
+        path: summary_path.clone(),
+        reason: "no scene.grains.density".into(),
+    })?;
+    let rho_f = num("/scene/fluid/density").unwrap_or(1000.0);
+    let csv_path = dir.join("collisions.csv").display().to_string();
+    let text = read("collisions.csv")?;
+    let mut rdr = csv::Reader::from_reader(text.as_bytes());
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(film.seed);
+    let half = (1.0 - rho_f / rho_s) * film.gravity * film.dt / 2.0;
+    let (mut out, mut rows, mut unequal) = (Vec::new(), 0usize, 0usize);
+    for (i, rec) in rdr.deserialize::<RunCollision>().enumerate() {
+        let c = rec.map_err(|e| FromRunError::Read {
+            path: csv_path.clone(),
+            reason: format!("row {}: {e}", i + 1),
+        })?;
+        rows += 1;
+        if (c.m_a - c.m_b).abs() > 1e-9 * c.m_a.abs().max(c.m_b.abs()) {
+            unequal += 1;
+            continue;
+        }
+        let mut factor = || {
+            let e: f64 = StandardNormal.sample(&mut rng);
+            1.0 + film.noise * e
+        };
+        let (fa, fb, fc, fd) = (factor(), factor(), factor(), factor());
+        out.push(Measurement {
+            id: i as u64,
+            dt: film.dt,
+            m: None,
+            d,
+            rho_s,
+            rho_f,
+            xa: 0.0,
+            za: 0.0,
+            xb: d * c.phi.cos(),
+            zb: d * c.phi.sin(),
+            uai: fa * c.ua_before,
+            wai: fa * (c.wa_before + half),
+            ubi: fb * c.ub_before,
+            wbi: fb * (c.wb_before + half),
+            uaf: fc * c.ua_after,
+            waf: fc * (c.wa_after - half),
+            ubf: fd * c.ub_after,
+            wbf: fd * (c.wb_after - half),
+        });
+    }
+    if out.is_empty() {
+        return Err(FromRunError::NoCollisions {
+            path: csv_path,
+            rows,
+            unequal,
+        });
+    }
+    Ok((out, unequal))
+}
