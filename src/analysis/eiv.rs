@@ -437,3 +437,70 @@ impl CorrectedFit {
         [self.fit.mu_ln + s[0], self.fit.sigma_ln + s[1]]
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn design() -> Design {
+        let row = Measurement {
+            id: 1,
+            dt: 0.02,
+            m: None,
+            d: 0.006,
+            rho_s: 2000.0,
+            rho_f: 1000.0,
+            xa: 0.0,
+            za: 0.0,
+            xb: 0.006,
+            zb: 0.0,
+            uai: 0.0,
+            wai: 0.0,
+            ubi: 0.0,
+            wbi: 0.0,
+            uaf: 0.0,
+            waf: 0.0,
+            ubf: 0.0,
+            wbf: 0.0,
+        };
+        Design {
+            va: [1.0, 0.1],
+            vb: [0.2, -0.1],
+            n: [0.6, 0.8],
+            half: 0.05,
+            row,
+        }
+    }
+
+    /// A simulated film without noise analyses back to its β with k = 0, at any β.
+    #[test]
+    fn a_noise_free_simulated_film_gives_back_its_beta() {
+        for beta in [1e-3, 0.3, 1.0, 7.0] {
+            let m = simulate(&design(), beta, 0.0, &[0.3, -1.0, 2.0, 0.5]);
+            let a = analyse(&m, 0.5, 10.0);
+            assert!(a.k.iter().all(|k| k.abs() < 1e-13), "{:?}", a.k);
+            assert!(
+                ((a.beta - beta) / beta).abs() < 1e-10,
+                "{} vs {beta}",
+                a.beta
+            );
+            assert!((a.phi - 0.8f64.atan2(0.6)).abs() < 1e-14);
+        }
+    }
+
+    /// The exact factors of one film with noise: `k* = 1/(1 + s e) − 1` solve Eqs. 7–8; the
+    /// minimum-norm `k` is their projection, so `|k| ≤ |k*|`.
+    #[test]
+    fn the_minimum_norm_k_is_a_projection_of_the_exact_factors() {
+        let (s, e) = (0.01, [0.3, -1.0, 2.0, 0.5]);
+        let m = simulate(&design(), 0.4, s, &e);
+        let a = analyse(&m, 0.5, 10.0);
+        let exact: f64 = e.iter().map(|x| (1.0 / (1.0 + s * x) - 1.0).powi(2)).sum();
+        let got: f64 = a.k.iter().map(|k| k * k).sum();
+        assert!(got <= exact * (1.0 + 1e-12), "{got} vs {exact}");
+        assert!(got > 0.0);
+        let est = estimate_noise(&[&a]);
+        assert_eq!(est.n, 1);
+        assert!((est.sigma - (got / 2.0).sqrt()).abs() < 1e-15);
+    }
+}
