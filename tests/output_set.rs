@@ -446,7 +446,7 @@ fn progress_bar_only_on_a_terminal() {
     }
 }
 
-/// `calibrate --out` writes its six files as one set, replaces its own previous set, and
+/// `calibrate --out` writes its seven files as one set, replaces its own previous set, and
 /// refuses a directory with other files before reading the measurements.
 #[test]
 fn calibrate_writes_one_set() {
@@ -463,6 +463,7 @@ fn calibrate_writes_one_set() {
             names(&out),
             [
                 "beta.png",
+                "beta_fits.png",
                 "calibration.json",
                 "collision.toml",
                 "collisions_analysed.csv",

@@ -430,11 +430,12 @@ fn finish(
 
 impl CorrectedFit {
     /// Maps a naive fit (e.g. of a bootstrap resample) to the corrected scale by the
-    /// linearised inverse binding function: `θ̂ + J⁻¹ (θ*_naive − θ_naive)`.
+    /// linearised inverse binding function: `θ̂ + J⁻¹ (θ*_naive − θ_naive)`, σ clamped at 0.
     pub fn map(&self, naive: &LogNormalFit, resample: [f64; 2]) -> [f64; 2] {
         let d = [resample[0] - naive.mu_ln, resample[1] - naive.sigma_ln];
         let s = solve2(&self.jacobian, d).unwrap_or([f64::NAN; 2]);
-        [self.fit.mu_ln + s[0], self.fit.sigma_ln + s[1]]
+        // σ ≥ 0: the linearisation can step past it for small samples.
+        [self.fit.mu_ln + s[0], (self.fit.sigma_ln + s[1]).max(0.0)]
     }
 }
 
