@@ -152,7 +152,9 @@ fn check_line(env: &[(&str, String)], extra: &[&str]) -> String {
     args.extend_from_slice(extra);
     let o = ok(saltation(&args, env));
     let s = String::from_utf8_lossy(&o.stdout).into_owned();
-    s.lines().last().unwrap().to_string()
+    // `ok: … shard K/N: R runs; DIR is new`: the part up to the shard's run count.
+    let last = s.lines().last().unwrap().to_string();
+    last.split(';').take(2).collect::<Vec<_>>().join(";")
 }
 
 #[test]
