@@ -313,14 +313,21 @@ fn quick_reproduction_with_seeds_has_intervals() {
         let (mean, ci) = (row.multi.map(|m| m.sh_mean), row.multi_ci.sh_mean);
         match (row.seeds_ok[0] >= 4, ci) {
             (true, Some(i)) => {
-                assert!(i.lo <= mean.unwrap() && mean.unwrap() <= i.hi, "{}", row.condition.label);
+                assert!(
+                    i.lo <= mean.unwrap() && mean.unwrap() <= i.hi,
+                    "{}",
+                    row.condition.label
+                );
                 with_interval += 1;
             }
             (false, None) => {}
             other => panic!("{}: {other:?}", row.condition.label),
         }
     }
-    assert!(with_interval >= 4, "{with_interval} conditions with all seeds");
+    assert!(
+        with_interval >= 4,
+        "{with_interval} conditions with all seeds"
+    );
     let md = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
     assert!(
         md.contains("4 seeds from 1") && md.contains("95 % bootstrap interval"),

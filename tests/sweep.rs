@@ -529,6 +529,9 @@ fn t_star_uses_each_grains_van_rijn_critical_velocity() {
         };
         let uc = numbers::critical_shear_velocity_van_rijn(&g, &Fluid::default());
         let u = p.scene.flow.shear_velocity.unwrap();
-        assert!((u / (uc * 3f64.sqrt()) - 1.0).abs() < 1e-14, "{d}: {u} vs {uc}");
+        assert!(
+            (u / (uc * 3f64.sqrt()) - 1.0).abs() < 1e-14,
+            "{d}: {u} vs {uc}"
+        );
     }
 }

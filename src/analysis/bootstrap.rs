@@ -17,8 +17,8 @@
 //! none below [`MIN_REPLICATES`].
 
 use rand::{RngExt, SeedableRng};
-use rayon::prelude::*;
 use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
 use statrs::distribution::{ContinuousCDF, Normal, StudentsT};
 
 /// Default number of resamples.
