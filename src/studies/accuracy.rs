@@ -27,9 +27,10 @@ pub const SCIPY_HOP_EVENT_TIME: f64 = 0.4555812097629946;
 /// Same: apex height of the centre (m).
 pub const SCIPY_HOP_APEX_Z: f64 = 0.01386429949882281;
 
-/// Two collisions more than this apart in time (s) are different events. Contact times are
-/// located on cubic Hermite records of the step ends, whose error grows with the step size,
-/// so equal events at different tolerances differ by up to microseconds.
+/// Two collisions more than this apart in time (s) are different events. Contact times carry
+/// the error of each method's dense output, which grows with the step size (at loose
+/// tolerances up to about 1e-7 s, docs/model.md §5.2), so equal events at different tolerances
+/// differ by that much; 0.1 ms is far above it and far below a hop.
 const DEPART_DT: f64 = 1e-4;
 
 /// Why `accuracy` failed.
