@@ -41,16 +41,16 @@ enum Command {
         #[arg(long, value_parser = clap::builder::PossibleValuesParser::new(Method::NAMES))]
         integrator: String,
         /// Relative tolerance (the adaptive methods: dopri5, dop853, rodas). Default 1e-6.
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         rtol: Option<f64>,
         /// Absolute tolerance (the adaptive methods). Default rtol·1e-3.
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         atol: Option<f64>,
         /// Fixed step in seconds (the fixed-step methods: rk4, verlet). Default 1e-4.
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         dt: Option<f64>,
         /// Solve N times in-process and add `seconds_per_solve` (median over batches).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         repeat: Option<usize>,
         /// Print one JSON object (the default and only format for now; kept for scripts).
         #[arg(long)]
@@ -73,7 +73,7 @@ enum Command {
         #[arg(long, value_name = "DIR")]
         out: PathBuf,
         /// Override the scene's seed.
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         seed: Option<u64>,
     },
     /// Scene utilities.
@@ -88,25 +88,25 @@ enum Command {
     /// Dimensionless numbers of a grain and flow (SI in, SI out).
     Numbers {
         /// Grain diameter D (m).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         diameter: f64,
         /// Grain density ρs (kg/m³).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         density: f64,
         /// Shear velocity u* (m/s).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         shear_velocity: Option<f64>,
         /// Critical shear velocity u*c (m/s); default from van Rijn's Shields curve.
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         critical_shear_velocity: Option<f64>,
         /// Flume width B (m), with --depth and --slope: u* = √(g R_h S0).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         flume_width: Option<f64>,
         /// Flow depth H (m).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         depth: Option<f64>,
         /// Bed slope S0.
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         slope: Option<f64>,
         /// Print JSON (the only format; kept for scripts).
         #[arg(long)]
@@ -124,20 +124,20 @@ enum Command {
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
         /// Keep collisions with every |k| at most this (the paper: 0.5).
-        #[arg(long, default_value_t = 0.5)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = 0.5)]
         k_threshold: f64,
         /// The fit reported as `beta`: `corrected` for the measurement noise (indirect
         /// inference, docs/model.md §8) or `naive` (the measured β as they are).
         #[arg(long, default_value = "corrected", value_parser = ["corrected", "naive"])]
         method: String,
         /// The multiplicative velocity noise, if known (default: estimated from the k factors).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         noise: Option<f64>,
         /// Bootstrap resamples of the 95 % intervals (0: none).
-        #[arg(long, default_value_t = 1000)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = 1000)]
         resamples: usize,
         /// Seed of the bootstrap and of the corrected fit's simulation.
-        #[arg(long, default_value_t = 1)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = 1)]
         seed: u64,
         /// Print the summary as JSON.
         #[arg(long)]
@@ -154,17 +154,17 @@ enum Command {
         )]
         n: Option<usize>,
         /// Seed (of the noise, and of the forward model's draws).
-        #[arg(long, default_value_t = 1)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = 1)]
         seed: u64,
         /// Multiplicative velocity noise (standard deviation), default 0.
-        #[arg(long, default_value_t = 0.0)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = 0.0)]
         noise: f64,
         /// A `saltation run --out` directory (collisions.csv, summary.json) of a scene with a
         /// collision model: film its collisions of equal grains.
         #[arg(long, value_name = "DIR")]
         from_run: Option<PathBuf>,
         /// Time between the two frames with --from-run (s); the contact is halfway.
-        #[arg(long, default_value_t = 1.0 / 30.0)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = 1.0 / 30.0)]
         dt: f64,
     },
     /// Measure the speed/accuracy trade (work–precision) of every integrator.
@@ -186,7 +186,7 @@ enum Command {
         #[arg(long, value_name = "DIR", default_value = "figures")]
         out: PathBuf,
         /// Seed of every run.
-        #[arg(long, default_value_t = 1)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = 1)]
         seed: u64,
         /// A reduced matrix for smoke tests: 9 conditions (8 of the regression matrix, D = 4
         /// and 6 mm of s = 1.78 at T* = 1, 2, 4, 8, and run C-3), each run single and multi
@@ -195,13 +195,13 @@ enum Command {
         #[arg(long)]
         quick: bool,
         /// Cap β (default: the paper's lognormal, uncapped).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         beta_max: Option<f64>,
         /// Seeds per run (seed, seed + 1, …): each condition's statistics are means over its
         /// seeds, and the fits and the multi/single ratios get 95 % bootstrap intervals over
-        /// seeds (at least 4 seeds for an interval; 6, the default, cover at about 93 %, 8 at
-        /// 94 %; report.md quotes the measured coverage).
-        #[arg(long, default_value_t = saltation::studies::reproduce::DEFAULT_SEEDS)]
+        /// seeds (at least 4 seeds for an interval; 6, the default, cover at about 92-93 %,
+        /// 8 at 94 %; report.md quotes the coverage it measures).
+        #[arg(long, allow_negative_numbers = true, default_value_t = saltation::studies::reproduce::DEFAULT_SEEDS)]
         seeds: usize,
     },
     /// Run a sweep: a base scene over axes of scene keys × seeds, each run in DIR/runs/<id>/.
@@ -222,10 +222,10 @@ enum Command {
         out: PathBuf,
         /// Run only shard K of N (runs whose index is K mod N), K in 0..N. Default: from
         /// SLURM_ARRAY_TASK_ID/_MIN/_MAX (or _COUNT) inside a Slurm job array, else all runs.
-        #[arg(long, value_name = "K/N")]
+        #[arg(long, value_name = "K/N", allow_hyphen_values = true)]
         shard: Option<String>,
         /// Worker threads (default: one per core). Results do not depend on it.
-        #[arg(long, value_name = "J")]
+        #[arg(long, allow_negative_numbers = true, value_name = "J")]
         threads: Option<usize>,
         /// Check the sweep file and print its points and runs without running anything.
         #[arg(long)]
@@ -245,10 +245,10 @@ enum Command {
         #[arg(long, value_name = "STATISTIC")]
         fit: Vec<String>,
         /// Bootstrap resamples.
-        #[arg(long, default_value_t = saltation::analysis::bootstrap::DEFAULT_RESAMPLES)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = saltation::analysis::bootstrap::DEFAULT_RESAMPLES)]
         resamples: usize,
         /// Seed of the bootstrap.
-        #[arg(long, default_value_t = saltation::analysis::bootstrap::DEFAULT_SEED)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = saltation::analysis::bootstrap::DEFAULT_SEED)]
         bootstrap_seed: u64,
     },
     /// Print the help of saltation, or of a command (`saltation help run`).
@@ -567,7 +567,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                                  "n_censored": c.beta_naive.n_censored,
                                  "mu_ln_ci": iv(|i| i.naive_mu_ln), "sigma_ln_ci": iv(|i| i.naive_sigma_ln)},
                         "angle": {"chi2": c.angle.chi2, "dof": c.angle.dof, "p_value": c.angle.p_value,
-                                  "p_value_ci": iv(|i| i.angle_p_value)},
+                                  "p_value_resampled": iv(|i| i.angle_p_value)},
                     })
                 );
             } else {
@@ -576,14 +576,14 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                         .unwrap_or_default()
                 };
                 println!(
-                    "{} rows, {} kept; k within ±0.5: {:.1} %, ±1: {:.1} %; noise {:.4}{}; beta lognormal ({}) mu_ln = {:.3} ± {:.3}{}, sigma_ln = {:.3} ± {:.3}{} ({} censored, share {:.3}{}); naive mu_ln = {:.3}, sigma_ln = {:.3}; angle chi2 = {:.2}, dof {}, p = {:.3}{}",
+                    "{} rows, {} kept; k within ±0.5: {:.1} %, ±1: {:.1} %; noise {:.4}{}; beta lognormal ({}) mu_ln = {:.3} ± {:.3}{}, sigma_ln = {:.3} ± {:.3}{} ({} censored, share {:.3}{}); naive mu_ln = {:.3}, sigma_ln = {:.3}; angle chi2 = {:.2}, dof {}, p = {:.3}",
                     c.n_rows, c.n_kept, 100.0 * c.k_share_05, 100.0 * c.k_share_1,
                     c.noise.sigma, if c.noise.given { " (given)" } else { " (estimated from k)" },
                     method, c.beta.mu_ln, c.beta.se_mu, ci(iv(|i| i.mu_ln)),
                     c.beta.sigma_ln, c.beta.se_sigma, ci(iv(|i| i.sigma_ln)),
                     c.beta.n_censored, c.censored_share, ci(iv(|i| i.censored_share)),
                     c.beta_naive.mu_ln, c.beta_naive.sigma_ln,
-                    c.angle.chi2, c.angle.dof, c.angle.p_value, ci(iv(|i| i.angle_p_value))
+                    c.angle.chi2, c.angle.dof, c.angle.p_value
                 );
             }
             Ok(())
@@ -640,11 +640,13 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             if !(1..=1000).contains(&seeds) {
                 anyhow::bail!("--seeds = {seeds}: must be in [1, 1000]");
             }
+            // `inf` is no cap, as in a scene.
+            let beta_max = beta_max.filter(|b| *b != f64::INFINITY);
             if let Some(b) = beta_max {
                 let (lo, hi) = saltation::scene::limits::BETA_MAX;
                 if !(b.is_finite() && (lo..=hi).contains(&b)) {
                     anyhow::bail!(
-                        "--beta-max = {b}: must be in [{lo:e}, {hi:e}] (the range of collision.beta_max)"
+                        "--beta-max = {b}: must be in [{lo:e}, {hi:e}], or inf (no cap), as collision.beta_max"
                     );
                 }
             }
@@ -738,6 +740,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     }
 }
 
+/// Most worker threads `sweep --threads` takes (far above any machine's cores; a larger
+/// number only spawns threads).
+const MAX_THREADS: usize = 1024;
+
 fn sweep(
     file: &Path,
     out: &Path,
@@ -751,8 +757,11 @@ fn sweep(
         Some(s) => Shard::parse(s)?,
         None => Shard::from_slurm(|v| std::env::var(v).ok())?.unwrap_or(Shard::ALL),
     };
-    if threads == Some(0) {
-        anyhow::bail!("--threads = 0: must be at least 1");
+    match threads {
+        Some(j) if !(1..=MAX_THREADS).contains(&j) => {
+            anyhow::bail!("--threads = {j}: must be in [1, {MAX_THREADS}]")
+        }
+        _ => {}
     }
     if check {
         let resumes = saltation::studies::sweep::check_dir(&sweep, out)?;

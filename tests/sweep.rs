@@ -103,7 +103,11 @@ fn ids_follow_the_scene_not_the_position() {
 /// The derived axis: `t_star` sets u* = u*c √(1 + T*) with the scene's u*c (C-3: 1.68 cm/s).
 #[test]
 fn t_star_sets_the_shear_velocity() {
-    let s = Sweep::parse("base = \"C-3.toml\"\n[axes]\nt_star = [3.0]\n", &scenes()).unwrap();
+    let s = Sweep::parse(
+        "base = \"C-3.toml\"\nseeds = 1\n[axes]\nt_star = [3.0]\n",
+        &scenes(),
+    )
+    .unwrap();
     let u = s.points[0].scene.flow.shear_velocity.unwrap();
     assert!((u - 0.0168 * 2.0).abs() < 1e-15, "{u}");
 }
@@ -356,11 +360,18 @@ fn bad_sweep_files_are_refused_naming_the_field() {
         ("[axes]\nt_star = [-2]\n", "sweep point 0 (t_star = -2): scene field `t_star` = -2: must be in (-1, 10000]"),
         ("[axes]\n\"grains.diameter\" = [0.006, 0.006]\n", "sweep points 0 and 1 give the same scene"),
         ("bogus = 1\n", "sweep field `bogus` = 1: unknown key"),
+        ("[axes]\nt_star = [2]\n\"flow.shear_velocity\" = [0.03]\n", "sweep point 0: keys `t_star` and `flow.shear_velocity` overlap"),
+        ("[axes]\n\"grains.diameter\" = [0.004]\ngrains = [{diameter = 0.005}]\n", "sweep point 0: keys `grains.diameter` and `grains` overlap"),
         ("[axes]\n\"collision.model\" = [\"paper\"]\n\"collision.beta_max\" = [nan]\n", "scene field `collision.beta_max` = NaN"),
     ];
     for (i, (body, want)) in cases.iter().enumerate() {
         let p = tmp.path().join(format!("bad{i}.toml"));
-        std::fs::write(&p, format!("{base}{body}")).unwrap();
+        let seeds = if body.contains("seeds") {
+            ""
+        } else {
+            "seeds = 2\n"
+        };
+        std::fs::write(&p, format!("{base}{seeds}{body}")).unwrap();
         let out = tmp.path().join(format!("out{i}"));
         let o = saltation(&["sweep", p.to_str().unwrap(), "--out", out.to_str().unwrap()]);
         let msg = String::from_utf8_lossy(&o.stderr);
@@ -369,11 +380,41 @@ fn bad_sweep_files_are_refused_naming_the_field() {
         assert_eq!(msg.trim().lines().count(), 1, "{msg}");
         assert!(!out.exists(), "{body}: wrote {}", out.display());
     }
+    // No seeds: refused (a forgotten `seeds` would be a one-seed study without intervals).
+    let p = tmp.path().join("noseeds.toml");
+    std::fs::write(&p, format!("base = {:?}\n", c3.to_str().unwrap())).unwrap();
+    let o = saltation(&["sweep", p.to_str().unwrap(), "--out", "/tmp/unused"]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("sweep field `seeds` = missing"));
+    // An --out holding the user's own files is refused before anything runs.
+    let own = tmp.path().join("own");
+    std::fs::create_dir_all(&own).unwrap();
+    std::fs::write(own.join("notes.txt"), "mine").unwrap();
+    let o = saltation(&[
+        "sweep",
+        small_sweep(tmp.path(), 1).to_str().unwrap(),
+        "--out",
+        own.to_str().unwrap(),
+    ]);
+    let msg = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && msg.contains("holds `notes.txt`, which is not a sweep's"),
+        "{msg}"
+    );
+    assert!(!own.join("sweep.json").exists());
+    let o = saltation(&[
+        "sweep",
+        small_sweep(tmp.path(), 1).to_str().unwrap(),
+        "--out",
+        "/tmp/unused",
+        "--threads",
+        "100000",
+    ]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--threads = 100000: must be in [1, 1024]"));
     let missing = tmp.path().join("nobase.toml");
     std::fs::write(&missing, "base = \"nowhere.toml\"\n").unwrap();
     let o = saltation(&["sweep", missing.to_str().unwrap(), "--out", "/tmp/unused"]);
     assert!(String::from_utf8_lossy(&o.stderr).contains("sweep field `base`"));
-    for shard in ["3/3", "x/2", "1/0", "1"] {
+    for shard in ["3/3", "x/2", "1/0", "1", "-1/3"] {
         let o = saltation(&[
             "sweep",
             small_sweep(tmp.path(), 1).to_str().unwrap(),
@@ -518,7 +559,7 @@ fn bootstrap_intervals_cover_at_the_nominal_rate() {
 fn t_star_uses_each_grains_van_rijn_critical_velocity() {
     use saltation::physics::{numbers, Fluid, Grain};
     let s = Sweep::parse(
-        "[scene]\nduration = 1.0\n[scene.grains]\ndensity = 1080.0\n[axes]\n\"grains.diameter\" = [0.004, 0.006]\nt_star = [2.0]\n",
+        "seeds = 1\n[scene]\nduration = 1.0\n[scene.grains]\ndensity = 1080.0\n[axes]\n\"grains.diameter\" = [0.004, 0.006]\nt_star = [2.0]\n",
         Path::new("."),
     )
     .unwrap();

@@ -724,7 +724,10 @@ pub struct Intervals {
     pub naive_mu_ln: Option<Interval>,
     /// σ_ln of the naive fit.
     pub naive_sigma_ln: Option<Interval>,
-    /// The angle law's χ² p-value.
+    /// The spread (2.5–97.5 %) of the angle law's χ² p-value over the resamples. Not a
+    /// confidence interval: resampling adds a second sampling, so χ²* ≈ χ² + dof and the
+    /// spread lies below the observed p, often excluding it (`--json`: `p_value_resampled`;
+    /// not printed in the one-line summary).
     pub angle_p_value: Option<Interval>,
     /// The share of kept β that are censored (≤ 0).
     pub censored_share: Option<Interval>,

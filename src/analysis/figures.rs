@@ -303,6 +303,18 @@ pub fn regression(
             }))?
             .label("single-particle model (collisions off)")
             .legend(|(x, y)| TriangleMarker::new((x + 15, y), 9, BLACK.stroke_width(2)));
+        if multi.iter().chain(single).any(|p| p.interval.is_some()) {
+            // A legend entry for the bars (an empty series carries it).
+            chart
+                .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())?
+                .label("bars: 95 % interval over seeds (none: fewer than 4 seeds)")
+                .legend(|(x, y)| {
+                    PathElement::new(
+                        vec![(x + 15, y - 8), (x + 15, y + 8)],
+                        BLACK.stroke_width(2),
+                    )
+                });
+        }
         legend(&mut chart, 18, SeriesLabelPosition::UpperLeft)
     })
 }

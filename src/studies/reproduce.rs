@@ -1016,17 +1016,19 @@ fn markdown(r: &Report) -> String {
             x.max
         );
     }
-    let _ = writeln!(s, "\n## The Table 1 runs (paper scene, 30 grains)\n\n| run | D* | T* | SH/D mean multi | single | SH/D max multi | single | SV/u* multi | single | collisions |\n|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "\n## The Table 1 runs (paper scene, 30 grains)\n\nMeans over the seeds that succeeded (their number in the fourth column; the others are listed below).\n\n| run | D* | T* | seeds multi/single | SH/D mean multi | single | SH/D max multi | single | SV/u* multi | single | collisions |\n|---|---|---|---|---|---|---|---|---|---|---|");
     for row in r.runs.iter().filter(|x| !x.condition.in_matrix) {
         let g = |x: Option<RunStats>, p: fn(&RunStats) -> f64| {
             x.map_or("failed".to_string(), |v| format!("{:.2}", p(&v)))
         };
         let _ = writeln!(
             s,
-            "| {} | {:.1} | {:.2} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {:.1} | {:.2} | {}/{} | {} | {} | {} | {} | {} | {} | {} |",
             row.condition.label,
             row.d_star,
             row.t_star,
+            row.seeds_ok[0],
+            row.seeds_ok[1],
             g(row.multi, |v| v.sh_mean),
             g(row.single, |v| v.sh_mean),
             g(row.multi, |v| v.sh_max),

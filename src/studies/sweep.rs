@@ -125,6 +125,24 @@ pub enum SweepError {
         /// The second's key = value pairs.
         label: String,
     },
+    /// Two keys of a point set the same value.
+    #[error("sweep point {index}: keys {keys} overlap ({why}): give one of them")]
+    Overlap {
+        /// The point.
+        index: usize,
+        /// The two keys.
+        keys: String,
+        /// Why they overlap.
+        why: String,
+    },
+    /// The output directory holds files that are not a sweep's.
+    #[error("{}: holds `{entry}`, which is not a sweep's (no sweep.json): use an empty or new --out", .dir.display())]
+    Foreign {
+        /// The directory.
+        dir: PathBuf,
+        /// One foreign entry.
+        entry: String,
+    },
     /// The shard is not `K/N` with `0 ≤ K < N`.
     #[error("shard {0}: must be K/N with 0 <= K < N (e.g. 0/4), N >= 1")]
     Shard(String),
@@ -462,6 +480,7 @@ impl Sweep {
         let mut points: Vec<Point> = Vec::with_capacity(assignments.len());
         let mut seen = std::collections::HashMap::new();
         for (index, values) in assignments.into_iter().enumerate() {
+            check_overlaps(index, &values)?;
             let point_err = |source| SweepError::Point {
                 index,
                 label: label_of(&values),
@@ -529,7 +548,13 @@ fn parse_seeds(v: Option<&toml::Value>) -> Result<Vec<u64>, SweepError> {
         "must be a count in [1, {MAX_SEEDS}] (seeds 1..=count) or a list of distinct non-negative integers"
     );
     let seeds: Vec<u64> = match v {
-        None => vec![crate::scene::DEFAULT_SEED],
+        None => {
+            return Err(invalid(
+                "seeds",
+                "missing",
+                "give seeds = N (seeds 1..=N) or a list: a sweep is an ensemble over seeds",
+            ))
+        }
         Some(toml::Value::Integer(n)) if (1..=MAX_SEEDS as i64).contains(n) => {
             (1..=*n as u64).collect()
         }
@@ -548,6 +573,37 @@ fn parse_seeds(v: Option<&toml::Value>) -> Result<Vec<u64>, SweepError> {
         return Err(invalid("seeds", w[0], "each seed at most once"));
     }
     Ok(seeds)
+}
+
+/// Two keys of one point that set the same value: a section and one of its own keys
+/// (`grains` and `grains.diameter`), or `t_star` with the u* it replaces. The run would use
+/// one of them while `runs.csv` shows both.
+fn check_overlaps(index: usize, values: &[(String, toml::Value)]) -> Result<(), SweepError> {
+    let within =
+        |outer: &str, inner: &str| inner == outer || inner.starts_with(&format!("{outer}."));
+    for (i, (a, _)) in values.iter().enumerate() {
+        for (b, _) in &values[i + 1..] {
+            if within(a, b) || within(b, a) {
+                return Err(SweepError::Overlap {
+                    index,
+                    keys: format!("`{a}` and `{b}`"),
+                    why: "both set the same value".into(),
+                });
+            }
+        }
+        if a == T_STAR_KEY {
+            for (b, _) in values {
+                if ["flow", "flow.shear_velocity", "flow.flume_width"].contains(&b.as_str()) {
+                    return Err(SweepError::Overlap {
+                        index,
+                        keys: format!("`{T_STAR_KEY}` and `{b}`"),
+                        why: "t_star sets flow.shear_velocity (and drops flow.flume_width)".into(),
+                    });
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 fn check_key(field: &str, key: &str) -> Result<(), SweepError> {
@@ -828,7 +884,30 @@ pub fn check_dir(sweep: &Sweep, dir: &Path) -> Result<bool, SweepError> {
             dir: dir.to_path_buf(),
         }),
         Ok(_) => Ok(true),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(false),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            // A new sweep goes into a missing or empty directory, never among other files
+            // (nor into the working directory, which holds the user's own). `runs/` (a sweep
+            // killed before its manifest) and `logs/` (the Slurm scripts' job logs, made
+            // before the tasks start) are allowed.
+            if let Ok(entries) = std::fs::read_dir(dir) {
+                let mut names: Vec<String> = entries
+                    .filter_map(Result::ok)
+                    .filter(|e| {
+                        let n = e.file_name();
+                        !(e.path().is_dir() && (n == "runs" || n == "logs"))
+                    })
+                    .map(|e| e.file_name().to_string_lossy().into_owned())
+                    .collect();
+                names.sort();
+                if let Some(entry) = names.into_iter().next() {
+                    return Err(SweepError::Foreign {
+                        dir: dir.to_path_buf(),
+                        entry,
+                    });
+                }
+            }
+            Ok(false)
+        }
         Err(source) => Err(OutputError::Io {
             path: manifest_path,
             source,
