@@ -887,14 +887,17 @@ pub fn check_dir(sweep: &Sweep, dir: &Path) -> Result<bool, SweepError> {
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
             // A new sweep goes into a missing or empty directory, never among other files
             // (nor into the working directory, which holds the user's own). `runs/` (a sweep
-            // killed before its manifest) and `logs/` (the Slurm scripts' job logs, made
-            // before the tasks start) are allowed.
+            // killed before its manifest), `logs/` (the Slurm scripts' job logs, made before
+            // the tasks start) and hidden entries are allowed.
             if let Ok(entries) = std::fs::read_dir(dir) {
                 let mut names: Vec<String> = entries
                     .filter_map(Result::ok)
                     .filter(|e| {
                         let n = e.file_name();
-                        !(e.path().is_dir() && (n == "runs" || n == "logs"))
+                        // Hidden entries are the atomic writes in flight of a shard starting
+                        // at the same moment (`.sweep.json.tmp.*`, staging directories).
+                        !(n.to_string_lossy().starts_with('.')
+                            || e.path().is_dir() && (n == "runs" || n == "logs"))
                     })
                     .map(|e| e.file_name().to_string_lossy().into_owned())
                     .collect();
