@@ -163,7 +163,7 @@ pub struct PowerLawIntervals {
 }
 
 /// The mean of `row`'s values at `idx` (skipping failed runs, `None`); `None` if all failed.
-fn resampled_mean(row: &[Option<f64>], idx: &[usize]) -> Option<f64> {
+pub fn resampled_mean(row: &[Option<f64>], idx: &[usize]) -> Option<f64> {
     let (mut s, mut k) = (0.0, 0usize);
     for &i in idx {
         if let Some(v) = row[i] {

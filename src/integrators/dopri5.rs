@@ -401,22 +401,8 @@ impl<S: System + ?Sized> Integrator<S> for Dopri5 {
         let h = self.h_used;
         let th = (t - self.t_prev) / h;
         let th1 = 1.0 - th;
-        let w = &self.w;
-        let r = |row: usize, i: usize| w[row * n + i];
         for i in 0..n {
-            let (y0, y1) = (r(Y0, i), r(Y1, i));
-            let (k1, k3, k4, k5, k6, k7) = (
-                r(K1, i),
-                r(K1 + 2, i),
-                r(K1 + 3, i),
-                r(K1 + 4, i),
-                r(K1 + 5, i),
-                r(K1 + 6, i),
-            );
-            let ydiff = y1 - y0;
-            let bspl = h * k1 - ydiff;
-            let r4 = ydiff - h * k7 - bspl;
-            let r5 = h * (D1 * k1 + D3 * k3 + D4 * k4 + D5 * k5 + D6 * k6 + D7 * k7);
+            let [y0, ydiff, bspl, r4, r5] = self.contd5(i, h);
             out[i] = y0 + th * (ydiff + th1 * (bspl + th * (r4 + th1 * r5)));
         }
     }
@@ -438,22 +424,7 @@ impl<S: System + ?Sized> Integrator<S> for Dopri5 {
         }
         let h = self.h_used;
         for (i, o) in out.iter_mut().enumerate() {
-            let (y0, y1) = (r(Y0, i), r(Y1, i));
-            let (k1, k3, k4, k5, k6, k7) = (
-                r(K1, i),
-                r(K1 + 2, i),
-                r(K1 + 3, i),
-                r(K1 + 4, i),
-                r(K1 + 5, i),
-                r(K1 + 6, i),
-            );
-            let ydiff = y1 - y0;
-            let bspl = h * k1 - ydiff;
-            o[0] = y0;
-            o[1] = ydiff;
-            o[2] = bspl;
-            o[3] = ydiff - h * k7 - bspl;
-            o[4] = h * (D1 * k1 + D3 * k3 + D4 * k4 + D5 * k5 + D6 * k6 + D7 * k7);
+            o[..5].copy_from_slice(&self.contd5(i, h));
         }
         DenseBasis {
             t0: self.t_prev,
@@ -648,5 +619,27 @@ impl Dopri5 {
                 }
             }
         }
+    }
+}
+
+impl Dopri5 {
+    /// Component `i`'s coefficients of Shampine's interpolant over the last step of size `h`
+    /// (dopri5.f, CONTD5): `[y0, Δ, bspl, r4, r5]`, evaluated by [`Integrator::dense`] and
+    /// exported by [`Integrator::export_dense`].
+    fn contd5(&self, i: usize, h: f64) -> [f64; 5] {
+        let (n, w) = (self.n, &self.w);
+        let r = |row: usize| w[row * n + i];
+        let (y0, y1) = (r(Y0), r(Y1));
+        let (k1, k3, k4, k5, k6, k7) =
+            (r(K1), r(K1 + 2), r(K1 + 3), r(K1 + 4), r(K1 + 5), r(K1 + 6));
+        let ydiff = y1 - y0;
+        let bspl = h * k1 - ydiff;
+        [
+            y0,
+            ydiff,
+            bspl,
+            ydiff - h * k7 - bspl,
+            h * (D1 * k1 + D3 * k3 + D4 * k4 + D5 * k5 + D6 * k6 + D7 * k7),
+        ]
     }
 }

@@ -363,20 +363,19 @@ fn ratio_summary(
     n_seeds: usize,
     boot: &Bootstrap,
 ) -> RatioSummary {
-    let mean_at = |v: &[Option<RunStats>], idx: &[usize]| {
-        let (mut s, mut k) = (0.0, 0usize);
-        for &i in idx {
-            if let Some(x) = &v[i] {
-                s += pick(x);
-                k += 1;
-            }
-        }
-        (k > 0).then(|| s / k as f64)
-    };
+    let values: Vec<[Vec<Option<f64>>; 2]> = matrix
+        .iter()
+        .map(|pair| {
+            pair.each_ref()
+                .map(|v| v.iter().map(|x| x.map(|st| pick(&st))).collect())
+        })
+        .collect();
     let ratios_at = |idx: &[usize]| -> Vec<f64> {
-        matrix
+        values
             .iter()
-            .filter_map(|[m, s]| Some(mean_at(m, idx)? / mean_at(s, idx)?))
+            .filter_map(|[m, s]| {
+                Some(bootstrap::resampled_mean(m, idx)? / bootstrap::resampled_mean(s, idx)?)
+            })
             .collect()
     };
     let all: Vec<usize> = (0..n_seeds).collect();
