@@ -11,7 +11,10 @@ use anyhow::Context;
 use clap::{CommandFactory, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use saltation::integrators::Method;
-use saltation::io::{OutputSet, ACCURACY_FILES, CALIBRATE_FILES, REPRODUCE_FILES, RUN_FILES};
+use saltation::io::{
+    OutputSet, ACCURACY_FILES, CALIBRATE_FILES, READINGS_FILES, REPRODUCE_FILES, RUN_FILES,
+    SENSITIVITY_FILES,
+};
 use saltation::physics::{flume_shear_velocity, numbers, DragLaw, Fluid, Grain};
 use saltation::scene::{Scene, TEMPLATE};
 use saltation::sim::{Progress, SimError, WorldOutput};
@@ -28,6 +31,52 @@ use saltation::studies::ProgressSink;
 struct Cli {
     #[command(subcommand)]
     command: Command,
+}
+
+#[derive(Subcommand)]
+enum StudyCommand {
+    /// The paper's matrix under each reading of its text (≥ 8 seeds): writes readings.json,
+    /// readings.csv, report.md and readings.png into DIR, as one set. `saltation reproduce`
+    /// then quotes its findings when DIR is its own `readings/`.
+    Readings {
+        /// Output directory.
+        #[arg(long, value_name = "DIR", default_value = "figures/readings")]
+        out: PathBuf,
+        /// First seed.
+        #[arg(long, allow_negative_numbers = true, default_value_t = 1)]
+        seed: u64,
+        /// Seeds per run (intervals need at least 4).
+        #[arg(long, allow_negative_numbers = true, default_value_t = saltation::studies::readings::DEFAULT_SEEDS)]
+        seeds: usize,
+        /// The reduced matrix of `reproduce --quick` (3 s runs).
+        #[arg(long)]
+        quick: bool,
+        /// Comma-separated reading names (default: all).
+        #[arg(long, value_delimiter = ',', value_parser = clap::builder::PossibleValuesParser::new(saltation::studies::readings::NAMES))]
+        readings: Option<Vec<String>>,
+    },
+    /// Morris screening of the cited single-grain and bed choices at run C-3: writes
+    /// sensitivity.json, sensitivity.csv, report.md and morris.png into DIR, as one set.
+    Sensitivity {
+        /// Output directory.
+        #[arg(long, value_name = "DIR", default_value = "figures/sensitivity")]
+        out: PathBuf,
+        /// Seed of the design and first seed of the runs.
+        #[arg(long, allow_negative_numbers = true, default_value_t = 1)]
+        seed: u64,
+        /// Seeds per design point (common random numbers).
+        #[arg(long, allow_negative_numbers = true, default_value_t = saltation::studies::sensitivity::DEFAULT_SEEDS)]
+        seeds: usize,
+        /// Morris trajectories (at least 2; 20 by default).
+        #[arg(long, allow_negative_numbers = true, default_value_t = saltation::studies::sensitivity::DEFAULT_TRAJECTORIES)]
+        trajectories: usize,
+        /// 3 s runs instead of 10 s.
+        #[arg(long)]
+        quick: bool,
+        /// Cap of β in the multi runs (default 1; `inf`: the paper's uncapped lognormal).
+        #[arg(long, allow_negative_numbers = true, default_value_t = 1.0)]
+        beta_max: f64,
+    },
 }
 
 #[derive(Subcommand)]
@@ -203,6 +252,18 @@ enum Command {
         /// 8 at 94 %; report.md quotes the coverage it measures).
         #[arg(long, allow_negative_numbers = true, default_value_t = saltation::studies::reproduce::DEFAULT_SEEDS)]
         seeds: usize,
+        /// Run a named reading of the paper's text instead of the default model (the readings
+        /// of `saltation study readings`, docs/model.md §5.3); the report says which.
+        #[arg(long, value_name = "NAME", value_parser = clap::builder::PossibleValuesParser::new(saltation::studies::readings::NAMES))]
+        preset: Option<String>,
+    },
+    /// Studies of why our heights differ from the paper's: `readings` (the matrix under each
+    /// reading of the paper's text) and `sensitivity` (Morris screening of the cited
+    /// single-grain and bed choices at run C-3).
+    Study {
+        /// Which study.
+        #[command(subcommand)]
+        which: StudyCommand,
     },
     /// Run a sweep: a base scene over axes of scene keys × seeds, each run in DIR/runs/<id>/.
     ///
@@ -636,6 +697,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             quick,
             beta_max,
             seeds,
+            preset,
         } => {
             if !(1..=1000).contains(&seeds) {
                 anyhow::bail!("--seeds = {seeds}: must be in [1, 1000]");
@@ -658,6 +720,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 beta_max,
                 seeds,
                 bootstrap: Default::default(),
+                reading: preset
+                    .as_deref()
+                    .and_then(saltation::studies::readings::preset),
+                readings_dir: Some(out.join("readings")),
             };
             let r = if std::io::stderr().is_terminal() {
                 let bar = Bar::new("reproduce");
@@ -679,6 +745,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             );
             Ok(())
         }
+        Command::Study { which } => study(which),
         Command::Sweep {
             file,
             out,
@@ -863,6 +930,102 @@ fn run_scene(path: &Path, out: &Path, seed: Option<u64>) -> anyhow::Result<()> {
         out.display()
     );
     Ok(())
+}
+
+/// `saltation study …`.
+fn study(which: StudyCommand) -> anyhow::Result<()> {
+    use saltation::studies::{readings, sensitivity};
+    match which {
+        StudyCommand::Readings {
+            out,
+            seed,
+            seeds,
+            quick,
+            readings: names,
+        } => {
+            if !(1..=1000).contains(&seeds) {
+                anyhow::bail!("--seeds = {seeds}: must be in [1, 1000]");
+            }
+            let staged = Staged::create(|| OutputSet::merge(&out, READINGS_FILES))?;
+            let opts = readings::Options {
+                out: staged.dir().to_path_buf(),
+                seed,
+                seeds,
+                quick,
+                readings: names,
+                bootstrap: Default::default(),
+            };
+            let st = if std::io::stderr().is_terminal() {
+                readings::study(&opts, &Bar::new("readings"))?
+            } else {
+                readings::study(&opts, &saltation::studies::NoProgress)?
+            };
+            staged.commit()?;
+            for f in &st.findings {
+                eprintln!("saltation: {f}");
+            }
+            eprintln!(
+                "saltation: {} readings in {:.1} s; wrote {}",
+                st.rows.len(),
+                st.wall_seconds,
+                out.display()
+            );
+            Ok(())
+        }
+        StudyCommand::Sensitivity {
+            out,
+            seed,
+            seeds,
+            trajectories,
+            quick,
+            beta_max,
+        } => {
+            if !(1..=100).contains(&seeds) {
+                anyhow::bail!("--seeds = {seeds}: must be in [1, 100]");
+            }
+            if !(2..=1000).contains(&trajectories) {
+                anyhow::bail!("--trajectories = {trajectories}: must be in [2, 1000]");
+            }
+            let beta_max = (beta_max != f64::INFINITY).then_some(beta_max);
+            if let Some(b) = beta_max {
+                let (lo, hi) = saltation::scene::limits::BETA_MAX;
+                if !(b.is_finite() && (lo..=hi).contains(&b)) {
+                    anyhow::bail!(
+                        "--beta-max = {b}: must be in [{lo:e}, {hi:e}], or inf (no cap), as collision.beta_max"
+                    );
+                }
+            }
+            let staged = Staged::create(|| OutputSet::merge(&out, SENSITIVITY_FILES))?;
+            let opts = sensitivity::Options {
+                out: staged.dir().to_path_buf(),
+                seed,
+                seeds,
+                trajectories,
+                quick,
+                beta_max,
+                bootstrap: Default::default(),
+            };
+            let st = if std::io::stderr().is_terminal() {
+                sensitivity::study(&opts, &Bar::new("sensitivity"))?
+            } else {
+                sensitivity::study(&opts, &saltation::studies::NoProgress)?
+            };
+            staged.commit()?;
+            eprintln!(
+                "saltation: {} points, {} failed runs, in {:.1} s; friction and crest level {} with Maldonado & Borthwick (2015); wrote {}",
+                st.points,
+                st.failed_runs,
+                st.wall_seconds,
+                if st.agrees_with_maldonado_borthwick {
+                    "agree"
+                } else {
+                    "do not agree"
+                },
+                out.display()
+            );
+            Ok(())
+        }
+    }
 }
 
 /// A study's progress drawn as a bar on stderr: `<prefix> [bar] pos/len <what> <elapsed>`.

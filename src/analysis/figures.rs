@@ -391,3 +391,261 @@ pub fn histogram(
         legend(&mut chart, 20, SeriesLabelPosition::UpperRight)
     })
 }
+
+/// One series of [`ours_vs_predicted`]: `(predicted, ours)` pairs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Series {
+    /// Legend text.
+    pub label: String,
+    /// Colour index (cycles through the palette).
+    pub color: usize,
+    /// Filled circles (true) or hollow triangles.
+    pub filled: bool,
+    /// `(x, y)` points.
+    pub points: Vec<(f64, f64)>,
+}
+
+/// A log–log panel per `(x_desc, y_desc, series)`, side by side, each with the 1:1 line: our
+/// statistics (y) against a regression's prediction (x).
+pub fn ours_vs_predicted(
+    path: &Path,
+    title: &str,
+    panels: &[(&str, &str, Vec<Series>)],
+) -> Result<(), FigureError> {
+    render(path, |root| {
+        let root = root.titled(title, ("sans-serif", 28))?;
+        let areas = root.split_evenly((1, panels.len().max(1)));
+        for (area, (x_desc, y_desc, series)) in areas.iter().zip(panels) {
+            let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+            for s in series {
+                for &(x, y) in &s.points {
+                    for v in [x, y] {
+                        if v > 0.0 && v.is_finite() {
+                            lo = lo.min(v);
+                            hi = hi.max(v);
+                        }
+                    }
+                }
+            }
+            if !(lo < hi) {
+                (lo, hi) = (0.1, 10.0);
+            }
+            let (lo, hi) = (lo / 1.5, hi * 1.5);
+            let mut chart = ChartBuilder::on(area)
+                .margin(15)
+                .x_label_area_size(55)
+                .y_label_area_size(70)
+                .build_cartesian_2d((lo..hi).log_scale(), (lo..hi).log_scale())?;
+            chart
+                .configure_mesh()
+                .x_desc(*x_desc)
+                .y_desc(*y_desc)
+                .label_style(("sans-serif", 16))
+                .axis_desc_style(("sans-serif", 18))
+                .draw()?;
+            chart
+                .draw_series(LineSeries::new(
+                    vec![(lo, lo), (hi, hi)],
+                    BLACK.stroke_width(1),
+                ))?
+                .label("1:1")
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 30, y)], BLACK));
+            for s in series {
+                let c = COLORS[s.color % COLORS.len()];
+                let pts = s.points.iter().copied().filter(|p| p.0 > 0.0 && p.1 > 0.0);
+                if s.filled {
+                    chart
+                        .draw_series(pts.map(|p| Circle::new(p, 6, c.filled())))?
+                        .label(s.label.clone())
+                        .legend(move |(x, y)| Circle::new((x + 15, y), 6, c.filled()));
+                } else {
+                    chart
+                        .draw_series(pts.map(|p| TriangleMarker::new(p, 8, c.stroke_width(2))))?
+                        .label(s.label.clone())
+                        .legend(move |(x, y)| {
+                            TriangleMarker::new((x + 15, y), 8, c.stroke_width(2))
+                        });
+                }
+            }
+            legend(&mut chart, 14, SeriesLabelPosition::UpperLeft)?;
+        }
+        Ok(())
+    })
+}
+
+/// One row of [`interval_panels`]: a label, a value and its 95 % interval.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Bar {
+    /// Row label.
+    pub label: String,
+    /// The value (`NaN`: nothing drawn).
+    pub value: f64,
+    /// Its interval `(lo, hi)`.
+    pub interval: Option<(f64, f64)>,
+}
+
+/// One panel of [`interval_panels`]: its x-axis text, its rows, an optional shaded band.
+pub type BarPanel<'a> = (&'a str, Vec<Bar>, Option<(f64, f64)>);
+
+/// Panels side by side, each a column of labelled values with interval bars (a forest plot),
+/// with an optional shaded target band `(lo, hi)` and a reference line at 1.
+pub fn interval_panels(
+    path: &Path,
+    title: &str,
+    panels: &[BarPanel<'_>],
+) -> Result<(), FigureError> {
+    render(path, |root| {
+        let root = root.titled(title, ("sans-serif", 28))?;
+        let n = panels.len().max(1);
+        // The first panel carries the row labels: give it more room.
+        let label_px = 300u32;
+        let w = (SIZE.0 - label_px) / n as u32;
+        let mut rest = root.clone();
+        for (k, (x_desc, bars, band)) in panels.iter().enumerate() {
+            let width = if k == 0 { w + label_px } else { w };
+            let (area, r) = if k + 1 < n {
+                rest.split_horizontally(width)
+            } else {
+                (rest.clone(), rest.clone())
+            };
+            rest = r;
+            let mut hi = 1.2f64;
+            let mut lo = 0.8f64;
+            for b in bars {
+                let (l, h) = b.interval.unwrap_or((b.value, b.value));
+                for v in [b.value, l, h] {
+                    if v.is_finite() {
+                        hi = hi.max(v);
+                        lo = lo.min(v);
+                    }
+                }
+            }
+            if let Some((bl, bh)) = band {
+                lo = lo.min(*bl);
+                hi = hi.max(*bh);
+            }
+            let pad = 0.08 * (hi - lo);
+            let (lo, hi) = ((lo - pad).max(0.0), hi + pad);
+            let rows = bars.len();
+            let labels: Vec<String> = bars.iter().map(|b| b.label.clone()).collect();
+            let mut chart = ChartBuilder::on(&area)
+                .margin(12)
+                .x_label_area_size(55)
+                .y_label_area_size(if k == 0 { label_px } else { 10 })
+                .build_cartesian_2d(lo..hi, -0.5f64..(rows as f64 - 0.5))?;
+            chart
+                .configure_mesh()
+                .x_desc(*x_desc)
+                .y_labels(rows.max(1))
+                .y_label_formatter(&|y| {
+                    let i = y.round();
+                    if k == 0 && (y - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < rows {
+                        labels[rows - 1 - i as usize].clone()
+                    } else {
+                        String::new()
+                    }
+                })
+                .disable_y_mesh()
+                .label_style(("sans-serif", 15))
+                .axis_desc_style(("sans-serif", 17))
+                .draw()?;
+            if let Some((bl, bh)) = band {
+                chart.draw_series(std::iter::once(Rectangle::new(
+                    [(*bl, -0.5), (*bh, rows as f64 - 0.5)],
+                    COLORS[4].mix(0.25).filled(),
+                )))?;
+            }
+            chart.draw_series(std::iter::once(PathElement::new(
+                vec![(1.0, -0.5), (1.0, rows as f64 - 0.5)],
+                BLACK.stroke_width(1),
+            )))?;
+            for (i, b) in bars.iter().enumerate() {
+                let y = (rows - 1 - i) as f64;
+                if let Some((l, h)) = b.interval.filter(|(l, h)| l.is_finite() && h.is_finite()) {
+                    chart.draw_series(std::iter::once(PathElement::new(
+                        vec![(l, y), (h, y)],
+                        COLORS[0].stroke_width(3),
+                    )))?;
+                }
+                if b.value.is_finite() {
+                    chart.draw_series(std::iter::once(Circle::new(
+                        (b.value, y),
+                        6,
+                        COLORS[0].filled(),
+                    )))?;
+                }
+            }
+        }
+        Ok(())
+    })
+}
+
+/// One factor of [`morris`]: μ* and σ of its elementary effects, with μ*'s interval.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MorrisPoint {
+    /// The factor.
+    pub label: String,
+    /// μ* (mean absolute elementary effect).
+    pub mu_star: f64,
+    /// σ (standard deviation of the elementary effects).
+    pub sigma: f64,
+    /// 95 % interval of μ*.
+    pub interval: Option<(f64, f64)>,
+}
+
+/// Morris's μ*–σ plane, one panel per output, each factor a labelled point with μ*'s interval
+/// as a horizontal bar.
+pub fn morris(
+    path: &Path,
+    title: &str,
+    panels: &[(&str, Vec<MorrisPoint>)],
+) -> Result<(), FigureError> {
+    render(path, |root| {
+        let root = root.titled(title, ("sans-serif", 28))?;
+        let cols = panels.len().clamp(1, 3);
+        let rows = panels.len().div_ceil(cols).max(1);
+        let areas = root.split_evenly((rows, cols));
+        for (area, (desc, pts)) in areas.iter().zip(panels) {
+            let x_hi = pts
+                .iter()
+                .map(|p| p.interval.map_or(p.mu_star, |i| i.1).max(p.mu_star))
+                .filter(|v| v.is_finite())
+                .fold(1e-12f64, f64::max)
+                * 1.25;
+            let y_hi = pts
+                .iter()
+                .map(|p| p.sigma)
+                .filter(|v| v.is_finite())
+                .fold(1e-12f64, f64::max)
+                * 1.25;
+            let mut chart = ChartBuilder::on(area)
+                .caption(*desc, ("sans-serif", 18))
+                .margin(10)
+                .x_label_area_size(40)
+                .y_label_area_size(60)
+                .build_cartesian_2d(0.0..x_hi, 0.0..y_hi)?;
+            chart
+                .configure_mesh()
+                .x_desc("μ*")
+                .y_desc("σ")
+                .label_style(("sans-serif", 13))
+                .axis_desc_style(("sans-serif", 15))
+                .draw()?;
+            for (i, p) in pts.iter().enumerate() {
+                let c = COLORS[i % COLORS.len()];
+                if let Some((l, h)) = p.interval {
+                    chart.draw_series(std::iter::once(PathElement::new(
+                        vec![(l, p.sigma), (h, p.sigma)],
+                        c.stroke_width(2),
+                    )))?;
+                }
+                chart.draw_series(std::iter::once(
+                    EmptyElement::at((p.mu_star, p.sigma))
+                        + Circle::new((0, 0), 5, c.filled())
+                        + Text::new(p.label.clone(), (7, -14), ("sans-serif", 13)),
+                ))?;
+            }
+        }
+        Ok(())
+    })
+}

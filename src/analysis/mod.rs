@@ -9,6 +9,7 @@ pub mod bootstrap;
 pub mod calibration;
 pub mod eiv;
 pub mod figures;
+pub mod published;
 pub mod regression;
 pub mod stats;
 

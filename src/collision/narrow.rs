@@ -125,6 +125,63 @@ pub fn earliest_contact(
 /// Evaluations of the gap allowed to locate one contact (the driver's event default).
 const MAX_ITERATIONS: u32 = 100;
 
+/// How grain–grain contacts are found (`collision.contact`, docs/model.md §5.3 "Readings").
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ContactRule {
+    /// The contact located in time on the trajectories ([`earliest_contact`]): the default.
+    Located,
+    /// Overlap tested only at the check times `t_k = k · interval`, as an explicit
+    /// fixed-step scheme would: a pair that overlaps (or touches) at a check time collides
+    /// there, with its grains where they are (overlapping). A contact that begins and ends
+    /// between two check times is missed. The paper does not say how its model detects
+    /// contacts; this is the reading of a time-stepping code.
+    FixedStep {
+        /// Time between checks (s).
+        interval: f64,
+    },
+}
+
+/// The first check time `t_k = k · interval` in `[t0, t1]`, later than `after`, at which
+/// grains `a` (diameter `da`) and `b` (`db`) overlap or touch (gap ≤ 0, Eq. 11), or `None`
+/// ([`ContactRule::FixedStep`]). `excluded`: the pair has collided and must first be seen
+/// apart (gap > 0 at a check time) before it counts again. Check times are `k as f64 ·
+/// interval`, whatever the window, so the same times are checked in every run.
+#[allow(clippy::too_many_arguments)]
+pub fn first_overlap_on_grid(
+    a: &impl Track,
+    b: &impl Track,
+    da: f64,
+    db: f64,
+    t0: f64,
+    t1: f64,
+    interval: f64,
+    after: f64,
+    excluded: bool,
+) -> Option<f64> {
+    if t0 > t1 || !(interval > 0.0) {
+        return None;
+    }
+    let mut separated = !excluded;
+    let mut k = (t0 / interval).floor().max(0.0) as u64;
+    loop {
+        let t = k as f64 * interval;
+        if t > t1 {
+            return None;
+        }
+        if t >= t0 && t > after {
+            let (pa, _) = a.state_at(t);
+            let (pb, _) = b.state_at(t);
+            let g = gap(pa, pb, da, db);
+            if g > 0.0 {
+                separated = true;
+            } else if separated {
+                return Some(t);
+            }
+        }
+        k += 1;
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -143,6 +200,46 @@ mod tests {
             )
         }
         fn breakpoints(&self, _t0: f64, _t1: f64, _out: &mut Vec<f64>) {}
+    }
+
+    /// Fixed-step checks: head-on at closing speed 2 m/s from a gap of 1 m touches at 0.5 s
+    /// (analytic); with checks every 0.3 s the first check at which the pair overlaps is 0.6
+    /// s; after a collision recorded at 0.6 s the next check, 0.9 s, still overlaps; excluded,
+    /// it is never seen apart, so no contact.
+    #[test]
+    fn grid_checks_find_the_first_overlapping_check_time() {
+        let a = Line {
+            p0: [0.0, 0.0],
+            v: [1.0, 0.0],
+        };
+        let b = Line {
+            p0: [2.0, 0.0],
+            v: [-1.0, 0.0],
+        };
+        let first =
+            first_overlap_on_grid(&a, &b, 1.0, 1.0, 0.0, 1.0, 0.3, f64::NEG_INFINITY, false);
+        assert!((first.unwrap() - 0.6).abs() < 1e-15, "{first:?}");
+        let again = first_overlap_on_grid(&a, &b, 1.0, 1.0, 0.0, 1.0, 0.3, 0.6, false);
+        assert!((again.unwrap() - 0.9).abs() < 1e-15, "{again:?}");
+        assert_eq!(
+            first_overlap_on_grid(&a, &b, 1.0, 1.0, 0.0, 1.0, 0.3, 0.6, true),
+            None
+        );
+        // A grazing pass that begins and ends between two checks is missed: b passes a's
+        // row within [0.43, 0.57] s only.
+        let c = Line {
+            p0: [-0.5, 0.99],
+            v: [1.0, 0.0],
+        };
+        let d = Line {
+            p0: [0.5, 0.0],
+            v: [-1.0, 0.0],
+        };
+        assert!(earliest_contact(&c, &d, 1.0, 1.0, 0.0, 1.0, false, &mut Vec::new()).is_some());
+        assert_eq!(
+            first_overlap_on_grid(&c, &d, 1.0, 1.0, 0.0, 1.0, 0.3, f64::NEG_INFINITY, false),
+            None
+        );
     }
 
     /// Head-on approach at closing speed 2 m/s from a gap of 1 m: contact at exactly 0.5 s

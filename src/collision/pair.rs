@@ -84,12 +84,71 @@ impl BetaLaw {
 }
 
 /// Draws the dimensionless collision angle Φ: `|Φ|π` from `F(φ) = sin²φ` on `[0, π/2]` by
-/// inversion (`φ = asin √U`), with a random sign.
+/// inversion (`φ = asin √U`), with a random sign. The default reading of Eq. 9
+/// ([`AngleLaw::Sin2Cdf`]).
 pub fn sample_phi<R: rand::Rng + ?Sized>(rng: &mut R) -> f64 {
     let u: f64 = rng.random();
     let phi = u.sqrt().asin();
     let sign = if rng.random::<bool>() { 1.0 } else { -1.0 };
     sign * phi / std::f64::consts::PI
+}
+
+/// How the collision angle `φ' = Φπ` of Eq. 12 is drawn: the readings of Eq. 9 (docs/model.md
+/// §5.1, "Readings"). The paper writes "the probability distribution of the collision angle
+/// … F(φ) = sin²φ" (Eq. 9) with φ from the experiment's range 0–90°, but does not say whether
+/// F is a distribution function or a density, nor how the sign of the angle is chosen.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AngleLaw {
+    /// `F(φ) = sin²φ` as the distribution function of `|φ'|` on `[0, π/2]` (density
+    /// `sin 2φ`, mean π/4), with a random sign (the default; [`sample_phi`]).
+    #[default]
+    Sin2Cdf,
+    /// Eq. 9 read literally as a density, `p(φ') = (2/π) sin²φ'` on `[0, π]` (mean |φ'| of the
+    /// equivalent angle in `[−π/2, π/2]`: π/4 + 1/π ≈ 1.10 rad, more oblique than the default).
+    /// Drawn by rejection: φ' uniform on `[0, π]`, kept with probability sin²φ'.
+    Sin2Density,
+    /// A control: `φ'` uniform on `[−π/2, π/2]`.
+    Uniform,
+}
+
+impl AngleLaw {
+    /// The names a scene uses (`collision.angle`).
+    pub const NAMES: [&'static str; 3] = ["sin2_cdf", "sin2_density", "uniform"];
+
+    /// From a scene name.
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "sin2_cdf" => Some(Self::Sin2Cdf),
+            "sin2_density" => Some(Self::Sin2Density),
+            "uniform" => Some(Self::Uniform),
+            _ => None,
+        }
+    }
+
+    /// The scene name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Sin2Cdf => "sin2_cdf",
+            Self::Sin2Density => "sin2_density",
+            Self::Uniform => "uniform",
+        }
+    }
+
+    /// Draws Φ (the angle in units of π).
+    pub fn sample<R: rand::Rng + ?Sized>(self, rng: &mut R) -> f64 {
+        match self {
+            Self::Sin2Cdf => sample_phi(rng),
+            Self::Sin2Density => loop {
+                let phi = std::f64::consts::PI * rng.random::<f64>();
+                let s = phi.sin();
+                if rng.random::<f64>() < s * s {
+                    break phi / std::f64::consts::PI;
+                }
+            },
+            Self::Uniform => rng.random::<f64>() - 0.5,
+        }
+    }
 }
 
 /// The signed gap between two grains (negative = overlap), Eq. 11.

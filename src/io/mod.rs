@@ -46,8 +46,18 @@ pub const REPRODUCE_FILES: &[&str] = &[
     "fig11.png",
     "fig12.png",
     "fig13.png",
+    "fig_published.png",
     "report.json",
     "report.md",
+];
+/// The files `saltation study readings` writes (merged into its directory).
+pub const READINGS_FILES: &[&str] = &["readings.json", "readings.csv", "report.md", "readings.png"];
+/// The files `saltation study sensitivity` writes (merged into its directory).
+pub const SENSITIVITY_FILES: &[&str] = &[
+    "sensitivity.json",
+    "sensitivity.csv",
+    "report.md",
+    "morris.png",
 ];
 
 /// Encodes records as CSV with a header row.

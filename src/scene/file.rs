@@ -103,6 +103,11 @@ pub struct FlowSection {
     /// z0 (m), for `roughness = "given"`. No default. Range [1e-9, 1] m ([`limits::Z0`]) and
     /// below the grain centre at take-off (crest level + D/2).
     pub z0: Option<f64>,
+    /// The water surface at `depth`: `reflecting` (default: the velocity is capped at
+    /// `u_f(H)` above it and grains are reflected) or `absent` (a deep flow: the depth sets u*
+    /// from the flume and a fitted roughness, but the log law goes on above it and nothing
+    /// reflects). Needs `depth`.
+    pub surface: Option<String>,
     /// Critical shear velocity u*c (m/s) for T*. Default from van Rijn's Shields curve
     /// ([`numbers::critical_shear_velocity_van_rijn`]). Range [1e-7, 10] m/s
     /// ([`limits::SHEAR_VELOCITY`]).
@@ -162,8 +167,9 @@ pub struct ReleaseSection {
     /// ([`limits::RELEASE_HEIGHT`]); with a water surface the grain's top, Δ + D + height·D,
     /// must be below `flow.depth`.
     pub height: Option<f64>,
-    /// Streamwise velocity (m/s). Default the flow velocity at the grain centre. Range ±100
-    /// m/s ([`limits::RELEASE_SPEED`]).
+    /// Streamwise velocity (m/s), every grain (schedules `uniform` and `paper`). Default the
+    /// flow velocity at the grain centre (the paper's `u = u_f(z)`). Range ±100 m/s
+    /// ([`limits::RELEASE_SPEED`]). `u = 0` with `w = 0` releases at rest.
     pub u: Option<f64>,
     /// Vertical velocity (m/s). Default 0. Range ±100 m/s ([`limits::RELEASE_SPEED`]).
     pub w: Option<f64>,
@@ -257,6 +263,22 @@ pub struct CollisionSection {
     /// Longest synchronisation window (s). Default 5e-3 s ([`super::DEFAULT_WINDOW_MAX`]).
     /// Range [1e-6, 1] s ([`limits::WINDOW_MAX`]).
     pub window_max: Option<f64>,
+    /// How the collision angle of Eq. 12 is drawn (model `paper` only; [`pair::AngleLaw`]):
+    /// `sin2_cdf` (default: Eq. 9's F = sin²φ as the distribution function of |φ| on
+    /// [0, π/2], random sign), `sin2_density` (Eq. 9 read as the density (2/π) sin²φ on
+    /// [0, π]) or `uniform` (a control, on [−π/2, π/2]).
+    pub angle: Option<String>,
+    /// How contacts are found: `located` (default: the time the gap reaches zero, located on
+    /// the trajectories) or `fixed_step` (overlap tested every `check_interval`, as an explicit
+    /// scheme would; contacts between two checks are missed).
+    pub contact: Option<String>,
+    /// Time between checks of `contact = "fixed_step"` (s). Default 1e-3 s
+    /// ([`super::DEFAULT_CHECK_INTERVAL`]). Range [1e-6, 1] s ([`limits::CHECK_INTERVAL`]).
+    pub check_interval: Option<f64>,
+    /// `until_separated` (default: a pair that has collided counts again only once its gap
+    /// has been positive) or `none` (only with `contact = "fixed_step"`: a pair still
+    /// overlapping at the next check collides again).
+    pub exclusion: Option<String>,
 }
 
 /// `[forces]`.

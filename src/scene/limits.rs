@@ -130,6 +130,9 @@ pub const BETA_MAX: (f64, f64) = (1.0e-6, 1.0e6);
 pub const BETA_CONSTANT: (f64, f64) = (0.0, 100.0);
 /// `collision.window_max` (s): [1e-6, 1] (one Zeno window to a few hops).
 pub const WINDOW_MAX: (f64, f64) = (1.0e-6, 1.0);
+/// `collision.check_interval` (s): [1e-6, 1] (fixed-step contact checks: from far finer than
+/// any explicit scheme's step to a few hops).
+pub const CHECK_INTERVAL: (f64, f64) = (1.0e-6, 1.0);
 /// `integrator.rtol`: [1e-14, 0.1] (1e-14 ≈ 45 ulp; above 0.1 nothing is resolved).
 pub const RTOL: (f64, f64) = (1.0e-14, 0.1);
 /// `integrator.atol`: [1e-100, 1]: below ~1e-154 the scaled norms of Hairer's initial-step

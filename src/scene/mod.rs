@@ -85,7 +85,22 @@ pub struct CollisionConfig {
     pub beta: BetaLaw,
     /// Longest synchronisation window (s), default [`DEFAULT_WINDOW_MAX`].
     pub window_max: f64,
+    /// How the paper model's collision angle is drawn (Eq. 9's readings); default
+    /// [`AngleLaw::Sin2Cdf`](crate::collision::pair::AngleLaw::Sin2Cdf).
+    pub angle: crate::collision::pair::AngleLaw,
+    /// How contacts are found; default
+    /// [`ContactRule::Located`](crate::collision::narrow::ContactRule::Located).
+    pub contact: crate::collision::narrow::ContactRule,
+    /// A pair that has collided is excluded until it has separated (default `true`); `false`
+    /// only with fixed-step contacts (each check time can collide a still-overlapping pair
+    /// again).
+    pub exclude_until_separated: bool,
 }
+
+/// Default time between contact checks of `collision.contact = "fixed_step"` (s): 1 ms, the
+/// order of an explicit scheme's step for these grains (a C-3 hop lasts ~0.4 s). The one home
+/// of the scene's `collision.check_interval` default.
+pub const DEFAULT_CHECK_INTERVAL: f64 = 1e-3;
 
 /// Default longest synchronisation window of the many-grain world (s): 5 ms, a fraction of a
 /// C-3 hop (~0.4 s). The one home of the scene's `collision.window_max` default.

@@ -9,15 +9,16 @@ use super::file::{
     IntegratorSection, OutputSection, SceneFile,
 };
 use super::{
-    limits, CollisionConfig, IntegratorChoice, Release, Scene, DEFAULT_DT_OUT, DEFAULT_DURATION,
-    DEFAULT_RELEASE_HEIGHT, DEFAULT_SEED, DEFAULT_WINDOW_MAX, PAPER_BATCHES, PAPER_RELEASE_HEIGHTS,
-    PAPER_RELEASE_INTERVAL, PAPER_RELEASE_JITTER,
+    limits, CollisionConfig, IntegratorChoice, Release, Scene, DEFAULT_CHECK_INTERVAL,
+    DEFAULT_DT_OUT, DEFAULT_DURATION, DEFAULT_RELEASE_HEIGHT, DEFAULT_SEED, DEFAULT_WINDOW_MAX,
+    PAPER_BATCHES, PAPER_RELEASE_HEIGHTS, PAPER_RELEASE_INTERVAL, PAPER_RELEASE_JITTER,
 };
 use crate::collision::bed::{
     BedConfig, DEFAULT_CREST_LEVEL_IN_D_BED, DEFAULT_MAX_REPEATED_IMPACTS,
     DEFAULT_STOP_APEX_FRACTION,
 };
-use crate::collision::pair::{PAPER_MU_LN, PAPER_SIGMA_LN};
+use crate::collision::narrow::ContactRule;
+use crate::collision::pair::{AngleLaw, PAPER_MU_LN, PAPER_SIGMA_LN};
 use crate::collision::{BedGeometry, BetaLaw, PairModel, ReboundLaw};
 use crate::integrators::{Method, MethodSettingError, MethodSettings, Setting};
 use crate::physics::flow::DEFAULT_KAPPA;
@@ -227,12 +228,6 @@ fn releases(
             let x = finite("grains.release.x", r.x.unwrap_or(0.0))?;
             let u = r.u.map(|u| speed("grains.release.u", u)).transpose()?;
             let w = speed("grains.release.w", r.w.unwrap_or(0.0))?;
-            if paper && (r.u.is_some() || r.w.is_some()) {
-                return Err(SceneError::Contradiction {
-                    fields: "grains.release.u/w, grains.release.schedule",
-                    reason: "the paper schedule releases with u = u_f(z), w = 0".into(),
-                });
-            }
             let per = if paper { heights.len() } else { 1 };
             let releases = (0..count)
                 .map(|i| Release {
@@ -508,6 +503,34 @@ fn flow(
             "must lie below the grain centre at take-off (crest level + D/2)",
         ));
     }
+    // The surface: reflecting (the profile keeps its depth: velocity cap, reflections) or
+    // absent (the depth has set u* and any fitted z0; the log law goes on above it).
+    let profile = match (fl.surface.as_deref(), depth) {
+        (None | Some("reflecting"), _) => profile,
+        (Some("absent"), Some(_)) => {
+            LogLaw::new(profile.shear_velocity, profile.kappa, profile.z0, None)
+        }
+        (Some("absent"), None) => {
+            return Err(SceneError::Contradiction {
+                fields: "flow.surface, flow.depth",
+                reason: "surface = \"absent\" needs a depth (without one there is no surface)"
+                    .into(),
+            })
+        }
+        (Some(other), _) => {
+            return Err(invalid(
+                "flow.surface",
+                other,
+                "must be one of reflecting, absent",
+            ))
+        }
+    };
+    if fl.surface.as_deref() == Some("reflecting") && depth.is_none() {
+        return Err(SceneError::Contradiction {
+            fields: "flow.surface, flow.depth",
+            reason: "surface = \"reflecting\" needs a depth".into(),
+        });
+    }
     let (critical_shear_velocity, critical_shear_velocity_source) = match fl.critical_shear_velocity
     {
         Some(u) => (
@@ -662,6 +685,10 @@ fn collision(c: &CollisionSection) -> Result<Option<CollisionConfig>, SceneError
                 || c.beta_max.is_some()
                 || c.beta_constant.is_some()
                 || c.window_max.is_some()
+                || c.angle.is_some()
+                || c.contact.is_some()
+                || c.check_interval.is_some()
+                || c.exclusion.is_some()
             {
                 return Err(SceneError::Contradiction {
                     fields: "collision.*, collision.model",
@@ -740,6 +767,76 @@ fn collision(c: &CollisionSection) -> Result<Option<CollisionConfig>, SceneError
                     ))
                 }
             };
+            let angle = match c.angle.as_deref() {
+                None => AngleLaw::default(),
+                Some(name) => {
+                    let law = AngleLaw::from_name(name).ok_or_else(|| {
+                        invalid(
+                            "collision.angle",
+                            name,
+                            &format!("must be one of {}", AngleLaw::NAMES.join(", ")),
+                        )
+                    })?;
+                    if model != PairModel::Paper {
+                        return Err(SceneError::Contradiction {
+                            fields: "collision.angle, collision.model",
+                            reason: "the collision angle is drawn only by model = \"paper\" \
+                                     (geometric takes the line of centres)"
+                                .into(),
+                        });
+                    }
+                    law
+                }
+            };
+            let contact = match c.contact.as_deref().unwrap_or("located") {
+                "located" => {
+                    if c.check_interval.is_some() {
+                        return Err(SceneError::Contradiction {
+                            fields: "collision.check_interval, collision.contact",
+                            reason: "check_interval is used only with contact = \"fixed_step\""
+                                .into(),
+                        });
+                    }
+                    ContactRule::Located
+                }
+                "fixed_step" => ContactRule::FixedStep {
+                    interval: in_range(
+                        "collision.check_interval",
+                        c.check_interval.unwrap_or(DEFAULT_CHECK_INTERVAL),
+                        limits::CHECK_INTERVAL,
+                    )?,
+                },
+                other => {
+                    return Err(invalid(
+                        "collision.contact",
+                        other,
+                        "must be one of located, fixed_step",
+                    ))
+                }
+            };
+            let exclude_until_separated = match c.exclusion.as_deref().unwrap_or("until_separated")
+            {
+                "until_separated" => true,
+                "none" => {
+                    if contact == ContactRule::Located {
+                        return Err(SceneError::Contradiction {
+                            fields: "collision.exclusion, collision.contact",
+                            reason: "exclusion = \"none\" needs contact = \"fixed_step\": a \
+                                     located contact leaves the pair touching, and without \
+                                     exclusion it would collide again at the same instant"
+                                .into(),
+                        });
+                    }
+                    false
+                }
+                other => {
+                    return Err(invalid(
+                        "collision.exclusion",
+                        other,
+                        "must be one of until_separated, none",
+                    ))
+                }
+            };
             Ok(Some(CollisionConfig {
                 model,
                 beta,
@@ -748,6 +845,9 @@ fn collision(c: &CollisionSection) -> Result<Option<CollisionConfig>, SceneError
                     c.window_max.unwrap_or(DEFAULT_WINDOW_MAX),
                     limits::WINDOW_MAX,
                 )?,
+                angle,
+                contact,
+                exclude_until_separated,
             }))
         }
         other => Err(invalid(
@@ -883,6 +983,16 @@ fn filled(file: &SceneFile, scene: &Scene) -> SceneFile {
 
     let fl = &mut f.flow;
     fl.slope = Some(scene.slope);
+    if fl.depth.is_some() {
+        fl.surface = Some(
+            if scene.flow.depth.is_some() {
+                "reflecting"
+            } else {
+                "absent"
+            }
+            .into(),
+        );
+    }
     fl.kappa = Some(scene.flow.kappa);
     fl.roughness_height.get_or_insert(b.geometry.diameter);
     // A mean velocity under the default roughness is accepted (and unused) only while
@@ -906,6 +1016,24 @@ fn filled(file: &SceneFile, scene: &Scene) -> SceneFile {
                 c.beta_sigma_ln = Some(sigma_ln);
             }
             c.window_max = Some(cc.window_max);
+            if cc.model == PairModel::Paper {
+                c.angle = Some(cc.angle.name().into());
+            }
+            match cc.contact {
+                ContactRule::Located => c.contact = Some("located".into()),
+                ContactRule::FixedStep { interval } => {
+                    c.contact = Some("fixed_step".into());
+                    c.check_interval = Some(interval);
+                }
+            }
+            c.exclusion = Some(
+                if cc.exclude_until_separated {
+                    "until_separated"
+                } else {
+                    "none"
+                }
+                .into(),
+            );
         }
     }
 

@@ -27,6 +27,10 @@
 //!    over the grains, each grain's work independent of every other's.
 //!
 //! A pair that has collided is excluded until it has separated (its gap positive again).
+//! The readings of `collision.contact = "fixed_step"` replace step 3's located contact by the
+//! first check time `k · check_interval` at which the pair overlaps
+//! ([`narrow::first_overlap_on_grid`]), and `exclusion = "none"` lets a pair still overlapping
+//! at the next check time collide again (docs/model.md §5.3).
 //! Random draws of the `k`-th collision of pair `(a, b)` come from that event's own stream
 //! ([`crate::sim::PAIR_STREAM`]), so the physics does not depend on the order in which
 //! threads finish. Contacts are resolved in time order, ties broken by `(a, b)`; parallel work
@@ -48,7 +52,8 @@ use super::slot::{Piece, Slot};
 use super::{Progress, SimError, PAIR_STREAM};
 use crate::collision::broad::{sweep_sorted, SweptBox};
 use crate::collision::narrow;
-use crate::collision::pair::{geometric_response, kinetic_energy, paper_response, sample_phi};
+use crate::collision::narrow::ContactRule;
+use crate::collision::pair::{geometric_response, kinetic_energy, paper_response};
 use crate::collision::PairModel;
 use crate::integrators::{Integrator, MethodVisitor, ResetAction, Solver, SolverOptions};
 use crate::scene::{CollisionConfig, Scene};
@@ -90,6 +95,9 @@ struct World<'s, I: Integrator<GrainSystem>> {
     slots: Vec<Slot<I>>,
     excluded: HashSet<(usize, usize)>,
     pair_counts: HashMap<(usize, usize), u64>,
+    /// Each pair's latest contact time (fixed-step contacts: a pair collides at most once per
+    /// check time).
+    last_contact: HashMap<(usize, usize), f64>,
     collisions: Vec<CollisionRecord>,
     windows: u64,
     boxes: Vec<SweptBox>,
@@ -151,6 +159,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             slots,
             excluded: HashSet::new(),
             pair_counts: HashMap::new(),
+            last_contact: HashMap::new(),
             collisions: Vec::new(),
             windows: 0,
             boxes: Vec::new(),
@@ -442,6 +451,26 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         let (sa, sb) = (&self.slots[a], &self.slots[b]);
         let (a0, a1) = sa.alive(lo, hi)?;
         let (b0, b1) = sb.alive(lo, hi)?;
+        if let ContactRule::FixedStep { interval } = self.cfg.contact {
+            // An explicit scheme's test: overlap at the check times only; a pair collides at
+            // most once per check time (its last collision is where the next search starts).
+            let after = self
+                .last_contact
+                .get(&(a, b))
+                .copied()
+                .unwrap_or(f64::NEG_INFINITY);
+            return narrow::first_overlap_on_grid(
+                sa,
+                sb,
+                sa.diameter,
+                sb.diameter,
+                a0.max(b0),
+                a1.min(b1),
+                interval,
+                after,
+                self.cfg.exclude_until_separated && self.excluded.contains(&(a, b)),
+            );
+        }
         narrow::earliest_contact(
             sa,
             sb,
@@ -477,6 +506,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         let (ya, yb) = (self.slots[a].y(), self.slots[b].y());
         let (ma, mb) = (self.slots[a].mass, self.slots[b].mass);
         let (va, vb) = ([ya[2], ya[3]], [yb[2], yb[3]]);
+        self.last_contact.insert((a, b), tc);
         let k = self.pair_counts.entry((a, b)).or_insert(0);
         let pair_index = (a * self.slots.len() + b) as u64;
         let mut rng = ChaCha8Rng::seed_from_u64(self.scene.seed);
@@ -485,7 +515,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         let beta = self.cfg.beta.sample(&mut rng);
         let (va2, vb2, phi, big_phi) = match self.cfg.model {
             PairModel::Paper => {
-                let big_phi = sample_phi(&mut rng);
+                let big_phi = self.cfg.angle.sample(&mut rng);
                 let (a2, b2, phi) = paper_response(va, vb, ma, mb, big_phi, beta);
                 (a2, b2, phi, big_phi)
             }

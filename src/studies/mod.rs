@@ -10,7 +10,9 @@
 pub mod accuracy;
 pub mod canonical;
 pub mod merge;
+pub mod readings;
 pub mod reproduce;
+pub mod sensitivity;
 pub mod sweep;
 pub mod synth;
 

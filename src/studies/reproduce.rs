@@ -15,10 +15,12 @@ use std::time::Instant;
 
 use serde::Serialize;
 
+use super::readings::Reading;
 use super::sweep::{run_in_memory, RunSpec, Sweep, SweepError};
 use super::{NoProgress, ProgressSink};
 use crate::analysis::bootstrap::{self, Bootstrap, Interval, PowerLawIntervals};
-use crate::analysis::figures::{self, Point};
+use crate::analysis::figures::{self, Point, Series};
+use crate::analysis::published::{self, Published};
 use crate::analysis::{FitError, PowerLawFit};
 use crate::io::{write_atomic, write_json_atomic, OutputError, RunSummary};
 use crate::physics::{numbers, Fluid, Grain};
@@ -110,6 +112,13 @@ pub struct Options {
     pub seeds: usize,
     /// The bootstrap of the intervals.
     pub bootstrap: Bootstrap,
+    /// A reading of the paper's text to run instead of the default model
+    /// ([`super::readings`]; `None`: the default). Its `collision.*` keys apply to the multi
+    /// runs only.
+    pub reading: Option<Reading>,
+    /// Where `saltation study readings` wrote its `readings.json`, quoted in the report's
+    /// section "Why our heights differ from the paper" (`None`: `out/readings`).
+    pub readings_dir: Option<PathBuf>,
 }
 
 impl Options {
@@ -123,6 +132,8 @@ impl Options {
             beta_max: None,
             seeds: DEFAULT_SEEDS,
             bootstrap: Bootstrap::default(),
+            reading: None,
+            readings_dir: None,
         }
     }
 }
@@ -325,6 +336,7 @@ fn matrix_sweep(
     duration: f64,
     beta_max: Option<f64>,
     seeds: Vec<u64>,
+    reading: Option<&Reading>,
 ) -> Result<Sweep, ReproduceError> {
     let base: toml::Table = PAPER_SCENE.parse().expect("the paper scene parses");
     let f = toml::Value::Float;
@@ -344,6 +356,12 @@ fn matrix_sweep(
             multi.push(("collision.beta_max".to_string(), f(b)));
         }
         let mut single = common;
+        for (key, value) in reading.map_or(&[][..], |r| &r.overrides[..]) {
+            multi.push((key.clone(), value.clone()));
+            if !key.starts_with("collision.") {
+                single.push((key.clone(), value.clone()));
+            }
+        }
         single.push((
             "collision".to_string(),
             toml::Value::Table(toml::Table::new()),
@@ -360,14 +378,17 @@ fn matrix_sweep(
 fn ratio_summary(
     matrix: &[&[Vec<Option<RunStats>>; 2]],
     pick: fn(&RunStats) -> f64,
+    pick_single: fn(&RunStats) -> f64,
     n_seeds: usize,
     boot: &Bootstrap,
 ) -> RatioSummary {
     let values: Vec<[Vec<Option<f64>>; 2]> = matrix
         .iter()
-        .map(|pair| {
-            pair.each_ref()
-                .map(|v| v.iter().map(|x| x.map(|st| pick(&st))).collect())
+        .map(|[m, s]| {
+            [
+                m.iter().map(|x| x.map(|st| pick(&st))).collect(),
+                s.iter().map(|x| x.map(|st| pick_single(&st))).collect(),
+            ]
         })
         .collect();
     let ratios_at = |idx: &[usize]| -> Vec<f64> {
@@ -532,6 +553,12 @@ pub struct Report {
     /// The SH statistic whose fit lies closest to Eq. 15 (RMS of ln(ours/paper) over the
     /// matrix), with that distance for each statistic.
     pub closest_to_paper: serde_json::Value,
+    /// The reading of the paper's text run (`null`: the default model; [`super::readings`]).
+    pub reading: Option<String>,
+    /// Distance of our statistics from each published regression.
+    pub published: Vec<PublishedDistance>,
+    /// The paper's regressions over our single-particle statistics, run by run.
+    pub lead: Lead,
     /// Per condition.
     pub runs: Vec<RunRow>,
     /// Wall time of the whole reproduction (s); the only field that varies between runs.
@@ -587,6 +614,11 @@ pub struct Ratios {
     pub sh_max: RatioSummary,
     /// SV mean.
     pub sv_mean: RatioSummary,
+    /// Multi mean SH over single 95th percentile: the comparison the paper's sentence may
+    /// make (issue 14's lead).
+    pub sh_mean_over_single_p95: RatioSummary,
+    /// Multi mean SH over the single run's largest hop.
+    pub sh_mean_over_single_max: RatioSummary,
 }
 
 /// Runs the reproduction and writes `fig11.png`, `fig12.png`, `fig13.png`, `report.json`
@@ -602,6 +634,34 @@ pub fn reproduce_with_progress(
     progress: &dyn ProgressSink,
 ) -> Result<Report, ReproduceError> {
     let start = Instant::now();
+    let mut report = compute(opts, progress)?;
+    std::fs::create_dir_all(&opts.out).map_err(|source| OutputError::Io {
+        path: opts.out.clone(),
+        source,
+    })?;
+    draw(opts, &report)?;
+    progress.inc(1);
+    progress.finish();
+    report.wall_seconds = start.elapsed().as_secs_f64();
+    let readings = read_readings_summary(
+        &opts
+            .readings_dir
+            .clone()
+            .unwrap_or_else(|| opts.out.join("readings")),
+    );
+    write_json_atomic(&opts.out.join("report.json"), &report)?;
+    write_atomic(
+        &opts.out.join("report.md"),
+        markdown(&report, readings.as_ref()).as_bytes(),
+    )?;
+    Ok(report)
+}
+
+/// The reproduction's numbers, without writing anything (the figures need [`reproduce`]):
+/// what [`super::readings`] runs once per reading. `progress` gets `2 × conditions × seeds`
+/// steps of runs (its `start`, not its `finish`).
+pub fn compute(opts: &Options, progress: &dyn ProgressSink) -> Result<Report, ReproduceError> {
+    let start = Instant::now();
     let duration = if opts.quick { 3.0 } else { 10.0 };
     let conds = conditions(opts.quick);
     let fluid = Fluid::default();
@@ -613,7 +673,13 @@ pub fn reproduce_with_progress(
         .collect();
     // The matrix as a sweep: every condition's two points, multi (2i) then single (2i + 1),
     // each with every seed; the same scenes `saltation sweep` would run.
-    let sweep = matrix_sweep(&conds, duration, opts.beta_max, seeds.clone())?;
+    let sweep = matrix_sweep(
+        &conds,
+        duration,
+        opts.beta_max,
+        seeds.clone(),
+        opts.reading.as_ref(),
+    )?;
     let runs: Vec<&RunSpec> = sweep.runs.iter().collect();
     progress.start(runs.len() as u64 + 1, "runs");
     let results = run_in_memory(&sweep, &runs, progress, &Progress::new());
@@ -712,12 +778,14 @@ pub fn reproduce_with_progress(
         .filter(|(r, _)| r.condition.in_matrix)
         .map(|(_, s)| s)
         .collect();
-    let ratio = |pick: fn(&RunStats) -> f64| ratio_summary(&matrix, pick, n_seeds, boot);
+    let ratio = |pick: fn(&RunStats) -> f64| ratio_summary(&matrix, pick, pick, n_seeds, boot);
     let ratios = Ratios {
         sh_mean: ratio(|s| s.sh_mean),
         sh_p95: ratio(|s| s.sh_p95),
         sh_max: ratio(|s| s.sh_max),
         sv_mean: ratio(|s| s.sv_mean),
+        sh_mean_over_single_p95: ratio_summary(&matrix, |s| s.sh_mean, |s| s.sh_p95, n_seeds, boot),
+        sh_mean_over_single_max: ratio_summary(&matrix, |s| s.sh_mean, |s| s.sh_max, n_seeds, boot),
     };
     // Distance of each SH fit from Eq. 15 over the matrix points.
     let matrix_pts: Vec<(f64, f64)> = rows
@@ -744,11 +812,48 @@ pub fn reproduce_with_progress(
         .min_by(|x, y| x.1.total_cmp(&y.1))
         .expect("three")
         .0;
-    std::fs::create_dir_all(&opts.out).map_err(|source| OutputError::Io {
-        path: opts.out.clone(),
-        source,
-    })?;
+    let published = published_distances(&rows);
+    let lead = lead_of(&rows);
+    Ok(Report {
+        version: env!("CARGO_PKG_VERSION"),
+        seed: opts.seed,
+        seeds: opts.seeds,
+        bootstrap: opts.bootstrap,
+        bootstrap_coverage: (opts.seeds >= bootstrap::MIN_REPLICATES)
+            .then(|| bootstrap::measured_coverage(&opts.bootstrap, opts.seeds, 1000, 7)),
+        quick: opts.quick,
+        beta_max: opts.beta_max,
+        reading: opts.reading.as_ref().map(|r| r.name.clone()),
+        fits,
+        fits_single,
+        fits_ci,
+        fits_single_ci,
+        paper: serde_json::json!({
+            "sh": {"a": PAPER_EQ15.0, "b": PAPER_EQ15.1, "c": PAPER_EQ15.2, "equation": 15},
+            "sv": {"a": PAPER_EQ16.0, "b": PAPER_EQ16.1, "c": PAPER_EQ16.2, "equation": 16},
+            "sh_multi_over_single": [2.0, 2.5],
+            "sv_multi_below_single": true,
+        }),
+        single_vs_multi: ratios,
+        closest_to_paper: serde_json::json!({
+            "statistic": closest,
+            "rms_log_distance": {"sh_mean": dists[0].1, "sh_p95": dists[1].1, "sh_max": dists[2].1},
+        }),
+        published,
+        lead,
+        runs: rows,
+        wall_seconds: start.elapsed().as_secs_f64(),
+    })
+}
 
+/// Figs. 11–13 and the published-regressions figure of a computed report.
+fn draw(opts: &Options, report: &Report) -> Result<(), ReproduceError> {
+    let rows = &report.runs;
+    let fits = &report.fits;
+    let closest = report.closest_to_paper["statistic"]
+        .as_str()
+        .unwrap_or("sh_mean");
+    let duration = if opts.quick { 3.0 } else { 10.0 };
     // Figures.
     let pick_sh: (Pick, PickCi) = match closest {
         "sh_p95" => (|s| s.sh_p95, |c| c.sh_p95),
@@ -805,40 +910,180 @@ pub fn reproduce_with_progress(
         PAPER_EQ16,
         "paper Eq. 16",
     )?;
+    published_figure(&opts.out.join("fig_published.png"), rows)?;
     fig11(opts, duration)?;
-    progress.inc(1);
-    progress.finish();
+    Ok(())
+}
 
-    let report = Report {
-        version: env!("CARGO_PKG_VERSION"),
-        seed: opts.seed,
-        seeds: opts.seeds,
-        bootstrap: opts.bootstrap,
-        bootstrap_coverage: (opts.seeds >= bootstrap::MIN_REPLICATES)
-            .then(|| bootstrap::measured_coverage(&opts.bootstrap, opts.seeds, 1000, 7)),
-        quick: opts.quick,
-        beta_max: opts.beta_max,
-        fits,
-        fits_single,
-        fits_ci,
-        fits_single_ci,
-        paper: serde_json::json!({
-            "sh": {"a": PAPER_EQ15.0, "b": PAPER_EQ15.1, "c": PAPER_EQ15.2, "equation": 15},
-            "sv": {"a": PAPER_EQ16.0, "b": PAPER_EQ16.1, "c": PAPER_EQ16.2, "equation": 16},
-            "sh_multi_over_single": [2.0, 2.5],
-            "sv_multi_below_single": true,
-        }),
-        single_vs_multi: ratios,
-        closest_to_paper: serde_json::json!({
-            "statistic": closest,
-            "rms_log_distance": {"sh_mean": dists[0].1, "sh_p95": dists[1].1, "sh_max": dists[2].1},
-        }),
-        runs: rows,
-        wall_seconds: start.elapsed().as_secs_f64(),
+/// How far our statistics lie from a published regression: RMS of `ln(ours/theirs)` over the
+/// matrix conditions (`None`: no condition had the statistic).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PublishedDistance {
+    /// The regression's key.
+    pub regression: &'static str,
+    /// Its citation.
+    pub name: &'static str,
+    /// Where it was fitted.
+    pub validity: &'static str,
+    /// Mean SH/D of the multi-particle runs.
+    pub sh_multi: Option<f64>,
+    /// Mean SH/D of the single-particle runs.
+    pub sh_single: Option<f64>,
+    /// Mean SV/u* of the multi-particle runs.
+    pub sv_multi: Option<f64>,
+    /// Mean SV/u* of the single-particle runs.
+    pub sv_single: Option<f64>,
+}
+
+/// The regression's prediction at a row's condition.
+fn at_of(r: &RunRow) -> published::At {
+    published::At {
+        d_star: r.d_star,
+        t_star: r.t_star,
+        s: r.condition.s,
+        d: r.condition.d,
+        u_star: r.condition.u_star,
+        g: Fluid::default().gravity,
+    }
+}
+
+fn published_distances(rows: &[RunRow]) -> Vec<PublishedDistance> {
+    let matrix: Vec<&RunRow> = rows.iter().filter(|r| r.condition.in_matrix).collect();
+    Published::ALL
+        .iter()
+        .map(|&p| {
+            let d = |multi: bool, sh: bool| {
+                published::rms_log_distance(matrix.iter().filter_map(|r| {
+                    let st = if multi { r.multi? } else { r.single? };
+                    let at = at_of(r);
+                    Some(if sh {
+                        (st.sh_mean, p.sh_over_d(&at))
+                    } else {
+                        (st.sv_mean, p.sv_over_ustar(&at))
+                    })
+                }))
+            };
+            PublishedDistance {
+                regression: p.key(),
+                name: p.name(),
+                validity: p.validity(),
+                sh_multi: d(true, true),
+                sh_single: d(false, true),
+                sv_multi: d(true, false),
+                sv_single: d(false, false),
+            }
+        })
+        .collect()
+}
+
+/// A quotient of the paper's regression over one of our statistics, with its 95 % interval
+/// (from the statistic's interval over seeds: the quotient is monotone in it).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LeadRow {
+    /// The condition.
+    pub label: String,
+    /// Eq. 15 over our single-particle 95th percentile of SH/D.
+    pub eq15_over_single_p95: Option<f64>,
+    /// Its interval.
+    pub eq15_over_single_p95_ci: Option<Interval>,
+    /// Eq. 15 over our single-particle largest hop.
+    pub eq15_over_single_max: Option<f64>,
+    /// Eq. 16 over our single-particle mean SV/u*.
+    pub eq16_over_single_sv: Option<f64>,
+    /// Its interval.
+    pub eq16_over_single_sv_ci: Option<Interval>,
+}
+
+/// The lead of issue 14, recomputed: is the paper's "2–2.5 times the single-particle model"
+/// the ratio of its multi-particle regression to a single-particle model's highest hops?
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Lead {
+    /// The Table 1 runs (C-1…C-6).
+    pub table1: Vec<LeadRow>,
+    /// Eq. 15 / single p95 over the regression matrix: smallest and largest.
+    pub matrix_eq15_over_single_p95: Option<(f64, f64)>,
+}
+
+fn lead_of(rows: &[RunRow]) -> Lead {
+    let row = |r: &RunRow| {
+        let at = at_of(r);
+        let eq15 = Published::LeeYouLin2002.sh_over_d(&at);
+        let eq16 = Published::LeeYouLin2002.sv_over_ustar(&at);
+        let inv = |num: f64, ci: Option<Interval>| {
+            ci.filter(|i| i.lo > 0.0).map(|i| Interval {
+                estimate: num / i.estimate,
+                lo: num / i.hi,
+                hi: num / i.lo,
+            })
+        };
+        LeadRow {
+            label: r.condition.label.clone(),
+            eq15_over_single_p95: r.single.map(|s| eq15 / s.sh_p95),
+            eq15_over_single_p95_ci: inv(eq15, r.single_ci.sh_p95),
+            eq15_over_single_max: r.single.map(|s| eq15 / s.sh_max),
+            eq16_over_single_sv: r.single.map(|s| eq16 / s.sv_mean),
+            eq16_over_single_sv_ci: inv(eq16, r.single_ci.sv_mean),
+        }
     };
-    write_json_atomic(&opts.out.join("report.json"), &report)?;
-    write_atomic(&opts.out.join("report.md"), markdown(&report).as_bytes())?;
-    Ok(report)
+    let table1 = rows
+        .iter()
+        .filter(|r| !r.condition.in_matrix)
+        .map(row)
+        .collect();
+    let m: Vec<f64> = rows
+        .iter()
+        .filter(|r| r.condition.in_matrix)
+        .filter_map(|r| row(r).eq15_over_single_p95)
+        .collect();
+    Lead {
+        table1,
+        matrix_eq15_over_single_p95: (!m.is_empty()).then(|| {
+            (
+                m.iter().copied().fold(f64::INFINITY, f64::min),
+                m.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            )
+        }),
+    }
+}
+
+/// Our mean SH/D and SV/u* against each published regression's prediction.
+fn published_figure(path: &Path, rows: &[RunRow]) -> Result<(), ReproduceError> {
+    let matrix: Vec<&RunRow> = rows.iter().filter(|r| r.condition.in_matrix).collect();
+    let panel = |sh: bool| -> Vec<Series> {
+        let mut out = Vec::new();
+        for (k, p) in Published::ALL.iter().enumerate() {
+            for multi in [true, false] {
+                let points = matrix
+                    .iter()
+                    .filter_map(|r| {
+                        let st = if multi { r.multi? } else { r.single? };
+                        let at = at_of(r);
+                        Some(if sh {
+                            (p.sh_over_d(&at), st.sh_mean)
+                        } else {
+                            (p.sv_over_ustar(&at), st.sv_mean)
+                        })
+                    })
+                    .collect();
+                out.push(Series {
+                    label: format!("{}: {}", p.name(), if multi { "multi" } else { "single" }),
+                    color: k,
+                    filled: multi,
+                    points,
+                });
+            }
+        }
+        out
+    };
+    figures::ours_vs_predicted(
+        path,
+        "Our means against published regressions (matrix conditions)",
+        &[
+            ("predicted SH/D", "our mean SH/D", panel(true)),
+            ("predicted SV/u*", "our mean SV/u*", panel(false)),
+        ],
+    )?;
+    Ok(())
 }
 
 /// Fig. 11: the paper scene under run C-3, its first 2 s.
@@ -901,7 +1146,7 @@ fn fig11(opts: &Options, duration: f64) -> Result<(), ReproduceError> {
     Ok(())
 }
 
-fn markdown(r: &Report) -> String {
+fn markdown(r: &Report, readings: Option<&serde_json::Value>) -> String {
     use std::fmt::Write;
     let mut s = String::new();
     let iv = |i: Option<Interval>| {
@@ -941,6 +1186,12 @@ fn markdown(r: &Report) -> String {
         if r.quick { ", **quick (reduced) matrix**" } else { "" },
         r.beta_max.map_or("from the paper's lognormal, uncapped".to_string(), |b| format!("capped at {b}"))
     );
+    if let Some(name) = &r.reading {
+        let _ = writeln!(
+            s,
+            "**Reading `{name}`** of the paper's text, not the default model (docs/model.md §5.3).\n"
+        );
+    }
     let _ = writeln!(
         s,
         "## Eq. 15 and Eq. 16: `Y = a D*^b T*^c` fitted to the multi-particle runs\n"
@@ -1005,6 +1256,14 @@ fn markdown(r: &Report) -> String {
         ("SH p95", r.single_vs_multi.sh_p95),
         ("SH max", r.single_vs_multi.sh_max),
         ("SV mean", r.single_vs_multi.sv_mean),
+        (
+            "SH mean multi / SH p95 single",
+            r.single_vs_multi.sh_mean_over_single_p95,
+        ),
+        (
+            "SH mean multi / SH max single",
+            r.single_vs_multi.sh_mean_over_single_max,
+        ),
     ] {
         let _ = writeln!(
             s,
@@ -1065,7 +1324,135 @@ fn markdown(r: &Report) -> String {
         "\n## Where we agree and where we do not\n\n{}",
         discussion(r)
     );
+    let _ = writeln!(
+        s,
+        "\n## Why our heights differ from the paper\n\n{}",
+        why_section(r, readings)
+    );
     let _ = writeln!(s, "\nWall time: {:.1} s.", r.wall_seconds);
+    s
+}
+
+/// `dir/readings.json`, if `saltation study readings` has written one there.
+fn read_readings_summary(dir: &Path) -> Option<serde_json::Value> {
+    let text = std::fs::read_to_string(dir.join("readings.json")).ok()?;
+    serde_json::from_str(&text).ok()
+}
+
+/// The section "Why our heights differ from the paper": the lead (the paper's regressions
+/// over our single-particle statistics), the published regressions, and the readings study's
+/// findings when its report sits beside this one.
+fn why_section(r: &Report, readings: Option<&serde_json::Value>) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let iv = |i: Option<Interval>| {
+        i.map_or_else(|| "–".into(), |i| format!("[{:.2}, {:.2}]", i.lo, i.hi))
+    };
+    let num = |x: Option<f64>| x.map_or_else(|| "–".into(), |v| format!("{v:.2}"));
+    let _ = writeln!(
+        s,
+        "**The paper's comparison.** \"The saltation heights obtained in this model were about \
+         2–2.5 times the values calculated by a single particle saltation model\" may compare \
+         its multi-particle regression with a single-particle model's highest hops. Eq. 15 over \
+         our single-particle statistics, run by run (95 % intervals over seeds):\n\n\
+         | run | Eq. 15 / single p95 SH | 95 % | Eq. 15 / single max SH | Eq. 16 / single mean SV | 95 % |\n\
+         |---|---|---|---|---|---|"
+    );
+    for row in &r.lead.table1 {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {} | {} |",
+            row.label,
+            num(row.eq15_over_single_p95),
+            iv(row.eq15_over_single_p95_ci),
+            num(row.eq15_over_single_max),
+            num(row.eq16_over_single_sv),
+            iv(row.eq16_over_single_sv_ci)
+        );
+    }
+    let p95: Vec<f64> = r
+        .lead
+        .table1
+        .iter()
+        .filter_map(|x| x.eq15_over_single_p95)
+        .collect();
+    let sv: Vec<f64> = r
+        .lead
+        .table1
+        .iter()
+        .filter_map(|x| x.eq16_over_single_sv)
+        .collect();
+    let range = |v: &[f64]| {
+        (
+            v.iter().copied().fold(f64::INFINITY, f64::min),
+            v.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        )
+    };
+    if !p95.is_empty() {
+        let (lo, hi) = range(&p95);
+        let (slo, shi) = range(&sv);
+        let holds = lo >= 1.8 && hi <= 2.7;
+        let _ = writeln!(
+            s,
+            "\nOver the Table 1 runs Eq. 15 is {lo:.2}–{hi:.2} × our single-particle 95th \
+             percentile{}, and Eq. 16 is {slo:.2}–{shi:.2} × our single-particle mean SV. {}",
+            r.lead
+                .matrix_eq15_over_single_p95
+                .map_or(String::new(), |(a, b)| format!(
+                    " ({a:.2}–{b:.2} over the matrix)"
+                )),
+            if holds {
+                "So the lead holds: the paper's multi-particle heights are about 2–2.5 times a \
+                 single-particle model's high hops, and our single-grain velocities are close to \
+                 theirs. Read this way, the paper's factor says little about collisions."
+            } else {
+                "So the lead does not hold in the 2–2.5 band at every run; see the readings \
+                 below for what else moves the ratio."
+            }
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\n**Published regressions** (`fig_published.png`): RMS of ln(ours/theirs) of the mean \
+         SH/D and SV/u* over the matrix.\n\n\
+         | regression | fitted to | SH multi | SH single | SV multi | SV single |\n|---|---|---|---|---|---|"
+    );
+    for p in &r.published {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {} | {} |",
+            p.name,
+            p.validity,
+            num(p.sh_multi),
+            num(p.sh_single),
+            num(p.sv_multi),
+            num(p.sv_single)
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\nNone of these was fitted to grains as light as s = 1.08; van Rijn's height grows as \
+         D*^0.7 and lies far above every model at D* ≈ 55–118, outside its sand range."
+    );
+    match readings
+        .and_then(|v| v.get("summary_md"))
+        .and_then(|v| v.as_str())
+    {
+        Some(md) => {
+            let _ = writeln!(
+                s,
+                "\n**Readings of the paper's text** (from `readings/readings.json`, written by \
+                 `saltation study readings`; its own settings are in that file):\n\n{md}"
+            );
+        }
+        None => {
+            let _ = writeln!(
+                s,
+                "\n**Readings of the paper's text**: run `saltation study readings --out \
+                 <this directory>/readings`, then this command again, to have its findings here."
+            );
+        }
+    }
     s
 }
 
