@@ -253,7 +253,7 @@ enum Command {
         #[arg(long, allow_negative_numbers = true, default_value_t = saltation::studies::reproduce::DEFAULT_SEEDS)]
         seeds: usize,
         /// Run a named reading of the paper's text instead of the default model (the readings
-        /// of `saltation study readings`, docs/model.md §5.3); the report says which.
+        /// of `saltation study readings`, docs/model.md §5.4); the report says which.
         #[arg(long, value_name = "NAME", value_parser = clap::builder::PossibleValuesParser::new(saltation::studies::readings::NAMES))]
         preset: Option<String>,
     },

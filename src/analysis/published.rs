@@ -1,5 +1,5 @@
 //! Published saltation regressions beside the paper's Eqs. 15–16, for the report's comparison
-//! (docs/model.md §7.3). Each gives the saltation height over D and the saltation velocity
+//! (docs/model.md §7.1). Each gives the saltation height over D and the saltation velocity
 //! over u* at a condition `(D*, T*, s, D, u*, g)`.
 //!
 //! - **Lee, You & Lin (2002)**, Eqs. 15–16: `SH/D = 1.112 D*^0.325 T*^0.511`,

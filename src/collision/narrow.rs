@@ -125,7 +125,7 @@ pub fn earliest_contact(
 /// Evaluations of the gap allowed to locate one contact (the driver's event default).
 const MAX_ITERATIONS: u32 = 100;
 
-/// How grain–grain contacts are found (`collision.contact`, docs/model.md §5.3 "Readings").
+/// How grain–grain contacts are found (`collision.contact`, docs/model.md §5.4).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum ContactRule {
     /// The contact located in time on the trajectories ([`earliest_contact`]): the default.

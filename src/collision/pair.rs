@@ -94,9 +94,10 @@ pub fn sample_phi<R: rand::Rng + ?Sized>(rng: &mut R) -> f64 {
 }
 
 /// How the collision angle `φ' = Φπ` of Eq. 12 is drawn: the readings of Eq. 9 (docs/model.md
-/// §5.1, "Readings"). The paper writes "the probability distribution of the collision angle
-/// … F(φ) = sin²φ" (Eq. 9) with φ from the experiment's range 0–90°, but does not say whether
-/// F is a distribution function or a density, nor how the sign of the angle is chosen.
+/// §5.4). The paper derives "the distribution function of the collision angles" as
+/// `F(φ) = 2 sin²φ / π` (Eq. 9) from a collidable area, with φ measured on 0–90° in its
+/// experiment (Fig. 5), and does not say whether F is a distribution function or a density,
+/// on which interval, nor how the sign of the angle is chosen.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum AngleLaw {

@@ -18,6 +18,7 @@ gravity = 9.81                # m/s^2
 shear_velocity = 0.0429   # m/s (C-3). Required unless flume_width (+ depth, slope) is given:
 # flume_width = 0.30      # m; then u* = sqrt(g R_h S0), R_h = B H/(B + 2H)
 depth = 0.05              # m (C-3): free surface; velocity capped there, grains reflected
+# surface = "reflecting"  # reflecting | absent (a deep flow: log law above depth, no reflection)
 slope = 0.005             # bed slope S0 (C-3); default 0
 kappa = 0.41
 roughness = "rough"       # rough (z0 = ks/30) | van_rijn | fitted (needs mean_velocity) | given (needs z0)
@@ -60,6 +61,10 @@ model = "none"            # grain-grain collisions: none | paper (Eqs. 11-14, ra
 # beta_sigma_ln = 1.761   # Eq. 10
 # beta_max = 1.0          # cap beta (beta > 1 adds kinetic energy); default none (= inf)
 # window_max = 5e-3       # s, longest synchronisation window for locating contacts
+# angle = "sin2_cdf"      # Eq. 9 reading: sin2_cdf | sin2_density | uniform (paper model only)
+# contact = "located"     # located (in time) | fixed_step (overlap tested every check_interval)
+# check_interval = 1e-3   # s, fixed_step only
+# exclusion = "until_separated"  # until_separated | none (fixed_step only)
 
 [forces]
 drag = "clift_gauvin"     # clift_gauvin | schiller_naumann | constant (needs drag_coefficient)

@@ -30,7 +30,7 @@
 //! The readings of `collision.contact = "fixed_step"` replace step 3's located contact by the
 //! first check time `k · check_interval` at which the pair overlaps
 //! ([`narrow::first_overlap_on_grid`]), and `exclusion = "none"` lets a pair still overlapping
-//! at the next check time collide again (docs/model.md §5.3).
+//! at the next check time collide again (docs/model.md §5.4).
 //! Random draws of the `k`-th collision of pair `(a, b)` come from that event's own stream
 //! ([`crate::sim::PAIR_STREAM`]), so the physics does not depend on the order in which
 //! threads finish. Contacts are resolved in time order, ties broken by `(a, b)`; parallel work

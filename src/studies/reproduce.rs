@@ -1189,7 +1189,7 @@ fn markdown(r: &Report, readings: Option<&serde_json::Value>) -> String {
     if let Some(name) = &r.reading {
         let _ = writeln!(
             s,
-            "**Reading `{name}`** of the paper's text, not the default model (docs/model.md §5.3).\n"
+            "**Reading `{name}`** of the paper's text, not the default model (docs/model.md §5.4).\n"
         );
     }
     let _ = writeln!(

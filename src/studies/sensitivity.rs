@@ -1,7 +1,7 @@
 //! `saltation study sensitivity`: global sensitivity of run C-3's hop statistics to the
 //! single-grain and bed choices the paper only cites (Lee & Hsu 1994; Lee et al. 2000), by
 //! Morris's elementary effects (Morris 1991, Technometrics 33(2); the μ* of Campolongo,
-//! Cariboni & Saltelli 2007, Environ. Model. Softw. 22), docs/model.md §7.4.
+//! Cariboni & Saltelli 2007, Environ. Model. Softw. 22), docs/model.md §7.2.
 //!
 //! Design: `r` trajectories (default 20) on a 4-level grid of the unit cube, step Δ = 2/3
 //! (p/(2(p−1)) for p = 4, Morris's recommendation): each trajectory starts at a random grid
@@ -520,7 +520,7 @@ fn markdown(st: &Study) -> String {
          point (common random numbers), {} s runs of the paper scene at C-3, β {} in the multi \
          runs; {} runs failed. Elementary effects are in output units per unit of the factor's \
          range; μ* = mean |EE| with a 95 % bootstrap interval over trajectories; σ its spread \
-         (interactions or non-linearity). docs/model.md §7.4 gives each range's source.\n",
+         (interactions or non-linearity). docs/model.md §7.2 gives each range's source.\n",
         st.version,
         st.trajectories,
         Factor::ALL.len(),
