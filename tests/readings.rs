@@ -359,3 +359,32 @@ fn sensitivity_study_smallest() {
         }
     }
 }
+
+/// Bad input to the studies' command line: a message naming the flag and its range, a
+/// non-zero exit, nothing written.
+#[test]
+fn study_flags_refused_with_their_ranges() {
+    let bin = env!("CARGO_BIN_EXE_saltation");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("o");
+    let o = out.to_str().unwrap();
+    for (args, want) in [
+        (vec!["study", "readings", "--readings", "bogus", "--out", o], "bogus"),
+        (vec!["study", "readings", "--seeds", "0", "--out", o], "--seeds = 0"),
+        (
+            vec!["study", "sensitivity", "--trajectories", "1", "--out", o],
+            "--trajectories = 1",
+        ),
+        (
+            vec!["study", "sensitivity", "--beta-max", "-1", "--out", o],
+            "--beta-max = -1",
+        ),
+        (vec!["reproduce", "--preset", "nope", "--out", o], "nope"),
+    ] {
+        let r = std::process::Command::new(bin).args(&args).output().unwrap();
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(!r.status.success(), "{args:?}");
+        assert!(err.contains(want), "{args:?}: {err}");
+        assert!(!out.exists(), "{args:?} wrote {}", out.display());
+    }
+}
