@@ -67,6 +67,7 @@ pub(crate) use clone_reusing;
 
 pub mod analysis;
 pub mod collision;
+pub mod embed;
 pub mod integrators;
 pub mod io;
 pub mod physics;

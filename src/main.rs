@@ -12,7 +12,6 @@ use clap::{CommandFactory, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use saltation::integrators::Method;
 use saltation::io::{OutputSet, ACCURACY_FILES, CALIBRATE_FILES, REPRODUCE_FILES, RUN_FILES};
-use saltation::physics::{flume_shear_velocity, numbers, DragLaw, Fluid, Grain};
 use saltation::scene::{Scene, TEMPLATE};
 use saltation::sim::{Progress, SimError, WorldOutput};
 use saltation::studies::canonical::{self, Problem};
@@ -460,7 +459,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             slope,
             json: _,
         } => {
-            let v = numbers_json(
+            let v = saltation::embed::numbers(
                 diameter,
                 density,
                 shear_velocity,
@@ -541,47 +540,21 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 saltation::io::write_calibration_into(staged.set(), &c)?;
                 staged.commit()?;
             }
-            let iv =
-                |f: fn(&cal::Intervals) -> Option<saltation::analysis::bootstrap::Interval>| {
-                    c.intervals
-                        .as_ref()
-                        .and_then(f)
-                        .map(|i| serde_json::json!([i.lo, i.hi]))
-                };
+            let j = saltation::embed::calibration_json(&c);
             if json {
-                println!(
-                    "{}",
-                    serde_json::json!({
-                        "n_rows": c.n_rows, "n_kept": c.n_kept,
-                        "k_share_05": c.k_share_05, "k_share_1": c.k_share_1,
-                        "method": c.method,
-                        "noise": {"sigma": c.noise.sigma, "n": c.noise.n, "given": c.noise.given},
-                        "beta": {"mu_ln": c.beta.mu_ln, "sigma_ln": c.beta.sigma_ln,
-                                 "se_mu": c.beta.se_mu, "se_sigma": c.beta.se_sigma,
-                                 "n_censored": c.beta.n_censored,
-                                 "mu_ln_ci": iv(|i| i.mu_ln), "sigma_ln_ci": iv(|i| i.sigma_ln),
-                                 "censored_share": c.censored_share,
-                                 "censored_share_ci": iv(|i| i.censored_share)},
-                        "beta_naive": {"mu_ln": c.beta_naive.mu_ln, "sigma_ln": c.beta_naive.sigma_ln,
-                                 "se_mu": c.beta_naive.se_mu, "se_sigma": c.beta_naive.se_sigma,
-                                 "n_censored": c.beta_naive.n_censored,
-                                 "mu_ln_ci": iv(|i| i.naive_mu_ln), "sigma_ln_ci": iv(|i| i.naive_sigma_ln)},
-                        "angle": {"chi2": c.angle.chi2, "dof": c.angle.dof, "p_value": c.angle.p_value,
-                                  "p_value_resampled": iv(|i| i.angle_p_value)},
-                    })
-                );
+                println!("{j}");
             } else {
-                let ci = |v: Option<serde_json::Value>| {
-                    v.and_then(|v| Some(format!(" [{:.3}, {:.3}]", v[0].as_f64()?, v[1].as_f64()?)))
-                        .unwrap_or_default()
+                let ci = |v: &serde_json::Value| match (v[0].as_f64(), v[1].as_f64()) {
+                    (Some(lo), Some(hi)) => format!(" [{lo:.3}, {hi:.3}]"),
+                    _ => String::new(),
                 };
                 println!(
                     "{} rows, {} kept; k within ±0.5: {:.1} %, ±1: {:.1} %; noise {:.4}{}; beta lognormal ({}) mu_ln = {:.3} ± {:.3}{}, sigma_ln = {:.3} ± {:.3}{} ({} censored, share {:.3}{}); naive mu_ln = {:.3}, sigma_ln = {:.3}; angle chi2 = {:.2}, dof {}, p = {:.3}",
                     c.n_rows, c.n_kept, 100.0 * c.k_share_05, 100.0 * c.k_share_1,
                     c.noise.sigma, if c.noise.given { " (given)" } else { " (estimated from k)" },
-                    method, c.beta.mu_ln, c.beta.se_mu, ci(iv(|i| i.mu_ln)),
-                    c.beta.sigma_ln, c.beta.se_sigma, ci(iv(|i| i.sigma_ln)),
-                    c.beta.n_censored, c.censored_share, ci(iv(|i| i.censored_share)),
+                    method, c.beta.mu_ln, c.beta.se_mu, ci(&j["beta"]["mu_ln_ci"]),
+                    c.beta.sigma_ln, c.beta.se_sigma, ci(&j["beta"]["sigma_ln_ci"]),
+                    c.beta.n_censored, c.censored_share, ci(&j["beta"]["censored_share_ci"]),
                     c.beta_naive.mu_ln, c.beta_naive.sigma_ln,
                     c.angle.chi2, c.angle.dof, c.angle.p_value
                 );
@@ -958,83 +931,6 @@ fn simulate_with_bar(scene: &Scene, progress: &Progress) -> Result<WorldOutput, 
             .join()
             .unwrap_or_else(|p| std::panic::resume_unwind(p))
     })
-}
-
-#[allow(clippy::too_many_arguments)]
-fn numbers_json(
-    diameter: f64,
-    density: f64,
-    shear_velocity: Option<f64>,
-    critical: Option<f64>,
-    flume_width: Option<f64>,
-    depth: Option<f64>,
-    slope: Option<f64>,
-) -> anyhow::Result<serde_json::Value> {
-    use saltation::scene::limits;
-    // The ranges of the scene fields these flags stand for (`saltation::scene::limits`); a
-    // lower bound of 0 is exclusive.
-    let check = |flag: &str, v: f64| -> anyhow::Result<f64> {
-        let (lo, hi) = match flag {
-            "diameter" => limits::DIAMETER,
-            "density" => limits::GRAIN_DENSITY,
-            "shear-velocity" | "critical-shear-velocity" => limits::SHEAR_VELOCITY,
-            "flume-width" => limits::FLUME_WIDTH,
-            "depth" => limits::DEPTH,
-            _ => limits::SLOPE,
-        };
-        let ok = v.is_finite() && v <= hi && if lo == 0.0 { v > 0.0 } else { v >= lo };
-        if ok {
-            Ok(v)
-        } else if lo == 0.0 {
-            anyhow::bail!("--{flag} = {v:e}: must be in (0, {hi:e}] (the scene's range)")
-        } else {
-            anyhow::bail!("--{flag} = {v:e}: must be in [{lo:e}, {hi:e}] (the scene's range)")
-        }
-    };
-    let fluid = Fluid::default();
-    let grain = Grain {
-        diameter: check("diameter", diameter)?,
-        density: check("density", density)?,
-    };
-    if grain.density <= fluid.density {
-        anyhow::bail!(
-            "--density = {}: must exceed the water density {} kg/m³ (s > 1)",
-            grain.density,
-            fluid.density
-        );
-    }
-    let flume = match (flume_width, depth, slope) {
-        (Some(b), Some(h), Some(s)) => Some(flume_shear_velocity(
-            fluid.gravity,
-            check("flume-width", b)?,
-            check("depth", h)?,
-            check("slope", s)?,
-        )),
-        (None, None, None) => None,
-        _ => anyhow::bail!("--flume-width, --depth and --slope go together"),
-    };
-    let ustar = match (shear_velocity, flume) {
-        (Some(_), Some(_)) => anyhow::bail!(
-            "--shear-velocity and --flume-width/--depth/--slope both give u*: give one of them"
-        ),
-        (Some(u), None) => Some(check("shear-velocity", u)?),
-        (None, flume) => flume,
-    };
-    let d_star = numbers::d_star(&grain, &fluid);
-    let theta_c = numbers::critical_shields_van_rijn(d_star);
-    let ucrit = match critical {
-        Some(u) => check("critical-shear-velocity", u)?,
-        None => numbers::critical_shear_velocity_van_rijn(&grain, &fluid),
-    };
-    Ok(serde_json::json!({
-        "d_star": d_star,
-        "theta": ustar.map(|u| numbers::shields(&grain, &fluid, u)),
-        "theta_c": theta_c,
-        "critical_shear_velocity": ucrit,
-        "t_star": ustar.map(|u| numbers::transport_stage(u, ucrit)),
-        "settling_velocity": numbers::settling_velocity(&grain, &fluid, DragLaw::CliftGauvin).ok(),
-        "shear_velocity": ustar,
-    }))
 }
 
 fn method_choice(

@@ -696,7 +696,11 @@ fn listed(
 }
 
 /// Sets the dotted `key` of `table` to `value`, creating tables on the way.
-fn set_dotted(table: &mut toml::Table, key: &str, value: toml::Value) -> Result<(), SceneError> {
+pub fn set_dotted(
+    table: &mut toml::Table,
+    key: &str,
+    value: toml::Value,
+) -> Result<(), SceneError> {
     let mut parts: Vec<&str> = key.split('.').collect();
     let last = parts.pop().expect("a non-empty key");
     let mut t = table;
