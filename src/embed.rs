@@ -179,7 +179,7 @@ pub fn with_keys(
         Sweep::from_points(&table, vec![values.to_vec()], vec![0]).map_err(|e| match e {
             SweepError::Point { source, .. } => source,
             SweepError::Overlap { keys, why, .. } => SceneError::Contradiction {
-                fields: "the keys given",
+                fields: "the keys set together",
                 reason: format!("{keys} overlap ({why}): give one of them"),
             },
             other => SceneError::Parse(other.to_string()),

@@ -10,7 +10,7 @@ import time
 CHILD = r"""
 import sys, time, saltation
 scene = saltation.Scene.from_toml(sys.argv[1]).with_(
-    {"duration": 1000.0, "collision.beta_max": 1.0})
+    {"duration": 10000.0, "collision.beta_max": 1.0})
 print("running", flush=True)
 try:
     saltation.run(scene, out=sys.argv[2])
@@ -28,7 +28,7 @@ def test_sigint_ends_a_long_run_within_a_second_and_leaves_no_output(root, tmp_p
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         assert p.stdout.readline().strip() == "running"
-        time.sleep(1.5)  # well inside the run (30 grains x 1000 s: minutes)
+        time.sleep(1.5)  # well inside the run (30 grains x 10^4 s: about a minute)
         assert p.poll() is None
         sent = time.time()
         p.send_signal(signal.SIGINT)
