@@ -321,50 +321,89 @@ fn scene_numbers(py: Python<'_>, text: &str) -> PyResult<String> {
     r().map_err(|e| e.into_py(py))
 }
 
+/// One column while a CSV file is read: the narrowest type its cells so far fit, widened
+/// (integers to numbers, anything to strings) when a cell does not.
+enum Column {
+    Int(Vec<i64>),
+    Float(Vec<f64>),
+    Bool(Vec<bool>),
+    Str(Vec<String>),
+}
+
+impl Column {
+    fn push(&mut self, cell: &str) {
+        let float = |c: &str| {
+            if c.is_empty() {
+                Some(f64::NAN)
+            } else {
+                c.parse::<f64>().ok()
+            }
+        };
+        match self {
+            Column::Int(v) => match cell.parse::<i64>() {
+                Ok(x) => v.push(x),
+                Err(_) => {
+                    *self = match float(cell) {
+                        Some(x) if !v.is_empty() || !matches!(cell, "true" | "false") => {
+                            let mut f: Vec<f64> = v.iter().map(|&i| i as f64).collect();
+                            f.push(x);
+                            Column::Float(f)
+                        }
+                        _ if v.is_empty() && matches!(cell, "true" | "false") => {
+                            Column::Bool(vec![cell == "true"])
+                        }
+                        _ => {
+                            let mut s: Vec<String> = v.iter().map(|i| i.to_string()).collect();
+                            s.push(cell.to_string());
+                            Column::Str(s)
+                        }
+                    }
+                }
+            },
+            Column::Float(v) => match float(cell) {
+                Some(x) => v.push(x),
+                None => {
+                    // Not reached by the crate's files; keep the cells as written.
+                    let mut s: Vec<String> = v.iter().map(|x| x.to_string()).collect();
+                    s.push(cell.to_string());
+                    *self = Column::Str(s);
+                }
+            },
+            Column::Bool(v) => match cell {
+                "true" => v.push(true),
+                "false" => v.push(false),
+                _ => {
+                    let mut s: Vec<String> = v.iter().map(|b| b.to_string()).collect();
+                    s.push(cell.to_string());
+                    *self = Column::Str(s);
+                }
+            },
+            Column::Str(v) => v.push(cell.to_string()),
+        }
+    }
+}
+
 /// A CSV file's columns: integers as int64, numbers as float64 (empty fields NaN), `true`/
 /// `false` as bool, anything else as a list of strings; in the file's column order.
 fn columns<'py>(py: Python<'py>, bytes: &[u8]) -> Res<Bound<'py, PyList>> {
     let mut rdr = csv::Reader::from_reader(bytes);
     let headers = rdr.headers().map_err(|e| other(&e))?.clone();
-    let mut cols: Vec<Vec<String>> = vec![Vec::new(); headers.len()];
-    for rec in rdr.records() {
-        let rec = rec.map_err(|e| other(&e))?;
+    let mut cols: Vec<Column> = (0..headers.len())
+        .map(|_| Column::Int(Vec::new()))
+        .collect();
+    let mut rec = csv::StringRecord::new();
+    while rdr.read_record(&mut rec).map_err(|e| other(&e))? {
         for (c, f) in cols.iter_mut().zip(rec.iter()) {
-            c.push(f.to_string());
+            c.push(f);
         }
     }
     let out = PyList::empty(py);
     for (name, c) in headers.iter().zip(cols) {
-        let arr: Py<PyAny> = if let Some(v) = c
-            .iter()
-            .map(|s| s.parse::<i64>().ok())
-            .collect::<Option<Vec<_>>>()
-        {
-            v.into_pyarray(py).into_any().unbind()
-        } else if let Some(v) = c
-            .iter()
-            .map(|s| {
-                if s.is_empty() {
-                    Some(f64::NAN)
-                } else {
-                    s.parse::<f64>().ok()
-                }
-            })
-            .collect::<Option<Vec<_>>>()
-        {
-            v.into_pyarray(py).into_any().unbind()
-        } else if let Some(v) = c
-            .iter()
-            .map(|s| match s.as_str() {
-                "true" => Some(true),
-                "false" => Some(false),
-                _ => None,
-            })
-            .collect::<Option<Vec<_>>>()
-        {
-            v.into_pyarray(py).into_any().unbind()
-        } else {
-            PyList::new(py, c)?.into_any().unbind()
+        let arr: Py<PyAny> = match c {
+            Column::Int(v) => v.into_pyarray(py).into_any().unbind(),
+            Column::Float(v) => v.into_pyarray(py).into_any().unbind(),
+            Column::Bool(v) => v.into_pyarray(py).into_any().unbind(),
+            Column::Str(v) => PyList::new(py, v)?.into_any().unbind(),
         };
         out.append((name, arr))?;
     }
