@@ -207,3 +207,73 @@ pub fn with_keys(
     out.validate()?;
     Ok(out)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn c3() -> SceneFile {
+        SceneFile::parse(&std::fs::read_to_string("scenes/C-3.toml").unwrap()).unwrap()
+    }
+
+    /// Keys land in the file as written (no defaults filled in), `t_star` sets u* from the
+    /// grain's u*c (u* = u*c √(1 + T*)), and bad values or overlapping keys name the fields.
+    #[test]
+    fn with_keys_sets_dotted_keys_as_a_sweep_point() {
+        let f = with_keys(
+            &c3(),
+            &[("grains.diameter".into(), toml::Value::Float(0.004))],
+        )
+        .unwrap();
+        assert_eq!(f.grains.diameter, Some(0.004));
+        assert_eq!(f.bed, c3().bed, "no defaults filled in");
+        let f = with_keys(&c3(), &[("t_star".into(), toml::Value::Integer(4))]).unwrap();
+        let u = f.flow.shear_velocity.unwrap();
+        assert!((u - 0.0168 * 5f64.sqrt()).abs() < 1e-15, "{u}");
+        match with_keys(
+            &c3(),
+            &[("grains.diameter".into(), toml::Value::Float(-1.0))],
+        ) {
+            Err(SceneError::Invalid { field, .. }) => assert_eq!(field, "grains.diameter"),
+            other => panic!("{other:?}"),
+        }
+        let both = [
+            ("t_star".into(), toml::Value::Float(4.0)),
+            ("flow.shear_velocity".into(), toml::Value::Float(0.05)),
+        ];
+        match with_keys(&c3(), &both) {
+            Err(e @ SceneError::Contradiction { .. }) => {
+                assert!(
+                    e.to_string().contains("`t_star` and `flow.shear_velocity`"),
+                    "{e}"
+                )
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+
+    /// `numbers` refuses out-of-range values naming the flag, and u* given twice.
+    #[test]
+    fn numbers_names_the_bad_argument() {
+        match numbers(-0.001, 1080.0, None, None, None, None, None) {
+            Err(ArgumentError::Invalid { flag, .. }) => assert_eq!(flag, "diameter"),
+            other => panic!("{other:?}"),
+        }
+        let v = numbers(0.006, 1080.0, Some(0.0429), Some(0.0168), None, None, None).unwrap();
+        let t = v["t_star"].as_f64().unwrap();
+        assert!(
+            (t - (0.0429f64.powi(2) / 0.0168f64.powi(2) - 1.0)).abs() < 1e-12,
+            "{t}"
+        );
+        assert!(numbers(
+            0.006,
+            1080.0,
+            Some(0.04),
+            None,
+            Some(0.3),
+            Some(0.05),
+            Some(0.005)
+        )
+        .is_err());
+    }
+}
