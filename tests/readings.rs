@@ -369,8 +369,14 @@ fn study_flags_refused_with_their_ranges() {
     let out = dir.path().join("o");
     let o = out.to_str().unwrap();
     for (args, want) in [
-        (vec!["study", "readings", "--readings", "bogus", "--out", o], "bogus"),
-        (vec!["study", "readings", "--seeds", "0", "--out", o], "--seeds = 0"),
+        (
+            vec!["study", "readings", "--readings", "bogus", "--out", o],
+            "bogus",
+        ),
+        (
+            vec!["study", "readings", "--seeds", "0", "--out", o],
+            "--seeds = 0",
+        ),
         (
             vec!["study", "sensitivity", "--trajectories", "1", "--out", o],
             "--trajectories = 1",
@@ -381,7 +387,10 @@ fn study_flags_refused_with_their_ranges() {
         ),
         (vec!["reproduce", "--preset", "nope", "--out", o], "nope"),
     ] {
-        let r = std::process::Command::new(bin).args(&args).output().unwrap();
+        let r = std::process::Command::new(bin)
+            .args(&args)
+            .output()
+            .unwrap();
         let err = String::from_utf8_lossy(&r.stderr);
         assert!(!r.status.success(), "{args:?}");
         assert!(err.contains(want), "{args:?}: {err}");
