@@ -19,6 +19,15 @@ fn scene(integrator: IntegratorSection) -> Scene {
         .unwrap()
 }
 
+/// The adaptive method `name` at `rtol` (default atol).
+fn adaptive(name: &str, rtol: f64) -> IntegratorSection {
+    IntegratorSection {
+        method: Some(name.into()),
+        rtol: Some(rtol),
+        ..IntegratorSection::default()
+    }
+}
+
 fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("c3_1000_hops");
     g.sample_size(10);
@@ -40,6 +49,9 @@ fn bench(c: &mut Criterion) {
             "rtol = 1e-8",
             IntegratorSection::dopri5(1e-8, None),
         ),
+        ("dop853", "rtol = 1e-6", adaptive("dop853", 1e-6)),
+        ("rodas", "rtol = 1e-6", adaptive("rodas", 1e-6)),
+        ("auto", "rtol = 1e-6", adaptive("auto", 1e-6)),
         ("rk4", "dt = 1e-3", IntegratorSection::rk4(1e-3)),
         ("verlet", "dt = 1e-3", IntegratorSection::verlet(1e-3)),
     ] {

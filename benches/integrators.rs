@@ -63,16 +63,24 @@ fn bench(c: &mut Criterion) {
         g.measurement_time(Duration::from_secs(2));
         g.sample_size(20);
         for rtol in RTOLS {
-            let m = Method::Dopri5 {
-                rtol,
-                atol: rtol * 1e-3,
-            };
-            print_work(problem, m, &format!("{rtol:e}"));
-            g.bench_with_input(
-                BenchmarkId::new("dopri5", format!("{rtol:e}")),
-                &m,
-                |b, m| b.iter(|| canonical::solve(problem, *m).unwrap()),
-            );
+            let atol = rtol * 1e-3;
+            for m in [
+                Method::Dopri5 { rtol, atol },
+                Method::Dop853 { rtol, atol },
+                Method::Rodas { rtol, atol },
+                Method::Auto { rtol, atol },
+            ] {
+                // Rodas (order 4) at rtol 1e-12 takes tens of thousands of steps: left out.
+                if m.name() == "rodas" && rtol < 1e-10 {
+                    continue;
+                }
+                print_work(problem, m, &format!("{rtol:e}"));
+                g.bench_with_input(
+                    BenchmarkId::new(m.name(), format!("{rtol:e}")),
+                    &m,
+                    |b, m| b.iter(|| canonical::solve(problem, *m).unwrap()),
+                );
+            }
             if problem == Problem::Flight {
                 g.bench_with_input(
                     BenchmarkId::new("ode_solvers_dopri5", format!("{rtol:e}")),

@@ -78,7 +78,7 @@ fn run<I: Integrator<Hop> + Clone>(
     method: I,
     y0: &[f64],
     t_end: f64,
-    jac: impl Fn(&I) -> u64,
+    jac: impl Fn(&Solver<Hop, I>) -> u64,
 ) -> Cost {
     let solve = || {
         let mut s = Solver::new(
@@ -103,7 +103,7 @@ fn run<I: Integrator<Hop> + Clone>(
         t_end: s.t(),
         y: s.y().to_vec(),
         ctr: s.counters(),
-        jac: jac(s.method()),
+        jac: jac(&s),
         micros: t0.elapsed().as_secs_f64() / reps as f64 * 1e6,
     }
 }
@@ -126,9 +126,15 @@ fn report(label: &str, make: &dyn Fn(bool) -> Hop, y0: &[f64], t_end: f64) {
         rodas.clone(),
         y0,
         t_end,
-        |m| m.jacobian_evals(),
+        |s| s.counters().jacobian_evals,
     );
-    let rf = run(|| make(false), rodas, y0, t_end, |m| m.jacobian_evals());
+    let rf = run(
+        || make(false),
+        rodas,
+        y0,
+        t_end,
+        |s| s.counters().jacobian_evals,
+    );
     println!("{label}");
     for (name, c) in [
         ("dopri5", &d5),

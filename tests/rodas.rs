@@ -296,7 +296,7 @@ fn stiff_problem_takes_far_fewer_steps_than_dopri5() {
         cr.steps_accepted,
         cr.steps_rejected,
         cr.rhs_evals,
-        rodas.jacobian_evals(),
+        cr.jacobian_evals,
         cd.steps_accepted,
         cd.steps_rejected,
         cd.rhs_evals,
@@ -439,7 +439,7 @@ fn bouncing_ball_series_zeno_and_restart() {
     assert_eq!(s.solve_until(|_| {}).unwrap(), StepOutcome::Stopped);
     assert!(s.last_event().zeno);
     let fd = s.method().finite_difference_jacobians();
-    assert!(fd > 0 && fd == s.method().jacobian_evals());
+    assert!(fd > 0 && fd == s.counters().jacobian_evals);
     let ball = s.system();
     let t1 = ball.first_impact(h);
     let v1 = G * t1;
@@ -555,7 +555,7 @@ fn finite_difference_jacobian_matches_the_analytic_one() {
             mf.finite_difference_jacobians()
         );
         assert_eq!(ma.finite_difference_jacobians(), 0);
-        assert_eq!(mf.finite_difference_jacobians(), mf.jacobian_evals());
+        assert_eq!(mf.finite_difference_jacobians(), cf.jacobian_evals);
         assert!(d < 2.0 * rtol, "rtol {rtol:e}: analytic vs fd {d:e}");
         assert!(ea < 20.0 * rtol && ef < 20.0 * rtol, "{ea:e} {ef:e}");
     }

@@ -11,16 +11,15 @@
 use serde::Serialize;
 
 use super::{
-    Dop853, Dop853Options, Dopri5, Dopri5Options, ImplicitSolve, Integrator, Rk4, Rodas,
-    RodasOptions, SecondOrder, StormerVerlet, VerletOptions, ATOL_PER_RTOL, DEFAULT_DT,
+    Auto, AutoOptions, Dop853, Dop853Options, Dopri5, Dopri5Options, ImplicitSolve, Integrator,
+    Rk4, Rodas, RodasOptions, SecondOrder, StormerVerlet, VerletOptions, ATOL_PER_RTOL, DEFAULT_DT,
     DEFAULT_RTOL,
 };
 
 /// An integration method with its settings.
 ///
 /// Serialised (in `summary.json`) as `{"method": "dopri5", "rtol": …, "atol": …}` (also
-/// `"dop853"`),
-/// `{"method": "rk4", "dt": …}` or `{"method": "verlet", "dt": …, "newton": …}`.
+/// `"dop853"`, `"rodas"`, `"auto"`), `{"method": "rk4", "dt": …}` or `{"method": "verlet", "dt": …, "newton": …}`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 #[serde(tag = "method", rename_all = "snake_case")]
 #[non_exhaustive]
@@ -51,6 +50,15 @@ pub enum Method {
     /// methods are held at their stability limit (`examples/stiff_grain.rs`).
     Rodas {
         /// Relative tolerance.
+        rtol: f64,
+        /// Absolute tolerance (units of the state: m, m/s).
+        atol: f64,
+    },
+    /// Automatic switching ([`Auto`]): Dopri5, switching to Rodas when Hairer's stiffness
+    /// test flags the problem and back when Rodas' step is well inside Dopri5's stability
+    /// region (the rule with its hysteresis: [`AutoOptions`], `docs/model.md` §1).
+    Auto {
+        /// Relative tolerance (both methods).
         rtol: f64,
         /// Absolute tolerance (units of the state: m, m/s).
         atol: f64,
@@ -135,7 +143,8 @@ pub struct MethodSettings<'a> {
 
 impl Method {
     /// The names of every method, as scenes and the command line spell them.
-    pub const NAMES: &'static [&'static str] = &["dopri5", "dop853", "rodas", "rk4", "verlet"];
+    pub const NAMES: &'static [&'static str] =
+        &["dopri5", "dop853", "rodas", "auto", "rk4", "verlet"];
 
     /// The name of the method (`"rk4"`, `"dopri5"`, `"verlet"`).
     pub fn name(&self) -> &'static str {
@@ -144,6 +153,7 @@ impl Method {
             Method::Dopri5 { .. } => "dopri5",
             Method::Dop853 { .. } => "dop853",
             Method::Rodas { .. } => "rodas",
+            Method::Auto { .. } => "auto",
             Method::Verlet { .. } => "verlet",
         }
     }
@@ -157,7 +167,10 @@ impl Method {
     pub fn fixed_step(&self) -> Option<f64> {
         match *self {
             Method::Rk4 { dt } | Method::Verlet { dt, .. } => Some(dt),
-            Method::Dopri5 { .. } | Method::Dop853 { .. } | Method::Rodas { .. } => None,
+            Method::Dopri5 { .. }
+            | Method::Dop853 { .. }
+            | Method::Rodas { .. }
+            | Method::Auto { .. } => None,
         }
     }
 
@@ -166,7 +179,8 @@ impl Method {
         match *self {
             Method::Dopri5 { rtol, atol }
             | Method::Dop853 { rtol, atol }
-            | Method::Rodas { rtol, atol } => Some((rtol, atol)),
+            | Method::Rodas { rtol, atol }
+            | Method::Auto { rtol, atol } => Some((rtol, atol)),
             _ => None,
         }
     }
@@ -181,13 +195,14 @@ impl Method {
             "dopri5" => Some("dopri5"),
             "dop853" => Some("dop853"),
             "rodas" => Some("rodas"),
+            "auto" => Some("auto"),
             _ => None,
         };
         match name {
-            "dopri5" | "dop853" | "rodas" | "rk4" if s.implicit.is_some() => {
+            "dopri5" | "dop853" | "rodas" | "auto" | "rk4" if s.implicit.is_some() => {
                 Err(not(adaptive.unwrap_or("rk4"), Setting::Implicit))
             }
-            "dopri5" | "dop853" | "rodas" => {
+            "dopri5" | "dop853" | "rodas" | "auto" => {
                 let method = adaptive.expect("an adaptive name");
                 if s.dt.is_some() {
                     return Err(not(method, Setting::Dt));
@@ -197,6 +212,7 @@ impl Method {
                 Ok(match method {
                     "dopri5" => Method::Dopri5 { rtol, atol },
                     "dop853" => Method::Dop853 { rtol, atol },
+                    "auto" => Method::Auto { rtol, atol },
                     _ => Method::Rodas { rtol, atol },
                 })
             }
@@ -242,6 +258,9 @@ impl Method {
             }
             Method::Rodas { rtol, atol } => {
                 visitor.visit(Rodas::new(RodasOptions::with_tolerances(rtol, atol)))
+            }
+            Method::Auto { rtol, atol } => {
+                visitor.visit(Auto::new(AutoOptions::with_tolerances(rtol, atol)))
             }
             Method::Verlet { dt, newton } => visitor.visit(StormerVerlet::new(VerletOptions {
                 implicit: if newton {

@@ -209,6 +209,7 @@ pub struct Dopri5 {
     reject: bool,
     iasti: u32,
     nonsti: u32,
+    hlamb: f64,
     w: Vec<f64>,
 }
 
@@ -223,6 +224,7 @@ crate::clone_reusing!(impl for Dopri5 {
     reject,
     iasti,
     nonsti,
+    hlamb,
     w,
 });
 
@@ -240,6 +242,7 @@ impl Dopri5 {
             reject: false,
             iasti: 0,
             nonsti: 0,
+            hlamb: 0.0,
             w: Vec::new(),
         }
     }
@@ -252,6 +255,37 @@ impl Dopri5 {
     /// The step size of the last accepted step.
     pub fn last_step_size(&self) -> f64 {
         self.h_used
+    }
+
+    /// Takes over at `(t, y)` from another method ([`super::Auto`]'s switch): the state, its
+    /// derivative, a fresh controller and stiffness test, a zero-length last step at `(t, y)`;
+    /// the first step is `min(HINIT, h_hint)`. Requires [`Integrator::start`] to have sized
+    /// the buffers (no allocation here).
+    /// The stiffness test's `h·|λ|` estimate of the last accepted step (0 before the first,
+    /// or when the test could not be evaluated).
+    pub(crate) fn stiffness_estimate(&self) -> f64 {
+        self.hlamb
+    }
+
+    pub(crate) fn switch_in<S: System + ?Sized>(
+        &mut self,
+        sys: &S,
+        t: f64,
+        y: &[f64],
+        h_hint: Option<f64>,
+        ctr: &mut Counters,
+    ) -> Result<(), IntegrationError> {
+        self.reinit(sys, t, y, ctr)?;
+        let n = self.n;
+        self.w[Y0 * n..(Y0 + 1) * n].copy_from_slice(y);
+        self.t_prev = t;
+        self.h_used = 0.0;
+        self.iasti = 0;
+        self.nonsti = 0;
+        self.hlamb = 0.0;
+        let h = self.initial_step(sys, ctr);
+        self.h = h_hint.map_or(h, |hh| h.min(hh));
+        Ok(())
     }
 
     fn row(&self, r: usize) -> &[f64] {
@@ -597,6 +631,7 @@ impl Dopri5 {
     #[inline(always)]
     fn stiffness_test<const N: usize>(&mut self, h: f64, ctr: &mut Counters) {
         let (mut stnum, mut stden) = (0.0, 0.0);
+        self.hlamb = 0.0;
         let n = if N == 0 { self.n } else { N };
         let [_, _, _, _, _, _, _, _, k6, k7, y1, ysti, ..] = rows(&mut self.w, n);
         for i in 0..n {
@@ -605,6 +640,7 @@ impl Dopri5 {
         }
         if stden > 0.0 {
             let hlamb = h.abs() * (stnum / stden).sqrt();
+            self.hlamb = hlamb;
             if hlamb > 3.25 {
                 self.nonsti = 0;
                 self.iasti += 1;

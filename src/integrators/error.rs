@@ -116,6 +116,13 @@ pub struct Counters {
     pub events: u64,
     /// Accepted steps at which Hairer's stiffness test flagged the problem (Dopri5 and DOP853).
     pub stiffness_flags: u64,
+    /// Jacobians `∂f/∂y` formed by the stiff method ([`crate::integrators::Rodas`], one per
+    /// step, kept over its rejected attempts), analytic or by forward differences (whose
+    /// right-hand side evaluations are counted in `rhs_evals`).
+    pub jacobian_evals: u64,
+    /// Switches between the non-stiff and the stiff method of
+    /// [`crate::integrators::Auto`] (`method = "auto"`), both directions.
+    pub method_switches: u64,
 }
 
 /// Checks that every component is finite; the first offender is reported.

@@ -1,5 +1,5 @@
 //! Integrators: the [`System`] trait, the methods ([`Rk4`], [`Dopri5`], [`Dop853`], the stiff
-//! [`Rodas`], [`StormerVerlet`]) behind one stepping interface ([`Integrator`]), the one choice
+//! [`Rodas`], [`StormerVerlet`], and [`Auto`] switching between Dopri5 and Rodas) behind one stepping interface ([`Integrator`]), the one choice
 //! of method with its settings ([`Method`]), and the caller-owned driver ([`Solver`]) that
 //! finds events on the continuous output (with [`roots`]) and applies resets.
 //!
@@ -7,6 +7,7 @@
 //! of [`catalogue`] alone.
 
 mod adaptive;
+mod auto;
 pub mod catalogue;
 mod choice;
 mod dop853;
@@ -20,6 +21,7 @@ pub mod roots;
 mod system;
 mod verlet;
 
+pub use auto::{Active, Auto, AutoOptions};
 pub use choice::{Method, MethodSettingError, MethodSettings, MethodVisitor, Setting};
 pub use dop853::{Dop853, Dop853Options};
 pub use dopri5::{Dopri5, Dopri5Options, Tolerance};

@@ -177,9 +177,9 @@ fn rows(w: &mut [f64], n: usize) -> [&mut [f64]; ROWS] {
 
 /// Hairer's Rodas4 with its continuous output. See the module docs.
 ///
-/// Work beyond [`Counters`]: [`Rodas::jacobian_evals`] (analytic or finite-difference
-/// Jacobians formed; the finite differences' right-hand side evaluations are counted in
-/// [`Counters::rhs_evals`]) and [`Rodas::decompositions`] (LU factorisations of
+/// Jacobians formed are counted in [`Counters::jacobian_evals`] (the finite differences'
+/// right-hand side evaluations in [`Counters::rhs_evals`]); work beyond [`Counters`]:
+/// [`Rodas::finite_difference_jacobians`] and [`Rodas::decompositions`] (LU factorisations of
 /// `I/(hγ) − J`). Nothing is allocated after [`Integrator::start`].
 #[derive(Debug)]
 pub struct Rodas {
@@ -194,7 +194,6 @@ pub struct Rodas {
     n_accepted: u64,
     h_acc: f64,
     err_acc: f64,
-    jac_evals: u64,
     fd_jacobians: u64,
     decompositions: u64,
     w: Vec<f64>,
@@ -215,7 +214,6 @@ crate::clone_reusing!(impl for Rodas {
     n_accepted,
     h_acc,
     err_acc,
-    jac_evals,
     fd_jacobians,
     decompositions,
     w,
@@ -239,7 +237,6 @@ impl Rodas {
             n_accepted: 0,
             h_acc: 0.0,
             err_acc: 1e-2,
-            jac_evals: 0,
             fd_jacobians: 0,
             decompositions: 0,
             w: Vec::new(),
@@ -259,13 +256,7 @@ impl Rodas {
         self.h_used
     }
 
-    /// Jacobians formed since construction (one per step, kept over rejected attempts),
-    /// analytic or by finite differences.
-    pub fn jacobian_evals(&self) -> u64 {
-        self.jac_evals
-    }
-
-    /// Of [`Rodas::jacobian_evals`], those formed by forward differences because the system's
+    /// Of the Jacobians formed ([`Counters::jacobian_evals`]), those formed by forward differences because the system's
     /// [`System::jacobian`] returned `false`.
     pub fn finite_difference_jacobians(&self) -> u64 {
         self.fd_jacobians
@@ -274,6 +265,63 @@ impl Rodas {
     /// LU factorisations of `I/(hγ) − J` since construction (one per step attempt).
     pub fn decompositions(&self) -> u64 {
         self.decompositions
+    }
+
+    /// Takes over at `(t, y)` from another method ([`super::Auto`]'s switch): the state, its
+    /// derivative, a fresh controller and a zero-length last step at `(t, y)`; the first step
+    /// is `min(HINIT, h_hint)`. Requires [`Integrator::start`] to have sized the buffers (no
+    /// allocation here).
+    pub(crate) fn switch_in<S: System + ?Sized>(
+        &mut self,
+        sys: &S,
+        t: f64,
+        y: &[f64],
+        h_hint: Option<f64>,
+        ctr: &mut Counters,
+    ) -> Result<(), IntegrationError> {
+        self.reinit(sys, t, y, ctr)?;
+        let n = self.n;
+        self.w[Y0 * n..(Y0 + 1) * n].copy_from_slice(y);
+        self.w[Y1 * n..(Y1 + 1) * n].copy_from_slice(y);
+        self.t_prev = t;
+        self.h_used = 0.0;
+        let h = self.initial_step(sys, ctr);
+        self.h = h_hint.map_or(h, |hh| h.min(hh));
+        Ok(())
+    }
+
+    /// An estimate of the spectral radius of the Jacobian of the last step (formed at its
+    /// start): power iteration `ρ ≈ (‖J¹⁶v‖/‖J⁴v‖)^(1/12)` from the fixed vector
+    /// `v_i = 1/(i + 1)` (deterministic; the first four products let the dominant eigenvalues
+    /// emerge, the geometric mean of the twelve after them averages out the rotation of a
+    /// complex pair). `a`, `b`: scratch of length `dim`. 0 before the first step.
+    pub(crate) fn spectral_radius(&self, a: &mut [f64], b: &mut [f64]) -> f64 {
+        let n = self.n;
+        for (i, v) in a.iter_mut().enumerate() {
+            *v = 1.0 / (i + 1) as f64;
+        }
+        let mut log_growth = 0.0;
+        for it in 0..16 {
+            let mut norm = 0.0;
+            for i in 0..n {
+                let row = &self.jac[i * n..(i + 1) * n];
+                let s: f64 = row.iter().zip(a.iter()).map(|(j, v)| j * v).sum();
+                b[i] = s;
+                norm += s * s;
+            }
+            let norm = norm.sqrt();
+            if !(norm > 0.0 && norm.is_finite()) {
+                return if norm == 0.0 { 0.0 } else { f64::INFINITY };
+            }
+            let norm_a = a.iter().map(|v| v * v).sum::<f64>().sqrt();
+            if it >= 4 {
+                log_growth += (norm / norm_a).ln();
+            }
+            for i in 0..n {
+                a[i] = b[i] / norm;
+            }
+        }
+        (log_growth / 12.0).exp()
     }
 
     fn row(&self, r: usize) -> &[f64] {
@@ -348,7 +396,7 @@ impl Rodas {
         let n = self.n;
         let t = self.t;
         let [y, f, _, _, _, _, k1, _, _, _, _, _, ys, ft, ..] = rows(&mut self.w, n);
-        self.jac_evals += 1;
+        ctr.jacobian_evals += 1;
         if !sys.jacobian(t, y, &mut self.jac) {
             self.fd_jacobians += 1;
             ys.copy_from_slice(y);

@@ -66,6 +66,10 @@ pub struct RunCounters {
     pub steps_rejected: u64,
     /// Dopri5 stiffness flags.
     pub stiffness_flags: u64,
+    /// Jacobians formed by the stiff method (Rodas, or `auto` while on Rodas).
+    pub jacobian_evals: u64,
+    /// Switches between Dopri5 and Rodas of `method = "auto"`.
+    pub method_switches: u64,
 }
 
 /// The records of a run, in grain order.
@@ -109,6 +113,8 @@ impl RunOutput {
             c.steps_accepted += g.integrator.steps_accepted;
             c.steps_rejected += g.integrator.steps_rejected;
             c.stiffness_flags += g.integrator.stiffness_flags;
+            c.jacobian_evals += g.integrator.jacobian_evals;
+            c.method_switches += g.integrator.method_switches;
         }
         c
     }

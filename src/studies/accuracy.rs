@@ -87,6 +87,7 @@ fn settings() -> Vec<Method> {
         if k <= 10 {
             v.push(Method::Rodas { rtol, atol });
         }
+        v.push(Method::Auto { rtol, atol });
     }
     v
 }
@@ -354,7 +355,9 @@ fn cheapest_pair(s: &Study, target: f64) -> Option<(&Row, f64, f64)> {
 
 fn label(r: &Row) -> String {
     match r.integrator {
-        "dopri5" | "dop853" | "rodas" => format!("{}, rtol {:.0e}", r.integrator, r.setting),
+        "dopri5" | "dop853" | "rodas" | "auto" => {
+            format!("{}, rtol {:.0e}", r.integrator, r.setting)
+        }
         other => format!("{other}, dt {:.0e} s", r.setting),
     }
 }
@@ -524,7 +527,7 @@ fn figure(path: &Path, s: &Study) -> Result<(), AccuracyError> {
                 .axis_desc_style(("sans-serif", 20))
                 .draw()
                 .map_err(draw)?;
-            for (k, integ) in ["rk4", "verlet", "dopri5", "dop853", "rodas"]
+            for (k, integ) in ["rk4", "verlet", "dopri5", "dop853", "rodas", "auto"]
                 .iter()
                 .enumerate()
             {
@@ -534,6 +537,7 @@ fn figure(path: &Path, s: &Study) -> Result<(), AccuracyError> {
                     RGBColor(0, 158, 115),
                     RGBColor(204, 121, 167),
                     RGBColor(86, 180, 233),
+                    RGBColor(230, 159, 0),
                 ][k];
                 let mut line: Vec<(f64, f64)> = pts
                     .iter()
