@@ -119,6 +119,11 @@ pub struct Dopri5Options {
     pub fac_max: f64,
     /// PI-controller exponent β (0.04; 0 gives the classical controller).
     pub beta: f64,
+    /// Gustafsson's predictive step-size controller on accepted steps (as `rodas.f`'s,
+    /// `IWORK(2) = 1` there): `h_new = h / max(fac, facgus)`, `facgus = (h_old/h)·(err²/
+    /// err_old)^{1/5}/safety`, which shrinks the step ahead of an error that grows from step
+    /// to step (a grain's approach to the bed). Default off (Hairer's dopri5.f has none).
+    pub predictive: bool,
     /// Run Hairer's stiffness test on every accepted step and count flags (default on).
     pub stiffness_test: bool,
     /// Fixed-step mode (no error control; every step accepted). For convergence studies of
@@ -138,6 +143,7 @@ impl Default for Dopri5Options {
             fac_min: 0.2,
             fac_max: 10.0,
             beta: 0.04,
+            predictive: false,
             stiffness_test: true,
             fixed_step: None,
         }
@@ -210,6 +216,9 @@ pub struct Dopri5 {
     iasti: u32,
     nonsti: u32,
     hlamb: f64,
+    n_acc: u64,
+    h_acc: f64,
+    err_acc: f64,
     w: Vec<f64>,
 }
 
@@ -225,6 +234,9 @@ crate::clone_reusing!(impl for Dopri5 {
     iasti,
     nonsti,
     hlamb,
+    n_acc,
+    h_acc,
+    err_acc,
     w,
 });
 
@@ -243,6 +255,9 @@ impl Dopri5 {
             iasti: 0,
             nonsti: 0,
             hlamb: 0.0,
+            n_acc: 0,
+            h_acc: 0.0,
+            err_acc: 1e-2,
             w: Vec::new(),
         }
     }
@@ -563,6 +578,19 @@ impl Dopri5 {
             if err <= 1.0 {
                 check_finite(t1, y1)?;
                 self.facold = err.max(1e-4);
+                if self.opts.predictive {
+                    // Gustafsson's predictive controller (as rodas.f's): extrapolates the
+                    // trend of the error over the last two accepted steps.
+                    if self.n_acc >= 1 {
+                        let facgus =
+                            (self.h_acc / h) * (err * err / self.err_acc).powf(expo1) / safe;
+                        let facgus = facc2.max(facc1.min(facgus));
+                        h_new = h / fac.max(facgus);
+                    }
+                    self.h_acc = h;
+                    self.err_acc = err.max(1e-2);
+                    self.n_acc += 1;
+                }
                 if self.opts.stiffness_test {
                     self.stiffness_test::<N>(h, ctr);
                 }
@@ -603,6 +631,7 @@ impl Dopri5 {
         ctr.rhs_evals += 1;
         self.reject = false;
         self.facold = 1e-4;
+        self.n_acc = 0;
         check_finite(t, f)
     }
 
