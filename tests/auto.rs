@@ -209,7 +209,7 @@ fn switches_back_when_the_stiffness_fades() {
     show("auto, fading stiffness", ca, e);
     assert_eq!(sa.method().active(), Active::Explicit);
     assert!(
-        ca.method_switches >= 2 && ca.method_switches % 2 == 0,
+        ca.method_switches >= 2 && ca.method_switches.is_multiple_of(2),
         "{ca:?}"
     );
     assert!(ca.method_switches <= 6, "flip-flopping: {ca:?}");
