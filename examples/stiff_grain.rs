@@ -15,6 +15,13 @@
 //! | 50 µm, 0.3 s of flight (≈ 700 τ) | 272 / 1640 / 240–304 | 64 / 391 / 64 / 85–88 | 647 / 105–179 |
 //! | 6 mm ref-2002, 0.25 s | 14 / 86 / 11–12 | 29 / 176 / 29 / 38–78 | 292 / 47–74 |
 //!
+//! `auto` (measured 2026-12-14, same machine): one 50 µm hop 37 steps / 228 RHS / 53 µs, no
+//! switch (Dopri5's `h·|λ|` never stays above 2.97 for 15 of the hop's 37 steps); 0.3 s of
+//! flight 68 steps / 434 RHS / 14 Jacobians / 162 µs with one switch to Rodas (3.8× fewer RHS
+//! than Dopri5); the 6 mm grain 14 steps / 88 RHS, no switch. So for the mean SH of a 50 µm
+//! grain, a statistic of hops, neither Rodas nor auto is 3× cheaper than Dopri5: each hop
+//! (≈ 14 τ) is accuracy-limited, not stability-limited; only flights much longer than τ are.
+//!
 //! A hop of a tiny grain is too short to be stiff: Dopri5's step is set by accuracy there and
 //! it is 2–4× cheaper. Over long flights Dopri5 is held at its stability limit (h ≈ 1.1 ms ≈
 //! 2.5 τ, without a single stiffness flag) and Rodas takes 4× fewer steps and RHS
@@ -22,8 +29,8 @@
 use std::time::Instant;
 
 use saltation::integrators::{
-    Counters, Direction, Dopri5, Dopri5Options, FiredEvent, Integrator, ResetAction, Rodas,
-    RodasOptions, Solver, SolverOptions, System,
+    Auto, AutoOptions, Counters, Direction, Dopri5, Dopri5Options, FiredEvent, Integrator,
+    ResetAction, Rodas, RodasOptions, Solver, SolverOptions, System,
 };
 use saltation::physics::reference::Ref2002Params;
 use saltation::physics::{Flight, Fluid, ForceSet, Grain, LogLaw, Roughness};
@@ -135,21 +142,30 @@ fn report(label: &str, make: &dyn Fn(bool) -> Hop, y0: &[f64], t_end: f64) {
         t_end,
         |s| s.counters().jacobian_evals,
     );
+    let au = run(
+        || make(true),
+        Auto::new(AutoOptions::with_rtol(rtol)),
+        y0,
+        t_end,
+        |s| s.counters().jacobian_evals,
+    );
     println!("{label}");
     for (name, c) in [
         ("dopri5", &d5),
         ("rodas, analytic J", &ra),
         ("rodas, FD J", &rf),
+        ("auto", &au),
     ] {
         println!(
             "  {name:<18} t_end {:.6} s  steps {:>6} (+{:>3} rejected)  rhs {:>7}  jacobians {:>5}  \
-             stiffness flags {:>3}  {:>9.1} µs/solve  y = {:.6e} {:.6e} {:.6e} {:.6e}",
+             stiffness flags {:>3}  switches {:>2}  {:>9.1} µs/solve  y = {:.6e} {:.6e} {:.6e} {:.6e}",
             c.t_end,
             c.ctr.steps_accepted,
             c.ctr.steps_rejected,
             c.ctr.rhs_evals,
             c.jac,
             c.ctr.stiffness_flags,
+            c.ctr.method_switches,
             c.micros,
             c.y[0],
             c.y[1],
