@@ -119,6 +119,11 @@ pub struct Dopri5Options {
     pub fac_max: f64,
     /// PI-controller exponent β (0.04; 0 gives the classical controller).
     pub beta: f64,
+    /// Gustafsson's predictive step-size controller on accepted steps (as `rodas.f`'s,
+    /// `IWORK(2) = 1` there): `h_new = h / max(fac, facgus)`, `facgus = (h_old/h)·(err²/
+    /// err_old)^{1/5}/safety`, which shrinks the step ahead of an error that grows from step
+    /// to step (a grain's approach to the bed). Default off (Hairer's dopri5.f has none).
+    pub predictive: bool,
     /// Run Hairer's stiffness test on every accepted step and count flags (default on).
     pub stiffness_test: bool,
     /// Fixed-step mode (no error control; every step accepted). For convergence studies of
@@ -138,6 +143,7 @@ impl Default for Dopri5Options {
             fac_min: 0.2,
             fac_max: 10.0,
             beta: 0.04,
+            predictive: false,
             stiffness_test: true,
             fixed_step: None,
         }
@@ -209,6 +215,10 @@ pub struct Dopri5 {
     reject: bool,
     iasti: u32,
     nonsti: u32,
+    hlamb: f64,
+    n_acc: u64,
+    h_acc: f64,
+    err_acc: f64,
     w: Vec<f64>,
 }
 
@@ -223,6 +233,10 @@ crate::clone_reusing!(impl for Dopri5 {
     reject,
     iasti,
     nonsti,
+    hlamb,
+    n_acc,
+    h_acc,
+    err_acc,
     w,
 });
 
@@ -240,6 +254,10 @@ impl Dopri5 {
             reject: false,
             iasti: 0,
             nonsti: 0,
+            hlamb: 0.0,
+            n_acc: 0,
+            h_acc: 0.0,
+            err_acc: 1e-2,
             w: Vec::new(),
         }
     }
@@ -252,6 +270,37 @@ impl Dopri5 {
     /// The step size of the last accepted step.
     pub fn last_step_size(&self) -> f64 {
         self.h_used
+    }
+
+    /// Takes over at `(t, y)` from another method ([`super::Auto`]'s switch): the state, its
+    /// derivative, a fresh controller and stiffness test, a zero-length last step at `(t, y)`;
+    /// the first step is `min(HINIT, h_hint)`. Requires [`Integrator::start`] to have sized
+    /// the buffers (no allocation here).
+    /// The stiffness test's `h·|λ|` estimate of the last accepted step (0 before the first,
+    /// or when the test could not be evaluated).
+    pub(crate) fn stiffness_estimate(&self) -> f64 {
+        self.hlamb
+    }
+
+    pub(crate) fn switch_in<S: System + ?Sized>(
+        &mut self,
+        sys: &S,
+        t: f64,
+        y: &[f64],
+        h_hint: Option<f64>,
+        ctr: &mut Counters,
+    ) -> Result<(), IntegrationError> {
+        self.reinit(sys, t, y, ctr)?;
+        let n = self.n;
+        self.w[Y0 * n..(Y0 + 1) * n].copy_from_slice(y);
+        self.t_prev = t;
+        self.h_used = 0.0;
+        self.iasti = 0;
+        self.nonsti = 0;
+        self.hlamb = 0.0;
+        let h = self.initial_step(sys, ctr);
+        self.h = h_hint.map_or(h, |hh| h.min(hh));
+        Ok(())
     }
 
     fn row(&self, r: usize) -> &[f64] {
@@ -529,6 +578,19 @@ impl Dopri5 {
             if err <= 1.0 {
                 check_finite(t1, y1)?;
                 self.facold = err.max(1e-4);
+                if self.opts.predictive {
+                    // Gustafsson's predictive controller (as rodas.f's): extrapolates the
+                    // trend of the error over the last two accepted steps.
+                    if self.n_acc >= 1 {
+                        let facgus =
+                            (self.h_acc / h) * (err * err / self.err_acc).powf(expo1) / safe;
+                        let facgus = facc2.max(facc1.min(facgus));
+                        h_new = h / fac.max(facgus);
+                    }
+                    self.h_acc = h;
+                    self.err_acc = err.max(1e-2);
+                    self.n_acc += 1;
+                }
                 if self.opts.stiffness_test {
                     self.stiffness_test::<N>(h, ctr);
                 }
@@ -569,6 +631,7 @@ impl Dopri5 {
         ctr.rhs_evals += 1;
         self.reject = false;
         self.facold = 1e-4;
+        self.n_acc = 0;
         check_finite(t, f)
     }
 
@@ -597,6 +660,7 @@ impl Dopri5 {
     #[inline(always)]
     fn stiffness_test<const N: usize>(&mut self, h: f64, ctr: &mut Counters) {
         let (mut stnum, mut stden) = (0.0, 0.0);
+        self.hlamb = 0.0;
         let n = if N == 0 { self.n } else { N };
         let [_, _, _, _, _, _, _, _, k6, k7, y1, ysti, ..] = rows(&mut self.w, n);
         for i in 0..n {
@@ -605,6 +669,7 @@ impl Dopri5 {
         }
         if stden > 0.0 {
             let hlamb = h.abs() * (stnum / stden).sqrt();
+            self.hlamb = hlamb;
             if hlamb > 3.25 {
                 self.nonsti = 0;
                 self.iasti += 1;
