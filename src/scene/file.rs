@@ -308,7 +308,7 @@ pub struct ForcesSection {
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct IntegratorSection {
-    /// `dopri5` (default), `dop853`, `rk4`, `verlet` ([`crate::integrators::Method::NAMES`]).
+    /// `dopri5` (default), `dop853`, `rodas`, `auto`, `rk4`, `verlet` ([`crate::integrators::Method::NAMES`]).
     pub method: Option<String>,
     /// Fixed step (s) for rk4/verlet. Default 1e-4 s ([`DEFAULT_DT`]). Range [1e-9, 0.1] s
     /// ([`limits::DT`]), and duration/dt ≤ 10⁸ steps per grain (the solver's step budget),
