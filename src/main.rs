@@ -14,7 +14,7 @@ use saltation::integrators::Method;
 use saltation::io::{OutputSet, ACCURACY_FILES, CALIBRATE_FILES, REPRODUCE_FILES, RUN_FILES};
 use saltation::physics::{flume_shear_velocity, numbers, DragLaw, Fluid, Grain};
 use saltation::scene::{Scene, TEMPLATE};
-use saltation::sim::{Progress, SimError, WorldOutput};
+use saltation::sim::{CollisionStats, Progress, RecordSink, SimError};
 use saltation::studies::canonical::{self, Problem};
 use saltation::studies::ProgressSink;
 
@@ -842,21 +842,23 @@ fn run_scene(path: &Path, out: &Path, seed: Option<u64>) -> anyhow::Result<()> {
     let progress = Arc::new(Progress::new());
     signal_state().cooperative = Some(Arc::clone(&progress));
     let start = Instant::now();
-    let result = match simulate_with_bar(&scene, &progress) {
+    // The records are streamed into the staging directory as the run produces them.
+    let mut writer = saltation::io::RunWriter::new(staged.set(), &scene)?;
+    let stats = match simulate_with_bar(&scene, &progress, &mut writer) {
         Err(SimError::Cancelled) => return Err(Interrupted::ONE_SET.into()),
         r => r?,
     };
     let wall = start.elapsed().as_secs_f64();
-    saltation::io::write_run_into(staged.set(), &scene, &result, wall)?;
+    let summary = writer.finish(stats, wall)?;
     staged.commit()?;
-    let c = result.run.counters();
+    let c = summary.counters.run;
     eprintln!(
         "saltation: {} grain{}, {} hops ({} counted), {} grain-grain collisions, {} relaunches, {} surface hits, {:.3} s -> {}",
         scene.count,
         if scene.count == 1 { "" } else { "s" },
         c.hops,
         c.hops_counted,
-        result.collisions.len(),
+        stats.count,
         c.relaunches,
         c.surface_hits,
         wall,
@@ -919,7 +921,11 @@ const BAR_STEPS: u64 = 1000;
 
 /// Simulates on a worker thread; on a terminal, draws the progress (simulated time over the
 /// duration, grains, hops) every 100 ms. Nothing is drawn when stderr is not a terminal.
-fn simulate_with_bar(scene: &Scene, progress: &Progress) -> Result<WorldOutput, SimError> {
+fn simulate_with_bar(
+    scene: &Scene,
+    progress: &Progress,
+    sink: &mut (dyn RecordSink + Send),
+) -> Result<CollisionStats, SimError> {
     let bar = if std::io::stderr().is_terminal() {
         let b = ProgressBar::with_draw_target(Some(BAR_STEPS), ProgressDrawTarget::stderr());
         b.set_style(
@@ -942,7 +948,7 @@ fn simulate_with_bar(scene: &Scene, progress: &Progress) -> Result<WorldOutput, 
     std::thread::scope(|s| {
         let (done, wait) = std::sync::mpsc::channel::<()>();
         let worker = s.spawn(move || {
-            let r = saltation::sim::simulate_scene_with_progress(scene, progress);
+            let r = saltation::sim::simulate_scene_into(scene, progress, sink);
             let _ = done.send(());
             r
         });

@@ -118,13 +118,38 @@ fn dense_strip(n: usize, duration: f64) -> Scene {
     file.validate().unwrap()
 }
 
-/// The bytes of a run's output files (wall time written as 0).
+/// The bytes of a run's output files (wall time written as 0), held in memory and written
+/// at the end (`write_run`); and the same run streamed into its files as it runs (`RunWriter`,
+/// with a 1 kB budget, so that `hops.csv` goes through spill files and their merge), which
+/// must be the same bytes.
 fn output_bytes(scene: &Scene) -> Vec<(String, Vec<u8>)> {
     let out = simulate_scene(scene).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("run");
     saltation::io::write_run(&p, scene, &out, 0.0).unwrap();
-    let mut files: Vec<(String, Vec<u8>)> = std::fs::read_dir(&p)
+    let held = read_all(&p);
+    let q = dir.path().join("streamed");
+    let set = saltation::io::OutputSet::replace(&q, saltation::io::RUN_FILES).unwrap();
+    let mut w = saltation::io::RunWriter::new(&set, scene)
+        .unwrap()
+        .with_spill_budget(1024);
+    let stats = saltation::sim::simulate_scene_into(scene, &Default::default(), &mut w).unwrap();
+    // (A hop row is over 200 bytes: 20 rows pass the budget.)
+    assert!(w.hop_rows() < 20 || w.hop_spills() > 0);
+    w.finish(stats, 0.0).unwrap();
+    set.commit().unwrap();
+    let streamed = read_all(&q);
+    for ((n, a), (m, b)) in held.iter().zip(&streamed) {
+        assert_eq!(n, m);
+        assert!(a == b, "{n}: streamed differs from held");
+    }
+    assert_eq!(held.len(), streamed.len());
+    held
+}
+
+/// The files of an output directory, sorted by name.
+fn read_all(p: &std::path::Path) -> Vec<(String, Vec<u8>)> {
+    let mut files: Vec<(String, Vec<u8>)> = std::fs::read_dir(p)
         .unwrap()
         .map(|e| {
             let e = e.unwrap();

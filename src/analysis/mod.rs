@@ -10,7 +10,9 @@ pub mod calibration;
 pub mod eiv;
 pub mod figures;
 pub mod regression;
+pub mod sketch;
 pub mod stats;
 
 pub use regression::{fit_power_law, FitError, PowerLawFit};
+pub use sketch::{LogHistogram, StreamingSummary};
 pub use stats::Summary;

@@ -6,6 +6,7 @@
 mod calibration;
 mod run;
 mod set;
+mod spill;
 
 use std::path::Path;
 
@@ -13,7 +14,8 @@ use serde::Serialize;
 
 pub use calibration::{write_calibration, write_calibration_into};
 pub use run::{
-    write_run, write_run_into, HopStats, HopStatsPhysical, Numbers, RunSummary, SummaryCounters,
+    write_run, write_run_into, HopStats, HopStatsBuilder, HopStatsPhysical, Numbers, RunSummary,
+    RunWriter, SummaryCounters,
 };
 pub use set::{write_atomic, EncodeError, OutputError, OutputSet};
 

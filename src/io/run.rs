@@ -1,15 +1,22 @@
 //! The files of one run: `summary.json` ([`RunSummary`]), `hops.csv`, `collisions.csv` and
 //! `trajectories.csv`, written as one set ([`write_run`]).
 
-use std::path::Path;
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use super::{to_csv, OutputError, OutputSet, RUN_FILES};
+use super::spill::GrainSpill;
+use super::{OutputError, OutputSet, RUN_FILES};
+use crate::analysis::sketch::{StreamingSummary, EXACT_UP_TO};
 use crate::analysis::Summary;
 use crate::physics::{numbers, DragLaw};
 use crate::scene::{IntegratorChoice, Scene, SceneFile};
-use crate::sim::{CollisionStats, RunCounters, RunOutput, WorldOutput};
+use crate::sim::{
+    replay, CollisionRecord, CollisionStats, GrainEnd, HopRecord, RecordSink, RunCounters,
+    RunOutput, TrajectorySample, WorldOutput,
+};
 
 /// Dimensionless numbers of a scene (van Rijn 1984), SI.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -124,41 +131,86 @@ pub struct RunSummary {
 impl RunSummary {
     /// Summarises a run.
     pub fn of(scene: &Scene, out: &RunOutput, wall_seconds: f64) -> Self {
-        let ustar = scene.flow.shear_velocity;
         // Each counted hop with its own grain's diameter: SH/D and SL/D of a mixed-size scene
         // normalise every grain by its own D.
-        let counted: Vec<_> = out
-            .grains
-            .iter()
-            .flat_map(|g| g.hops.iter().map(move |h| (g.diameter, h)))
-            .filter(|(_, h)| h.counted)
-            .collect();
-        let col = |f: &dyn Fn(f64, &crate::sim::HopRecord) -> f64| {
-            Summary::of(&counted.iter().map(|&(d, h)| f(d, h)).collect::<Vec<_>>())
-        };
+        let mut b = HopStatsBuilder::new(scene.flow.shear_velocity, EXACT_UP_TO);
+        for g in &out.grains {
+            for h in g.hops.iter().filter(|h| h.counted) {
+                b.push(g.diameter, h.sh, h.sl, h.sv, h.duration);
+            }
+        }
+        Self::with(scene, &b, out.counters(), wall_seconds)
+    }
+
+    /// The summary of a scene's run from its hop statistics and counters.
+    fn with(
+        scene: &Scene,
+        stats: &HopStatsBuilder,
+        counters: RunCounters,
+        wall_seconds: f64,
+    ) -> Self {
+        let (stats, stats_physical) = stats.finish();
         Self {
             version: env!("CARGO_PKG_VERSION"),
             scene: scene.file.clone(),
             seed: scene.seed,
             integrator: scene.integrator,
             numbers: Numbers::of(scene),
-            stats: HopStats {
-                sh_over_d: col(&|d, h| h.sh / d),
-                sl_over_d: col(&|d, h| h.sl / d),
-                sv_over_ustar: col(&|_, h| h.sv / ustar),
-            },
-            stats_physical: HopStatsPhysical {
-                sh: col(&|_, h| h.sh),
-                sl: col(&|_, h| h.sl),
-                sv: col(&|_, h| h.sv),
-                duration: col(&|_, h| h.duration),
-            },
+            stats,
+            stats_physical,
             counters: SummaryCounters {
-                run: out.counters(),
+                run: counters,
                 wall_seconds,
             },
             collisions: None,
         }
+    }
+}
+
+/// The statistics of `summary.json`, one counted hop at a time, in grain order (each grain's
+/// hops in time order), in bounded memory ([`StreamingSummary`]): bit-identical to the
+/// statistics of all the values up to the exact limit, sketched beyond it.
+#[derive(Debug, Clone)]
+pub struct HopStatsBuilder {
+    ustar: f64,
+    /// SH/D, SL/D, SV/u*, SH, SL, SV, duration.
+    cols: [StreamingSummary; 7],
+}
+
+impl HopStatsBuilder {
+    /// For a scene of shear velocity `ustar` (m/s), quantiles exact up to `exact_up_to`
+    /// counted hops.
+    pub fn new(ustar: f64, exact_up_to: usize) -> Self {
+        Self {
+            ustar,
+            cols: std::array::from_fn(|_| StreamingSummary::with_exact_limit(exact_up_to)),
+        }
+    }
+
+    /// Adds a counted hop of a grain of diameter `d` (m): SH, SL (m), SV (m/s), duration (s).
+    pub fn push(&mut self, d: f64, sh: f64, sl: f64, sv: f64, duration: f64) {
+        let v = [sh / d, sl / d, sv / self.ustar, sh, sl, sv, duration];
+        for (c, x) in self.cols.iter_mut().zip(v) {
+            c.push(x);
+        }
+    }
+
+    /// The dimensionless and the physical statistics.
+    pub fn finish(&self) -> (HopStats, HopStatsPhysical) {
+        let s: Vec<Summary> = self.cols.iter().map(StreamingSummary::finish).collect();
+        (
+            HopStats {
+                sh_over_d: s[0],
+                sl_over_d: s[1],
+                sv_over_ustar: s[2],
+            },
+            HopStatsPhysical {
+                sh: s[3],
+                sl: s[4],
+                sv: s[5],
+                duration: s[6],
+            },
+        )
     }
 }
 
@@ -171,24 +223,9 @@ pub fn write_run_into(
     world: &WorldOutput,
     wall_seconds: f64,
 ) -> Result<(), OutputError> {
-    let out = &world.run;
-    let mut summary = RunSummary::of(scene, out, wall_seconds);
-    if scene.collision.is_some() {
-        summary.collisions = Some(world.stats);
-    }
-    set.write_json("summary.json", &summary)?;
-    let p = set.dir().join("hops.csv");
-    set.write("hops.csv", &to_csv(&p, out.hops())?)?;
-    if scene.collision.is_some() {
-        let p = set.dir().join("collisions.csv");
-        set.write("collisions.csv", &to_csv(&p, world.collisions.iter())?)?;
-    }
-    if scene.trajectories_dt.is_some() {
-        let p = set.dir().join("trajectories.csv");
-        let rows = out.grains.iter().flat_map(|g| g.trajectory.iter());
-        set.write("trajectories.csv", &to_csv(&p, rows)?)?;
-    }
-    Ok(())
+    let mut w = RunWriter::new(set, scene)?;
+    replay(world, &mut w);
+    w.finish(world.stats, wall_seconds).map(|_| ())
 }
 
 /// Writes a run's files ([`write_run_into`]) into `dir` as one set that replaces `dir`
@@ -203,4 +240,174 @@ pub fn write_run(
     let set = OutputSet::replace(dir, RUN_FILES)?;
     write_run_into(&set, scene, world, wall_seconds)?;
     set.commit()
+}
+
+/// Bytes of each grain-ordered file's rows held in memory before they spill to disk.
+const SPILL_BUDGET: usize = 8 << 20;
+
+/// Bytes of a hop's payload in the spill: counted (1), D, SH, SL, SV, duration (5 × 8).
+const HOP_PAYLOAD: usize = 41;
+
+/// The files of a run, written while it runs: a [`RecordSink`] that streams `collisions.csv`
+/// as collisions are resolved and `hops.csv` and `trajectories.csv` through bounded buffers
+/// (rows held up to 8 MB per file, then spilled to hidden files of the set's staging directory
+/// and merged into grain order at the end), and computes the summary's statistics on the way
+/// ([`HopStatsBuilder`]). [`RunWriter::finish`] writes the rest; the files are the same bytes
+/// as [`write_run_into`] of the run held in memory. The caller commits the set.
+///
+/// A write error is kept and returned by [`RunWriter::finish`] (the sink's calls cannot fail);
+/// the records after it are dropped.
+pub struct RunWriter<'a> {
+    set: &'a OutputSet,
+    scene: &'a Scene,
+    hops: GrainSpill,
+    trajectories: Option<GrainSpill>,
+    collisions: Option<(PathBuf, csv::Writer<BufWriter<File>>)>,
+    counters: RunCounters,
+    exact_up_to: usize,
+    error: Option<OutputError>,
+}
+
+impl<'a> RunWriter<'a> {
+    /// A writer into `set` (which must declare [`RUN_FILES`]) for a run of `scene`.
+    pub fn new(set: &'a OutputSet, scene: &'a Scene) -> Result<Self, OutputError> {
+        for name in ["hops.csv", "trajectories.csv", "summary.json"] {
+            set.check_declared(name)?;
+        }
+        let collisions = match scene.collision {
+            Some(_) => {
+                let p = set.dir().join("collisions.csv");
+                let f = set.create("collisions.csv")?;
+                Some((p, csv::Writer::from_writer(BufWriter::new(f))))
+            }
+            None => None,
+        };
+        Ok(Self {
+            set,
+            scene,
+            hops: GrainSpill::new(set.dir().join("hops.csv"), HOP_PAYLOAD, SPILL_BUDGET),
+            trajectories: scene
+                .trajectories_dt
+                .map(|_| GrainSpill::new(set.dir().join("trajectories.csv"), 0, SPILL_BUDGET)),
+            collisions,
+            counters: RunCounters::default(),
+            exact_up_to: EXACT_UP_TO,
+            error: None,
+        })
+    }
+
+    /// Quantiles exact up to `n` counted hops instead of [`EXACT_UP_TO`] (to test the sketched
+    /// regime, and memory past it, on short runs).
+    pub fn with_exact_limit(mut self, n: usize) -> Self {
+        self.exact_up_to = n;
+        self
+    }
+
+    /// Holds at most about `bytes` of each grain-ordered file's rows in memory (8 MB by
+    /// default) before spilling them; call before the run (rows taken are dropped).
+    pub fn with_spill_budget(mut self, bytes: usize) -> Self {
+        self.hops = GrainSpill::new(self.set.dir().join("hops.csv"), HOP_PAYLOAD, bytes);
+        if self.trajectories.is_some() {
+            self.trajectories = Some(GrainSpill::new(
+                self.set.dir().join("trajectories.csv"),
+                0,
+                bytes,
+            ));
+        }
+        self
+    }
+
+    /// Spill files made so far for `hops.csv` (0 while its rows fit the in-memory budget).
+    pub fn hop_spills(&self) -> usize {
+        self.hops.spilled()
+    }
+
+    /// Hop rows taken so far.
+    pub fn hop_rows(&self) -> u64 {
+        self.hops.rows()
+    }
+
+    /// Writes `hops.csv`, `trajectories.csv` and `summary.json` (with `stats` when the scene
+    /// has a collision model) and returns the summary.
+    pub fn finish(
+        self,
+        stats: CollisionStats,
+        wall_seconds: f64,
+    ) -> Result<RunSummary, OutputError> {
+        if let Some(e) = self.error {
+            return Err(e);
+        }
+        if let Some((p, w)) = self.collisions {
+            w.into_inner()
+                .map_err(|e| OutputError::encode(&p, e.into_error()))?
+                .flush()
+                .map_err(|source| OutputError::Io { path: p, source })?;
+        }
+        let mut b = HopStatsBuilder::new(self.scene.flow.shear_velocity, self.exact_up_to);
+        self.hops.finish(|_, p| {
+            if p[0] != 0 {
+                let f = |k: usize| {
+                    f64::from_le_bytes(p[1 + 8 * k..9 + 8 * k].try_into().expect("8 bytes"))
+                };
+                b.push(f(0), f(1), f(2), f(3), f(4));
+            }
+        })?;
+        if let Some(t) = self.trajectories {
+            t.finish(|_, _| {})?;
+        }
+        let mut summary = RunSummary::with(self.scene, &b, self.counters, wall_seconds);
+        if self.scene.collision.is_some() {
+            summary.collisions = Some(stats);
+        }
+        self.set.write_json("summary.json", &summary)?;
+        Ok(summary)
+    }
+}
+
+impl RecordSink for RunWriter<'_> {
+    fn hops(&mut self, grain: usize, diameter: f64, hops: &[HopRecord]) {
+        self.counters.add_hops(hops);
+        let mut payload = [0u8; HOP_PAYLOAD];
+        for h in hops {
+            if self.error.is_some() {
+                return;
+            }
+            payload[0] = u8::from(h.counted);
+            for (k, v) in [diameter, h.sh, h.sl, h.sv, h.duration].iter().enumerate() {
+                payload[1 + 8 * k..9 + 8 * k].copy_from_slice(&v.to_le_bytes());
+            }
+            if let Err(e) = self.hops.push(grain, &payload, h) {
+                self.error = Some(e);
+            }
+        }
+    }
+
+    fn samples(&mut self, grain: usize, samples: &[TrajectorySample]) {
+        let Some(t) = &mut self.trajectories else {
+            return;
+        };
+        for s in samples {
+            if self.error.is_some() {
+                return;
+            }
+            if let Err(e) = t.push(grain, &[], s) {
+                self.error = Some(e);
+            }
+        }
+    }
+
+    fn collision(&mut self, c: &CollisionRecord) {
+        if self.error.is_some() {
+            return;
+        }
+        if let Some((p, w)) = &mut self.collisions {
+            if let Err(e) = w.serialize(c) {
+                self.error = Some(OutputError::encode(p, e));
+            }
+        }
+    }
+
+    fn grain_done(&mut self, _grain: usize, end: &GrainEnd) {
+        self.counters.add_grain(end);
+    }
 }

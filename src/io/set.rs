@@ -325,6 +325,26 @@ impl OutputSet {
             .map_err(io_err(&p))
     }
 
+    /// Fails with [`OutputError::Undeclared`] unless `name` is one of the set's files.
+    pub fn check_declared(&self, name: &str) -> Result<(), OutputError> {
+        if self.files.contains(&name) {
+            Ok(())
+        } else {
+            Err(OutputError::Undeclared {
+                dir: self.shown.clone(),
+                entry: name.to_string(),
+            })
+        }
+    }
+
+    /// Creates one file of the set for writing as it is produced (a streamed file; created
+    /// like `File::create`, fsynced at the commit).
+    pub fn create(&self, name: &str) -> Result<File, OutputError> {
+        self.check_declared(name)?;
+        let p = self.staging.join(name);
+        File::create(&p).map_err(io_err(&p))
+    }
+
     /// Writes one file of the set as pretty JSON with a trailing newline ([`super::to_json`]).
     pub fn write_json<T: serde::Serialize + ?Sized>(
         &self,

@@ -11,11 +11,11 @@ mod world;
 pub use grain::{guard, GrainCounters, GrainSystem, HopRecord};
 pub use progress::Progress;
 pub use records::{
-    CollisionRecord, CollisionStats, GrainRun, RunCounters, RunOutput, TrajectorySample,
-    WorldOutput,
+    replay, CollectSink, CollisionRecord, CollisionStats, CollisionTally, GrainEnd, GrainRun,
+    RecordSink, RunCounters, RunOutput, TrajectorySample, WorldOutput,
 };
 pub use run::{
-    release_state, run_scene, run_scene_with_progress, simulate_scene,
+    release_state, run_scene, run_scene_with_progress, simulate_scene, simulate_scene_into,
     simulate_scene_with_progress, SimError,
 };
 pub use world::run_world;

@@ -68,6 +68,29 @@ pub struct RunCounters {
     pub stiffness_flags: u64,
 }
 
+impl RunCounters {
+    /// Counts hops.
+    pub fn add_hops(&mut self, hops: &[HopRecord]) {
+        self.hops += hops.len() as u64;
+        self.hops_counted += hops.iter().filter(|h| h.counted).count() as u64;
+    }
+
+    /// Adds a finished grain's counters.
+    pub fn add_grain(&mut self, end: &GrainEnd) {
+        let (g, i) = (&end.grain, &end.integrator);
+        self.bed_impacts += g.bed_impacts;
+        self.repeated_impacts += g.repeated_impacts;
+        self.stops += g.stops;
+        self.relaunches += g.relaunches;
+        self.surface_hits += g.surface_hits;
+        self.grains_resting += u64::from(end.resting);
+        self.rhs_evals += i.rhs_evals;
+        self.steps_accepted += i.steps_accepted;
+        self.steps_rejected += i.steps_rejected;
+        self.stiffness_flags += i.stiffness_flags;
+    }
+}
+
 /// The records of a run, in grain order.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunOutput {
@@ -97,18 +120,13 @@ impl RunOutput {
     pub fn counters(&self) -> RunCounters {
         let mut c = RunCounters::default();
         for g in &self.grains {
-            c.hops += g.hops.len() as u64;
-            c.hops_counted += g.hops.iter().filter(|h| h.counted).count() as u64;
-            c.bed_impacts += g.grain.bed_impacts;
-            c.repeated_impacts += g.grain.repeated_impacts;
-            c.stops += g.grain.stops;
-            c.relaunches += g.grain.relaunches;
-            c.surface_hits += g.grain.surface_hits;
-            c.grains_resting += u64::from(g.resting);
-            c.rhs_evals += g.integrator.rhs_evals;
-            c.steps_accepted += g.integrator.steps_accepted;
-            c.steps_rejected += g.integrator.steps_rejected;
-            c.stiffness_flags += g.integrator.stiffness_flags;
+            c.add_hops(&g.hops);
+            c.add_grain(&GrainEnd {
+                diameter: g.diameter,
+                grain: g.grain,
+                integrator: g.integrator,
+                resting: g.resting,
+            });
         }
         c
     }
@@ -176,20 +194,9 @@ pub struct CollisionStats {
 impl CollisionStats {
     /// Summarises collision records over the grains' total lifetime (s).
     pub fn of(records: &[CollisionRecord], lifetime: f64, windows: u64) -> Self {
-        let n = records.len() as f64;
-        let gt1: Vec<_> = records.iter().filter(|c| c.beta > 1.0).collect();
-        Self {
-            count: records.len() as u64,
-            per_grain_second: if lifetime > 0.0 {
-                2.0 * n / lifetime
-            } else {
-                0.0
-            },
-            beta_gt_1_fraction: if n > 0.0 { gt1.len() as f64 / n } else { 0.0 },
-            energy_added: gt1.iter().map(|c| c.ke_after - c.ke_before).sum(),
-            energy_change: records.iter().map(|c| c.ke_after - c.ke_before).sum(),
-            windows,
-        }
+        let mut t = CollisionTally::default();
+        records.iter().for_each(|c| t.add(c));
+        t.stats(lifetime, windows)
     }
 }
 
@@ -202,4 +209,177 @@ pub struct WorldOutput {
     pub collisions: Vec<CollisionRecord>,
     /// Summary.
     pub stats: CollisionStats,
+}
+
+/// The running counts of a [`CollisionStats`], one collision at a time: the same sums in the
+/// same order as [`CollisionStats::of`], so the same bits, without holding the records.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CollisionTally {
+    count: u64,
+    beta_gt_1: u64,
+    energy_added: f64,
+    energy_change: f64,
+}
+
+impl Default for CollisionTally {
+    fn default() -> Self {
+        // An empty sum's value, as `CollisionStats::of` sums (`Sum for f64`).
+        let empty: f64 = [0.0f64; 0].iter().sum();
+        Self {
+            count: 0,
+            beta_gt_1: 0,
+            energy_added: empty,
+            energy_change: empty,
+        }
+    }
+}
+
+impl CollisionTally {
+    /// Counts one collision.
+    pub fn add(&mut self, c: &CollisionRecord) {
+        self.count += 1;
+        let de = c.ke_after - c.ke_before;
+        if c.beta > 1.0 {
+            self.beta_gt_1 += 1;
+            self.energy_added += de;
+        }
+        self.energy_change += de;
+    }
+
+    /// Collisions counted.
+    pub fn count(&self) -> u64 {
+        self.count
+    }
+
+    /// The summary over the grains' total lifetime (s) and the windows used.
+    pub fn stats(&self, lifetime: f64, windows: u64) -> CollisionStats {
+        let n = self.count as f64;
+        CollisionStats {
+            count: self.count,
+            per_grain_second: if lifetime > 0.0 {
+                2.0 * n / lifetime
+            } else {
+                0.0
+            },
+            beta_gt_1_fraction: if n > 0.0 {
+                self.beta_gt_1 as f64 / n
+            } else {
+                0.0
+            },
+            energy_added: self.energy_added,
+            energy_change: self.energy_change,
+            windows,
+        }
+    }
+}
+
+/// What a grain ended with, besides its hops and samples.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GrainEnd {
+    /// The grain's diameter D (m).
+    pub diameter: f64,
+    /// Grain counters.
+    pub grain: GrainCounters,
+    /// Integrator counters.
+    pub integrator: Counters,
+    /// Whether the grain came to rest.
+    pub resting: bool,
+}
+
+/// Where a run puts its records as they become final, so that a run need not hold them all
+/// (the `saltation run` writer streams them to its files: `saltation::io::RunWriter`).
+///
+/// The order of the calls is deterministic (never the thread count's): hops and trajectory
+/// samples of one grain arrive in time order, grains interleaved (window by window, grain
+/// order within a window, for a run with collisions; grain by grain without); collisions in
+/// the order they were resolved; each grain's [`RecordSink::grain_done`] once, in grain
+/// order, after its last hop and sample.
+pub trait RecordSink {
+    /// Hops of grain `grain` (diameter `diameter`) that can no longer change.
+    fn hops(&mut self, grain: usize, diameter: f64, hops: &[HopRecord]);
+    /// Trajectory samples of grain `grain` that can no longer change.
+    fn samples(&mut self, grain: usize, samples: &[TrajectorySample]);
+    /// A grain–grain collision, resolved.
+    fn collision(&mut self, c: &CollisionRecord);
+    /// Grain `grain` is done.
+    fn grain_done(&mut self, grain: usize, end: &GrainEnd);
+}
+
+/// A [`RecordSink`] that keeps everything: the records of [`WorldOutput`].
+#[derive(Debug, Clone, Default)]
+pub struct CollectSink {
+    grains: Vec<GrainRun>,
+    collisions: Vec<CollisionRecord>,
+}
+
+impl CollectSink {
+    /// A sink for `n` grains.
+    pub fn new(n: usize) -> Self {
+        Self {
+            grains: (0..n)
+                .map(|_| GrainRun {
+                    diameter: f64::NAN,
+                    hops: Vec::new(),
+                    trajectory: Vec::new(),
+                    grain: GrainCounters::default(),
+                    integrator: Counters::default(),
+                    resting: false,
+                })
+                .collect(),
+            collisions: Vec::new(),
+        }
+    }
+
+    /// The records, with the run's collision summary.
+    pub fn into_output(self, stats: CollisionStats) -> WorldOutput {
+        WorldOutput {
+            run: RunOutput {
+                grains: self.grains,
+            },
+            collisions: self.collisions,
+            stats,
+        }
+    }
+}
+
+impl RecordSink for CollectSink {
+    fn hops(&mut self, grain: usize, _diameter: f64, hops: &[HopRecord]) {
+        self.grains[grain].hops.extend_from_slice(hops);
+    }
+    fn samples(&mut self, grain: usize, samples: &[TrajectorySample]) {
+        self.grains[grain].trajectory.extend_from_slice(samples);
+    }
+    fn collision(&mut self, c: &CollisionRecord) {
+        self.collisions.push(c.clone());
+    }
+    fn grain_done(&mut self, grain: usize, end: &GrainEnd) {
+        let g = &mut self.grains[grain];
+        g.diameter = end.diameter;
+        g.grain = end.grain;
+        g.integrator = end.integrator;
+        g.resting = end.resting;
+    }
+}
+
+/// Feeds a [`WorldOutput`] held in memory to a sink, grain by grain (the order of a run
+/// without collisions; a streaming writer's files do not depend on the order of grains).
+pub fn replay(out: &WorldOutput, sink: &mut dyn RecordSink) {
+    for (i, g) in out.run.grains.iter().enumerate() {
+        sink.hops(i, g.diameter, &g.hops);
+        sink.samples(i, &g.trajectory);
+    }
+    for c in &out.collisions {
+        sink.collision(c);
+    }
+    for (i, g) in out.run.grains.iter().enumerate() {
+        sink.grain_done(
+            i,
+            &GrainEnd {
+                diameter: g.diameter,
+                grain: g.grain,
+                integrator: g.integrator,
+                resting: g.resting,
+            },
+        );
+    }
 }

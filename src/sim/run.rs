@@ -5,7 +5,9 @@
 use rayon::prelude::*;
 
 use super::grain::GrainSystem;
-use super::records::{GrainRun, RunOutput, TrajectorySample};
+use super::records::{
+    CollectSink, CollisionStats, GrainEnd, GrainRun, RecordSink, RunOutput, TrajectorySample,
+};
 use super::Progress;
 use crate::integrators::{
     IntegrationError, Integrator, MethodVisitor, ResetAction, Solver, SolverOptions, StepOutcome,
@@ -94,16 +96,61 @@ pub fn run_scene(scene: &Scene) -> Result<RunOutput, SimError> {
 /// [`run_scene`], reporting to `progress` and stopping with [`SimError::Cancelled`] when it is
 /// cancelled.
 pub fn run_scene_with_progress(scene: &Scene, progress: &Progress) -> Result<RunOutput, SimError> {
+    let mut sink = CollectSink::new(scene.count);
+    run_scene_into(scene, progress, &mut sink)?;
+    Ok(sink.into_output(CollisionStats::default()).run)
+}
+
+/// Grains run at once (in parallel) before their records go to the sink: the records held
+/// in memory are those of at most this many grains.
+const BATCH: usize = 1024;
+
+/// [`run_scene_with_progress`], handing each grain's records to `sink` (grain by grain) instead
+/// of keeping them: grains run in parallel batches of [`BATCH`], so at most one batch's records
+/// are held.
+pub fn run_scene_into(
+    scene: &Scene,
+    progress: &Progress,
+    sink: &mut dyn RecordSink,
+) -> Result<(), SimError> {
     progress.start(scene.count, scene.duration * scene.count as f64);
     // Every grain runs to its end (or error) and the first error in grain order is reported:
     // a short-circuiting parallel collect would report whichever failing grain a thread met
     // first, and the same scene could fail differently from run to run.
-    let results: Vec<Result<GrainRun, SimError>> = (0..scene.count)
-        .into_par_iter()
-        .map(|i| run_grain_with_progress(scene, i, progress))
-        .collect();
-    let grains: Result<Vec<GrainRun>, SimError> = results.into_iter().collect();
-    Ok(RunOutput { grains: grains? })
+    let mut first_error = None;
+    for lo in (0..scene.count).step_by(BATCH) {
+        let hi = (lo + BATCH).min(scene.count);
+        let results: Vec<Result<GrainRun, SimError>> = (lo..hi)
+            .into_par_iter()
+            .map(|i| run_grain_with_progress(scene, i, progress))
+            .collect();
+        for (i, r) in (lo..hi).zip(results) {
+            match r {
+                Ok(g) if first_error.is_none() => {
+                    sink.hops(i, g.diameter, &g.hops);
+                    sink.samples(i, &g.trajectory);
+                    sink.grain_done(
+                        i,
+                        &GrainEnd {
+                            diameter: g.diameter,
+                            grain: g.grain,
+                            integrator: g.integrator,
+                            resting: g.resting,
+                        },
+                    );
+                }
+                Ok(_) => {}
+                Err(e) => {
+                    first_error.get_or_insert(e);
+                }
+            }
+        }
+        if first_error.is_some() {
+            // The first error in grain order is in this batch.
+            break;
+        }
+    }
+    first_error.map_or(Ok(()), Err)
 }
 
 /// Runs grain `i` alone.
@@ -241,12 +288,24 @@ pub fn simulate_scene_with_progress(
     scene: &Scene,
     progress: &Progress,
 ) -> Result<super::WorldOutput, SimError> {
+    let mut sink = CollectSink::new(scene.count);
+    let stats = simulate_scene_into(scene, progress, &mut sink)?;
+    Ok(sink.into_output(stats))
+}
+
+/// [`simulate_scene_with_progress`], handing the records to `sink` as they become final
+/// instead of keeping them (see [`RecordSink`] for the order); returns the collision summary
+/// (the default without a collision model).
+pub fn simulate_scene_into(
+    scene: &Scene,
+    progress: &Progress,
+    sink: &mut dyn RecordSink,
+) -> Result<CollisionStats, SimError> {
     match &scene.collision {
-        Some(cfg) if scene.count > 1 => super::world::run_world_with_progress(scene, cfg, progress),
-        _ => Ok(super::WorldOutput {
-            run: run_scene_with_progress(scene, progress)?,
-            collisions: Vec::new(),
-            stats: Default::default(),
-        }),
+        Some(cfg) if scene.count > 1 => super::world::run_world_into(scene, cfg, progress, sink),
+        _ => {
+            run_scene_into(scene, progress, sink)?;
+            Ok(CollisionStats::default())
+        }
     }
 }

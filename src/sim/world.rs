@@ -42,7 +42,9 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 use super::grain::GrainSystem;
-use super::records::{CollisionRecord, CollisionStats, GrainRun, RunOutput, WorldOutput};
+use super::records::{
+    CollectSink, CollisionRecord, CollisionStats, CollisionTally, GrainEnd, RecordSink, WorldOutput,
+};
 use super::run::release_state;
 use super::slot::{Piece, Slot};
 use super::{Progress, SimError, PAIR_STREAM};
@@ -65,22 +67,37 @@ pub fn run_world_with_progress(
     cfg: &CollisionConfig,
     progress: &Progress,
 ) -> Result<WorldOutput, SimError> {
+    let mut sink = CollectSink::new(scene.count);
+    let stats = run_world_into(scene, cfg, progress, &mut sink)?;
+    Ok(sink.into_output(stats))
+}
+
+/// [`run_world_with_progress`], handing hops and trajectory samples to `sink` window by
+/// window as they become final, and collisions as they are resolved, instead of keeping them.
+pub(super) fn run_world_into(
+    scene: &Scene,
+    cfg: &CollisionConfig,
+    progress: &Progress,
+    sink: &mut dyn RecordSink,
+) -> Result<CollisionStats, SimError> {
     /// Runs the world with the scene's method.
     struct Visit<'a> {
         scene: &'a Scene,
         cfg: &'a CollisionConfig,
         progress: &'a Progress,
+        sink: &'a mut dyn RecordSink,
     }
     impl MethodVisitor<GrainSystem> for Visit<'_> {
-        type Output = Result<WorldOutput, SimError>;
+        type Output = Result<CollisionStats, SimError>;
         fn visit<I: Integrator<GrainSystem> + Clone + Send>(self, method: I) -> Self::Output {
-            World::new(self.scene, self.cfg, || method.clone())?.run(self.progress)
+            World::new(self.scene, self.cfg, || method.clone())?.run(self.progress, self.sink)
         }
     }
     scene.integrator.visit(Visit {
         scene,
         cfg,
         progress,
+        sink,
     })
 }
 
@@ -90,7 +107,12 @@ struct World<'s, I: Integrator<GrainSystem>> {
     slots: Vec<Slot<I>>,
     excluded: HashSet<(usize, usize)>,
     pair_counts: HashMap<(usize, usize), u64>,
+    /// Collisions resolved in the current window (handed to the sink at its end).
     collisions: Vec<CollisionRecord>,
+    /// Running counts of the collisions handed on.
+    tally: CollisionTally,
+    /// Hops handed to the sink so far.
+    hops_out: usize,
     windows: u64,
     boxes: Vec<SweptBox>,
     candidates: Vec<(usize, usize)>,
@@ -152,6 +174,8 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             excluded: HashSet::new(),
             pair_counts: HashMap::new(),
             collisions: Vec::new(),
+            tally: CollisionTally::default(),
+            hops_out: 0,
             windows: 0,
             boxes: Vec::new(),
             candidates: Vec::new(),
@@ -165,7 +189,11 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         })
     }
 
-    fn run(mut self, progress: &Progress) -> Result<WorldOutput, SimError> {
+    fn run(
+        mut self,
+        progress: &Progress,
+        sink: &mut dyn RecordSink,
+    ) -> Result<CollisionStats, SimError> {
         let t_first = self
             .slots
             .iter()
@@ -194,12 +222,12 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             let hi = (t + dt).min(t_last).min(next_release.max(t + 1e-9));
             self.check_releases(t)?;
             self.window(t, hi)?;
-            let hops: usize = self.slots.iter().map(|s| s.hops.len()).sum();
-            progress.add(hi - t, (hops - hops_reported) as u64);
-            hops_reported = hops;
+            self.hand_on(sink);
+            progress.add(hi - t, (self.hops_out - hops_reported) as u64);
+            hops_reported = self.hops_out;
             t = hi;
         }
-        self.finish()
+        self.finish(sink)
     }
 
     /// Grains released at `t` must not overlap (or touch) a grain already in flight: a pair
@@ -592,31 +620,50 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         });
     }
 
-    fn finish(mut self) -> Result<WorldOutput, SimError> {
+    /// Hands the records made final by the last commit to the sink (grain order) and the
+    /// window's collisions (resolution order), so that the world holds only what a rollback
+    /// may still change.
+    fn hand_on(&mut self, sink: &mut dyn RecordSink) {
+        for c in self.collisions.drain(..) {
+            self.tally.add(&c);
+            sink.collision(&c);
+        }
+        for (i, s) in self.slots.iter_mut().enumerate() {
+            if !s.hops.is_empty() {
+                self.hops_out += s.hops.len();
+                sink.hops(i, s.diameter, &s.hops);
+                s.hops.clear();
+            }
+            if !s.trajectory.is_empty() {
+                sink.samples(i, &s.trajectory);
+                s.trajectory.clear();
+            }
+        }
+    }
+
+    fn finish(mut self, sink: &mut dyn RecordSink) -> Result<CollisionStats, SimError> {
+        self.hand_on(sink);
         let mut lifetime = 0.0;
-        let mut grains = Vec::with_capacity(self.slots.len());
-        for s in self.slots.iter_mut() {
-            let mut hops = std::mem::take(&mut s.hops);
-            hops.append(&mut s.live.system_mut().hops);
-            s.trajectory.append(&mut s.pending);
+        for (i, s) in self.slots.iter_mut().enumerate() {
+            let hops = &mut s.live.system_mut().hops;
+            sink.hops(i, s.diameter, hops);
+            hops.clear();
+            sink.samples(i, &s.pending);
+            s.pending.clear();
             let end = s.finished_at.unwrap_or(s.t_end);
             lifetime += end - s.t_release;
             let sys = s.live.system();
-            grains.push(GrainRun {
-                diameter: s.diameter,
-                hops,
-                trajectory: std::mem::take(&mut s.trajectory),
-                grain: sys.counters,
-                integrator: s.live.counters(),
-                resting: sys.resting,
-            });
+            sink.grain_done(
+                i,
+                &GrainEnd {
+                    diameter: s.diameter,
+                    grain: sys.counters,
+                    integrator: s.live.counters(),
+                    resting: sys.resting,
+                },
+            );
         }
-        let stats = CollisionStats::of(&self.collisions, lifetime, self.windows);
-        Ok(WorldOutput {
-            run: RunOutput { grains },
-            collisions: self.collisions,
-            stats,
-        })
+        Ok(self.tally.stats(lifetime, self.windows))
     }
 }
 
