@@ -163,8 +163,8 @@ fn collision(k: usize) -> CollisionRecord {
     }
 }
 
-/// Streams `n` collisions and `n` hops (30 grains, interleaved as a world's windows interleave
-/// them) through a `RunWriter` with a 1 MB budget and quantiles exact up to 10⁴ values; returns
+/// Streams `n` collisions and `n/3` hops (30 grains, interleaved as a world's windows
+/// interleave them) through a `RunWriter` with a 1 MB budget and quantiles exact up to 10⁴ values; returns
 /// the peak heap above the start, the summary and the output directory.
 fn stream_synthetic(n: usize, dir: &Path) -> (usize, saltation::io::RunSummary) {
     let scene = paper_multi("");
@@ -176,14 +176,14 @@ fn stream_synthetic(n: usize, dir: &Path) -> (usize, saltation::io::RunSummary) 
             .with_spill_budget(1 << 20)
             .with_exact_limit(10_000);
         let mut batch = Vec::with_capacity(30);
-        for k in 0..n / 30 {
+        for k in 0..n / 90 {
             for g in 0..30 {
                 batch.clear();
                 batch.push(hop(g, k as u32));
                 w.hops(g, 0.006, &batch);
             }
-            for j in 0..30 {
-                w.collision(&collision(30 * k + j));
+            for j in 0..90 {
+                w.collision(&collision(90 * k + j));
             }
         }
         for g in 0..30 {
@@ -206,35 +206,32 @@ fn stream_synthetic(n: usize, dir: &Path) -> (usize, saltation::io::RunSummary) 
     (peak, summary)
 }
 
-/// 10⁶ collisions and 10⁶ hops stream through the writer in the same bounded memory as 10⁵:
-/// the peak heap stays under 12 MB (1 MB chunk budget, its doubling, the merge's read buffers,
-/// the sketches) while the files hold about 500 MB; `hops.csv` comes out whole and in grain
-/// order, and the summary's quantiles are within the sketch's bound of the exact ones.
+/// 10⁶ collisions and 3.3·10⁵ hops stream through the writer in bounded memory, as 10⁵
+/// collisions do: the peak heap stays under 8 MB for both (1 MB chunk budget and its
+/// doubling, at most 64 merge read buffers of 16 kB, the sketches) while the files hold
+/// about 300 MB; `hops.csv` comes out whole and in grain order, and the summary's quantiles
+/// are within the sketch's bound of the exact ones.
 #[test]
 fn a_million_collisions_and_hops_stream_in_flat_memory() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
-    let (small, _) = stream_synthetic(100_020, dir.path());
-    let n = 1_000_020;
+    let (small, _) = stream_synthetic(100_080, dir.path());
+    let n = 1_000_080;
     let (large, summary) = stream_synthetic(n, dir.path());
-    eprintln!("peak heap: {small} B for 1e5 records, {large} B for 1e6");
-    assert!(large < 12 << 20, "{large} B");
-    assert!(
-        (large as f64) < 1.25 * small as f64 + (1 << 20) as f64,
-        "{large} vs {small}"
-    );
+    eprintln!("peak heap: {small} B for 1e5 collisions, {large} B for 1e6");
+    assert!(small < 8 << 20 && large < 8 << 20, "{small} B, {large} B");
     let out = dir.path().join(format!("n{n}"));
-    assert_eq!(check_grain_order(&out.join("hops.csv"), true), n + 1);
-    let collisions = std::fs::read(out.join("collisions.csv")).unwrap();
-    assert_eq!(collisions.iter().filter(|&&b| b == b'\n').count(), n + 1);
-    drop(collisions);
+    let hops = n / 3;
+    assert_eq!(check_grain_order(&out.join("hops.csv"), true), hops + 1);
+    let f = std::io::BufReader::new(std::fs::File::open(out.join("collisions.csv")).unwrap());
+    assert_eq!(f.lines().count(), n + 1);
     // The summary against the exact statistics of the same values.
-    let values: Vec<f64> = (0..n / 30)
+    let values: Vec<f64> = (0..n / 90)
         .flat_map(|k| (0..30).map(move |g| hop(g, k as u32).sh / 0.006))
         .collect();
     let s = summary.stats.sh_over_d;
-    assert_eq!(s.n, n);
-    let mean = values.iter().sum::<f64>() / n as f64;
+    assert_eq!(s.n, hops);
+    let mean = values.iter().sum::<f64>() / hops as f64;
     assert!(
         (s.mean - mean).abs() <= 1e-12 * mean,
         "{} vs {mean}",

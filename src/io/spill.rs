@@ -9,7 +9,7 @@
 //! set's staging directory. At the end the chunks are merged by (grain, chunk): a grain's rows
 //! come out in the order they were taken, grains in increasing order, which is the file a run
 //! that held every record would write, byte for byte. Memory: one chunk plus one read buffer
-//! per spill file (a sixteenth of the budget each); more than [`MAX_CHUNKS`] spill files are first merged into one. The spill
+//! per spill file (1/64 of the budget each); more than [`MAX_CHUNKS`] spill files are first merged into one. The spill
 //! files are removed once merged; on an error the set's staging directory goes, with them.
 
 use std::cmp::Reverse;
@@ -167,10 +167,10 @@ impl GrainSpill {
         p
     }
 
-    /// Bytes of each spill file's read buffer in a merge: a sixteenth of the budget (4 kB …
-    /// 64 kB), so that the merge's buffers stay within the budget's order.
+    /// Bytes of each spill file's read buffer in a merge: 1/64 of the budget (4 kB … 64 kB),
+    /// so that the merge's [`MAX_CHUNKS`] buffers together stay within the budget's order.
     fn read_buffer(&self) -> usize {
-        (self.budget / 16).clamp(4 << 10, IO_BUFFER)
+        (self.budget / 64).clamp(4 << 10, IO_BUFFER)
     }
 
     /// Writes the in-memory chunk, sorted by grain, to a spill file.
