@@ -190,6 +190,45 @@ impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
         Ok(())
     }
 
+    /// The window ending at `hi` is final: commit the trajectory samples before `hi`, move the
+    /// checkpoints on, keep only the record the next window needs, and take the committed
+    /// hops out (into `hops`, for the sink).
+    ///
+    /// Buffers left empty are freed rather than kept (a grain completes a hop every few
+    /// hundred windows, and three solvers each kept a hop buffer: about 2 kB a grain).
+    pub(super) fn commit(&mut self, hi: f64) {
+        let n = self.pending.partition_point(|p| p.t < hi);
+        if n > 0 {
+            self.trajectory.extend(self.pending.drain(..n));
+            self.committed_samples += n as u64;
+        }
+        if self.cp_next.t() > self.cp_now.t() {
+            std::mem::swap(&mut self.cp_now, &mut self.cp_next);
+            let t_cp = self.cp_now.t();
+            // Keep the record from the new checkpoint on.
+            let first = self.record.partition_point(|p| p.t_b < t_cp);
+            let first = first.min(self.record.len().saturating_sub(1));
+            self.record.drain(..first);
+            // The old checkpoint is overwritten before it is used again.
+            self.cp_next.system_mut().hops = Vec::new();
+        }
+        // Hops completed before the checkpoint can no longer be rolled back.
+        let n = self.cp_now.system().hops.len();
+        if n > 0 {
+            let live = &mut self.live.system_mut().hops;
+            self.hops.extend(live.drain(..n));
+            if live.is_empty() {
+                *live = Vec::new();
+            }
+            self.cp_now.system_mut().hops = Vec::new();
+        }
+        // A record that grew in a busy window gives back most of its room.
+        let (len, cap) = (self.record.len(), self.record.capacity());
+        if cap > 16 && 4 * len < cap {
+            self.record.shrink_to(2 * len);
+        }
+    }
+
     /// Position and velocity at `t` from the record: the method's continuous output of the
     /// step that covers `t` (the later piece at a join: right-continuous, so at a reset the
     /// state after it), velocity its time derivative. Before the record: its first point;

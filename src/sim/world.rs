@@ -597,27 +597,10 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
     /// hops out.
     fn commit(&mut self, hi: f64) {
         // Each grain's own bookkeeping: independent, so in parallel.
-        self.slots.par_iter_mut().with_min_len(256).for_each(|s| {
-            let n = s.pending.partition_point(|p| p.t < hi);
-            if n > 0 {
-                s.trajectory.extend(s.pending.drain(..n));
-                s.committed_samples += n as u64;
-            }
-            if s.cp_next.t() > s.cp_now.t() {
-                std::mem::swap(&mut s.cp_now, &mut s.cp_next);
-                let t_cp = s.cp_now.t();
-                // Keep the record from the new checkpoint on.
-                let first = s.record.partition_point(|p| p.t_b < t_cp);
-                let first = first.min(s.record.len().saturating_sub(1));
-                s.record.drain(..first);
-            }
-            // Hops completed before the checkpoint can no longer be rolled back.
-            let n = s.cp_now.system().hops.len();
-            if n > 0 {
-                s.hops.extend(s.live.system_mut().hops.drain(..n));
-                s.cp_now.system_mut().hops.clear();
-            }
-        });
+        self.slots
+            .par_iter_mut()
+            .with_min_len(256)
+            .for_each(|s| s.commit(hi));
     }
 
     /// Hands the records made final by the last commit to the sink (grain order) and the
@@ -630,9 +613,10 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         }
         for (i, s) in self.slots.iter_mut().enumerate() {
             if !s.hops.is_empty() {
-                self.hops_out += s.hops.len();
-                sink.hops(i, s.diameter, &s.hops);
-                s.hops.clear();
+                // Taken, not cleared: a grain holds no hop buffer between its hops.
+                let hops = std::mem::take(&mut s.hops);
+                self.hops_out += hops.len();
+                sink.hops(i, s.diameter, &hops);
             }
             if !s.trajectory.is_empty() {
                 sink.samples(i, &s.trajectory);
