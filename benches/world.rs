@@ -6,6 +6,9 @@
 //! equal), and the slope of log(time) against log(N) over N = 300 … 30 000 is printed at the
 //! end with PASS or FAIL against issue 12's goal of at most 1.05.
 //!
+//! The peak resident memory of each N run as `saltation run` makes it (records streamed into
+//! the output files) is printed too.
+//!
 //! `cargo bench --bench world` (about 1 minute).
 
 use std::time::{Duration, Instant};
@@ -54,6 +57,29 @@ beta_max = 1.0
     file.validate().unwrap()
 }
 
+/// Peak resident memory (kB, `VmHWM`) of a run of `s` as `saltation run` makes it: records
+/// streamed into its output files (`RunWriter` into a temporary directory). The high-water
+/// mark is reset first (`/proc/self/clear_refs`, Linux); `None` elsewhere.
+fn streamed_peak_kb(s: &Scene) -> Option<u64> {
+    std::fs::write("/proc/self/clear_refs", "5").ok()?;
+    let dir = tempfile::tempdir().ok()?;
+    let out = dir.path().join("run");
+    let set = saltation::io::OutputSet::replace(&out, saltation::io::RUN_FILES).ok()?;
+    let mut w = saltation::io::RunWriter::new(&set, s).ok()?;
+    let stats = saltation::sim::simulate_scene_into(s, &Default::default(), &mut w).ok()?;
+    w.finish(stats, 0.0).ok()?;
+    set.commit().ok()?;
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmHWM:"))?
+        .trim()
+        .trim_end_matches("kB")
+        .trim()
+        .parse()
+        .ok()
+}
+
 /// Wall time of one run of `s` in a rayon pool of `threads` threads.
 fn timed(s: &Scene, threads: usize) -> (f64, saltation::sim::WorldOutput) {
     rayon::ThreadPoolBuilder::new()
@@ -92,6 +118,15 @@ fn bench(c: &mut Criterion) {
             per(once_off),
             once / once_off,
         );
+        drop(out);
+        match streamed_peak_kb(&s) {
+            Some(kb) => eprintln!(
+                "memory N = {n}: peak RSS {:.1} MB streamed into its files ({:.2} kB per grain)",
+                kb as f64 / 1024.0,
+                kb as f64 / n as f64
+            ),
+            None => eprintln!("memory N = {n}: peak RSS not available"),
+        }
         if n == 3000 {
             let (one, a) = timed(&s, 1);
             let (two, b) = timed(&s, 2);
