@@ -269,10 +269,15 @@ pub struct RunWriter<'a> {
 }
 
 impl<'a> RunWriter<'a> {
-    /// A writer into `set` (which must declare [`RUN_FILES`]) for a run of `scene`.
+    /// A writer into `set` for a run of `scene`. The set must declare the files the run
+    /// writes (`summary.json`, `hops.csv`, and `collisions.csv` with a collision model,
+    /// `trajectories.csv` when the scene asks), as [`RUN_FILES`] does.
     pub fn new(set: &'a OutputSet, scene: &'a Scene) -> Result<Self, OutputError> {
-        for name in ["hops.csv", "trajectories.csv", "summary.json"] {
-            set.check_declared(name)?;
+        // Only the files this run writes need be declared (as `write_run_into` always did).
+        set.check_declared("hops.csv")?;
+        set.check_declared("summary.json")?;
+        if scene.trajectories_dt.is_some() {
+            set.check_declared("trajectories.csv")?;
         }
         let collisions = match scene.collision {
             Some(_) => {
