@@ -11,7 +11,9 @@ pub mod eiv;
 pub mod figures;
 pub mod published;
 pub mod regression;
+pub mod sketch;
 pub mod stats;
 
 pub use regression::{fit_power_law, FitError, PowerLawFit};
+pub use sketch::{LogHistogram, StreamingSummary};
 pub use stats::Summary;
