@@ -50,9 +50,14 @@ enum StudyCommand {
         /// The reduced matrix of `reproduce --quick` (3 s runs).
         #[arg(long)]
         quick: bool,
-        /// Comma-separated reading names (default: all).
+        /// Comma-separated reading names (default: each reading alone, not the combinations nor
+        /// those without exclusion, which take about 70 times the CPU; see --all).
         #[arg(long, value_delimiter = ',', value_parser = clap::builder::PossibleValuesParser::new(saltation::studies::readings::NAMES))]
         readings: Option<Vec<String>>,
+        /// Every reading, the combinations and those without exclusion too (about 10 minutes
+        /// on 2 cores at 8 seeds).
+        #[arg(long, conflicts_with = "readings")]
+        all: bool,
     },
     /// Morris screening of the cited single-grain and bed choices at run C-3: writes
     /// sensitivity.json, sensitivity.csv, report.md and morris.png into DIR, as one set.
@@ -917,6 +922,7 @@ fn study(which: StudyCommand) -> anyhow::Result<()> {
             seeds,
             quick,
             readings: names,
+            all,
         } => {
             if !(1..=1000).contains(&seeds) {
                 anyhow::bail!("--seeds = {seeds}: must be in [1, 1000]");
@@ -928,6 +934,7 @@ fn study(which: StudyCommand) -> anyhow::Result<()> {
                 seeds,
                 quick,
                 readings: names,
+                all,
                 bootstrap: Default::default(),
             };
             let st = if std::io::stderr().is_terminal() {

@@ -34,6 +34,12 @@ pub struct Reading {
     pub reads: String,
     /// The scene keys it sets, as a sweep point would (`collision.*` on the multi runs only).
     pub overrides: Vec<(String, toml::Value)>,
+    /// Run only when named or with `--all` (`study readings` at its default size stays within
+    /// 2 minutes on 2 cores): the combinations, and the readings without exclusion. Without
+    /// exclusion, grains that settle together collide every check (about 3·10⁵ collisions in
+    /// one 30-grain run), and such a reading costs some 70 times the default's CPU (4.4 s
+    /// against 0.06 s for one `paper-multi` run, measured 14 Dec 2026).
+    pub extended: bool,
 }
 
 fn reading(name: &str, reads: &str, keys: &[(&str, toml::Value)]) -> Reading {
@@ -44,6 +50,10 @@ fn reading(name: &str, reads: &str, keys: &[(&str, toml::Value)]) -> Reading {
             .iter()
             .map(|(k, v)| (k.to_string(), v.clone()))
             .collect(),
+        extended: keys
+            .iter()
+            .any(|(k, v)| *k == "collision.exclusion" && v.as_str() == Some("none"))
+            || name.ends_with("-capped"),
     }
 }
 
@@ -195,8 +205,11 @@ pub struct Options {
     pub seeds: usize,
     /// The reduced matrix of `reproduce --quick`.
     pub quick: bool,
-    /// Which readings (`None`: all, in catalogue order).
+    /// Which readings (`None`: every reading that is not [`Reading::extended`], or all of them
+    /// with `all`), in catalogue order.
     pub readings: Option<Vec<String>>,
+    /// With `readings = None`: the extended readings too.
+    pub all: bool,
     /// The bootstrap of the intervals.
     pub bootstrap: Bootstrap,
 }
@@ -210,6 +223,7 @@ impl Options {
             seeds: DEFAULT_SEEDS,
             quick: false,
             readings: None,
+            all: false,
             bootstrap: Bootstrap::default(),
         }
     }
@@ -289,6 +303,8 @@ pub struct Row {
     pub sh_in_paper_band: Option<bool>,
     /// The SV ratio's interval lies below 1 (the paper: multi lower).
     pub sv_lower: Option<bool>,
+    /// Wall time of this reading's reproduction (s).
+    pub wall_seconds: f64,
 }
 
 /// `readings.json`.
@@ -345,6 +361,7 @@ fn row_of(reading: &Reading, report: Result<Report, reproduce::ReproduceError>) 
         rms_eq16: None,
         sh_in_paper_band: None,
         sv_lower: None,
+        wall_seconds: 0.0,
     };
     let r = match report {
         Ok(r) => r,
@@ -416,7 +433,10 @@ pub fn study(opts: &Options, progress: &dyn ProgressSink) -> Result<Study, Readi
     }
     let all = catalogue();
     let chosen: Vec<Reading> = match &opts.readings {
-        None => all,
+        None => all
+            .into_iter()
+            .filter(|r| opts.all || !r.extended)
+            .collect(),
         Some(names) => {
             if names.is_empty() {
                 return Err(ReadingsError::Empty("--readings names none"));
@@ -448,7 +468,10 @@ pub fn study(opts: &Options, progress: &dyn ProgressSink) -> Result<Study, Readi
                 reading: (rd.name != "default").then(|| rd.clone()),
                 ..reproduce::Options::new(&opts.out)
             };
-            row_of(rd, reproduce::compute(&ro, &quiet))
+            let t0 = std::time::Instant::now();
+            let mut row = row_of(rd, reproduce::compute(&ro, &quiet));
+            row.wall_seconds = t0.elapsed().as_secs_f64();
+            row
         })
         .collect();
     progress.finish();
@@ -495,6 +518,14 @@ impl ProgressSink for Counted<'_> {
     fn finish(&self) {}
 }
 
+fn catalogue_extended() -> Vec<&'static str> {
+    NAMES
+        .iter()
+        .copied()
+        .filter(|n| preset(n).is_some_and(|r| r.extended))
+        .collect()
+}
+
 fn names_joined() -> String {
     names().join(", ")
 }
@@ -523,6 +554,16 @@ fn findings(rows: &[Row]) -> Vec<String> {
             v.join(", ")
         }
     };
+    let skipped: Vec<&str> = catalogue_extended()
+        .into_iter()
+        .filter(|n| !rows.iter().any(|r| r.name == *n))
+        .collect();
+    if !skipped.is_empty() {
+        out.push(format!(
+            "Not run (the extended readings; `--all` or `--readings` runs them): {}.",
+            skipped.join(", ")
+        ));
+    }
     out.push(format!(
         "Readings whose multi/single mean-SH interval reaches 2–2.5 and whose SV ratio lies \
          below 1 (the paper's two findings together): {}.",
