@@ -76,7 +76,7 @@ impl Published {
     /// Where it was fitted, for the report.
     pub fn validity(self) -> &'static str {
         match self {
-            Published::LeeYouLin2002 => "their multi-particle model, s = 1.08-2.65 (unlisted)",
+            Published::LeeYouLin2002 => "their multi-particle model (particles and flows unlisted)",
             Published::VanRijn1984 => "his single-grain model, sand (D 0.2-2 mm, s = 2.65)",
             Published::SklarDietrich2004 => {
                 "compiled flume data, sand and gravel, mostly quartz (s ~ 2.65)"

@@ -1432,7 +1432,7 @@ fn why_section(r: &Report, readings: Option<&serde_json::Value>) -> String {
     let _ = writeln!(
         s,
         "\nNone of these was fitted to grains as light as s = 1.08; van Rijn's height grows as \
-         D*^0.7 and lies far above every model at D* ≈ 55–118, outside its sand range."
+         D*^0.7 and lies far above every model at our D* = 18–118, outside its sand range."
     );
     match readings
         .and_then(|v| v.get("summary_md"))
