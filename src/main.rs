@@ -233,8 +233,8 @@ enum Command {
     },
     /// Regenerate the paper's Figs. 11–13 and the fits of Eqs. 15–16, single vs multi.
     Reproduce {
-        /// Output directory. Its fig11.png, fig12.png, fig13.png, report.json and report.md are
-        /// replaced only once all five were produced (an interrupted or failed run replaces
+        /// Output directory. Its fig11.png, fig12.png, fig13.png, fig_published.png, report.json
+        /// and report.md are replaced only once all six were produced (an interrupted or failed run replaces
         /// none); everything else in it (e.g. figures/accuracy/) is left alone.
         #[arg(long, value_name = "DIR", default_value = "figures")]
         out: PathBuf,
@@ -690,6 +690,17 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     );
                 }
             }
+            if let (Some(name), Some(_)) = (&preset, beta_max) {
+                if saltation::studies::readings::preset(name).is_some_and(|r| {
+                    r.overrides
+                        .iter()
+                        .any(|(k, _)| k.starts_with("collision.beta"))
+                }) {
+                    anyhow::bail!(
+                        "--preset {name} sets β itself; leave out --beta-max (or choose a preset that does not set β)"
+                    );
+                }
+            }
             let staged = Staged::create(|| OutputSet::merge(&out, REPRODUCE_FILES))?;
             let opts = saltation::studies::reproduce::Options {
                 out: staged.dir().to_path_buf(),
@@ -924,10 +935,19 @@ fn study(which: StudyCommand) -> anyhow::Result<()> {
             readings: names,
             all,
         } => {
-            if !(1..=1000).contains(&seeds) {
-                anyhow::bail!("--seeds = {seeds}: must be in [1, 1000]");
+            if !(4..=1000).contains(&seeds) {
+                anyhow::bail!(
+                    "--seeds = {seeds}: must be in [4, 1000] (the intervals need at least 4 seeds; the study's verdicts read them)"
+                );
             }
-            let staged = Staged::create(|| OutputSet::merge(&out, READINGS_FILES))?;
+            if let Some(names) = &names {
+                for (i, n) in names.iter().enumerate() {
+                    if names[..i].contains(n) {
+                        anyhow::bail!("--readings names {n} twice");
+                    }
+                }
+            }
+            let staged = Staged::create(|| OutputSet::replace(&out, READINGS_FILES))?;
             let opts = readings::Options {
                 out: staged.dir().to_path_buf(),
                 seed,
@@ -977,7 +997,7 @@ fn study(which: StudyCommand) -> anyhow::Result<()> {
                     );
                 }
             }
-            let staged = Staged::create(|| OutputSet::merge(&out, SENSITIVITY_FILES))?;
+            let staged = Staged::create(|| OutputSet::replace(&out, SENSITIVITY_FILES))?;
             let opts = sensitivity::Options {
                 out: staged.dir().to_path_buf(),
                 seed,

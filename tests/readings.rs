@@ -386,6 +386,33 @@ fn study_flags_refused_with_their_ranges() {
             "--beta-max = -1",
         ),
         (vec!["reproduce", "--preset", "nope", "--out", o], "nope"),
+        (
+            vec![
+                "reproduce",
+                "--preset",
+                "beta-cap-1",
+                "--beta-max",
+                "5",
+                "--out",
+                o,
+            ],
+            "--preset beta-cap-1 sets",
+        ),
+        (
+            vec!["study", "readings", "--seeds", "2", "--out", o],
+            "[4, 1000]",
+        ),
+        (
+            vec![
+                "study",
+                "readings",
+                "--readings",
+                "default,default",
+                "--out",
+                o,
+            ],
+            "twice",
+        ),
     ] {
         let r = std::process::Command::new(bin)
             .args(&args)
@@ -396,4 +423,14 @@ fn study_flags_refused_with_their_ranges() {
         assert!(err.contains(want), "{args:?}: {err}");
         assert!(!out.exists(), "{args:?} wrote {}", out.display());
     }
+    // A study refuses an --out holding someone else's files, as `run` does.
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("notes.txt"), "mine").unwrap();
+    let r = std::process::Command::new(bin)
+        .args(["study", "sensitivity", "--out", o])
+        .output()
+        .unwrap();
+    assert!(!r.status.success());
+    assert!(String::from_utf8_lossy(&r.stderr).contains("notes.txt"));
+    assert_eq!(std::fs::read_dir(&out).unwrap().count(), 1);
 }

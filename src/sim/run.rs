@@ -31,8 +31,9 @@ pub enum SimError {
     /// adding energy.
     #[error(
         "grain {particle} reached {speed:.3e} m/s (over max(1000 u*, 10 m/s)) after a collision at t = {t:e} s \
-         with beta = {beta:.3}: collisions with beta > 1 added energy without bound; cap beta with \
-         collision.beta_max (e.g. 1) or use a constant beta"
+         with beta = {beta:.3}: collisions with beta > 1 can add energy without bound (cap beta with \
+         collision.beta_max, e.g. 1, or use a constant beta); with beta <= 1 the grain was already \
+         that fast (check the release velocities and the flow)"
     )]
     Runaway {
         /// The grain.

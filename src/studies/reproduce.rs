@@ -1187,9 +1187,17 @@ fn markdown(r: &Report, readings: Option<&serde_json::Value>) -> String {
         r.beta_max.map_or("from the paper's lognormal, uncapped".to_string(), |b| format!("capped at {b}"))
     );
     if let Some(name) = &r.reading {
+        let keys = super::readings::preset(name).map_or(String::new(), |rd| {
+            rd.overrides
+                .iter()
+                .map(|(k, v)| format!("`{k} = {v}`"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        });
         let _ = writeln!(
             s,
-            "**Reading `{name}`** of the paper's text, not the default model (docs/model.md §5.4).\n"
+            "**Reading `{name}`** of the paper's text, not the default model (docs/model.md §5.4): {}. Where this report speaks of the paper's β, the reading's keys override it.\n",
+            if keys.is_empty() { "no keys".to_string() } else { keys }
         );
     }
     let _ = writeln!(
@@ -1336,7 +1344,8 @@ fn markdown(r: &Report, readings: Option<&serde_json::Value>) -> String {
 /// `dir/readings.json`, if `saltation study readings` has written one there.
 fn read_readings_summary(dir: &Path) -> Option<serde_json::Value> {
     let text = std::fs::read_to_string(dir.join("readings.json")).ok()?;
-    serde_json::from_str(&text).ok()
+    // A file that is there but unreadable is reported as such (an empty object).
+    Some(serde_json::from_str(&text).unwrap_or_else(|_| serde_json::json!({})))
 }
 
 /// The section "Why our heights differ from the paper": the lead (the paper's regressions
@@ -1434,6 +1443,14 @@ fn why_section(r: &Report, readings: Option<&serde_json::Value>) -> String {
         "\nNone of these was fitted to grains as light as s = 1.08; van Rijn's height grows as \
          D*^0.7 and lies far above every model at our D* = 18–118, outside its sand range."
     );
+    if readings.is_some_and(|v| v.get("summary_md").is_none()) {
+        let _ = writeln!(
+            s,
+            "\n**Readings of the paper's text**: `readings/readings.json` exists but could not be \
+             read (corrupt, or from another version); run `saltation study readings` again."
+        );
+        return s;
+    }
     match readings
         .and_then(|v| v.get("summary_md"))
         .and_then(|v| v.as_str())
