@@ -85,7 +85,7 @@ def test_reproduce_quick_writes_its_files_or_nothing(tmp_path):
     out = tmp_path / "fig"
     r = saltation.reproduce(out=out, quick=True, seeds=1)
     assert sorted(p.name for p in out.iterdir()) == sorted(
-        ["fig11.png", "fig12.png", "fig13.png", "report.json", "report.md"])
+        ["fig11.png", "fig12.png", "fig13.png", "fig_published.png", "report.json", "report.md"])
     assert r == json.loads((out / "report.json").read_text())
     assert len(r["runs"]) > 0
     with pytest.raises(saltation.ArgumentError):
