@@ -228,7 +228,12 @@ fn round_trip_through_the_simulator_recovers_the_law() {
     )
     .unwrap();
     assert!(scene.contains("[collision]\nmodel = \"paper\"\n"));
-    let scene = scene.replace("[collision]\nmodel = \"paper\"\n", &section);
+    // 16 s rather than the scene's 10 s: enough collisions (about 300) for the interval to
+    // be a test of the law, now that the flicker re-collisions are gone (docs/model.md §5.3).
+    assert!(scene.contains("duration = 10.0\n"));
+    let scene = scene
+        .replace("[collision]\nmodel = \"paper\"\n", &section)
+        .replace("duration = 10.0\n", "duration = 16.0\n");
     std::fs::write(p("scene.toml"), scene).unwrap();
     run(&["run", &p("scene.toml"), "--out", &p("run")]);
     std::fs::write(
@@ -247,7 +252,7 @@ fn round_trip_through_the_simulator_recovers_the_law() {
     let v: serde_json::Value =
         serde_json::from_slice(&run(&["calibrate", &p("refilmed.csv"), "--json"])).unwrap();
     let n = v["n_kept"].as_u64().unwrap();
-    assert!(n > 300, "{n} collisions filmed");
+    assert!(n > 280, "{n} collisions filmed");
     let ci = |k: &str| {
         (
             v["beta"][k][0].as_f64().unwrap(),

@@ -358,6 +358,92 @@ fn paper_multi_scene_runs() {
     assert!(out.collisions.windows(2).all(|w| w[0].t <= w[1].t));
 }
 
+/// The flicker re-collisions found by a new-user trial (docs/model.md §5.3): the pair was
+/// reset where the solvers landed on the contact time, up to 1e-8 m short of the located
+/// contact, so it counted as separated at once and collided again 1e-10–1e-7 s later: 76 of
+/// the 362 collisions of seed 1 before the fix. A genuine second collision needs the pair to
+/// separate and come back; at the paper's relative speeds (≥ 1e-2 m/s) and accelerations
+/// (≤ 10² m/s²) that takes far longer than a microsecond. Reference: the records' own times.
+#[test]
+fn paper_multi_has_no_flicker_recollisions() {
+    let text = std::fs::read_to_string("scenes/paper-multi.toml").unwrap();
+    for seed in 1..=3 {
+        let mut sc = scene(&text);
+        sc.seed = seed;
+        let out = simulate_scene(&sc).unwrap();
+        let mut last = std::collections::HashMap::new();
+        for c in &out.collisions {
+            if let Some(t0) = last.insert((c.a, c.b), c.t) {
+                assert!(
+                    c.t - t0 > 1e-6,
+                    "seed {seed}: pair ({}, {}) again {:e} s after its collision at {t0}",
+                    c.a,
+                    c.b,
+                    c.t - t0
+                );
+            }
+        }
+        assert!(out.collisions.len() > 100, "seed {seed}");
+    }
+}
+
+/// The cradle with the paper's response (random normal, lognormal β): the contacts at one
+/// instant end (no endless exchange among three touching grains) and every one conserves
+/// momentum (Eq. 1).
+#[test]
+fn three_grains_meeting_at_one_instant_paper_response() {
+    let d = 0.006;
+    let gap = 0.2 * d;
+    for seed in 1..=8 {
+        let text = format!(
+            r#"duration = 0.05
+seed = {seed}
+[flow]
+shear_velocity = 1e-6
+[grains]
+diameter = {d}
+density = 2650.0
+[grains.release]
+schedule = "list"
+[[grains.release.grain]]
+t = 0.0
+x = {xa}
+height = 3.0
+u = 0.2
+[[grains.release.grain]]
+t = 0.0
+x = 0.0
+height = 3.0
+u = 0.0
+[[grains.release.grain]]
+t = 0.0
+x = {xb}
+height = 3.0
+u = -0.2
+[collision]
+model = "paper"
+beta_max = 1.0
+"#,
+            xa = -(d + gap),
+            xb = d + gap
+        );
+        let out = run(&text);
+        assert!(
+            !out.collisions.is_empty() && out.collisions.len() < 20,
+            "seed {seed}: {} collisions",
+            out.collisions.len()
+        );
+        for c in &out.collisions {
+            let p0 = c.m_a * c.ua_before + c.m_b * c.ub_before;
+            let p1 = c.m_a * c.ua_after + c.m_b * c.ub_after;
+            let q0 = c.m_a * c.wa_before + c.m_b * c.wb_before;
+            let q1 = c.m_a * c.wa_after + c.m_b * c.wb_after;
+            let scale = c.m_a * 0.4;
+            assert!((p0 - p1).abs() < 1e-12 * scale && (q0 - q1).abs() < 1e-12 * scale);
+        }
+    }
+}
+
 fn dense_geometric(beta: &str) -> String {
     TEMPLATE
         .replace("count = 1 ", "count = 200 ")

@@ -60,6 +60,17 @@ pub fn earliest_contact(
     let mut prev_g = gap_at(prev_t);
     if prev_g > 0.0 {
         separated = true;
+    } else if !excluded {
+        // Touching (or overlapping) at the start and not excluded: a grain whose velocity a
+        // third grain has just changed (the exclusion ended, `World::resolve`). If the pair
+        // approaches along its line of centres, it collides now; the sign of a gap of zero
+        // read from two solvers' outputs is rounding, not a separation.
+        let (pa, va) = a.state_at(t0);
+        let (pb, vb) = b.state_at(t0);
+        let closing = (pb[0] - pa[0]) * (vb[0] - va[0]) + (pb[1] - pa[1]) * (vb[1] - va[1]);
+        if closing < 0.0 {
+            return Some(t0);
+        }
     }
     // No sub-interval lets the pair move more than a quarter of the smaller diameter relative
     // to each other (its relative speed bounded by 1.25 times the larger of its values at the
@@ -256,6 +267,38 @@ mod tests {
         };
         let t = earliest_contact(&a, &b, 1.0, 1.0, 0.0, 1.0, false, &mut Vec::new()).unwrap();
         assert!((t - 0.5).abs() <= 2e-13, "t = {t}");
+    }
+
+    /// Touching at the start (gap exactly zero, then overlapping): not excluded and closing, the
+    /// pair collides at once; excluded, or opening, it does not (it is moving apart, or must
+    /// first separate). Reference: the sign of `d gap/dt = (p_B − p_A)·(v_B − v_A)/|p_B − p_A|`.
+    #[test]
+    fn touching_at_the_start_collides_only_when_closing_and_not_excluded() {
+        let a = Line {
+            p0: [0.0, 0.0],
+            v: [0.0, 0.0],
+        };
+        let closing = Line {
+            p0: [1.0, 0.0],
+            v: [-1.0, 0.0],
+        };
+        let opening = Line {
+            p0: [1.0, 0.0],
+            v: [1.0, 0.0],
+        };
+        let mut pts = Vec::new();
+        assert_eq!(
+            earliest_contact(&a, &closing, 1.0, 1.0, 0.0, 0.4, false, &mut pts),
+            Some(0.0)
+        );
+        assert_eq!(
+            earliest_contact(&a, &closing, 1.0, 1.0, 0.0, 0.4, true, &mut pts),
+            None
+        );
+        assert_eq!(
+            earliest_contact(&a, &opening, 1.0, 1.0, 0.0, 0.4, false, &mut pts),
+            None
+        );
     }
 
     /// A pass with closest approach wider than the contact distance never touches; a pair

@@ -26,7 +26,10 @@
 //!    earliest contact is resolved, until none is left. Steps 1 and 5 (commit) run in parallel
 //!    over the grains, each grain's work independent of every other's.
 //!
-//! A pair that has collided is excluded until it has separated (its gap positive again).
+//! A pair that has collided is excluded until it has separated (its gap positive again),
+//! except that a touching pair's exclusion ends when one of its grains collides with a third
+//! (a Newton's cradle); the collision happens at the positions on the recorded outputs where
+//! the contact was located (docs/model.md §5.3, "Flicker re-collisions").
 //! The readings of `collision.contact = "fixed_step"` replace step 3's located contact by the
 //! first check time `k · check_interval` at which the pair overlaps
 //! ([`narrow::first_overlap_on_grid`]), and `exclusion = "none"` lets a pair still overlapping
@@ -512,6 +515,14 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
     }
 
     fn resolve(&mut self, tc: f64, a: usize, b: usize, hi: f64) -> Result<(), SimError> {
+        // The contact was located on the grains' recorded continuous outputs: the collision
+        // happens at the positions read there, where the gap is zero (its contact side), not
+        // at the end of the steps the solvers take again to land on `tc`, which differ from
+        // the recorded ones by the solvers' local error (1e-9–1e-8 m at rtol 1e-6). Resetting
+        // at the re-integrated positions left pairs still apart by that much and approaching:
+        // they counted as separated at once and collided again 1e-10–1e-7 s later (76 of the
+        // 362 collisions of `scenes/paper-multi.toml`, docs/model.md §5.3).
+        let at_contact = [self.slots[a].position_at(tc), self.slots[b].position_at(tc)];
         // Bring both grains to the contact time from their checkpoints.
         for g in [a, b] {
             let s = &mut self.slots[g];
@@ -532,6 +543,10 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             s.live.set_t_end(s.t_end);
         }
         let (ya, yb) = (self.slots[a].y(), self.slots[b].y());
+        let (ya, yb) = (
+            [at_contact[0][0], at_contact[0][1], ya[2], ya[3]],
+            [at_contact[1][0], at_contact[1][1], yb[2], yb[3]],
+        );
         let (ma, mb) = (self.slots[a].mass, self.slots[b].mass);
         let (va, vb) = ([ya[2], ya[3]], [yb[2], yb[3]]);
         self.last_contact.insert((a, b), tc);
@@ -590,9 +605,8 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                 });
             }
         }
-        for (g, v) in [(a, va2), (b, vb2)] {
+        for (g, y, v) in [(a, ya, va2), (b, yb, vb2)] {
             let s = &mut self.slots[g];
-            let y = s.y();
             let y_new = [y[0], y[1], v[0], v[1]];
             s.live
                 .restart_with(&y_new)
@@ -603,6 +617,32 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             s.live.system_mut().note_pair_collision(&y);
             s.record.push(Piece::point(tc, y_new));
         }
+        // The pair is excluded until it separates (MODEL: a random normal may leave it
+        // overlapping). An exclusion of either grain with a third one that it is touching
+        // (gap zero to within `TOUCH` of its diameter: rounding, not an overlap) ends here: it
+        // guarded the outcome of that pair's own collision, and this one has changed the
+        // grain's velocity (a Newton's cradle: B, just hit by A, hits C at the same instant and
+        // comes back at A while still touching it). Overlapping pairs stay excluded.
+        let slots = &self.slots;
+        let touching = |g: usize, p: [f64; 2], o: usize| {
+            let (so, sg) = (&slots[o], &slots[g]);
+            let reach = TOUCH * sg.diameter.min(so.diameter);
+            crate::collision::pair::gap(p, so.position_at(tc), sg.diameter, so.diameter).abs()
+                <= reach
+        };
+        self.excluded.retain(|&(p, q)| {
+            if (p, q) == (a, b) {
+                return true;
+            }
+            let (g, pos, o) = match (p, q) {
+                _ if p == a => (a, at_contact[0], q),
+                _ if q == a => (a, at_contact[0], p),
+                _ if p == b => (b, at_contact[1], q),
+                _ if q == b => (b, at_contact[1], p),
+                _ => return true,
+            };
+            !touching(g, pos, o)
+        });
         self.excluded.insert((a, b));
         self.after_contact(a, b, tc, hi)
     }
@@ -680,6 +720,11 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         Ok(self.tally.stats(lifetime, self.windows))
     }
 }
+
+/// Two grains whose gap is within this fraction of the smaller diameter are touching, not
+/// overlapping (the gap of a pair that collided, read from two solvers' outputs, is zero to
+/// rounding: about 1e-16 of the positions).
+const TOUCH: f64 = 1e-9;
 
 /// The speed past which a grain has run away (m/s): far beyond anything a grain reaches in
 /// water, 1000 u*, and never below 10 m/s.
