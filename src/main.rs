@@ -824,18 +824,22 @@ fn sweep(
         for p in &sweep.points {
             println!("point {}: {}", p.index, p.label());
         }
+        let mine = sweep.shard(shard).count();
+        let state = if resumes {
+            let done = saltation::studies::sweep::complete_count(&sweep, out, shard);
+            format!(
+                "holds this sweep: {done} of the shard's {mine} runs complete (skipped), {} to run",
+                mine - done
+            )
+        } else {
+            "is new".to_string()
+        };
         println!(
-            "ok: {} points × {} seeds = {} runs; shard {shard}: {} runs; {} {}",
+            "ok: {} points × {} seeds = {} runs; shard {shard}: {mine} runs; {} {state}",
             sweep.points.len(),
             sweep.seeds.len(),
             sweep.runs.len(),
-            sweep.shard(shard).count(),
             out.display(),
-            if resumes {
-                "holds this sweep (complete runs will be skipped)"
-            } else {
-                "is new"
-            }
         );
         return Ok(());
     }

@@ -682,3 +682,43 @@ beta_constant = 1.0
     assert!((p0[0] - p1[0]).abs() < 1e-15 && (p0[1] - p1[1]).abs() < 1e-15);
     assert!((c.ke_after - c.ke_before).abs() < 1e-15 * c.ke_before.max(1e-9) + 1e-18);
 }
+
+/// Grains released at the fastest speeds a scene allows (±50 m/s here, within ±100) meet at
+/// once: the collision (β ≤ 1) gives them no more speed than they had, so it is not a
+/// runaway, though both are past 10 m/s (the runaway limit is at least ten times the fastest
+/// release, docs/model.md §5.1). Reference: momentum conservation (Eq. 1).
+#[test]
+fn fast_releases_that_collide_are_not_runaways() {
+    let d = 0.006;
+    let text = format!(
+        r#"duration = 0.01
+[flow]
+shear_velocity = 1e-3
+[grains]
+diameter = {d}
+density = 2650.0
+[grains.release]
+schedule = "list"
+[[grains.release.grain]]
+t = 0.0
+x = {xa}
+height = 3.0
+u = 50.0
+[[grains.release.grain]]
+t = 0.0
+x = 0.0
+height = 3.0
+u = -50.0
+[collision]
+model = "paper"
+beta_max = 1.0
+"#,
+        xa = -1.2 * d,
+    );
+    let out = run(&text);
+    let c = &out.collisions[0];
+    assert!(c.ua_before > 10.0 && c.ub_before < -10.0, "{c:?}");
+    let p0 = c.m_a * c.ua_before + c.m_b * c.ub_before;
+    let p1 = c.m_a * c.ua_after + c.m_b * c.ub_after;
+    assert!((p0 - p1).abs() < 1e-12 * c.m_a * 100.0);
+}

@@ -576,3 +576,42 @@ fn t_star_uses_each_grains_van_rijn_critical_velocity() {
         );
     }
 }
+
+/// A run whose `summary.json` was damaged after the sweep wrote it (truncated, as a full disk
+/// or a copy cut short leaves it) is not complete: `--check` counts it among the runs to do,
+/// and a resumed sweep runs it again (its summary then equals an undamaged sweep's), while
+/// the intact runs keep their bytes. Reference: the same sweep written once, undamaged.
+#[test]
+fn a_damaged_summary_is_run_again_on_resume() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = small_sweep(tmp.path(), 2);
+    let out = tmp.path().join("sw");
+    let (f, o) = (file.to_str().unwrap(), out.to_str().unwrap());
+    ok(&saltation(&["sweep", f, "--out", o]));
+    let mut runs: Vec<_> = std::fs::read_dir(out.join("runs"))
+        .unwrap()
+        .filter_map(Result::ok)
+        .map(|e| e.path())
+        .collect();
+    runs.sort();
+    assert_eq!(runs.len(), 8);
+    let damaged = runs[3].join("summary.json");
+    let whole = read(&damaged);
+    std::fs::write(&damaged, &whole[..whole.len() / 2]).unwrap();
+    let intact = read(&runs[0].join("summary.json"));
+    let check = saltation(&["sweep", f, "--out", o, "--check"]);
+    let said = String::from_utf8_lossy(&check.stdout).into_owned();
+    assert!(
+        check.status.success()
+            && said.contains("7 of the shard's 8 runs complete (skipped), 1 to run"),
+        "{said}"
+    );
+    ok(&saltation(&["sweep", f, "--out", o]));
+    let strip = |b: &[u8]| {
+        let mut v: serde_json::Value = serde_json::from_slice(b).unwrap();
+        v["counters"]["wall_seconds"] = serde_json::Value::Null;
+        v
+    };
+    assert_eq!(strip(&read(&damaged)), strip(&whole));
+    assert_eq!(read(&runs[0].join("summary.json")), intact);
+}

@@ -27,10 +27,10 @@ pub enum SimError {
         #[source]
         source: IntegrationError,
     },
-    /// A collision sent a grain faster than max(1000 u*, 10 m/s): collisions with β > 1 keep
+    /// A collision sent a grain faster than max(1000 u*, 10 m/s, 10 × the fastest release speed): collisions with β > 1 keep
     /// adding energy.
     #[error(
-        "grain {particle} reached {speed:.3e} m/s (over max(1000 u*, 10 m/s)) after a collision at t = {t:e} s \
+        "grain {particle} reached {speed:.3e} m/s (over max(1000 u*, 10 m/s, 10 × the fastest release speed)) after a collision at t = {t:e} s \
          with beta = {beta:.3}: collisions with beta > 1 can add energy without bound (cap beta with \
          collision.beta_max, e.g. 1, or use a constant beta); with beta <= 1 the grain was already \
          that fast (check the release velocities and the flow)"

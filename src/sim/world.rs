@@ -141,6 +141,8 @@ struct World<'s, I: Integrator<GrainSystem>> {
     /// Contacts found and not yet resolved, earliest first (ties by pair).
     pending: BinaryHeap<Reverse<Contact>>,
     scratch: Vec<f64>,
+    /// The runaway speed ([`runaway_limit`], m/s).
+    runaway: f64,
 }
 
 impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
@@ -198,6 +200,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             version: vec![0; scene.count],
             pending: BinaryHeap::new(),
             scratch: Vec::new(),
+            runaway: runaway_limit(scene),
         })
     }
 
@@ -593,7 +596,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             ke_before: kinetic_energy(va, vb, ma, mb),
             ke_after: kinetic_energy(va2, vb2, ma, mb),
         });
-        let limit = runaway_limit(self.scene.flow.shear_velocity);
+        let limit = self.runaway;
         for (g, v) in [(a, va2), (b, vb2)] {
             let speed = v[0].hypot(v[1]);
             if !(speed <= limit) {
@@ -727,9 +730,19 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
 const TOUCH: f64 = 1e-9;
 
 /// The speed past which a grain has run away (m/s): far beyond anything a grain reaches in
-/// water, 1000 u*, and never below 10 m/s.
-fn runaway_limit(shear_velocity: f64) -> f64 {
-    (1000.0 * shear_velocity).max(10.0)
+/// water, 1000 u*, never below 10 m/s, and never below ten times the fastest release speed
+/// of the scene (releases are allowed up to ±100 m/s, `scene::limits::RELEASE_SPEED`: a grain
+/// launched fast is not a runaway because it collides).
+fn runaway_limit(scene: &Scene) -> f64 {
+    let fastest = (0..scene.count)
+        .map(|i| {
+            let (_, y) = release_state(scene, i);
+            y[2].hypot(y[3])
+        })
+        .fold(0.0, f64::max);
+    (1000.0 * scene.flow.shear_velocity)
+        .max(10.0)
+        .max(10.0 * fastest)
 }
 
 /// A contact found in a window: pair `(a, b)` touches at `t`; `va`, `vb` are the grains'

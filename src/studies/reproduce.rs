@@ -1320,7 +1320,7 @@ fn markdown(r: &Report, readings: Option<&serde_json::Value>) -> String {
              it names. A runaway: with the paper's uncapped lognormal β (σ_ln = 1.761), about \
              3.5 % of collisions draw β > 17; one such draw multiplies the pair's normal relative \
              velocity by β and can launch a grain at tens of m/s, and a run stops when a grain \
-             passes max(1000 u*, 10 m/s), far beyond anything a grain reaches in water (rerun \
+             passes max(1000 u*, 10 m/s, 10 × the fastest release speed), far beyond anything a grain reaches in water (rerun \
              with `--beta-max 1` to cap β). A release overlap: in a weak flow a grain of an \
              earlier batch can still sit at the inlet when the next batch is released onto it; \
              such a pair would never be seen to collide, so the run is refused.\n\n{}",

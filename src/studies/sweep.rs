@@ -864,11 +864,27 @@ pub fn run_dir(dir: &Path, id: &str) -> PathBuf {
     dir.join("runs").join(id)
 }
 
-/// Whether a run's directory holds a complete run (a summary or a failure; written as one set,
-/// so either is complete).
+/// Whether a run's directory holds a complete run: a summary or a failure that reads as
+/// JSON. Sets are written whole (staged, then renamed), so a file that does not parse was
+/// damaged afterwards (a full disk, an editor, a copy cut short): that run is not complete and
+/// a resumed sweep runs it again, replacing the set, rather than leaving it for `merge` to
+/// trip over.
 pub fn is_complete(dir: &Path, id: &str) -> bool {
     let d = run_dir(dir, id);
-    d.join("summary.json").is_file() || d.join("failure.json").is_file()
+    let reads = |name: &str| {
+        std::fs::read(d.join(name)).ok().is_some_and(|b| {
+            serde_json::from_slice::<serde_json::Value>(&b).is_ok_and(|v| v.is_object())
+        })
+    };
+    reads("summary.json") || reads("failure.json")
+}
+
+/// How many of the shard's runs are already complete in `dir` ([`is_complete`]).
+pub fn complete_count(sweep: &Sweep, dir: &Path, shard: Shard) -> usize {
+    sweep
+        .shard(shard)
+        .filter(|r| is_complete(dir, &r.id))
+        .count()
 }
 
 /// Checks that `dir` can take `sweep`: missing, or a directory without a manifest, or one
