@@ -200,6 +200,23 @@ fn run(text: &str) -> WorldOutput {
     simulate_scene(&scene(text)).unwrap()
 }
 
+/// The cradle's scene: still water (u* = 1 µm/s), three 6 mm grains in a row 0.2 D apart at
+/// 3 D, the outer two moving towards the middle one at ±0.2 m/s; `top` goes before the first
+/// table, `collision` into `[collision]`.
+fn cradle(top: &str, collision: &str) -> String {
+    let d = 0.006;
+    let gap = 0.2 * d;
+    let grain = |x: f64, u: f64| {
+        format!("[[grains.release.grain]]\nt = 0.0\nx = {x}\nheight = 3.0\nu = {u}\n")
+    };
+    format!(
+        "duration = 0.05\n{top}\n[flow]\nshear_velocity = 1e-6\n[grains]\ndiameter = {d}\ndensity = 2650.0\n[grains.release]\nschedule = \"list\"\n{}{}{}[collision]\n{collision}\n",
+        grain(-(d + gap), 0.2),
+        grain(0.0, 0.0),
+        grain(d + gap, -0.2),
+    )
+}
+
 /// Still water (u* = 1 µm/s), three equal grains in a row, released together at one height:
 /// the outer two move towards the middle one at ±0.2 m/s and reach it at the same instant
 /// (mirror symmetry). With the geometric response and β = 1 this is Newton's cradle: the
@@ -207,39 +224,9 @@ fn run(text: &str) -> WorldOutput {
 /// symmetric one — the outer grains leave at about ±0.2 m/s, the middle one stays.
 #[test]
 fn three_grains_meeting_at_one_instant() {
-    let d = 0.006;
-    let gap = 0.2 * d;
-    let text = format!(
-        r#"duration = 0.05
-[flow]
-shear_velocity = 1e-6
-[grains]
-diameter = {d}
-density = 2650.0
-[grains.release]
-schedule = "list"
-[[grains.release.grain]]
-t = 0.0
-x = {xa}
-height = 3.0
-u = 0.2
-[[grains.release.grain]]
-t = 0.0
-x = 0.0
-height = 3.0
-u = 0.0
-[[grains.release.grain]]
-t = 0.0
-x = {xb}
-height = 3.0
-u = -0.2
-[collision]
-model = "geometric"
-beta = "constant"
-beta_constant = 1.0
-"#,
-        xa = -(d + gap),
-        xb = d + gap
+    let text = cradle(
+        "seed = 1",
+        "model = \"geometric\"\nbeta = \"constant\"\nbeta_constant = 1.0",
     );
     let out = run(&text);
     assert!(out.collisions.len() >= 2, "{:?}", out.collisions);
@@ -392,40 +379,10 @@ fn paper_multi_has_no_flicker_recollisions() {
 /// momentum (Eq. 1).
 #[test]
 fn three_grains_meeting_at_one_instant_paper_response() {
-    let d = 0.006;
-    let gap = 0.2 * d;
     for seed in 1..=8 {
-        let text = format!(
-            r#"duration = 0.05
-seed = {seed}
-[flow]
-shear_velocity = 1e-6
-[grains]
-diameter = {d}
-density = 2650.0
-[grains.release]
-schedule = "list"
-[[grains.release.grain]]
-t = 0.0
-x = {xa}
-height = 3.0
-u = 0.2
-[[grains.release.grain]]
-t = 0.0
-x = 0.0
-height = 3.0
-u = 0.0
-[[grains.release.grain]]
-t = 0.0
-x = {xb}
-height = 3.0
-u = -0.2
-[collision]
-model = "paper"
-beta_max = 1.0
-"#,
-            xa = -(d + gap),
-            xb = d + gap
+        let text = cradle(
+            &format!("seed = {seed}"),
+            "model = \"paper\"\nbeta_max = 1.0",
         );
         let out = run(&text);
         assert!(
