@@ -1,6 +1,8 @@
 //! Grain–grain collisions (issue 4): the responses' invariants (property tests), Eq. 14, the
 //! Φ and β laws (Kolmogorov–Smirnov), and whole runs.
 
+mod common;
+
 use proptest::prelude::*;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -117,19 +119,6 @@ fn equal_masses_reproduce_eq_14() {
     }
 }
 
-/// Kolmogorov–Smirnov statistic of a sample against a distribution function.
-fn ks(mut xs: Vec<f64>, cdf: impl Fn(f64) -> f64) -> f64 {
-    xs.sort_by(f64::total_cmp);
-    let n = xs.len() as f64;
-    xs.iter()
-        .enumerate()
-        .map(|(i, &x)| {
-            let f = cdf(x);
-            (f - i as f64 / n).abs().max(((i + 1) as f64 / n - f).abs())
-        })
-        .fold(0.0, f64::max)
-}
-
 /// |Φ|π follows `F(φ) = sin²φ` on [0, π/2] and the sign is fair: with n = 20 000 at seed 9 the
 /// KS statistic is below the 1 % critical value 1.63/√n = 0.0115.
 #[test]
@@ -137,7 +126,7 @@ fn phi_sampling_follows_sin_squared() {
     let mut rng = ChaCha8Rng::seed_from_u64(9);
     let n = 20_000;
     let draws: Vec<f64> = (0..n).map(|_| sample_phi(&mut rng)).collect();
-    let d = ks(
+    let d = common::ks(
         draws
             .iter()
             .map(|p| p.abs() * std::f64::consts::PI)
@@ -148,7 +137,7 @@ fn phi_sampling_follows_sin_squared() {
     let positive = draws.iter().filter(|p| **p > 0.0).count() as f64 / n as f64;
     assert!((positive - 0.5).abs() < 0.015, "{positive}");
     // And the uniform law is rejected by the same test.
-    let d_uniform = ks(
+    let d_uniform = common::ks(
         draws
             .iter()
             .map(|p| p.abs() * std::f64::consts::PI)
@@ -178,7 +167,7 @@ fn beta_sampling_follows_the_lognormal() {
     let cdf = |b: f64| {
         0.5 * (1.0 + erf((b.ln() - PAPER_MU_LN) / (PAPER_SIGMA_LN * std::f64::consts::SQRT_2)))
     };
-    let d = ks(draws.clone(), cdf);
+    let d = common::ks(draws.clone(), cdf);
     assert!(d < 1.63 / (n as f64).sqrt(), "KS D = {d}");
     let above = draws.iter().filter(|b| **b > 1.0).count() as f64 / n as f64;
     // P(β > 1) = Φ(−0.354/1.761)… = 1 − Φ(0.201) = 0.4203.

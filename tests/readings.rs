@@ -2,6 +2,8 @@
 //! contacts, exclusion, the surface, the release at rest), the readings and sensitivity
 //! studies, the lead and the published regressions in the report.
 
+mod common;
+
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use saltation::collision::pair::AngleLaw;
@@ -110,19 +112,6 @@ fn defaults_are_echoed() {
     assert_eq!(s.file.validate().unwrap(), s);
 }
 
-/// Kolmogorov–Smirnov statistic of a sample against a distribution function.
-fn ks(mut xs: Vec<f64>, cdf: impl Fn(f64) -> f64) -> f64 {
-    xs.sort_by(f64::total_cmp);
-    let n = xs.len() as f64;
-    xs.iter()
-        .enumerate()
-        .map(|(i, &x)| {
-            let f = cdf(x);
-            (f - i as f64 / n).abs().max(((i + 1) as f64 / n - f).abs())
-        })
-        .fold(0.0, f64::max)
-}
-
 /// `sin2_density`: φ' = Φπ has the density (2/π) sin²φ on [0, π], whose distribution function
 /// is (φ − sin φ cos φ)/π (analytic); `uniform`: Φ uniform on [−1/2, 1/2]. KS statistics of
 /// 20 000 draws below the 1 % critical value 1.63/√n, and each law rejected by the other's
@@ -138,10 +127,10 @@ fn angle_readings_follow_their_laws() {
     assert!(dens.iter().all(|p| (0.0..=pi).contains(p)));
     let f_dens = |x: f64| (x - x.sin() * x.cos()) / pi;
     let crit = 1.63 / (n as f64).sqrt();
-    assert!(ks(dens.clone(), f_dens) < crit);
-    assert!(ks(dens, |x| x / pi) > 0.05);
+    assert!(common::ks(dens.clone(), f_dens) < crit);
+    assert!(common::ks(dens, |x| x / pi) > 0.05);
     let unif: Vec<f64> = (0..n).map(|_| AngleLaw::Uniform.sample(&mut rng)).collect();
-    assert!(ks(unif.clone(), |x| (x + 0.5).clamp(0.0, 1.0)) < crit);
+    assert!(common::ks(unif.clone(), |x| (x + 0.5).clamp(0.0, 1.0)) < crit);
     // The default law through the same interface is today's sample_phi (same stream, same
     // draws).
     let (mut r1, mut r2) = (ChaCha8Rng::seed_from_u64(5), ChaCha8Rng::seed_from_u64(5));

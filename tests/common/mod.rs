@@ -199,3 +199,16 @@ pub fn ucrit(d: f64, rho: f64) -> f64 {
         numbers::critical_shields_van_rijn(numbers::d_star(&g, &f)),
     )
 }
+
+/// Kolmogorov–Smirnov statistic of a sample against a distribution function.
+pub fn ks(mut xs: Vec<f64>, cdf: impl Fn(f64) -> f64) -> f64 {
+    xs.sort_by(f64::total_cmp);
+    let n = xs.len() as f64;
+    xs.iter()
+        .enumerate()
+        .map(|(i, &x)| {
+            let f = cdf(x);
+            (f - i as f64 / n).abs().max(((i + 1) as f64 / n - f).abs())
+        })
+        .fold(0.0, f64::max)
+}
