@@ -1401,15 +1401,31 @@ fn why_section(r: &Report, readings: Option<&serde_json::Value>) -> String {
         let (lo, hi) = range(&p95);
         let (slo, shi) = range(&sv);
         let holds = lo >= 1.8 && hi <= 2.7;
+        // One run (the quick reproduction has C-3 only) is a value, not a range.
+        let span = |lo: f64, hi: f64| {
+            if format!("{lo:.2}") == format!("{hi:.2}") {
+                format!("{lo:.2}")
+            } else {
+                format!("{lo:.2}–{hi:.2}")
+            }
+        };
+        let runs = if p95.len() == 1 {
+            "Over the one Table 1 run"
+        } else {
+            "Over the Table 1 runs"
+        };
         let _ = writeln!(
             s,
-            "\nOver the Table 1 runs Eq. 15 is {lo:.2}–{hi:.2} × our single-particle 95th \
-             percentile{}, and Eq. 16 is {slo:.2}–{shi:.2} × our single-particle mean SV. {}",
+            "\n{runs} Eq. 15 is {} × our single-particle 95th \
+             percentile{}, and Eq. 16 is {} × our single-particle mean SV. {}",
+            span(lo, hi),
             r.lead
                 .matrix_eq15_over_single_p95
                 .map_or(String::new(), |(a, b)| format!(
-                    " ({a:.2}–{b:.2} over the matrix)"
+                    " ({} over the matrix)",
+                    span(a, b)
                 )),
+            span(slo, shi),
             if holds {
                 "So the lead holds: the paper's multi-particle heights are about 2–2.5 times a \
                  single-particle model's high hops, and our single-grain velocities are close to \
