@@ -668,3 +668,44 @@ beta_max = 1.0
     let p1 = c.m_a * c.ua_after + c.m_b * c.ub_after;
     assert!((p0 - p1).abs() < 1e-12 * c.m_a * 100.0);
 }
+
+/// A run that would collide without end stops at `collision.max_collisions` with a typed
+/// error naming the key, after exactly that many collisions: the paper's scene without
+/// exclusion and with fixed-step checks every 0.1 ms, where settled grains collide at every
+/// check (docs/model.md §5.4). Out-of-range budgets are refused naming the field.
+#[test]
+fn endless_collisions_stop_at_the_budget() {
+    let text = std::fs::read_to_string("scenes/paper-multi.toml")
+        .unwrap()
+        .replace(
+            "[collision]\nmodel = \"paper\"\n",
+            "[collision]\nmodel = \"paper\"\nbeta_max = 1.0\ncontact = \"fixed_step\"\ncheck_interval = 1e-4\nexclusion = \"none\"\nmax_collisions = 2000\n",
+        );
+    let err = simulate_scene(&scene(&text)).unwrap_err();
+    match &err {
+        saltation::sim::SimError::CollisionBudget { limit, t } => {
+            assert_eq!(*limit, 2000);
+            assert!(*t > 0.0 && *t < 10.0);
+        }
+        other => panic!("{other}"),
+    }
+    assert!(
+        err.to_string().contains("collision.max_collisions"),
+        "{err}"
+    );
+    for bad in ["0", "1000000000001"] {
+        let e = Scene::from_toml(
+            &text.replace("max_collisions = 2000", &format!("max_collisions = {bad}")),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("collision.max_collisions") && e.contains(bad),
+            "{e}"
+        );
+    }
+    // Within the budget, the same scene runs: the budget changes nothing below it.
+    let fine = text.replace("max_collisions = 2000", "max_collisions = 10000000");
+    let short = fine.replace("duration = 10.0", "duration = 1.0");
+    assert!(simulate_scene(&scene(&short)).is_ok());
+}

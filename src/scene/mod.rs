@@ -95,7 +95,14 @@ pub struct CollisionConfig {
     /// only with fixed-step contacts (each check time can collide a still-overlapping pair
     /// again).
     pub exclude_until_separated: bool,
+    /// Most collisions a run may resolve (default [`DEFAULT_MAX_COLLISIONS`]).
+    pub max_collisions: u64,
 }
+
+/// Default most grain–grain collisions of a run: 10⁷, some 30 × the 30 000-grain dense strip's
+/// collisions in 1 s (147 845, README) and minutes of work; a scene that needs more says so.
+/// The one home of the scene's `collision.max_collisions` default.
+pub const DEFAULT_MAX_COLLISIONS: u64 = 10_000_000;
 
 /// Default time between contact checks of `collision.contact = "fixed_step"` (s): 1 ms, the
 /// order of an explicit scheme's step for these grains (a C-3 hop lasts ~0.4 s). The one home

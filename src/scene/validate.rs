@@ -10,8 +10,9 @@ use super::file::{
 };
 use super::{
     limits, CollisionConfig, IntegratorChoice, Release, Scene, DEFAULT_CHECK_INTERVAL,
-    DEFAULT_DT_OUT, DEFAULT_DURATION, DEFAULT_RELEASE_HEIGHT, DEFAULT_SEED, DEFAULT_WINDOW_MAX,
-    PAPER_BATCHES, PAPER_RELEASE_HEIGHTS, PAPER_RELEASE_INTERVAL, PAPER_RELEASE_JITTER,
+    DEFAULT_DT_OUT, DEFAULT_DURATION, DEFAULT_MAX_COLLISIONS, DEFAULT_RELEASE_HEIGHT, DEFAULT_SEED,
+    DEFAULT_WINDOW_MAX, PAPER_BATCHES, PAPER_RELEASE_HEIGHTS, PAPER_RELEASE_INTERVAL,
+    PAPER_RELEASE_JITTER,
 };
 use crate::collision::bed::{
     BedConfig, DEFAULT_CREST_LEVEL_IN_D_BED, DEFAULT_MAX_REPEATED_IMPACTS,
@@ -689,6 +690,7 @@ fn collision(c: &CollisionSection) -> Result<Option<CollisionConfig>, SceneError
                 || c.contact.is_some()
                 || c.check_interval.is_some()
                 || c.exclusion.is_some()
+                || c.max_collisions.is_some()
             {
                 return Err(SceneError::Contradiction {
                     fields: "collision.*, collision.model",
@@ -837,9 +839,19 @@ fn collision(c: &CollisionSection) -> Result<Option<CollisionConfig>, SceneError
                     ))
                 }
             };
+            let max_collisions = c.max_collisions.unwrap_or(DEFAULT_MAX_COLLISIONS);
+            let (lo, hi) = limits::MAX_COLLISIONS;
+            if !(lo..=hi).contains(&max_collisions) {
+                return Err(invalid(
+                    "collision.max_collisions",
+                    max_collisions as usize,
+                    &format!("must be in [{lo}, {hi}]"),
+                ));
+            }
             Ok(Some(CollisionConfig {
                 model,
                 beta,
+                max_collisions,
                 window_max: in_range(
                     "collision.window_max",
                     c.window_max.unwrap_or(DEFAULT_WINDOW_MAX),
@@ -1026,6 +1038,7 @@ fn filled(file: &SceneFile, scene: &Scene) -> SceneFile {
                     c.check_interval = Some(interval);
                 }
             }
+            c.max_collisions = Some(cc.max_collisions);
             c.exclusion = Some(
                 if cc.exclude_until_separated {
                     "until_separated"

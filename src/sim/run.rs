@@ -64,6 +64,19 @@ pub enum SimError {
         /// Contact distance (D_a + D_b)/2 (m).
         contact: f64,
     },
+    /// The run resolved `collision.max_collisions` collisions and would resolve more.
+    #[error(
+        "{limit} grain-grain collisions resolved by t = {t:e} s (collision.max_collisions): pairs are \
+         colliding without end (settled grains with exclusion = \"none\" collide at every check, \
+         and a fine check_interval makes that millions a second); raise collision.max_collisions \
+         if the run really needs more, or coarsen check_interval"
+    )]
+    CollisionBudget {
+        /// The budget (collisions).
+        limit: u64,
+        /// Time of the collision that would have exceeded it (s).
+        t: f64,
+    },
     /// The run was cancelled through its [`Progress`] (Ctrl-C in the CLI).
     #[error("cancelled")]
     Cancelled,

@@ -545,6 +545,13 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             })?;
             s.live.set_t_end(s.t_end);
         }
+        let resolved = self.tally.count() + self.collisions.len() as u64;
+        if resolved >= self.cfg.max_collisions {
+            return Err(SimError::CollisionBudget {
+                limit: self.cfg.max_collisions,
+                t: tc,
+            });
+        }
         let (ya, yb) = (self.slots[a].y(), self.slots[b].y());
         let (ya, yb) = (
             [at_contact[0][0], at_contact[0][1], ya[2], ya[3]],
