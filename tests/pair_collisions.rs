@@ -693,7 +693,7 @@ fn endless_collisions_stop_at_the_budget() {
         err.to_string().contains("collision.max_collisions"),
         "{err}"
     );
-    for bad in ["0", "1000000000001"] {
+    for bad in ["0", "1000000001"] {
         let e = Scene::from_toml(
             &text.replace("max_collisions = 2000", &format!("max_collisions = {bad}")),
         )

@@ -282,7 +282,7 @@ pub struct CollisionSection {
     /// Most grain–grain collisions a run may resolve; past it the run stops with
     /// [`crate::sim::SimError::CollisionBudget`] rather than run on without end (settled
     /// grains with `exclusion = "none"` collide at every check). Default 10⁷
-    /// ([`super::DEFAULT_MAX_COLLISIONS`]). Range [1, 10¹²] ([`limits::MAX_COLLISIONS`]).
+    /// ([`super::DEFAULT_MAX_COLLISIONS`]). Range [1, 10⁹] ([`limits::MAX_COLLISIONS`]).
     pub max_collisions: Option<u64>,
 }
 

@@ -133,8 +133,9 @@ pub const WINDOW_MAX: (f64, f64) = (1.0e-6, 1.0);
 /// `collision.check_interval` (s): [1e-6, 1] (fixed-step contact checks: from far finer than
 /// any explicit scheme's step to a few hops).
 pub const CHECK_INTERVAL: (f64, f64) = (1.0e-6, 1.0);
-/// `collision.max_collisions`: [1, 10¹²] (10¹² collisions take days).
-pub const MAX_COLLISIONS: (u64, u64) = (1, 1_000_000_000_000);
+/// `collision.max_collisions`: [1, 10⁹] (10⁹ collisions take hours; a grain's contacts are
+/// counted in 32 bits, which name each collision's random stream).
+pub const MAX_COLLISIONS: (u64, u64) = (1, 1_000_000_000);
 /// `integrator.rtol`: [1e-14, 0.1] (1e-14 ≈ 45 ulp; above 0.1 nothing is resolved).
 pub const RTOL: (f64, f64) = (1.0e-14, 0.1);
 /// `integrator.atol`: [1e-100, 1]: below ~1e-154 the scaled norms of Hairer's initial-step

@@ -22,8 +22,8 @@ pub use world::run_world;
 
 /// Random streams. Every stream is ChaCha8 keyed by the scene's seed; the stream number says
 /// whose it is, so no two users share one: grain `i`'s bed draws use stream `i`, its release
-/// jitter `RELEASE_STREAM | i`, and the `k`-th collision of pair `(a, b)` uses
-/// `PAIR_STREAM | (pair index << 20) | k`.
+/// jitter `RELEASE_STREAM | i`, and the collision that is grain `a`'s `k`-th resolved contact
+/// (`a` the pair's lower index) uses `PAIR_STREAM | a << 32 | k`.
 pub const RELEASE_STREAM: u64 = 1 << 62;
 /// See [`RELEASE_STREAM`].
 pub const PAIR_STREAM: u64 = 1 << 63;

@@ -114,7 +114,6 @@ struct World<'s, I: Integrator<GrainSystem>> {
     cfg: CollisionConfig,
     slots: Vec<Slot<I>>,
     excluded: HashSet<(usize, usize)>,
-    pair_counts: HashMap<(usize, usize), u64>,
     /// Each pair's latest contact time (fixed-step contacts: a pair collides at most once per
     /// check time).
     last_contact: HashMap<(usize, usize), f64>,
@@ -185,7 +184,6 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             cfg: *cfg,
             slots,
             excluded: HashSet::new(),
-            pair_counts: HashMap::new(),
             last_contact: HashMap::new(),
             collisions: Vec::new(),
             tally: CollisionTally::default(),
@@ -559,12 +557,15 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         );
         let (ma, mb) = (self.slots[a].mass, self.slots[b].mass);
         let (va, vb) = ([ya[2], ya[3]], [yb[2], yb[3]]);
-        self.last_contact.insert((a, b), tc);
-        let k = self.pair_counts.entry((a, b)).or_insert(0);
-        let pair_index = (a * self.slots.len() + b) as u64;
+        if matches!(self.cfg.contact, ContactRule::FixedStep { .. }) {
+            self.last_contact.insert((a, b), tc);
+        }
+        // The collision's own stream: grain `a`'s (the lower index's) `version[a]`-th contact,
+        // which names this collision and no other, in the canonical resolution order, whatever
+        // the threads did. No per-pair count is kept, so memory does not grow with the number
+        // of distinct pairs that ever met (issue 12).
         let mut rng = ChaCha8Rng::seed_from_u64(self.scene.seed);
-        rng.set_stream(PAIR_STREAM | (pair_index << 20) | (*k & 0xF_FFFF));
-        *k += 1;
+        rng.set_stream(pair_stream(a, self.version[a]));
         let beta = self.cfg.beta.sample(&mut rng);
         let (va2, vb2, phi, big_phi) = match self.cfg.model {
             PairModel::Paper => {
@@ -729,6 +730,14 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         }
         Ok(self.tally.stats(lifetime, self.windows))
     }
+}
+
+/// The random stream of the collision that is grain `a`'s `contact`-th resolved contact (`a`
+/// the pair's lower index): `PAIR_STREAM | a << 32 | contact`. Grain indices are below 2²⁰
+/// (`scene::limits::GRAINS_COUNT_MAX`) and a grain's contacts below 2³² (a run resolves at
+/// most `scene::limits::MAX_COLLISIONS`), so streams never repeat.
+fn pair_stream(a: usize, contact: u32) -> u64 {
+    PAIR_STREAM | (a as u64) << 32 | u64::from(contact)
 }
 
 /// Two grains whose gap is within this fraction of the smaller diameter are touching, not
