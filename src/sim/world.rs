@@ -429,6 +429,9 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                     sb.diameter,
                 ) <= 0.0
         });
+        // A fixed-step pair's last contact matters only while it is not before the window
+        // start (`first_overlap_on_grid` checks times after it and in the window).
+        self.last_contact.retain(|_, t| *t >= hi);
         self.commit(hi);
         Ok(())
     }
