@@ -1,6 +1,7 @@
 //! Adaptive Dormand–Prince 5(4) (Dormand & Prince 1980), following Hairer's `DOPRI5`
 //! (Hairer, Nørsett & Wanner, *Solving ODEs I*, 2nd ed., §II.4–II.6 and the Fortran code):
-//! FSAL, the mixed error norm, the PI step-size controller, the initial-step heuristic,
+//! FSAL, the mixed error norm, the PI step-size controller (by default with Gustafsson's
+//! predictive term and safety 0.85, see [`Dopri5Options`]), the initial-step heuristic,
 //! Shampine's fourth-order dense output and the stiffness test as a diagnostic.
 
 use super::adaptive::{HinitRows, StepControl};
@@ -97,7 +98,10 @@ impl Tolerance {
     }
 }
 
-/// Settings of [`Dopri5`]. Defaults are Hairer's unless stated.
+/// Settings of [`Dopri5`]. Defaults are Hairer's (`dopri5.f`) unless stated; the step-size
+/// controller is not: it is Gustafsson's predictive controller with safety 0.85 (Hairer's PI
+/// controller alone, [`Dopri5Options::hairer_controller`], rejected 20 % of the attempts on a
+/// grain's approach to the bed; `tests/kinks.rs`, `docs/model.md` §1.5).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Dopri5Options {
     /// Relative tolerance (default `1e-6`).
@@ -111,7 +115,10 @@ pub struct Dopri5Options {
     /// Smallest step before [`IntegrationError::StepSizeTooSmall`] (default 0: only the
     /// resolution of `t` limits it).
     pub h_min: f64,
-    /// Safety factor of the controller (0.9).
+    /// Safety factor of the controller (0.85; Hairer's dopri5.f has 0.9). Measured on one C-3
+    /// grain over 200 s at rtol 1e-6 with the predictive controller: 0.9 rejects 6.6 % of the
+    /// attempts (131.7 RHS per hop), 0.85 4.6 % (136.5), 0.8 3.9 % (144.7); Hairer's PI
+    /// controller at 0.9: 20.0 % (150.0).
     pub safety: f64,
     /// Smallest step-size ratio `h_new/h` (0.2).
     pub fac_min: f64,
@@ -122,7 +129,8 @@ pub struct Dopri5Options {
     /// Gustafsson's predictive step-size controller on accepted steps (as `rodas.f`'s,
     /// `IWORK(2) = 1` there): `h_new = h / max(fac, facgus)`, `facgus = (h_old/h)·(err²/
     /// err_old)^{1/5}/safety`, which shrinks the step ahead of an error that grows from step
-    /// to step (a grain's approach to the bed). Default off (Hairer's dopri5.f has none).
+    /// to step (a grain's approach to the bed). Default on (Hairer's dopri5.f has none; see
+    /// [`Dopri5Options::hairer_controller`]).
     pub predictive: bool,
     /// Run Hairer's stiffness test on every accepted step and count flags (default on).
     pub stiffness_test: bool,
@@ -139,11 +147,11 @@ impl Default for Dopri5Options {
             h0: None,
             h_max: f64::INFINITY,
             h_min: 0.0,
-            safety: 0.9,
+            safety: 0.85,
             fac_min: 0.2,
             fac_max: 10.0,
             beta: 0.04,
-            predictive: false,
+            predictive: true,
             stiffness_test: true,
             fixed_step: None,
         }
@@ -161,6 +169,17 @@ impl Dopri5Options {
             rtol: Tolerance::Scalar(rtol),
             atol: Tolerance::Scalar(atol),
             ..Self::default()
+        }
+    }
+    /// The same settings with Hairer's step-size controller of `dopri5.f` (PI, β = 0.04,
+    /// safety 0.9, no predictive term): the default before issue 15, which reproduces the
+    /// Fortran code's step sequence.
+    pub fn hairer_controller(self) -> Self {
+        Self {
+            safety: 0.9,
+            beta: 0.04,
+            predictive: false,
+            ..self
         }
     }
 }
