@@ -330,12 +330,31 @@ fn write(dir: &Path, s: &Study) -> Result<(), AccuracyError> {
     figure(&dir.join("work_precision.png"), s)
 }
 
+/// Two wall times within this relative difference are a tie: the run-to-run noise of a
+/// timing on the shared 2-core machine (rounds of the same run differ by −9.7 % to +12.3 %,
+/// `figures/studies/step_controller.md`).
+pub const TIME_NOISE: f64 = 0.15;
+
 /// The cheapest setting whose scene error on mean SH/D is at most `target`, with its cost.
 fn cheapest(s: &Study, target: f64) -> Option<&Row> {
-    s.rows
-        .iter()
-        .filter(|r| r.case == "scene" && r.error <= target)
-        .min_by(|a, b| a.seconds.total_cmp(&b.seconds))
+    cheapest_of(
+        s.rows
+            .iter()
+            .filter(|r| r.case == "scene" && r.error <= target),
+    )
+}
+
+/// The cheapest of `rows`: among those whose time is within [`TIME_NOISE`] of the fastest
+/// (a tie in time), the one with the fewest RHS evaluations (deterministic work, where the
+/// time is not), then the faster.
+fn cheapest_of<'a>(rows: impl Iterator<Item = &'a Row> + Clone) -> Option<&'a Row> {
+    let fastest = rows.clone().map(|r| r.seconds).min_by(f64::total_cmp)?;
+    rows.filter(|r| r.seconds <= fastest * (1.0 + TIME_NOISE))
+        .min_by(|a, b| {
+            a.rhs_evals
+                .total_cmp(&b.rhs_evals)
+                .then(a.seconds.total_cmp(&b.seconds))
+        })
 }
 
 /// The cheapest `(setting, number of hops)` for a total error `target` on mean SH/D, with
@@ -581,4 +600,39 @@ fn figure(path: &Path, s: &Study) -> Result<(), AccuracyError> {
         source,
     })?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(integrator: &'static str, setting: f64, rhs_evals: f64, seconds: f64) -> Row {
+        Row {
+            case: "scene",
+            integrator,
+            setting,
+            error: 1e-4,
+            error_2: 1e-4,
+            error_3: 0.0,
+            rhs_evals,
+            seconds,
+        }
+    }
+
+    /// A time tie (within [`TIME_NOISE`]) goes to the fewer RHS evaluations; a setting
+    /// slower by more than the noise loses whatever its work; no candidate, no choice.
+    #[test]
+    fn cheapest_breaks_time_ties_by_rhs_count() {
+        let a = row("dopri5", 1e-4, 84.0, 15.9e-6);
+        let b = row("dop853", 1e-4, 70.0, 17.0e-6); // +6.9 %: a tie, fewer RHS
+        let c = row("rodas", 1e-4, 40.0, 20.0e-6); // +26 %: slower than the noise
+        let rows = [a.clone(), b.clone(), c];
+        assert_eq!(cheapest_of(rows.iter()), Some(&b));
+        let d = row("auto", 1e-4, 84.0, 15.0e-6); // equal RHS: the faster wins
+        let rows = [a.clone(), d.clone()];
+        assert_eq!(cheapest_of(rows.iter()), Some(&d));
+        let rows = [a.clone(), row("dop853", 1e-4, 70.0, 15.9e-6 * 1.2)];
+        assert_eq!(cheapest_of(rows.iter()), Some(&a));
+        assert_eq!(cheapest_of([].iter()), None);
+    }
 }

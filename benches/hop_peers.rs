@@ -1,0 +1,301 @@
+//! The canonical problem "hop" (Ref2002 grain from the bed's take-off height to its first
+//! downward crossing of it, docs/model.md §2) against the `ode_solvers` crate's Dopri5 and
+//! Dop853 at **equal landing-time error**, in the same run: for a ladder of tolerances each
+//! solver's relative error of the landing time against the reference (SciPy's DOP853 at rtol
+//! 1e-13, [`SCIPY_HOP_EVENT_TIME`]), its RHS evaluations and its median time per solve are
+//! printed as CSV rows (`problem,solver,rtol,error,rhs_evals,seconds`, the columns of
+//! `figures/work_precision_peers.csv`), then criterion times the tolerance at which each
+//! solver reaches the goal errors 1e-8 and 1e-10 (the loosest of the ladder from which on
+//! every tighter one reaches it), and one evaluation of the right-hand side alone (the floor
+//! of any solver's cost per evaluation).
+//!
+//! `ode_solvers` has no event location, so the landing is located the way a user of it
+//! would: its `solout` stops the integration after the first accepted step that ends below
+//! the take-off height while falling; then
+//! - Dopri5: the crossing is the root of its continuous output (Shampine's 4th-order
+//!   interpolant, `integrate_with_continuous_output_model`) on that step, by the Illinois
+//!   method to 1e-15 s;
+//! - Dop853: the crate exposes no interpolant of a step (only a fixed-`dx` grid), so the
+//!   crossing is found by the secant method on re-integrations from the last accepted point
+//!   before it (each a short Dop853 solve, counted in its RHS evaluations), started from the
+//!   cubic Hermite estimate, to 1e-15 s.
+//!
+//! Ours ([`canonical::solve`], what `saltation bench-problem` runs) also locates the apex
+//! (`w = 0`, an observed event) on the way; the peers do not.
+//!
+//! `cargo bench --bench hop_peers` (about 1 minute on 2 cores); the CSV rows go to stdout.
+
+use std::cell::Cell;
+use std::time::{Duration, Instant};
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use ode_solvers::continuous_output_model::ContinuousOutputModel;
+use ode_solvers::{Dop853 as PeerDop853, Dopri5 as PeerDopri5, OutputType, Vector4};
+use saltation::integrators::{Method, System};
+use saltation::physics::reference::Ref2002;
+use saltation::studies::accuracy::SCIPY_HOP_EVENT_TIME;
+use saltation::studies::canonical::{self, Problem, HOP_HORIZON};
+
+const RTOLS: [f64; 10] = [
+    1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12, 1e-13,
+];
+const GOALS: [f64; 2] = [1e-8, 1e-10];
+
+/// The grain for `ode_solvers`, with the last two accepted points recorded by `solout`.
+struct Peer<'a> {
+    model: Ref2002,
+    zc: f64,
+    /// `(t, y, f)` of the last accepted point before the current one, and of the current one.
+    last: &'a Cell<[(f64, [f64; 4], [f64; 4]); 2]>,
+}
+
+impl ode_solvers::System<f64, Vector4<f64>> for Peer<'_> {
+    fn system(&self, t: f64, y: &Vector4<f64>, dy: &mut Vector4<f64>) {
+        self.model.rhs(t, y.as_slice(), dy.as_mut_slice());
+    }
+    fn solout(&mut self, t: f64, y: &Vector4<f64>, dy: &Vector4<f64>) -> bool {
+        let [_, cur] = self.last.get();
+        let new = (t, [y[0], y[1], y[2], y[3]], [dy[0], dy[1], dy[2], dy[3]]);
+        self.last.set([cur, new]);
+        y[1] < self.zc && y[3] < 0.0
+    }
+}
+
+fn y0(model: &Ref2002) -> [f64; 4] {
+    Problem::Hop.initial_state(model)
+}
+
+/// Illinois (modified regula falsi) on `[a, b]` with `g(a)·g(b) < 0`, to `tol` in `t`.
+fn illinois(mut g: impl FnMut(f64) -> f64, mut a: f64, mut b: f64, tol: f64) -> f64 {
+    let (mut ga, mut gb) = (g(a), g(b));
+    let mut side = 0;
+    for _ in 0..100 {
+        let c = (a * gb - b * ga) / (gb - ga);
+        let gc = g(c);
+        if gc == 0.0 || (b - a).abs() < tol {
+            return c;
+        }
+        if gc * gb < 0.0 {
+            (a, ga) = (b, gb);
+            if side == -1 {
+                ga *= 0.5;
+            }
+            side = -1;
+        } else {
+            if side == 1 {
+                ga *= 0.5;
+            }
+            side = 1;
+        }
+        (b, gb) = (c, gc);
+        if (b - a).abs() < tol {
+            return b;
+        }
+    }
+    b
+}
+
+/// `ode_solvers`' Dopri5 on "hop": the landing time and the RHS evaluations.
+fn peer_dopri5(rtol: f64) -> (f64, u32) {
+    let model = Problem::Hop.model();
+    let zc = model.takeoff_height();
+    let y = y0(&model);
+    let last = Cell::new([(0.0, y, [0.0; 4]); 2]);
+    let sys = Peer {
+        model,
+        zc,
+        last: &last,
+    };
+    let mut s = PeerDopri5::new(
+        sys,
+        0.0,
+        HOP_HORIZON,
+        HOP_HORIZON,
+        Vector4::from_column_slice(&y),
+        rtol,
+        rtol * 1e-3,
+    );
+    let mut cont = ContinuousOutputModel::default();
+    let stats = s.integrate_with_continuous_output_model(&mut cont).unwrap();
+    let [(ta, ..), (tb, ..)] = last.get();
+    let t = illinois(|t| cont.evaluate(t).unwrap()[1] - zc, ta, tb, 1e-15);
+    (t, stats.num_eval)
+}
+
+/// `ode_solvers`' Dop853 from `(t0, y0)` to `t1`: `z(t1)` and the RHS evaluations.
+fn dop853_to(model: &Ref2002, t0: f64, y: [f64; 4], t1: f64, rtol: f64) -> (f64, u32) {
+    let cell = Cell::new([(0.0, y, [0.0; 4]); 2]);
+    let sys = Peer {
+        model: model.clone(),
+        zc: f64::NEG_INFINITY,
+        last: &cell,
+    };
+    let mut s = PeerDop853::new(
+        sys,
+        t0,
+        t1,
+        t1 - t0,
+        Vector4::from_column_slice(&y),
+        rtol,
+        rtol * 1e-3,
+    );
+    s.set_output(OutputType::Sparse);
+    let stats = s.integrate().unwrap();
+    (s.y_out().last().unwrap()[1], stats.num_eval)
+}
+
+/// `ode_solvers`' Dop853 on "hop": the landing time and the RHS evaluations.
+fn peer_dop853(rtol: f64) -> (f64, u32) {
+    let model = Problem::Hop.model();
+    let zc = model.takeoff_height();
+    let y = y0(&model);
+    let last = Cell::new([(0.0, y, [0.0; 4]); 2]);
+    let sys = Peer {
+        model: model.clone(),
+        zc,
+        last: &last,
+    };
+    let mut s = PeerDop853::new(
+        sys,
+        0.0,
+        HOP_HORIZON,
+        HOP_HORIZON,
+        Vector4::from_column_slice(&y),
+        rtol,
+        rtol * 1e-3,
+    );
+    s.set_output(OutputType::Sparse);
+    let mut nfev = s.integrate().unwrap().num_eval;
+    let [(ta, ya, fa), (tb, yb, fb)] = last.get();
+    // Cubic Hermite estimate of the crossing on the last step, then the secant method on
+    // re-integrations from the last point above the bed.
+    let h = tb - ta;
+    let herm = |t: f64| {
+        let s = (t - ta) / h;
+        let (h00, h10) = (
+            2.0 * s.powi(3) - 3.0 * s * s + 1.0,
+            s.powi(3) - 2.0 * s * s + s,
+        );
+        let (h01, h11) = (-2.0 * s.powi(3) + 3.0 * s * s, s.powi(3) - s * s);
+        h00 * ya[1] + h10 * h * fa[1] + h01 * yb[1] + h11 * h * fb[1] - zc
+    };
+    let t_h = illinois(herm, ta, tb, 1e-15);
+    let (mut t1, mut g1) = (tb, yb[1] - zc);
+    let mut t2 = t_h;
+    for _ in 0..20 {
+        let (z2, n) = dop853_to(&model, ta, ya, t2, rtol);
+        nfev += n;
+        let g2 = z2 - zc;
+        if g2 == 0.0 || (t2 - t1).abs() < 1e-15 {
+            break;
+        }
+        let t3 = t2 - g2 * (t2 - t1) / (g2 - g1);
+        (t1, g1, t2) = (t2, g2, t3);
+    }
+    (t2, nfev)
+}
+
+fn ours(m: Method) -> (f64, u32) {
+    let o = canonical::solve(Problem::Hop, m).unwrap();
+    (o.event_time.unwrap(), o.rhs_evals as u32)
+}
+
+fn method(name: &str, rtol: f64) -> Method {
+    let atol = rtol * 1e-3;
+    match name {
+        "saltation dopri5" => Method::Dopri5 { rtol, atol },
+        "saltation dop853" => Method::Dop853 { rtol, atol },
+        _ => unreachable!(),
+    }
+}
+
+type Solve = fn(&str, f64) -> (f64, u32);
+
+const SOLVERS: [(&str, Solve); 4] = [
+    ("saltation dopri5", |n, r| ours(method(n, r))),
+    ("saltation dop853", |n, r| ours(method(n, r))),
+    ("ode_solvers dopri5", |_, r| peer_dopri5(r)),
+    ("ode_solvers dop853", |_, r| peer_dop853(r)),
+];
+
+/// Median per-solve time over 11 batches of about 20 ms each.
+fn median_seconds(f: impl Fn() -> (f64, u32)) -> f64 {
+    let start = Instant::now();
+    std::hint::black_box(f());
+    let one = start.elapsed().as_secs_f64().max(1e-7);
+    let n = ((0.02 / one) as usize).clamp(1, 100_000);
+    let mut v: Vec<f64> = (0..11)
+        .map(|_| {
+            let start = Instant::now();
+            for _ in 0..n {
+                std::hint::black_box(f());
+            }
+            start.elapsed().as_secs_f64() / n as f64
+        })
+        .collect();
+    v.sort_by(f64::total_cmp);
+    v[5]
+}
+
+fn error(t: f64) -> f64 {
+    (t - SCIPY_HOP_EVENT_TIME).abs() / SCIPY_HOP_EVENT_TIME
+}
+
+fn bench(c: &mut Criterion) {
+    println!("problem,solver,rtol,error,rhs_evals,seconds");
+    // The loosest tolerance of the ladder at which each solver meets each goal.
+    let mut at_goal: Vec<(&str, f64, f64)> = Vec::new();
+    for (name, f) in SOLVERS {
+        let mut met = [None; 2];
+        for rtol in RTOLS {
+            let (t, nfev) = f(name, rtol);
+            let e = error(t);
+            let sec = median_seconds(|| f(name, rtol));
+            println!("hop,{name},{rtol:.0e},{e:.3e},{nfev},{sec:.3e}");
+            // The loosest tolerance from which on every tighter one of the ladder meets the
+            // goal: the error is not monotone in rtol, and a user cannot know which loose
+            // tolerance happens to land close.
+            for (k, goal) in GOALS.iter().enumerate() {
+                if e > *goal {
+                    met[k] = None;
+                } else if met[k].is_none() {
+                    met[k] = Some(rtol);
+                }
+            }
+        }
+        for (k, goal) in GOALS.iter().enumerate() {
+            if let Some(r) = met[k] {
+                eprintln!("goal {goal:e}: {name} needs rtol {r:e}");
+                at_goal.push((name, *goal, r));
+            }
+        }
+    }
+    let model = Problem::Hop.model();
+    let y = y0(&model);
+    c.bench_function("ref2002_rhs", |b| {
+        let mut f = [0.0; 4];
+        b.iter(|| {
+            model.rhs(0.1, std::hint::black_box(&y), &mut f);
+            std::hint::black_box(f)
+        })
+    });
+    let mut g = c.benchmark_group("hop_at_equal_error");
+    g.warm_up_time(Duration::from_millis(500));
+    g.measurement_time(Duration::from_secs(2));
+    g.sample_size(20);
+    for (name, goal, rtol) in at_goal {
+        let f = SOLVERS.iter().find(|s| s.0 == name).unwrap().1;
+        g.bench_with_input(
+            BenchmarkId::new(
+                name.replace(' ', "_"),
+                format!("error {goal:e} (rtol {rtol:e})"),
+            ),
+            &rtol,
+            |b, r| b.iter(|| f(name, *r)),
+        );
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
