@@ -11,6 +11,13 @@ largest relative error of the state at t = 0.25 s.
 Not a build dependency and not run in CI. Run:
     python3 -m venv /tmp/sp && /tmp/sp/bin/pip install scipy
     /tmp/sp/bin/python tools/scipy_peer.py > figures/scipy_peer.csv (not in figures/accuracy/, which `saltation accuracy` owns as one set)
+
+The work-precision table of the README (figures/work_precision_peers.csv) joins three runs:
+    cargo build --release && cargo bench --bench hop_peers > hop_peers.csv
+    python3 tools/scipy_peer.py --work-precision figures/scipy_peer.csv hop_peers.csv \
+        > figures/work_precision_peers.csv
+which runs `target/release/saltation bench-problem --repeat N --json` for our methods on both
+problems over the same ladder, and takes the `ode_solvers` rows (hop) from the bench's CSV.
 """
 import datetime
 import os
@@ -98,5 +105,63 @@ def main():
         print(f"{problem},{method},{rtol:.0e},{err:.3e},{nfev},{sec:.4e}")
 
 
+OURS = ["dopri5", "dop853", "rodas", "auto"]
+
+
+def work_precision(scipy_csv, peers_csv):
+    """Our methods (bench-problem), the ode_solvers rows of `peers_csv` and SciPy's rows of
+    `scipy_csv`, as one CSV on stdout."""
+    import json
+    import subprocess
+
+    te_ref = ref.hop(1e-13)[0]
+    y_ref = ref.flight(1e-13)
+    exe = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "target", "release",
+                       "saltation")
+    load0 = os.getloadavg()
+    rows = []
+    for problem in ["hop", "flight"]:
+        for m in OURS:
+            for rtol in RTOLS:
+                if m == "rodas" and rtol < 1e-10:
+                    continue  # order 4: tens of thousands of steps, nothing to learn
+                repeat = 200 if m == "rodas" else 2000
+                out = subprocess.run([exe, "bench-problem", "--problem", problem,
+                                      "--integrator", m, "--rtol", f"{rtol:.0e}", "--repeat",
+                                      str(repeat), "--json"], check=True, capture_output=True,
+                                     text=True).stdout
+                o = json.loads(out)
+                if problem == "hop":
+                    err = abs(o["event_time"] - te_ref) / te_ref
+                else:
+                    err = max(abs(a - b) / abs(b) for a, b in zip(o["state"], y_ref))
+                rows.append(f"{problem},saltation {m},{rtol:.0e},{err:.3e},{o['rhs_evals']},"
+                            f"{o['seconds_per_solve']:.3e}")
+    load1 = os.getloadavg()
+    with open(peers_csv) as f:
+        peers = [l.strip() for l in f if l.startswith("hop,ode_solvers")]
+    with open(scipy_csv) as f:
+        lines = f.read().splitlines()
+    scipy_head = lines[0].lstrip("# ")
+    scipy_rows = []
+    for l in lines[2:]:
+        pr, meth, rtol, err, nfev, sec = l.split(",")
+        scipy_rows.append(f"{pr},scipy {meth},{rtol},{err},{nfev},{float(sec):.3e}")
+    print(f"# saltation: bench-problem --repeat 2000 (rodas 200) --json, load average (1 min) "
+          f"{load0[0]:.2f} before, {load1[0]:.2f} after, "
+          f"{datetime.datetime.now(datetime.timezone.utc).strftime('%Y-%m-%d %H:%M UTC')}; "
+          f"ode_solvers: cargo bench --bench hop_peers ({os.path.basename(peers_csv)}); scipy: "
+          f"tools/scipy_peer.py ({scipy_head}); error: hop relative landing-time error, "
+          "flight largest relative state error, vs SciPy DOP853 at rtol 1e-13; 2 cores shared "
+          "with other work: compare work (rhs_evals) first")
+    print("problem,solver,rtol,error,rhs_evals,seconds")
+    for r in rows + peers + scipy_rows:
+        print(r)
+
+
 if __name__ == "__main__":
-    main()
+    if "--work-precision" in sys.argv:
+        i = sys.argv.index("--work-precision")
+        work_precision(sys.argv[i + 1], sys.argv[i + 2])
+    else:
+        main()
