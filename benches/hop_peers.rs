@@ -41,12 +41,15 @@ const RTOLS: [f64; 10] = [
 ];
 const GOALS: [f64; 2] = [1e-8, 1e-10];
 
+/// An accepted point `(t, y, f(t, y))`.
+type Point = (f64, [f64; 4], [f64; 4]);
+
 /// The grain for `ode_solvers`, with the last two accepted points recorded by `solout`.
 struct Peer<'a> {
     model: Ref2002,
     zc: f64,
     /// `(t, y, f)` of the last accepted point before the current one, and of the current one.
-    last: &'a Cell<[(f64, [f64; 4], [f64; 4]); 2]>,
+    last: &'a Cell<[Point; 2]>,
 }
 
 impl ode_solvers::System<f64, Vector4<f64>> for Peer<'_> {
