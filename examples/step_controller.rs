@@ -34,10 +34,11 @@ struct Work {
     seconds: f64,
 }
 
-fn run(scene: &Scene, beta: f64, safety: f64, stiffness_test: bool) -> Work {
+fn run(scene: &Scene, beta: f64, safety: f64, predictive: bool, stiffness_test: bool) -> Work {
     let opts = Dopri5Options {
         beta,
         safety,
+        predictive,
         stiffness_test,
         ..Dopri5Options::with_rtol(RTOL)
     };
@@ -104,29 +105,35 @@ fn main() {
          (`examples/step_controller.rs`). One grain of `scenes/C-3.toml` for {DURATION} s, \
          Dopri5 at rtol {RTOL:.0e}, atol {:.0e}. β is the PI exponent (the error enters as \
          `err^−(0.2 − 0.75β)·err_old^β`), safety the controller's factor; Hairer's defaults are \
-         β = 0.04, safety 0.9. \"On the approach\": rejected attempts whose step started \
+         β = 0.04, safety 0.9. \"Predictive\": Gustafsson's predictive term on accepted steps \
+         (as Hairer's rodas.f); the project's default is predictive with β = 0.04 and safety \
+         0.85 (docs/model.md §1.5). \"On the approach\": rejected attempts whose step started \
          falling with the grain's bottom within 1 D of the crests.\n",
         RTOL * 1e-3
     );
     let _ = writeln!(
         md,
-        "| β | safety | hops | RHS per hop | accepted per hop | rejected per hop | rejected / attempts | rejected on the approach | mean SH/D (counted) |\n\
-         |---|---|---|---|---|---|---|---|---|"
+        "| β | safety | predictive | hops | RHS per hop | accepted per hop | rejected per hop | rejected / attempts | rejected on the approach | mean SH/D (counted) |\n\
+         |---|---|---|---|---|---|---|---|---|---|"
     );
-    for (beta, safety) in [
-        (0.04, 0.9),
-        (0.0, 0.9),
-        (0.08, 0.9),
-        (0.12, 0.9),
-        (0.04, 0.8),
-        (0.08, 0.8),
-        (0.12, 0.8),
+    for (beta, safety, predictive) in [
+        (0.04, 0.9, false),
+        (0.0, 0.9, false),
+        (0.08, 0.9, false),
+        (0.12, 0.9, false),
+        (0.04, 0.8, false),
+        (0.08, 0.8, false),
+        (0.12, 0.8, false),
+        (0.04, 0.9, true),
+        (0.04, 0.85, true),
+        (0.04, 0.8, true),
     ] {
-        let w = run(&scene, beta, safety, true);
+        let w = run(&scene, beta, safety, predictive, true);
         let h = w.hops as f64;
         let _ = writeln!(
             md,
-            "| {beta} | {safety} | {} | {:.1} | {:.2} | {:.2} | {:.1} % | {:.0} % | {:.5} |",
+            "| {beta} | {safety} | {} | {} | {:.1} | {:.2} | {:.2} | {:.1} % | {:.0} % | {:.5} |",
+            if predictive { "yes" } else { "no" },
             w.hops,
             w.rhs as f64 / h,
             w.accepted as f64 / h,
@@ -145,8 +152,8 @@ fn main() {
     for _ in 0..7 {
         let (mut on, mut off) = (f64::INFINITY, f64::INFINITY);
         for _ in 0..3 {
-            let a = run(&scene, 0.04, 0.9, true);
-            let b = run(&scene, 0.04, 0.9, false);
+            let a = run(&scene, 0.04, 0.85, true, true);
+            let b = run(&scene, 0.04, 0.85, true, false);
             on = on.min(a.seconds);
             off = off.min(b.seconds);
             rhs_on = a.rhs;
