@@ -330,8 +330,9 @@ fn write(dir: &Path, s: &Study) -> Result<(), AccuracyError> {
     figure(&dir.join("work_precision.png"), s)
 }
 
-/// Two wall times within this relative difference are a tie: the run-to-run noise of a
-/// timing on the shared 2-core machine (rounds of the same run differ by −9.7 % to +12.3 %,
+/// Two wall times within this relative difference are a tie: above the run-to-run noise of a
+/// timing on the shared 2-core machine (rounds of the same run differed by −9.7 % to +12.3 %
+/// in the `step_controller` example of 13 Dec 2026, −4.1 % to +3.3 % on 14 Dec;
 /// `figures/studies/step_controller.md`).
 pub const TIME_NOISE: f64 = 0.15;
 
@@ -463,14 +464,30 @@ fn markdown(s: &Study) -> String {
             ))
         );
     }
+    // The loosest rtol from which every tighter one keeps the reference's whole sequence.
+    let mut by_rtol: Vec<(f64, Option<f64>)> = s.multi_divergence.clone();
+    by_rtol.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let converged_from = by_rtol
+        .iter()
+        .enumerate()
+        .find(|(i, _)| by_rtol[*i..].iter().all(|(_, d)| d.is_none()))
+        .map(|(_, (r, _))| *r);
     let _ = writeln!(
         m,
-        "\nGrain–grain collisions amplify differences: a contact time shifted by roundoff changes \
-         which grains meet next, and the random draws of each pair event go to other pairs. \
-         Beyond the departure time the runs are different realisations of the same process. \
-         Their mean SH/D then differs by about the sampling error, whatever the tolerance. \
-         For many grains, buy accuracy with more grains and longer runs, not with tighter \
-         tolerances.\n"
+        "\nGrain–grain collisions amplify differences: a contact time shifted by the integration \
+         error can change which grains meet next, and the random draws of each pair event then \
+         go to other pairs. Beyond the departure time the runs are different realisations of \
+         the same process, and their mean SH/D differs by about the sampling error. {}\n",
+        match converged_from {
+            Some(r) => format!(
+                "Here the departure comes later as the tolerance falls, and from rtol {r:.0e} on \
+                 the whole sequence is the reference's: a many-grain run converges, and a \
+                 tighter tolerance buys its accuracy at the cost per hop above."
+            ),
+            None => "No tolerance here keeps the reference's whole sequence: for many grains, buy \
+                     accuracy with more grains and longer runs, not with tighter tolerances."
+                .to_string(),
+        }
     );
     let _ = writeln!(
         m,
