@@ -709,3 +709,25 @@ fn endless_collisions_stop_at_the_budget() {
     let short = fine.replace("duration = 10.0", "duration = 1.0");
     assert!(simulate_scene(&scene(&short)).is_ok());
 }
+
+/// With β capped at 1 no collision adds energy, so `energy_added` is an empty sum: it must be
+/// written as 0, not -0 (Rust's empty `f64` sum is -0.0; found by a trial: every capped run of
+/// `scenes/sweeps/t-star.toml` had `"energy_added": -0.0` in summary.json and `-0` in the
+/// merged runs.csv). The same for `energy_change` of a run without any collision.
+#[test]
+fn empty_energy_sums_are_positive_zero() {
+    let none = saltation::sim::CollisionStats::of(&[], 1.0, 0);
+    assert!(none.energy_added == 0.0 && none.energy_added.is_sign_positive());
+    assert!(none.energy_change == 0.0 && none.energy_change.is_sign_positive());
+    let capped = scene(&dense_geometric("beta_max = 1.0"));
+    let out = simulate_scene(&capped).unwrap();
+    assert!(out.stats.count > 50, "{:?}", out.stats);
+    assert!(out.collisions.iter().all(|c| c.beta <= 1.0));
+    assert!(
+        out.stats.energy_added == 0.0 && out.stats.energy_added.is_sign_positive(),
+        "{:?}",
+        out.stats
+    );
+    let json = serde_json::to_string(&out.stats).unwrap();
+    assert!(json.contains("\"energy_added\":0.0"), "{json}");
+}

@@ -272,8 +272,11 @@ impl CollisionTally {
             } else {
                 0.0
             },
-            energy_added: self.energy_added,
-            energy_change: self.energy_change,
+            // `+ 0.0` turns an empty sum's -0.0 (Rust's `Sum for f64` starts there) into 0.0
+            // and leaves every other value's bits alone: a run without a collision of β > 1
+            // wrote `"energy_added": -0.0` into summary.json and `-0` into a sweep's runs.csv.
+            energy_added: self.energy_added + 0.0,
+            energy_change: self.energy_change + 0.0,
             windows,
         }
     }
