@@ -431,6 +431,13 @@ fn bad_input_is_reported() {
         e.contains("no usable collision") && e.contains("line 2"),
         "{e}"
     );
+    // A header and no data rows: said so, not "0 bad rows; first: line 0: " (found by a
+    // trial: `calibrate` of a file holding only the header).
+    let e = parse_csv(&header, "t.csv").unwrap_err().to_string();
+    assert_eq!(
+        e,
+        "t.csv: no usable collision: the file has a header but no data rows"
+    );
 }
 
 /// Through the binary: synth → calibrate --json, and --out writes the collision section of a

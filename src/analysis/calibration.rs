@@ -113,7 +113,7 @@ pub enum CalibrationError {
         column: &'static str,
     },
     /// No usable row (the bad ones are listed).
-    #[error("{path}: no usable collision ({} bad rows; first: line {}: {})", bad.len(), bad.first().map_or(0, |b| b.line), bad.first().map_or("", |b| b.reason.as_str()))]
+    #[error("{}", no_usable_message(path, bad))]
     NoUsableRows {
         /// The file.
         path: String,
@@ -315,6 +315,20 @@ pub fn parse_csv(
         });
     }
     Ok((good, bad))
+}
+
+/// The message of [`CalibrationError::NoUsableRows`]: the first bad row and why, or, for a
+/// file with a header and no data rows, that (it used to read "0 bad rows; first: line 0: ").
+fn no_usable_message(path: &str, bad: &[BadRow]) -> String {
+    match bad.first() {
+        Some(b) => format!(
+            "{path}: no usable collision ({} bad rows; first: line {}: {})",
+            bad.len(),
+            b.line,
+            b.reason
+        ),
+        None => format!("{path}: no usable collision: the file has a header but no data rows"),
+    }
 }
 
 /// Physical line numbers from byte offsets, counted incrementally (offsets only grow).
