@@ -683,9 +683,14 @@ fn endless_collisions_stop_at_the_budget() {
         );
     let err = simulate_scene(&scene(&text)).unwrap_err();
     match &err {
-        saltation::sim::SimError::CollisionBudget { limit, t } => {
+        saltation::sim::SimError::CollisionBudget {
+            limit,
+            t,
+            no_exclusion,
+        } => {
             assert_eq!(*limit, 2000);
             assert!(*t > 0.0 && *t < 10.0);
+            assert!(*no_exclusion);
         }
         other => panic!("{other}"),
     }
@@ -730,4 +735,42 @@ fn empty_energy_sums_are_positive_zero() {
     );
     let json = serde_json::to_string(&out.stats).unwrap();
     assert!(json.contains("\"energy_added\":0.0"), "{json}");
+}
+
+/// A scene with located contacts (the default) that has more collisions than its budget stops
+/// naming the key, without blaming `exclusion = "none"` and `check_interval`, which it does not
+/// use (found by a trial: `scenes/paper-multi.toml` has 321 collisions at seed 1; with
+/// `max_collisions = 320` the message said its pairs collided "without end" because of
+/// settled grains without exclusion). With 321 it runs.
+#[test]
+fn collision_budget_message_fits_the_scene() {
+    let text = std::fs::read_to_string("scenes/paper-multi.toml").unwrap();
+    let with = |n: u64| {
+        text.replace(
+            "[collision]\nmodel = \"paper\"\n",
+            &format!("[collision]\nmodel = \"paper\"\nmax_collisions = {n}\n"),
+        )
+    };
+    let out = simulate_scene(&scene(&with(321))).unwrap();
+    assert_eq!(out.stats.count, 321);
+    let err = simulate_scene(&scene(&with(320))).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            saltation::sim::SimError::CollisionBudget {
+                limit: 320,
+                no_exclusion: false,
+                ..
+            }
+        ),
+        "{err}"
+    );
+    let msg = err.to_string();
+    assert!(
+        msg.starts_with("320 grain-grain collisions resolved by t = ")
+            && msg.contains("(collision.max_collisions)")
+            && !msg.contains("exclusion")
+            && !msg.contains("check_interval"),
+        "{msg}"
+    );
 }

@@ -65,21 +65,38 @@ pub enum SimError {
         contact: f64,
     },
     /// The run resolved `collision.max_collisions` collisions and would resolve more.
-    #[error(
-        "{limit} grain-grain collisions resolved by t = {t:e} s (collision.max_collisions): pairs are \
-         colliding without end (settled grains with exclusion = \"none\" collide at every check, \
-         and a fine check_interval makes that millions a second); raise collision.max_collisions \
-         if the run really needs more, or coarsen check_interval"
-    )]
+    #[error("{}", budget_message(*limit, *t, *no_exclusion))]
     CollisionBudget {
         /// The budget (collisions).
         limit: u64,
         /// Time of the collision that would have exceeded it (s).
         t: f64,
+        /// Whether the scene tests contacts at fixed steps without exclusion
+        /// (`exclusion = "none"`), where settled grains collide at every check: the message
+        /// names that cause only then (it named it for every scene, also one with located
+        /// contacts that merely had more collisions than its budget; found by a trial).
+        no_exclusion: bool,
     },
     /// The run was cancelled through its [`Progress`] (Ctrl-C in the CLI).
     #[error("cancelled")]
     Cancelled,
+}
+
+/// The message of [`SimError::CollisionBudget`].
+fn budget_message(limit: u64, t: f64, no_exclusion: bool) -> String {
+    let head = format!(
+        "{limit} grain-grain collisions resolved by t = {t:e} s (collision.max_collisions)"
+    );
+    if no_exclusion {
+        format!(
+            "{head}: pairs are colliding without end (settled grains with exclusion = \"none\" \
+             collide at every check, and a fine check_interval makes that millions a second); \
+             raise collision.max_collisions if the run really needs more, or coarsen \
+             check_interval"
+        )
+    } else {
+        format!("{head}: raise collision.max_collisions if the run needs more collisions")
+    }
 }
 
 /// Initial state and release time of grain `i`: bottom `height·D` above the crests at `x`

@@ -551,6 +551,8 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             return Err(SimError::CollisionBudget {
                 limit: self.cfg.max_collisions,
                 t: tc,
+                no_exclusion: matches!(self.cfg.contact, ContactRule::FixedStep { .. })
+                    && !self.cfg.exclude_until_separated,
             });
         }
         let (ya, yb) = (self.slots[a].y(), self.slots[b].y());
