@@ -615,3 +615,38 @@ fn a_damaged_summary_is_run_again_on_resume() {
     assert_eq!(strip(&read(&damaged)), strip(&whole));
     assert_eq!(read(&runs[0].join("summary.json")), intact);
 }
+
+/// A damaged `sweep.json` (cut short after the sweep wrote it) is named as damaged, with the
+/// way to keep the runs, not called "a different sweep ... or remove it", which would have the
+/// user delete complete runs (found by a trial). Deleting only sweep.json and running the
+/// sweep again keeps every complete run and recomputes none; merge then reads them all.
+#[test]
+fn a_damaged_manifest_is_named_and_the_runs_kept() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = small_sweep(tmp.path(), 2);
+    let out = tmp.path().join("sw");
+    let (f, o) = (file.to_str().unwrap(), out.to_str().unwrap());
+    ok(&saltation(&["sweep", f, "--out", o]));
+    let manifest = out.join("sweep.json");
+    let whole = read(&manifest);
+    std::fs::write(&manifest, &whole[..whole.len() / 2]).unwrap();
+    for args in [
+        vec!["sweep", f, "--out", o],
+        vec!["sweep", f, "--out", o, "--check"],
+    ] {
+        let e = saltation(&args);
+        let msg = String::from_utf8_lossy(&e.stderr).into_owned();
+        assert!(
+            !e.status.success()
+                && msg.contains("sweep.json is damaged")
+                && msg.contains("delete only sweep.json")
+                && !msg.contains("different sweep"),
+            "{msg}"
+        );
+    }
+    std::fs::remove_file(&manifest).unwrap();
+    let said = ok(&saltation(&["sweep", f, "--out", o]));
+    assert!(said.contains("8 complete before, 0 run now"), "{said}");
+    assert_eq!(read(&manifest), whole);
+    ok(&saltation(&["merge", o]));
+}

@@ -152,6 +152,13 @@ pub enum SweepError {
         /// The directory.
         dir: PathBuf,
     },
+    /// The output directory's `sweep.json` does not read as JSON: damaged after it was written
+    /// (it is written atomically), so it cannot tell which sweep the runs are of.
+    #[error("{}: its sweep.json is damaged (does not read as JSON), so which sweep the directory holds is unknown; if it holds this sweep, delete only sweep.json and run the sweep again: complete runs are kept (their ids name their scenes, and merge checks each against the manifest)", .dir.display())]
+    DamagedManifest {
+        /// The directory.
+        dir: PathBuf,
+    },
     /// Writing failed.
     #[error(transparent)]
     Output(#[from] OutputError),
@@ -900,6 +907,13 @@ pub fn check_dir(sweep: &Sweep, dir: &Path) -> Result<bool, SweepError> {
         .into());
     }
     match std::fs::read(&manifest_path) {
+        // A manifest that does not parse was damaged (it is written atomically): "holds a
+        // different sweep ... or remove it" would have the user delete complete runs.
+        Ok(old) if serde_json::from_slice::<serde_json::Value>(&old).is_err() => {
+            Err(SweepError::DamagedManifest {
+                dir: dir.to_path_buf(),
+            })
+        }
         Ok(old) if old != manifest => Err(SweepError::OtherSweep {
             dir: dir.to_path_buf(),
         }),
