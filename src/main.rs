@@ -132,7 +132,7 @@ enum Command {
     /// Scene utilities.
     Scene {
         /// Print a commented default scene (the paper's run C-3, one grain).
-        #[arg(long)]
+        #[arg(long, conflicts_with = "check")]
         template: bool,
         /// Check a scene file and print what is wrong with it (exit 1), or "ok".
         #[arg(long)]

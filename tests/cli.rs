@@ -94,6 +94,22 @@ fn scene_template_round_trips() {
     let c = saltation(&["scene", "--check", p.to_str().unwrap()]);
     assert!(c.status.success());
     assert_eq!(String::from_utf8_lossy(&c.stdout).trim(), "ok");
+    // The template's integrator comments name every adaptive method, `auto` included.
+    let text = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(
+        text.contains("# adaptive methods (dopri5, dop853, rodas, auto) only"),
+        "{text}"
+    );
+    // --template and --check together are refused before anything is printed (found by a
+    // trial: both printed the template to stdout, then failed the check with exit 1).
+    let both = saltation(&["scene", "--template", "--check", p.to_str().unwrap()]);
+    assert_eq!(both.status.code(), Some(2));
+    assert!(both.stdout.is_empty());
+    assert!(
+        String::from_utf8_lossy(&both.stderr).contains("cannot be used with"),
+        "{}",
+        String::from_utf8_lossy(&both.stderr)
+    );
 }
 
 /// `help` is a command like the others: `help --help` describes it, `help run` prints the

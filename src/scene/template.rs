@@ -76,7 +76,7 @@ added_mass_coefficient = 0.5  # C_m; 0 switches added mass off
 
 [integrator]
 method = "dopri5"         # dopri5 | dop853 (8th order) | rodas (stiff: tiny grains) | auto (dopri5, switching to rodas when stiff) | rk4 | verlet
-rtol = 1e-6               # adaptive methods (dopri5, dop853, rodas) only
+rtol = 1e-6               # adaptive methods (dopri5, dop853, rodas, auto) only
 # atol = 1e-9             # adaptive methods only; default rtol x 1e-3
 # dt = 1e-4               # s, rk4 and verlet only
 # implicit = "fixed_point" # verlet only: fixed_point | newton (stable for stiff, tiny grains)
