@@ -683,9 +683,14 @@ fn endless_collisions_stop_at_the_budget() {
         );
     let err = simulate_scene(&scene(&text)).unwrap_err();
     match &err {
-        saltation::sim::SimError::CollisionBudget { limit, t } => {
+        saltation::sim::SimError::CollisionBudget {
+            limit,
+            t,
+            no_exclusion,
+        } => {
             assert_eq!(*limit, 2000);
             assert!(*t > 0.0 && *t < 10.0);
+            assert!(*no_exclusion);
         }
         other => panic!("{other}"),
     }
@@ -708,4 +713,64 @@ fn endless_collisions_stop_at_the_budget() {
     let fine = text.replace("max_collisions = 2000", "max_collisions = 10000000");
     let short = fine.replace("duration = 10.0", "duration = 1.0");
     assert!(simulate_scene(&scene(&short)).is_ok());
+}
+
+/// With β capped at 1 no collision adds energy, so `energy_added` is an empty sum: it must be
+/// written as 0, not -0 (Rust's empty `f64` sum is -0.0; found by a trial: every capped run of
+/// `scenes/sweeps/t-star.toml` had `"energy_added": -0.0` in summary.json and `-0` in the
+/// merged runs.csv). The same for `energy_change` of a run without any collision.
+#[test]
+fn empty_energy_sums_are_positive_zero() {
+    let none = saltation::sim::CollisionStats::of(&[], 1.0, 0);
+    assert!(none.energy_added == 0.0 && none.energy_added.is_sign_positive());
+    assert!(none.energy_change == 0.0 && none.energy_change.is_sign_positive());
+    let capped = scene(&dense_geometric("beta_max = 1.0"));
+    let out = simulate_scene(&capped).unwrap();
+    assert!(out.stats.count > 50, "{:?}", out.stats);
+    assert!(out.collisions.iter().all(|c| c.beta <= 1.0));
+    assert!(
+        out.stats.energy_added == 0.0 && out.stats.energy_added.is_sign_positive(),
+        "{:?}",
+        out.stats
+    );
+    let json = serde_json::to_string(&out.stats).unwrap();
+    assert!(json.contains("\"energy_added\":0.0"), "{json}");
+}
+
+/// A scene with located contacts (the default) that has more collisions than its budget stops
+/// naming the key, without blaming `exclusion = "none"` and `check_interval`, which it does not
+/// use (found by a trial: `scenes/paper-multi.toml` has 321 collisions at seed 1; with
+/// `max_collisions = 320` the message said its pairs collided "without end" because of
+/// settled grains without exclusion). With 321 it runs.
+#[test]
+fn collision_budget_message_fits_the_scene() {
+    let text = std::fs::read_to_string("scenes/paper-multi.toml").unwrap();
+    let with = |n: u64| {
+        text.replace(
+            "[collision]\nmodel = \"paper\"\n",
+            &format!("[collision]\nmodel = \"paper\"\nmax_collisions = {n}\n"),
+        )
+    };
+    let out = simulate_scene(&scene(&with(321))).unwrap();
+    assert_eq!(out.stats.count, 321);
+    let err = simulate_scene(&scene(&with(320))).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            saltation::sim::SimError::CollisionBudget {
+                limit: 320,
+                no_exclusion: false,
+                ..
+            }
+        ),
+        "{err}"
+    );
+    let msg = err.to_string();
+    assert!(
+        msg.starts_with("320 grain-grain collisions resolved by t = ")
+            && msg.contains("(collision.max_collisions)")
+            && !msg.contains("exclusion")
+            && !msg.contains("check_interval"),
+        "{msg}"
+    );
 }
