@@ -614,6 +614,13 @@ fn a_damaged_summary_is_run_again_on_resume() {
     };
     assert_eq!(strip(&read(&damaged)), strip(&whole));
     assert_eq!(read(&runs[0].join("summary.json")), intact);
+    // Valid JSON that is not a run's summary (found by a trial: `{}`) is not complete either.
+    std::fs::write(&damaged, b"{}").unwrap();
+    let check = saltation(&["sweep", f, "--out", o, "--check"]);
+    let said = String::from_utf8_lossy(&check.stdout).into_owned();
+    assert!(said.contains("7 of the shard's 8 runs complete"), "{said}");
+    ok(&saltation(&["sweep", f, "--out", o]));
+    assert_eq!(strip(&read(&damaged)), strip(&whole));
 }
 
 /// A damaged `sweep.json` (cut short after the sweep wrote it) is named as damaged, with the

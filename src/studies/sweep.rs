@@ -871,19 +871,29 @@ pub fn run_dir(dir: &Path, id: &str) -> PathBuf {
     dir.join("runs").join(id)
 }
 
-/// Whether a run's directory holds a complete run: a summary or a failure that reads as
-/// JSON. Sets are written whole (staged, then renamed), so a file that does not parse was
+/// Whether a run's directory holds a complete run: a summary (a JSON object with `scene`,
+/// `seed`, `stats` and `counters`) or this run's failure (its id). Sets are written whole (staged, then renamed), so a file that does not parse was
 /// damaged afterwards (a full disk, an editor, a copy cut short): that run is not complete and
 /// a resumed sweep runs it again, replacing the set, rather than leaving it for `merge` to
 /// trip over.
 pub fn is_complete(dir: &Path, id: &str) -> bool {
     let d = run_dir(dir, id);
-    let reads = |name: &str| {
-        std::fs::read(d.join(name)).ok().is_some_and(|b| {
-            serde_json::from_slice::<serde_json::Value>(&b).is_ok_and(|v| v.is_object())
+    let read = |name: &str| std::fs::read(d.join(name)).ok();
+    // A summary: an object with the parts `merge` reads (a `{}` or another file's JSON is
+    // not a run's summary).
+    let summary = read("summary.json").is_some_and(|b| {
+        serde_json::from_slice::<serde_json::Value>(&b).is_ok_and(|v| {
+            ["scene", "seed", "stats", "counters"]
+                .iter()
+                .all(|k| v.get(k).is_some())
         })
+    });
+    // A failure: this run's own (its id).
+    let failure = || {
+        read("failure.json")
+            .is_some_and(|b| serde_json::from_slice::<Failure>(&b).is_ok_and(|f| f.id == id))
     };
-    reads("summary.json") || reads("failure.json")
+    summary || failure()
 }
 
 /// How many of the shard's runs are already complete in `dir` ([`is_complete`]).
