@@ -680,6 +680,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             if !(1..=1000).contains(&seeds) {
                 anyhow::bail!("--seeds = {seeds}: must be in [1, 1000]");
             }
+            seed_range(seed, seeds as u64)?;
             // `inf` is no cap, as in a scene.
             let beta_max = beta_max.filter(|b| *b != f64::INFINITY);
             if let Some(b) = beta_max {
@@ -944,6 +945,7 @@ fn study(which: StudyCommand) -> anyhow::Result<()> {
                     "--seeds = {seeds}: must be in [4, 1000] (the intervals need at least 4 seeds; the study's verdicts read them)"
                 );
             }
+            seed_range(seed, seeds as u64)?;
             if let Some(names) = &names {
                 for (i, n) in names.iter().enumerate() {
                     if names[..i].contains(n) {
@@ -989,6 +991,7 @@ fn study(which: StudyCommand) -> anyhow::Result<()> {
             if !(1..=100).contains(&seeds) {
                 anyhow::bail!("--seeds = {seeds}: must be in [1, 100]");
             }
+            seed_range(seed, seeds as u64)?;
             if !(2..=1000).contains(&trajectories) {
                 anyhow::bail!("--trajectories = {trajectories}: must be in [2, 1000]");
             }
@@ -1170,4 +1173,17 @@ fn method_choice(
     positive("atol", method.tolerances().map(|t| t.1))?;
     positive("dt", method.fixed_step())?;
     Ok(method)
+}
+
+/// The seeds `seed, seed + 1, …, seed + seeds − 1` of a study must not pass the largest seed
+/// (they would wrap round to 0, 1, … and repeat other seeds' runs; found by a trial).
+fn seed_range(seed: u64, seeds: u64) -> anyhow::Result<()> {
+    if seed.checked_add(seeds.saturating_sub(1)).is_none() {
+        anyhow::bail!(
+            "--seed = {seed} with --seeds = {seeds}: the last seed would pass {}; --seed must be at most {}",
+            u64::MAX,
+            u64::MAX - (seeds - 1)
+        );
+    }
+    Ok(())
 }

@@ -234,3 +234,59 @@ fn contradictions_and_ranges_refused_up_front() {
     );
     std::fs::remove_file(&scene).unwrap();
 }
+
+/// A study's seeds `seed … seed + seeds − 1` may not pass u64::MAX (they wrapped round to 0,
+/// 1, … and repeated other seeds' runs; found by a trial): refused naming both flags and the
+/// largest allowed `--seed`, exit 1, nothing written. At the limit itself, the range is valid.
+#[test]
+fn seed_ranges_past_the_largest_seed_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("o");
+    let o = out.to_str().unwrap();
+    for args in [
+        vec![
+            "reproduce",
+            "--quick",
+            "--seed",
+            "18446744073709551615",
+            "--out",
+            o,
+        ],
+        vec![
+            "study",
+            "sensitivity",
+            "--seed",
+            "18446744073709551614",
+            "--out",
+            o,
+        ],
+        vec![
+            "study",
+            "readings",
+            "--seed",
+            "18446744073709551610",
+            "--out",
+            o,
+        ],
+    ] {
+        let r = saltation(&args);
+        let err = String::from_utf8_lossy(&r.stderr).into_owned();
+        assert_eq!(r.status.code(), Some(1), "{args:?}: {err}");
+        assert!(
+            err.contains("--seed = ") && err.contains("--seed must be at most"),
+            "{err}"
+        );
+        assert!(!out.exists());
+    }
+    let r = saltation(&[
+        "reproduce",
+        "--quick",
+        "--seeds",
+        "1",
+        "--seed",
+        "18446744073709551615",
+        "--out",
+        o,
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+}
