@@ -189,20 +189,34 @@ fn run(text: &str) -> WorldOutput {
     simulate_scene(&scene(text)).unwrap()
 }
 
-/// The cradle's scene: still water (u* = 1 µm/s), three 6 mm grains in a row 0.2 D apart at
-/// 3 D, the outer two moving towards the middle one at ±0.2 m/s; `top` goes before the first
-/// table, `collision` into `[collision]`.
-fn cradle(top: &str, collision: &str) -> String {
-    let d = 0.006;
-    let gap = 0.2 * d;
-    let grain = |x: f64, u: f64| {
-        format!("[[grains.release.grain]]\nt = 0.0\nx = {x}\nheight = 3.0\nu = {u}\n")
-    };
+/// A scene of 6 mm grains (s = 2.65) listed at `t = 0`, each `(x, height in D, u)`, in a flow
+/// of shear velocity `ustar`; `top` goes before the first table, `collision` into
+/// `[collision]`.
+fn listed(top: &str, ustar: f64, grains: &[(f64, f64, f64)], collision: &str) -> String {
+    let list: String = grains
+        .iter()
+        .map(|(x, h, u)| {
+            format!("[[grains.release.grain]]\nt = 0.0\nx = {x}\nheight = {h}\nu = {u}\n")
+        })
+        .collect();
     format!(
-        "duration = 0.05\n{top}\n[flow]\nshear_velocity = 1e-6\n[grains]\ndiameter = {d}\ndensity = 2650.0\n[grains.release]\nschedule = \"list\"\n{}{}{}[collision]\n{collision}\n",
-        grain(-(d + gap), 0.2),
-        grain(0.0, 0.0),
-        grain(d + gap, -0.2),
+        "{top}\n[flow]\nshear_velocity = {ustar}\n[grains]\ndiameter = 0.006\ndensity = 2650.0\n[grains.release]\nschedule = \"list\"\n{list}[collision]\n{collision}\n"
+    )
+}
+
+/// The cradle's scene: still water (u* = 1 µm/s), three 6 mm grains in a row 0.2 D apart at
+/// 3 D, the outer two moving towards the middle one at ±0.2 m/s.
+fn cradle(top: &str, collision: &str) -> String {
+    let (d, gap) = (0.006, 0.2 * 0.006);
+    listed(
+        &format!("duration = 0.05\n{top}"),
+        1e-6,
+        &[
+            (-(d + gap), 3.0, 0.2),
+            (0.0, 3.0, 0.0),
+            (d + gap, 3.0, -0.2),
+        ],
+        collision,
     )
 }
 
@@ -636,30 +650,11 @@ beta_constant = 1.0
 #[test]
 fn fast_releases_that_collide_are_not_runaways() {
     let d = 0.006;
-    let text = format!(
-        r#"duration = 0.01
-[flow]
-shear_velocity = 1e-3
-[grains]
-diameter = {d}
-density = 2650.0
-[grains.release]
-schedule = "list"
-[[grains.release.grain]]
-t = 0.0
-x = {xa}
-height = 3.0
-u = 50.0
-[[grains.release.grain]]
-t = 0.0
-x = 0.0
-height = 3.0
-u = -50.0
-[collision]
-model = "paper"
-beta_max = 1.0
-"#,
-        xa = -1.2 * d,
+    let text = listed(
+        "duration = 0.01",
+        1e-3,
+        &[(-1.2 * d, 3.0, 50.0), (0.0, 3.0, -50.0)],
+        "model = \"paper\"\nbeta_max = 1.0",
     );
     let out = run(&text);
     let c = &out.collisions[0];
