@@ -631,3 +631,24 @@ fn json_files_are_pretty_with_a_trailing_newline() {
         other => panic!("{other:?}"),
     }
 }
+
+/// A run killed between the two renames of its commit (found by reading `io/set.rs` in a
+/// trial) leaves no `out` and the previous set aside as `.out.saltation-old.<pid>.<n>` of a
+/// process that is gone. The next set made for `out` renames it back before anything else:
+/// a set that is then dropped (an error, Ctrl-C) leaves the previous run exactly as it was,
+/// byte for byte, and nothing hidden beside it.
+#[test]
+fn a_kill_between_the_commit_renames_loses_no_work() {
+    let tmp = tempfile::tempdir().unwrap();
+    let one = write_scene(tmp.path(), "one.toml", ONE_GRAIN);
+    let out = tmp.path().join("out");
+    let o = saltation(&["run", s(&one), "--out", s(&out)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let before = contents(&out);
+    // The state a SIGKILL between the renames leaves (pid 4 000 000 000 is never alive).
+    std::fs::rename(&out, tmp.path().join(".out.saltation-old.4000000000.0")).unwrap();
+    let set = OutputSet::replace(&out, RUN_FILES).unwrap();
+    drop(set);
+    assert_eq!(contents(&out), before);
+    assert!(leftovers(tmp.path()).is_empty(), "{:?}", names(tmp.path()));
+}

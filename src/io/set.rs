@@ -11,7 +11,8 @@
 //!    the previous `DIR` (if any) is renamed aside to `.<DIR>.saltation-old.<pid>.<n>`, the
 //!    staging directory is renamed to `DIR`, and the old one is removed. A reader therefore sees
 //!    the complete old set, then (for the instant between the two renames) no `DIR`, then the
-//!    complete new set; never a mix.
+//!    complete new set; never a mix. A process killed in that instant leaves no `DIR` and the
+//!    old set aside: the next set made for `DIR` renames it back first, so no work is lost.
 //! 4. Dropping an uncommitted set removes its staging directory, so an error, or a cancelled
 //!    run, leaves `DIR` exactly as it was.
 //!
@@ -254,8 +255,9 @@ impl OutputSet {
                 path: dir.to_path_buf(),
             });
         }
-        check_replaceable(dir, &target, files)?;
         let parent = target.parent().expect("a resolved path has a parent");
+        restore_interrupted_swap(parent, &hidden_prefix(&target), &target);
+        check_replaceable(dir, &target, files)?;
         let staging_err = |source| OutputError::Staging {
             target: dir.to_path_buf(),
             parent: parent.to_path_buf(),
@@ -533,6 +535,41 @@ fn make_unique_dir(dir: &Path, prefix: &str) -> std::io::Result<PathBuf> {
             Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
             Err(e) => return Err(e),
         }
+    }
+}
+
+/// A process killed between the two renames of a commit left no `target` and its previous
+/// set aside as `parent/<prefix>saltation-old.<pid>.<n>`: that set is renamed back to
+/// `target` (the newest such, if a process is gone), so the kill loses no work and the next
+/// set replaces it as usual. Nothing is done while `target` exists or the process lives.
+fn restore_interrupted_swap(parent: &Path, prefix: &str, target: &Path) {
+    if target.symlink_metadata().is_ok() {
+        return;
+    }
+    let Ok(entries) = std::fs::read_dir(parent) else {
+        return;
+    };
+    let mut olds: Vec<(std::time::SystemTime, PathBuf)> = entries
+        .flatten()
+        .filter(|e| {
+            let name = e.file_name();
+            let Some(rest) = name.to_str().and_then(|n| n.strip_prefix(prefix)) else {
+                return false;
+            };
+            let Some(rest) = rest.strip_prefix(OLD) else {
+                return false;
+            };
+            rest.split('.')
+                .next()
+                .and_then(|p| p.parse::<u32>().ok())
+                .is_some_and(|pid| pid != std::process::id() && !process_alive(pid))
+                && e.file_type().is_ok_and(|t| t.is_dir())
+        })
+        .filter_map(|e| Some((e.metadata().ok()?.modified().ok()?, e.path())))
+        .collect();
+    olds.sort();
+    if let Some((_, newest)) = olds.pop() {
+        let _ = std::fs::rename(newest, target);
     }
 }
 
