@@ -142,6 +142,8 @@ struct World<'s, I: Integrator<GrainSystem>> {
     scratch: Vec<f64>,
     /// The runaway speed ([`runaway_limit`], m/s).
     runaway: f64,
+    /// Scratch: a grain's box neighbours (`World::resolve`).
+    near: Vec<usize>,
 }
 
 impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
@@ -199,6 +201,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             pending: BinaryHeap::new(),
             scratch: Vec::new(),
             runaway: runaway_limit(scene),
+            near: Vec::new(),
         })
     }
 
@@ -646,19 +649,23 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             crate::collision::pair::gap(p, so.position_at(tc), sg.diameter, so.diameter).abs()
                 <= reach
         };
-        self.excluded.retain(|&(p, q)| {
-            if (p, q) == (a, b) {
-                return true;
+        // A touching grain is among the box neighbours (both boxes hold the positions at `tc`),
+        // so only those are looked at: O(neighbours), not O(exclusions), per collision.
+        let mut near = std::mem::take(&mut self.near);
+        let mut lifted = Vec::new();
+        for (g, pos, partner) in [(a, at_contact[0], b), (b, at_contact[1], a)] {
+            self.neighbours(g, &mut near);
+            for &o in &near {
+                let pair = (g.min(o), g.max(o));
+                if o != partner && self.excluded.contains(&pair) && touching(g, pos, o) {
+                    lifted.push(pair);
+                }
             }
-            let (g, pos, o) = match (p, q) {
-                _ if p == a => (a, at_contact[0], q),
-                _ if q == a => (a, at_contact[0], p),
-                _ if p == b => (b, at_contact[1], q),
-                _ if q == b => (b, at_contact[1], p),
-                _ => return true,
-            };
-            !touching(g, pos, o)
-        });
+        }
+        self.near = near;
+        for pair in lifted {
+            self.excluded.remove(&pair);
+        }
         self.excluded.insert((a, b));
         self.after_contact(a, b, tc, hi)
     }
