@@ -144,6 +144,44 @@ struct World<'s, I: Integrator<GrainSystem>> {
     runaway: f64,
     /// Scratch: a grain's box neighbours (`World::resolve`).
     near: Vec<usize>,
+    /// Each grain's [`reach`], kept beside the slots so that the window's passes skip
+    /// grains with nothing to do without touching their solvers (30 000 grains' slots are
+    /// some 150 MB; a pass that reads every one costs more than the work it finds).
+    reach: Vec<f64>,
+    /// The distinct release times, in order (a window never skips past one, and only a
+    /// window that starts at one has releases to check).
+    releases: Vec<f64>,
+    /// Grains that stepped or were reset since the last commit: only these have anything to
+    /// commit (without trajectory samples, which later windows commit from earlier steps).
+    moved: Vec<bool>,
+    /// Grains with hops or trajectory samples to hand on after the last commit, in order.
+    handoff: Vec<usize>,
+    /// Each grain's last recorded piece with what its box needs, beside the slots
+    /// ([`World::window_box`]).
+    hot: Vec<Hot>,
+}
+
+/// What the box of a grain that one recorded step carries through a whole window needs, kept
+/// in one dense array: most grains in most windows are in the middle of a step (a free
+/// grain's Dopri5 step spans several windows), and their boxes are computed from it without
+/// reading their slots.
+#[derive(Debug, Clone, Copy)]
+struct Hot {
+    last: Piece,
+    t_release: f64,
+    t_end: f64,
+    diameter: f64,
+}
+
+impl Hot {
+    fn of<I: Integrator<GrainSystem> + Clone>(s: &Slot<I>) -> Self {
+        Self {
+            last: *s.record.last().expect("a grain's record is never empty"),
+            t_release: s.t_release,
+            t_end: s.t_end,
+            diameter: s.diameter,
+        }
+    }
 }
 
 impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
@@ -152,35 +190,49 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         cfg: &CollisionConfig,
         make: impl Fn() -> I,
     ) -> Result<Self, SimError> {
-        let mut slots = Vec::with_capacity(scene.count);
-        for i in 0..scene.count {
-            let (t0, mut y0) = release_state(scene, i);
-            let mut system = GrainSystem::new(scene, i, t0, &y0);
-            let rests = system.settle_release(t0, &mut y0) == Some(ResetAction::Stop);
-            let t_end = t0 + scene.duration;
-            let live = Solver::new(system, make(), t0, &y0, t_end, SolverOptions::default())
-                .map_err(|source| SimError::Integration {
-                    particle: i,
-                    source,
-                })?;
-            slots.push(Slot {
-                cp_now: live.clone(),
-                cp_next: live.clone(),
-                live,
-                record: vec![Piece::point(t0, y0)],
-                t_release: t0,
-                t_end,
-                diameter: scene.grain_of(i).diameter,
-                mass: scene.grain_of(i).mass(),
-                hops: Vec::new(),
-                id: i,
-                dt_out: scene.trajectories_dt,
-                trajectory: Vec::new(),
-                pending: Vec::new(),
-                committed_samples: 0,
-                finished_at: rests.then_some(t0),
-            });
-        }
+        // Each grain's set-up is its own (its solver started on its release state): built in
+        // parallel and collected in grain order, the first error in grain order. The methods
+        // are made here, one a grain, because `I` need only be `Send`.
+        let methods: Vec<I> = (0..scene.count).map(|_| make()).collect();
+        let built: Vec<Result<Slot<I>, SimError>> = methods
+            .into_par_iter()
+            .enumerate()
+            .with_min_len(256)
+            .map(|(i, method)| {
+                let (t0, mut y0) = release_state(scene, i);
+                let mut system = GrainSystem::new(scene, i, t0, &y0);
+                let rests = system.settle_release(t0, &mut y0) == Some(ResetAction::Stop);
+                let t_end = t0 + scene.duration;
+                let live = Solver::new(system, method, t0, &y0, t_end, SolverOptions::default())
+                    .map_err(|source| SimError::Integration {
+                        particle: i,
+                        source,
+                    })?;
+                Ok(Slot {
+                    cp_now: live.clone(),
+                    cp_next: live.clone(),
+                    live,
+                    record: vec![Piece::point(t0, y0)],
+                    t_release: t0,
+                    t_end,
+                    diameter: scene.grain_of(i).diameter,
+                    mass: scene.grain_of(i).mass(),
+                    hops: Vec::new(),
+                    id: i,
+                    dt_out: scene.trajectories_dt,
+                    trajectory: Vec::new(),
+                    pending: Vec::new(),
+                    committed_samples: 0,
+                    finished_at: rests.then_some(t0),
+                })
+            })
+            .collect();
+        let slots = built.into_iter().collect::<Result<Vec<_>, _>>()?;
+        let reach = slots.iter().map(reach).collect();
+        let hot = slots.iter().map(Hot::of).collect();
+        let mut releases: Vec<f64> = slots.iter().map(|s| s.t_release).collect();
+        releases.sort_by(f64::total_cmp);
+        releases.dedup();
         Ok(Self {
             scene,
             cfg: *cfg,
@@ -202,6 +254,11 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             scratch: Vec::new(),
             runaway: runaway_limit(scene),
             near: Vec::new(),
+            reach,
+            hot,
+            releases,
+            moved: vec![true; scene.count],
+            handoff: Vec::new(),
         })
     }
 
@@ -229,12 +286,8 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             // grains, not every grain through short windows.
             let dt = self.cfg.window_max;
             // Do not skip past a release: a new grain joins at its window's start.
-            let next_release = self
-                .slots
-                .iter()
-                .map(|s| s.t_release)
-                .filter(|&r| r > t)
-                .fold(f64::INFINITY, f64::min);
+            let later = self.releases.partition_point(|&r| r <= t);
+            let next_release = self.releases.get(later).copied().unwrap_or(f64::INFINITY);
             let hi = (t + dt).min(t_last).min(next_release.max(t + 1e-9));
             self.check_releases(t)?;
             self.window(t, hi)?;
@@ -251,6 +304,9 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
     /// zero). Grains released together were checked by the scene. Candidates come from the
     /// previous window's boxes sorted by `x_min` (binary search): O(log N + k) a release.
     fn check_releases(&self, t: f64) -> Result<(), SimError> {
+        if self.releases.binary_search_by(|r| r.total_cmp(&t)).is_err() {
+            return Ok(());
+        }
         for (i, s) in self.slots.iter().enumerate() {
             if s.t_release != t {
                 continue;
@@ -289,30 +345,85 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
     }
 
     fn advance_all(&mut self, hi: f64) -> Result<(), SimError> {
-        let res: Result<(), SimError> = if self.slots.len() >= 64 {
+        // Only grains whose trajectory is not yet final past `hi` step (a Dopri5 step of a
+        // free grain spans several windows); the rest are skipped on `reach` alone.
+        type Item<'a, I> = (
+            usize,
+            (((&'a mut Slot<I>, &'a mut f64), &'a mut bool), &'a mut Hot),
+        );
+        let step = |(i, (((s, r), m), h)): Item<'_, I>| {
+            let out = s.advance(hi).map_err(|source| SimError::Integration {
+                particle: i,
+                source,
+            });
+            *r = reach(s);
+            *m = true;
+            *h = Hot::of(s);
+            out
+        };
+        let todo = |(_, (((_, r), _), _)): &Item<'_, I>| **r < hi;
+        if self.slots.len() >= 64 {
             // The first error in grain order, whatever the thread timing (a short-circuiting
             // `try_for_each` reports whichever failing grain a thread met first).
             let results: Vec<Result<(), SimError>> = self
                 .slots
                 .par_iter_mut()
+                .zip(self.reach.par_iter_mut())
+                .zip(self.moved.par_iter_mut())
+                .zip(self.hot.par_iter_mut())
                 .enumerate()
-                .map(|(i, s)| {
-                    s.advance(hi).map_err(|source| SimError::Integration {
-                        particle: i,
-                        source,
-                    })
-                })
+                .filter(todo)
+                .map(step)
                 .collect();
             results.into_iter().collect()
         } else {
-            self.slots.iter_mut().enumerate().try_for_each(|(i, s)| {
-                s.advance(hi).map_err(|source| SimError::Integration {
-                    particle: i,
-                    source,
-                })
-            })
+            self.slots
+                .iter_mut()
+                .zip(self.reach.iter_mut())
+                .zip(self.moved.iter_mut())
+                .zip(self.hot.iter_mut())
+                .enumerate()
+                .filter(todo)
+                .try_for_each(step)
+        }
+    }
+
+    /// Grain `g`'s box in the window `[lo, hi]`: [`Slot::swept_box`], read from [`Hot`]
+    /// when its last recorded piece spans the whole window (the same evaluations, so the
+    /// same box to the bit), from the slot otherwise.
+    fn window_box(&self, g: usize, lo: f64, hi: f64, margin: f64) -> Option<SweptBox> {
+        let h = &self.hot[g];
+        let p = &h.last;
+        let inside = self.reach[g].is_finite()
+            && h.t_release <= lo
+            && h.t_end >= hi
+            && p.path.basis.h != 0.0
+            && p.t_a <= lo
+            && p.t_b >= hi
+            && lo < hi;
+        if !inside {
+            return self.slots[g].swept_box(g, lo, hi, margin);
+        }
+        let mut bx = SweptBox {
+            id: g,
+            x_min: f64::INFINITY,
+            x_max: f64::NEG_INFINITY,
+            z_min: f64::INFINITY,
+            z_max: f64::NEG_INFINITY,
         };
-        res
+        for t in [lo, hi, 0.5 * (lo + hi)] {
+            let q = p.path.eval(t);
+            bx.x_min = bx.x_min.min(q[0]);
+            bx.x_max = bx.x_max.max(q[0]);
+            bx.z_min = bx.z_min.min(q[1]);
+            bx.z_max = bx.z_max.max(q[1]);
+        }
+        let m = 0.5 * h.diameter + margin;
+        bx.x_min -= m;
+        bx.x_max += m;
+        bx.z_min -= m;
+        bx.z_max += m;
+        Some(bx)
     }
 
     fn window(&mut self, lo: f64, hi: f64) -> Result<(), SimError> {
@@ -321,12 +432,16 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         // Broad phase over the window.
         let margin = 0.05 * self.scene.min_diameter();
         // Every grain's box, in parallel, collected in grain order.
-        let slots = &self.slots;
-        self.box_of
-            .par_iter_mut()
-            .enumerate()
-            .with_min_len(256)
-            .for_each(|(i, b)| *b = slots[i].swept_box(i, lo, hi, margin));
+        let mut box_of = std::mem::take(&mut self.box_of);
+        {
+            let this = &*self;
+            box_of
+                .par_iter_mut()
+                .enumerate()
+                .with_min_len(256)
+                .for_each(|(i, b)| *b = this.window_box(i, lo, hi, margin));
+        }
+        self.box_of = box_of;
         self.boxes.clear();
         self.sorted.clear();
         self.widest = 0.0;
@@ -421,17 +536,27 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         let slots = &self.slots;
         let alive_at =
             |s: &Slot<I>| s.finished_at.is_none_or(|f| f > hi) && s.alive(lo, hi).is_some();
-        self.excluded.retain(|&(a, b)| {
-            let (sa, sb) = (&slots[a], &slots[b]);
-            alive_at(sa)
-                && alive_at(sb)
-                && crate::collision::pair::gap(
-                    sa.state_at(hi).0,
-                    sb.state_at(hi).0,
-                    sa.diameter,
-                    sb.diameter,
-                ) <= 0.0
-        });
+        // Decided in parallel (each pair reads its two grains' records only); the set is the
+        // same whatever the order.
+        let pairs: Vec<(usize, usize)> = self.excluded.iter().copied().collect();
+        let ended: Vec<(usize, usize)> = pairs
+            .into_par_iter()
+            .with_min_len(256)
+            .filter(|&(a, b)| {
+                let (sa, sb) = (&slots[a], &slots[b]);
+                !(alive_at(sa)
+                    && alive_at(sb)
+                    && crate::collision::pair::gap(
+                        sa.state_at(hi).0,
+                        sb.state_at(hi).0,
+                        sa.diameter,
+                        sb.diameter,
+                    ) <= 0.0)
+            })
+            .collect();
+        for pair in ended {
+            self.excluded.remove(&pair);
+        }
         // A fixed-step pair's last contact matters only while it is not before the window
         // start (`first_overlap_on_grid` checks times after it and in the window).
         self.last_contact.retain(|_, t| *t >= hi);
@@ -681,6 +806,9 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                 particle: g,
                 source,
             })?;
+            self.reach[g] = reach(s);
+            self.moved[g] = true;
+            self.hot[g] = Hot::of(s);
         }
         Ok(())
     }
@@ -689,11 +817,22 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
     /// checkpoints on, keep only the record the next window needs, and take the committed
     /// hops out.
     fn commit(&mut self, hi: f64) {
-        // Each grain's own bookkeeping: independent, so in parallel.
-        self.slots
+        // Each grain's own bookkeeping: independent, so in parallel; only grains that moved
+        // have any (or all, when trajectory samples of earlier steps may fall in the window).
+        let all = self.scene.trajectories_dt.is_some();
+        self.handoff = self
+            .slots
             .par_iter_mut()
+            .zip(self.moved.par_iter_mut())
+            .enumerate()
             .with_min_len(256)
-            .for_each(|s| s.commit(hi));
+            .filter(|(_, (_, m))| all || **m)
+            .filter_map(|(i, (s, m))| {
+                s.commit(hi);
+                *m = false;
+                (!s.hops.is_empty() || !s.trajectory.is_empty()).then_some(i)
+            })
+            .collect();
     }
 
     /// Hands the records made final by the last commit to the sink (grain order) and the
@@ -704,7 +843,8 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             self.tally.add(&c);
             sink.collision(&c);
         }
-        for (i, s) in self.slots.iter_mut().enumerate() {
+        for &i in &self.handoff {
+            let s = &mut self.slots[i];
             if !s.hops.is_empty() {
                 // Taken, not cleared: a grain holds no hop buffer between its hops.
                 let hops = std::mem::take(&mut s.hops);
@@ -741,6 +881,16 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             );
         }
         Ok(self.tally.stats(lifetime, self.windows))
+    }
+}
+
+/// The time up to which the grain's trajectory is final ([`Solver::t_final`]; infinite once
+/// it has ended): [`Slot::advance`] to a time before it does nothing.
+fn reach<I: Integrator<GrainSystem> + Clone>(s: &Slot<I>) -> f64 {
+    if s.finished_at.is_some() {
+        f64::INFINITY
+    } else {
+        s.live.t_final()
     }
 }
 
