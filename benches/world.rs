@@ -2,12 +2,13 @@
 //! 3000 and 30 000 grains at a fixed density. The grains are released together over a bed
 //! strip whose length grows with N (3 D apart in x, at bottom heights 0.5, 2 and 3.5 D),
 //! C-3 flow, paper response with β ≤ 1. Each N is also run with collisions off (the ratio is
-//! the cost of the contacts), N = 3000 with 1 and 2 threads (the speed-up; the outputs must be
-//! equal), and the slope of log(time) against log(N) over N = 300 … 30 000 is printed at the
+//! the cost of the contacts, PASS or FAIL against issue 12's goal of at most 3 at N = 30 000),
+//! N = 3000 and 30 000 with 1 and 2 threads (the speed-up, against the goal of at least 1.6;
+//! the outputs must be equal), and the slope of log(time) against log(N) over N = 300 … 30 000 is printed at the
 //! end with PASS or FAIL against issue 12's goal of at most 1.05.
 //!
 //! The peak resident memory of each N run as `saltation run` makes it (records streamed into
-//! the output files) is printed too.
+//! the output files) is printed too, against the goal of at most 100 MB at N = 30 000.
 //!
 //! `cargo bench --bench world` (about 1 minute).
 
@@ -107,33 +108,46 @@ fn bench(c: &mut Criterion) {
         off.collision = None;
         let (once_off, _) = timed(&off, threads);
         let per = |t: f64| t / (n as f64 * SIMULATED) * 1e6;
+        // Issue 12's goal: collisions on cost at most 3 × off at N = 30 000.
+        let ratio = once / once_off;
+        let verdict = match (n, ratio <= 3.0) {
+            (30_000, true) => " PASS (goal <= 3 at N = 30000)",
+            (30_000, false) => " FAIL (goal <= 3 at N = 30000)",
+            _ => "",
+        };
         eprintln!(
             "work N = {n}: {} collisions, {} windows, {threads} threads: {:.3} s on, {:.3} s off; \
-             {:.2} / {:.2} µs per grain per simulated second, on/off = {:.2}",
+             {:.2} / {:.2} µs per grain per simulated second, on/off = {ratio:.2}{verdict}",
             out.stats.count,
             out.stats.windows,
             once,
             once_off,
             per(once),
             per(once_off),
-            once / once_off,
         );
         drop(out);
         match streamed_peak_kb(&s) {
             Some(kb) => eprintln!(
-                "memory N = {n}: peak RSS {:.1} MB streamed into its files ({:.2} kB per grain)",
+                "memory N = {n}: peak RSS {:.1} MB streamed into its files ({:.2} kB per grain){}",
                 kb as f64 / 1024.0,
-                kb as f64 / n as f64
+                kb as f64 / n as f64,
+                match (n, kb as f64 / 1024.0 <= 100.0) {
+                    (30_000, true) => " PASS (goal <= 100 MB at N = 30000)",
+                    (30_000, false) => " FAIL (goal <= 100 MB at N = 30000)",
+                    _ => "",
+                }
             ),
             None => eprintln!("memory N = {n}: peak RSS not available"),
         }
-        if n == 3000 {
+        if n >= 3000 {
             let (one, a) = timed(&s, 1);
             let (two, b) = timed(&s, 2);
             assert_eq!(a, b, "1 and 2 threads must agree");
+            // Issue 12's goal: two threads at least 1.6 × faster than one.
+            let speedup = one / two;
+            let verdict = if speedup >= 1.6 { "PASS" } else { "FAIL" };
             eprintln!(
-                "threads N = {n}: 1 thread {one:.3} s, 2 threads {two:.3} s: {:.2}x",
-                one / two
+                "threads N = {n}: 1 thread {one:.3} s, 2 threads {two:.3} s: {speedup:.2}x {verdict} (goal >= 1.6)"
             );
         }
         if n <= 3000 {
