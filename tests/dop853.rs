@@ -502,8 +502,9 @@ impl ode_solvers::System<f64, ode_solvers::Vector4<f64>> for Peer {
 /// Against the `ode_solvers` crate's Dop853 (a port of the same Fortran) on the linear-drag
 /// projectile over 2 s (closed form) at rtol 1e-6, 1e-8, 1e-10 (atol = rtol·1e-3): our error
 /// is not worse than 3× theirs (measured: equal to 3 digits, one RHS evaluation fewer) and
-/// our work not more than theirs. Our dense output is switched off so that the RHS counts
-/// compare like for like (theirs in `Sparse` output computes none); both are printed.
+/// our work not more than theirs. Like for like: dop853.f's controller (ours defaults to the
+/// predictive one), and our dense output switched off (theirs in `Sparse` output computes
+/// none); both are printed.
 #[test]
 fn not_worse_than_ode_solvers_dop853() {
     let t_end = 2.0;
@@ -512,7 +513,7 @@ fn not_worse_than_ode_solvers_dop853() {
         let atol = rtol * 1e-3;
         let opts = Dop853Options {
             dense_output: false,
-            ..Dop853Options::with_tolerances(rtol, atol)
+            ..Dop853Options::with_tolerances(rtol, atol).hairer_controller()
         };
         let (y, c) = solve(DRAG, Dop853::new(opts), &DRAG_Y0, t_end);
         let ours = max_abs_diff(&y, &exact);
@@ -761,4 +762,168 @@ fn a_clone_continues_identically() {
     b.solve_until(|_| {}).unwrap();
     assert_eq!(a.y(), b.y());
     assert_eq!(a.counters(), b.counters());
+}
+
+/// One canonical hop (`docs/model.md` §2: the Ref2002 grain from the take-off height to its
+/// first downward crossing of it, apex located on the way) with the given DOP853 settings.
+fn hop(opts: Dop853Options) -> (f64, [f64; 4], Counters) {
+    use saltation::studies::canonical::{Problem, HOP_HORIZON};
+    let model = Problem::Hop.model();
+    let y0 = Problem::Hop.initial_state(&model);
+    let mut s = Solver::new(
+        model,
+        Dop853::new(opts),
+        0.0,
+        &y0,
+        HOP_HORIZON,
+        SolverOptions::default(),
+    )
+    .unwrap();
+    assert_eq!(s.solve_until(|_| {}).unwrap(), StepOutcome::Stopped);
+    let y = s.y();
+    (s.t(), [y[0], y[1], y[2], y[3]], s.counters())
+}
+
+fn rel_to_scipy(t: f64) -> f64 {
+    use saltation::studies::accuracy::SCIPY_HOP_EVENT_TIME;
+    (t - SCIPY_HOP_EVENT_TIME).abs() / SCIPY_HOP_EVENT_TIME
+}
+
+/// The predictive controller (the default) against dop853.f's on the canonical hop, whose
+/// steps shrink on the approach to the bed: at rtol 1e-8 … 1e-10 it rejects fewer attempts
+/// and takes fewer RHS evaluations, and its landing time agrees with SciPy's DOP853 at rtol
+/// 1e-13 (`SCIPY_HOP_EVENT_TIME`) to within 100·rtol (measured: 0.2–0.8·rtol… printed).
+#[test]
+fn predictive_controller_rejects_fewer_attempts_on_the_hop() {
+    for rtol in [1e-8, 1e-9, 1e-10] {
+        let (tp, _, p) = hop(Dop853Options::with_rtol(rtol));
+        let (th, _, h) = hop(Dop853Options::with_rtol(rtol).hairer_controller());
+        eprintln!(
+            "rtol {rtol:e}: predictive {} RHS, {} accepted, {} rejected, error {:.3e}; \
+             dop853.f's {} RHS, {} accepted, {} rejected, error {:.3e}",
+            p.rhs_evals,
+            p.steps_accepted,
+            p.steps_rejected,
+            rel_to_scipy(tp),
+            h.rhs_evals,
+            h.steps_accepted,
+            h.steps_rejected,
+            rel_to_scipy(th)
+        );
+        assert!(p.steps_rejected < h.steps_rejected, "rtol {rtol:e}");
+        assert!(p.rhs_evals < h.rhs_evals, "rtol {rtol:e}");
+        assert!(rel_to_scipy(tp) < 100.0 * rtol, "rtol {rtol:e}: {tp}");
+    }
+}
+
+/// `dense_on_crossings` changes nothing but the work: the same steps, the same landing time
+/// and state bit for bit (the events are located on the same seventh-order output, computed
+/// on the steps across which a guard changes sign), and three RHS evaluations fewer per other
+/// step (one guard evaluation more per step instead). At rtol 1e-9 the landing agrees with
+/// SciPy's DOP853 at rtol 1e-13 to 1e-10.
+#[test]
+fn dense_output_only_on_crossing_steps_gives_the_same_hop() {
+    for rtol in [1e-6, 1e-9, 1e-12] {
+        let lazy = Dop853Options {
+            dense_on_crossings: true,
+            ..Dop853Options::with_rtol(rtol)
+        };
+        let (tl, yl, l) = hop(lazy);
+        let (ta, ya, a) = hop(Dop853Options::with_rtol(rtol));
+        assert_eq!((tl, yl), (ta, ya), "rtol {rtol:e}");
+        assert_eq!(
+            (l.steps_accepted, l.steps_rejected, l.events),
+            (a.steps_accepted, a.steps_rejected, a.events)
+        );
+        // The take-off step (the bed guard is zero at its start), the apex's and the
+        // landing's compute the stages (the landing's step may also be the apex's).
+        let saved = a.rhs_evals - l.rhs_evals;
+        assert_eq!(saved % 3, 0, "rtol {rtol:e}");
+        let full_steps = a.steps_accepted - saved / 3;
+        eprintln!(
+            "rtol {rtol:e}: {} accepted steps, {full_steps} with the dense stages; RHS {} → {}",
+            a.steps_accepted, a.rhs_evals, l.rhs_evals
+        );
+        assert!((2..=3).contains(&full_steps), "rtol {rtol:e}: {full_steps}");
+        if rtol == 1e-9 {
+            assert!(rel_to_scipy(tl) < 1e-10, "{tl}");
+        }
+    }
+}
+
+/// With `dense_on_crossings`, the continuous output of a step without a sign change is the
+/// cubic Hermite of the step ends (exported with 4 terms), that of a crossing step CONTD8 (8
+/// terms, order 7): on the oscillator `y = cos t` with the guard `y`, the crossing step's
+/// output is within 1e-9 of the exact solution at rtol 1e-10, the other steps' within the
+/// Hermite's own error.
+#[test]
+fn dense_on_crossings_exports_contd8_only_on_crossing_steps() {
+    use saltation::integrators::DenseStep;
+    struct Osc;
+    impl System for Osc {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn rhs(&self, _t: f64, y: &[f64], d: &mut [f64]) {
+            d[0] = y[1];
+            d[1] = -y[0];
+        }
+        fn n_events(&self) -> usize {
+            1
+        }
+        fn guards(&self, _t: f64, y: &[f64], g: &mut [f64]) {
+            g[0] = y[0];
+        }
+    }
+    let mut m = Dop853::new(Dop853Options {
+        dense_on_crossings: true,
+        ..Dop853Options::with_rtol(1e-10)
+    });
+    let mut ctr = Counters::default();
+    m.start(&Osc, 0.0, &[1.0, 0.0], &mut ctr).unwrap();
+    let (mut crossing, mut other) = (0, 0);
+    while Integrator::<Osc>::t(&m) < 6.0 {
+        let y_start = Integrator::<Osc>::y(&m)[0];
+        m.step(&Osc, 6.0, &mut ctr).unwrap();
+        let d = DenseStep::<2>::of::<Osc>(&m);
+        let (a, b) = (Integrator::<Osc>::t_prev(&m), Integrator::<Osc>::t(&m));
+        let crossed = y_start * Integrator::<Osc>::y(&m)[0] <= 0.0;
+        let err = (0..=16)
+            .map(|k| {
+                let t = a + (b - a) * k as f64 / 16.0;
+                (d.eval(t)[0] - t.cos()).abs()
+            })
+            .fold(0.0, f64::max);
+        if crossed {
+            crossing += 1;
+            assert_eq!(d.basis.terms, 8, "[{a}, {b}]");
+            assert!(err < 1e-9, "crossing step [{a}, {b}]: {err:e}");
+        } else {
+            other += 1;
+            assert_eq!(d.basis.terms, 4, "[{a}, {b}]");
+        }
+    }
+    // cos t changes sign at π/2 and 3π/2 on [0, 6].
+    assert_eq!(crossing, 2);
+    assert!(other > 2);
+}
+
+/// `dense_on_crossings` on a system without events (the guards are never called): no dense
+/// stages at all, 12 evaluations per accepted step instead of 15, and the same steps and end
+/// state as with the stages (linear-drag projectile over 2 s, closed form to 1e-9 at rtol
+/// 1e-10).
+#[test]
+fn dense_on_crossings_without_events_computes_no_stages() {
+    let t_end = 2.0;
+    let opts = Dop853Options::with_rtol(1e-10);
+    let lazy = Dop853Options {
+        dense_on_crossings: true,
+        ..opts.clone()
+    };
+    let (ya, a) = solve(DRAG, Dop853::new(opts), &DRAG_Y0, t_end);
+    let (yl, l) = solve(DRAG, Dop853::new(lazy), &DRAG_Y0, t_end);
+    assert_eq!(ya, yl);
+    assert_eq!(a.steps_accepted, l.steps_accepted);
+    assert_eq!(a.rhs_evals - l.rhs_evals, 3 * a.steps_accepted);
+    assert!(max_abs_diff(&yl, &DRAG.exact(DRAG_Y0, t_end)) < 1e-9);
 }

@@ -13,11 +13,15 @@
 //! * The error norm over `sk = atol + rtol · max(|y0|, |y1|)` and the step-size control
 //!   `h_new = h / max(1/fac_max, min(1/fac_min, err^(1/8 − 0.2β) / (safety · facold^β)))`
 //!   (HNW I §II.4, eqs. (4.10)–(4.13); β is the PI stabilisation of HNW II §IV.2) with
-//!   Hairer's defaults safety 0.9, fac_min 0.333, fac_max 6, β = 0 (`dop853.f`, WORK(2…5)).
+//!   Hairer's defaults safety 0.9, fac_min 0.333, fac_max 6, β = 0 (`dop853.f`, WORK(2…5)),
+//!   and by default Gustafsson's predictive term on accepted steps (as `rodas.f` and
+//!   [`super::Dopri5`]; not in dop853.f): `h_new = h / max(fac, (h_old/h)·(err²/err_old)^{1/8}
+//!   / safety)`. `Dop853Options::hairer_controller()` is dop853.f's controller alone.
 //! * The first step by `HINIT` with order 8 (HNW I, §II.4, "Starting step size").
 //! * The dense output of order 7 (`CONTD8`): three extra stages (c = 0.1, 0.2, 7/9) per
 //!   accepted step, computed at acceptance (the output needs `f`, and [`Integrator::dense`]
-//!   has no access to the system).
+//!   has no access to the system); with `Dop853Options::dense_on_crossings` only on the steps
+//!   across which a guard changes sign (the cubic Hermite on the others).
 //! * The stiffness test of `dop853.f` (label 64 ff.): `hλ ≈ h‖f(y1) − k12‖/‖y1 − y12‖ > 6.1`
 //!   on fifteen tested steps without six non-stiff ones in between counts one flag in
 //!   [`Counters::stiffness_flags`] (as [`super::Dopri5`] counts its own test).
@@ -224,6 +228,14 @@ pub struct Dop853Options {
     pub fac_max: f64,
     /// PI-controller exponent β (0.0, `WORK(5)`: the classical controller; must be < 0.2).
     pub beta: f64,
+    /// Gustafsson's predictive step-size controller on accepted steps, as
+    /// [`super::Dopri5Options::predictive`]: `h_new = h / max(fac, facgus)`, `facgus =
+    /// (h_old/h)·(err²/err_old)^{1/8}/safety`, which shrinks the step ahead of an error that
+    /// grows from step to step (default on since issue 15; dop853.f has none, see
+    /// [`Dop853Options::hairer_controller`]). On the canonical hop at rtol 1e-9 Hairer's
+    /// controller rejects 11 of 33 attempts on the approach to the bed, this one 3 of 25
+    /// (`docs/model.md` §1.6).
+    pub predictive: bool,
     /// Stiffness test every `nstiff`-th accepted step, and on every step while the last tests
     /// flagged (1000, `IWORK(4)`); `None` switches it off. Flags are counted in
     /// [`Counters::stiffness_flags`].
@@ -234,6 +246,18 @@ pub struct Dop853Options {
     /// interpolant of the step ends (order 3) — enough for systems without events whose
     /// output is only read at step ends.
     pub dense_output: bool,
+    /// With [`Dop853Options::dense_output`]: compute the three extra stages only on the
+    /// accepted steps across which one of the system's guards changes sign, is zero at an end
+    /// or is not finite (default `false`). Those are the only steps whose continuous output
+    /// [`super::Solver`] reads when it locates events with `EventOptions::samples = 0` and the
+    /// caller neither interpolates nor exports the output — a solve read only at its events and
+    /// its end, such as the canonical problems ([`crate::studies::canonical`]). On the other
+    /// steps the continuous output is the cubic Hermite of the step ends (order 3), and a step
+    /// costs 12 evaluations instead of 15. This is what SciPy's `solve_ivp` does for events
+    /// without `dense_output=True`. Costs one guard evaluation per accepted step (counted in
+    /// [`Counters::guard_evals`]). Not for sampled guards, trajectory output or the many-grain
+    /// world, which read the output of every step.
+    pub dense_on_crossings: bool,
     /// Fixed-step mode (no error control; every step accepted), as
     /// [`super::Dopri5Options::fixed_step`]: for convergence studies of the eighth-order
     /// solution; `None` (default) is the adaptive method.
@@ -252,8 +276,10 @@ impl Default for Dop853Options {
             fac_min: 0.333,
             fac_max: 6.0,
             beta: 0.0,
+            predictive: true,
             nstiff: Some(1000),
             dense_output: true,
+            dense_on_crossings: false,
             fixed_step: None,
         }
     }
@@ -277,6 +303,17 @@ impl Dop853Options {
         Self {
             fixed_step: Some(h),
             ..Self::default()
+        }
+    }
+    /// The same settings with the step-size controller of `dop853.f` (classical, β = 0,
+    /// safety 0.9, no predictive term): the default before issue 15's controller change,
+    /// which reproduces the Fortran code's (and SciPy's `DOP853`'s) step sequence.
+    pub fn hairer_controller(self) -> Self {
+        Self {
+            safety: 0.9,
+            beta: 0.0,
+            predictive: false,
+            ..self
         }
     }
 }
@@ -331,11 +368,20 @@ pub struct Dop853 {
     h_used: f64,
     facold: f64,
     reject: bool,
+    /// Predictive controller memory: accepted steps since the last (re)start, and the size
+    /// and error of the last accepted step.
+    n_acc: u64,
+    h_acc: f64,
+    err_acc: f64,
     naccpt: u64,
     hlamb: f64,
     iasti: u32,
     nonsti: u32,
     w: Vec<f64>,
+    /// Guards at the current point (`dense_on_crossings`), then scratch for the new point.
+    g: Vec<f64>,
+    /// Whether the last step's continuous output is `CONTD8` (else the cubic Hermite).
+    full_dense: bool,
 }
 
 // A clone is a checkpoint; `clone_from` reuses the work array (no allocation once sized).
@@ -348,11 +394,16 @@ crate::clone_reusing!(impl for Dop853 {
     h_used,
     facold,
     reject,
+    n_acc,
+    h_acc,
+    err_acc,
     naccpt,
     hlamb,
     iasti,
     nonsti,
     w,
+    g,
+    full_dense,
 });
 
 impl Dop853 {
@@ -367,11 +418,16 @@ impl Dop853 {
             h_used: 0.0,
             facold: 1e-4,
             reject: false,
+            n_acc: 0,
+            h_acc: 0.0,
+            err_acc: 1e-2,
             naccpt: 0,
             hlamb: 0.0,
             iasti: 0,
             nonsti: 0,
             w: Vec::new(),
+            g: Vec::new(),
+            full_dense: false,
         }
     }
 
@@ -459,6 +515,12 @@ impl Dop853 {
         ctr.rhs_evals += 1;
         self.reject = false;
         self.facold = 1e-4;
+        self.n_acc = 0;
+        if !self.g.is_empty() {
+            let m = self.g.len() / 2;
+            sys.guards(t, yr, &mut self.g[..m]);
+            ctr.guard_evals += 1;
+        }
         check_finite(t, f)
     }
 }
@@ -470,7 +532,9 @@ impl<S: System + ?Sized> Integrator<S> for Dop853 {
     fn order(&self) -> u32 {
         8
     }
-    /// 7 with [`Dop853Options::dense_output`] (`CONTD8`), 3 without (cubic Hermite).
+    /// 7 with [`Dop853Options::dense_output`] (`CONTD8`), 3 without (cubic Hermite). With
+    /// [`Dop853Options::dense_on_crossings`], 7 on the steps across which a guard changes
+    /// sign (the steps the driver locates events on) and 3 on the others.
     fn dense_order(&self) -> u32 {
         if self.opts.dense_output {
             7
@@ -503,6 +567,11 @@ impl<S: System + ?Sized> Integrator<S> for Dop853 {
         self.w.resize(ROWS * n, 0.0);
         self.w[RTOL * n..(RTOL + 1) * n].copy_from_slice(&rtol);
         self.w[ATOL * n..(ATOL + 1) * n].copy_from_slice(&atol);
+        self.g.clear();
+        if self.opts.dense_output && self.opts.dense_on_crossings {
+            self.g.resize(2 * sys.n_events(), 0.0);
+        }
+        self.full_dense = false;
         self.naccpt = 0;
         self.hlamb = 0.0;
         self.iasti = 0;
@@ -581,7 +650,7 @@ impl<S: System + ?Sized> Integrator<S> for Dop853 {
                 terms: 1,
             };
         }
-        let terms = if self.opts.dense_output { 8 } else { 4 };
+        let terms = if self.full_dense { 8 } else { 4 };
         let c = &self.w[CONT * n..(CONT + 8) * n];
         for (i, o) in out.iter_mut().enumerate() {
             for k in 0..terms {
@@ -765,6 +834,19 @@ impl Dop853 {
             if err <= 1.0 {
                 check_finite(t1, k5)?;
                 self.facold = err.max(1e-4);
+                if self.opts.predictive {
+                    // Gustafsson's predictive controller (as rodas.f's and Dopri5's):
+                    // extrapolates the trend of the error over the last two accepted steps.
+                    if self.n_acc >= 1 {
+                        let facgus =
+                            (self.h_acc / h) * (err * err / self.err_acc).powf(expo1) / safe;
+                        let facgus = facc2.max(facc1.min(facgus));
+                        h_new = h / fac.max(facgus);
+                    }
+                    self.h_acc = h;
+                    self.err_acc = err.max(1e-2);
+                    self.n_acc += 1;
+                }
                 self.accept::<N, S>(sys, t, t1, h, ctr);
                 h_new = h_new.min(self.opts.h_max);
                 if self.reject {
@@ -840,7 +922,31 @@ impl Dop853 {
             c2[i] = bspl;
             c3[i] = ydiff - h * k4[i] - bspl;
         }
-        if self.opts.dense_output {
+        // With `dense_on_crossings`, the extra stages only where a guard changes sign over the
+        // step (the only steps whose output the driver reads, see the option).
+        let full = self.opts.dense_output
+            && (!self.opts.dense_on_crossings
+                || !self.g.is_empty() && {
+                    // (A system without events is read only at step ends: no stages.)
+                    let m = self.g.len() / 2;
+                    let (g0, g1) = self.g.split_at_mut(m);
+                    sys.guards(t1, k5, g1);
+                    ctr.guard_evals += 1;
+                    // `!(a·b > 0)`: a sign change, a zero or a NaN at either end.
+                    let crossed = g0.iter().zip(g1.iter()).any(|(a, b)| !(a * b > 0.0));
+                    g0.copy_from_slice(g1);
+                    crossed
+                });
+        self.full_dense = full;
+        if !full {
+            // The cubic Hermite: the correction rows of an earlier CONTD8 step are cleared.
+            for i in 0..n {
+                c4[i] = 0.0;
+                c5[i] = 0.0;
+                c6[i] = 0.0;
+                c7[i] = 0.0;
+            }
+        } else {
             for i in 0..n {
                 let (k1, k6, k7, k8, k9, k10, k11, k12) =
                     (k1[i], k6[i], k7[i], k8[i], k9[i], k10[i], k2[i], k3[i]);
