@@ -5,7 +5,8 @@
 use std::time::Instant;
 
 use crate::integrators::{
-    IntegrationError, Integrator, Method, MethodVisitor, Solver, SolverOptions, StepOutcome,
+    Dop853, Dop853Options, IntegrationError, Integrator, Method, MethodVisitor, Solver,
+    SolverOptions, StepOutcome,
 };
 use crate::physics::reference::{Ref2002, Ref2002Params};
 
@@ -193,11 +194,22 @@ fn solve_checked(
             solve_with(self.problem, self.choice, method, self.max_steps)
         }
     }
-    method.visit(Visit {
+    let visit = Visit {
         problem,
         choice: method,
         max_steps,
-    })
+    };
+    match method {
+        // The canonical solves read the continuous output only where a guard changes sign
+        // (the hop's apex and landing; the flight has no events): DOP853 computes its three
+        // dense-output stages only on those steps, as SciPy's `solve_ivp` does for events
+        // (docs/model.md §1.6). Same steps, same events, three evaluations fewer per step.
+        Method::Dop853 { rtol, atol } => visit.visit(Dop853::new(Dop853Options {
+            dense_on_crossings: true,
+            ..Dop853Options::with_tolerances(rtol, atol)
+        })),
+        _ => method.visit(visit),
+    }
 }
 
 /// Solves `problem` `repeat` times (≥ 1) in-process and adds `seconds_per_solve`, the median
