@@ -21,7 +21,10 @@
 //!   cubic Hermite estimate, to 1e-15 s.
 //!
 //! Ours ([`canonical::solve`], what `saltation bench-problem` runs) also locates the apex
-//! (`w = 0`, an observed event) on the way; the peers do not.
+//! (`w = 0`, an observed event) on the way; the peers do not. Our DOP853 there computes its
+//! three dense-output stages only on the steps where a guard changes sign
+//! (`Dop853Options::dense_on_crossings`, as SciPy's `solve_ivp` does for events), and steps
+//! with Gustafsson's predictive controller (its default); `ode_solvers`' Dop853 has dop853.f's.
 //!
 //! `cargo bench --bench hop_peers` (about 1 minute on 2 cores); the CSV rows go to stdout.
 
