@@ -16,6 +16,8 @@
 //! falling (the surface, a collision) has no zero of `w` to locate: without the second rule
 //! such hops kept an earlier apex, or 0.
 
+use std::sync::Arc;
+
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -126,17 +128,34 @@ struct HopInProgress {
     surface_hits: u32,
 }
 
-/// The grain system.
+/// What a grain's guards and reset maps read and never change, held once per grain behind an
+/// `Arc` that its live solver and its checkpoints share.
 #[derive(Debug)]
-pub struct GrainSystem {
-    /// The flight dynamics.
-    pub flight: Flight,
+struct GrainConstants {
     bed: BedConfig,
     takeoff_z: f64,
     surface_z: Option<f64>,
     relaunch_velocity: [f64; 2],
-    rng: ChaCha8Rng,
+    /// The scene's seed: with the stream `particle`, names the grain's random stream.
+    seed: u64,
     particle: usize,
+}
+
+/// The grain system.
+///
+/// Memory (issue 12): the many-grain world keeps three copies of every grain's system (the
+/// live solver and two checkpoints), so the system holds only what changes as the grain
+/// moves. The flight dynamics and the other constants are shared (`Arc`, read through one
+/// pointer), and the random stream is kept as its position: the generator (ChaCha8, 304 B) is
+/// rebuilt at that word position at a bed impact, the only place that draws, and gives the
+/// same numbers bit for bit as one generator kept alive would.
+#[derive(Debug)]
+pub struct GrainSystem {
+    /// The flight dynamics (shared by the copies of the grain's system).
+    pub flight: Arc<Flight>,
+    consts: Arc<GrainConstants>,
+    /// Position of the grain's random stream, in 32-bit words ([`ChaCha8Rng::get_word_pos`]).
+    rng_word_pos: u64,
     hop: HopInProgress,
     /// Completed hops.
     pub hops: Vec<HopRecord>,
@@ -151,12 +170,8 @@ pub struct GrainSystem {
 
 crate::clone_reusing!(impl for GrainSystem {
     flight,
-    bed,
-    takeoff_z,
-    surface_z,
-    relaunch_velocity,
-    rng,
-    particle,
+    consts,
+    rng_word_pos,
     hop,
     hops,
     counters,
@@ -180,17 +195,18 @@ impl GrainSystem {
         let flight = Flight::new(grain, scene.fluid, scene.flow, scene.forces, scene.slope);
         let d = grain.diameter;
         let takeoff_z = scene.bed.geometry.takeoff_height(d);
-        let mut rng = ChaCha8Rng::seed_from_u64(scene.seed);
-        rng.set_stream(particle as u64);
         let ustar = scene.flow.shear_velocity;
         Self {
-            flight,
-            bed: scene.bed,
-            takeoff_z,
-            surface_z: scene.flow.depth.map(|h| h - 0.5 * d),
-            relaunch_velocity: [2.0 * ustar, 2.0 * ustar],
-            rng,
-            particle,
+            flight: Arc::new(flight),
+            consts: Arc::new(GrainConstants {
+                bed: scene.bed,
+                takeoff_z,
+                surface_z: scene.flow.depth.map(|h| h - 0.5 * d),
+                relaunch_velocity: [2.0 * ustar, 2.0 * ustar],
+                seed: scene.seed,
+                particle,
+            }),
+            rng_word_pos: 0,
             hop: HopInProgress {
                 index: 0,
                 t0,
@@ -211,7 +227,17 @@ impl GrainSystem {
 
     /// Height of the grain centre when its bottom is on the crest level (m).
     pub fn takeoff_height(&self) -> f64 {
-        self.takeoff_z
+        self.consts.takeoff_z
+    }
+
+    /// The grain's random stream at its current position: ChaCha8 seeded with the scene's
+    /// seed, stream `particle`, at the word position kept. Store its
+    /// [`ChaCha8Rng::get_word_pos`] back after drawing.
+    fn rng(&self) -> ChaCha8Rng {
+        let mut rng = ChaCha8Rng::seed_from_u64(self.consts.seed);
+        rng.set_stream(self.consts.particle as u64);
+        rng.set_word_pos(u128::from(self.rng_word_pos));
+        rng
     }
 
     /// Counts a grain–grain collision in the hop in progress, the grain being in state `y`
@@ -225,7 +251,7 @@ impl GrainSystem {
     /// Raises the hop's SH to the height of state `y`, if higher.
     #[inline]
     fn raise_sh(&mut self, y: &[f64]) {
-        self.hop.sh = self.hop.sh.max(y[1] - self.takeoff_z);
+        self.hop.sh = self.hop.sh.max(y[1] - self.consts.takeoff_z);
     }
 
     fn close_hop(&mut self, t: f64, y: &[f64], cut: bool) {
@@ -233,7 +259,7 @@ impl GrainSystem {
         let duration = t - h.t0;
         let sl = y[0] - h.x0;
         self.hops.push(HopRecord {
-            particle: self.particle,
+            particle: self.consts.particle,
             hop: h.index,
             t_takeoff: h.t0,
             t_impact: t,
@@ -264,7 +290,7 @@ impl GrainSystem {
             x0: y[0],
             u0: y[2],
             w0: y[3],
-            sh: y[1] - self.takeoff_z,
+            sh: y[1] - self.consts.takeoff_z,
             relaunched,
             pair_collisions: 0,
             surface_hits: 0,
@@ -277,16 +303,18 @@ impl GrainSystem {
         let d = self.flight.grain.diameter;
         let rho_s = self.flight.grain.density;
         let mu = self.flight.fluid.dynamic_viscosity();
-        let geo = self.bed.geometry;
-        let law = self.bed.rebound;
+        let bed = self.consts.bed;
+        let geo = bed.geometry;
+        let law = bed.rebound;
         let mut v = v_in;
-        match self.bed.model {
+        match bed.model {
             BedModel::Stochastic => {
-                for attempt in 0..self.bed.max_repeated_impacts {
+                let mut rng = self.rng();
+                for attempt in 0..bed.max_repeated_impacts {
                     if attempt > 0 {
                         self.counters.repeated_impacts += 1;
                     }
-                    let n = geo.stochastic_normal(d, v, &mut self.rng, MAX_SHADOW_DRAWS);
+                    let n = geo.stochastic_normal(d, v, &mut rng, MAX_SHADOW_DRAWS);
                     let vn = (v[0] * n[0] + v[1] * n[1]).abs();
                     let e = law.effective_restitution(vn, rho_s, d, mu);
                     v = law.rebound(v, n, e);
@@ -294,6 +322,8 @@ impl GrainSystem {
                         break;
                     }
                 }
+                // Below 2^64 words: a grain draws a few words per impact.
+                self.rng_word_pos = rng.get_word_pos() as u64;
                 if v[1] <= 0.0 {
                     return None;
                 }
@@ -313,7 +343,7 @@ impl GrainSystem {
         }
         // Too weak to leave the bed: the apex of a free rise under submerged gravity.
         let apex = v[1] * v[1] / (2.0 * self.flight.effective_gravity);
-        if apex < self.bed.stop_apex_fraction * d {
+        if apex < bed.stop_apex_fraction * d {
             return None;
         }
         Some(v)
@@ -323,20 +353,21 @@ impl GrainSystem {
     /// would not (a flow too weak to move the grain), relaunching would only stop again at
     /// once, forever: the grain rests instead.
     fn relaunch_can_leave(&self) -> bool {
-        let w = self.relaunch_velocity[1];
+        let w = self.consts.relaunch_velocity[1];
         w * w / (2.0 * self.flight.effective_gravity)
-            >= self.bed.stop_apex_fraction * self.flight.grain.diameter
+            >= self.consts.bed.stop_apex_fraction * self.flight.grain.diameter
     }
 
     /// A stopped grain: relaunch (state changed, `true`) or rest (`false`).
     fn stop(&mut self, y: &mut [f64]) -> bool {
         self.counters.stops += 1;
-        match self.bed.on_stop {
+        let c = &*self.consts;
+        match c.bed.on_stop {
             OnStop::Relaunch if self.relaunch_can_leave() => {
                 self.counters.relaunches += 1;
-                y[1] = y[1].max(self.takeoff_z);
-                y[2] = self.relaunch_velocity[0];
-                y[3] = self.relaunch_velocity[1];
+                y[1] = y[1].max(c.takeoff_z);
+                y[2] = c.relaunch_velocity[0];
+                y[3] = c.relaunch_velocity[1];
                 true
             }
             OnStop::Relaunch | OnStop::Rest => {
@@ -395,7 +426,7 @@ impl System for GrainSystem {
     }
 
     fn n_events(&self) -> usize {
-        if self.surface_z.is_some() {
+        if self.consts.surface_z.is_some() {
             3
         } else {
             2
@@ -412,17 +443,13 @@ impl System for GrainSystem {
 
     #[inline]
     fn guards(&self, _t: f64, y: &[f64], g: &mut [f64]) {
-        g[guard::BED] = match self.bed.model {
-            BedModel::Stochastic => y[1] - self.takeoff_z,
-            BedModel::Geometric => {
-                self.bed
-                    .geometry
-                    .gap(self.flight.grain.diameter, y[0], y[1])
-                    .0
-            }
+        let c = &*self.consts;
+        g[guard::BED] = match c.bed.model {
+            BedModel::Stochastic => y[1] - c.takeoff_z,
+            BedModel::Geometric => c.bed.geometry.gap(self.flight.grain.diameter, y[0], y[1]).0,
         };
         g[guard::APEX] = y[3];
-        if let Some(zs) = self.surface_z {
+        if let Some(zs) = c.surface_z {
             g[guard::SURFACE] = y[1] - zs;
         }
     }
