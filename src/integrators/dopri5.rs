@@ -4,6 +4,8 @@
 //! predictive term and safety 0.85, see [`Dopri5Options`]), the initial-step heuristic,
 //! Shampine's fourth-order dense output and the stiffness test as a diagnostic.
 
+use std::sync::Arc;
+
 use super::adaptive::{HinitRows, StepControl};
 use super::error::check_finite;
 use super::method::{dispatch_dim, DenseBasis, Integrator, DENSE_TERMS, LANDING_SLACK};
@@ -184,19 +186,24 @@ impl Dopri5Options {
     }
 }
 
-// Rows of the work array, each of length n, in one allocation.
-const Y: usize = 0; // current state
-                    // Row 1, F: f(t, y) at the current state (FSAL).
-const Y0: usize = 2; // state at the start of the last accepted step
-const K1: usize = 3; // stages of the last step (K1..K7 = rows 3..=9)
-const Y1: usize = 10; // stage argument, then the new state of the last step
-                      // Row 11, YSTI: the sixth-stage argument (stiffness test).
-const RTOL: usize = 12;
-const ATOL: usize = 13;
+// Rows of the work array, each of length n, in one allocation. The first `LEAN_ROWS` are what
+// continuing from the current point needs (a checkpoint between steps copies only those), the
+// next ones through `Y1` the continuous output of the last step; the last is scratch.
+const RTOL: usize = 0;
+const ATOL: usize = 1;
+const Y: usize = 2; // current state
+                    // Row 3, F: f(t, y) at the current state (FSAL).
+const Y0: usize = 4; // state at the start of the last accepted step
+const K1: usize = 5; // stages of the last step (K1..K7 = rows 5..=11)
+const Y1: usize = 12; // stage argument, then the new state of the last step
+                      // Row 13, YSTI: the sixth-stage argument (stiffness test).
 const ROWS: usize = 14;
+/// Rows a checkpoint between steps keeps: the tolerances, the state and its derivative.
+const LEAN_ROWS: usize = 4;
 
 /// Splits the work array into its rows (exact-length slices, so the loops over them need no
-/// bounds checks).
+/// bounds checks), in the order `[Y, F, Y0, K1..K7, Y1, YSTI, RTOL, ATOL]` (not the order in
+/// memory, which puts the rows a checkpoint keeps first).
 #[inline(always)]
 fn rows(w: &mut [f64], n: usize) -> [&mut [f64]; ROWS] {
     let (r0, w) = w.split_at_mut(n);
@@ -213,7 +220,7 @@ fn rows(w: &mut [f64], n: usize) -> [&mut [f64]; ROWS] {
     let (r11, w) = w.split_at_mut(n);
     let (r12, w) = w.split_at_mut(n);
     let (r13, _) = w.split_at_mut(n);
-    [r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13]
+    [r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, r0, r1]
 }
 
 /// Adaptive Dormand–Prince 5(4) with dense output. See the module docs.
@@ -222,9 +229,13 @@ fn rows(w: &mut [f64], n: usize) -> [&mut [f64]; ROWS] {
 /// step begins, so the continuous output is evaluated from them on demand (nothing is computed
 /// for it on steps nobody interpolates) and survives a restart, which writes only the current
 /// state and its derivative.
+///
+/// The settings are shared (`Arc`) by the clones of a method, and a checkpoint taken between
+/// steps ([`Integrator::checkpoint`]) keeps only the tolerances, the state, its derivative and
+/// the controller's memory: 4 of the 14 rows of the work array.
 #[derive(Debug)]
 pub struct Dopri5 {
-    opts: Dopri5Options,
+    opts: Arc<Dopri5Options>,
     n: usize,
     t: f64,
     t_prev: f64,
@@ -263,7 +274,7 @@ impl Dopri5 {
     /// A Dopri5 with the given settings (checked at `start`).
     pub fn new(opts: Dopri5Options) -> Self {
         Self {
-            opts,
+            opts: Arc::new(opts),
             n: 0,
             t: 0.0,
             t_prev: 0.0,
@@ -309,6 +320,7 @@ impl Dopri5 {
         h_hint: Option<f64>,
         ctr: &mut Counters,
     ) -> Result<(), IntegrationError> {
+        self.size_work();
         self.reinit(sys, t, y, ctr)?;
         let n = self.n;
         self.w[Y0 * n..(Y0 + 1) * n].copy_from_slice(y);
@@ -324,6 +336,59 @@ impl Dopri5 {
 
     fn row(&self, r: usize) -> &[f64] {
         &self.w[r * self.n..(r + 1) * self.n]
+    }
+
+    /// Gives a checkpoint's short work array all its rows again before it steps (a no-op for
+    /// a method that has them).
+    #[inline]
+    fn size_work(&mut self) {
+        if self.w.len() < ROWS * self.n {
+            self.w.resize(ROWS * self.n, 0.0);
+        }
+    }
+
+    /// `src`'s point and memory, without its last step (which becomes a point at `t`).
+    fn copy_point(&mut self, src: &Self) {
+        let Self {
+            opts,
+            n,
+            t,
+            t_prev: _,
+            h,
+            h_used: _,
+            facold,
+            reject,
+            iasti,
+            nonsti,
+            hlamb,
+            n_acc,
+            h_acc,
+            err_acc,
+            w,
+        } = src;
+        if !Arc::ptr_eq(&self.opts, opts) {
+            self.opts = Arc::clone(opts);
+        }
+        let keep = LEAN_ROWS * n;
+        if self.n != *n || self.w.len() < keep {
+            self.w.clear();
+            self.w.resize(keep.min(w.len()), 0.0);
+        }
+        self.n = *n;
+        let keep = keep.min(w.len());
+        self.w[..keep].copy_from_slice(&w[..keep]);
+        self.t = *t;
+        self.t_prev = *t;
+        self.h = *h;
+        self.h_used = 0.0;
+        self.facold = *facold;
+        self.reject = *reject;
+        self.iasti = *iasti;
+        self.nonsti = *nonsti;
+        self.hlamb = *hlamb;
+        self.n_acc = *n_acc;
+        self.h_acc = *h_acc;
+        self.err_acc = *err_acc;
     }
 
     fn validate(&self) -> Result<(), IntegrationError> {
@@ -436,6 +501,7 @@ impl<S: System + ?Sized> Integrator<S> for Dopri5 {
         y: &[f64],
         ctr: &mut Counters,
     ) -> Result<(), IntegrationError> {
+        self.size_work();
         self.reinit(sys, t, y, ctr)?;
         if self.opts.fixed_step.is_none() {
             let h = self.initial_step(sys, ctr);
@@ -445,7 +511,33 @@ impl<S: System + ?Sized> Integrator<S> for Dopri5 {
     }
 
     fn step(&mut self, sys: &S, t_limit: f64, ctr: &mut Counters) -> Result<(), IntegrationError> {
+        self.size_work();
         dispatch_dim!(self, step_n, S, sys, t_limit, ctr)
+    }
+
+    /// Between steps (`!last_step`): the tolerances, state, derivative and controller memory
+    /// only, the last step a point at `t` (its stages are not read again before the next
+    /// step overwrites them).
+    fn checkpoint(&self, last_step: bool) -> Self {
+        if last_step {
+            return self.clone();
+        }
+        let mut c = Dopri5 {
+            opts: Arc::clone(&self.opts),
+            n: 0,
+            w: Vec::new(),
+            ..*self
+        };
+        c.copy_point(self);
+        c
+    }
+
+    fn checkpoint_from(&mut self, src: &Self, last_step: bool) {
+        if last_step {
+            self.clone_from(src);
+        } else {
+            self.copy_point(src);
+        }
     }
 
     fn t(&self) -> f64 {

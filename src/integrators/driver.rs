@@ -118,6 +118,118 @@ crate::clone_reusing!(impl for EventRecord {
     zeno,
 });
 
+impl EventRecord {
+    /// No event: what a checkpoint taken between steps reports (its buffers kept).
+    fn clear(&mut self) {
+        self.t = f64::NAN;
+        self.fired.clear();
+        self.y_before.clear();
+        self.y_after.clear();
+        self.action = None;
+        self.zeno = false;
+    }
+}
+
+/// A short vector kept inline up to `N` elements, on the heap beyond: a solver's per-guard
+/// state (a grain has 2 or 3 guards) costs no allocation, and a checkpoint copies it in place.
+#[derive(Debug)]
+enum Small<T: Copy, const N: usize> {
+    Inline { len: u8, buf: [T; N] },
+    Heap(Vec<T>),
+}
+
+impl<T: Copy, const N: usize> Small<T, N> {
+    /// `n` copies of `x`.
+    fn filled(x: T, n: usize) -> Self {
+        if n <= N && N <= u8::MAX as usize {
+            Small::Inline {
+                len: n as u8,
+                buf: [x; N],
+            }
+        } else {
+            Small::Heap(vec![x; n])
+        }
+    }
+}
+
+impl<T: Copy, const N: usize> std::ops::Deref for Small<T, N> {
+    type Target = [T];
+    #[inline]
+    fn deref(&self) -> &[T] {
+        match self {
+            Small::Inline { len, buf } => &buf[..*len as usize],
+            Small::Heap(v) => v,
+        }
+    }
+}
+
+impl<T: Copy, const N: usize> std::ops::DerefMut for Small<T, N> {
+    #[inline]
+    fn deref_mut(&mut self) -> &mut [T] {
+        match self {
+            Small::Inline { len, buf } => &mut buf[..*len as usize],
+            Small::Heap(v) => v,
+        }
+    }
+}
+
+impl<T: Copy, const N: usize> Clone for Small<T, N> {
+    fn clone(&self) -> Self {
+        match self {
+            Small::Inline { len, buf } => Small::Inline {
+                len: *len,
+                buf: *buf,
+            },
+            Small::Heap(v) => Small::Heap(v.clone()),
+        }
+    }
+    fn clone_from(&mut self, src: &Self) {
+        match (self, src) {
+            (Small::Heap(a), Small::Heap(b)) => a.clone_from(b),
+            (dst, src) => *dst = src.clone(),
+        }
+    }
+}
+
+/// The driver's scratch: values that live only within one [`Solver::step`] (the sub-interval
+/// ends of the scan, the root finder's brackets and states). Sized at the first scan, never
+/// copied: a checkpoint has none, and restoring one keeps the live solver's.
+#[derive(Debug)]
+struct Scratch {
+    g_lo: Small<f64, 4>,
+    g_hi: Small<f64, 4>,
+    g_mid: Small<f64, 4>,
+    y_tmp: Small<f64, 4>,
+    bracket_lo: Small<f64, 4>,
+    bracket_hi: Small<f64, 4>,
+    crossed: Small<Option<Direction>, 4>,
+    start_sign: Small<f64, 4>,
+}
+
+impl Scratch {
+    fn new(n: usize, n_ev: usize) -> Self {
+        Self {
+            g_lo: Small::filled(0.0, n_ev),
+            g_hi: Small::filled(0.0, n_ev),
+            g_mid: Small::filled(0.0, n_ev),
+            y_tmp: Small::filled(0.0, n),
+            bracket_lo: Small::filled(0.0, n_ev),
+            bracket_hi: Small::filled(0.0, n_ev),
+            crossed: Small::filled(None, n_ev),
+            start_sign: Small::filled(0.0, n_ev),
+        }
+    }
+}
+
+/// The scratch of a solver that is scanning (sized by [`Solver::step`] before any scan).
+macro_rules! sc {
+    ($s:expr) => {
+        $s.scratch
+            .as_deref_mut()
+            .expect("the scratch is sized before a scan")
+    };
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Status {
     Running,
@@ -135,6 +247,29 @@ enum Status {
 /// while s.step().unwrap() != StepOutcome::ReachedEnd {}
 /// assert!((s.y()[0] - (-1.0f64).exp()).abs() < 1e-12);
 /// ```
+///
+/// # Checkpoints and memory
+///
+/// The many-grain world keeps every grain's live solver and two clones of it, checkpoints a
+/// collision rolls back to (issue 12: 30 000 grains in 100 MB), so a clone holds only what
+/// continuing from its point needs, and continues exactly as the original would (the same
+/// steps, events, samples and outputs, bit for bit):
+/// - **state**: the method's point and memory ([`Integrator::checkpoint_from`]), the end time,
+///   the counters, the guards' values, last signs and grace flags where the unscanned part of
+///   the last step begins, the Zeno guard's recent events, and the system;
+/// - **not copied, scratch**: the scan's sub-interval values, the root finder's brackets and
+///   states (one allocation, made at the first scan; a restore keeps the live solver's);
+/// - **the last step**, copied only while it is partly scanned (after an observed event, its
+///   rest still to be scanned): the method's continuous output of that step and the record of
+///   its last event. A clone taken between steps has a zero-length last step at its point (as
+///   after a start: [`Solver::t_prev`] is its time, [`Solver::interpolate`] only there) and no
+///   event ([`Solver::last_event`] has `t = NaN` and no guard fired, unless the solver
+///   stopped: it keeps the stop's record, which [`Solver::step`] reports again); interpolate
+///   or read the event on the original before cloning if you need them.
+///
+/// The per-guard state is inline (up to 4 guards and a Zeno window of 10 events, on the heap
+/// beyond). `clone_from` reuses the destination's buffers: a checkpoint allocates nothing
+/// once sized.
 pub struct Solver<S: System, I: Integrator<S>> {
     system: S,
     method: I,
@@ -143,62 +278,139 @@ pub struct Solver<S: System, I: Integrator<S>> {
     ctr: Counters,
     status: Status,
     n_ev: usize,
-    dirs: Vec<Direction>,
+    dirs: Small<Direction, 4>,
     /// Guard values at `scan_from` (where the unscanned part of the last step begins).
-    g_start: Vec<f64>,
-    g_end: Vec<f64>,
-    g_lo: Vec<f64>,
-    g_hi: Vec<f64>,
-    g_mid: Vec<f64>,
-    y_tmp: Vec<f64>,
-    bracket_lo: Vec<f64>,
-    bracket_hi: Vec<f64>,
-    crossed: Vec<Option<Direction>>,
+    g_start: Small<f64, 4>,
+    /// Guard values at the end of the last step (while it is being scanned).
+    g_end: Small<f64, 4>,
     /// Last non-zero sign of each guard (0: undecided since the last start/reset).
-    sign_mem: Vec<f64>,
-    start_sign: Vec<f64>,
+    sign_mem: Small<f64, 4>,
     /// Guards in their grace interval after a start or reset (see [`SETTLE_FACTOR`]).
-    settling: Vec<bool>,
+    settling: Small<bool, 4>,
     settle_pending: bool,
     scan_from: f64,
     scan_pending: bool,
     record: EventRecord,
-    zeno_times: Vec<f64>,
+    zeno_times: Small<f64, 10>,
     zeno_head: usize,
     zeno_len: usize,
+    /// `None` until the first scan and in a checkpoint.
+    scratch: Option<Box<Scratch>>,
 }
 
-// A clone is a checkpoint; `clone_from` reuses the buffers (no allocation once sized), which
-// the many-grain world relies on.
-crate::clone_reusing!(impl [S: System + Clone, I: Integrator<S> + Clone] for Solver<S, I> {
-    system,
-    method,
-    t_end,
-    opts,
-    ctr,
-    status,
-    n_ev,
-    dirs,
-    g_start,
-    g_end,
-    g_lo,
-    g_hi,
-    g_mid,
-    y_tmp,
-    bracket_lo,
-    bracket_hi,
-    crossed,
-    sign_mem,
-    start_sign,
-    settling,
-    settle_pending,
-    scan_from,
-    scan_pending,
-    record,
-    zeno_times,
-    zeno_head,
-    zeno_len,
-});
+// A clone is a checkpoint (see the type's docs); `clone_from` reuses the buffers (no
+// allocation once sized), which the many-grain world relies on. Both list every field (an
+// exhaustive destructuring: a field added to the struct and not here is a compile error).
+impl<S: System + Clone, I: Integrator<S> + Clone> Clone for Solver<S, I> {
+    fn clone(&self) -> Self {
+        let Self {
+            system,
+            method,
+            t_end,
+            opts,
+            ctr,
+            status,
+            n_ev,
+            dirs,
+            g_start,
+            g_end,
+            sign_mem,
+            settling,
+            settle_pending,
+            scan_from,
+            scan_pending,
+            record,
+            zeno_times,
+            zeno_head,
+            zeno_len,
+            scratch: _,
+        } = self;
+        let last_step = *scan_pending;
+        // A stopped solver reports its stop again (`step` returns `Stopped`): keep its record.
+        let record = if last_step || *status == Status::Stopped {
+            record.clone()
+        } else {
+            let mut r = EventRecord::default();
+            r.clear();
+            r
+        };
+        Self {
+            system: system.clone(),
+            method: method.checkpoint(last_step),
+            t_end: *t_end,
+            opts: *opts,
+            ctr: *ctr,
+            status: *status,
+            n_ev: *n_ev,
+            dirs: dirs.clone(),
+            g_start: g_start.clone(),
+            g_end: g_end.clone(),
+            sign_mem: sign_mem.clone(),
+            settling: settling.clone(),
+            settle_pending: *settle_pending,
+            scan_from: *scan_from,
+            scan_pending: *scan_pending,
+            record,
+            zeno_times: zeno_times.clone(),
+            zeno_head: *zeno_head,
+            zeno_len: *zeno_len,
+            scratch: None,
+        }
+    }
+
+    fn clone_from(&mut self, src: &Self) {
+        let Self {
+            system,
+            method,
+            t_end,
+            opts,
+            ctr,
+            status,
+            n_ev,
+            dirs,
+            g_start,
+            g_end,
+            sign_mem,
+            settling,
+            settle_pending,
+            scan_from,
+            scan_pending,
+            record,
+            zeno_times,
+            zeno_head,
+            zeno_len,
+            scratch: _,
+        } = src;
+        let last_step = *scan_pending;
+        self.system.clone_from(system);
+        self.method.checkpoint_from(method, last_step);
+        self.t_end = *t_end;
+        self.opts = *opts;
+        self.ctr = *ctr;
+        self.status = *status;
+        if self.n_ev != *n_ev {
+            // Another guard count: the scratch is resized at the next scan.
+            self.scratch = None;
+        }
+        self.n_ev = *n_ev;
+        self.dirs.clone_from(dirs);
+        self.g_start.clone_from(g_start);
+        self.g_end.clone_from(g_end);
+        self.sign_mem.clone_from(sign_mem);
+        self.settling.clone_from(settling);
+        self.settle_pending = *settle_pending;
+        self.scan_from = *scan_from;
+        self.scan_pending = *scan_pending;
+        if last_step || *status == Status::Stopped {
+            self.record.clone_from(record);
+        } else {
+            self.record.clear();
+        }
+        self.zeno_times.clone_from(zeno_times);
+        self.zeno_head = *zeno_head;
+        self.zeno_len = *zeno_len;
+    }
+}
 
 impl<S: System, I: Integrator<S>> Solver<S, I> {
     /// Starts `method` on `system` at `(t0, y0)`, to integrate until `t_end`.
@@ -245,7 +457,10 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
         let mut ctr = Counters::default();
         method.start(&system, t0, y0, &mut ctr)?;
         let n_ev = system.n_events();
-        let dirs = (0..n_ev).map(|k| system.event_direction(k)).collect();
+        let mut dirs = Small::filled(Direction::Both, n_ev);
+        for (k, d) in dirs.iter_mut().enumerate() {
+            *d = system.event_direction(k);
+        }
         let mut s = Self {
             system,
             method,
@@ -255,18 +470,10 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
             status: Status::Running,
             n_ev,
             dirs,
-            g_start: vec![0.0; n_ev],
-            g_end: vec![0.0; n_ev],
-            g_lo: vec![0.0; n_ev],
-            g_hi: vec![0.0; n_ev],
-            g_mid: vec![0.0; n_ev],
-            y_tmp: vec![0.0; n],
-            bracket_lo: vec![0.0; n_ev],
-            bracket_hi: vec![0.0; n_ev],
-            crossed: vec![None; n_ev],
-            sign_mem: vec![0.0; n_ev],
-            start_sign: vec![0.0; n_ev],
-            settling: vec![false; n_ev],
+            g_start: Small::filled(0.0, n_ev),
+            g_end: Small::filled(0.0, n_ev),
+            sign_mem: Small::filled(0.0, n_ev),
+            settling: Small::filled(false, n_ev),
             settle_pending: false,
             scan_from: t0,
             scan_pending: false,
@@ -278,9 +485,10 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
                 action: None,
                 zeno: false,
             },
-            zeno_times: vec![0.0; opts.zeno.map_or(0, |z| z.max_events)],
+            zeno_times: Small::filled(0.0, opts.zeno.map_or(0, |z| z.max_events)),
             zeno_head: 0,
             zeno_len: 0,
+            scratch: None,
         };
         s.guards_at_current();
         Ok(s)
@@ -442,6 +650,10 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
             self.scan_from = self.method.t_prev();
             self.scan_pending = true;
         }
+        if self.scratch.is_none() {
+            let n = self.method.y().len();
+            self.scratch = Some(Box::new(Scratch::new(n, self.n_ev)));
+        }
         match self.scan() {
             None => {
                 self.scan_pending = false;
@@ -472,16 +684,17 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
     }
 
     fn eval_guards_at(&mut self, t: f64, which: Buf) {
+        let sc = sc!(self);
         if t == self.method.t() {
-            self.y_tmp.copy_from_slice(self.method.y());
+            sc.y_tmp.copy_from_slice(self.method.y());
         } else {
-            self.method.dense(t, &mut self.y_tmp);
+            self.method.dense(t, &mut sc.y_tmp);
         }
         let g = match which {
-            Buf::Hi => &mut self.g_hi,
-            Buf::Mid => &mut self.g_mid,
+            Buf::Hi => &mut sc.g_hi,
+            Buf::Mid => &mut sc.g_mid,
         };
-        self.system.guards(t, &self.y_tmp, g);
+        self.system.guards(t, &sc.y_tmp, g);
         self.ctr.guard_evals += 1;
     }
 
@@ -492,7 +705,7 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
         let h_step = b - self.method.t_prev();
         let tol = self.opts.events.time_rtol * (b.abs() + h_step.abs());
         let m = self.opts.events.samples;
-        self.g_lo.copy_from_slice(&self.g_start);
+        sc!(self).g_lo.copy_from_slice(&self.g_start);
         let mut lo = a;
         if self.settle_pending {
             // Grace interval after a start or reset: the guards that fired (or start at zero)
@@ -512,7 +725,7 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
         let start = lo;
         for j in 1..=m + 1 {
             let hi = if j == m + 1 {
-                self.g_hi.copy_from_slice(&self.g_end);
+                sc!(self).g_hi.copy_from_slice(&self.g_end);
                 b
             } else {
                 let s = start + (b - start) * j as f64 / (m + 1) as f64;
@@ -531,28 +744,29 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
     /// (ignoring settling guards when `settle`). Without one, it advances: the sign memory
     /// takes the non-zero values of `g_hi`, which becomes the next `g_lo`.
     fn interval_crosses(&mut self, settle: bool) -> bool {
+        let sc = sc!(self);
         let mut any = false;
         for k in 0..self.n_ev {
-            let st = if self.g_lo[k] == 0.0 {
+            let st = if sc.g_lo[k] == 0.0 {
                 self.sign_mem[k]
             } else {
-                sign0(self.g_lo[k])
+                sign0(sc.g_lo[k])
             };
-            self.start_sign[k] = st;
-            self.crossed[k] = if settle && self.settling[k] {
+            sc.start_sign[k] = st;
+            sc.crossed[k] = if settle && self.settling[k] {
                 None
             } else {
-                self.dirs[k].crossing(st, self.g_hi[k])
+                self.dirs[k].crossing(st, sc.g_hi[k])
             };
-            any |= self.crossed[k].is_some();
+            any |= sc.crossed[k].is_some();
         }
         if !any {
             for k in 0..self.n_ev {
-                if self.g_hi[k] != 0.0 {
-                    self.sign_mem[k] = sign0(self.g_hi[k]);
+                if sc.g_hi[k] != 0.0 {
+                    self.sign_mem[k] = sign0(sc.g_hi[k]);
                 }
             }
-            std::mem::swap(&mut self.g_lo, &mut self.g_hi);
+            std::mem::swap(&mut sc.g_lo, &mut sc.g_hi);
         }
         any
     }
@@ -573,23 +787,24 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
                 return t_event;
             }
             self.eval_guards_at(t_event, Buf::Mid);
+            let sc = sc!(self);
             let missed = (0..self.n_ev).any(|k| {
-                self.crossed[k].is_none()
+                sc.crossed[k].is_none()
                     && !(settle && self.settling[k])
                     && self.dirs[k]
-                        .crossing(self.start_sign[k], self.g_mid[k])
+                        .crossing(sc.start_sign[k], sc.g_mid[k])
                         .is_some()
             });
             if !missed {
                 return t_event;
             }
             hi = t_event;
-            self.g_hi.copy_from_slice(&self.g_mid);
+            sc.g_hi.copy_from_slice(&sc.g_mid);
             for k in 0..self.n_ev {
-                self.crossed[k] = if settle && self.settling[k] {
+                sc.crossed[k] = if settle && self.settling[k] {
                     None
                 } else {
-                    self.dirs[k].crossing(self.start_sign[k], self.g_hi[k])
+                    self.dirs[k].crossing(sc.start_sign[k], sc.g_hi[k])
                 };
             }
         }
@@ -599,22 +814,25 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
     fn locate_earliest(&mut self, lo: f64, hi: f64, tol: f64) -> f64 {
         let mut t_min = f64::INFINITY;
         for k in 0..self.n_ev {
-            if self.crossed[k].is_some() {
-                let (ga, gb) = (self.g_lo[k], self.g_hi[k]);
-                let side = self.start_sign[k];
+            let sc = sc!(self);
+            if sc.crossed[k].is_some() {
+                let (ga, gb) = (sc.g_lo[k], sc.g_hi[k]);
+                let side = sc.start_sign[k];
                 let (a, b) = self.locate(k, lo, hi, ga, gb, side, tol);
-                self.bracket_lo[k] = a;
-                self.bracket_hi[k] = b;
+                let sc = sc!(self);
+                sc.bracket_lo[k] = a;
+                sc.bracket_hi[k] = b;
                 t_min = t_min.min(b);
             }
         }
         // Every guard whose root lies within the tolerance of the earliest fires with it.
         let mut t_event = t_min;
         self.record.fired.clear();
+        let sc = sc!(self);
         for k in 0..self.n_ev {
-            if let Some(direction) = self.crossed[k] {
-                if self.bracket_lo[k] <= t_min + tol {
-                    t_event = t_event.max(self.bracket_hi[k]);
+            if let Some(direction) = sc.crossed[k] {
+                if sc.bracket_lo[k] <= t_min + tol {
+                    t_event = t_event.max(sc.bracket_hi[k]);
                     self.record.fired.push(FiredEvent {
                         index: k,
                         direction,
@@ -642,13 +860,17 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
         let max_iterations = self.opts.events.max_iterations;
         let g = |c: f64| {
             self.eval_guards_at(c, Buf::Mid);
-            self.g_mid[k]
+            sc!(self).g_mid[k]
         };
         super::roots::anderson_bjorck(g, a, b, ga, gb, side, tol, max_iterations)
     }
 
     fn handle_event(&mut self, t_event: f64) -> Result<StepOutcome, IntegrationError> {
         let t_cur = self.method.t();
+        // (Emptied by a checkpoint taken between steps; no allocation once sized.)
+        let n = self.method.y().len();
+        self.record.y_before.resize(n, 0.0);
+        self.record.y_after.resize(n, 0.0);
         if t_event == t_cur {
             self.record.y_before.copy_from_slice(self.method.y());
         } else {
@@ -720,25 +942,26 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
             return Ok(StepOutcome::Event);
         }
         self.record.zeno = true;
-        self.y_tmp.copy_from_slice(self.method.y());
+        let sc = sc!(self);
+        sc.y_tmp.copy_from_slice(self.method.y());
         let t = self.method.t();
-        match self.system.on_zeno(t, &mut self.y_tmp) {
+        match self.system.on_zeno(t, &mut sc.y_tmp) {
             ZenoAction::Error => Err(IntegrationError::Zeno {
                 t,
                 events: cap,
                 window: z.window,
             }),
             ZenoAction::Stop => {
-                self.record.y_after.copy_from_slice(&self.y_tmp);
+                self.record.y_after.copy_from_slice(&sc.y_tmp);
                 self.method
-                    .restart(&self.system, t, &self.y_tmp, &mut self.ctr)?;
+                    .restart(&self.system, t, &sc.y_tmp, &mut self.ctr)?;
                 self.status = Status::Stopped;
                 Ok(StepOutcome::Stopped)
             }
             ZenoAction::SwitchMode => {
-                self.record.y_after.copy_from_slice(&self.y_tmp);
+                self.record.y_after.copy_from_slice(&sc.y_tmp);
                 self.method
-                    .restart(&self.system, t, &self.y_tmp, &mut self.ctr)?;
+                    .restart(&self.system, t, &sc.y_tmp, &mut self.ctr)?;
                 self.guards_at_current();
                 self.zeno_len = 0;
                 Ok(StepOutcome::Event)

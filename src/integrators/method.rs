@@ -66,6 +66,28 @@ pub trait Integrator<S: System + ?Sized>: Send + Sync {
     fn is_fixed_step(&self) -> bool {
         false
     }
+
+    /// A copy for a checkpoint ([`super::Solver`]'s clone): continuing from it takes exactly the
+    /// steps the original would. With `last_step`, the continuous output of the last step is
+    /// copied too; without, a method may leave it out and report a zero-length last step at
+    /// its point (as after [`Integrator::start`]). The default is a full [`Clone::clone`].
+    fn checkpoint(&self, last_step: bool) -> Self
+    where
+        Self: Clone,
+    {
+        let _ = last_step;
+        self.clone()
+    }
+
+    /// [`Integrator::checkpoint`] into `self`, reusing its buffers (no allocation once sized).
+    /// The default is [`Clone::clone_from`].
+    fn checkpoint_from(&mut self, src: &Self, last_step: bool)
+    where
+        Self: Clone,
+    {
+        let _ = last_step;
+        self.clone_from(src);
+    }
 }
 
 /// Coefficients of the longest exported continuous output (DOP853's, degree 7).
