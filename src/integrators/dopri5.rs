@@ -188,22 +188,40 @@ impl Dopri5Options {
 
 // Rows of the work array, each of length n, in one allocation. The first `LEAN_ROWS` are what
 // continuing from the current point needs (a checkpoint between steps copies only those), the
-// next ones through `Y1` the continuous output of the last step; the last is scratch.
-const RTOL: usize = 0;
-const ATOL: usize = 1;
-const Y: usize = 2; // current state
-                    // Row 3, F: f(t, y) at the current state (FSAL).
-const Y0: usize = 4; // state at the start of the last accepted step
-const K1: usize = 5; // stages of the last step (K1..K7 = rows 5..=11)
-const Y1: usize = 12; // stage argument, then the new state of the last step
-                      // Row 13, YSTI: the sixth-stage argument (stiffness test).
-const ROWS: usize = 14;
-/// Rows a checkpoint between steps keeps: the tolerances, the state and its derivative.
-const LEAN_ROWS: usize = 4;
+// next ones through `Y1` the continuous output of the last step; the last is scratch. (The
+// tolerances, per component, are shared: `Dopri5::tol`.)
+const Y: usize = 0; // current state
+                    // Row 1, F: f(t, y) at the current state (FSAL).
+const Y0: usize = 2; // state at the start of the last accepted step
+const K1: usize = 3; // stages of the last step (K1..K7 = rows 3..=9)
+const Y1: usize = 10; // stage argument, then the new state of the last step
+                      // Row 11, YSTI: the sixth-stage argument (stiffness test).
+const ROWS: usize = 12;
+/// Rows a checkpoint between steps keeps: the state and its derivative.
+const LEAN_ROWS: usize = 2;
+
+thread_local! {
+    /// The tolerances expanded last on this thread (the grains of a world have the same).
+    static LAST_TOL: std::cell::RefCell<std::sync::Weak<[f64]>> =
+        std::cell::RefCell::new(std::sync::Weak::<[f64; 0]>::new());
+}
+
+/// `tol` behind an `Arc`: the one expanded last on this thread if it has the same bits.
+fn shared_tolerances(tol: Vec<f64>) -> Arc<[f64]> {
+    LAST_TOL.with_borrow_mut(|last| {
+        if let Some(a) = last.upgrade() {
+            if a.len() == tol.len() && a.iter().zip(&tol).all(|(x, y)| x.to_bits() == y.to_bits()) {
+                return a;
+            }
+        }
+        let a: Arc<[f64]> = Arc::from(tol);
+        *last = Arc::downgrade(&a);
+        a
+    })
+}
 
 /// Splits the work array into its rows (exact-length slices, so the loops over them need no
-/// bounds checks), in the order `[Y, F, Y0, K1..K7, Y1, YSTI, RTOL, ATOL]` (not the order in
-/// memory, which puts the rows a checkpoint keeps first).
+/// bounds checks).
 #[inline(always)]
 fn rows(w: &mut [f64], n: usize) -> [&mut [f64]; ROWS] {
     let (r0, w) = w.split_at_mut(n);
@@ -217,10 +235,8 @@ fn rows(w: &mut [f64], n: usize) -> [&mut [f64]; ROWS] {
     let (r8, w) = w.split_at_mut(n);
     let (r9, w) = w.split_at_mut(n);
     let (r10, w) = w.split_at_mut(n);
-    let (r11, w) = w.split_at_mut(n);
-    let (r12, w) = w.split_at_mut(n);
-    let (r13, _) = w.split_at_mut(n);
-    [r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, r0, r1]
+    let (r11, _) = w.split_at_mut(n);
+    [r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11]
 }
 
 /// Adaptive Dormand–Prince 5(4) with dense output. See the module docs.
@@ -230,12 +246,15 @@ fn rows(w: &mut [f64], n: usize) -> [&mut [f64]; ROWS] {
 /// for it on steps nobody interpolates) and survives a restart, which writes only the current
 /// state and its derivative.
 ///
-/// The settings are shared (`Arc`) by the clones of a method, and a checkpoint taken between
-/// steps ([`Integrator::checkpoint`]) keeps only the tolerances, the state, its derivative and
-/// the controller's memory: 4 of the 14 rows of the work array.
+/// The settings are shared (`Arc`) by the clones of a method, the per-component tolerances
+/// by the clones and by methods started with the same, and a checkpoint taken between steps
+/// ([`Integrator::checkpoint`]) keeps only the state, its derivative and the controller's
+/// memory: 2 of the 12 rows of the work array.
 #[derive(Debug)]
 pub struct Dopri5 {
     opts: Arc<Dopri5Options>,
+    /// `rtol` then `atol`, one value per component (empty before `start`).
+    tol: Arc<[f64]>,
     n: usize,
     t: f64,
     t_prev: f64,
@@ -254,6 +273,7 @@ pub struct Dopri5 {
 
 crate::clone_reusing!(impl for Dopri5 {
     opts,
+    tol,
     n,
     t,
     t_prev,
@@ -275,6 +295,7 @@ impl Dopri5 {
     pub fn new(opts: Dopri5Options) -> Self {
         Self {
             opts: Arc::new(opts),
+            tol: Arc::new([]),
             n: 0,
             t: 0.0,
             t_prev: 0.0,
@@ -351,6 +372,7 @@ impl Dopri5 {
     fn copy_point(&mut self, src: &Self) {
         let Self {
             opts,
+            tol,
             n,
             t,
             t_prev: _,
@@ -368,6 +390,9 @@ impl Dopri5 {
         } = src;
         if !Arc::ptr_eq(&self.opts, opts) {
             self.opts = Arc::clone(opts);
+        }
+        if !Arc::ptr_eq(&self.tol, tol) {
+            self.tol = Arc::clone(tol);
         }
         let keep = LEAN_ROWS * n;
         if self.n != *n || self.w.len() < keep {
@@ -423,7 +448,8 @@ impl Dopri5 {
         // Scratch rows that the continuous output does not read (K2, YSTI): after a restart
         // the last step's interpolant must stay valid (it used Y1 here and was clobbered, so
         // trajectory samples between a step's start and a reset inside it were wrong).
-        let [y, f, _, _, k2, _, _, _, _, _, _, y1, rtol, atol] = rows(&mut self.w, n);
+        let [y, f, _, _, k2, _, _, _, _, _, _, y1] = rows(&mut self.w, n);
+        let (rtol, atol) = (&self.tol[..n], &self.tol[n..2 * n]);
         super::adaptive::initial_step(
             sys,
             t,
@@ -475,8 +501,8 @@ impl<S: System + ?Sized> Integrator<S> for Dopri5 {
         self.n = n;
         self.w.clear();
         self.w.resize(ROWS * n, 0.0);
-        self.w[RTOL * n..(RTOL + 1) * n].copy_from_slice(&rtol);
-        self.w[ATOL * n..(ATOL + 1) * n].copy_from_slice(&atol);
+        rtol.extend_from_slice(&atol);
+        self.tol = shared_tolerances(rtol);
         self.reinit(sys, t, y, ctr)?;
         // A zero-length "last step" at the start point.
         self.w[Y0 * n..(Y0 + 1) * n].copy_from_slice(y);
@@ -524,6 +550,7 @@ impl<S: System + ?Sized> Integrator<S> for Dopri5 {
         }
         let mut c = Dopri5 {
             opts: Arc::clone(&self.opts),
+            tol: Arc::clone(&self.tol),
             n: 0,
             w: Vec::new(),
             ..*self
@@ -631,7 +658,8 @@ impl Dopri5 {
                 h = t_limit - t;
             }
             let t1 = if last { t_limit } else { t + h };
-            let [y, f, _, k1, k2, k3, k4, k5, k6, k7, y1, ysti, rtol, atol] = rows(&mut self.w, n);
+            let [y, f, _, k1, k2, k3, k4, k5, k6, k7, y1, ysti] = rows(&mut self.w, n);
+            let (rtol, atol) = (&self.tol[..n], &self.tol[n..2 * n]);
             // The six new stages; the first is the FSAL derivative.
             for i in 0..n {
                 k1[i] = f[i];

@@ -2,6 +2,8 @@
 //! detects and locates events on the continuous output, applies resets, guards against Zeno
 //! behaviour and counts the work.
 
+use std::sync::Arc;
+
 use super::error::check_finite;
 use super::{
     Counters, Direction, FiredEvent, IntegrationError, Integrator, ResetAction, System, ZenoAction,
@@ -118,7 +120,26 @@ crate::clone_reusing!(impl for EventRecord {
     zeno,
 });
 
+/// What [`Solver::last_event`] shows before any event (and in a checkpoint taken between
+/// steps).
+static NO_EVENT: EventRecord = EventRecord {
+    t: f64::NAN,
+    fired: Vec::new(),
+    y_before: Vec::new(),
+    y_after: Vec::new(),
+    action: None,
+    zeno: false,
+};
+
 impl EventRecord {
+    /// No event, no buffers (sized at the first event).
+    fn empty() -> Box<Self> {
+        Box::new(Self {
+            t: f64::NAN,
+            ..Self::default()
+        })
+    }
+
     /// No event: what a checkpoint taken between steps reports (its buffers kept).
     fn clear(&mut self) {
         self.t = f64::NAN;
@@ -135,7 +156,7 @@ impl EventRecord {
 #[derive(Debug)]
 enum Small<T: Copy, const N: usize> {
     Inline { len: u8, buf: [T; N] },
-    Heap(Vec<T>),
+    Heap(Box<[T]>),
 }
 
 impl<T: Copy, const N: usize> Small<T, N> {
@@ -147,7 +168,7 @@ impl<T: Copy, const N: usize> Small<T, N> {
                 buf: [x; N],
             }
         } else {
-            Small::Heap(vec![x; n])
+            Small::Heap(vec![x; n].into_boxed_slice())
         }
     }
 }
@@ -185,15 +206,16 @@ impl<T: Copy, const N: usize> Clone for Small<T, N> {
     }
     fn clone_from(&mut self, src: &Self) {
         match (self, src) {
-            (Small::Heap(a), Small::Heap(b)) => a.clone_from(b),
+            (Small::Heap(a), Small::Heap(b)) if a.len() == b.len() => a.copy_from_slice(b),
             (dst, src) => *dst = src.clone(),
         }
     }
 }
 
 /// The driver's scratch: values that live only within one [`Solver::step`] (the sub-interval
-/// ends of the scan, the root finder's brackets and states). Sized at the first scan, never
-/// copied: a checkpoint has none, and restoring one keeps the live solver's.
+/// ends of the scan, the root finder's brackets and states). Not a solver's own: borrowed
+/// from a per-thread pool for the duration of a step that scans (the solvers a thread steps
+/// one after the other share one), so neither a solver nor its checkpoints hold any.
 #[derive(Debug)]
 struct Scratch {
     g_lo: Small<f64, 4>,
@@ -206,7 +228,28 @@ struct Scratch {
     start_sign: Small<f64, 4>,
 }
 
+thread_local! {
+    /// Scratch of the solvers this thread steps (one per nesting level of `step`).
+    static SCRATCH_POOL: std::cell::RefCell<Vec<Box<Scratch>>> =
+        const { std::cell::RefCell::new(Vec::new()) };
+}
+
 impl Scratch {
+    /// A scratch for dimension `n` and `n_ev` guards, from the pool if it has one.
+    fn take(n: usize, n_ev: usize) -> Box<Self> {
+        let mut sc = SCRATCH_POOL
+            .with_borrow_mut(|p| p.pop())
+            .unwrap_or_else(|| Box::new(Self::new(n, n_ev)));
+        if sc.y_tmp.len() != n || sc.g_lo.len() != n_ev {
+            *sc = Self::new(n, n_ev);
+        }
+        sc
+    }
+
+    fn give_back(sc: Box<Self>) {
+        SCRATCH_POOL.with_borrow_mut(|p| p.push(sc));
+    }
+
     fn new(n: usize, n_ev: usize) -> Self {
         Self {
             g_lo: Small::filled(0.0, n_ev),
@@ -221,12 +264,12 @@ impl Scratch {
     }
 }
 
-/// The scratch of a solver that is scanning (sized by [`Solver::step`] before any scan).
+/// The scratch of a solver that is scanning (taken by [`Solver::step`] before any scan).
 macro_rules! sc {
     ($s:expr) => {
         $s.scratch
             .as_deref_mut()
-            .expect("the scratch is sized before a scan")
+            .expect("the scratch is taken before a scan")
     };
 }
 
@@ -257,8 +300,8 @@ enum Status {
 /// - **state**: the method's point and memory ([`Integrator::checkpoint_from`]), the end time,
 ///   the counters, the guards' values, last signs and grace flags where the unscanned part of
 ///   the last step begins, the Zeno guard's recent events, and the system;
-/// - **not copied, scratch**: the scan's sub-interval values, the root finder's brackets and
-///   states (one allocation, made at the first scan; a restore keeps the live solver's);
+/// - **not held, scratch**: the scan's sub-interval values, the root finder's brackets and
+///   states, borrowed from a per-thread pool for the duration of a step;
 /// - **the last step**, copied only while it is partly scanned (after an observed event, its
 ///   rest still to be scanned): the method's continuous output of that step and the record of
 ///   its last event. A clone taken between steps has a zero-length last step at its point (as
@@ -267,14 +310,20 @@ enum Status {
 ///   stopped: it keeps the stop's record, which [`Solver::step`] reports again); interpolate
 ///   or read the event on the original before cloning if you need them.
 ///
-/// The per-guard state is inline (up to 4 guards and a Zeno window of 10 events, on the heap
-/// beyond). `clone_from` reuses the destination's buffers: a checkpoint allocates nothing
-/// once sized.
+/// - **the Zeno guard's recent events**, copied only while one of them is within its window
+///   of the current time: older ones can never be part of a trip again (every later event is
+///   more than the window after them), so a checkpoint without them trips exactly when the
+///   original would.
+///
+/// The per-guard state is inline (up to 4 guards, on the heap beyond); the event record is
+/// boxed, made at the first event. `clone_from` reuses the destination's buffers: a checkpoint
+/// allocates nothing once sized.
 pub struct Solver<S: System, I: Integrator<S>> {
     system: S,
     method: I,
     t_end: f64,
-    opts: SolverOptions,
+    /// Shared by a solver's clones (and by every solver with the default options).
+    opts: Arc<SolverOptions>,
     ctr: Counters,
     status: Status,
     n_ev: usize,
@@ -290,11 +339,14 @@ pub struct Solver<S: System, I: Integrator<S>> {
     settle_pending: bool,
     scan_from: f64,
     scan_pending: bool,
-    record: EventRecord,
-    zeno_times: Small<f64, 10>,
+    /// `None` before the first event and in a checkpoint taken between steps.
+    record: Option<Box<EventRecord>>,
+    /// Ring of the last state-changing event times (empty in a checkpoint without recent ones;
+    /// sized at the next event).
+    zeno_times: Vec<f64>,
     zeno_head: usize,
     zeno_len: usize,
-    /// `None` until the first scan and in a checkpoint.
+    /// Borrowed from the pool during a step that scans, `None` otherwise.
     scratch: Option<Box<Scratch>>,
 }
 
@@ -330,15 +382,14 @@ impl<S: System + Clone, I: Integrator<S> + Clone> Clone for Solver<S, I> {
         let record = if last_step || *status == Status::Stopped {
             record.clone()
         } else {
-            let mut r = EventRecord::default();
-            r.clear();
-            r
+            None
         };
+        let ring = last_step || self.zeno_recent();
         Self {
             system: system.clone(),
             method: method.checkpoint(last_step),
             t_end: *t_end,
-            opts: *opts,
+            opts: Arc::clone(opts),
             ctr: *ctr,
             status: *status,
             n_ev: *n_ev,
@@ -351,9 +402,9 @@ impl<S: System + Clone, I: Integrator<S> + Clone> Clone for Solver<S, I> {
             scan_from: *scan_from,
             scan_pending: *scan_pending,
             record,
-            zeno_times: zeno_times.clone(),
-            zeno_head: *zeno_head,
-            zeno_len: *zeno_len,
+            zeno_times: if ring { zeno_times.clone() } else { Vec::new() },
+            zeno_head: if ring { *zeno_head } else { 0 },
+            zeno_len: if ring { *zeno_len } else { 0 },
             scratch: None,
         }
     }
@@ -382,16 +433,15 @@ impl<S: System + Clone, I: Integrator<S> + Clone> Clone for Solver<S, I> {
             scratch: _,
         } = src;
         let last_step = *scan_pending;
+        let ring = last_step || src.zeno_recent();
         self.system.clone_from(system);
         self.method.checkpoint_from(method, last_step);
         self.t_end = *t_end;
-        self.opts = *opts;
+        if !Arc::ptr_eq(&self.opts, opts) {
+            self.opts = Arc::clone(opts);
+        }
         self.ctr = *ctr;
         self.status = *status;
-        if self.n_ev != *n_ev {
-            // Another guard count: the scratch is resized at the next scan.
-            self.scratch = None;
-        }
         self.n_ev = *n_ev;
         self.dirs.clone_from(dirs);
         self.g_start.clone_from(g_start);
@@ -403,12 +453,18 @@ impl<S: System + Clone, I: Integrator<S> + Clone> Clone for Solver<S, I> {
         self.scan_pending = *scan_pending;
         if last_step || *status == Status::Stopped {
             self.record.clone_from(record);
-        } else {
-            self.record.clear();
+        } else if let Some(r) = &mut self.record {
+            r.clear();
         }
-        self.zeno_times.clone_from(zeno_times);
-        self.zeno_head = *zeno_head;
-        self.zeno_len = *zeno_len;
+        if ring {
+            self.zeno_times.clone_from(zeno_times);
+            self.zeno_head = *zeno_head;
+            self.zeno_len = *zeno_len;
+        } else {
+            self.zeno_times.clear();
+            self.zeno_head = 0;
+            self.zeno_len = 0;
+        }
     }
 }
 
@@ -461,6 +517,13 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
         for (k, d) in dirs.iter_mut().enumerate() {
             *d = system.event_direction(k);
         }
+        let zeno_cap = opts.zeno.map_or(0, |z| z.max_events);
+        let opts = if opts == SolverOptions::default() {
+            static DEFAULT: std::sync::OnceLock<Arc<SolverOptions>> = std::sync::OnceLock::new();
+            Arc::clone(DEFAULT.get_or_init(|| Arc::new(SolverOptions::default())))
+        } else {
+            Arc::new(opts)
+        };
         let mut s = Self {
             system,
             method,
@@ -477,15 +540,15 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
             settle_pending: false,
             scan_from: t0,
             scan_pending: false,
-            record: EventRecord {
+            record: Some(Box::new(EventRecord {
                 t: f64::NAN,
                 fired: Vec::with_capacity(n_ev),
                 y_before: vec![0.0; n],
                 y_after: vec![0.0; n],
                 action: None,
                 zeno: false,
-            },
-            zeno_times: Small::filled(0.0, opts.zeno.map_or(0, |z| z.max_events)),
+            })),
+            zeno_times: vec![0.0; zeno_cap],
             zeno_head: 0,
             zeno_len: 0,
             scratch: None,
@@ -540,7 +603,20 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
     }
     /// The last handled event.
     pub fn last_event(&self) -> &EventRecord {
-        &self.record
+        self.record.as_deref().unwrap_or(&NO_EVENT)
+    }
+
+    /// Whether the Zeno guard's ring holds an event that a later one could trip with: one
+    /// within the window of the current time (see the type's docs).
+    fn zeno_recent(&self) -> bool {
+        let (Some(z), cap) = (self.opts.zeno, self.zeno_times.len()) else {
+            return false;
+        };
+        if self.zeno_len == 0 || cap == 0 {
+            return false;
+        }
+        let newest = self.zeno_times[(self.zeno_head + cap - 1) % cap];
+        !(self.method.t() - newest > z.window)
     }
 
     /// Evaluates the continuous output of the last step at `t ∈ [t_prev, t]`.
@@ -604,6 +680,14 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
 
     /// Advances by at most one step; says why it stopped.
     pub fn step(&mut self) -> Result<StepOutcome, IntegrationError> {
+        let outcome = self.step_inner();
+        if let Some(sc) = self.scratch.take() {
+            Scratch::give_back(sc);
+        }
+        outcome
+    }
+
+    fn step_inner(&mut self) -> Result<StepOutcome, IntegrationError> {
         match self.status {
             Status::Stopped => return Ok(StepOutcome::Stopped),
             Status::Finished => return Ok(StepOutcome::ReachedEnd),
@@ -650,10 +734,7 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
             self.scan_from = self.method.t_prev();
             self.scan_pending = true;
         }
-        if self.scratch.is_none() {
-            let n = self.method.y().len();
-            self.scratch = Some(Box::new(Scratch::new(n, self.n_ev)));
-        }
+        self.scratch = Some(Scratch::take(self.method.y().len(), self.n_ev));
         match self.scan() {
             None => {
                 self.scan_pending = false;
@@ -673,9 +754,9 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
         loop {
             match self.step()? {
                 StepOutcome::Advanced => {}
-                StepOutcome::Event => on_event(&self.record),
+                StepOutcome::Event => on_event(self.last_event()),
                 StepOutcome::Stopped => {
-                    on_event(&self.record);
+                    on_event(self.last_event());
                     return Ok(StepOutcome::Stopped);
                 }
                 StepOutcome::ReachedEnd => return Ok(StepOutcome::ReachedEnd),
@@ -827,13 +908,14 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
         }
         // Every guard whose root lies within the tolerance of the earliest fires with it.
         let mut t_event = t_min;
-        self.record.fired.clear();
+        let rec = self.record.get_or_insert_with(EventRecord::empty);
+        rec.fired.clear();
         let sc = sc!(self);
         for k in 0..self.n_ev {
             if let Some(direction) = sc.crossed[k] {
                 if sc.bracket_lo[k] <= t_min + tol {
                     t_event = t_event.max(sc.bracket_hi[k]);
-                    self.record.fired.push(FiredEvent {
+                    rec.fired.push(FiredEvent {
                         index: k,
                         direction,
                     });
@@ -866,38 +948,47 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
     }
 
     fn handle_event(&mut self, t_event: f64) -> Result<StepOutcome, IntegrationError> {
+        let mut rec = self.record.take().unwrap_or_else(EventRecord::empty);
+        let outcome = self.handle_event_with(&mut rec, t_event);
+        self.record = Some(rec);
+        outcome
+    }
+
+    fn handle_event_with(
+        &mut self,
+        rec: &mut EventRecord,
+        t_event: f64,
+    ) -> Result<StepOutcome, IntegrationError> {
         let t_cur = self.method.t();
         // (Emptied by a checkpoint taken between steps; no allocation once sized.)
         let n = self.method.y().len();
-        self.record.y_before.resize(n, 0.0);
-        self.record.y_after.resize(n, 0.0);
+        rec.y_before.resize(n, 0.0);
+        rec.y_after.resize(n, 0.0);
         if t_event == t_cur {
-            self.record.y_before.copy_from_slice(self.method.y());
+            rec.y_before.copy_from_slice(self.method.y());
         } else {
-            self.method.dense(t_event, &mut self.record.y_before);
+            self.method.dense(t_event, &mut rec.y_before);
         }
-        self.record.t = t_event;
-        self.record.zeno = false;
-        self.record.y_after.copy_from_slice(&self.record.y_before);
-        let action = self
-            .system
-            .reset(t_event, &mut self.record.y_after, &self.record.fired);
-        self.record.action = Some(action);
+        rec.t = t_event;
+        rec.zeno = false;
+        rec.y_after.copy_from_slice(&rec.y_before);
+        let action = self.system.reset(t_event, &mut rec.y_after, &rec.fired);
+        rec.action = Some(action);
         self.ctr.events += 1;
         match action {
             ResetAction::Observe => {
-                self.record.y_after.copy_from_slice(&self.record.y_before);
+                rec.y_after.copy_from_slice(&rec.y_before);
                 // Continue scanning the rest of the step from the event (re-detection needs
                 // the guard to return to its starting side first).
                 self.system
-                    .guards(t_event, &self.record.y_before, &mut self.g_start);
+                    .guards(t_event, &rec.y_before, &mut self.g_start);
                 self.ctr.guard_evals += 1;
                 for k in 0..self.n_ev {
                     if self.g_start[k] != 0.0 {
                         self.sign_mem[k] = sign0(self.g_start[k]);
                     }
                 }
-                for f in &self.record.fired {
+                for f in &rec.fired {
                     self.sign_mem[f.index] = sign0(self.g_start[f.index]);
                 }
                 self.scan_from = t_event;
@@ -907,33 +998,41 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
                 Ok(StepOutcome::Event)
             }
             ResetAction::Stop => {
-                check_finite(t_event, &self.record.y_after)?;
+                check_finite(t_event, &rec.y_after)?;
                 self.method
-                    .restart(&self.system, t_event, &self.record.y_after, &mut self.ctr)?;
+                    .restart(&self.system, t_event, &rec.y_after, &mut self.ctr)?;
                 self.scan_pending = false;
                 self.status = Status::Stopped;
                 Ok(StepOutcome::Stopped)
             }
             ResetAction::Restart => {
-                check_finite(t_event, &self.record.y_after)?;
+                check_finite(t_event, &rec.y_after)?;
                 self.method
-                    .restart(&self.system, t_event, &self.record.y_after, &mut self.ctr)?;
+                    .restart(&self.system, t_event, &rec.y_after, &mut self.ctr)?;
                 self.scan_pending = false;
                 self.guards_at_current();
-                for f in &self.record.fired {
+                for f in &rec.fired {
                     self.settling[f.index] = true;
                 }
-                self.settle_pending |= !self.record.fired.is_empty();
-                self.zeno_check(t_event)
+                self.settle_pending |= !rec.fired.is_empty();
+                self.zeno_check(rec, t_event)
             }
         }
     }
 
-    fn zeno_check(&mut self, t_event: f64) -> Result<StepOutcome, IntegrationError> {
+    fn zeno_check(
+        &mut self,
+        rec: &mut EventRecord,
+        t_event: f64,
+    ) -> Result<StepOutcome, IntegrationError> {
         let Some(z) = self.opts.zeno else {
             return Ok(StepOutcome::Event);
         };
         let cap = z.max_events;
+        if self.zeno_times.len() != cap {
+            // Emptied by a checkpoint without recent events (no allocation once sized).
+            self.zeno_times.resize(cap, 0.0);
+        }
         self.zeno_times[self.zeno_head] = t_event;
         self.zeno_head = (self.zeno_head + 1) % cap;
         self.zeno_len = (self.zeno_len + 1).min(cap);
@@ -941,7 +1040,7 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
         if self.zeno_len < cap || t_event - self.zeno_times[self.zeno_head] > z.window {
             return Ok(StepOutcome::Event);
         }
-        self.record.zeno = true;
+        rec.zeno = true;
         let sc = sc!(self);
         sc.y_tmp.copy_from_slice(self.method.y());
         let t = self.method.t();
@@ -952,14 +1051,14 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
                 window: z.window,
             }),
             ZenoAction::Stop => {
-                self.record.y_after.copy_from_slice(&sc.y_tmp);
+                rec.y_after.copy_from_slice(&sc.y_tmp);
                 self.method
                     .restart(&self.system, t, &sc.y_tmp, &mut self.ctr)?;
                 self.status = Status::Stopped;
                 Ok(StepOutcome::Stopped)
             }
             ZenoAction::SwitchMode => {
-                self.record.y_after.copy_from_slice(&sc.y_tmp);
+                rec.y_after.copy_from_slice(&sc.y_tmp);
                 self.method
                     .restart(&self.system, t, &sc.y_tmp, &mut self.ctr)?;
                 self.guards_at_current();

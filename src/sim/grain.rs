@@ -16,7 +16,8 @@
 //! falling (the surface, a collision) has no zero of `w` to locate: without the second rule
 //! such hops kept an earlier apex, or 0.
 
-use std::sync::Arc;
+use std::cell::RefCell;
+use std::sync::{Arc, Weak};
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -128,9 +129,9 @@ struct HopInProgress {
     surface_hits: u32,
 }
 
-/// What a grain's guards and reset maps read and never change, held once per grain behind an
-/// `Arc` that its live solver and its checkpoints share.
-#[derive(Debug)]
+/// What a grain's guards and reset maps read and never change, behind an `Arc` that its live
+/// solver and its checkpoints share (and the grains that have the same, see [`shared`]).
+#[derive(Debug, PartialEq)]
 struct GrainConstants {
     bed: BedConfig,
     takeoff_z: f64,
@@ -138,7 +139,28 @@ struct GrainConstants {
     relaunch_velocity: [f64; 2],
     /// The scene's seed: with the stream `particle`, names the grain's random stream.
     seed: u64,
-    particle: usize,
+}
+
+thread_local! {
+    /// The flight and constants of the grain made last on this thread: a world makes its
+    /// grains one after the other, and grains of one size share them.
+    static LAST_MADE: RefCell<(Weak<Flight>, Weak<GrainConstants>)> =
+        const { RefCell::new((Weak::new(), Weak::new())) };
+}
+
+/// `value` behind an `Arc`: the one `last` points to if it is still alive and equal (the
+/// grains of a scene with one grain size then share one flight and one set of constants,
+/// instead of 350 B each), a new one otherwise. Equal values are the same numbers: they come
+/// from the same scene-wide inputs and the grain's positive diameter and density.
+fn shared<T: PartialEq>(last: &mut Weak<T>, value: T) -> Arc<T> {
+    if let Some(a) = last.upgrade() {
+        if *a == value {
+            return a;
+        }
+    }
+    let a = Arc::new(value);
+    *last = Arc::downgrade(&a);
+    a
 }
 
 /// The grain system.
@@ -154,6 +176,7 @@ pub struct GrainSystem {
     /// The flight dynamics (shared by the copies of the grain's system).
     pub flight: Arc<Flight>,
     consts: Arc<GrainConstants>,
+    particle: usize,
     /// Position of the grain's random stream, in 32-bit words ([`ChaCha8Rng::get_word_pos`]).
     rng_word_pos: u64,
     hop: HopInProgress,
@@ -171,6 +194,7 @@ pub struct GrainSystem {
 crate::clone_reusing!(impl for GrainSystem {
     flight,
     consts,
+    particle,
     rng_word_pos,
     hop,
     hops,
@@ -196,16 +220,19 @@ impl GrainSystem {
         let d = grain.diameter;
         let takeoff_z = scene.bed.geometry.takeoff_height(d);
         let ustar = scene.flow.shear_velocity;
+        let consts = GrainConstants {
+            bed: scene.bed,
+            takeoff_z,
+            surface_z: scene.flow.depth.map(|h| h - 0.5 * d),
+            relaunch_velocity: [2.0 * ustar, 2.0 * ustar],
+            seed: scene.seed,
+        };
+        let (flight, consts) =
+            LAST_MADE.with_borrow_mut(|(f, c)| (shared(f, flight), shared(c, consts)));
         Self {
-            flight: Arc::new(flight),
-            consts: Arc::new(GrainConstants {
-                bed: scene.bed,
-                takeoff_z,
-                surface_z: scene.flow.depth.map(|h| h - 0.5 * d),
-                relaunch_velocity: [2.0 * ustar, 2.0 * ustar],
-                seed: scene.seed,
-                particle,
-            }),
+            flight,
+            consts,
+            particle,
             rng_word_pos: 0,
             hop: HopInProgress {
                 index: 0,
@@ -235,7 +262,7 @@ impl GrainSystem {
     /// [`ChaCha8Rng::get_word_pos`] back after drawing.
     fn rng(&self) -> ChaCha8Rng {
         let mut rng = ChaCha8Rng::seed_from_u64(self.consts.seed);
-        rng.set_stream(self.consts.particle as u64);
+        rng.set_stream(self.particle as u64);
         rng.set_word_pos(u128::from(self.rng_word_pos));
         rng
     }
@@ -259,7 +286,7 @@ impl GrainSystem {
         let duration = t - h.t0;
         let sl = y[0] - h.x0;
         self.hops.push(HopRecord {
-            particle: self.consts.particle,
+            particle: self.particle,
             hop: h.index,
             t_takeoff: h.t0,
             t_impact: t,
