@@ -7,18 +7,18 @@ use super::records::TrajectorySample;
 use crate::collision::broad::SweptBox;
 use crate::collision::narrow::Track;
 use crate::integrators::{
-    DenseStep, IntegrationError, Integrator, ResetAction, Solver, StepOutcome,
+    IntegrationError, Integrator, ResetAction, Solver, StepOutcome, DENSE_TERMS,
 };
 
 /// One piece of a grain's recorded path: the method's own continuous output of one step
 /// (positions only), valid on `[t_a, t_b]` (a step cut back by a reset ends at the reset; a
 /// step scanned in parts is one piece). A point piece (`h = 0`) holds a state set from outside
 /// the step: the release, the state after a grain–grain collision, the rest position.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub(super) struct Piece {
     pub(super) t_a: f64,
     pub(super) t_b: f64,
-    pub(super) path: DenseStep<2>,
+    pub(super) path: Path,
 }
 
 impl Piece {
@@ -26,8 +26,133 @@ impl Piece {
         Self {
             t_a: t,
             t_b: t,
-            path: DenseStep::point(t, [y[0], y[1]]),
+            path: Path::point(t, [y[0], y[1]]),
         }
+    }
+}
+
+/// Coefficients of a [`Path`] kept inline: Dopri5's 5, the cubic Hermite's 4.
+const INLINE_TERMS: usize = 5;
+
+/// The time basis of a [`Path`]: start and length of the step (`h = 0`: a point).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Basis {
+    pub(super) t0: f64,
+    pub(super) h: f64,
+}
+
+/// The positions' continuous output of one step, as [`crate::integrators::DenseStep`] holds
+/// it and evaluated by the same arithmetic, in less room (issue 12: a grain's record holds a
+/// few pieces at all times): the first [`INLINE_TERMS`] coefficients inline, the rest of a
+/// longer output (DOP853's 8) boxed. 112 B instead of 152.
+#[derive(Debug, Clone)]
+pub(super) struct Path {
+    pub(super) basis: Basis,
+    terms: u8,
+    c: [[f64; INLINE_TERMS]; 2],
+    more: Option<Box<[[f64; DENSE_TERMS - INLINE_TERMS]; 2]>>,
+}
+
+impl Path {
+    /// The constant `y` at `t`.
+    fn point(t: f64, y: [f64; 2]) -> Self {
+        let mut c = [[0.0; INLINE_TERMS]; 2];
+        c[0][0] = y[0];
+        c[1][0] = y[1];
+        Self {
+            basis: Basis { t0: t, h: 0.0 },
+            terms: 1,
+            c,
+            more: None,
+        }
+    }
+
+    /// `method`'s last step ([`Integrator::export_dense`]).
+    fn of<S: crate::integrators::System + ?Sized>(method: &impl Integrator<S>) -> Self {
+        let mut full = [[0.0; DENSE_TERMS]; 2];
+        let b = method.export_dense(&mut full);
+        let mut c = [[0.0; INLINE_TERMS]; 2];
+        for i in 0..2 {
+            c[i].copy_from_slice(&full[i][..INLINE_TERMS]);
+        }
+        let more = (b.terms > INLINE_TERMS).then(|| {
+            let mut m = [[0.0; DENSE_TERMS - INLINE_TERMS]; 2];
+            for i in 0..2 {
+                m[i].copy_from_slice(&full[i][INLINE_TERMS..]);
+            }
+            Box::new(m)
+        });
+        Self {
+            basis: Basis { t0: b.t0, h: b.h },
+            terms: b.terms as u8,
+            c,
+            more,
+        }
+    }
+
+    /// Coefficient `k` of component `i`.
+    #[inline(always)]
+    fn coef(&self, i: usize, k: usize) -> f64 {
+        if k < INLINE_TERMS {
+            self.c[i][k]
+        } else {
+            self.more.as_ref().expect("a long output keeps its tail")[i][k - INLINE_TERMS]
+        }
+    }
+
+    /// The value at `t` ([`crate::integrators::DenseStep::eval`]'s arithmetic).
+    #[inline]
+    pub(super) fn eval(&self, t: f64) -> [f64; 2] {
+        let b = self.basis;
+        let mut out = [0.0; 2];
+        if b.h == 0.0 {
+            for i in 0..2 {
+                out[i] = self.c[i][0];
+            }
+            return out;
+        }
+        let terms = self.terms as usize;
+        let th = (t - b.t0) / b.h;
+        let th1 = 1.0 - th;
+        for i in 0..2 {
+            let mut v = self.coef(i, terms - 1);
+            for k in (0..terms - 1).rev() {
+                let m = if k % 2 == 0 { th } else { th1 };
+                v = self.coef(i, k) + m * v;
+            }
+            out[i] = v;
+        }
+        out
+    }
+
+    /// The value and its time derivative at `t` (a point: derivative 0), as
+    /// [`crate::integrators::DenseStep::eval_with_derivative`].
+    #[inline]
+    pub(super) fn eval_with_derivative(&self, t: f64) -> ([f64; 2], [f64; 2]) {
+        let b = self.basis;
+        let mut val = [0.0; 2];
+        let mut der = [0.0; 2];
+        if b.h == 0.0 {
+            for i in 0..2 {
+                val[i] = self.c[i][0];
+            }
+            return (val, der);
+        }
+        let terms = self.terms as usize;
+        let th = (t - b.t0) / b.h;
+        let th1 = 1.0 - th;
+        for i in 0..2 {
+            let mut v = self.coef(i, terms - 1);
+            let mut dv = 0.0;
+            for k in (0..terms - 1).rev() {
+                let (m, dm) = if k % 2 == 0 { (th, 1.0) } else { (th1, -1.0) };
+                dv = m * dv + dm * v;
+                v = self.coef(i, k) + m * v;
+            }
+            val[i] = v;
+            der[i] = dv / b.h;
+        }
+        (val, der)
     }
 }
 
@@ -79,7 +204,7 @@ impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
                 return;
             }
         }
-        let path = DenseStep::of(m);
+        let path = Path::of(m);
         if path.basis.h == 0.0 {
             return;
         }
@@ -104,7 +229,7 @@ impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
                 last.t_b = t;
             }
             _ => {
-                let path = DenseStep::of(m);
+                let path = Path::of(m);
                 if path.basis.h != 0.0 && t0 < t {
                     self.record.push(Piece {
                         t_a: t0,
