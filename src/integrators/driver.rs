@@ -327,15 +327,12 @@ pub struct Solver<S: System, I: Integrator<S>> {
     ctr: Counters,
     status: Status,
     n_ev: usize,
-    dirs: Small<Direction, 4>,
+    /// Each guard's direction filter, last sign and grace flag.
+    guard: Small<Guard, 4>,
     /// Guard values at `scan_from` (where the unscanned part of the last step begins).
     g_start: Small<f64, 4>,
     /// Guard values at the end of the last step (while it is being scanned).
     g_end: Small<f64, 4>,
-    /// Last non-zero sign of each guard (0: undecided since the last start/reset).
-    sign_mem: Small<f64, 4>,
-    /// Guards in their grace interval after a start or reset (see [`SETTLE_FACTOR`]).
-    settling: Small<bool, 4>,
     settle_pending: bool,
     scan_from: f64,
     scan_pending: bool,
@@ -363,11 +360,9 @@ impl<S: System + Clone, I: Integrator<S> + Clone> Clone for Solver<S, I> {
             ctr,
             status,
             n_ev,
-            dirs,
+            guard,
             g_start,
             g_end,
-            sign_mem,
-            settling,
             settle_pending,
             scan_from,
             scan_pending,
@@ -393,11 +388,9 @@ impl<S: System + Clone, I: Integrator<S> + Clone> Clone for Solver<S, I> {
             ctr: *ctr,
             status: *status,
             n_ev: *n_ev,
-            dirs: dirs.clone(),
+            guard: guard.clone(),
             g_start: g_start.clone(),
             g_end: g_end.clone(),
-            sign_mem: sign_mem.clone(),
-            settling: settling.clone(),
             settle_pending: *settle_pending,
             scan_from: *scan_from,
             scan_pending: *scan_pending,
@@ -418,11 +411,9 @@ impl<S: System + Clone, I: Integrator<S> + Clone> Clone for Solver<S, I> {
             ctr,
             status,
             n_ev,
-            dirs,
+            guard,
             g_start,
             g_end,
-            sign_mem,
-            settling,
             settle_pending,
             scan_from,
             scan_pending,
@@ -443,11 +434,9 @@ impl<S: System + Clone, I: Integrator<S> + Clone> Clone for Solver<S, I> {
         self.ctr = *ctr;
         self.status = *status;
         self.n_ev = *n_ev;
-        self.dirs.clone_from(dirs);
+        self.guard.clone_from(guard);
         self.g_start.clone_from(g_start);
         self.g_end.clone_from(g_end);
-        self.sign_mem.clone_from(sign_mem);
-        self.settling.clone_from(settling);
         self.settle_pending = *settle_pending;
         self.scan_from = *scan_from;
         self.scan_pending = *scan_pending;
@@ -513,9 +502,16 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
         let mut ctr = Counters::default();
         method.start(&system, t0, y0, &mut ctr)?;
         let n_ev = system.n_events();
-        let mut dirs = Small::filled(Direction::Both, n_ev);
-        for (k, d) in dirs.iter_mut().enumerate() {
-            *d = system.event_direction(k);
+        let mut guard = Small::filled(
+            Guard {
+                dir: Direction::Both,
+                sign: 0,
+                settling: false,
+            },
+            n_ev,
+        );
+        for (k, g) in guard.iter_mut().enumerate() {
+            g.dir = system.event_direction(k);
         }
         let zeno_cap = opts.zeno.map_or(0, |z| z.max_events);
         let opts = if opts == SolverOptions::default() {
@@ -532,11 +528,9 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
             ctr,
             status: Status::Running,
             n_ev,
-            dirs,
+            guard,
             g_start: Small::filled(0.0, n_ev),
             g_end: Small::filled(0.0, n_ev),
-            sign_mem: Small::filled(0.0, n_ev),
-            settling: Small::filled(false, n_ev),
             settle_pending: false,
             scan_from: t0,
             scan_pending: false,
@@ -671,10 +665,10 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
             self.ctr.guard_evals += 1;
             self.scan_from = self.method.t();
             for k in 0..self.n_ev {
-                self.sign_mem[k] = sign0(self.g_start[k]);
-                self.settling[k] = self.g_start[k] == 0.0;
+                self.guard[k].sign = sign0(self.g_start[k]) as i8;
+                self.guard[k].settling = self.g_start[k] == 0.0;
             }
-            self.settle_pending = self.settling.iter().any(|s| *s);
+            self.settle_pending = self.guard.iter().any(|g| g.settling);
         }
     }
 
@@ -829,22 +823,22 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
         let mut any = false;
         for k in 0..self.n_ev {
             let st = if sc.g_lo[k] == 0.0 {
-                self.sign_mem[k]
+                f64::from(self.guard[k].sign)
             } else {
                 sign0(sc.g_lo[k])
             };
             sc.start_sign[k] = st;
-            sc.crossed[k] = if settle && self.settling[k] {
+            sc.crossed[k] = if settle && self.guard[k].settling {
                 None
             } else {
-                self.dirs[k].crossing(st, sc.g_hi[k])
+                self.guard[k].dir.crossing(st, sc.g_hi[k])
             };
             any |= sc.crossed[k].is_some();
         }
         if !any {
             for k in 0..self.n_ev {
                 if sc.g_hi[k] != 0.0 {
-                    self.sign_mem[k] = sign0(sc.g_hi[k]);
+                    self.guard[k].sign = sign0(sc.g_hi[k]) as i8;
                 }
             }
             std::mem::swap(&mut sc.g_lo, &mut sc.g_hi);
@@ -871,8 +865,9 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
             let sc = sc!(self);
             let missed = (0..self.n_ev).any(|k| {
                 sc.crossed[k].is_none()
-                    && !(settle && self.settling[k])
-                    && self.dirs[k]
+                    && !(settle && self.guard[k].settling)
+                    && self.guard[k]
+                        .dir
                         .crossing(sc.start_sign[k], sc.g_mid[k])
                         .is_some()
             });
@@ -882,10 +877,10 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
             hi = t_event;
             sc.g_hi.copy_from_slice(&sc.g_mid);
             for k in 0..self.n_ev {
-                sc.crossed[k] = if settle && self.settling[k] {
+                sc.crossed[k] = if settle && self.guard[k].settling {
                     None
                 } else {
-                    self.dirs[k].crossing(sc.start_sign[k], sc.g_hi[k])
+                    self.guard[k].dir.crossing(sc.start_sign[k], sc.g_hi[k])
                 };
             }
         }
@@ -985,11 +980,11 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
                 self.ctr.guard_evals += 1;
                 for k in 0..self.n_ev {
                     if self.g_start[k] != 0.0 {
-                        self.sign_mem[k] = sign0(self.g_start[k]);
+                        self.guard[k].sign = sign0(self.g_start[k]) as i8;
                     }
                 }
                 for f in &rec.fired {
-                    self.sign_mem[f.index] = sign0(self.g_start[f.index]);
+                    self.guard[f.index].sign = sign0(self.g_start[f.index]) as i8;
                 }
                 self.scan_from = t_event;
                 if t_event >= t_cur {
@@ -1012,7 +1007,7 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
                 self.scan_pending = false;
                 self.guards_at_current();
                 for f in &rec.fired {
-                    self.settling[f.index] = true;
+                    self.guard[f.index].settling = true;
                 }
                 self.settle_pending |= !rec.fired.is_empty();
                 self.zeno_check(rec, t_event)
@@ -1087,6 +1082,16 @@ fn sign0(g: f64) -> f64 {
     } else {
         0.0
     }
+}
+
+/// One guard's filter and memory.
+#[derive(Debug, Clone, Copy)]
+struct Guard {
+    dir: Direction,
+    /// Last non-zero sign (−1, +1; 0: undecided since the last start/reset). Exact as `f64`.
+    sign: i8,
+    /// In its grace interval after a start or reset (see [`SETTLE_FACTOR`]).
+    settling: bool,
 }
 
 #[derive(Clone, Copy)]
