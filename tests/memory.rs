@@ -12,11 +12,12 @@ use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
 use std::sync::Mutex;
 
 use saltation::analysis::sketch::{exact_quantile, LOG_HISTOGRAM_ALPHA};
+use saltation::integrators::{Dopri5, Dopri5Options, Solver, SolverOptions, StepOutcome};
 use saltation::io::{OutputSet, RunWriter, RUN_FILES};
 use saltation::scene::{ReleaseEntry, Scene, SceneFile};
 use saltation::sim::{
-    simulate_scene, simulate_scene_into, CollisionRecord, CollisionStats, GrainEnd, HopRecord,
-    Progress, RecordSink,
+    release_state, simulate_scene, simulate_scene_into, CollisionRecord, CollisionStats, GrainEnd,
+    GrainSystem, HopRecord, Progress, RecordSink, TrajectorySample,
 };
 
 /// The system allocator, counting live bytes and their peak.
@@ -24,8 +25,10 @@ struct Counting;
 
 static LIVE: AtomicUsize = AtomicUsize::new(0);
 static PEAK: AtomicUsize = AtomicUsize::new(0);
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 
 fn grew(n: usize) {
+    ALLOCATIONS.fetch_add(1, Relaxed);
     let now = LIVE.fetch_add(n, Relaxed) + n;
     PEAK.fetch_max(now, Relaxed);
 }
@@ -375,4 +378,108 @@ fn a_world_run_streamed_holds_no_records() {
         p4.saturating_sub(p1),
         held4 - held1
     );
+}
+
+/// A sink that keeps nothing.
+struct Discard;
+
+impl RecordSink for Discard {
+    fn hops(&mut self, _: usize, _: f64, _: &[HopRecord]) {}
+    fn samples(&mut self, _: usize, _: &[TrajectorySample]) {}
+    fn collision(&mut self, _: &CollisionRecord) {}
+    fn grain_done(&mut self, _: usize, _: &GrainEnd) {}
+}
+
+/// Issue 12's "30 000 grains in 100 MB" is a budget per grain: the many-grain world keeps
+/// every grain's live solver, its two checkpoints and its recorded path. The peak heap of a
+/// 1 ms run of the 3 000-grain dense strip (the world built and a few windows stepped, records
+/// discarded) above what the scene holds, per grain, stays under 3.6 kB: measured 3.3 kB at
+/// 8fc309b (Dopri5), from 9.3 kB at d7d4133 (three full solver clones per grain).
+#[test]
+fn a_world_grain_costs_under_3_6_kb_of_heap() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let n = 3000;
+    let scene = dense_strip(n, 0.001);
+    let (_, peak) = peak_during(|| {
+        simulate_scene_into(&scene, &Progress::new(), &mut Discard).unwrap();
+    });
+    let per_grain = peak as f64 / n as f64;
+    eprintln!("peak heap {peak} B for {n} grains: {per_grain:.0} B per grain");
+    assert!(per_grain < 3600.0, "{per_grain:.0} B per grain");
+}
+
+/// A checkpoint holds only what continuing needs (`Solver`'s docs: no scratch, no last step
+/// between steps, no stale Zeno times), and continues exactly as the original: a grain on the
+/// stochastic bed (random draws at every impact, apex and bed events, resets) cloned, and
+/// restored into a solver that had gone on, takes bit for bit the original's steps, events,
+/// hops and counters to the end; so does a clone taken while a step is partly scanned (after
+/// an apex). Restoring into a sized solver allocates nothing.
+#[test]
+fn a_checkpoint_continues_exactly_and_restores_without_allocating() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let scene = dense_strip(3, 0.5);
+    let (t0, y0) = release_state(&scene, 1);
+    let make = || {
+        let sys = GrainSystem::new(&scene, 1, t0, &y0);
+        let m = Dopri5::new(Dopri5Options::default());
+        Solver::new(sys, m, t0, &y0, t0 + 4.0, SolverOptions::default()).unwrap()
+    };
+    let finish = |s: &mut Solver<GrainSystem, Dopri5>| {
+        let mut events = Vec::new();
+        loop {
+            match s.step().unwrap() {
+                StepOutcome::ReachedEnd => break,
+                StepOutcome::Advanced => {}
+                StepOutcome::Event | StepOutcome::Stopped => {
+                    let e = s.last_event();
+                    let y: Vec<u64> = e.y_after.iter().map(|v| v.to_bits()).collect();
+                    events.push((e.t.to_bits(), y));
+                }
+            }
+        }
+        let y: Vec<u64> = s.y().iter().map(|v| v.to_bits()).collect();
+        (y, s.counters(), s.system().hops.clone(), events)
+    };
+    let mut reference = make();
+    let mut live = make();
+    let mut partly_scanned = None;
+    for _ in 0..150 {
+        let outcome = live.step().unwrap();
+        reference.step().unwrap();
+        if outcome == StepOutcome::Event && live.t_final() < live.t() && partly_scanned.is_none() {
+            partly_scanned = Some(live.clone());
+        }
+    }
+    assert!(
+        partly_scanned.is_some(),
+        "no apex inside a step in the first steps"
+    );
+    // Between steps: the checkpoint the world takes.
+    while live.t_final() < live.t() {
+        live.step().unwrap();
+        reference.step().unwrap();
+    }
+    let mut cp = live.clone();
+    let mut cp2 = make();
+    cp2.clone_from(&live);
+    let expected = finish(&mut reference);
+    assert!(expected.2.len() >= 5, "{} hops", expected.2.len());
+    // The live solver goes on (to the end), then is restored and goes on again.
+    assert_eq!(finish(&mut live), expected);
+    let before = ALLOCATIONS.load(Relaxed);
+    live.clone_from(&cp);
+    let allocated = ALLOCATIONS.load(Relaxed) - before;
+    assert_eq!(allocated, 0, "restoring a checkpoint allocated");
+    assert_eq!(finish(&mut live), expected);
+    assert_eq!(finish(&mut cp), expected);
+    assert_eq!(finish(&mut cp2), expected);
+    let mut p = partly_scanned.unwrap();
+    let (mut q, mut r) = (p.clone(), make());
+    r.clone_from(&p);
+    let from_scan = finish(&mut p);
+    assert_eq!(from_scan.0, expected.0);
+    assert_eq!(from_scan.1, expected.1);
+    assert_eq!(from_scan.2, expected.2);
+    assert_eq!(finish(&mut q), from_scan);
+    assert_eq!(finish(&mut r), from_scan);
 }
