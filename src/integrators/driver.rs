@@ -229,7 +229,9 @@ struct Scratch {
 }
 
 thread_local! {
-    /// Scratch of the solvers this thread steps (one per nesting level of `step`).
+    /// Scratch of the solvers this thread steps (one per nesting level of `step`). Boxed: a
+    /// solver holds its borrowed scratch by pointer (8 B, not 300), moved in and out.
+    #[allow(clippy::vec_box)]
     static SCRATCH_POOL: std::cell::RefCell<Vec<Box<Scratch>>> =
         const { std::cell::RefCell::new(Vec::new()) };
 }
