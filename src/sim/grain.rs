@@ -168,9 +168,10 @@ fn shared<T: PartialEq>(last: &mut Weak<T>, value: T) -> Arc<T> {
 /// Memory (issue 12): the many-grain world keeps three copies of every grain's system (the
 /// live solver and two checkpoints), so the system holds only what changes as the grain
 /// moves. The flight dynamics and the other constants are shared (`Arc`, read through one
-/// pointer), and the random stream is kept as its position: the generator (ChaCha8, 304 B) is
-/// rebuilt at that word position at a bed impact, the only place that draws, and gives the
-/// same numbers bit for bit as one generator kept alive would.
+/// pointer) by the copies of a grain and by the grains made one after the other with the same
+/// (one size: see `shared`), and the random stream is kept as its position: the generator
+/// (ChaCha8, 304 B) is rebuilt at that word position at a bed impact, the only place that
+/// draws, and gives the same numbers bit for bit as one generator kept alive would.
 #[derive(Debug)]
 pub struct GrainSystem {
     /// The flight dynamics (shared by the copies of the grain's system).

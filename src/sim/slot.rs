@@ -1,6 +1,22 @@
 //! One grain of the many-grain world: its live solver, the checkpoints a collision rolls back
 //! to, the record of its path that its contacts are searched on (the method's own continuous
 //! output, step by step) and its pending output.
+//!
+//! # Memory (issue 12)
+//!
+//! Every grain holds three solvers at all times (`live`, `cp_now`, `cp_next`), so what a
+//! solver holds is paid three times per grain: 30 000 grains in 100 MB leave about 3 kB a
+//! grain. The checkpoints are clones of the live solver, and a clone holds only what
+//! continuing needs ([`Solver`]'s docs): no driver scratch (borrowed from a per-thread pool for
+//! the duration of a step), and, taken between steps as [`Slot::advance`] and the world take
+//! them, no continuous output of the last step (Dopri5 copies 2 of its 12 work rows) and no
+//! event record; restoring one (`live.clone_from(&cp_now)`) reuses the live solver's buffers
+//! and continues bit for bit as the original did. What does not change is shared by a grain's
+//! three systems and by the grains of one size (`Arc`: the flight, the bed constants, the
+//! solver's and the method's options, the tolerances), and a grain's random stream is kept as
+//! its position ([`GrainSystem`]). The record's pieces keep 5 coefficients inline ([`Path`]).
+//! Measured on the 3 000-grain strip (0.001 s): 9.3 kB of heap a grain before, 3.3 kB after
+//! (`tests/memory.rs`).
 
 use super::grain::{GrainSystem, HopRecord};
 use super::records::TrajectorySample;
