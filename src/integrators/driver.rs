@@ -312,10 +312,9 @@ enum Status {
 ///   stopped: it keeps the stop's record, which [`Solver::step`] reports again); interpolate
 ///   or read the event on the original before cloning if you need them.
 ///
-/// - **the Zeno guard's recent events**, copied only while one of them is within its window
-///   of the current time: older ones can never be part of a trip again (every later event is
-///   more than the window after them), so a checkpoint without them trips exactly when the
-///   original would.
+/// - **the Zeno guard's recent events**, only those within its window of the current time:
+///   older ones can never be part of a trip again (every later event is more than the window
+///   after them), so a checkpoint without them trips exactly when the original would.
 ///
 /// The per-guard state is inline (up to 4 guards, on the heap beyond); the event record is
 /// boxed, made at the first event. `clone_from` reuses the destination's buffers: a checkpoint
@@ -340,11 +339,10 @@ pub struct Solver<S: System, I: Integrator<S>> {
     scan_pending: bool,
     /// `None` before the first event and in a checkpoint taken between steps.
     record: Option<Box<EventRecord>>,
-    /// Ring of the last state-changing event times (empty in a checkpoint without recent ones;
-    /// sized at the next event).
+    /// The Zeno guard's memory: the times of the last state-changing events (at most
+    /// `max_events`, in time order) that a later one could trip with, i.e. within the window
+    /// of the latest (see `zeno_check`).
     zeno_times: Vec<f64>,
-    zeno_head: usize,
-    zeno_len: usize,
     /// Borrowed from the pool during a step that scans, `None` otherwise.
     scratch: Option<Box<Scratch>>,
 }
@@ -370,8 +368,6 @@ impl<S: System + Clone, I: Integrator<S> + Clone> Clone for Solver<S, I> {
             scan_pending,
             record,
             zeno_times,
-            zeno_head,
-            zeno_len,
             scratch: _,
         } = self;
         let last_step = *scan_pending;
@@ -381,7 +377,7 @@ impl<S: System + Clone, I: Integrator<S> + Clone> Clone for Solver<S, I> {
         } else {
             None
         };
-        let ring = last_step || self.zeno_recent();
+        let stale = if last_step { 0 } else { self.zeno_stale() };
         Self {
             system: system.clone(),
             method: method.checkpoint(last_step),
@@ -397,9 +393,7 @@ impl<S: System + Clone, I: Integrator<S> + Clone> Clone for Solver<S, I> {
             scan_from: *scan_from,
             scan_pending: *scan_pending,
             record,
-            zeno_times: if ring { zeno_times.clone() } else { Vec::new() },
-            zeno_head: if ring { *zeno_head } else { 0 },
-            zeno_len: if ring { *zeno_len } else { 0 },
+            zeno_times: zeno_times[stale..].to_vec(),
             scratch: None,
         }
     }
@@ -421,12 +415,10 @@ impl<S: System + Clone, I: Integrator<S> + Clone> Clone for Solver<S, I> {
             scan_pending,
             record,
             zeno_times,
-            zeno_head,
-            zeno_len,
             scratch: _,
         } = src;
         let last_step = *scan_pending;
-        let ring = last_step || src.zeno_recent();
+        let stale = if last_step { 0 } else { src.zeno_stale() };
         self.system.clone_from(system);
         self.method.checkpoint_from(method, last_step);
         self.t_end = *t_end;
@@ -447,15 +439,8 @@ impl<S: System + Clone, I: Integrator<S> + Clone> Clone for Solver<S, I> {
         } else if let Some(r) = &mut self.record {
             r.clear();
         }
-        if ring {
-            self.zeno_times.clone_from(zeno_times);
-            self.zeno_head = *zeno_head;
-            self.zeno_len = *zeno_len;
-        } else {
-            self.zeno_times.clear();
-            self.zeno_head = 0;
-            self.zeno_len = 0;
-        }
+        self.zeno_times.clear();
+        self.zeno_times.extend_from_slice(&zeno_times[stale..]);
     }
 }
 
@@ -544,9 +529,7 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
                 action: None,
                 zeno: false,
             })),
-            zeno_times: vec![0.0; zeno_cap],
-            zeno_head: 0,
-            zeno_len: 0,
+            zeno_times: Vec::with_capacity(zeno_cap.min(4)),
             scratch: None,
         };
         s.guards_at_current();
@@ -602,17 +585,18 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
         self.record.as_deref().unwrap_or(&NO_EVENT)
     }
 
-    /// Whether the Zeno guard's ring holds an event that a later one could trip with: one
-    /// within the window of the current time (see the type's docs).
-    fn zeno_recent(&self) -> bool {
-        let (Some(z), cap) = (self.opts.zeno, self.zeno_times.len()) else {
-            return false;
+    /// How many of the Zeno guard's oldest times are more than its window before the current
+    /// time: every later event is more than the window after them, so they can never be part
+    /// of a trip, and a checkpoint taken between steps leaves them out.
+    fn zeno_stale(&self) -> usize {
+        let Some(z) = self.opts.zeno else {
+            return self.zeno_times.len();
         };
-        if self.zeno_len == 0 || cap == 0 {
-            return false;
-        }
-        let newest = self.zeno_times[(self.zeno_head + cap - 1) % cap];
-        !(self.method.t() - newest > z.window)
+        let t = self.method.t();
+        self.zeno_times
+            .iter()
+            .position(|&e| !(t - e > z.window))
+            .unwrap_or(self.zeno_times.len())
     }
 
     /// Evaluates the continuous output of the last step at `t ∈ [t_prev, t]`.
@@ -1026,15 +1010,23 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
             return Ok(StepOutcome::Event);
         };
         let cap = z.max_events;
-        if self.zeno_times.len() != cap {
-            // Emptied by a checkpoint without recent events (no allocation once sized).
-            self.zeno_times.resize(cap, 0.0);
+        // The guard trips when the last `cap` events (this one included) lie within the
+        // window: event times only grow, so the times more than the window before this event
+        // can never be part of a trip again, and what is left after dropping them, with this
+        // one, trips when it is `cap` events long. (A ring of the last `cap` times, as this
+        // was, tells the same: its oldest is within the window exactly then.)
+        let stale = self
+            .zeno_times
+            .iter()
+            .position(|&e| !(t_event - e > z.window))
+            .unwrap_or(self.zeno_times.len());
+        self.zeno_times.drain(..stale);
+        if self.zeno_times.len() >= cap {
+            // After a stop by the guard: keep the last `cap`.
+            self.zeno_times.remove(0);
         }
-        self.zeno_times[self.zeno_head] = t_event;
-        self.zeno_head = (self.zeno_head + 1) % cap;
-        self.zeno_len = (self.zeno_len + 1).min(cap);
-        // The oldest of the last `cap` events sits at the head after the push.
-        if self.zeno_len < cap || t_event - self.zeno_times[self.zeno_head] > z.window {
+        self.zeno_times.push(t_event);
+        if self.zeno_times.len() < cap {
             return Ok(StepOutcome::Event);
         }
         rec.zeno = true;
@@ -1059,7 +1051,7 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
                 self.method
                     .restart(&self.system, t, &sc.y_tmp, &mut self.ctr)?;
                 self.guards_at_current();
-                self.zeno_len = 0;
+                self.zeno_times.clear();
                 Ok(StepOutcome::Event)
             }
         }
