@@ -393,8 +393,8 @@ impl RecordSink for Discard {
 /// Issue 12's "30 000 grains in 100 MB" is a budget per grain: the many-grain world keeps
 /// every grain's live solver, its two checkpoints and its recorded path. The peak heap of a
 /// 1 ms run of the 3 000-grain dense strip (the world built and a few windows stepped, records
-/// discarded) above what the scene holds, per grain, stays under 3.6 kB: measured 3.3 kB at
-/// 8fc309b (Dopri5), from 9.3 kB at d7d4133 (three full solver clones per grain).
+/// discarded) above what the scene holds, per grain, stays under 3.6 kB: measured 3.2 kB on
+/// branch `memory` (Dopri5), from 9.3 kB at d7d4133 (three full solver clones per grain).
 #[test]
 fn a_world_grain_costs_under_3_6_kb_of_heap() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
