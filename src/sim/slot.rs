@@ -15,7 +15,7 @@
 //! three systems and by the grains of one size (`Arc`: the flight, the bed constants, the
 //! solver's and the method's options, the tolerances), and a grain's random stream is kept as
 //! its position ([`GrainSystem`]). The record's pieces keep 5 coefficients inline ([`Path`]).
-//! Measured on the 3 000-grain strip (0.001 s): 9.3 kB of heap a grain before, 3.3 kB after
+//! Measured on the 3 000-grain strip (0.001 s): 9.3 kB of heap a grain before, 3.2 kB after
 //! (`tests/memory.rs`).
 
 use super::grain::{GrainSystem, HopRecord};
