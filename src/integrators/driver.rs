@@ -2,6 +2,8 @@
 //! detects and locates events on the continuous output, applies resets, guards against Zeno
 //! behaviour and counts the work.
 
+use std::sync::Arc;
+
 use super::error::check_finite;
 use super::{
     Counters, Direction, FiredEvent, IntegrationError, Integrator, ResetAction, System, ZenoAction,
@@ -118,6 +120,161 @@ crate::clone_reusing!(impl for EventRecord {
     zeno,
 });
 
+/// What [`Solver::last_event`] shows before any event (and in a checkpoint taken between
+/// steps).
+static NO_EVENT: EventRecord = EventRecord {
+    t: f64::NAN,
+    fired: Vec::new(),
+    y_before: Vec::new(),
+    y_after: Vec::new(),
+    action: None,
+    zeno: false,
+};
+
+impl EventRecord {
+    /// No event, no buffers (sized at the first event).
+    fn empty() -> Box<Self> {
+        Box::new(Self {
+            t: f64::NAN,
+            ..Self::default()
+        })
+    }
+
+    /// No event: what a checkpoint taken between steps reports (its buffers kept).
+    fn clear(&mut self) {
+        self.t = f64::NAN;
+        self.fired.clear();
+        self.y_before.clear();
+        self.y_after.clear();
+        self.action = None;
+        self.zeno = false;
+    }
+}
+
+/// A short vector kept inline up to `N` elements, on the heap beyond: a solver's per-guard
+/// state (a grain has 2 or 3 guards) costs no allocation, and a checkpoint copies it in place.
+#[derive(Debug)]
+enum Small<T: Copy, const N: usize> {
+    Inline { len: u8, buf: [T; N] },
+    Heap(Box<[T]>),
+}
+
+impl<T: Copy, const N: usize> Small<T, N> {
+    /// `n` copies of `x`.
+    fn filled(x: T, n: usize) -> Self {
+        if n <= N && N <= u8::MAX as usize {
+            Small::Inline {
+                len: n as u8,
+                buf: [x; N],
+            }
+        } else {
+            Small::Heap(vec![x; n].into_boxed_slice())
+        }
+    }
+}
+
+impl<T: Copy, const N: usize> std::ops::Deref for Small<T, N> {
+    type Target = [T];
+    #[inline]
+    fn deref(&self) -> &[T] {
+        match self {
+            Small::Inline { len, buf } => &buf[..*len as usize],
+            Small::Heap(v) => v,
+        }
+    }
+}
+
+impl<T: Copy, const N: usize> std::ops::DerefMut for Small<T, N> {
+    #[inline]
+    fn deref_mut(&mut self) -> &mut [T] {
+        match self {
+            Small::Inline { len, buf } => &mut buf[..*len as usize],
+            Small::Heap(v) => v,
+        }
+    }
+}
+
+impl<T: Copy, const N: usize> Clone for Small<T, N> {
+    fn clone(&self) -> Self {
+        match self {
+            Small::Inline { len, buf } => Small::Inline {
+                len: *len,
+                buf: *buf,
+            },
+            Small::Heap(v) => Small::Heap(v.clone()),
+        }
+    }
+    fn clone_from(&mut self, src: &Self) {
+        match (self, src) {
+            (Small::Heap(a), Small::Heap(b)) if a.len() == b.len() => a.copy_from_slice(b),
+            (dst, src) => *dst = src.clone(),
+        }
+    }
+}
+
+/// The driver's scratch: values that live only within one [`Solver::step`] (the sub-interval
+/// ends of the scan, the root finder's brackets and states). Not a solver's own: borrowed
+/// from a per-thread pool for the duration of a step that scans (the solvers a thread steps
+/// one after the other share one), so neither a solver nor its checkpoints hold any.
+#[derive(Debug)]
+struct Scratch {
+    g_lo: Small<f64, 4>,
+    g_hi: Small<f64, 4>,
+    g_mid: Small<f64, 4>,
+    y_tmp: Small<f64, 4>,
+    bracket_lo: Small<f64, 4>,
+    bracket_hi: Small<f64, 4>,
+    crossed: Small<Option<Direction>, 4>,
+    start_sign: Small<f64, 4>,
+}
+
+thread_local! {
+    /// Scratch of the solvers this thread steps (one per nesting level of `step`). Boxed: a
+    /// solver holds its borrowed scratch by pointer (8 B, not 300), moved in and out.
+    #[allow(clippy::vec_box)]
+    static SCRATCH_POOL: std::cell::RefCell<Vec<Box<Scratch>>> =
+        const { std::cell::RefCell::new(Vec::new()) };
+}
+
+impl Scratch {
+    /// A scratch for dimension `n` and `n_ev` guards, from the pool if it has one.
+    fn take(n: usize, n_ev: usize) -> Box<Self> {
+        let mut sc = SCRATCH_POOL
+            .with_borrow_mut(|p| p.pop())
+            .unwrap_or_else(|| Box::new(Self::new(n, n_ev)));
+        if sc.y_tmp.len() != n || sc.g_lo.len() != n_ev {
+            *sc = Self::new(n, n_ev);
+        }
+        sc
+    }
+
+    fn give_back(sc: Box<Self>) {
+        SCRATCH_POOL.with_borrow_mut(|p| p.push(sc));
+    }
+
+    fn new(n: usize, n_ev: usize) -> Self {
+        Self {
+            g_lo: Small::filled(0.0, n_ev),
+            g_hi: Small::filled(0.0, n_ev),
+            g_mid: Small::filled(0.0, n_ev),
+            y_tmp: Small::filled(0.0, n),
+            bracket_lo: Small::filled(0.0, n_ev),
+            bracket_hi: Small::filled(0.0, n_ev),
+            crossed: Small::filled(None, n_ev),
+            start_sign: Small::filled(0.0, n_ev),
+        }
+    }
+}
+
+/// The scratch of a solver that is scanning (taken by [`Solver::step`] before any scan).
+macro_rules! sc {
+    ($s:expr) => {
+        $s.scratch
+            .as_deref_mut()
+            .expect("the scratch is taken before a scan")
+    };
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Status {
     Running,
@@ -135,70 +292,157 @@ enum Status {
 /// while s.step().unwrap() != StepOutcome::ReachedEnd {}
 /// assert!((s.y()[0] - (-1.0f64).exp()).abs() < 1e-12);
 /// ```
+///
+/// # Checkpoints and memory
+///
+/// The many-grain world keeps every grain's live solver and two clones of it, checkpoints a
+/// collision rolls back to (issue 12: 30 000 grains in 100 MB), so a clone holds only what
+/// continuing from its point needs, and continues exactly as the original would (the same
+/// steps, events, samples and outputs, bit for bit):
+/// - **state**: the method's point and memory ([`Integrator::checkpoint_from`]), the end time,
+///   the counters, the guards' values, last signs and grace flags where the unscanned part of
+///   the last step begins, the Zeno guard's recent events, and the system;
+/// - **not held, scratch**: the scan's sub-interval values, the root finder's brackets and
+///   states, borrowed from a per-thread pool for the duration of a step;
+/// - **the last step**, copied only while it is partly scanned (after an observed event, its
+///   rest still to be scanned): the method's continuous output of that step and the record of
+///   its last event. A clone taken between steps has a zero-length last step at its point (as
+///   after a start: [`Solver::t_prev`] is its time, [`Solver::interpolate`] only there) and no
+///   event ([`Solver::last_event`] has `t = NaN` and no guard fired, unless the solver
+///   stopped: it keeps the stop's record, which [`Solver::step`] reports again); interpolate
+///   or read the event on the original before cloning if you need them.
+///
+/// - **the Zeno guard's recent events**, only those within its window of the current time:
+///   older ones can never be part of a trip again (every later event is more than the window
+///   after them), so a checkpoint without them trips exactly when the original would.
+///
+/// The per-guard state is inline (up to 4 guards, on the heap beyond); the event record is
+/// boxed, made at the first event. `clone_from` reuses the destination's buffers: a checkpoint
+/// allocates nothing once sized.
 pub struct Solver<S: System, I: Integrator<S>> {
     system: S,
     method: I,
     t_end: f64,
-    opts: SolverOptions,
+    /// Shared by a solver's clones (and by every solver with the default options).
+    opts: Arc<SolverOptions>,
     ctr: Counters,
     status: Status,
     n_ev: usize,
-    dirs: Vec<Direction>,
+    /// Each guard's direction filter, last sign and grace flag.
+    guard: Small<Guard, 4>,
     /// Guard values at `scan_from` (where the unscanned part of the last step begins).
-    g_start: Vec<f64>,
-    g_end: Vec<f64>,
-    g_lo: Vec<f64>,
-    g_hi: Vec<f64>,
-    g_mid: Vec<f64>,
-    y_tmp: Vec<f64>,
-    bracket_lo: Vec<f64>,
-    bracket_hi: Vec<f64>,
-    crossed: Vec<Option<Direction>>,
-    /// Last non-zero sign of each guard (0: undecided since the last start/reset).
-    sign_mem: Vec<f64>,
-    start_sign: Vec<f64>,
-    /// Guards in their grace interval after a start or reset (see [`SETTLE_FACTOR`]).
-    settling: Vec<bool>,
+    g_start: Small<f64, 4>,
+    /// Guard values at the end of the last step (while it is being scanned).
+    g_end: Small<f64, 4>,
     settle_pending: bool,
     scan_from: f64,
     scan_pending: bool,
-    record: EventRecord,
+    /// `None` before the first event and in a checkpoint taken between steps.
+    record: Option<Box<EventRecord>>,
+    /// The Zeno guard's memory: the times of the last state-changing events (at most
+    /// `max_events`, in time order) that a later one could trip with, i.e. within the window
+    /// of the latest (see `zeno_check`).
     zeno_times: Vec<f64>,
-    zeno_head: usize,
-    zeno_len: usize,
+    /// Borrowed from the pool during a step that scans, `None` otherwise.
+    scratch: Option<Box<Scratch>>,
 }
 
-// A clone is a checkpoint; `clone_from` reuses the buffers (no allocation once sized), which
-// the many-grain world relies on.
-crate::clone_reusing!(impl [S: System + Clone, I: Integrator<S> + Clone] for Solver<S, I> {
-    system,
-    method,
-    t_end,
-    opts,
-    ctr,
-    status,
-    n_ev,
-    dirs,
-    g_start,
-    g_end,
-    g_lo,
-    g_hi,
-    g_mid,
-    y_tmp,
-    bracket_lo,
-    bracket_hi,
-    crossed,
-    sign_mem,
-    start_sign,
-    settling,
-    settle_pending,
-    scan_from,
-    scan_pending,
-    record,
-    zeno_times,
-    zeno_head,
-    zeno_len,
-});
+// A clone is a checkpoint (see the type's docs); `clone_from` reuses the buffers (no
+// allocation once sized), which the many-grain world relies on. Both list every field (an
+// exhaustive destructuring: a field added to the struct and not here is a compile error).
+impl<S: System + Clone, I: Integrator<S> + Clone> Clone for Solver<S, I> {
+    fn clone(&self) -> Self {
+        let Self {
+            system,
+            method,
+            t_end,
+            opts,
+            ctr,
+            status,
+            n_ev,
+            guard,
+            g_start,
+            g_end,
+            settle_pending,
+            scan_from,
+            scan_pending,
+            record,
+            zeno_times,
+            scratch: _,
+        } = self;
+        let last_step = *scan_pending;
+        // A stopped solver reports its stop again (`step` returns `Stopped`): keep its record.
+        let record = if last_step || *status == Status::Stopped {
+            record.clone()
+        } else {
+            None
+        };
+        let stale = if last_step { 0 } else { self.zeno_stale() };
+        Self {
+            system: system.clone(),
+            method: method.checkpoint(last_step),
+            t_end: *t_end,
+            opts: Arc::clone(opts),
+            ctr: *ctr,
+            status: *status,
+            n_ev: *n_ev,
+            guard: guard.clone(),
+            g_start: g_start.clone(),
+            g_end: g_end.clone(),
+            settle_pending: *settle_pending,
+            scan_from: *scan_from,
+            scan_pending: *scan_pending,
+            record,
+            zeno_times: zeno_times[stale..].to_vec(),
+            scratch: None,
+        }
+    }
+
+    fn clone_from(&mut self, src: &Self) {
+        let Self {
+            system,
+            method,
+            t_end,
+            opts,
+            ctr,
+            status,
+            n_ev,
+            guard,
+            g_start,
+            g_end,
+            settle_pending,
+            scan_from,
+            scan_pending,
+            record,
+            zeno_times,
+            scratch: _,
+        } = src;
+        let last_step = *scan_pending;
+        let stale = if last_step { 0 } else { src.zeno_stale() };
+        self.system.clone_from(system);
+        self.method.checkpoint_from(method, last_step);
+        self.t_end = *t_end;
+        if !Arc::ptr_eq(&self.opts, opts) {
+            self.opts = Arc::clone(opts);
+        }
+        self.ctr = *ctr;
+        self.status = *status;
+        self.n_ev = *n_ev;
+        self.guard.clone_from(guard);
+        self.g_start.clone_from(g_start);
+        self.g_end.clone_from(g_end);
+        self.settle_pending = *settle_pending;
+        self.scan_from = *scan_from;
+        self.scan_pending = *scan_pending;
+        if last_step || *status == Status::Stopped {
+            self.record.clone_from(record);
+        } else if let Some(r) = &mut self.record {
+            r.clear();
+        }
+        self.zeno_times.clear();
+        self.zeno_times.extend_from_slice(&zeno_times[stale..]);
+    }
+}
 
 impl<S: System, I: Integrator<S>> Solver<S, I> {
     /// Starts `method` on `system` at `(t0, y0)`, to integrate until `t_end`.
@@ -245,7 +489,24 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
         let mut ctr = Counters::default();
         method.start(&system, t0, y0, &mut ctr)?;
         let n_ev = system.n_events();
-        let dirs = (0..n_ev).map(|k| system.event_direction(k)).collect();
+        let mut guard = Small::filled(
+            Guard {
+                dir: Direction::Both,
+                sign: 0,
+                settling: false,
+            },
+            n_ev,
+        );
+        for (k, g) in guard.iter_mut().enumerate() {
+            g.dir = system.event_direction(k);
+        }
+        let zeno_cap = opts.zeno.map_or(0, |z| z.max_events);
+        let opts = if opts == SolverOptions::default() {
+            static DEFAULT: std::sync::OnceLock<Arc<SolverOptions>> = std::sync::OnceLock::new();
+            Arc::clone(DEFAULT.get_or_init(|| Arc::new(SolverOptions::default())))
+        } else {
+            Arc::new(opts)
+        };
         let mut s = Self {
             system,
             method,
@@ -254,33 +515,22 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
             ctr,
             status: Status::Running,
             n_ev,
-            dirs,
-            g_start: vec![0.0; n_ev],
-            g_end: vec![0.0; n_ev],
-            g_lo: vec![0.0; n_ev],
-            g_hi: vec![0.0; n_ev],
-            g_mid: vec![0.0; n_ev],
-            y_tmp: vec![0.0; n],
-            bracket_lo: vec![0.0; n_ev],
-            bracket_hi: vec![0.0; n_ev],
-            crossed: vec![None; n_ev],
-            sign_mem: vec![0.0; n_ev],
-            start_sign: vec![0.0; n_ev],
-            settling: vec![false; n_ev],
+            guard,
+            g_start: Small::filled(0.0, n_ev),
+            g_end: Small::filled(0.0, n_ev),
             settle_pending: false,
             scan_from: t0,
             scan_pending: false,
-            record: EventRecord {
+            record: Some(Box::new(EventRecord {
                 t: f64::NAN,
                 fired: Vec::with_capacity(n_ev),
                 y_before: vec![0.0; n],
                 y_after: vec![0.0; n],
                 action: None,
                 zeno: false,
-            },
-            zeno_times: vec![0.0; opts.zeno.map_or(0, |z| z.max_events)],
-            zeno_head: 0,
-            zeno_len: 0,
+            })),
+            zeno_times: Vec::with_capacity(zeno_cap.min(4)),
+            scratch: None,
         };
         s.guards_at_current();
         Ok(s)
@@ -332,7 +582,21 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
     }
     /// The last handled event.
     pub fn last_event(&self) -> &EventRecord {
-        &self.record
+        self.record.as_deref().unwrap_or(&NO_EVENT)
+    }
+
+    /// How many of the Zeno guard's oldest times are more than its window before the current
+    /// time: every later event is more than the window after them, so they can never be part
+    /// of a trip, and a checkpoint taken between steps leaves them out.
+    fn zeno_stale(&self) -> usize {
+        let Some(z) = self.opts.zeno else {
+            return self.zeno_times.len();
+        };
+        let t = self.method.t();
+        self.zeno_times
+            .iter()
+            .position(|&e| !(t - e > z.window))
+            .unwrap_or(self.zeno_times.len())
     }
 
     /// Evaluates the continuous output of the last step at `t ∈ [t_prev, t]`.
@@ -387,15 +651,23 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
             self.ctr.guard_evals += 1;
             self.scan_from = self.method.t();
             for k in 0..self.n_ev {
-                self.sign_mem[k] = sign0(self.g_start[k]);
-                self.settling[k] = self.g_start[k] == 0.0;
+                self.guard[k].sign = sign0(self.g_start[k]) as i8;
+                self.guard[k].settling = self.g_start[k] == 0.0;
             }
-            self.settle_pending = self.settling.iter().any(|s| *s);
+            self.settle_pending = self.guard.iter().any(|g| g.settling);
         }
     }
 
     /// Advances by at most one step; says why it stopped.
     pub fn step(&mut self) -> Result<StepOutcome, IntegrationError> {
+        let outcome = self.step_inner();
+        if let Some(sc) = self.scratch.take() {
+            Scratch::give_back(sc);
+        }
+        outcome
+    }
+
+    fn step_inner(&mut self) -> Result<StepOutcome, IntegrationError> {
         match self.status {
             Status::Stopped => return Ok(StepOutcome::Stopped),
             Status::Finished => return Ok(StepOutcome::ReachedEnd),
@@ -442,6 +714,7 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
             self.scan_from = self.method.t_prev();
             self.scan_pending = true;
         }
+        self.scratch = Some(Scratch::take(self.method.y().len(), self.n_ev));
         match self.scan() {
             None => {
                 self.scan_pending = false;
@@ -461,9 +734,9 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
         loop {
             match self.step()? {
                 StepOutcome::Advanced => {}
-                StepOutcome::Event => on_event(&self.record),
+                StepOutcome::Event => on_event(self.last_event()),
                 StepOutcome::Stopped => {
-                    on_event(&self.record);
+                    on_event(self.last_event());
                     return Ok(StepOutcome::Stopped);
                 }
                 StepOutcome::ReachedEnd => return Ok(StepOutcome::ReachedEnd),
@@ -472,16 +745,17 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
     }
 
     fn eval_guards_at(&mut self, t: f64, which: Buf) {
+        let sc = sc!(self);
         if t == self.method.t() {
-            self.y_tmp.copy_from_slice(self.method.y());
+            sc.y_tmp.copy_from_slice(self.method.y());
         } else {
-            self.method.dense(t, &mut self.y_tmp);
+            self.method.dense(t, &mut sc.y_tmp);
         }
         let g = match which {
-            Buf::Hi => &mut self.g_hi,
-            Buf::Mid => &mut self.g_mid,
+            Buf::Hi => &mut sc.g_hi,
+            Buf::Mid => &mut sc.g_mid,
         };
-        self.system.guards(t, &self.y_tmp, g);
+        self.system.guards(t, &sc.y_tmp, g);
         self.ctr.guard_evals += 1;
     }
 
@@ -492,7 +766,7 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
         let h_step = b - self.method.t_prev();
         let tol = self.opts.events.time_rtol * (b.abs() + h_step.abs());
         let m = self.opts.events.samples;
-        self.g_lo.copy_from_slice(&self.g_start);
+        sc!(self).g_lo.copy_from_slice(&self.g_start);
         let mut lo = a;
         if self.settle_pending {
             // Grace interval after a start or reset: the guards that fired (or start at zero)
@@ -512,7 +786,7 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
         let start = lo;
         for j in 1..=m + 1 {
             let hi = if j == m + 1 {
-                self.g_hi.copy_from_slice(&self.g_end);
+                sc!(self).g_hi.copy_from_slice(&self.g_end);
                 b
             } else {
                 let s = start + (b - start) * j as f64 / (m + 1) as f64;
@@ -531,28 +805,29 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
     /// (ignoring settling guards when `settle`). Without one, it advances: the sign memory
     /// takes the non-zero values of `g_hi`, which becomes the next `g_lo`.
     fn interval_crosses(&mut self, settle: bool) -> bool {
+        let sc = sc!(self);
         let mut any = false;
         for k in 0..self.n_ev {
-            let st = if self.g_lo[k] == 0.0 {
-                self.sign_mem[k]
+            let st = if sc.g_lo[k] == 0.0 {
+                f64::from(self.guard[k].sign)
             } else {
-                sign0(self.g_lo[k])
+                sign0(sc.g_lo[k])
             };
-            self.start_sign[k] = st;
-            self.crossed[k] = if settle && self.settling[k] {
+            sc.start_sign[k] = st;
+            sc.crossed[k] = if settle && self.guard[k].settling {
                 None
             } else {
-                self.dirs[k].crossing(st, self.g_hi[k])
+                self.guard[k].dir.crossing(st, sc.g_hi[k])
             };
-            any |= self.crossed[k].is_some();
+            any |= sc.crossed[k].is_some();
         }
         if !any {
             for k in 0..self.n_ev {
-                if self.g_hi[k] != 0.0 {
-                    self.sign_mem[k] = sign0(self.g_hi[k]);
+                if sc.g_hi[k] != 0.0 {
+                    self.guard[k].sign = sign0(sc.g_hi[k]) as i8;
                 }
             }
-            std::mem::swap(&mut self.g_lo, &mut self.g_hi);
+            std::mem::swap(&mut sc.g_lo, &mut sc.g_hi);
         }
         any
     }
@@ -573,23 +848,25 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
                 return t_event;
             }
             self.eval_guards_at(t_event, Buf::Mid);
+            let sc = sc!(self);
             let missed = (0..self.n_ev).any(|k| {
-                self.crossed[k].is_none()
-                    && !(settle && self.settling[k])
-                    && self.dirs[k]
-                        .crossing(self.start_sign[k], self.g_mid[k])
+                sc.crossed[k].is_none()
+                    && !(settle && self.guard[k].settling)
+                    && self.guard[k]
+                        .dir
+                        .crossing(sc.start_sign[k], sc.g_mid[k])
                         .is_some()
             });
             if !missed {
                 return t_event;
             }
             hi = t_event;
-            self.g_hi.copy_from_slice(&self.g_mid);
+            sc.g_hi.copy_from_slice(&sc.g_mid);
             for k in 0..self.n_ev {
-                self.crossed[k] = if settle && self.settling[k] {
+                sc.crossed[k] = if settle && self.guard[k].settling {
                     None
                 } else {
-                    self.dirs[k].crossing(self.start_sign[k], self.g_hi[k])
+                    self.guard[k].dir.crossing(sc.start_sign[k], sc.g_hi[k])
                 };
             }
         }
@@ -599,23 +876,27 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
     fn locate_earliest(&mut self, lo: f64, hi: f64, tol: f64) -> f64 {
         let mut t_min = f64::INFINITY;
         for k in 0..self.n_ev {
-            if self.crossed[k].is_some() {
-                let (ga, gb) = (self.g_lo[k], self.g_hi[k]);
-                let side = self.start_sign[k];
+            let sc = sc!(self);
+            if sc.crossed[k].is_some() {
+                let (ga, gb) = (sc.g_lo[k], sc.g_hi[k]);
+                let side = sc.start_sign[k];
                 let (a, b) = self.locate(k, lo, hi, ga, gb, side, tol);
-                self.bracket_lo[k] = a;
-                self.bracket_hi[k] = b;
+                let sc = sc!(self);
+                sc.bracket_lo[k] = a;
+                sc.bracket_hi[k] = b;
                 t_min = t_min.min(b);
             }
         }
         // Every guard whose root lies within the tolerance of the earliest fires with it.
         let mut t_event = t_min;
-        self.record.fired.clear();
+        let rec = self.record.get_or_insert_with(EventRecord::empty);
+        rec.fired.clear();
+        let sc = sc!(self);
         for k in 0..self.n_ev {
-            if let Some(direction) = self.crossed[k] {
-                if self.bracket_lo[k] <= t_min + tol {
-                    t_event = t_event.max(self.bracket_hi[k]);
-                    self.record.fired.push(FiredEvent {
+            if let Some(direction) = sc.crossed[k] {
+                if sc.bracket_lo[k] <= t_min + tol {
+                    t_event = t_event.max(sc.bracket_hi[k]);
+                    rec.fired.push(FiredEvent {
                         index: k,
                         direction,
                     });
@@ -642,41 +923,54 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
         let max_iterations = self.opts.events.max_iterations;
         let g = |c: f64| {
             self.eval_guards_at(c, Buf::Mid);
-            self.g_mid[k]
+            sc!(self).g_mid[k]
         };
         super::roots::anderson_bjorck(g, a, b, ga, gb, side, tol, max_iterations)
     }
 
     fn handle_event(&mut self, t_event: f64) -> Result<StepOutcome, IntegrationError> {
+        let mut rec = self.record.take().unwrap_or_else(EventRecord::empty);
+        let outcome = self.handle_event_with(&mut rec, t_event);
+        self.record = Some(rec);
+        outcome
+    }
+
+    fn handle_event_with(
+        &mut self,
+        rec: &mut EventRecord,
+        t_event: f64,
+    ) -> Result<StepOutcome, IntegrationError> {
         let t_cur = self.method.t();
+        // (Emptied by a checkpoint taken between steps; no allocation once sized.)
+        let n = self.method.y().len();
+        rec.y_before.resize(n, 0.0);
+        rec.y_after.resize(n, 0.0);
         if t_event == t_cur {
-            self.record.y_before.copy_from_slice(self.method.y());
+            rec.y_before.copy_from_slice(self.method.y());
         } else {
-            self.method.dense(t_event, &mut self.record.y_before);
+            self.method.dense(t_event, &mut rec.y_before);
         }
-        self.record.t = t_event;
-        self.record.zeno = false;
-        self.record.y_after.copy_from_slice(&self.record.y_before);
-        let action = self
-            .system
-            .reset(t_event, &mut self.record.y_after, &self.record.fired);
-        self.record.action = Some(action);
+        rec.t = t_event;
+        rec.zeno = false;
+        rec.y_after.copy_from_slice(&rec.y_before);
+        let action = self.system.reset(t_event, &mut rec.y_after, &rec.fired);
+        rec.action = Some(action);
         self.ctr.events += 1;
         match action {
             ResetAction::Observe => {
-                self.record.y_after.copy_from_slice(&self.record.y_before);
+                rec.y_after.copy_from_slice(&rec.y_before);
                 // Continue scanning the rest of the step from the event (re-detection needs
                 // the guard to return to its starting side first).
                 self.system
-                    .guards(t_event, &self.record.y_before, &mut self.g_start);
+                    .guards(t_event, &rec.y_before, &mut self.g_start);
                 self.ctr.guard_evals += 1;
                 for k in 0..self.n_ev {
                     if self.g_start[k] != 0.0 {
-                        self.sign_mem[k] = sign0(self.g_start[k]);
+                        self.guard[k].sign = sign0(self.g_start[k]) as i8;
                     }
                 }
-                for f in &self.record.fired {
-                    self.sign_mem[f.index] = sign0(self.g_start[f.index]);
+                for f in &rec.fired {
+                    self.guard[f.index].sign = sign0(self.g_start[f.index]) as i8;
                 }
                 self.scan_from = t_event;
                 if t_event >= t_cur {
@@ -685,62 +979,79 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
                 Ok(StepOutcome::Event)
             }
             ResetAction::Stop => {
-                check_finite(t_event, &self.record.y_after)?;
+                check_finite(t_event, &rec.y_after)?;
                 self.method
-                    .restart(&self.system, t_event, &self.record.y_after, &mut self.ctr)?;
+                    .restart(&self.system, t_event, &rec.y_after, &mut self.ctr)?;
                 self.scan_pending = false;
                 self.status = Status::Stopped;
                 Ok(StepOutcome::Stopped)
             }
             ResetAction::Restart => {
-                check_finite(t_event, &self.record.y_after)?;
+                check_finite(t_event, &rec.y_after)?;
                 self.method
-                    .restart(&self.system, t_event, &self.record.y_after, &mut self.ctr)?;
+                    .restart(&self.system, t_event, &rec.y_after, &mut self.ctr)?;
                 self.scan_pending = false;
                 self.guards_at_current();
-                for f in &self.record.fired {
-                    self.settling[f.index] = true;
+                for f in &rec.fired {
+                    self.guard[f.index].settling = true;
                 }
-                self.settle_pending |= !self.record.fired.is_empty();
-                self.zeno_check(t_event)
+                self.settle_pending |= !rec.fired.is_empty();
+                self.zeno_check(rec, t_event)
             }
         }
     }
 
-    fn zeno_check(&mut self, t_event: f64) -> Result<StepOutcome, IntegrationError> {
+    fn zeno_check(
+        &mut self,
+        rec: &mut EventRecord,
+        t_event: f64,
+    ) -> Result<StepOutcome, IntegrationError> {
         let Some(z) = self.opts.zeno else {
             return Ok(StepOutcome::Event);
         };
         let cap = z.max_events;
-        self.zeno_times[self.zeno_head] = t_event;
-        self.zeno_head = (self.zeno_head + 1) % cap;
-        self.zeno_len = (self.zeno_len + 1).min(cap);
-        // The oldest of the last `cap` events sits at the head after the push.
-        if self.zeno_len < cap || t_event - self.zeno_times[self.zeno_head] > z.window {
+        // The guard trips when the last `cap` events (this one included) lie within the
+        // window: event times only grow, so the times more than the window before this event
+        // can never be part of a trip again, and what is left after dropping them, with this
+        // one, trips when it is `cap` events long. (A ring of the last `cap` times, as this
+        // was, tells the same: its oldest is within the window exactly then.)
+        let stale = self
+            .zeno_times
+            .iter()
+            .position(|&e| !(t_event - e > z.window))
+            .unwrap_or(self.zeno_times.len());
+        self.zeno_times.drain(..stale);
+        if self.zeno_times.len() >= cap {
+            // After a stop by the guard: keep the last `cap`.
+            self.zeno_times.remove(0);
+        }
+        self.zeno_times.push(t_event);
+        if self.zeno_times.len() < cap {
             return Ok(StepOutcome::Event);
         }
-        self.record.zeno = true;
-        self.y_tmp.copy_from_slice(self.method.y());
+        rec.zeno = true;
+        let sc = sc!(self);
+        sc.y_tmp.copy_from_slice(self.method.y());
         let t = self.method.t();
-        match self.system.on_zeno(t, &mut self.y_tmp) {
+        match self.system.on_zeno(t, &mut sc.y_tmp) {
             ZenoAction::Error => Err(IntegrationError::Zeno {
                 t,
                 events: cap,
                 window: z.window,
             }),
             ZenoAction::Stop => {
-                self.record.y_after.copy_from_slice(&self.y_tmp);
+                rec.y_after.copy_from_slice(&sc.y_tmp);
                 self.method
-                    .restart(&self.system, t, &self.y_tmp, &mut self.ctr)?;
+                    .restart(&self.system, t, &sc.y_tmp, &mut self.ctr)?;
                 self.status = Status::Stopped;
                 Ok(StepOutcome::Stopped)
             }
             ZenoAction::SwitchMode => {
-                self.record.y_after.copy_from_slice(&self.y_tmp);
+                rec.y_after.copy_from_slice(&sc.y_tmp);
                 self.method
-                    .restart(&self.system, t, &self.y_tmp, &mut self.ctr)?;
+                    .restart(&self.system, t, &sc.y_tmp, &mut self.ctr)?;
                 self.guards_at_current();
-                self.zeno_len = 0;
+                self.zeno_times.clear();
                 Ok(StepOutcome::Event)
             }
         }
@@ -765,6 +1076,16 @@ fn sign0(g: f64) -> f64 {
     } else {
         0.0
     }
+}
+
+/// One guard's filter and memory.
+#[derive(Debug, Clone, Copy)]
+struct Guard {
+    dir: Direction,
+    /// Last non-zero sign (−1, +1; 0: undecided since the last start/reset). Exact as `f64`.
+    sign: i8,
+    /// In its grace interval after a start or reset (see [`SETTLE_FACTOR`]).
+    settling: bool,
 }
 
 #[derive(Clone, Copy)]
