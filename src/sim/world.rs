@@ -165,7 +165,7 @@ struct World<'s, I: Integrator<GrainSystem>> {
 /// in one dense array: most grains in most windows are in the middle of a step (a free
 /// grain's Dopri5 step spans several windows), and their boxes are computed from it without
 /// reading their slots.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 struct Hot {
     last: Piece,
     t_release: f64,
@@ -176,11 +176,21 @@ struct Hot {
 impl Hot {
     fn of<I: Integrator<GrainSystem> + Clone>(s: &Slot<I>) -> Self {
         Self {
-            last: *s.record.last().expect("a grain's record is never empty"),
+            last: s
+                .record
+                .last()
+                .expect("a grain's record is never empty")
+                .clone(),
             t_release: s.t_release,
             t_end: s.t_end,
             diameter: s.diameter,
         }
+    }
+
+    /// `Hot::of(s)` in place (reusing the boxed tail of a long output).
+    fn update<I: Integrator<GrainSystem> + Clone>(&mut self, s: &Slot<I>) {
+        self.last
+            .clone_from(s.record.last().expect("a grain's record is never empty"));
     }
 }
 
@@ -358,7 +368,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             });
             *r = reach(s);
             *m = true;
-            *h = Hot::of(s);
+            h.update(s);
             out
         };
         let todo = |(_, (((_, r), _), _)): &Item<'_, I>| **r < hi;
@@ -808,7 +818,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             })?;
             self.reach[g] = reach(s);
             self.moved[g] = true;
-            self.hot[g] = Hot::of(s);
+            self.hot[g].update(s);
         }
         Ok(())
     }
