@@ -40,12 +40,16 @@ const MULTI_GRAIN: &str = "seed = 1\nduration = 0.5\n\
     [collision]\nmodel = \"paper\"\n\
     [output]\ntrajectories = true\ndt_out = 1e-2\n";
 
-/// One grain with RK4 at dt = 1 µs for 100 s: 10⁸ steps, far longer than any test waits for
-/// it (it is always stopped, or refused before it starts).
-const LONG: &str = "seed = 1\nduration = 100.0\n\
+/// One grain with RK4 at dt = 10 µs for 900 s: 9·10⁷ steps (18 s or more), far longer than any
+/// test waits for it (it is always stopped, or refused before it starts), and within the
+/// default step budget of 10⁸. (At dt = 1 µs for 100 s it needed the whole budget: after its
+/// first hop the rest no longer fit, and the run ended by itself with a step-budget error
+/// about 0.11 s after it started, racing the signal sent 0.1 s after its staging directory
+/// appeared.)
+const LONG: &str = "seed = 1\nduration = 900.0\n\
     [flow]\nshear_velocity = 0.0429\ncritical_shear_velocity = 0.0168\ndepth = 0.05\nslope = 0.005\n\
     [grains]\ndiameter = 0.006\ndensity = 1080.0\n\
-    [integrator]\nmethod = \"rk4\"\ndt = 1e-6\n";
+    [integrator]\nmethod = \"rk4\"\ndt = 1e-5\n";
 
 fn write_scene(dir: &Path, name: &str, text: &str) -> PathBuf {
     let p = dir.join(name);
