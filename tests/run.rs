@@ -380,3 +380,40 @@ fn same_seed_same_bytes_whatever_the_thread_count() {
     assert_eq!(a, b);
     assert_ne!(a, c);
 }
+
+/// A run with no hop and no collision (1 µs of 30 grains) still writes the header rows of
+/// `hops.csv` and `collisions.csv`, so that a CSV reader sees the columns and no rows; it
+/// used to write both files empty (0 bytes), which readers such as pandas refuse.
+#[test]
+fn empty_record_files_keep_their_header() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = std::fs::read_to_string("scenes/paper-multi.toml")
+        .unwrap()
+        .replacen("duration = 10.0", "duration = 1e-6", 1);
+    assert!(scene.contains("duration = 1e-6"));
+    let path = dir.path().join("empty.toml");
+    std::fs::write(&path, scene).unwrap();
+    let out = dir.path().join("out");
+    let o = saltation(&[
+        "run",
+        path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(v["counters"]["hops"].as_u64(), Some(0));
+    assert_eq!(v["collisions"]["count"].as_u64(), Some(0));
+    assert_eq!(
+        std::fs::read_to_string(out.join("hops.csv")).unwrap(),
+        "particle,hop,t_takeoff,t_impact,duration,x_takeoff,x_impact,sl,sh,sv,u_takeoff,\
+         w_takeoff,u_impact,w_impact,takeoff_angle_deg,impact_angle_deg,relaunched,cut,\
+         pair_collisions,surface_hits,counted\n"
+    );
+    assert_eq!(
+        std::fs::read_to_string(out.join("collisions.csv")).unwrap(),
+        "t,a,b,m_a,m_b,ua_before,wa_before,ub_before,wb_before,ua_after,wa_after,ub_after,\
+         wb_after,phi,Phi,beta,ke_before,ke_after\n"
+    );
+}

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use super::spill::GrainSpill;
+use super::spill::{csv_header, GrainSpill};
 use super::{OutputError, OutputSet, RUN_FILES};
 use crate::analysis::sketch::{StreamingSummary, EXACT_UP_TO};
 use crate::analysis::Summary;
@@ -263,6 +263,7 @@ pub struct RunWriter<'a> {
     hops: GrainSpill,
     trajectories: Option<GrainSpill>,
     collisions: Option<(PathBuf, csv::Writer<BufWriter<File>>)>,
+    collision_rows: u64,
     counters: RunCounters,
     exact_up_to: usize,
     error: Option<OutputError>,
@@ -295,6 +296,7 @@ impl<'a> RunWriter<'a> {
                 .trajectories_dt
                 .map(|_| GrainSpill::new(set.dir().join("trajectories.csv"), 0, SPILL_BUDGET)),
             collisions,
+            collision_rows: 0,
             counters: RunCounters::default(),
             exact_up_to: EXACT_UP_TO,
             error: None,
@@ -343,13 +345,29 @@ impl<'a> RunWriter<'a> {
             return Err(e);
         }
         if let Some((p, w)) = self.collisions {
-            w.into_inner()
-                .map_err(|e| OutputError::encode(&p, e.into_error()))?
-                .flush()
+            let mut f = w
+                .into_inner()
+                .map_err(|e| OutputError::encode(&p, e.into_error()))?;
+            if self.collision_rows == 0 {
+                // No collision: the header alone (the encoder writes it with the first row).
+                let header = csv_header(&p, &CollisionRecord::default())?;
+                f.write_all(&header).map_err(|source| OutputError::Io {
+                    path: p.clone(),
+                    source,
+                })?;
+            }
+            f.flush()
                 .map_err(|source| OutputError::Io { path: p, source })?;
         }
+        // A grain-ordered file with no rows still gets its header.
+        let mut hops = self.hops;
+        hops.header_from(&HopRecord::default())?;
+        let mut trajectories = self.trajectories;
+        if let Some(t) = &mut trajectories {
+            t.header_from(&TrajectorySample::default())?;
+        }
         let mut b = HopStatsBuilder::new(self.scene.flow.shear_velocity, self.exact_up_to);
-        self.hops.finish(|_, p| {
+        hops.finish(|_, p| {
             if p[0] != 0 {
                 let f = |k: usize| {
                     f64::from_le_bytes(p[1 + 8 * k..9 + 8 * k].try_into().expect("8 bytes"))
@@ -357,7 +375,7 @@ impl<'a> RunWriter<'a> {
                 b.push(f(0), f(1), f(2), f(3), f(4));
             }
         })?;
-        if let Some(t) = self.trajectories {
+        if let Some(t) = trajectories {
             t.finish(|_, _| {})?;
         }
         let mut summary = RunSummary::with(self.scene, &b, self.counters, wall_seconds);
@@ -409,6 +427,7 @@ impl RecordSink for RunWriter<'_> {
             if let Err(e) = w.serialize(c) {
                 self.error = Some(OutputError::encode(p, e));
             }
+            self.collision_rows += 1;
         }
     }
 

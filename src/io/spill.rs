@@ -59,6 +59,22 @@ struct Entry {
     end: u32,
 }
 
+/// The header row the CSV encoder writes before `row`: `row` encoded with a header, less
+/// `row` encoded without one (`path` names the file in an error).
+pub(crate) fn csv_header<T: Serialize>(path: &Path, row: &T) -> Result<Vec<u8>, OutputError> {
+    let encode = |with_header: bool| -> Result<Vec<u8>, OutputError> {
+        let mut w = csv::WriterBuilder::new()
+            .has_headers(with_header)
+            .from_writer(Vec::new());
+        w.serialize(row).map_err(|e| OutputError::encode(path, e))?;
+        w.into_inner()
+            .map_err(|e| OutputError::encode(path, e.into_error()))
+    };
+    let full = encode(true)?;
+    let bare = encode(false)?;
+    Ok(full[..full.len() - bare.len()].to_vec())
+}
+
 /// Rows by grain, spilled to disk past a budget, written out in grain order.
 pub(crate) struct GrainSpill {
     /// The final file (in the staging directory); spill files are hidden beside it.
@@ -96,6 +112,15 @@ impl GrainSpill {
         }
     }
 
+    /// Sets the header row from `row`'s fields unless a row was taken, so that a file with
+    /// no rows still has its header (a CSV reader then sees the columns and no rows).
+    pub(crate) fn header_from<T: Serialize>(&mut self, row: &T) -> Result<(), OutputError> {
+        if self.header.is_none() {
+            self.header = Some(csv_header(&self.path, row)?);
+        }
+        Ok(())
+    }
+
     /// Rows taken.
     pub(crate) fn rows(&self) -> u64 {
         self.rows
@@ -126,16 +151,7 @@ impl GrainSpill {
             .map_err(|e| OutputError::encode(&self.path, e))?;
         let end = self.buf.with(|v| v.len());
         if self.header.is_none() {
-            // The header the encoder writes before the first row: the same row encoded with
-            // one, less the row.
-            let mut w = csv::Writer::from_writer(Vec::new());
-            w.serialize(row)
-                .map_err(|e| OutputError::encode(&self.path, e))?;
-            let full = w
-                .into_inner()
-                .map_err(|e| OutputError::encode(&self.path, e.into_error()))?;
-            let row_len = end - start - payload.len();
-            self.header = Some(full[..full.len() - row_len].to_vec());
+            self.header = Some(csv_header(&self.path, row)?);
         }
         self.index.push(Entry {
             grain: grain as u32,

@@ -35,7 +35,7 @@ pub mod guard {
 }
 
 /// One hop: from one bed impact (or the release, hop 0) to the next impact.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, Default)]
 pub struct HopRecord {
     /// Grain index.
     pub particle: usize,

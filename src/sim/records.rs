@@ -6,7 +6,7 @@ use super::grain::{GrainCounters, HopRecord};
 use crate::integrators::Counters;
 
 /// One sample of a trajectory, from the continuous output.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, Default)]
 pub struct TrajectorySample {
     /// Grain index.
     pub particle: usize,
@@ -139,7 +139,7 @@ impl RunOutput {
 }
 
 /// One grain–grain collision, as written to `collisions.csv` (SI).
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, Default)]
 pub struct CollisionRecord {
     /// Time (s).
     pub t: f64,
