@@ -389,3 +389,57 @@ proptest! {
         }
     }
 }
+
+/// A refused value of a `list` release names its grain (0-based), whichever key it is: in a
+/// list of hundreds of grains the field alone does not say which entry to fix. Before, only
+/// `x` and `height` did (from the release checks); `t`, `u`, `w`, `diameter` and `density`
+/// gave the field and value alone.
+#[test]
+fn a_refused_list_entry_names_its_grain() {
+    let good = "[[grains.release.grain]]\nt = 0.0\nx = 0.0\nheight = 0.5\n";
+    for (key, bad, field, allowed) in [
+        (
+            "t",
+            "-1.0",
+            "grains.release.grain.t",
+            "must be in [0, 1000000]",
+        ),
+        (
+            "u",
+            "1e6",
+            "grains.release.grain.u",
+            "must be in [-100, 100]",
+        ),
+        (
+            "w",
+            "nan",
+            "grains.release.grain.w",
+            "must be in [-100, 100]",
+        ),
+        (
+            "diameter",
+            "-0.001",
+            "grains.release.grain.diameter",
+            "must be in [1e-5, 0.5]",
+        ),
+        (
+            "density",
+            "500.0",
+            "grains.release.grain.density",
+            "must exceed fluid.density = 1000 (s > 1)",
+        ),
+    ] {
+        let entry = if key == "t" {
+            format!("[[grains.release.grain]]\nt = {bad}\nx = 0.1\nheight = 0.5\n")
+        } else {
+            format!("[[grains.release.grain]]\nt = 0.0\nx = 0.1\nheight = 0.5\n{key} = {bad}\n")
+        };
+        let text = format!("{FLOW}[grains.release]\nschedule = \"list\"\n{good}{good}{entry}");
+        let (f, msg) = refused(&text);
+        assert_eq!(f, field, "{msg}");
+        assert!(
+            msg.contains(&format!(": grain 2: {allowed}")),
+            "{key}: {msg}"
+        );
+    }
+}

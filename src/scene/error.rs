@@ -32,6 +32,25 @@ pub enum SceneError {
     },
 }
 
+impl SceneError {
+    /// The same error about grain `i` of a `list` release: its explanation starts with
+    /// `grain {i}: `, as the release checks' do.
+    pub(super) fn at_grain(self, i: usize) -> Self {
+        match self {
+            SceneError::Invalid {
+                field,
+                value,
+                allowed,
+            } => SceneError::Invalid {
+                field,
+                value,
+                allowed: format!("grain {i}: {allowed}"),
+            },
+            other => other,
+        }
+    }
+}
+
 /// Longest echo of a value in an error message (characters).
 pub const MAX_ECHO_CHARS: usize = 80;
 /// Longest explanation (or parser message) in an error message (characters).

@@ -290,46 +290,50 @@ fn releases(
                 }
             }
             let mut releases = Vec::with_capacity(list.len());
-            for e in list {
-                let own = if e.diameter.is_some() || e.density.is_some() {
-                    let d = range(
-                        "grains.release.grain.diameter",
-                        e.diameter.unwrap_or(diameter),
-                        limits::DIAMETER,
-                    )?;
-                    let rho = range(
-                        "grains.release.grain.density",
-                        e.density.unwrap_or(density),
-                        limits::GRAIN_DENSITY,
-                    )?;
-                    if rho <= fluid.density {
-                        return Err(invalid(
+            for (i, e) in list.iter().enumerate() {
+                // A refused value names its grain (0-based, as the release checks do).
+                let release = || -> Result<Release, SceneError> {
+                    let own = if e.diameter.is_some() || e.density.is_some() {
+                        let d = range(
+                            "grains.release.grain.diameter",
+                            e.diameter.unwrap_or(diameter),
+                            limits::DIAMETER,
+                        )?;
+                        let rho = range(
                             "grains.release.grain.density",
-                            rho,
-                            &format!("must exceed fluid.density = {} (s > 1)", fluid.density),
-                        ));
-                    }
-                    Some(Grain {
-                        diameter: d,
-                        density: rho,
+                            e.density.unwrap_or(density),
+                            limits::GRAIN_DENSITY,
+                        )?;
+                        if rho <= fluid.density {
+                            return Err(invalid(
+                                "grains.release.grain.density",
+                                rho,
+                                &format!("must exceed fluid.density = {} (s > 1)", fluid.density),
+                            ));
+                        }
+                        Some(Grain {
+                            diameter: d,
+                            density: rho,
+                        })
+                    } else {
+                        None
+                    };
+                    Ok(Release {
+                        t: in_range("grains.release.grain.t", e.t, limits::RELEASE_TIME)?,
+                        x: finite("grains.release.grain.x", e.x)?,
+                        height: in_range(
+                            "grains.release.grain.height",
+                            e.height,
+                            limits::RELEASE_HEIGHT,
+                        )?,
+                        u: e.u
+                            .map(|u| speed("grains.release.grain.u", u))
+                            .transpose()?,
+                        w: speed("grains.release.grain.w", e.w.unwrap_or(0.0))?,
+                        grain: own,
                     })
-                } else {
-                    None
                 };
-                releases.push(Release {
-                    t: in_range("grains.release.grain.t", e.t, limits::RELEASE_TIME)?,
-                    x: finite("grains.release.grain.x", e.x)?,
-                    height: in_range(
-                        "grains.release.grain.height",
-                        e.height,
-                        limits::RELEASE_HEIGHT,
-                    )?,
-                    u: e.u
-                        .map(|u| speed("grains.release.grain.u", u))
-                        .transpose()?,
-                    w: speed("grains.release.grain.w", e.w.unwrap_or(0.0))?,
-                    grain: own,
-                });
+                releases.push(release().map_err(|err| err.at_grain(i))?);
             }
             Ok((releases, 0.0))
         }
