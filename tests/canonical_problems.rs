@@ -312,3 +312,21 @@ fn bench_problem_rejects_bad_settings() {
         assert!(!err.contains("panicked"));
     }
 }
+
+/// The figures README ("The integrators", Accuracy) and docs/model.md §2 quote for Dopri5 at
+/// rtol 1e-12 against SciPy's reference: the hop's landing time and apex within 3e-14
+/// relative, the flight's state within 5e-14 (its `w` is 4.2e-14 off; the docs said 3e-14
+/// for the flight too).
+#[test]
+fn dopri5_at_1e_12_is_within_the_documented_errors() {
+    let m = Method::Dopri5 {
+        rtol: 1e-12,
+        atol: 1e-15,
+    };
+    let f = canonical::solve(Problem::Flight, m).unwrap();
+    let ef = max_rel_state(&f.state, &reference::FLIGHT_STATE);
+    assert!(ef < 5e-14 && ef > 3e-14, "flight: {ef:e}");
+    let h = canonical::solve(Problem::Hop, m).unwrap();
+    assert!(rel(h.event_time.unwrap(), reference::HOP_EVENT_TIME) < 3e-14);
+    assert!(rel(h.apex_z.unwrap(), reference::HOP_APEX_Z) < 3e-14);
+}
