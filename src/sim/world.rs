@@ -964,3 +964,68 @@ impl PartialEq for Contact {
     }
 }
 impl Eq for Contact {}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::integrators::{Dopri5, Dopri5Options};
+    use crate::scene::SceneFile;
+
+    /// The dense strip of `benches/world.rs` with `n` grains over `duration`.
+    fn strip(n: usize, duration: f64) -> Scene {
+        let d = 0.006;
+        let mut text = format!(
+            "duration = {duration}\n[flow]\nshear_velocity = 0.0429\ndepth = 0.05\nslope = 0.005\n\
+             critical_shear_velocity = 0.0168\n[grains]\ndiameter = 0.006\ndensity = 1080.0\n\
+             [grains.release]\nschedule = \"list\"\n"
+        );
+        for i in 0..n {
+            let x = (i / 3) as f64 * 3.0 * d + (i % 3) as f64 * d;
+            let h = [0.5, 2.0, 3.5][i % 3];
+            text += &format!("[[grains.release.grain]]\nt = 0.0\nx = {x:?}\nheight = {h}\n");
+        }
+        text += "[collision]\nmodel = \"paper\"\nbeta_max = 1.0\n";
+        SceneFile::parse(&text).unwrap().validate().unwrap()
+    }
+
+    /// The box a window reads from the dense copy of a grain's last step is the box its slot
+    /// gives, bit for bit, for every grain in every window of a colliding strip; and the dense
+    /// copy is used for most grain-windows (the reason it exists).
+    #[test]
+    fn boxes_from_the_dense_copy_are_the_slots_boxes() {
+        let scene = strip(300, 0.2);
+        let cfg = scene.collision.expect("collisions on");
+        let mut world = World::new(&scene, &cfg, || {
+            Dopri5::new(Dopri5Options::with_tolerances(1e-6, 1e-9))
+        })
+        .unwrap();
+        let margin = 0.05 * scene.min_diameter();
+        let (mut t, mut fast, mut all) = (0.0, 0usize, 0usize);
+        let mut sink = CollectSink::new(scene.count);
+        while t < scene.duration {
+            let hi = (t + cfg.window_max).min(scene.duration);
+            world.advance_all(hi).unwrap();
+            for g in 0..scene.count {
+                let from_slot = world.slots[g].swept_box(g, t, hi, margin);
+                assert_eq!(
+                    world.window_box(g, t, hi, margin),
+                    from_slot,
+                    "grain {g}, [{t}, {hi}]"
+                );
+                let h = &world.hot[g];
+                if world.reach[g].is_finite() && h.last.t_a <= t && h.last.t_b >= hi {
+                    fast += 1;
+                }
+                all += 1;
+            }
+            world.window(t, hi).unwrap();
+            world.hand_on(&mut sink);
+            t = hi;
+        }
+        assert!(world.tally.count() > 0, "the strip collides");
+        assert!(
+            fast * 2 > all,
+            "dense copy used for {fast} of {all} grain-windows"
+        );
+    }
+}
