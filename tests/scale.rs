@@ -239,3 +239,42 @@ fn a_grain_far_from_all_others_steps_as_alone() {
     assert_eq!(g.integrator.steps_rejected, l.integrator.steps_rejected);
     assert_eq!(g.hops, l.hops);
 }
+
+/// The same with trajectory samples (every grain committed every window, since later windows
+/// commit samples of earlier steps): 300 grains of the dense strip for 0.3 s, sampled every
+/// millisecond, give the same `trajectories.csv` (and the rest) with 1 and 2 threads, held and
+/// streamed, and each grain's samples are every `dt_out` from its release.
+#[test]
+fn thread_count_does_not_change_the_trajectories() {
+    let mut scene = dense_strip(300, 0.3);
+    scene.trajectories_dt = Some(1e-3);
+    let runs: Vec<_> = [1, 2]
+        .iter()
+        .map(|&k| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(k)
+                .build()
+                .unwrap()
+                .install(|| output_bytes(&scene))
+        })
+        .collect();
+    let names: Vec<&str> = runs[0].iter().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(
+        names,
+        [
+            "collisions.csv",
+            "hops.csv",
+            "summary.json",
+            "trajectories.csv"
+        ]
+    );
+    for ((name, a), (_, b)) in runs[0].iter().zip(&runs[1]) {
+        assert!(a == b, "{name} differs between 1 and 2 threads");
+    }
+    let collisions = runs[0][0].1.iter().filter(|&&c| c == b'\n').count() - 1;
+    assert!(collisions > 10, "{collisions} collisions");
+    // 301 samples (t = 0, 1 ms, …, 0.3 s) for each of the 300 grains.
+    let traj = String::from_utf8(runs[0][3].1.clone()).unwrap();
+    let rows = traj.lines().count() - 1;
+    assert_eq!(rows, 300 * 301, "trajectory rows");
+}
