@@ -164,13 +164,14 @@ fn read_all(p: &std::path::Path) -> Vec<(String, Vec<u8>)> {
 }
 
 /// Same scene and seed, same bytes, whatever the thread count: 3 000 grains of the dense strip
-/// for 0.03 s (several hundred collisions) in rayon pools of 1, 2 and 4 threads give identical
+/// for 0.12 s (314 collisions: the grains are released at rest and first land after 0.1 s) in
+/// rayon pools of 1, 2 and 4 threads give identical
 /// `summary.json`, `hops.csv` and `collisions.csv`. Contacts are resolved in time order, ties
 /// by pair; each collision's draws come from its own stream; parallel work is collected in
 /// grain order.
 #[test]
 fn thread_count_does_not_change_the_bytes() {
-    let scene = dense_strip(3000, 0.03);
+    let scene = dense_strip(3000, 0.12);
     let runs: Vec<_> = [1, 2, 4]
         .iter()
         .map(|&k| {
@@ -183,7 +184,10 @@ fn thread_count_does_not_change_the_bytes() {
         .collect();
     let names: Vec<&str> = runs[0].iter().map(|(n, _)| n.as_str()).collect();
     assert_eq!(names, ["collisions.csv", "hops.csv", "summary.json"]);
-    let collisions = runs[0][0].1.iter().filter(|&&c| c == b'\n').count() - 1;
+    let collisions = runs[0][0].1.iter().filter(|&&c| c == b'\n').count();
+    // Rows after the header (checked, so that a file without one cannot wrap to a huge count,
+    // as 0.03 s of this strip once did: no collision, an empty file, and a count of 2⁶⁴ − 1).
+    let collisions = collisions.checked_sub(1).expect("a header row");
     assert!(collisions > 100, "{collisions} collisions");
     for (k, r) in [2, 4].iter().zip(&runs[1..]) {
         for ((name, a), (_, b)) in runs[0].iter().zip(r) {
@@ -271,10 +275,13 @@ fn thread_count_does_not_change_the_trajectories() {
     for ((name, a), (_, b)) in runs[0].iter().zip(&runs[1]) {
         assert!(a == b, "{name} differs between 1 and 2 threads");
     }
-    let collisions = runs[0][0].1.iter().filter(|&&c| c == b'\n').count() - 1;
+    let collisions = runs[0][0].1.iter().filter(|&&c| c == b'\n').count();
+    // Rows after the header (checked, so that a file without one cannot wrap to a huge count,
+    // as 0.03 s of this strip once did: no collision, an empty file, and a count of 2⁶⁴ − 1).
+    let collisions = collisions.checked_sub(1).expect("a header row");
     assert!(collisions > 10, "{collisions} collisions");
     // 301 samples (t = 0, 1 ms, …, 0.3 s) for each of the 300 grains.
     let traj = String::from_utf8(runs[0][3].1.clone()).unwrap();
-    let rows = traj.lines().count() - 1;
+    let rows = traj.lines().count().checked_sub(1).expect("a header row");
     assert_eq!(rows, 300 * 301, "trajectory rows");
 }
