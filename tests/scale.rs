@@ -147,6 +147,20 @@ fn output_bytes(scene: &Scene) -> Vec<(String, Vec<u8>)> {
     held
 }
 
+/// [`output_bytes`] in rayon pools of each of `threads` threads.
+fn output_bytes_with_threads(scene: &Scene, threads: &[usize]) -> Vec<Vec<(String, Vec<u8>)>> {
+    threads
+        .iter()
+        .map(|&k| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(k)
+                .build()
+                .unwrap()
+                .install(|| output_bytes(scene))
+        })
+        .collect()
+}
+
 /// The files of an output directory, sorted by name.
 fn read_all(p: &std::path::Path) -> Vec<(String, Vec<u8>)> {
     let mut files: Vec<(String, Vec<u8>)> = std::fs::read_dir(p)
@@ -172,16 +186,7 @@ fn read_all(p: &std::path::Path) -> Vec<(String, Vec<u8>)> {
 #[test]
 fn thread_count_does_not_change_the_bytes() {
     let scene = dense_strip(3000, 0.12);
-    let runs: Vec<_> = [1, 2, 4]
-        .iter()
-        .map(|&k| {
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(k)
-                .build()
-                .unwrap()
-                .install(|| output_bytes(&scene))
-        })
-        .collect();
+    let runs = output_bytes_with_threads(&scene, &[1, 2, 4]);
     let names: Vec<&str> = runs[0].iter().map(|(n, _)| n.as_str()).collect();
     assert_eq!(names, ["collisions.csv", "hops.csv", "summary.json"]);
     let collisions = runs[0][0].1.iter().filter(|&&c| c == b'\n').count();
@@ -252,16 +257,7 @@ fn a_grain_far_from_all_others_steps_as_alone() {
 fn thread_count_does_not_change_the_trajectories() {
     let mut scene = dense_strip(300, 0.3);
     scene.trajectories_dt = Some(1e-3);
-    let runs: Vec<_> = [1, 2]
-        .iter()
-        .map(|&k| {
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(k)
-                .build()
-                .unwrap()
-                .install(|| output_bytes(&scene))
-        })
-        .collect();
+    let runs = output_bytes_with_threads(&scene, &[1, 2]);
     let names: Vec<&str> = runs[0].iter().map(|(n, _)| n.as_str()).collect();
     assert_eq!(
         names,

@@ -15,6 +15,37 @@ pub struct SweptBox {
     pub z_max: f64,
 }
 
+impl SweptBox {
+    /// The empty box of grain `id` (every extent inverted: the first point sets it).
+    pub fn empty(id: usize) -> Self {
+        Self {
+            id,
+            x_min: f64::INFINITY,
+            x_max: f64::NEG_INFINITY,
+            z_min: f64::INFINITY,
+            z_max: f64::NEG_INFINITY,
+        }
+    }
+
+    /// Grows the box to hold the point `p = (x, z)`.
+    #[inline]
+    pub fn add(&mut self, p: [f64; 2]) {
+        self.x_min = self.x_min.min(p[0]);
+        self.x_max = self.x_max.max(p[0]);
+        self.z_min = self.z_min.min(p[1]);
+        self.z_max = self.z_max.max(p[1]);
+    }
+
+    /// The box widened by `m` on every side (the grain's radius and a margin).
+    pub fn widened(mut self, m: f64) -> Self {
+        self.x_min -= m;
+        self.x_max += m;
+        self.z_min -= m;
+        self.z_max += m;
+        self
+    }
+}
+
 /// Candidate pairs `(a, b)`, `a < b`, whose boxes overlap, appended to `out` in a
 /// deterministic order (sorted). `order` is scratch space (reused between calls).
 pub fn sweep(boxes: &[SweptBox], order: &mut Vec<usize>, out: &mut Vec<(usize, usize)>) {

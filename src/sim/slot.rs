@@ -403,19 +403,8 @@ impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
 
     pub(super) fn swept_box(&self, id: usize, lo: f64, hi: f64, margin: f64) -> Option<SweptBox> {
         let (a, b) = self.alive(lo, hi)?;
-        let mut bx = SweptBox {
-            id,
-            x_min: f64::INFINITY,
-            x_max: f64::NEG_INFINITY,
-            z_min: f64::INFINITY,
-            z_max: f64::NEG_INFINITY,
-        };
-        let mut add = |p: [f64; 2]| {
-            bx.x_min = bx.x_min.min(p[0]);
-            bx.x_max = bx.x_max.max(p[0]);
-            bx.z_min = bx.z_min.min(p[1]);
-            bx.z_max = bx.z_max.max(p[1]);
-        };
+        let mut bx = SweptBox::empty(id);
+        let mut add = |p: [f64; 2]| bx.add(p);
         add(self.position_at(a));
         add(self.position_at(b));
         // Each piece's joins and the middle of its part in [a, b]: between samples a path of
@@ -427,12 +416,7 @@ impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
             }
             add(p.path.eval(0.5 * (p.t_a.max(a) + p.t_b.min(b))));
         }
-        let m = 0.5 * self.diameter + margin;
-        bx.x_min -= m;
-        bx.x_max += m;
-        bx.z_min -= m;
-        bx.z_max += m;
-        Some(bx)
+        Some(bx.widened(0.5 * self.diameter + margin))
     }
 }
 

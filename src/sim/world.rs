@@ -414,26 +414,11 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         if !inside {
             return self.slots[g].swept_box(g, lo, hi, margin);
         }
-        let mut bx = SweptBox {
-            id: g,
-            x_min: f64::INFINITY,
-            x_max: f64::NEG_INFINITY,
-            z_min: f64::INFINITY,
-            z_max: f64::NEG_INFINITY,
-        };
+        let mut bx = SweptBox::empty(g);
         for t in [lo, hi, 0.5 * (lo + hi)] {
-            let q = p.path.eval(t);
-            bx.x_min = bx.x_min.min(q[0]);
-            bx.x_max = bx.x_max.max(q[0]);
-            bx.z_min = bx.z_min.min(q[1]);
-            bx.z_max = bx.z_max.max(q[1]);
+            bx.add(p.path.eval(t));
         }
-        let m = 0.5 * h.diameter + margin;
-        bx.x_min -= m;
-        bx.x_max += m;
-        bx.z_min -= m;
-        bx.z_max += m;
-        Some(bx)
+        Some(bx.widened(0.5 * h.diameter + margin))
     }
 
     fn window(&mut self, lo: f64, hi: f64) -> Result<(), SimError> {
