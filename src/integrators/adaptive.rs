@@ -116,3 +116,67 @@ pub(crate) fn initial_step<S: System + ?Sized>(
     };
     (100.0 * h).min(h1).min(h_max)
 }
+
+/// The constants of Hairer's PI step-size controller with Gustafsson's predictive term, as
+/// Dopri5 and DOP853 use it (dopri5.f labels 12 ff., dop853.f label 42 ff., the predictive
+/// term as rodas.f's): `expo1 = 1/q − 0.75·β/…` of the method's order, `facc1 = 1/fac_min`,
+/// `facc2 = 1/fac_max`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct PiGains {
+    pub expo1: f64,
+    pub beta: f64,
+    pub safety: f64,
+    pub facc1: f64,
+    pub facc2: f64,
+    pub predictive: bool,
+    pub h_max: f64,
+}
+
+/// What the controller remembers between steps (each method keeps these in its own fields,
+/// which its checkpoints copy).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct PiMemory {
+    /// The last accepted error (≥ 1e-4), for the PI term.
+    pub facold: f64,
+    /// Whether the last attempt was rejected (no growth right after one).
+    pub reject: bool,
+    /// Accepted steps since the start (the predictive term needs one before it).
+    pub n_acc: u64,
+    /// The last accepted step and its error (≥ 1e-2), for the predictive term.
+    pub h_acc: f64,
+    pub err_acc: f64,
+}
+
+/// The step after an attempt of size `h` with scaled error `err`: `Ok(h_new)` when it is
+/// accepted (`err ≤ 1`), `Err(h_retry)` when it is rejected (also when `err` is NaN:
+/// `f64::min` drops the NaN, so `h` shrinks by `fac_min`). Updates `m` as Hairer's codes do.
+pub(crate) fn pi_control(err: f64, h: f64, m: &mut PiMemory, g: &PiGains) -> Result<f64, f64> {
+    let fac11 = err.powf(g.expo1);
+    let fac = fac11 / m.facold.powf(g.beta);
+    let fac = g.facc2.max(g.facc1.min(fac / g.safety));
+    let mut h_new = h / fac;
+    if err <= 1.0 {
+        m.facold = err.max(1e-4);
+        if g.predictive {
+            // Gustafsson's predictive controller: extrapolates the trend of the error over
+            // the last two accepted steps.
+            if m.n_acc >= 1 {
+                let facgus = (m.h_acc / h) * (err * err / m.err_acc).powf(g.expo1) / g.safety;
+                let facgus = g.facc2.max(g.facc1.min(facgus));
+                h_new = h / fac.max(facgus);
+            }
+            m.h_acc = h;
+            m.err_acc = err.max(1e-2);
+            m.n_acc += 1;
+        }
+        h_new = h_new.min(g.h_max);
+        if m.reject {
+            // No growth right after a rejection.
+            h_new = h_new.min(h);
+        }
+        m.reject = false;
+        return Ok(h_new);
+    }
+    m.reject = true;
+    Err(h / g.facc1.min(fac11 / g.safety))
+}

@@ -37,7 +37,7 @@
 // for digit; the literals round to the nearest f64 all the same.
 #![allow(clippy::excessive_precision)]
 
-use super::adaptive::{HinitRows, StepControl};
+use super::adaptive::{pi_control, HinitRows, PiGains, PiMemory, StepControl};
 use super::error::check_finite;
 use super::method::{dispatch_dim, DenseBasis, Integrator, DENSE_TERMS, LANDING_SLACK};
 use super::{Counters, IntegrationError, System, Tolerance};
@@ -407,6 +407,22 @@ crate::clone_reusing!(impl for Dop853 {
 });
 
 impl Dop853 {
+    /// The step-size controller's memory ([`pi_control`]).
+    fn memory(&self) -> PiMemory {
+        PiMemory {
+            facold: self.facold,
+            reject: self.reject,
+            n_acc: self.n_acc,
+            h_acc: self.h_acc,
+            err_acc: self.err_acc,
+        }
+    }
+
+    fn set_memory(&mut self, m: PiMemory) {
+        (self.facold, self.reject, self.n_acc) = (m.facold, m.reject, m.n_acc);
+        (self.h_acc, self.err_acc) = (m.h_acc, m.err_acc);
+    }
+
     /// A Dop853 with the given settings (checked at `start`).
     pub fn new(opts: Dop853Options) -> Self {
         Self {
@@ -683,10 +699,15 @@ impl Dop853 {
         ctr: &mut Counters,
     ) -> Result<(), IntegrationError> {
         let n = if N == 0 { self.n } else { N };
-        let expo1 = 1.0 / 8.0 - self.opts.beta * 0.2;
-        let facc1 = 1.0 / self.opts.fac_min;
-        let facc2 = 1.0 / self.opts.fac_max;
-        let safe = self.opts.safety;
+        let gains = PiGains {
+            expo1: 1.0 / 8.0 - self.opts.beta * 0.2,
+            beta: self.opts.beta,
+            safety: self.opts.safety,
+            facc1: 1.0 / self.opts.fac_min,
+            facc2: 1.0 / self.opts.fac_max,
+            predictive: self.opts.predictive,
+            h_max: self.opts.h_max,
+        };
         loop {
             let mut h = self.h;
             let t = self.t;
@@ -827,40 +848,23 @@ impl Dop853 {
             let err = h.abs() * err5 * (1.0 / (n as f64 * deno)).sqrt();
 
             // Step-size control (label 42 ff.).
-            let fac11 = err.powf(expo1);
-            let fac = fac11 / self.facold.powf(self.opts.beta);
-            let fac = facc2.max(facc1.min(fac / safe));
-            let mut h_new = h / fac;
             if err <= 1.0 {
                 check_finite(t1, k5)?;
-                self.facold = err.max(1e-4);
-                if self.opts.predictive {
-                    // Gustafsson's predictive controller (as rodas.f's and Dopri5's):
-                    // extrapolates the trend of the error over the last two accepted steps.
-                    if self.n_acc >= 1 {
-                        let facgus =
-                            (self.h_acc / h) * (err * err / self.err_acc).powf(expo1) / safe;
-                        let facgus = facc2.max(facc1.min(facgus));
-                        h_new = h / fac.max(facgus);
-                    }
-                    self.h_acc = h;
-                    self.err_acc = err.max(1e-2);
-                    self.n_acc += 1;
-                }
-                self.accept::<N, S>(sys, t, t1, h, ctr);
-                h_new = h_new.min(self.opts.h_max);
-                if self.reject {
-                    // No growth right after a rejection.
-                    h_new = h_new.min(h);
-                }
-                self.reject = false;
-                self.h = h_new;
-                return Ok(());
             }
-            // Rejected (also when err is NaN: f64::min drops the NaN, so h shrinks by fac_min).
-            self.h = h / facc1.min(fac11 / safe);
-            self.reject = true;
-            ctr.steps_rejected += 1;
+            let mut m = self.memory();
+            let verdict = pi_control(err, h, &mut m, &gains);
+            self.set_memory(m);
+            match verdict {
+                Ok(h_new) => {
+                    self.accept::<N, S>(sys, t, t1, h, ctr);
+                    self.h = h_new;
+                    return Ok(());
+                }
+                Err(h_retry) => {
+                    self.h = h_retry;
+                    ctr.steps_rejected += 1;
+                }
+            }
         }
     }
 

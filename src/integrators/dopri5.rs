@@ -6,7 +6,7 @@
 
 use std::sync::Arc;
 
-use super::adaptive::{HinitRows, StepControl};
+use super::adaptive::{pi_control, HinitRows, PiGains, PiMemory, StepControl};
 use super::error::check_finite;
 use super::method::{dispatch_dim, DenseBasis, Integrator, DENSE_TERMS, LANDING_SLACK};
 use super::{Counters, IntegrationError, System};
@@ -291,6 +291,22 @@ crate::clone_reusing!(impl for Dopri5 {
 });
 
 impl Dopri5 {
+    /// The step-size controller's memory ([`pi_control`]).
+    fn memory(&self) -> PiMemory {
+        PiMemory {
+            facold: self.facold,
+            reject: self.reject,
+            n_acc: self.n_acc,
+            h_acc: self.h_acc,
+            err_acc: self.err_acc,
+        }
+    }
+
+    fn set_memory(&mut self, m: PiMemory) {
+        (self.facold, self.reject, self.n_acc) = (m.facold, m.reject, m.n_acc);
+        (self.h_acc, self.err_acc) = (m.h_acc, m.err_acc);
+    }
+
     /// A Dopri5 with the given settings (checked at `start`).
     pub fn new(opts: Dopri5Options) -> Self {
         Self {
@@ -639,10 +655,15 @@ impl Dopri5 {
         ctr: &mut Counters,
     ) -> Result<(), IntegrationError> {
         let n = if N == 0 { self.n } else { N };
-        let expo1 = 0.2 - self.opts.beta * 0.75;
-        let facc1 = 1.0 / self.opts.fac_min;
-        let facc2 = 1.0 / self.opts.fac_max;
-        let safe = self.opts.safety;
+        let gains = PiGains {
+            expo1: 0.2 - self.opts.beta * 0.75,
+            beta: self.opts.beta,
+            safety: self.opts.safety,
+            facc1: 1.0 / self.opts.fac_min,
+            facc2: 1.0 / self.opts.fac_max,
+            predictive: self.opts.predictive,
+            h_max: self.opts.h_max,
+        };
         loop {
             let mut h = self.h;
             let t = self.t;
@@ -710,43 +731,26 @@ impl Dopri5 {
             }
 
             // PI controller (Hairer's dopri5.f, labels 12 ff.).
-            let fac11 = err.powf(expo1);
-            let fac = fac11 / self.facold.powf(self.opts.beta);
-            let fac = facc2.max(facc1.min(fac / safe));
-            let mut h_new = h / fac;
             if err <= 1.0 {
                 check_finite(t1, y1)?;
-                self.facold = err.max(1e-4);
-                if self.opts.predictive {
-                    // Gustafsson's predictive controller (as rodas.f's): extrapolates the
-                    // trend of the error over the last two accepted steps.
-                    if self.n_acc >= 1 {
-                        let facgus =
-                            (self.h_acc / h) * (err * err / self.err_acc).powf(expo1) / safe;
-                        let facgus = facc2.max(facc1.min(facgus));
-                        h_new = h / fac.max(facgus);
-                    }
-                    self.h_acc = h;
-                    self.err_acc = err.max(1e-2);
-                    self.n_acc += 1;
-                }
-                if self.opts.stiffness_test {
-                    self.stiffness_test::<N>(h, ctr);
-                }
-                self.accept::<N>(t, t1, h, ctr);
-                h_new = h_new.min(self.opts.h_max);
-                if self.reject {
-                    // No growth right after a rejection.
-                    h_new = h_new.min(h);
-                }
-                self.reject = false;
-                self.h = h_new;
-                return Ok(());
             }
-            // Rejected (also when err is NaN: f64::min drops the NaN, so h shrinks by fac_min).
-            self.h = h / facc1.min(fac11 / safe);
-            self.reject = true;
-            ctr.steps_rejected += 1;
+            let mut m = self.memory();
+            let verdict = pi_control(err, h, &mut m, &gains);
+            self.set_memory(m);
+            match verdict {
+                Ok(h_new) => {
+                    if self.opts.stiffness_test {
+                        self.stiffness_test::<N>(h, ctr);
+                    }
+                    self.accept::<N>(t, t1, h, ctr);
+                    self.h = h_new;
+                    return Ok(());
+                }
+                Err(h_retry) => {
+                    self.h = h_retry;
+                    ctr.steps_rejected += 1;
+                }
+            }
         }
     }
 }
