@@ -172,6 +172,7 @@ impl Path {
     }
 }
 
+#[derive(Clone)]
 pub(super) struct Slot<I: Integrator<GrainSystem>> {
     pub(super) live: Solver<GrainSystem, I>,
     /// State at or before the current window's start: where a collision rolls back to.
