@@ -927,3 +927,39 @@ fn dense_on_crossings_without_events_computes_no_stages() {
     assert_eq!(a.rhs_evals - l.rhs_evals, 3 * a.steps_accepted);
     assert!(max_abs_diff(&yl, &DRAG.exact(DRAG_Y0, t_end)) < 1e-9);
 }
+
+/// A lone grain's run without trajectory output reads DOP853's continuous output only at its
+/// events, so it computes the three dense-output stages only on the steps across which a
+/// guard changes sign ([`saltation::integrators::Reading::AtEvents`]). Reference: the same
+/// scene with trajectory output (every step's output read, all stages computed). The steps
+/// and events are the same bit for bit (every hop record equal), with fewer evaluations.
+#[test]
+fn a_lone_grain_without_trajectories_computes_dense_stages_only_at_events() {
+    use saltation::scene::SceneFile;
+    let text = "duration = 40.0\n[flow]\nshear_velocity = 0.0429\ndepth = 0.05\nslope = 0.005\n\
+                critical_shear_velocity = 0.0168\n[grains]\ndiameter = 0.006\ndensity = 1080.0\n\
+                count = 2\n[integrator]\nmethod = \"dop853\"\nrtol = 1e-6\n";
+    let run = |extra: &str| {
+        let scene = SceneFile::parse(&format!("{text}{extra}"))
+            .unwrap()
+            .validate()
+            .unwrap();
+        saltation::sim::run_scene(&scene).unwrap()
+    };
+    let lean = run("");
+    let full = run("[output]\ntrajectories = true\ndt_out = 0.01\n");
+    let mut hops = 0;
+    for (a, b) in lean.grains.iter().zip(&full.grains) {
+        assert_eq!(a.hops, b.hops, "the same hops, bit for bit");
+        assert_eq!(a.integrator.steps_accepted, b.integrator.steps_accepted);
+        assert_eq!(a.integrator.steps_rejected, b.integrator.steps_rejected);
+        assert!(
+            (a.integrator.rhs_evals as f64) < 0.95 * b.integrator.rhs_evals as f64,
+            "{} against {} evaluations",
+            a.integrator.rhs_evals,
+            b.integrator.rhs_evals
+        );
+        hops += a.hops.len();
+    }
+    assert!(hops > 100, "{hops} hops");
+}

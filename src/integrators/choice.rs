@@ -248,14 +248,28 @@ impl Method {
     /// Builds the integrator and runs `visitor` with it: the one place a method's name becomes
     /// its type.
     pub fn visit<S: SecondOrder, V: MethodVisitor<S>>(&self, visitor: V) -> V::Output {
+        self.visit_reading(Reading::EveryStep, visitor)
+    }
+
+    /// [`Method::visit`] for a solve whose continuous output is read as `reading` says: with
+    /// [`Reading::AtEvents`], DOP853 computes its three dense-output stages only on the steps
+    /// across which a guard changes sign ([`Dop853Options::dense_on_crossings`]: the same
+    /// steps, events and end states bit for bit, 12 evaluations a step instead of 15 on the
+    /// others). The other methods are built alike either way.
+    pub fn visit_reading<S: SecondOrder, V: MethodVisitor<S>>(
+        &self,
+        reading: Reading,
+        visitor: V,
+    ) -> V::Output {
         match *self {
             Method::Rk4 { dt } => visitor.visit(Rk4::new(dt)),
             Method::Dopri5 { rtol, atol } => {
                 visitor.visit(Dopri5::new(Dopri5Options::with_tolerances(rtol, atol)))
             }
-            Method::Dop853 { rtol, atol } => {
-                visitor.visit(Dop853::new(Dop853Options::with_tolerances(rtol, atol)))
-            }
+            Method::Dop853 { rtol, atol } => visitor.visit(Dop853::new(Dop853Options {
+                dense_on_crossings: reading == Reading::AtEvents,
+                ..Dop853Options::with_tolerances(rtol, atol)
+            })),
             Method::Rodas { rtol, atol } => {
                 visitor.visit(Rodas::new(RodasOptions::with_tolerances(rtol, atol)))
             }
@@ -272,4 +286,14 @@ impl Method {
             })),
         }
     }
+}
+
+/// Where a solve's continuous output is read ([`Method::visit_reading`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Reading {
+    /// On every step: trajectory samples, sampled guards, the many-grain world's contacts.
+    EveryStep,
+    /// Only where events are located (guards without interior samples) and at the end: a
+    /// lone grain's run without trajectory output.
+    AtEvents,
 }

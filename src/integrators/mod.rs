@@ -22,7 +22,7 @@ mod system;
 mod verlet;
 
 pub use auto::{Active, Auto, AutoOptions};
-pub use choice::{Method, MethodSettingError, MethodSettings, MethodVisitor, Setting};
+pub use choice::{Method, MethodSettingError, MethodSettings, MethodVisitor, Reading, Setting};
 pub use dop853::{Dop853, Dop853Options};
 pub use dopri5::{Dopri5, Dopri5Options, Tolerance};
 pub use driver::{

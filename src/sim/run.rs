@@ -10,7 +10,8 @@ use super::records::{
 };
 use super::Progress;
 use crate::integrators::{
-    IntegrationError, Integrator, MethodVisitor, ResetAction, Solver, SolverOptions, StepOutcome,
+    IntegrationError, Integrator, MethodVisitor, Reading, ResetAction, Solver, SolverOptions,
+    StepOutcome,
 };
 use crate::scene::Scene;
 
@@ -206,9 +207,15 @@ fn run_grain_with_progress(
             simulate(self.scene, self.i, method, self.progress)
         }
     }
+    // A lone grain's output is read at its events and, with trajectories, at every sample.
+    let reading = if scene.trajectories_dt.is_some() {
+        Reading::EveryStep
+    } else {
+        Reading::AtEvents
+    };
     scene
         .integrator
-        .visit(Visit { scene, i, progress })
+        .visit_reading(reading, Visit { scene, i, progress })
         .map_err(|e| match e {
             Interrupt::Cancelled => SimError::Cancelled,
             Interrupt::Failed(source) => wrap(source),
