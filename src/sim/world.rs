@@ -300,7 +300,18 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             let next_release = self.releases.get(later).copied().unwrap_or(f64::INFINITY);
             let hi = (t + dt).min(t_last).min(next_release.max(t + 1e-9));
             self.check_releases(t)?;
-            self.window(t, hi)?;
+            if self.slots.len() >= 64 && rayon::current_num_threads() > 1 {
+                // On one of the pool's threads: the window's parallel parts (a few for each
+                // phase) are then shared out by work stealing from a worker instead of each
+                // being sent from outside the pool and waited for (a sleeping thread woken
+                // twice per part): measured 10 % less wall time on two threads at 3 000
+                // grains × 1 s (0.668 → 0.601 s, 0.684 → 0.610 s; fastest of 3 and 5 runs).
+                // The work and its order are the same either way.
+                let this = &mut self;
+                rayon::scope(move |_| this.window(t, hi))?;
+            } else {
+                self.window(t, hi)?;
+            }
             self.hand_on(sink);
             progress.add(hi - t, (self.hops_out - hops_reported) as u64);
             hops_reported = self.hops_out;
