@@ -882,12 +882,15 @@ fn dense_on_crossings_exports_contd8_only_on_crossing_steps() {
     let mut ctr = Counters::default();
     m.start(&Osc, 0.0, &[1.0, 0.0], &mut ctr).unwrap();
     let (mut crossing, mut other) = (0, 0);
+    let mut first = true;
     while Integrator::<Osc>::t(&m) < 6.0 {
         let y_start = Integrator::<Osc>::y(&m)[0];
         m.step(&Osc, 6.0, &mut ctr).unwrap();
         let d = DenseStep::<2>::of::<Osc>(&m);
         let (a, b) = (Integrator::<Osc>::t_prev(&m), Integrator::<Osc>::t(&m));
-        let crossed = y_start * Integrator::<Osc>::y(&m)[0] <= 0.0;
+        // The first step after the start gets the stages too (the driver's settle grace reads
+        // it; `a_geometric_rebound_into_the_next_bed_grain_…`).
+        let crossed = std::mem::take(&mut first) || y_start * Integrator::<Osc>::y(&m)[0] <= 0.0;
         let err = (0..=16)
             .map(|k| {
                 let t = a + (b - a) * k as f64 / 16.0;
@@ -903,8 +906,8 @@ fn dense_on_crossings_exports_contd8_only_on_crossing_steps() {
             assert_eq!(d.basis.terms, 4, "[{a}, {b}]");
         }
     }
-    // cos t changes sign at π/2 and 3π/2 on [0, 6].
-    assert_eq!(crossing, 2);
+    // cos t changes sign at π/2 and 3π/2 on [0, 6]; and the first step.
+    assert_eq!(crossing, 3);
     assert!(other > 2);
 }
 
@@ -962,4 +965,47 @@ fn a_lone_grain_without_trajectories_computes_dense_stages_only_at_events() {
         hops += a.hops.len();
     }
     assert!(hops > 100, "{hops} hops");
+}
+
+/// A rebound off a geometric bed grain that heads into the next bed grain (`w ≤ 0`) meets the
+/// bed guard twice in its first step: the reset leaves the gap a few 1e-15 m inside the first
+/// grain, the grain leaves it, and the step ends inside the second. The guard has the same
+/// sign at both ends, but the driver takes a fired guard's starting sign at `a + τ` (the
+/// settle grace after a reset, read on the continuous output) and so locates the second
+/// contact on that step: DOP853 must compute the dense stages on the first step after every
+/// (re)start. Before, such steps got the cubic Hermite and the contact moved by 1e-8 s, and
+/// every hop after it differed (found by a trial: 3 of 18 random geometric-bed scenes).
+/// Reference: the same scene with trajectory output (every step's stages computed).
+#[test]
+fn a_geometric_rebound_into_the_next_bed_grain_gives_the_same_hops_without_trajectories() {
+    use saltation::scene::SceneFile;
+    let text = "seed = 940092\nduration = 7.0\n[flow]\nshear_velocity = 0.2049884610908091\n\
+                depth = 0.09828833498223509\nslope = 0.02\n\
+                critical_shear_velocity = 0.06489973319372641\n[grains]\n\
+                diameter = 0.005782562792199089\ndensity = 2650.0\ncount = 3\n\
+                [grains.release]\nschedule = \"paper\"\ninterval = 0.25040678072471434\n\
+                jitter = 0.1\n[bed]\nmodel = \"geometric\"\nrestitution = 0.36328723188173007\n\
+                friction = 0.04608738200121626\non_stop = \"rest\"\n[integrator]\n\
+                atol = 7.842321004687748e-10\nmethod = \"dop853\"\nrtol = 0.008761719057137261\n";
+    let run = |extra: &str| {
+        let scene = SceneFile::parse(&format!("{text}{extra}"))
+            .unwrap()
+            .validate()
+            .unwrap();
+        saltation::sim::run_scene(&scene).unwrap()
+    };
+    let lean = run("");
+    let full = run("[output]\ntrajectories = true\ndt_out = 0.01\n");
+    let mut hops = 0;
+    for (i, (a, b)) in lean.grains.iter().zip(&full.grains).enumerate() {
+        assert_eq!(a.hops.len(), b.hops.len(), "grain {i}: as many hops");
+        for (k, (ha, hb)) in a.hops.iter().zip(&b.hops).enumerate() {
+            assert_eq!(ha, hb, "grain {i}, hop {k}: the same hop, bit for bit");
+        }
+        assert_eq!(a.integrator.steps_accepted, b.integrator.steps_accepted);
+        assert_eq!(a.integrator.steps_rejected, b.integrator.steps_rejected);
+        assert!(a.integrator.rhs_evals < b.integrator.rhs_evals);
+        hops += a.hops.len();
+    }
+    assert!(hops > 60, "{hops} hops");
 }

@@ -248,7 +248,10 @@ pub struct Dop853Options {
     pub dense_output: bool,
     /// With [`Dop853Options::dense_output`]: compute the three extra stages only on the
     /// accepted steps across which one of the system's guards changes sign, is zero at an end
-    /// or is not finite (default `false`). Those are the only steps whose continuous output
+    /// or is not finite, and on the first accepted step after every start or restart (the
+    /// driver reads that step's output at the end of its settle grace, and a guard that fired
+    /// at the reset can cross again with one sign at both ends) (default `false`). Those are
+    /// the only steps whose continuous output
     /// [`super::Solver`] reads when it locates events with `EventOptions::samples = 0` and the
     /// caller neither interpolates nor exports the output — a solve read only at its events and
     /// its end, such as the canonical problems ([`crate::studies::canonical`]). On the other
@@ -533,9 +536,14 @@ impl Dop853 {
         self.facold = 1e-4;
         self.n_acc = 0;
         if !self.g.is_empty() {
+            // The first step after a (re)start always gets the dense stages: the driver reads
+            // its output at `t + τ` (the settle grace) and takes the starting sign of a guard
+            // that fired (or is zero) there, not at `t`. A reset leaves such a guard a
+            // rounding error on either side of zero, so the sign at `t` says nothing: a
+            // geometric-bed rebound into the next bed grain crosses the bed guard on that step
+            // with the same sign at both ends. NaN reads as a crossing.
             let m = self.g.len() / 2;
-            sys.guards(t, yr, &mut self.g[..m]);
-            ctr.guard_evals += 1;
+            self.g[..m].fill(f64::NAN);
         }
         check_finite(t, f)
     }
