@@ -441,3 +441,46 @@ fn simultaneous_bed_and_pair_events_grain_b() {
     assert!((b.t_impact - a.t_impact - asym).abs() < 2e-12);
     assert!((a.t_impact - t_b).abs() < 1e-11, "{} vs {t_b}", a.t_impact);
 }
+
+/// The smallest documented `atol` (1e-100, `scene::limits::ATOL`) on a grain released at
+/// t = 0.3 s, as every grain after the first in a paper or uniform schedule is. The release
+/// state has `w = 0`, so Hairer's initial-step heuristic scales that component by atol alone
+/// and proposes h ≈ 2e-86 s, a step that does not move t = 0.3 (its ulp is 5.6e-17): every
+/// adaptive method stopped at once with "step size too small at t = 3e-1 s" (found by a trial;
+/// at rtol 1e-6 already from atol 1e-25). At t = 0 the same step advances t, so the grain
+/// released at t = 0 ran. Reference: that grain at t = 0; the flow does not depend on time, so
+/// the late grain makes the same hops 0.3 s later (within the tolerance, rtol 1e-12).
+#[test]
+fn smallest_atol_on_a_grain_released_after_t0() {
+    let text = |t: f64, method: &str| {
+        format!(
+            "duration = 2.0\n[flow]\nshear_velocity = 0.0429\ndepth = 0.05\n\
+             critical_shear_velocity = 0.0168\n[grains]\ndiameter = 0.006\ndensity = 1080.0\n\
+             [grains.release]\nschedule = \"list\"\n[[grains.release.grain]]\nt = {t}\n\
+             x = 0.0\nheight = 0.5\n[integrator]\nmethod = \"{method}\"\nrtol = 1e-12\n\
+             atol = 1e-100\n"
+        )
+    };
+    for method in ["dopri5", "dop853", "rodas", "auto"] {
+        let early = simulate_scene(&scene(&text(0.0, method))).unwrap();
+        let late =
+            simulate_scene(&scene(&text(0.3, method))).unwrap_or_else(|e| panic!("{method}: {e}"));
+        let (a, b): (Vec<_>, Vec<_>) = (early.run.hops().collect(), late.run.hops().collect());
+        assert!(a.len() >= 4, "{method}: {} hops", a.len());
+        assert_eq!(a.len(), b.len(), "{method}");
+        for (ha, hb) in a.iter().zip(&b) {
+            assert!(
+                (hb.t_impact - 0.3 - ha.t_impact).abs() < 1e-9,
+                "{method}: {ha:?} {hb:?}"
+            );
+            assert!(
+                (hb.sh - ha.sh).abs() < 1e-9 * 0.006,
+                "{method}: {ha:?} {hb:?}"
+            );
+            assert!(
+                (hb.sl - ha.sl).abs() < 1e-9 * 0.006,
+                "{method}: {ha:?} {hb:?}"
+            );
+        }
+    }
+}

@@ -66,7 +66,8 @@ pub(crate) struct HinitRows<'a> {
 
 /// Hairer's initial step (`HINIT` of dopri5.f and dop853.f) for a method whose error estimate
 /// has order `order` (`IORD`): `h` with `h^order · max(‖f‖, ‖f'‖) = 0.01` in the scaled norm,
-/// at most 100 times the Euler-based guess and `h_max`. One RHS evaluation.
+/// at most 100 times the Euler-based guess and `h_max`, at least `100 ε |t|` (not in HINIT:
+/// a smaller step does not move t). One RHS evaluation.
 pub(crate) fn initial_step<S: System + ?Sized>(
     sys: &S,
     t: f64,
@@ -114,7 +115,15 @@ pub(crate) fn initial_step<S: System + ?Sized>(
     } else {
         (0.01 / der12).powf(1.0 / order as f64)
     };
-    (100.0 * h).min(h1).min(h_max)
+    // At least 100 ulp of t: a component that starts at 0 (a grain's w at its release) is
+    // scaled by atol alone, and a tiny atol (the documented range goes to 1e-100) gives an h
+    // below the resolution of t (h ≈ 2e-86 s at t = 0.3 s), which every method refuses at
+    // once as too small (`0.1 h ≤ ε t`). Such a step is accepted: that component's scale
+    // grows with it (rtol times its new value).
+    (100.0 * h)
+        .min(h1)
+        .max(100.0 * f64::EPSILON * t.abs())
+        .min(h_max)
 }
 
 /// The constants of Hairer's PI step-size controller with Gustafsson's predictive term, as
