@@ -299,13 +299,6 @@ fn variants() -> Vec<(String, String)> {
             ],
         ),
         t(
-            "mean velocity, roughness left out",
-            &[
-                ("roughness = \"rough\" ", "# "),
-                ("# mean_velocity = 0.603", "mean_velocity = 0.603"),
-            ],
-        ),
-        t(
             "given",
             &[
                 ("roughness = \"rough\"", "roughness = \"given\""),

@@ -235,3 +235,44 @@ fn invalid_scenes_through_the_binary() {
         );
     }
 }
+
+/// A refused value is named by the key the user wrote (found by a trial): z0 set by a
+/// roughness height is reported as `flow.roughness_height`, not as `flow.z0` (a key the scene
+/// does not hold), with the bound in round numbers; a mean velocity under the default
+/// roughness is refused, not ignored; a listed grain too large for the depth names itself.
+#[test]
+fn refusals_name_the_key_written() {
+    let err = Scene::from_toml(&with(
+        "# roughness_height = 0.006",
+        "roughness_height = 10.0",
+    ))
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("flow.roughness_height"), "{err}");
+    // z0 = ks/30 = 10/30 m, printed to six digits, as the bound (not 0.004200000000000001).
+    assert!(err.contains("z0 = 0.333333 m"), "{err}");
+    assert!(!err.contains("00000000"), "{err}");
+    assert_eq!(
+        field_of(
+            &with("# mean_velocity = 0.603", "mean_velocity = 0.603").replacen(
+                "roughness = \"rough\"",
+                "# roughness left out",
+                1
+            )
+        ),
+        "flow.mean_velocity, flow.roughness"
+    );
+    let big = "duration = 1.0\n[flow]\nshear_velocity = 0.0429\ndepth = 0.05\n[grains]\n\
+               diameter = 0.006\n[grains.release]\nschedule = \"list\"\n\
+               [[grains.release.grain]]\nt = 0.0\nx = 0.0\nheight = 0.5\n\
+               [[grains.release.grain]]\nt = 0.0\nx = 1.0\nheight = 0.5\ndiameter = 0.06\n";
+    let err = Scene::from_toml(big).unwrap_err().to_string();
+    assert!(
+        err.contains("flow.depth") && err.contains("grain 1"),
+        "{err}"
+    );
+    assert!(
+        err.contains("grains.release.grain[1].diameter = 0.06 m"),
+        "{err}"
+    );
+}

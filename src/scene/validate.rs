@@ -392,16 +392,29 @@ fn flow(
         .map(|h| range("flow.depth", h, limits::DEPTH))
         .transpose()?;
     if let Some(h) = depth {
-        let d_max = releases
+        // The largest grain, and which listed grain it is (`None`: the scene's own size).
+        let (who, d_max) = releases
             .iter()
-            .filter_map(|r| r.grain.map(|g| g.diameter))
-            .fold(diameter, f64::max);
+            .enumerate()
+            .filter_map(|(i, r)| r.grain.map(|g| (Some(i), g.diameter)))
+            .fold((None, diameter), |a, b| if b.1 > a.1 { b } else { a });
         let needed = geometry.takeoff_height(d_max) + 0.5 * d_max;
         if h <= needed {
+            // A listed grain larger than the scene's names itself (a trial saw only
+            // `flow.depth` for a list grain of 0.06 m in 0.05 m of water).
+            let whose = match who {
+                Some(i) => {
+                    format!(" of grain {i} (grains.release.grain[{i}].diameter = {d_max} m)")
+                }
+                None => String::new(),
+            };
             return Err(invalid(
                 "flow.depth",
                 h,
-                &format!("must exceed the crest level plus one grain diameter ({needed} m)"),
+                &format!(
+                    "must exceed the crest level plus one grain diameter{whose} ({} m)",
+                    six_digits(needed)
+                ),
             ));
         }
     }
@@ -478,12 +491,18 @@ fn flow(
             ),
         });
     }
-    if fl.mean_velocity.is_some() && roughness_name != "fitted" && fl.roughness.is_some() {
+    // Also when `roughness` is left out (it defaults to "rough"): a mean velocity that the
+    // scene would not use was accepted and ignored, and a user who forgot `roughness =
+    // "fitted"` got the default z0 without a word (found by a trial).
+    if fl.mean_velocity.is_some() && roughness_name != "fitted" {
+        let got = if fl.roughness.is_some() {
+            format!("got \"{roughness_name}\"")
+        } else {
+            "roughness is left out: \"rough\", z0 = ks/30".to_string()
+        };
         return Err(SceneError::Contradiction {
             fields: "flow.mean_velocity, flow.roughness",
-            reason: format!(
-                "mean_velocity is used only with roughness = \"fitted\" (got \"{roughness_name}\")"
-            ),
+            reason: format!("mean_velocity is used only with roughness = \"fitted\" ({got})"),
         });
     }
     let profile = LogLaw::with_roughness(
@@ -501,12 +520,31 @@ fn flow(
             &e.to_string(),
         )
     })?;
-    if profile.z0 >= geometry.crest_level + 0.5 * diameter {
-        return Err(invalid(
-            "flow.z0",
-            profile.z0,
-            "must lie below the grain centre at take-off (crest level + D/2)",
-        ));
+    let centre = geometry.crest_level + 0.5 * diameter;
+    if profile.z0 >= centre {
+        // Named by the key that set z0 (a roughness height the user gave was reported as
+        // `flow.z0`, a key not in the scene; found by a trial).
+        let reason = |what: &str| {
+            format!(
+                "{what}z0 = {} m, which must lie below the grain centre at take-off (crest \
+                 level + D/2 = {} m)",
+                six_digits(profile.z0),
+                six_digits(centre)
+            )
+        };
+        return Err(match roughness {
+            Roughness::Given(z0) => invalid("flow.z0", z0, &reason("")),
+            Roughness::FittedToMeanVelocity(u) => invalid(
+                "flow.mean_velocity",
+                u,
+                &reason("gives (fitted to the mean velocity) "),
+            ),
+            Roughness::Rough | Roughness::VanRijn => invalid(
+                "flow.roughness_height",
+                ks,
+                &reason(&format!("gives (roughness = \"{roughness_name}\") ")),
+            ),
+        });
     }
     // The surface: reflecting (the profile keeps its depth: velocity cap, reflections) or
     // absent (the depth has set u* and any fitted z0; the log law goes on above it).
@@ -1011,11 +1049,8 @@ fn filled(file: &SceneFile, scene: &Scene) -> SceneFile {
     }
     fl.kappa = Some(scene.flow.kappa);
     fl.roughness_height.get_or_insert(b.geometry.diameter);
-    // A mean velocity under the default roughness is accepted (and unused) only while
-    // `roughness` is absent: writing `roughness = "rough"` would make it a contradiction.
-    if fl.mean_velocity.is_none() {
-        fl.roughness.get_or_insert_with(|| "rough".into());
-    }
+    // A mean velocity comes only with roughness = "fitted" (refused otherwise).
+    fl.roughness.get_or_insert_with(|| "rough".into());
 
     let c = &mut f.collision;
     match scene.collision {
@@ -1386,4 +1421,10 @@ fn check_work(scene: &Scene) -> Result<(), SceneError> {
         }
     }
     Ok(())
+}
+
+/// `x` rounded to six significant digits, for a bound in a message (`0.0042`, not the sum's
+/// `0.004200000000000001`).
+fn six_digits(x: f64) -> f64 {
+    format!("{x:.5e}").parse().unwrap_or(x)
 }
