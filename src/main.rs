@@ -892,8 +892,22 @@ fn load_scene(path: &Path, seed: Option<u64>) -> anyhow::Result<Scene> {
     if let Some(s) = seed {
         file.seed = Some(s);
     }
-    file.validate()
-        .with_context(|| format!("{}", path.display()))
+    let scene = file
+        .validate()
+        .with_context(|| format!("{}", path.display()));
+    drop((text, file));
+    release_free_memory();
+    scene
+}
+
+/// Hands the allocator's free memory back to the system (glibc: `malloc_trim(0)`, which
+/// releases free pages in the middle of the heap too, not only at its top).
+fn release_free_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: `malloc_trim` only walks the allocator's own free lists.
+    unsafe {
+        libc::malloc_trim(0);
+    }
 }
 
 fn run_scene(path: &Path, out: &Path, seed: Option<u64>) -> anyhow::Result<()> {
