@@ -192,17 +192,70 @@ pub struct GrainSystem {
     awaiting_takeoff: bool,
 }
 
-crate::clone_reusing!(impl for GrainSystem {
-    flight,
-    consts,
-    particle,
-    rng_word_pos,
-    hop,
-    hops,
-    counters,
-    resting,
-    awaiting_takeoff,
-});
+// Field by field, reusing the destination's buffers, as `clone_reusing!` does, except that the
+// hop buffer is sized to its hops and no more (`clone_hops`). Both list every field (an
+// exhaustive destructuring: a field added to the struct and not here is a compile error).
+impl Clone for GrainSystem {
+    fn clone(&self) -> Self {
+        let Self {
+            flight,
+            consts,
+            particle,
+            rng_word_pos,
+            hop,
+            hops,
+            counters,
+            resting,
+            awaiting_takeoff,
+        } = self;
+        // `Vec::clone` allocates exactly `len`.
+        Self {
+            flight: Arc::clone(flight),
+            consts: Arc::clone(consts),
+            particle: *particle,
+            rng_word_pos: *rng_word_pos,
+            hop: *hop,
+            hops: hops.clone(),
+            counters: *counters,
+            resting: *resting,
+            awaiting_takeoff: *awaiting_takeoff,
+        }
+    }
+
+    fn clone_from(&mut self, src: &Self) {
+        let Self {
+            flight,
+            consts,
+            particle,
+            rng_word_pos,
+            hop,
+            hops,
+            counters,
+            resting,
+            awaiting_takeoff,
+        } = src;
+        self.flight.clone_from(flight);
+        self.consts.clone_from(consts);
+        self.particle = *particle;
+        self.rng_word_pos = *rng_word_pos;
+        self.hop = *hop;
+        clone_hops(&mut self.hops, hops);
+        self.counters = *counters;
+        self.resting = *resting;
+        self.awaiting_takeoff = *awaiting_takeoff;
+    }
+}
+
+/// `dst = src`, reusing `dst`'s buffer when it is large enough and otherwise sizing it to
+/// `src` exactly. Memory (issue 12): `Vec`'s own `clone_from` (and `push`) grows a buffer to
+/// at least 4 records (544 B), and the many-grain world's checkpoints copy a grain's one or
+/// two hops not yet handed on at every window: 10.9 MB of hop buffers at the peak of the
+/// 30 000-grain strip (0.2 s, massif), most of it room for records never written.
+pub(crate) fn clone_hops(dst: &mut Vec<HopRecord>, src: &[HopRecord]) {
+    dst.clear();
+    dst.reserve_exact(src.len());
+    dst.extend_from_slice(src);
+}
 
 /// Draws of one contact's normal before giving up on shadowing.
 const MAX_SHADOW_DRAWS: u32 = 100;
@@ -286,6 +339,8 @@ impl GrainSystem {
         let h = self.hop;
         let duration = t - h.t0;
         let sl = y[0] - h.x0;
+        // Room for this hop only (`clone_hops`): a grain holds one or two hops at a time.
+        self.hops.reserve_exact(1);
         self.hops.push(HopRecord {
             particle: self.particle,
             hop: h.index,

@@ -225,11 +225,22 @@ impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
         if path.basis.h == 0.0 {
             return;
         }
-        self.record.push(Piece {
+        self.push_piece(Piece {
             t_a: t0,
             t_b: t,
             path,
         });
+    }
+
+    /// Appends `p` to the record, growing it by one piece when it is full. Memory (issue 12):
+    /// `Vec::push` grows a record of one piece to four (512 B), where a grain's record mostly
+    /// holds two or three (the piece that ends at the checkpoint and the steps after it); the
+    /// record's length is bounded over a run, so it grows a few times per grain, not per step.
+    fn push_piece(&mut self, p: Piece) {
+        if self.record.len() == self.record.capacity() {
+            self.record.reserve_exact(1);
+        }
+        self.record.push(p);
     }
 
     /// Records an event at `t` that reset the state: the step's piece ends at `t` (the step was
@@ -248,7 +259,7 @@ impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
             _ => {
                 let path = Path::of(m);
                 if path.basis.h != 0.0 && t0 < t {
-                    self.record.push(Piece {
+                    self.push_piece(Piece {
                         t_a: t0,
                         t_b: t,
                         path,
@@ -257,7 +268,7 @@ impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
             }
         }
         if let Some(a) = after {
-            self.record.push(Piece::point(t, a));
+            self.push_piece(Piece::point(t, a));
         }
     }
 
@@ -358,6 +369,7 @@ impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
         let n = self.cp_now.system().hops.len();
         if n > 0 {
             let live = &mut self.live.system_mut().hops;
+            self.hops.reserve_exact(n);
             self.hops.extend(live.drain(..n));
             if live.is_empty() {
                 *live = Vec::new();
