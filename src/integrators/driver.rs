@@ -120,8 +120,8 @@ crate::clone_reusing!(impl for EventRecord {
     zeno,
 });
 
-/// What [`Solver::last_event`] shows before any event (and in a checkpoint taken between
-/// steps).
+/// What [`Solver::last_event`] shows when the last [`Solver::step`] handled no event (and in a
+/// checkpoint taken between steps).
 static NO_EVENT: EventRecord = EventRecord {
     t: f64::NAN,
     fired: Vec::new(),
@@ -131,23 +131,40 @@ static NO_EVENT: EventRecord = EventRecord {
     zeno: false,
 };
 
+thread_local! {
+    /// Event records of the solvers this thread stepped, free for the next event. A solver
+    /// holds a record only from an event until its next step (memory, issue 12: 30 000 grains'
+    /// live solvers each held one, about 260 B with its buffers, 7.9 MB of the 30 000-grain
+    /// strip's heap, where a few percent of them hold one between windows).
+    #[allow(clippy::vec_box)]
+    static RECORD_POOL: std::cell::RefCell<Vec<Box<EventRecord>>> =
+        const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// Most records a thread's pool keeps: records taken on one thread may be given back on
+/// another, and a pool that only receives stays bounded (the rest are freed).
+const RECORD_POOL_MAX: usize = 64;
+
 impl EventRecord {
-    /// No event, no buffers (sized at the first event).
-    fn empty() -> Box<Self> {
-        Box::new(Self {
-            t: f64::NAN,
-            ..Self::default()
+    /// A record from this thread's pool (its buffers sized by an earlier event), or a new one
+    /// with no buffers (sized at its first event). Its contents are stale: the event handling
+    /// overwrites every field.
+    fn take() -> Box<Self> {
+        RECORD_POOL.with_borrow_mut(|p| p.pop()).unwrap_or_else(|| {
+            Box::new(Self {
+                t: f64::NAN,
+                ..Self::default()
+            })
         })
     }
 
-    /// No event: what a checkpoint taken between steps reports (its buffers kept).
-    fn clear(&mut self) {
-        self.t = f64::NAN;
-        self.fired.clear();
-        self.y_before.clear();
-        self.y_after.clear();
-        self.action = None;
-        self.zeno = false;
+    /// Gives `rec` back to this thread's pool.
+    fn give_back(rec: Box<Self>) {
+        RECORD_POOL.with_borrow_mut(|p| {
+            if p.len() < RECORD_POOL_MAX {
+                p.push(rec);
+            }
+        });
     }
 }
 
@@ -316,9 +333,10 @@ enum Status {
 ///   older ones can never be part of a trip again (every later event is more than the window
 ///   after them), so a checkpoint without them trips exactly when the original would.
 ///
-/// The per-guard state is inline (up to 4 guards, on the heap beyond); the event record is
-/// boxed, made at the first event. `clone_from` reuses the destination's buffers: a checkpoint
-/// allocates nothing once sized.
+/// The per-guard state is inline (up to 4 guards, on the heap beyond). The event record is
+/// borrowed from a per-thread pool at an event and given back at the next step (a stopped
+/// solver keeps its stop's), so a solver between steps mostly holds none. `clone_from`
+/// reuses the destination's buffers: a checkpoint allocates nothing once sized.
 pub struct Solver<S: System, I: Integrator<S>> {
     system: S,
     method: I,
@@ -337,7 +355,8 @@ pub struct Solver<S: System, I: Integrator<S>> {
     settle_pending: bool,
     scan_from: f64,
     scan_pending: bool,
-    /// `None` before the first event and in a checkpoint taken between steps.
+    /// The event the last [`Solver::step`] handled (borrowed from the pool); `None` when it
+    /// handled none, and in a checkpoint taken between steps.
     record: Option<Box<EventRecord>>,
     /// The Zeno guard's memory: the times of the last state-changing events (at most
     /// `max_events`, in time order) that a later one could trip with, i.e. within the window
@@ -435,9 +454,12 @@ impl<S: System + Clone, I: Integrator<S> + Clone> Clone for Solver<S, I> {
         self.scan_from = *scan_from;
         self.scan_pending = *scan_pending;
         if last_step || *status == Status::Stopped {
+            if self.record.is_none() && record.is_some() {
+                self.record = Some(EventRecord::take());
+            }
             self.record.clone_from(record);
-        } else if let Some(r) = &mut self.record {
-            r.clear();
+        } else if let Some(r) = self.record.take() {
+            EventRecord::give_back(r);
         }
         self.zeno_times.clear();
         self.zeno_times.extend_from_slice(&zeno_times[stale..]);
@@ -521,14 +543,7 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
             settle_pending: false,
             scan_from: t0,
             scan_pending: false,
-            record: Some(Box::new(EventRecord {
-                t: f64::NAN,
-                fired: Vec::with_capacity(n_ev),
-                y_before: vec![0.0; n],
-                y_after: vec![0.0; n],
-                action: None,
-                zeno: false,
-            })),
+            record: None,
             zeno_times: Vec::with_capacity(zeno_cap.min(4)),
             scratch: None,
         };
@@ -580,7 +595,10 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
     pub fn counters(&self) -> Counters {
         self.ctr
     }
-    /// The last handled event.
+    /// The event the last [`Solver::step`] handled (for [`StepOutcome::Event`] and
+    /// [`StepOutcome::Stopped`]; a stopped solver keeps its stop's). After a step that handled
+    /// none, and before any, a record with `t = NaN` and no guard fired: read it after the
+    /// step that returned the event.
     pub fn last_event(&self) -> &EventRecord {
         self.record.as_deref().unwrap_or(&NO_EVENT)
     }
@@ -660,6 +678,13 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
 
     /// Advances by at most one step; says why it stopped.
     pub fn step(&mut self) -> Result<StepOutcome, IntegrationError> {
+        // The previous step's event record is done with (a stopped solver reports its stop
+        // again and keeps it).
+        if self.status != Status::Stopped {
+            if let Some(r) = self.record.take() {
+                EventRecord::give_back(r);
+            }
+        }
         let outcome = self.step_inner();
         if let Some(sc) = self.scratch.take() {
             Scratch::give_back(sc);
@@ -889,7 +914,7 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
         }
         // Every guard whose root lies within the tolerance of the earliest fires with it.
         let mut t_event = t_min;
-        let rec = self.record.get_or_insert_with(EventRecord::empty);
+        let rec = self.record.get_or_insert_with(EventRecord::take);
         rec.fired.clear();
         let sc = sc!(self);
         for k in 0..self.n_ev {
@@ -929,7 +954,7 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
     }
 
     fn handle_event(&mut self, t_event: f64) -> Result<StepOutcome, IntegrationError> {
-        let mut rec = self.record.take().unwrap_or_else(EventRecord::empty);
+        let mut rec = self.record.take().unwrap_or_else(EventRecord::take);
         let outcome = self.handle_event_with(&mut rec, t_event);
         self.record = Some(rec);
         outcome
