@@ -229,12 +229,16 @@ impl<T: Copy, const N: usize> Clone for Small<T, N> {
     }
 }
 
-/// The driver's scratch: values that live only within one [`Solver::step`] (the sub-interval
-/// ends of the scan, the root finder's brackets and states). Not a solver's own: borrowed
-/// from a per-thread pool for the duration of a step that scans (the solvers a thread steps
-/// one after the other share one), so neither a solver nor its checkpoints hold any.
+/// The driver's scratch: values that live only while a step is scanned (the guards at the
+/// step's end, the sub-interval ends of the scan, the root finder's brackets and states). Not
+/// a solver's own: borrowed from a per-thread pool for the duration of a step that scans, and
+/// kept only while the rest of a step is still to be scanned after an observed event (the
+/// solvers a thread steps one after the other share one), so a solver between steps and its
+/// checkpoints hold none.
 #[derive(Debug)]
 struct Scratch {
+    /// Guard values at the end of the step being scanned.
+    g_end: Small<f64, 4>,
     g_lo: Small<f64, 4>,
     g_hi: Small<f64, 4>,
     g_mid: Small<f64, 4>,
@@ -265,12 +269,21 @@ impl Scratch {
         sc
     }
 
+    /// A scratch from the pool holding `self`'s guards at the step's end (for a clone of a
+    /// solver whose last step is partly scanned).
+    fn with_g_end(&self) -> Box<Self> {
+        let mut sc = Self::take(self.y_tmp.len(), self.g_end.len());
+        sc.g_end.clone_from(&self.g_end);
+        sc
+    }
+
     fn give_back(sc: Box<Self>) {
         SCRATCH_POOL.with_borrow_mut(|p| p.push(sc));
     }
 
     fn new(n: usize, n_ev: usize) -> Self {
         Self {
+            g_end: Small::filled(0.0, n_ev),
             g_lo: Small::filled(0.0, n_ev),
             g_hi: Small::filled(0.0, n_ev),
             g_mid: Small::filled(0.0, n_ev),
@@ -283,7 +296,8 @@ impl Scratch {
     }
 }
 
-/// The scratch of a solver that is scanning (taken by [`Solver::step`] before any scan).
+/// The scratch of a solver that is scanning (taken by [`Solver::step`] before any scan, held
+/// while `scan_pending`).
 macro_rules! sc {
     ($s:expr) => {
         $s.scratch
@@ -319,8 +333,9 @@ enum Status {
 /// - **state**: the method's point and memory ([`Integrator::checkpoint_from`]), the end time,
 ///   the counters, the guards' values, last signs and grace flags where the unscanned part of
 ///   the last step begins, the Zeno guard's recent events, and the system;
-/// - **not held, scratch**: the scan's sub-interval values, the root finder's brackets and
-///   states, borrowed from a per-thread pool for the duration of a step;
+/// - **not held, scratch**: the guards at the end of the step being scanned, the scan's
+///   sub-interval values, the root finder's brackets and states, borrowed from a per-thread
+///   pool for the duration of a step (and kept while its rest is still to be scanned);
 /// - **the last step**, copied only while it is partly scanned (after an observed event, its
 ///   rest still to be scanned): the method's continuous output of that step and the record of
 ///   its last event. A clone taken between steps has a zero-length last step at its point (as
@@ -345,13 +360,12 @@ pub struct Solver<S: System, I: Integrator<S>> {
     opts: Arc<SolverOptions>,
     ctr: Counters,
     status: Status,
-    n_ev: usize,
+    /// Number of guards (`u32`: it packs with the flags).
+    n_ev: u32,
     /// Each guard's direction filter, last sign and grace flag.
     guard: Small<Guard, 4>,
     /// Guard values at `scan_from` (where the unscanned part of the last step begins).
     g_start: Small<f64, 4>,
-    /// Guard values at the end of the last step (while it is being scanned).
-    g_end: Small<f64, 4>,
     settle_pending: bool,
     scan_from: f64,
     scan_pending: bool,
@@ -362,7 +376,8 @@ pub struct Solver<S: System, I: Integrator<S>> {
     /// `max_events`, in time order) that a later one could trip with, i.e. within the window
     /// of the latest (see `zeno_check`).
     zeno_times: Vec<f64>,
-    /// Borrowed from the pool during a step that scans, `None` otherwise.
+    /// Borrowed from the pool during a step that scans and while `scan_pending` (it holds the
+    /// guards at the step's end), `None` otherwise.
     scratch: Option<Box<Scratch>>,
 }
 
@@ -381,13 +396,12 @@ impl<S: System + Clone, I: Integrator<S> + Clone> Clone for Solver<S, I> {
             n_ev,
             guard,
             g_start,
-            g_end,
             settle_pending,
             scan_from,
             scan_pending,
             record,
             zeno_times,
-            scratch: _,
+            scratch,
         } = self;
         let last_step = *scan_pending;
         // A stopped solver reports its stop again (`step` returns `Stopped`): keep its record.
@@ -407,13 +421,16 @@ impl<S: System + Clone, I: Integrator<S> + Clone> Clone for Solver<S, I> {
             n_ev: *n_ev,
             guard: guard.clone(),
             g_start: g_start.clone(),
-            g_end: g_end.clone(),
             settle_pending: *settle_pending,
             scan_from: *scan_from,
             scan_pending: *scan_pending,
             record,
             zeno_times: zeno_times[stale..].to_vec(),
-            scratch: None,
+            // While the last step is partly scanned, the guards at its end.
+            scratch: scratch
+                .as_deref()
+                .filter(|_| last_step)
+                .map(|sc| sc.with_g_end()),
         }
     }
 
@@ -428,13 +445,12 @@ impl<S: System + Clone, I: Integrator<S> + Clone> Clone for Solver<S, I> {
             n_ev,
             guard,
             g_start,
-            g_end,
             settle_pending,
             scan_from,
             scan_pending,
             record,
             zeno_times,
-            scratch: _,
+            scratch,
         } = src;
         let last_step = *scan_pending;
         let stale = if last_step { 0 } else { src.zeno_stale() };
@@ -449,7 +465,17 @@ impl<S: System + Clone, I: Integrator<S> + Clone> Clone for Solver<S, I> {
         self.n_ev = *n_ev;
         self.guard.clone_from(guard);
         self.g_start.clone_from(g_start);
-        self.g_end.clone_from(g_end);
+        match scratch.as_deref().filter(|_| last_step) {
+            Some(sc) => {
+                let mine = self.scratch.get_or_insert_with(|| sc.with_g_end());
+                mine.g_end.clone_from(&sc.g_end);
+            }
+            None => {
+                if let Some(sc) = self.scratch.take() {
+                    Scratch::give_back(sc);
+                }
+            }
+        }
         self.settle_pending = *settle_pending;
         self.scan_from = *scan_from;
         self.scan_pending = *scan_pending;
@@ -511,6 +537,7 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
         let mut ctr = Counters::default();
         method.start(&system, t0, y0, &mut ctr)?;
         let n_ev = system.n_events();
+        let n_ev_u32 = u32::try_from(n_ev).expect("fewer than 2^32 guards");
         let mut guard = Small::filled(
             Guard {
                 dir: Direction::Both,
@@ -536,10 +563,9 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
             opts,
             ctr,
             status: Status::Running,
-            n_ev,
+            n_ev: n_ev_u32,
             guard,
             g_start: Small::filled(0.0, n_ev),
-            g_end: Small::filled(0.0, n_ev),
             settle_pending: false,
             scan_from: t0,
             scan_pending: false,
@@ -655,6 +681,9 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
         let t = self.method.t();
         self.method.restart(&self.system, t, y, &mut self.ctr)?;
         self.scan_pending = false;
+        if let Some(sc) = self.scratch.take() {
+            Scratch::give_back(sc);
+        }
         self.guards_at_current();
         if self.status == Status::Stopped {
             self.status = Status::Running;
@@ -668,7 +697,7 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
                 .guards(self.method.t(), self.method.y(), &mut self.g_start);
             self.ctr.guard_evals += 1;
             self.scan_from = self.method.t();
-            for k in 0..self.n_ev {
+            for k in 0..self.n_ev as usize {
                 self.guard[k].sign = sign0(self.g_start[k]) as i8;
                 self.guard[k].settling = self.g_start[k] == 0.0;
             }
@@ -686,8 +715,12 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
             }
         }
         let outcome = self.step_inner();
-        if let Some(sc) = self.scratch.take() {
-            Scratch::give_back(sc);
+        // Kept while the rest of the step is still to be scanned (it holds the guards at the
+        // step's end).
+        if !self.scan_pending {
+            if let Some(sc) = self.scratch.take() {
+                Scratch::give_back(sc);
+            }
         }
         outcome
     }
@@ -733,17 +766,19 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
             if self.n_ev == 0 {
                 return Ok(StepOutcome::Advanced);
             }
+            let sc = self
+                .scratch
+                .insert(Scratch::take(self.method.y().len(), self.n_ev as usize));
             self.system
-                .guards(self.method.t(), self.method.y(), &mut self.g_end);
+                .guards(self.method.t(), self.method.y(), &mut sc.g_end);
             self.ctr.guard_evals += 1;
             self.scan_from = self.method.t_prev();
             self.scan_pending = true;
         }
-        self.scratch = Some(Scratch::take(self.method.y().len(), self.n_ev));
         match self.scan() {
             None => {
                 self.scan_pending = false;
-                std::mem::swap(&mut self.g_start, &mut self.g_end);
+                std::mem::swap(&mut self.g_start, &mut sc!(self).g_end);
                 self.scan_from = self.method.t();
                 Ok(StepOutcome::Advanced)
             }
@@ -811,7 +846,8 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
         let start = lo;
         for j in 1..=m + 1 {
             let hi = if j == m + 1 {
-                sc!(self).g_hi.copy_from_slice(&self.g_end);
+                let sc = sc!(self);
+                sc.g_hi.copy_from_slice(&sc.g_end);
                 b
             } else {
                 let s = start + (b - start) * j as f64 / (m + 1) as f64;
@@ -832,7 +868,7 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
     fn interval_crosses(&mut self, settle: bool) -> bool {
         let sc = sc!(self);
         let mut any = false;
-        for k in 0..self.n_ev {
+        for k in 0..self.n_ev as usize {
             let st = if sc.g_lo[k] == 0.0 {
                 f64::from(self.guard[k].sign)
             } else {
@@ -847,7 +883,7 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
             any |= sc.crossed[k].is_some();
         }
         if !any {
-            for k in 0..self.n_ev {
+            for k in 0..self.n_ev as usize {
                 if sc.g_hi[k] != 0.0 {
                     self.guard[k].sign = sign0(sc.g_hi[k]) as i8;
                 }
@@ -867,14 +903,14 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
     /// event itself, so the excursion is seen.)
     fn locate_all(&mut self, lo: f64, hi: f64, tol: f64, settle: bool) -> f64 {
         let mut hi = hi;
-        for _ in 0..=self.n_ev {
+        for _ in 0..=self.n_ev as usize {
             let t_event = self.locate_earliest(lo, hi, tol);
             if !(t_event < hi) {
                 return t_event;
             }
             self.eval_guards_at(t_event, Buf::Mid);
             let sc = sc!(self);
-            let missed = (0..self.n_ev).any(|k| {
+            let missed = (0..self.n_ev as usize).any(|k| {
                 sc.crossed[k].is_none()
                     && !(settle && self.guard[k].settling)
                     && self.guard[k]
@@ -887,7 +923,7 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
             }
             hi = t_event;
             sc.g_hi.copy_from_slice(&sc.g_mid);
-            for k in 0..self.n_ev {
+            for k in 0..self.n_ev as usize {
                 sc.crossed[k] = if settle && self.guard[k].settling {
                     None
                 } else {
@@ -900,7 +936,7 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
 
     fn locate_earliest(&mut self, lo: f64, hi: f64, tol: f64) -> f64 {
         let mut t_min = f64::INFINITY;
-        for k in 0..self.n_ev {
+        for k in 0..self.n_ev as usize {
             let sc = sc!(self);
             if sc.crossed[k].is_some() {
                 let (ga, gb) = (sc.g_lo[k], sc.g_hi[k]);
@@ -917,7 +953,7 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
         let rec = self.record.get_or_insert_with(EventRecord::take);
         rec.fired.clear();
         let sc = sc!(self);
-        for k in 0..self.n_ev {
+        for k in 0..self.n_ev as usize {
             if let Some(direction) = sc.crossed[k] {
                 if sc.bracket_lo[k] <= t_min + tol {
                     t_event = t_event.max(sc.bracket_hi[k]);
@@ -989,7 +1025,7 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
                 self.system
                     .guards(t_event, &rec.y_before, &mut self.g_start);
                 self.ctr.guard_evals += 1;
-                for k in 0..self.n_ev {
+                for k in 0..self.n_ev as usize {
                     if self.g_start[k] != 0.0 {
                         self.guard[k].sign = sign0(self.g_start[k]) as i8;
                     }
