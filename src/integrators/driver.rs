@@ -489,6 +489,9 @@ impl<S: System + Clone, I: Integrator<S> + Clone> Clone for Solver<S, I> {
         }
         self.zeno_times.clear();
         self.zeno_times.extend_from_slice(&zeno_times[stale..]);
+        if self.zeno_times.is_empty() {
+            self.zeno_times = Vec::new();
+        }
     }
 }
 
@@ -549,7 +552,6 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
         for (k, g) in guard.iter_mut().enumerate() {
             g.dir = system.event_direction(k);
         }
-        let zeno_cap = opts.zeno.map_or(0, |z| z.max_events);
         let opts = if opts == SolverOptions::default() {
             static DEFAULT: std::sync::OnceLock<Arc<SolverOptions>> = std::sync::OnceLock::new();
             Arc::clone(DEFAULT.get_or_init(|| Arc::new(SolverOptions::default())))
@@ -570,7 +572,7 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
             scan_from: t0,
             scan_pending: false,
             record: None,
-            zeno_times: Vec::with_capacity(zeno_cap.min(4)),
+            zeno_times: Vec::new(),
             scratch: None,
         };
         s.guards_at_current();
@@ -643,6 +645,21 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
             .unwrap_or(self.zeno_times.len())
     }
 
+    /// Drops the Zeno guard's times that can no longer be part of a trip ([`Solver::zeno_stale`],
+    /// as a checkpoint does), and its buffer with the last of them: a solver holds event times
+    /// only within the window after an event (1 µs by default), not a buffer for them
+    /// throughout (memory, issue 12).
+    fn drop_stale_zeno_times(&mut self) {
+        if self.zeno_times.capacity() == 0 {
+            return;
+        }
+        let stale = self.zeno_stale();
+        self.zeno_times.drain(..stale);
+        if self.zeno_times.is_empty() {
+            self.zeno_times = Vec::new();
+        }
+    }
+
     /// Evaluates the continuous output of the last step at `t ∈ [t_prev, t]`.
     ///
     /// # Panics
@@ -713,6 +730,9 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
             if let Some(r) = self.record.take() {
                 EventRecord::give_back(r);
             }
+        }
+        if !self.scan_pending {
+            self.drop_stale_zeno_times();
         }
         let outcome = self.step_inner();
         // Kept while the rest of the step is still to be scanned (it holds the guards at the
