@@ -910,6 +910,13 @@ fn release_free_memory() {
     }
 }
 
+/// Bytes of `hops.csv`'s (and `trajectories.csv`'s) rows `saltation run` holds in memory
+/// before spilling them to the staging directory (the writer's default is 8 MB). Memory
+/// (issue 12): the hop rows were 8.8 MB of the 30 000-grain strip's heap at its peak (1 s,
+/// 69 383 hops, about 240 B a row); 1 MB makes 17 spill files there, merged at the end (a
+/// 16 kB read buffer each), the same bytes.
+const RUN_SPILL_BUDGET: usize = 1 << 20;
+
 fn run_scene(path: &Path, out: &Path, seed: Option<u64>) -> anyhow::Result<()> {
     let scene = load_scene(path, seed)?;
     // The output directory is checked, and the staging directory made, before simulating.
@@ -918,7 +925,8 @@ fn run_scene(path: &Path, out: &Path, seed: Option<u64>) -> anyhow::Result<()> {
     signal_state().cooperative = Some(Arc::clone(&progress));
     let start = Instant::now();
     // The records are streamed into the staging directory as the run produces them.
-    let mut writer = saltation::io::RunWriter::new(staged.set(), &scene)?;
+    let mut writer =
+        saltation::io::RunWriter::new(staged.set(), &scene)?.with_spill_budget(RUN_SPILL_BUDGET);
     let stats = match simulate_with_bar(&scene, &progress, &mut writer) {
         Err(SimError::Cancelled) => return Err(Interrupted::ONE_SET.into()),
         r => r?,
