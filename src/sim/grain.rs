@@ -177,7 +177,9 @@ pub struct GrainSystem {
     /// The flight dynamics (shared by the copies of the grain's system).
     pub flight: Arc<Flight>,
     consts: Arc<GrainConstants>,
-    particle: usize,
+    /// The grain's index (below `scene::limits::GRAINS_COUNT_MAX`; `u32`, so that it packs
+    /// with the flags: 8 B off each of a grain's three copies).
+    particle: u32,
     /// Position of the grain's random stream, in 32-bit words ([`ChaCha8Rng::get_word_pos`]).
     rng_word_pos: u64,
     hop: HopInProgress,
@@ -286,7 +288,7 @@ impl GrainSystem {
         Self {
             flight,
             consts,
-            particle,
+            particle: u32::try_from(particle).expect("grain indices are below 2^32"),
             rng_word_pos: 0,
             hop: HopInProgress {
                 index: 0,
@@ -316,7 +318,7 @@ impl GrainSystem {
     /// [`ChaCha8Rng::get_word_pos`] back after drawing.
     fn rng(&self) -> ChaCha8Rng {
         let mut rng = ChaCha8Rng::seed_from_u64(self.consts.seed);
-        rng.set_stream(self.particle as u64);
+        rng.set_stream(u64::from(self.particle));
         rng.set_word_pos(u128::from(self.rng_word_pos));
         rng
     }
@@ -342,7 +344,7 @@ impl GrainSystem {
         // Room for this hop only (`clone_hops`): a grain holds one or two hops at a time.
         self.hops.reserve_exact(1);
         self.hops.push(HopRecord {
-            particle: self.particle,
+            particle: self.particle as usize,
             hop: h.index,
             t_takeoff: h.t0,
             t_impact: t,
