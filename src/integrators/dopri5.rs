@@ -202,19 +202,19 @@ const LEAN_ROWS: usize = 2;
 
 thread_local! {
     /// The tolerances expanded last on this thread (the grains of a world have the same).
-    static LAST_TOL: std::cell::RefCell<std::sync::Weak<[f64]>> =
-        std::cell::RefCell::new(std::sync::Weak::<[f64; 0]>::new());
+    static LAST_TOL: std::cell::RefCell<std::sync::Weak<Vec<f64>>> =
+        const { std::cell::RefCell::new(std::sync::Weak::new()) };
 }
 
 /// `tol` behind an `Arc`: the one expanded last on this thread if it has the same bits.
-fn shared_tolerances(tol: Vec<f64>) -> Arc<[f64]> {
+fn shared_tolerances(tol: Vec<f64>) -> Arc<Vec<f64>> {
     LAST_TOL.with_borrow_mut(|last| {
         if let Some(a) = last.upgrade() {
             if a.len() == tol.len() && a.iter().zip(&tol).all(|(x, y)| x.to_bits() == y.to_bits()) {
                 return a;
             }
         }
-        let a: Arc<[f64]> = Arc::from(tol);
+        let a = Arc::new(tol);
         *last = Arc::downgrade(&a);
         a
     })
@@ -253,9 +253,11 @@ fn rows(w: &mut [f64], n: usize) -> [&mut [f64]; ROWS] {
 #[derive(Debug)]
 pub struct Dopri5 {
     opts: Arc<Dopri5Options>,
-    /// `rtol` then `atol`, one value per component (empty before `start`).
-    tol: Arc<[f64]>,
-    n: usize,
+    /// `rtol` then `atol`, one value per component (empty before `start`). A thin pointer (an
+    /// `Arc<[f64]>` is two words): every grain of a world holds three methods.
+    tol: Arc<Vec<f64>>,
+    /// The dimension (`u32`: it packs with the stiffness counters).
+    n: u32,
     t: f64,
     t_prev: f64,
     h: f64,
@@ -311,7 +313,7 @@ impl Dopri5 {
     pub fn new(opts: Dopri5Options) -> Self {
         Self {
             opts: Arc::new(opts),
-            tol: Arc::new([]),
+            tol: Arc::new(Vec::new()),
             n: 0,
             t: 0.0,
             t_prev: 0.0,
@@ -359,7 +361,7 @@ impl Dopri5 {
     ) -> Result<(), IntegrationError> {
         self.size_work();
         self.reinit(sys, t, y, ctr)?;
-        let n = self.n;
+        let n = self.n as usize;
         self.w[Y0 * n..(Y0 + 1) * n].copy_from_slice(y);
         self.t_prev = t;
         self.h_used = 0.0;
@@ -372,15 +374,15 @@ impl Dopri5 {
     }
 
     fn row(&self, r: usize) -> &[f64] {
-        &self.w[r * self.n..(r + 1) * self.n]
+        &self.w[r * self.n as usize..(r + 1) * self.n as usize]
     }
 
     /// Gives a checkpoint's short work array all its rows again before it steps (a no-op for
     /// a method that has them).
     #[inline]
     fn size_work(&mut self) {
-        if self.w.len() < ROWS * self.n {
-            self.w.resize(ROWS * self.n, 0.0);
+        if self.w.len() < ROWS * self.n as usize {
+            self.w.resize(ROWS * self.n as usize, 0.0);
         }
     }
 
@@ -410,7 +412,7 @@ impl Dopri5 {
         if !Arc::ptr_eq(&self.tol, tol) {
             self.tol = Arc::clone(tol);
         }
-        let keep = LEAN_ROWS * n;
+        let keep = LEAN_ROWS * *n as usize;
         if self.n != *n || self.w.len() < keep {
             self.w.clear();
             self.w.resize(keep.min(w.len()), 0.0);
@@ -458,7 +460,7 @@ impl Dopri5 {
 
     /// Hairer's initial step (`HINIT` in dopri5.f), order 5, from the current state and `F`.
     fn initial_step<S: System + ?Sized>(&mut self, sys: &S, ctr: &mut Counters) -> f64 {
-        let n = self.n;
+        let n = self.n as usize;
         let t = self.t;
         let h_max = self.opts.h_max;
         // Scratch rows that the continuous output does not read (K2, YSTI): after a restart
@@ -514,7 +516,7 @@ impl<S: System + ?Sized> Integrator<S> for Dopri5 {
                 reason: "rtol and atol cannot both be zero for a component",
             });
         }
-        self.n = n;
+        self.n = u32::try_from(n).expect("a dimension below 2^32");
         self.w.clear();
         self.w.resize(ROWS * n, 0.0);
         rtol.extend_from_slice(&atol);
@@ -596,7 +598,7 @@ impl<S: System + ?Sized> Integrator<S> for Dopri5 {
     fn dense(&self, t: f64, out: &mut [f64]) {
         // Shampine's interpolant in Hairer's form (dopri5.f, RCONT and CONTD5):
         // y(θ) = r1 + θ(r2 + θ₁(r3 + θ(r4 + θ₁ r5))), θ₁ = 1 − θ, from the last step's stages.
-        let n = self.n;
+        let n = self.n as usize;
         if self.h_used == 0.0 {
             out.copy_from_slice(self.row(Y));
             return;
@@ -612,7 +614,7 @@ impl<S: System + ?Sized> Integrator<S> for Dopri5 {
 
     /// The coefficients [`Integrator::dense`] evaluates: `[y0, Δ, bspl, r4, r5]`.
     fn export_dense(&self, out: &mut [[f64; DENSE_TERMS]]) -> DenseBasis {
-        let n = self.n;
+        let n = self.n as usize;
         let w = &self.w;
         let r = |row: usize, i: usize| w[row * n + i];
         if self.h_used == 0.0 {
@@ -654,7 +656,7 @@ impl Dopri5 {
         t_limit: f64,
         ctr: &mut Counters,
     ) -> Result<(), IntegrationError> {
-        let n = if N == 0 { self.n } else { N };
+        let n = if N == 0 { self.n as usize } else { N };
         let gains = PiGains {
             expo1: 0.2 - self.opts.beta * 0.75,
             beta: self.opts.beta,
@@ -766,7 +768,7 @@ impl Dopri5 {
         ctr: &mut Counters,
     ) -> Result<(), IntegrationError> {
         check_finite(t, y)?;
-        let n = self.n;
+        let n = self.n as usize;
         self.t = t;
         let [yr, f, ..] = rows(&mut self.w, n);
         yr.copy_from_slice(y);
@@ -785,7 +787,7 @@ impl Dopri5 {
     #[allow(clippy::manual_memcpy)]
     #[inline(always)]
     fn accept<const N: usize>(&mut self, t: f64, t1: f64, h: f64, ctr: &mut Counters) {
-        let n = if N == 0 { self.n } else { N };
+        let n = if N == 0 { self.n as usize } else { N };
         let [y, f, y0, _, _, _, _, _, _, k7, y1, ..] = rows(&mut self.w, n);
         for i in 0..n {
             y0[i] = y[i];
@@ -804,7 +806,7 @@ impl Dopri5 {
     fn stiffness_test<const N: usize>(&mut self, h: f64, ctr: &mut Counters) {
         let (mut stnum, mut stden) = (0.0, 0.0);
         self.hlamb = 0.0;
-        let n = if N == 0 { self.n } else { N };
+        let n = if N == 0 { self.n as usize } else { N };
         let [_, _, _, _, _, _, _, _, k6, k7, y1, ysti, ..] = rows(&mut self.w, n);
         for i in 0..n {
             stnum += (k7[i] - k6[i]).powi(2);
@@ -835,7 +837,7 @@ impl Dopri5 {
     /// (dopri5.f, CONTD5): `[y0, Δ, bspl, r4, r5]`, evaluated by [`Integrator::dense`] and
     /// exported by [`Integrator::export_dense`].
     fn contd5(&self, i: usize, h: f64) -> [f64; 5] {
-        let (n, w) = (self.n, &self.w);
+        let (n, w) = (self.n as usize, &self.w);
         let r = |row: usize| w[row * n + i];
         let (y0, y1) = (r(Y0), r(Y1));
         let (k1, k3, k4, k5, k6, k7) =
