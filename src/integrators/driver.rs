@@ -306,6 +306,49 @@ macro_rules! sc {
     };
 }
 
+/// The Zeno guard's recent event times, in time order: none most of the time (a grain's bed
+/// events are milliseconds apart, the window 1 µs), so they are boxed, one pointer inline
+/// (memory, issue 12: a `Vec` is three words in each of a grain's three solvers), and the
+/// buffer goes with the last of them.
+#[derive(Debug, Clone, Default)]
+struct ZenoTimes(Option<Box<Vec<f64>>>);
+
+impl std::ops::Deref for ZenoTimes {
+    type Target = [f64];
+    #[inline]
+    fn deref(&self) -> &[f64] {
+        self.0.as_deref().map_or(&[], |v| v.as_slice())
+    }
+}
+
+impl ZenoTimes {
+    /// Drops the `k` oldest (the buffer too when none is left).
+    fn drop_oldest(&mut self, k: usize) {
+        if let Some(v) = &mut self.0 {
+            v.drain(..k);
+            if v.is_empty() {
+                self.0 = None;
+            }
+        }
+    }
+
+    /// Appends `t` (the latest).
+    fn push(&mut self, t: f64) {
+        self.0.get_or_insert_with(Default::default).push(t);
+    }
+
+    /// `src`, reusing the buffer.
+    fn copy_from(&mut self, src: &[f64]) {
+        if src.is_empty() {
+            self.0 = None;
+        } else {
+            let v = self.0.get_or_insert_with(Default::default);
+            v.clear();
+            v.extend_from_slice(src);
+        }
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Status {
     Running,
@@ -375,7 +418,7 @@ pub struct Solver<S: System, I: Integrator<S>> {
     /// The Zeno guard's memory: the times of the last state-changing events (at most
     /// `max_events`, in time order) that a later one could trip with, i.e. within the window
     /// of the latest (see `zeno_check`).
-    zeno_times: Vec<f64>,
+    zeno_times: ZenoTimes,
     /// Borrowed from the pool during a step that scans and while `scan_pending` (it holds the
     /// guards at the step's end), `None` otherwise.
     scratch: Option<Box<Scratch>>,
@@ -425,7 +468,11 @@ impl<S: System + Clone, I: Integrator<S> + Clone> Clone for Solver<S, I> {
             scan_from: *scan_from,
             scan_pending: *scan_pending,
             record,
-            zeno_times: zeno_times[stale..].to_vec(),
+            zeno_times: {
+                let mut z = ZenoTimes::default();
+                z.copy_from(&zeno_times[stale..]);
+                z
+            },
             // While the last step is partly scanned, the guards at its end.
             scratch: scratch
                 .as_deref()
@@ -487,11 +534,7 @@ impl<S: System + Clone, I: Integrator<S> + Clone> Clone for Solver<S, I> {
         } else if let Some(r) = self.record.take() {
             EventRecord::give_back(r);
         }
-        self.zeno_times.clear();
-        self.zeno_times.extend_from_slice(&zeno_times[stale..]);
-        if self.zeno_times.is_empty() {
-            self.zeno_times = Vec::new();
-        }
+        self.zeno_times.copy_from(&zeno_times[stale..]);
     }
 }
 
@@ -572,7 +615,7 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
             scan_from: t0,
             scan_pending: false,
             record: None,
-            zeno_times: Vec::new(),
+            zeno_times: ZenoTimes::default(),
             scratch: None,
         };
         s.guards_at_current();
@@ -650,14 +693,11 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
     /// only within the window after an event (1 µs by default), not a buffer for them
     /// throughout (memory, issue 12).
     fn drop_stale_zeno_times(&mut self) {
-        if self.zeno_times.capacity() == 0 {
+        if self.zeno_times.is_empty() {
             return;
         }
         let stale = self.zeno_stale();
-        self.zeno_times.drain(..stale);
-        if self.zeno_times.is_empty() {
-            self.zeno_times = Vec::new();
-        }
+        self.zeno_times.drop_oldest(stale);
     }
 
     /// Evaluates the continuous output of the last step at `t ∈ [t_prev, t]`.
@@ -1101,10 +1141,10 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
             .iter()
             .position(|&e| !(t_event - e > z.window))
             .unwrap_or(self.zeno_times.len());
-        self.zeno_times.drain(..stale);
+        self.zeno_times.drop_oldest(stale);
         if self.zeno_times.len() >= cap {
             // After a stop by the guard: keep the last `cap`.
-            self.zeno_times.remove(0);
+            self.zeno_times.drop_oldest(1);
         }
         self.zeno_times.push(t_event);
         if self.zeno_times.len() < cap {
@@ -1132,7 +1172,7 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
                 self.method
                     .restart(&self.system, t, &sc.y_tmp, &mut self.ctr)?;
                 self.guards_at_current();
-                self.zeno_times.clear();
+                self.zeno_times = ZenoTimes::default();
                 Ok(StepOutcome::Event)
             }
         }
