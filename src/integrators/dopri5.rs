@@ -187,9 +187,10 @@ impl Dopri5Options {
 }
 
 // Rows of the work array, each of length n, in one allocation. The first `LEAN_ROWS` are what
-// continuing from the current point needs (a checkpoint between steps copies only those), the
-// next ones through `Y1` the continuous output of the last step; the last is scratch. (The
-// tolerances, per component, are shared: `Dopri5::tol`.)
+// continuing from the current point needs (a checkpoint between steps copies only those: the
+// state; `F` is recomputed from it, `Dopri5::f_stale`), the next ones through `Y1` the
+// continuous output of the last step; the last is scratch. (The tolerances, per component,
+// are shared: `Dopri5::tol`.)
 const Y: usize = 0; // current state
                     // Row 1, F: f(t, y) at the current state (FSAL).
 const Y0: usize = 2; // state at the start of the last accepted step
@@ -197,8 +198,9 @@ const K1: usize = 3; // stages of the last step (K1..K7 = rows 3..=9)
 const Y1: usize = 10; // stage argument, then the new state of the last step
                       // Row 11, YSTI: the sixth-stage argument (stiffness test).
 const ROWS: usize = 12;
-/// Rows a checkpoint between steps keeps: the state and its derivative.
-const LEAN_ROWS: usize = 2;
+/// Rows a checkpoint between steps keeps: the state (its derivative `F = f(t, y)` is
+/// recomputed before the next step, `Dopri5::f_stale`).
+const LEAN_ROWS: usize = 1;
 
 thread_local! {
     /// The tolerances expanded last on this thread (the grains of a world have the same).
@@ -248,8 +250,9 @@ fn rows(w: &mut [f64], n: usize) -> [&mut [f64]; ROWS] {
 ///
 /// The settings are shared (`Arc`) by the clones of a method, the per-component tolerances
 /// by the clones and by methods started with the same, and a checkpoint taken between steps
-/// ([`Integrator::checkpoint`]) keeps only the state, its derivative and the controller's
-/// memory: 2 of the 12 rows of the work array.
+/// ([`Integrator::checkpoint`]) keeps only the state and the controller's memory: 1 of the
+/// 12 rows of the work array (the derivative at the state is recomputed before its next step,
+/// the same bits: `F` is always `f(t, y)` of the current point, computed by the same code).
 #[derive(Debug)]
 pub struct Dopri5 {
     opts: Arc<Dopri5Options>,
@@ -270,6 +273,13 @@ pub struct Dopri5 {
     n_acc: u64,
     h_acc: f64,
     err_acc: f64,
+    /// The row `F` is to be recomputed from `Y` before the next step: a checkpoint taken
+    /// between steps (and a method restored from one) copies the state only. Memory (issue
+    /// 12): 32 B less in each of a grain's two checkpoints, for one right-hand side evaluation
+    /// per restore. That evaluation repeats one the original made and counted (at the end of
+    /// its last step, or at its restart), so it is not counted again: the counters stay those
+    /// of the run without the checkpoint.
+    f_stale: bool,
     w: Vec<f64>,
 }
 
@@ -289,6 +299,7 @@ crate::clone_reusing!(impl for Dopri5 {
     n_acc,
     h_acc,
     err_acc,
+    f_stale,
     w,
 });
 
@@ -327,6 +338,7 @@ impl Dopri5 {
             n_acc: 0,
             h_acc: 0.0,
             err_acc: 1e-2,
+            f_stale: false,
             w: Vec::new(),
         }
     }
@@ -404,6 +416,7 @@ impl Dopri5 {
             n_acc,
             h_acc,
             err_acc,
+            f_stale: _,
             w,
         } = src;
         if !Arc::ptr_eq(&self.opts, opts) {
@@ -432,6 +445,7 @@ impl Dopri5 {
         self.n_acc = *n_acc;
         self.h_acc = *h_acc;
         self.err_acc = *err_acc;
+        self.f_stale = true;
     }
 
     fn validate(&self) -> Result<(), IntegrationError> {
@@ -556,6 +570,13 @@ impl<S: System + ?Sized> Integrator<S> for Dopri5 {
 
     fn step(&mut self, sys: &S, t_limit: f64, ctr: &mut Counters) -> Result<(), IntegrationError> {
         self.size_work();
+        if self.f_stale {
+            // Not counted: see `f_stale`.
+            let n = self.n as usize;
+            let [y, f, ..] = rows(&mut self.w, n);
+            sys.rhs(self.t, y, f);
+            self.f_stale = false;
+        }
         dispatch_dim!(self, step_n, S, sys, t_limit, ctr)
     }
 
@@ -773,6 +794,7 @@ impl Dopri5 {
         let [yr, f, ..] = rows(&mut self.w, n);
         yr.copy_from_slice(y);
         sys.rhs(t, yr, f);
+        self.f_stale = false;
         ctr.rhs_evals += 1;
         self.reject = false;
         self.facold = 1e-4;

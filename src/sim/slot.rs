@@ -9,14 +9,18 @@
 //! grain. The checkpoints are clones of the live solver, and a clone holds only what
 //! continuing needs ([`Solver`]'s docs): no driver scratch (borrowed from a per-thread pool for
 //! the duration of a step), and, taken between steps as [`Slot::advance`] and the world take
-//! them, no continuous output of the last step (Dopri5 copies 2 of its 12 work rows) and no
-//! event record; restoring one (`live.clone_from(&cp_now)`) reuses the live solver's buffers
-//! and continues bit for bit as the original did. What does not change is shared by a grain's
-//! three systems and by the grains of one size (`Arc`: the flight, the bed constants, the
-//! solver's and the method's options, the tolerances), and a grain's random stream is kept as
-//! its position ([`GrainSystem`]). The record's pieces keep 5 coefficients inline ([`Path`]).
-//! Measured on the 3 000-grain strip (0.001 s): 9.3 kB of heap a grain before, 3.2 kB after
-//! (`tests/memory.rs`).
+//! them, no continuous output of the last step (Dopri5 copies 1 of its 12 work rows, the
+//! state) and no event record; restoring one (`live.clone_from(&cp_now)`) reuses the live
+//! solver's buffers and continues bit for bit as the original did. The live solver itself
+//! holds its event record and its Zeno guard's event times only around an event. What does not
+//! change is shared by a grain's three systems and by the grains of one size (`Arc`: the
+//! flight, the bed constants, the solver's and the method's options, the tolerances), and a
+//! grain's random stream is kept as its position ([`GrainSystem`]). The record's pieces keep 5
+//! coefficients inline ([`Path`]); the record and the hop buffers are sized to what they hold
+//! ([`Slot::commit`], `grain::clone_hops`), not to `Vec`'s minimum of 4.
+//! Measured on the 3 000-grain strip (`tests/memory.rs`, heap per grain at the peak): 9.3 kB
+//! at d7d4133, 3.46 kB at 80cf5c3, 2.71 kB now over the set-up (0.001 s); 3.85 kB at 80cf5c3,
+//! 3.03 kB now over 0.2 s (hops and collisions). A solver is 464 B inline (552 B at 80cf5c3).
 
 use super::grain::{GrainSystem, HopRecord};
 use super::records::TrajectorySample;
