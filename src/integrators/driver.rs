@@ -310,6 +310,8 @@ macro_rules! sc {
 /// events are milliseconds apart, the window 1 µs), so they are boxed, one pointer inline
 /// (memory, issue 12: a `Vec` is three words in each of a grain's three solvers), and the
 /// buffer goes with the last of them.
+// The box is the point: one pointer inline where a `Vec` is three words.
+#[allow(clippy::box_collection)]
 #[derive(Debug, Clone, Default)]
 struct ZenoTimes(Option<Box<Vec<f64>>>);
 
