@@ -325,6 +325,7 @@ impl std::ops::Deref for ZenoTimes {
 
 impl ZenoTimes {
     /// Drops the `k` oldest (the buffer too when none is left).
+    #[inline]
     fn drop_oldest(&mut self, k: usize) {
         if let Some(v) = &mut self.0 {
             v.drain(..k);
@@ -335,11 +336,13 @@ impl ZenoTimes {
     }
 
     /// Appends `t` (the latest).
+    #[inline]
     fn push(&mut self, t: f64) {
         self.0.get_or_insert_with(Default::default).push(t);
     }
 
     /// `src`, reusing the buffer.
+    #[inline]
     fn copy_from(&mut self, src: &[f64]) {
         if src.is_empty() {
             self.0 = None;
