@@ -120,8 +120,8 @@ crate::clone_reusing!(impl for EventRecord {
     zeno,
 });
 
-/// What [`Solver::last_event`] shows before any event (and in a checkpoint taken between
-/// steps).
+/// What [`Solver::last_event`] shows when the last [`Solver::step`] handled no event (and in a
+/// checkpoint taken between steps).
 static NO_EVENT: EventRecord = EventRecord {
     t: f64::NAN,
     fired: Vec::new(),
@@ -131,23 +131,40 @@ static NO_EVENT: EventRecord = EventRecord {
     zeno: false,
 };
 
+thread_local! {
+    /// Event records of the solvers this thread stepped, free for the next event. A solver
+    /// holds a record only from an event until its next step (memory, issue 12: 30 000 grains'
+    /// live solvers each held one, about 260 B with its buffers, 7.9 MB of the 30 000-grain
+    /// strip's heap, where a few percent of them hold one between windows).
+    #[allow(clippy::vec_box)]
+    static RECORD_POOL: std::cell::RefCell<Vec<Box<EventRecord>>> =
+        const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// Most records a thread's pool keeps: records taken on one thread may be given back on
+/// another, and a pool that only receives stays bounded (the rest are freed).
+const RECORD_POOL_MAX: usize = 64;
+
 impl EventRecord {
-    /// No event, no buffers (sized at the first event).
-    fn empty() -> Box<Self> {
-        Box::new(Self {
-            t: f64::NAN,
-            ..Self::default()
+    /// A record from this thread's pool (its buffers sized by an earlier event), or a new one
+    /// with no buffers (sized at its first event). Its contents are stale: the event handling
+    /// overwrites every field.
+    fn take() -> Box<Self> {
+        RECORD_POOL.with_borrow_mut(|p| p.pop()).unwrap_or_else(|| {
+            Box::new(Self {
+                t: f64::NAN,
+                ..Self::default()
+            })
         })
     }
 
-    /// No event: what a checkpoint taken between steps reports (its buffers kept).
-    fn clear(&mut self) {
-        self.t = f64::NAN;
-        self.fired.clear();
-        self.y_before.clear();
-        self.y_after.clear();
-        self.action = None;
-        self.zeno = false;
+    /// Gives `rec` back to this thread's pool.
+    fn give_back(rec: Box<Self>) {
+        RECORD_POOL.with_borrow_mut(|p| {
+            if p.len() < RECORD_POOL_MAX {
+                p.push(rec);
+            }
+        });
     }
 }
 
@@ -212,12 +229,16 @@ impl<T: Copy, const N: usize> Clone for Small<T, N> {
     }
 }
 
-/// The driver's scratch: values that live only within one [`Solver::step`] (the sub-interval
-/// ends of the scan, the root finder's brackets and states). Not a solver's own: borrowed
-/// from a per-thread pool for the duration of a step that scans (the solvers a thread steps
-/// one after the other share one), so neither a solver nor its checkpoints hold any.
+/// The driver's scratch: values that live only while a step is scanned (the guards at the
+/// step's end, the sub-interval ends of the scan, the root finder's brackets and states). Not
+/// a solver's own: borrowed from a per-thread pool for the duration of a step that scans, and
+/// kept only while the rest of a step is still to be scanned after an observed event (the
+/// solvers a thread steps one after the other share one), so a solver between steps and its
+/// checkpoints hold none.
 #[derive(Debug)]
 struct Scratch {
+    /// Guard values at the end of the step being scanned.
+    g_end: Small<f64, 4>,
     g_lo: Small<f64, 4>,
     g_hi: Small<f64, 4>,
     g_mid: Small<f64, 4>,
@@ -248,12 +269,21 @@ impl Scratch {
         sc
     }
 
+    /// A scratch from the pool holding `self`'s guards at the step's end (for a clone of a
+    /// solver whose last step is partly scanned).
+    fn with_g_end(&self) -> Box<Self> {
+        let mut sc = Self::take(self.y_tmp.len(), self.g_end.len());
+        sc.g_end.clone_from(&self.g_end);
+        sc
+    }
+
     fn give_back(sc: Box<Self>) {
         SCRATCH_POOL.with_borrow_mut(|p| p.push(sc));
     }
 
     fn new(n: usize, n_ev: usize) -> Self {
         Self {
+            g_end: Small::filled(0.0, n_ev),
             g_lo: Small::filled(0.0, n_ev),
             g_hi: Small::filled(0.0, n_ev),
             g_mid: Small::filled(0.0, n_ev),
@@ -266,13 +296,62 @@ impl Scratch {
     }
 }
 
-/// The scratch of a solver that is scanning (taken by [`Solver::step`] before any scan).
+/// The scratch of a solver that is scanning (taken by [`Solver::step`] before any scan, held
+/// while `scan_pending`).
 macro_rules! sc {
     ($s:expr) => {
         $s.scratch
             .as_deref_mut()
             .expect("the scratch is taken before a scan")
     };
+}
+
+/// The Zeno guard's recent event times, in time order: none most of the time (a grain's bed
+/// events are milliseconds apart, the window 1 µs), so they are boxed, one pointer inline
+/// (memory, issue 12: a `Vec` is three words in each of a grain's three solvers), and the
+/// buffer goes with the last of them.
+// The box is the point: one pointer inline where a `Vec` is three words.
+#[allow(clippy::box_collection)]
+#[derive(Debug, Clone, Default)]
+struct ZenoTimes(Option<Box<Vec<f64>>>);
+
+impl std::ops::Deref for ZenoTimes {
+    type Target = [f64];
+    #[inline]
+    fn deref(&self) -> &[f64] {
+        self.0.as_deref().map_or(&[], |v| v.as_slice())
+    }
+}
+
+impl ZenoTimes {
+    /// Drops the `k` oldest (the buffer too when none is left).
+    #[inline]
+    fn drop_oldest(&mut self, k: usize) {
+        if let Some(v) = &mut self.0 {
+            v.drain(..k);
+            if v.is_empty() {
+                self.0 = None;
+            }
+        }
+    }
+
+    /// Appends `t` (the latest).
+    #[inline]
+    fn push(&mut self, t: f64) {
+        self.0.get_or_insert_with(Default::default).push(t);
+    }
+
+    /// `src`, reusing the buffer.
+    #[inline]
+    fn copy_from(&mut self, src: &[f64]) {
+        if src.is_empty() {
+            self.0 = None;
+        } else {
+            let v = self.0.get_or_insert_with(Default::default);
+            v.clear();
+            v.extend_from_slice(src);
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -302,8 +381,9 @@ enum Status {
 /// - **state**: the method's point and memory ([`Integrator::checkpoint_from`]), the end time,
 ///   the counters, the guards' values, last signs and grace flags where the unscanned part of
 ///   the last step begins, the Zeno guard's recent events, and the system;
-/// - **not held, scratch**: the scan's sub-interval values, the root finder's brackets and
-///   states, borrowed from a per-thread pool for the duration of a step;
+/// - **not held, scratch**: the guards at the end of the step being scanned, the scan's
+///   sub-interval values, the root finder's brackets and states, borrowed from a per-thread
+///   pool for the duration of a step (and kept while its rest is still to be scanned);
 /// - **the last step**, copied only while it is partly scanned (after an observed event, its
 ///   rest still to be scanned): the method's continuous output of that step and the record of
 ///   its last event. A clone taken between steps has a zero-length last step at its point (as
@@ -316,9 +396,10 @@ enum Status {
 ///   older ones can never be part of a trip again (every later event is more than the window
 ///   after them), so a checkpoint without them trips exactly when the original would.
 ///
-/// The per-guard state is inline (up to 4 guards, on the heap beyond); the event record is
-/// boxed, made at the first event. `clone_from` reuses the destination's buffers: a checkpoint
-/// allocates nothing once sized.
+/// The per-guard state is inline (up to 4 guards, on the heap beyond). The event record is
+/// borrowed from a per-thread pool at an event and given back at the next step (a stopped
+/// solver keeps its stop's), so a solver between steps mostly holds none. `clone_from`
+/// reuses the destination's buffers: a checkpoint allocates nothing once sized.
 pub struct Solver<S: System, I: Integrator<S>> {
     system: S,
     method: I,
@@ -327,23 +408,24 @@ pub struct Solver<S: System, I: Integrator<S>> {
     opts: Arc<SolverOptions>,
     ctr: Counters,
     status: Status,
-    n_ev: usize,
+    /// Number of guards (`u32`: it packs with the flags).
+    n_ev: u32,
     /// Each guard's direction filter, last sign and grace flag.
     guard: Small<Guard, 4>,
     /// Guard values at `scan_from` (where the unscanned part of the last step begins).
     g_start: Small<f64, 4>,
-    /// Guard values at the end of the last step (while it is being scanned).
-    g_end: Small<f64, 4>,
     settle_pending: bool,
     scan_from: f64,
     scan_pending: bool,
-    /// `None` before the first event and in a checkpoint taken between steps.
+    /// The event the last [`Solver::step`] handled (borrowed from the pool); `None` when it
+    /// handled none, and in a checkpoint taken between steps.
     record: Option<Box<EventRecord>>,
     /// The Zeno guard's memory: the times of the last state-changing events (at most
     /// `max_events`, in time order) that a later one could trip with, i.e. within the window
     /// of the latest (see `zeno_check`).
-    zeno_times: Vec<f64>,
-    /// Borrowed from the pool during a step that scans, `None` otherwise.
+    zeno_times: ZenoTimes,
+    /// Borrowed from the pool during a step that scans and while `scan_pending` (it holds the
+    /// guards at the step's end), `None` otherwise.
     scratch: Option<Box<Scratch>>,
 }
 
@@ -362,13 +444,12 @@ impl<S: System + Clone, I: Integrator<S> + Clone> Clone for Solver<S, I> {
             n_ev,
             guard,
             g_start,
-            g_end,
             settle_pending,
             scan_from,
             scan_pending,
             record,
             zeno_times,
-            scratch: _,
+            scratch,
         } = self;
         let last_step = *scan_pending;
         // A stopped solver reports its stop again (`step` returns `Stopped`): keep its record.
@@ -388,13 +469,20 @@ impl<S: System + Clone, I: Integrator<S> + Clone> Clone for Solver<S, I> {
             n_ev: *n_ev,
             guard: guard.clone(),
             g_start: g_start.clone(),
-            g_end: g_end.clone(),
             settle_pending: *settle_pending,
             scan_from: *scan_from,
             scan_pending: *scan_pending,
             record,
-            zeno_times: zeno_times[stale..].to_vec(),
-            scratch: None,
+            zeno_times: {
+                let mut z = ZenoTimes::default();
+                z.copy_from(&zeno_times[stale..]);
+                z
+            },
+            // While the last step is partly scanned, the guards at its end.
+            scratch: scratch
+                .as_deref()
+                .filter(|_| last_step)
+                .map(|sc| sc.with_g_end()),
         }
     }
 
@@ -409,13 +497,12 @@ impl<S: System + Clone, I: Integrator<S> + Clone> Clone for Solver<S, I> {
             n_ev,
             guard,
             g_start,
-            g_end,
             settle_pending,
             scan_from,
             scan_pending,
             record,
             zeno_times,
-            scratch: _,
+            scratch,
         } = src;
         let last_step = *scan_pending;
         let stale = if last_step { 0 } else { src.zeno_stale() };
@@ -430,17 +517,29 @@ impl<S: System + Clone, I: Integrator<S> + Clone> Clone for Solver<S, I> {
         self.n_ev = *n_ev;
         self.guard.clone_from(guard);
         self.g_start.clone_from(g_start);
-        self.g_end.clone_from(g_end);
+        match scratch.as_deref().filter(|_| last_step) {
+            Some(sc) => {
+                let mine = self.scratch.get_or_insert_with(|| sc.with_g_end());
+                mine.g_end.clone_from(&sc.g_end);
+            }
+            None => {
+                if let Some(sc) = self.scratch.take() {
+                    Scratch::give_back(sc);
+                }
+            }
+        }
         self.settle_pending = *settle_pending;
         self.scan_from = *scan_from;
         self.scan_pending = *scan_pending;
         if last_step || *status == Status::Stopped {
+            if self.record.is_none() && record.is_some() {
+                self.record = Some(EventRecord::take());
+            }
             self.record.clone_from(record);
-        } else if let Some(r) = &mut self.record {
-            r.clear();
+        } else if let Some(r) = self.record.take() {
+            EventRecord::give_back(r);
         }
-        self.zeno_times.clear();
-        self.zeno_times.extend_from_slice(&zeno_times[stale..]);
+        self.zeno_times.copy_from(&zeno_times[stale..]);
     }
 }
 
@@ -489,6 +588,7 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
         let mut ctr = Counters::default();
         method.start(&system, t0, y0, &mut ctr)?;
         let n_ev = system.n_events();
+        let n_ev_u32 = u32::try_from(n_ev).expect("fewer than 2^32 guards");
         let mut guard = Small::filled(
             Guard {
                 dir: Direction::Both,
@@ -500,7 +600,6 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
         for (k, g) in guard.iter_mut().enumerate() {
             g.dir = system.event_direction(k);
         }
-        let zeno_cap = opts.zeno.map_or(0, |z| z.max_events);
         let opts = if opts == SolverOptions::default() {
             static DEFAULT: std::sync::OnceLock<Arc<SolverOptions>> = std::sync::OnceLock::new();
             Arc::clone(DEFAULT.get_or_init(|| Arc::new(SolverOptions::default())))
@@ -514,22 +613,14 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
             opts,
             ctr,
             status: Status::Running,
-            n_ev,
+            n_ev: n_ev_u32,
             guard,
             g_start: Small::filled(0.0, n_ev),
-            g_end: Small::filled(0.0, n_ev),
             settle_pending: false,
             scan_from: t0,
             scan_pending: false,
-            record: Some(Box::new(EventRecord {
-                t: f64::NAN,
-                fired: Vec::with_capacity(n_ev),
-                y_before: vec![0.0; n],
-                y_after: vec![0.0; n],
-                action: None,
-                zeno: false,
-            })),
-            zeno_times: Vec::with_capacity(zeno_cap.min(4)),
+            record: None,
+            zeno_times: ZenoTimes::default(),
             scratch: None,
         };
         s.guards_at_current();
@@ -580,7 +671,10 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
     pub fn counters(&self) -> Counters {
         self.ctr
     }
-    /// The last handled event.
+    /// The event the last [`Solver::step`] handled (for [`StepOutcome::Event`] and
+    /// [`StepOutcome::Stopped`]; a stopped solver keeps its stop's). After a step that handled
+    /// none, and before any, a record with `t = NaN` and no guard fired: read it after the
+    /// step that returned the event.
     pub fn last_event(&self) -> &EventRecord {
         self.record.as_deref().unwrap_or(&NO_EVENT)
     }
@@ -597,6 +691,18 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
             .iter()
             .position(|&e| !(t - e > z.window))
             .unwrap_or(self.zeno_times.len())
+    }
+
+    /// Drops the Zeno guard's times that can no longer be part of a trip ([`Solver::zeno_stale`],
+    /// as a checkpoint does), and its buffer with the last of them: a solver holds event times
+    /// only within the window after an event (1 µs by default), not a buffer for them
+    /// throughout (memory, issue 12).
+    fn drop_stale_zeno_times(&mut self) {
+        if self.zeno_times.is_empty() {
+            return;
+        }
+        let stale = self.zeno_stale();
+        self.zeno_times.drop_oldest(stale);
     }
 
     /// Evaluates the continuous output of the last step at `t ∈ [t_prev, t]`.
@@ -637,6 +743,9 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
         let t = self.method.t();
         self.method.restart(&self.system, t, y, &mut self.ctr)?;
         self.scan_pending = false;
+        if let Some(sc) = self.scratch.take() {
+            Scratch::give_back(sc);
+        }
         self.guards_at_current();
         if self.status == Status::Stopped {
             self.status = Status::Running;
@@ -650,7 +759,7 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
                 .guards(self.method.t(), self.method.y(), &mut self.g_start);
             self.ctr.guard_evals += 1;
             self.scan_from = self.method.t();
-            for k in 0..self.n_ev {
+            for k in 0..self.n_ev as usize {
                 self.guard[k].sign = sign0(self.g_start[k]) as i8;
                 self.guard[k].settling = self.g_start[k] == 0.0;
             }
@@ -660,9 +769,23 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
 
     /// Advances by at most one step; says why it stopped.
     pub fn step(&mut self) -> Result<StepOutcome, IntegrationError> {
+        // The previous step's event record is done with (a stopped solver reports its stop
+        // again and keeps it).
+        if self.status != Status::Stopped {
+            if let Some(r) = self.record.take() {
+                EventRecord::give_back(r);
+            }
+        }
+        if !self.scan_pending {
+            self.drop_stale_zeno_times();
+        }
         let outcome = self.step_inner();
-        if let Some(sc) = self.scratch.take() {
-            Scratch::give_back(sc);
+        // Kept while the rest of the step is still to be scanned (it holds the guards at the
+        // step's end).
+        if !self.scan_pending {
+            if let Some(sc) = self.scratch.take() {
+                Scratch::give_back(sc);
+            }
         }
         outcome
     }
@@ -708,17 +831,19 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
             if self.n_ev == 0 {
                 return Ok(StepOutcome::Advanced);
             }
+            let sc = self
+                .scratch
+                .insert(Scratch::take(self.method.y().len(), self.n_ev as usize));
             self.system
-                .guards(self.method.t(), self.method.y(), &mut self.g_end);
+                .guards(self.method.t(), self.method.y(), &mut sc.g_end);
             self.ctr.guard_evals += 1;
             self.scan_from = self.method.t_prev();
             self.scan_pending = true;
         }
-        self.scratch = Some(Scratch::take(self.method.y().len(), self.n_ev));
         match self.scan() {
             None => {
                 self.scan_pending = false;
-                std::mem::swap(&mut self.g_start, &mut self.g_end);
+                std::mem::swap(&mut self.g_start, &mut sc!(self).g_end);
                 self.scan_from = self.method.t();
                 Ok(StepOutcome::Advanced)
             }
@@ -786,7 +911,8 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
         let start = lo;
         for j in 1..=m + 1 {
             let hi = if j == m + 1 {
-                sc!(self).g_hi.copy_from_slice(&self.g_end);
+                let sc = sc!(self);
+                sc.g_hi.copy_from_slice(&sc.g_end);
                 b
             } else {
                 let s = start + (b - start) * j as f64 / (m + 1) as f64;
@@ -807,7 +933,7 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
     fn interval_crosses(&mut self, settle: bool) -> bool {
         let sc = sc!(self);
         let mut any = false;
-        for k in 0..self.n_ev {
+        for k in 0..self.n_ev as usize {
             let st = if sc.g_lo[k] == 0.0 {
                 f64::from(self.guard[k].sign)
             } else {
@@ -822,7 +948,7 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
             any |= sc.crossed[k].is_some();
         }
         if !any {
-            for k in 0..self.n_ev {
+            for k in 0..self.n_ev as usize {
                 if sc.g_hi[k] != 0.0 {
                     self.guard[k].sign = sign0(sc.g_hi[k]) as i8;
                 }
@@ -842,14 +968,14 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
     /// event itself, so the excursion is seen.)
     fn locate_all(&mut self, lo: f64, hi: f64, tol: f64, settle: bool) -> f64 {
         let mut hi = hi;
-        for _ in 0..=self.n_ev {
+        for _ in 0..=self.n_ev as usize {
             let t_event = self.locate_earliest(lo, hi, tol);
             if !(t_event < hi) {
                 return t_event;
             }
             self.eval_guards_at(t_event, Buf::Mid);
             let sc = sc!(self);
-            let missed = (0..self.n_ev).any(|k| {
+            let missed = (0..self.n_ev as usize).any(|k| {
                 sc.crossed[k].is_none()
                     && !(settle && self.guard[k].settling)
                     && self.guard[k]
@@ -862,7 +988,7 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
             }
             hi = t_event;
             sc.g_hi.copy_from_slice(&sc.g_mid);
-            for k in 0..self.n_ev {
+            for k in 0..self.n_ev as usize {
                 sc.crossed[k] = if settle && self.guard[k].settling {
                     None
                 } else {
@@ -875,7 +1001,7 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
 
     fn locate_earliest(&mut self, lo: f64, hi: f64, tol: f64) -> f64 {
         let mut t_min = f64::INFINITY;
-        for k in 0..self.n_ev {
+        for k in 0..self.n_ev as usize {
             let sc = sc!(self);
             if sc.crossed[k].is_some() {
                 let (ga, gb) = (sc.g_lo[k], sc.g_hi[k]);
@@ -889,10 +1015,10 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
         }
         // Every guard whose root lies within the tolerance of the earliest fires with it.
         let mut t_event = t_min;
-        let rec = self.record.get_or_insert_with(EventRecord::empty);
+        let rec = self.record.get_or_insert_with(EventRecord::take);
         rec.fired.clear();
         let sc = sc!(self);
-        for k in 0..self.n_ev {
+        for k in 0..self.n_ev as usize {
             if let Some(direction) = sc.crossed[k] {
                 if sc.bracket_lo[k] <= t_min + tol {
                     t_event = t_event.max(sc.bracket_hi[k]);
@@ -929,7 +1055,7 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
     }
 
     fn handle_event(&mut self, t_event: f64) -> Result<StepOutcome, IntegrationError> {
-        let mut rec = self.record.take().unwrap_or_else(EventRecord::empty);
+        let mut rec = self.record.take().unwrap_or_else(EventRecord::take);
         let outcome = self.handle_event_with(&mut rec, t_event);
         self.record = Some(rec);
         outcome
@@ -964,7 +1090,7 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
                 self.system
                     .guards(t_event, &rec.y_before, &mut self.g_start);
                 self.ctr.guard_evals += 1;
-                for k in 0..self.n_ev {
+                for k in 0..self.n_ev as usize {
                     if self.g_start[k] != 0.0 {
                         self.guard[k].sign = sign0(self.g_start[k]) as i8;
                     }
@@ -1020,10 +1146,10 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
             .iter()
             .position(|&e| !(t_event - e > z.window))
             .unwrap_or(self.zeno_times.len());
-        self.zeno_times.drain(..stale);
+        self.zeno_times.drop_oldest(stale);
         if self.zeno_times.len() >= cap {
             // After a stop by the guard: keep the last `cap`.
-            self.zeno_times.remove(0);
+            self.zeno_times.drop_oldest(1);
         }
         self.zeno_times.push(t_event);
         if self.zeno_times.len() < cap {
@@ -1051,7 +1177,7 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
                 self.method
                     .restart(&self.system, t, &sc.y_tmp, &mut self.ctr)?;
                 self.guards_at_current();
-                self.zeno_times.clear();
+                self.zeno_times = ZenoTimes::default();
                 Ok(StepOutcome::Event)
             }
         }

@@ -9,14 +9,18 @@
 //! grain. The checkpoints are clones of the live solver, and a clone holds only what
 //! continuing needs ([`Solver`]'s docs): no driver scratch (borrowed from a per-thread pool for
 //! the duration of a step), and, taken between steps as [`Slot::advance`] and the world take
-//! them, no continuous output of the last step (Dopri5 copies 2 of its 12 work rows) and no
-//! event record; restoring one (`live.clone_from(&cp_now)`) reuses the live solver's buffers
-//! and continues bit for bit as the original did. What does not change is shared by a grain's
-//! three systems and by the grains of one size (`Arc`: the flight, the bed constants, the
-//! solver's and the method's options, the tolerances), and a grain's random stream is kept as
-//! its position ([`GrainSystem`]). The record's pieces keep 5 coefficients inline ([`Path`]).
-//! Measured on the 3 000-grain strip (0.001 s): 9.3 kB of heap a grain before, 3.2 kB after
-//! (`tests/memory.rs`).
+//! them, no continuous output of the last step (Dopri5 copies 1 of its 12 work rows, the
+//! state) and no event record; restoring one (`live.clone_from(&cp_now)`) reuses the live
+//! solver's buffers and continues bit for bit as the original did. The live solver itself
+//! holds its event record and its Zeno guard's event times only around an event. What does not
+//! change is shared by a grain's three systems and by the grains of one size (`Arc`: the
+//! flight, the bed constants, the solver's and the method's options, the tolerances), and a
+//! grain's random stream is kept as its position ([`GrainSystem`]). The record's pieces keep 5
+//! coefficients inline ([`Path`]); the record and the hop buffers are sized to what they hold
+//! ([`Slot::commit`], `grain::clone_hops`), not to `Vec`'s minimum of 4.
+//! Measured on the 3 000-grain strip (`tests/memory.rs`, heap per grain at the peak): 9.3 kB
+//! at d7d4133, 3.46 kB at 80cf5c3, 2.71 kB now over the set-up (0.001 s); 3.85 kB at 80cf5c3,
+//! 3.03 kB now over 0.2 s (hops and collisions). A solver is 464 B inline (552 B at 80cf5c3).
 
 use super::grain::{GrainSystem, HopRecord};
 use super::records::TrajectorySample;
@@ -225,11 +229,22 @@ impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
         if path.basis.h == 0.0 {
             return;
         }
-        self.record.push(Piece {
+        self.push_piece(Piece {
             t_a: t0,
             t_b: t,
             path,
         });
+    }
+
+    /// Appends `p` to the record, growing it by one piece when it is full. Memory (issue 12):
+    /// `Vec::push` grows a record of one piece to four (512 B), where a grain's record mostly
+    /// holds two or three (the piece that ends at the checkpoint and the steps after it); the
+    /// record's length is bounded over a run, so it grows a few times per grain, not per step.
+    fn push_piece(&mut self, p: Piece) {
+        if self.record.len() == self.record.capacity() {
+            self.record.reserve_exact(1);
+        }
+        self.record.push(p);
     }
 
     /// Records an event at `t` that reset the state: the step's piece ends at `t` (the step was
@@ -248,7 +263,7 @@ impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
             _ => {
                 let path = Path::of(m);
                 if path.basis.h != 0.0 && t0 < t {
-                    self.record.push(Piece {
+                    self.push_piece(Piece {
                         t_a: t0,
                         t_b: t,
                         path,
@@ -257,7 +272,7 @@ impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
             }
         }
         if let Some(a) = after {
-            self.record.push(Piece::point(t, a));
+            self.push_piece(Piece::point(t, a));
         }
     }
 
@@ -358,16 +373,22 @@ impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
         let n = self.cp_now.system().hops.len();
         if n > 0 {
             let live = &mut self.live.system_mut().hops;
+            self.hops.reserve_exact(n);
             self.hops.extend(live.drain(..n));
             if live.is_empty() {
                 *live = Vec::new();
             }
             self.cp_now.system_mut().hops = Vec::new();
         }
-        // A record that grew in a busy window gives back most of its room.
+        // A record that grew in a window with an impact or a collision gives its room back:
+        // after a commit it holds two pieces (the one that ends at the checkpoint and the step
+        // across the window's end), and one more is room for the next window's step. (It was
+        // shrunk only past 16 pieces: the record's capacity was 4.25 pieces on average at the
+        // commits of the 30 000-grain strip, 1 s, 17 MB; the length at a commit was 2 in all of
+        // 598 sampled. The shrink is a realloc in place, once per impact or collision.)
         let (len, cap) = (self.record.len(), self.record.capacity());
-        if cap > 16 && 4 * len < cap {
-            self.record.shrink_to(2 * len);
+        if cap > len + 1 {
+            self.record.shrink_to(len + 1);
         }
     }
 
