@@ -385,8 +385,10 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         let todo = |(_, (((_, r), _), _)): &Item<'_, I>| **r < hi;
         if self.slots.len() >= 64 {
             // The first error in grain order, whatever the thread timing (a short-circuiting
-            // `try_for_each` reports whichever failing grain a thread met first).
-            let results: Vec<Result<(), SimError>> = self
+            // `try_for_each` reports whichever failing grain a thread met first). Only the
+            // errors are collected (in grain order): a `Result` per stepped grain was 2.7 MB of
+            // the 30 000-grain strip's heap (issue 12).
+            let errors: Vec<SimError> = self
                 .slots
                 .par_iter_mut()
                 .zip(self.reach.par_iter_mut())
@@ -395,8 +397,9 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                 .enumerate()
                 .filter(todo)
                 .map(step)
+                .filter_map(Result::err)
                 .collect();
-            results.into_iter().collect()
+            errors.into_iter().next().map_or(Ok(()), Err)
         } else {
             self.slots
                 .iter_mut()
