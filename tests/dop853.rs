@@ -931,6 +931,24 @@ fn dense_on_crossings_without_events_computes_no_stages() {
     assert!(max_abs_diff(&yl, &DRAG.exact(DRAG_Y0, t_end)) < 1e-9);
 }
 
+/// The scene `text` run without trajectory output and with it (every step's continuous
+/// output read: DOP853's dense stages on every step).
+fn without_and_with_trajectories(
+    text: &str,
+) -> (saltation::sim::RunOutput, saltation::sim::RunOutput) {
+    let run = |extra: &str| {
+        let scene = saltation::scene::SceneFile::parse(&format!("{text}{extra}"))
+            .unwrap()
+            .validate()
+            .unwrap();
+        saltation::sim::run_scene(&scene).unwrap()
+    };
+    (
+        run(""),
+        run("[output]\ntrajectories = true\ndt_out = 0.01\n"),
+    )
+}
+
 /// A lone grain's run without trajectory output reads DOP853's continuous output only at its
 /// events, so it computes the three dense-output stages only on the steps across which a
 /// guard changes sign ([`saltation::integrators::Reading::AtEvents`]). Reference: the same
@@ -938,19 +956,10 @@ fn dense_on_crossings_without_events_computes_no_stages() {
 /// and events are the same bit for bit (every hop record equal), with fewer evaluations.
 #[test]
 fn a_lone_grain_without_trajectories_computes_dense_stages_only_at_events() {
-    use saltation::scene::SceneFile;
     let text = "duration = 40.0\n[flow]\nshear_velocity = 0.0429\ndepth = 0.05\nslope = 0.005\n\
                 critical_shear_velocity = 0.0168\n[grains]\ndiameter = 0.006\ndensity = 1080.0\n\
                 count = 2\n[integrator]\nmethod = \"dop853\"\nrtol = 1e-6\n";
-    let run = |extra: &str| {
-        let scene = SceneFile::parse(&format!("{text}{extra}"))
-            .unwrap()
-            .validate()
-            .unwrap();
-        saltation::sim::run_scene(&scene).unwrap()
-    };
-    let lean = run("");
-    let full = run("[output]\ntrajectories = true\ndt_out = 0.01\n");
+    let (lean, full) = without_and_with_trajectories(text);
     let mut hops = 0;
     for (a, b) in lean.grains.iter().zip(&full.grains) {
         assert_eq!(a.hops, b.hops, "the same hops, bit for bit");
@@ -978,7 +987,6 @@ fn a_lone_grain_without_trajectories_computes_dense_stages_only_at_events() {
 /// Reference: the same scene with trajectory output (every step's stages computed).
 #[test]
 fn a_geometric_rebound_into_the_next_bed_grain_gives_the_same_hops_without_trajectories() {
-    use saltation::scene::SceneFile;
     let text = "seed = 940092\nduration = 7.0\n[flow]\nshear_velocity = 0.2049884610908091\n\
                 depth = 0.09828833498223509\nslope = 0.02\n\
                 critical_shear_velocity = 0.06489973319372641\n[grains]\n\
@@ -987,15 +995,7 @@ fn a_geometric_rebound_into_the_next_bed_grain_gives_the_same_hops_without_traje
                 jitter = 0.1\n[bed]\nmodel = \"geometric\"\nrestitution = 0.36328723188173007\n\
                 friction = 0.04608738200121626\non_stop = \"rest\"\n[integrator]\n\
                 atol = 7.842321004687748e-10\nmethod = \"dop853\"\nrtol = 0.008761719057137261\n";
-    let run = |extra: &str| {
-        let scene = SceneFile::parse(&format!("{text}{extra}"))
-            .unwrap()
-            .validate()
-            .unwrap();
-        saltation::sim::run_scene(&scene).unwrap()
-    };
-    let lean = run("");
-    let full = run("[output]\ntrajectories = true\ndt_out = 0.01\n");
+    let (lean, full) = without_and_with_trajectories(text);
     let mut hops = 0;
     for (i, (a, b)) in lean.grains.iter().zip(&full.grains).enumerate() {
         assert_eq!(a.hops.len(), b.hops.len(), "grain {i}: as many hops");
