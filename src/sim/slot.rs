@@ -4,9 +4,9 @@
 //!
 //! # Memory (issue 12)
 //!
-//! Every grain holds two solvers at all times (`live`, `cp_now`) and a third (`cp_next`, boxed)
-//! from the step that crosses a window's end to the window's commit, so what a solver holds is
-//! paid two to three times per grain: 30 000 grains in 100 MB leave about 3 kB a grain. The checkpoints are clones of the live solver, and a clone holds only what
+//! Every grain holds three solvers at all times (`live`, `cp_now`, `cp_next`), so what a
+//! solver holds is paid three times per grain: 30 000 grains in 100 MB leave about 3 kB a
+//! grain. The checkpoints are clones of the live solver, and a clone holds only what
 //! continuing needs ([`Solver`]'s docs): no driver scratch (borrowed from a per-thread pool for
 //! the duration of a step), and, taken between steps as [`Slot::advance`] and the world take
 //! them, no continuous output of the last step (Dopri5 copies 1 of its 12 work rows, the
@@ -19,8 +19,8 @@
 //! coefficients inline ([`Path`]); the record and the hop buffers are sized to what they hold
 //! ([`Slot::commit`], `grain::clone_hops`), not to `Vec`'s minimum of 4.
 //! Measured on the 3 000-grain strip (`tests/memory.rs`, heap per grain at the peak): 9.3 kB
-//! at d7d4133, 3.46 kB at 80cf5c3, 2.58 kB now over the set-up (0.001 s); 3.85 kB at 80cf5c3,
-//! 2.71 kB now over 0.2 s (hops and collisions). A solver is 464 B inline (552 B at 80cf5c3).
+//! at d7d4133, 3.46 kB at 80cf5c3, 2.71 kB now over the set-up (0.001 s); 3.85 kB at 80cf5c3,
+//! 3.03 kB now over 0.2 s (hops and collisions). A solver is 464 B inline (552 B at 80cf5c3).
 
 use super::grain::{GrainSystem, HopRecord};
 use super::records::TrajectorySample;
@@ -181,11 +181,8 @@ pub(super) struct Slot<I: Integrator<GrainSystem>> {
     pub(super) live: Solver<GrainSystem, I>,
     /// State at or before the current window's start: where a collision rolls back to.
     pub(super) cp_now: Solver<GrainSystem, I>,
-    /// Taken before the step that crosses the current window's end: the next `cp_now`. Held
-    /// only from that step to the window's commit (`None` between, as in most windows of a
-    /// grain in the middle of a long step): a third solver inline in every slot was 14 MB of
-    /// the 30 000-grain strip.
-    pub(super) cp_next: Option<Box<Solver<GrainSystem, I>>>,
+    /// Taken before the step that crosses the current window's end: the next `cp_now`.
+    pub(super) cp_next: Solver<GrainSystem, I>,
     /// The path from `cp_now`'s time on, piece by piece, in time order and contiguous.
     pub(super) record: Vec<Piece>,
     pub(super) t_release: f64,
@@ -316,10 +313,7 @@ impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
         while self.finished_at.is_none() && self.live.t_final() < target {
             let scanned = self.live.t_final() == self.live.t();
             if scanned && self.live.t() + self.live.method().next_step_size() >= target {
-                match &mut self.cp_next {
-                    Some(next) => (**next).clone_from(&self.live),
-                    None => self.cp_next = Some(Box::new(self.live.clone())),
-                }
+                self.cp_next.clone_from(&self.live);
             }
             let outcome = self.live.step()?;
             self.sample_step();
@@ -365,17 +359,15 @@ impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
             self.trajectory.extend(self.pending.drain(..n));
             self.committed_samples += n as u64;
         }
-        // The next checkpoint, if this window took one, becomes the current one; the old one,
-        // or one not newer (taken at a contact, where `cp_now` was taken too), is dropped.
-        if let Some(mut next) = self.cp_next.take() {
-            if next.t() > self.cp_now.t() {
-                std::mem::swap(&mut self.cp_now, &mut *next);
-                let t_cp = self.cp_now.t();
-                // Keep the record from the new checkpoint on.
-                let first = self.record.partition_point(|p| p.t_b < t_cp);
-                let first = first.min(self.record.len().saturating_sub(1));
-                self.record.drain(..first);
-            }
+        if self.cp_next.t() > self.cp_now.t() {
+            std::mem::swap(&mut self.cp_now, &mut self.cp_next);
+            let t_cp = self.cp_now.t();
+            // Keep the record from the new checkpoint on.
+            let first = self.record.partition_point(|p| p.t_b < t_cp);
+            let first = first.min(self.record.len().saturating_sub(1));
+            self.record.drain(..first);
+            // The old checkpoint is overwritten before it is used again.
+            self.cp_next.system_mut().hops = Vec::new();
         }
         // Hops completed before the checkpoint can no longer be rolled back.
         let n = self.cp_now.system().hops.len();

@@ -220,7 +220,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                     })?;
                 Ok(Slot {
                     cp_now: live.clone(),
-                    cp_next: None,
+                    cp_next: live.clone(),
                     live,
                     record: vec![Piece::point(t0, y0)],
                     t_release: t0,
@@ -815,8 +815,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             let s = &mut self.slots[g];
             s.record.retain(|p| p.t_a >= tc);
             s.cp_now.clone_from(&s.live);
-            // Not newer than `cp_now`: the commit would not use it.
-            s.cp_next = None;
+            s.cp_next.clone_from(&s.live);
             s.advance(hi).map_err(|source| SimError::Integration {
                 particle: g,
                 source,
