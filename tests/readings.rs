@@ -222,9 +222,9 @@ density = 1080.0
 fn paper_schedule_releases_at_rest() {
     let text = reproduce::PAPER_SCENE.replace("jitter = 0.1", "jitter = 0.1\nu = 0.0\nw = 0.0");
     let s = Scene::from_toml(&text).unwrap();
-    assert!(s.releases.iter().all(|r| r.u == Some(0.0) && r.w == 0.0));
+    assert!(s.releases().all(|r| r.u == Some(0.0) && r.w == 0.0));
     let d = Scene::from_toml(reproduce::PAPER_SCENE).unwrap();
-    assert!(d.releases.iter().all(|r| r.u.is_none()));
+    assert!(d.releases().all(|r| r.u.is_none()));
 }
 
 /// The readings study on the quick matrix: every file, one row per reading asked for; the

@@ -70,7 +70,7 @@ fn the_template_defaults_are_the_homes() {
     assert_eq!(s.fluid, Fluid::default());
     assert_eq!(s.grain, Grain::default());
     assert_eq!(s.count, 1);
-    assert_eq!(s.releases[0].height, DEFAULT_RELEASE_HEIGHT);
+    assert_eq!(s.release(0).height, DEFAULT_RELEASE_HEIGHT);
     assert_eq!(s.flow.kappa, DEFAULT_KAPPA);
     assert_eq!(s.bed.model, BedModel::default());
     assert_eq!(s.bed.geometry.diameter, s.grain.diameter);
@@ -245,7 +245,7 @@ fn the_templates_commented_out_defaults_are_the_defaults() {
     assert_eq!(s, scene(&paper));
     assert_eq!(s.count, PAPER_BATCHES * PAPER_RELEASE_HEIGHTS.len());
     assert_eq!(s.release_jitter, PAPER_RELEASE_JITTER);
-    assert_eq!(s.releases[3].t, PAPER_RELEASE_INTERVAL);
+    assert_eq!(s.release(3).t, PAPER_RELEASE_INTERVAL);
 }
 
 /// Scenes covering every option (and the files in `scenes/`).

@@ -276,3 +276,40 @@ fn refusals_name_the_key_written() {
         "{err}"
     );
 }
+
+/// A `list` release is kept once, in the scene's file (issue 12: the validated copy beside it
+/// was 2.6 MB of the 30 000-grain strip), and read back as validated: every value as written,
+/// `w` defaulted to 0, a grain's own size and density when either is written (the other the
+/// scene's), and the scene's grain otherwise. Reference: the entries written below.
+#[test]
+fn a_list_release_reads_back_as_written() {
+    let text = "duration = 1.0\n[flow]\nshear_velocity = 0.0429\ndepth = 0.05\n[grains]\n\
+                diameter = 0.006\ndensity = 2650.0\n[grains.release]\nschedule = \"list\"\n\
+                [[grains.release.grain]]\nt = 0.5\nx = 0.25\nheight = 0.5\n\
+                [[grains.release.grain]]\nt = 0.0\nx = 1.0\nheight = 2.0\ndiameter = 0.004\n\
+                [[grains.release.grain]]\nt = 0.0\nx = 2.0\nheight = 1.0\ndensity = 1080.0\n\
+                [[grains.release.grain]]\nt = 0.1\nx = -3.0\nheight = 0.0\nu = 0.3\nw = -0.1\n\
+                diameter = 0.008\ndensity = 1500.0\n";
+    let s = Scene::from_toml(text).unwrap();
+    assert_eq!(s.count, 4);
+    let r: Vec<_> = s.releases().collect();
+    assert_eq!(
+        (r[0].t, r[0].x, r[0].height, r[0].u, r[0].w),
+        (0.5, 0.25, 0.5, None, 0.0)
+    );
+    assert_eq!(r[0].grain, None);
+    assert_eq!(s.grain_of(0), s.grain);
+    assert_eq!(s.grain_of(1).diameter, 0.004);
+    assert_eq!(s.grain_of(1).density, 2650.0);
+    assert_eq!(s.grain_of(2).diameter, 0.006);
+    assert_eq!(s.grain_of(2).density, 1080.0);
+    assert_eq!(
+        (r[3].t, r[3].x, r[3].height, r[3].u, r[3].w),
+        (0.1, -3.0, 0.0, Some(0.3), -0.1)
+    );
+    assert_eq!(s.grain_of(3).diameter, 0.008);
+    assert_eq!(s.grain_of(3).density, 1500.0);
+    assert_eq!(s.min_diameter(), 0.004);
+    // The echoed file gives the same scene back.
+    assert_eq!(s.file.validate().unwrap(), s);
+}

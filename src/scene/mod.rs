@@ -76,6 +76,23 @@ pub struct Release {
     pub grain: Option<Grain>,
 }
 
+/// A `list` release entry as validated: every value as written (validation refuses what is
+/// out of range, it changes none), `w` defaulted to 0, and the grain's own size and density
+/// when either is written (the other the scene's).
+pub(crate) fn list_release(e: &ReleaseEntry, grain: Grain) -> Release {
+    Release {
+        t: e.t,
+        x: e.x,
+        height: e.height,
+        u: e.u,
+        w: e.w.unwrap_or(0.0),
+        grain: (e.diameter.is_some() || e.density.is_some()).then(|| Grain {
+            diameter: e.diameter.unwrap_or(grain.diameter),
+            density: e.density.unwrap_or(grain.density),
+        }),
+    }
+}
+
 /// The grain–grain collision model as validated.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CollisionConfig {
@@ -135,8 +152,11 @@ pub struct Scene {
     pub grain: Grain,
     /// Number of grains.
     pub count: usize,
-    /// Release of each grain (jitter not yet applied: see [`crate::sim::release_state`]).
-    pub releases: Vec<Release>,
+    /// Release of each grain of the `uniform` and `paper` schedules (jitter not yet applied:
+    /// see [`crate::sim::release_state`]); empty for a `list`, whose releases are read from
+    /// [`Scene::file`]'s list ([`Scene::release`]): one copy of a long list, not two (issue 12:
+    /// 2.6 MB of the 30 000-grain strip).
+    releases: Vec<Release>,
     /// Seeded jitter of the release x, in D (paper schedule).
     pub release_jitter: f64,
     /// Grain–grain collisions (`None`: grains do not see each other).
@@ -162,7 +182,20 @@ pub struct Scene {
 impl Scene {
     /// Grain `i` (its own size and density with a `list` release, else the scene's).
     pub fn grain_of(&self, i: usize) -> Grain {
-        self.releases[i].grain.unwrap_or(self.grain)
+        self.release(i).grain.unwrap_or(self.grain)
+    }
+
+    /// The release of grain `i` (`i < count`), as validated.
+    pub fn release(&self, i: usize) -> Release {
+        match (&self.file.grains.release.grain, self.releases.is_empty()) {
+            (Some(list), true) => list_release(&list[i], self.grain),
+            _ => self.releases[i],
+        }
+    }
+
+    /// Every grain's release, in grain order ([`Scene::release`]).
+    pub fn releases(&self) -> impl ExactSizeIterator<Item = Release> + '_ {
+        (0..self.count).map(|i| self.release(i))
     }
 
     /// The smallest grain diameter of the scene (m).

@@ -80,6 +80,14 @@ impl SceneFile {
         check_work(&scene)?;
         // Filled in last: the cross checks above name the values as written.
         scene.file = filled(self, &scene);
+        if schedule == "list" {
+            // One copy of the list: the file's (`Scene::release` reads it).
+            let releases = std::mem::take(&mut scene.releases);
+            debug_assert!(releases
+                .iter()
+                .enumerate()
+                .all(|(i, r)| scene.release(i) == *r));
+        }
         Ok(scene)
     }
 }

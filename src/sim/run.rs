@@ -104,7 +104,7 @@ fn budget_message(limit: u64, t: f64, no_exclusion: bool) -> String {
 /// (plus the paper schedule's seeded jitter, drawn from the grain's own release stream),
 /// velocity `(u, w)` with `u` defaulting to the flow velocity at the centre.
 pub fn release_state(scene: &Scene, i: usize) -> (f64, [f64; 4]) {
-    let r = scene.releases[i];
+    let r = scene.release(i);
     let d = scene.grain_of(i).diameter;
     let z = scene.bed.geometry.takeoff_height(d) + r.height * d;
     let u = r.u.unwrap_or_else(|| scene.flow.velocity(z));

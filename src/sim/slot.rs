@@ -176,13 +176,56 @@ impl Path {
     }
 }
 
+/// Boxed solvers not in use, for the next checkpoints (`Slot::cp_next`): one is borrowed at a
+/// window crossing and given back at the window's commit, so the world holds as many as its
+/// grains hold at once, not one a grain. Memory (issue 12): a third solver inline in every slot
+/// was 14 MB of the 30 000-grain strip, of which about half is held at the peak. Borrowed boxes
+/// are overwritten with `clone_from` (no allocation once sized); a box and a fresh clone at each
+/// crossing instead cost 18–34 % of the wall time (docs/model.md §5.2). Which box a grain gets
+/// does not matter: `clone_from` overwrites every field, so the output does not depend on the
+/// order in which threads take and give them back.
+pub(super) type Spares<I> = std::sync::Mutex<Vec<Box<Solver<GrainSystem, I>>>>;
+
+/// A grain's trajectory samples in the many-grain world.
+#[derive(Debug, Clone)]
+pub(super) struct Samples {
+    /// Grain index.
+    pub(super) id: usize,
+    /// Sampling interval (s).
+    pub(super) dt: f64,
+    /// Committed trajectory samples (final).
+    pub(super) trajectory: Vec<TrajectorySample>,
+    /// Samples taken since the last commit, from the integrator's dense output as the grain
+    /// steps; a rollback drops those after the checkpoint. Sample indices
+    /// `committed .. committed + pending.len()`.
+    pub(super) pending: Vec<TrajectorySample>,
+    pub(super) committed: u64,
+}
+
+impl Samples {
+    pub(super) fn new(id: usize, dt: Option<f64>) -> Option<Box<Self>> {
+        dt.map(|dt| {
+            Box::new(Self {
+                id,
+                dt,
+                trajectory: Vec::new(),
+                pending: Vec::new(),
+                committed: 0,
+            })
+        })
+    }
+}
+
 #[derive(Clone)]
 pub(super) struct Slot<I: Integrator<GrainSystem>> {
     pub(super) live: Solver<GrainSystem, I>,
     /// State at or before the current window's start: where a collision rolls back to.
     pub(super) cp_now: Solver<GrainSystem, I>,
-    /// Taken before the step that crosses the current window's end: the next `cp_now`.
-    pub(super) cp_next: Solver<GrainSystem, I>,
+    /// Taken before the step that crosses the current window's end: the next `cp_now`. Held
+    /// only from that step to the window's commit (`None` between, as in most windows of a
+    /// grain in the middle of a long step), in a box borrowed from the world's [`Spares`] and
+    /// given back at the commit.
+    pub(super) cp_next: Option<Box<Solver<GrainSystem, I>>>,
     /// The path from `cp_now`'s time on, piece by piece, in time order and contiguous.
     pub(super) record: Vec<Piece>,
     pub(super) t_release: f64,
@@ -190,17 +233,9 @@ pub(super) struct Slot<I: Integrator<GrainSystem>> {
     pub(super) diameter: f64,
     pub(super) mass: f64,
     pub(super) hops: Vec<HopRecord>,
-    /// Grain index (for trajectory samples).
-    pub(super) id: usize,
-    /// `Some(dt_out)` when the scene asks for trajectories.
-    pub(super) dt_out: Option<f64>,
-    /// Committed trajectory samples (final).
-    pub(super) trajectory: Vec<TrajectorySample>,
-    /// Samples taken since the last commit, from the integrator's dense output as the grain
-    /// steps; a rollback drops those after the checkpoint. Sample indices
-    /// `committed_samples .. committed_samples + pending.len()`.
-    pub(super) pending: Vec<TrajectorySample>,
-    pub(super) committed_samples: u64,
+    /// The trajectory samples, when the scene asks for them (boxed: 72 B a grain that most
+    /// scenes of many grains do not use).
+    pub(super) samples: Option<Box<Samples>>,
     pub(super) finished_at: Option<f64>,
 }
 
@@ -280,19 +315,19 @@ impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
     /// event) covers, from the integrator's continuous output, as a lone grain's run takes
     /// them.
     pub(super) fn sample_step(&mut self) {
-        let Some(dt) = self.dt_out else {
+        let Some(smp) = self.samples.as_deref_mut() else {
             return;
         };
         let mut buf = [0.0; 4];
         loop {
-            let k = self.committed_samples + self.pending.len() as u64;
-            let ts = self.t_release + k as f64 * dt;
+            let k = smp.committed + smp.pending.len() as u64;
+            let ts = self.t_release + k as f64 * smp.dt;
             if ts > self.live.t_final() {
                 break;
             }
             self.live.interpolate(ts.max(self.live.t_prev()), &mut buf);
-            self.pending.push(TrajectorySample {
-                particle: self.id,
+            smp.pending.push(TrajectorySample {
+                particle: smp.id,
                 t: ts,
                 x: buf[0],
                 z: buf[1],
@@ -309,11 +344,27 @@ impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
     /// the rest of its step is still to be scanned, and a bed impact found there cuts the
     /// step back. Stopping at the step end once dropped that rest when a collision restarted
     /// the grain at `target`: events in it were lost, and so were its trajectory samples.
-    pub(super) fn advance(&mut self, target: f64) -> Result<(), IntegrationError> {
+    pub(super) fn advance(
+        &mut self,
+        target: f64,
+        spares: &Spares<I>,
+    ) -> Result<(), IntegrationError> {
         while self.finished_at.is_none() && self.live.t_final() < target {
             let scanned = self.live.t_final() == self.live.t();
             if scanned && self.live.t() + self.live.method().next_step_size() >= target {
-                self.cp_next.clone_from(&self.live);
+                match &mut self.cp_next {
+                    Some(next) => (**next).clone_from(&self.live),
+                    None => {
+                        let spare = spares.lock().unwrap_or_else(|e| e.into_inner()).pop();
+                        self.cp_next = Some(match spare {
+                            Some(mut b) => {
+                                (*b).clone_from(&self.live);
+                                b
+                            }
+                            None => Box::new(self.live.clone()),
+                        });
+                    }
+                }
             }
             let outcome = self.live.step()?;
             self.sample_step();
@@ -353,21 +404,42 @@ impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
     ///
     /// Buffers left empty are freed rather than kept (a grain completes a hop every few
     /// hundred windows, and three solvers each kept a hop buffer: about 2 kB a grain).
-    pub(super) fn commit(&mut self, hi: f64) {
-        let n = self.pending.partition_point(|p| p.t < hi);
-        if n > 0 {
-            self.trajectory.extend(self.pending.drain(..n));
-            self.committed_samples += n as u64;
+    ///
+    /// The box of the next checkpoint stays for the next window's crossing if the grain will
+    /// step before `keep_until` (the next window's end, at the latest), and goes back to
+    /// `spares` otherwise: a grain in the middle of a long step holds none, and one that steps
+    /// in every window (near the bed, colliding) keeps its own instead of taking and giving
+    /// back one a window.
+    pub(super) fn commit(&mut self, hi: f64, keep_until: f64, spares: &Spares<I>) {
+        if let Some(smp) = self.samples.as_deref_mut() {
+            let n = smp.pending.partition_point(|p| p.t < hi);
+            if n > 0 {
+                smp.trajectory.extend(smp.pending.drain(..n));
+                smp.committed += n as u64;
+            }
         }
-        if self.cp_next.t() > self.cp_now.t() {
-            std::mem::swap(&mut self.cp_now, &mut self.cp_next);
-            let t_cp = self.cp_now.t();
-            // Keep the record from the new checkpoint on.
-            let first = self.record.partition_point(|p| p.t_b < t_cp);
-            let first = first.min(self.record.len().saturating_sub(1));
-            self.record.drain(..first);
-            // The old checkpoint is overwritten before it is used again.
-            self.cp_next.system_mut().hops = Vec::new();
+        // The next checkpoint, if this window took one, becomes the current one; the old one
+        // is overwritten before it is used again.
+        if let Some(mut next) = self.cp_next.take() {
+            if next.t() > self.cp_now.t() {
+                std::mem::swap(&mut self.cp_now, &mut *next);
+                let t_cp = self.cp_now.t();
+                // Keep the record from the new checkpoint on: pieces that end at it are never
+                // read again (every later read is at `t_cp` or after, where the piece that
+                // starts at `t_cp` is the one read: the record is right-continuous), and a
+                // rollback to it starts the record afresh there (`World::resolve`). Memory
+                // (issue 12): the piece that ended at the checkpoint was kept until 17 Dec,
+                // one piece (128 B) a grain at all times, 3.8 MB of the 30 000-grain strip.
+                let first = self.record.partition_point(|p| p.t_b <= t_cp);
+                let first = first.min(self.record.len().saturating_sub(1));
+                self.record.drain(..first);
+            }
+            next.system_mut().hops = Vec::new();
+            if self.finished_at.is_none() && self.live.t_final() < keep_until {
+                self.cp_next = Some(next);
+            } else {
+                spares.lock().unwrap_or_else(|e| e.into_inner()).push(next);
+            }
         }
         // Hops completed before the checkpoint can no longer be rolled back.
         let n = self.cp_now.system().hops.len();

@@ -53,7 +53,7 @@ use super::records::{
     CollectSink, CollisionRecord, CollisionStats, CollisionTally, GrainEnd, RecordSink, WorldOutput,
 };
 use super::run::release_state;
-use super::slot::{Piece, Slot};
+use super::slot::{Piece, Samples, Slot, Spares};
 use super::{Progress, SimError, PAIR_STREAM};
 use crate::collision::broad::{sweep_sorted, SweptBox};
 use crate::collision::narrow;
@@ -124,7 +124,9 @@ struct World<'s, I: Integrator<GrainSystem>> {
     /// Hops handed to the sink so far.
     hops_out: usize,
     windows: u64,
-    boxes: Vec<SweptBox>,
+    /// Each grain's window-start box's `x_min` (its key in `sorted`; NaN: no box). Memory
+    /// (issue 12): a copy of the boxes was 1.3 MB of the 30 000-grain strip.
+    start_x: Vec<f64>,
     candidates: Vec<(usize, usize)>,
     /// Each grain's current box in this window (updated after it collides).
     box_of: Vec<Option<SweptBox>>,
@@ -159,7 +161,16 @@ struct World<'s, I: Integrator<GrainSystem>> {
     /// Each grain's last recorded piece with what its box needs, beside the slots
     /// ([`World::window_box`]).
     hot: Vec<Hot>,
+    /// Boxes for the grains' next checkpoints ([`Spares`]).
+    spares: Spares<I>,
+    /// The spares' low point in each of the last [`SPARE_MEMORY`] windows.
+    spare_low: [usize; SPARE_MEMORY],
+    /// The boxes' margin: 5 % of the smallest grain's diameter (m).
+    margin: f64,
 }
+
+/// Windows a spare checkpoint may stay unused before it is freed ([`World::commit`]).
+const SPARE_MEMORY: usize = 16;
 
 /// What the box of a grain that one recorded step carries through a whole window needs, kept
 /// in one dense array: most grains in most windows are in the middle of a step (a free
@@ -220,7 +231,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                     })?;
                 Ok(Slot {
                     cp_now: live.clone(),
-                    cp_next: live.clone(),
+                    cp_next: None,
                     live,
                     record: vec![Piece::point(t0, y0)],
                     t_release: t0,
@@ -228,11 +239,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                     diameter: scene.grain_of(i).diameter,
                     mass: scene.grain_of(i).mass(),
                     hops: Vec::new(),
-                    id: i,
-                    dt_out: scene.trajectories_dt,
-                    trajectory: Vec::new(),
-                    pending: Vec::new(),
-                    committed_samples: 0,
+                    samples: Samples::new(i, scene.trajectories_dt),
                     finished_at: rests.then_some(t0),
                 })
             })
@@ -253,7 +260,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             tally: CollisionTally::default(),
             hops_out: 0,
             windows: 0,
-            boxes: Vec::new(),
+            start_x: vec![f64::NAN; scene.count],
             candidates: Vec::new(),
             box_of: vec![None; scene.count],
             sorted: Vec::new(),
@@ -269,6 +276,9 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             releases,
             moved: vec![true; scene.count],
             handoff: Vec::new(),
+            spares: Spares::default(),
+            spare_low: [0; SPARE_MEMORY],
+            margin: 0.05 * scene.min_diameter(),
         })
     }
 
@@ -372,11 +382,14 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             usize,
             (((&'a mut Slot<I>, &'a mut f64), &'a mut bool), &'a mut Hot),
         );
+        let spares = &self.spares;
         let step = |(i, (((s, r), m), h)): Item<'_, I>| {
-            let out = s.advance(hi).map_err(|source| SimError::Integration {
-                particle: i,
-                source,
-            });
+            let out = s
+                .advance(hi, spares)
+                .map_err(|source| SimError::Integration {
+                    particle: i,
+                    source,
+                });
             *r = reach(s);
             *m = true;
             h.update(s);
@@ -439,7 +452,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         self.windows += 1;
         self.advance_all(hi)?;
         // Broad phase over the window.
-        let margin = 0.05 * self.scene.min_diameter();
+        let margin = self.margin;
         // Every grain's box, in parallel, collected in grain order.
         let mut box_of = std::mem::take(&mut self.box_of);
         {
@@ -451,12 +464,13 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                 .for_each(|(i, b)| *b = this.window_box(i, lo, hi, margin));
         }
         self.box_of = box_of;
-        self.boxes.clear();
         self.sorted.clear();
         self.widest = 0.0;
         self.left_slack = 0.0;
+        for (x, b) in self.start_x.iter_mut().zip(&self.box_of) {
+            *x = b.map_or(f64::NAN, |b| b.x_min);
+        }
         for b in self.box_of.iter().flatten() {
-            self.boxes.push(*b);
             self.sorted.push((b.x_min, b.id));
             self.widest = self.widest.max(b.x_max - b.x_min);
         }
@@ -581,8 +595,8 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
     /// The window-start `x_min` of grain `g`'s box: its sort key in `sorted` (`None`: it had no
     /// box at the window start).
     fn key_of(&self, g: usize) -> Option<f64> {
-        let b = self.boxes.binary_search_by(|b| b.id.cmp(&g)).ok()?;
-        Some(self.boxes[b].x_min)
+        let x = self.start_x[g];
+        (!x.is_nan()).then_some(x)
     }
 
     /// Grains whose current box overlaps `g`'s: a binary search in the window-start boxes
@@ -680,12 +694,15 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                 let y = s.y();
                 s.record.push(Piece::point(t_cp, y));
             }
-            s.pending.retain(|p| p.t <= t_cp);
+            if let Some(smp) = s.samples.as_deref_mut() {
+                smp.pending.retain(|p| p.t <= t_cp);
+            }
             s.live.set_t_end(tc);
-            s.advance(tc).map_err(|source| SimError::Integration {
-                particle: g,
-                source,
-            })?;
+            s.advance(tc, &self.spares)
+                .map_err(|source| SimError::Integration {
+                    particle: g,
+                    source,
+                })?;
             s.live.set_t_end(s.t_end);
         }
         let resolved = self.tally.count() + self.collisions.len() as u64;
@@ -815,11 +832,18 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             let s = &mut self.slots[g];
             s.record.retain(|p| p.t_a >= tc);
             s.cp_now.clone_from(&s.live);
-            s.cp_next.clone_from(&s.live);
-            s.advance(hi).map_err(|source| SimError::Integration {
-                particle: g,
-                source,
-            })?;
+            // Not newer than `cp_now`: the commit would not use it.
+            if let Some(spare) = s.cp_next.take() {
+                self.spares
+                    .get_mut()
+                    .unwrap_or_else(|e| e.into_inner())
+                    .push(spare);
+            }
+            s.advance(hi, &self.spares)
+                .map_err(|source| SimError::Integration {
+                    particle: g,
+                    source,
+                })?;
             self.reach[g] = reach(s);
             self.moved[g] = true;
             self.hot[g].update(s);
@@ -833,7 +857,18 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
     fn commit(&mut self, hi: f64) {
         // Each grain's own bookkeeping: independent, so in parallel; only grains that moved
         // have any (or all, when trajectory samples of earlier steps may fall in the window).
+        // Spares unused through the last `SPARE_MEMORY` windows are freed: the pool's low point
+        // of each window (its boxes taken, none yet given back by a commit) is what that
+        // window left idle. Keeping every box would hold the most any window ever used (all
+        // the grains, in the first windows, where every grain steps), the memory the boxes
+        // are to save; freeing at once what one window left idle allocated again whatever
+        // the next took more (measured: 24 % more wall time at 30 000 grains × 0.2 s, one
+        // thread, with each window's boxes all given back and the spares cut to their count).
+        let pool = self.spares.get_mut().unwrap_or_else(|e| e.into_inner());
+        self.spare_low[self.windows as usize % SPARE_MEMORY] = pool.len();
         let all = self.scene.trajectories_dt.is_some();
+        let keep_until = hi + self.cfg.window_max;
+        let spares = &self.spares;
         self.handoff = self
             .slots
             .par_iter_mut()
@@ -842,11 +877,20 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             .with_min_len(256)
             .filter(|(_, (_, m))| all || **m)
             .filter_map(|(i, (s, m))| {
-                s.commit(hi);
+                s.commit(hi, keep_until, spares);
                 *m = false;
-                (!s.hops.is_empty() || !s.trajectory.is_empty()).then_some(i)
+                let samples = s.samples.as_ref().is_some_and(|m| !m.trajectory.is_empty());
+                (!s.hops.is_empty() || samples).then_some(i)
             })
             .collect();
+        let idle = self.spare_low.iter().copied().min().unwrap_or(0);
+        if idle > 0 {
+            let pool = self.spares.get_mut().unwrap_or_else(|e| e.into_inner());
+            pool.truncate(pool.len().saturating_sub(idle));
+            for low in &mut self.spare_low {
+                *low = low.saturating_sub(idle);
+            }
+        }
     }
 
     /// Hands the records made final by the last commit to the sink (grain order) and the
@@ -865,9 +909,11 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                 self.hops_out += hops.len();
                 sink.hops(i, s.diameter, &hops);
             }
-            if !s.trajectory.is_empty() {
-                sink.samples(i, &s.trajectory);
-                s.trajectory.clear();
+            if let Some(smp) = s.samples.as_deref_mut() {
+                if !smp.trajectory.is_empty() {
+                    sink.samples(i, &smp.trajectory);
+                    smp.trajectory.clear();
+                }
             }
         }
     }
@@ -879,8 +925,10 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             let hops = &mut s.live.system_mut().hops;
             sink.hops(i, s.diameter, hops);
             hops.clear();
-            sink.samples(i, &s.pending);
-            s.pending.clear();
+            if let Some(smp) = s.samples.as_deref_mut() {
+                sink.samples(i, &smp.pending);
+                smp.pending.clear();
+            }
             let end = s.finished_at.unwrap_or(s.t_end);
             lifetime += end - s.t_release;
             let sys = s.live.system();
