@@ -391,13 +391,14 @@ impl RecordSink for Discard {
 }
 
 /// Issue 12's "30 000 grains in 100 MB" is a budget per grain: the many-grain world keeps
-/// every grain's live solver, its two checkpoints and its recorded path. The peak heap of a
-/// 1 ms run of the 3 000-grain dense strip (the world built and a few windows stepped, records
-/// discarded) above what the scene holds, per grain, stays under 2.9 kB: measured 2.71 kB on
-/// branch `memory2` (Dopri5), from 3.46 kB at 80cf5c3 (branch `memory`) and 9.3 kB at
-/// d7d4133 (three full solver clones per grain).
+/// every grain's live solver, its checkpoint (and the next one while it steps, from a pool of
+/// boxes) and its recorded path. The peak heap of a 1 ms run of the 3 000-grain dense strip
+/// (the world built and a few windows stepped, in which every grain steps; records discarded)
+/// above what the scene holds, per grain, stays under 2.6 kB: measured 2.47 kB on 17 Dec
+/// (06bde92), 2.71 kB on branch `memory2` (Dopri5), from 3.46 kB at 80cf5c3 (branch `memory`)
+/// and 9.3 kB at d7d4133 (three full solver clones per grain).
 #[test]
-fn a_world_grain_costs_under_2_9_kb_of_heap() {
+fn a_world_grain_costs_under_2_6_kb_of_heap() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let n = 3000;
     let scene = dense_strip(n, 0.001);
@@ -406,17 +407,19 @@ fn a_world_grain_costs_under_2_9_kb_of_heap() {
     });
     let per_grain = peak as f64 / n as f64;
     eprintln!("peak heap {peak} B for {n} grains: {per_grain:.0} B per grain");
-    assert!(per_grain < 2900.0, "{per_grain:.0} B per grain");
+    assert!(per_grain < 2600.0, "{per_grain:.0} B per grain");
 }
 
 /// The same budget over a longer run, where the grains hop and collide (3 000-grain dense
 /// strip, 0.2 s: 1 309 hops and 1 925 collisions; records discarded): hop buffers and
 /// recorded paths sized to what they hold, event records and Zeno times held only around an
 /// event, the scan's end-of-step guards only while a step is being scanned, and leaner
-/// solvers (the next test). Peak heap per grain above the scene's stays under 3.2 kB:
-/// measured 3.03 kB on branch `memory2`, from 3.85 kB at 80cf5c3.
+/// solvers (the next test), the next checkpoint held only by grains that step, the record
+/// without the piece that ends at the checkpoint. Peak heap per grain above the scene's stays
+/// under 2.75 kB: measured 2.59 kB on 17 Dec (06bde92), 3.03 kB on branch `memory2`, from
+/// 3.85 kB at 80cf5c3.
 #[test]
-fn a_world_grain_costs_under_3_2_kb_of_heap_while_it_hops_and_collides() {
+fn a_world_grain_costs_under_2_75_kb_of_heap_while_it_hops_and_collides() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let n = 3000;
     let scene = dense_strip(n, 0.2);
@@ -425,7 +428,7 @@ fn a_world_grain_costs_under_3_2_kb_of_heap_while_it_hops_and_collides() {
     });
     let per_grain = peak as f64 / n as f64;
     eprintln!("peak heap {peak} B for {n} grains over 0.2 s: {per_grain:.0} B per grain");
-    assert!(per_grain < 3200.0, "{per_grain:.0} B per grain");
+    assert!(per_grain < 2750.0, "{per_grain:.0} B per grain");
 }
 
 /// What each of a grain's three solvers costs inline (the world's slots hold them by value,

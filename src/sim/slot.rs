@@ -4,8 +4,9 @@
 //!
 //! # Memory (issue 12)
 //!
-//! Every grain holds three solvers at all times (`live`, `cp_now`, `cp_next`), so what a
-//! solver holds is paid three times per grain: 30 000 grains in 100 MB leave about 3 kB a
+//! Every grain holds two solvers at all times (`live`, `cp_now`) and a third (`cp_next`, a box
+//! from the world's [`Spares`]) only while it steps across window ends, so what a solver
+//! holds is paid two to three times per grain: 30 000 grains in 100 MB leave about 3 kB a
 //! grain. The checkpoints are clones of the live solver, and a clone holds only what
 //! continuing needs ([`Solver`]'s docs): no driver scratch (borrowed from a per-thread pool for
 //! the duration of a step), and, taken between steps as [`Slot::advance`] and the world take
@@ -17,10 +18,13 @@
 //! flight, the bed constants, the solver's and the method's options, the tolerances), and a
 //! grain's random stream is kept as its position ([`GrainSystem`]). The record's pieces keep 5
 //! coefficients inline ([`Path`]); the record and the hop buffers are sized to what they hold
-//! ([`Slot::commit`], `grain::clone_hops`), not to `Vec`'s minimum of 4.
+//! ([`Slot::commit`], `grain::clone_hops`), not to `Vec`'s minimum of 4, and the record starts
+//! at the checkpoint (the piece that ends there is dropped). Trajectory fields are boxed
+//! ([`Samples`]), for the scenes that ask for them.
 //! Measured on the 3 000-grain strip (`tests/memory.rs`, heap per grain at the peak): 9.3 kB
-//! at d7d4133, 3.46 kB at 80cf5c3, 2.71 kB now over the set-up (0.001 s); 3.85 kB at 80cf5c3,
-//! 3.03 kB now over 0.2 s (hops and collisions). A solver is 464 B inline (552 B at 80cf5c3).
+//! at d7d4133, 3.46 kB at 80cf5c3, 2.71 kB at 4b78726, 2.47 kB now over the set-up (0.001 s);
+//! 3.85 kB at 80cf5c3, 3.03 kB at 4b78726, 2.59 kB now over 0.2 s (hops and collisions). A
+//! solver is 464 B inline (552 B at 80cf5c3).
 
 use super::grain::{GrainSystem, HopRecord};
 use super::records::TrajectorySample;
