@@ -828,15 +828,43 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
                 }
             }
             self.method.step(&self.system, self.t_end, &mut self.ctr)?;
-            if self.n_ev == 0 {
+            let n_ev = self.n_ev as usize;
+            if n_ev == 0 {
                 return Ok(StepOutcome::Advanced);
             }
-            let sc = self
-                .scratch
-                .insert(Scratch::take(self.method.y().len(), self.n_ev as usize));
-            self.system
-                .guards(self.method.t(), self.method.y(), &mut sc.g_end);
-            self.ctr.guard_evals += 1;
+            if n_ev <= FAST_GUARDS && self.opts.events.samples == 0 && !self.settle_pending {
+                // The common step: no grace interval, no interior samples. The guards at its
+                // end go to the stack; when none of them crosses (most steps), the step is
+                // scanned here, exactly as `scan` would (one sub-interval `g_start → g_end`),
+                // without borrowing the scratch. A crossing hands the values to the scratch
+                // and the full scan, which finds the same crossing.
+                let mut g = [0.0; FAST_GUARDS];
+                let g_end = &mut g[..n_ev];
+                self.system.guards(self.method.t(), self.method.y(), g_end);
+                self.ctr.guard_evals += 1;
+                if !self.crosses_from_start(g_end) {
+                    let guard = &mut self.guard[..n_ev];
+                    for k in 0..n_ev {
+                        if g_end[k] != 0.0 {
+                            guard[k].sign = sign0(g_end[k]) as i8;
+                        }
+                    }
+                    self.g_start.copy_from_slice(g_end);
+                    self.scan_from = self.method.t();
+                    return Ok(StepOutcome::Advanced);
+                }
+                let sc = self
+                    .scratch
+                    .insert(Scratch::take(self.method.y().len(), n_ev));
+                sc.g_end.copy_from_slice(g_end);
+            } else {
+                let sc = self
+                    .scratch
+                    .insert(Scratch::take(self.method.y().len(), n_ev));
+                self.system
+                    .guards(self.method.t(), self.method.y(), &mut sc.g_end);
+                self.ctr.guard_evals += 1;
+            }
             self.scan_from = self.method.t_prev();
             self.scan_pending = true;
         }
@@ -927,30 +955,54 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
         None
     }
 
+    /// Whether any guard crosses (in its direction) between `g_start` and `g_end`: the test of
+    /// [`Solver::interval_crosses`] on one sub-interval without settling guards, changing
+    /// nothing.
+    #[inline]
+    fn crosses_from_start(&self, g_end: &[f64]) -> bool {
+        let n_ev = g_end.len();
+        let (guard, g_start) = (&self.guard[..n_ev], &self.g_start[..n_ev]);
+        (0..n_ev).any(|k| {
+            let st = if g_start[k] == 0.0 {
+                f64::from(guard[k].sign)
+            } else {
+                sign0(g_start[k])
+            };
+            guard[k].dir.crossing(st, g_end[k]).is_some()
+        })
+    }
+
     /// Checks the sub-interval with guard values `g_lo` → `g_hi` for accepted crossings
     /// (ignoring settling guards when `settle`). Without one, it advances: the sign memory
     /// takes the non-zero values of `g_hi`, which becomes the next `g_lo`.
     fn interval_crosses(&mut self, settle: bool) -> bool {
+        let n_ev = self.n_ev as usize;
         let sc = sc!(self);
+        // Exact-length slices, taken once: each index of a `Small` otherwise matches its
+        // variant and checks its bounds.
+        let guard = &mut self.guard[..n_ev];
+        let (g_lo, g_hi) = (&sc.g_lo[..n_ev], &sc.g_hi[..n_ev]);
+        let start_sign = &mut sc.start_sign[..n_ev];
+        let crossed = &mut sc.crossed[..n_ev];
         let mut any = false;
-        for k in 0..self.n_ev as usize {
-            let st = if sc.g_lo[k] == 0.0 {
-                f64::from(self.guard[k].sign)
+        for k in 0..n_ev {
+            let st = if g_lo[k] == 0.0 {
+                f64::from(guard[k].sign)
             } else {
-                sign0(sc.g_lo[k])
+                sign0(g_lo[k])
             };
-            sc.start_sign[k] = st;
-            sc.crossed[k] = if settle && self.guard[k].settling {
+            start_sign[k] = st;
+            crossed[k] = if settle && guard[k].settling {
                 None
             } else {
-                self.guard[k].dir.crossing(st, sc.g_hi[k])
+                guard[k].dir.crossing(st, g_hi[k])
             };
-            any |= sc.crossed[k].is_some();
+            any |= crossed[k].is_some();
         }
         if !any {
-            for k in 0..self.n_ev as usize {
-                if sc.g_hi[k] != 0.0 {
-                    self.guard[k].sign = sign0(sc.g_hi[k]) as i8;
+            for k in 0..n_ev {
+                if g_hi[k] != 0.0 {
+                    guard[k].sign = sign0(g_hi[k]) as i8;
                 }
             }
             std::mem::swap(&mut sc.g_lo, &mut sc.g_hi);
@@ -1188,6 +1240,9 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
 /// on the crossed side of its guard by up to about the tolerance times the guard's rate, and
 /// gets back within about as long.
 pub const SETTLE_FACTOR: f64 = 100.0;
+
+/// Most guards [`Solver::step`] scans on the stack (a grain has 2 or 3; more take the scratch).
+const FAST_GUARDS: usize = 4;
 
 /// Relative distance to `t_end` below which it counts as reached (about 45 ulp).
 pub const END_ROUNDOFF: f64 = 1e-14;
