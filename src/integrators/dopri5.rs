@@ -619,17 +619,17 @@ impl<S: System + ?Sized> Integrator<S> for Dopri5 {
     fn dense(&self, t: f64, out: &mut [f64]) {
         // Shampine's interpolant in Hairer's form (dopri5.f, RCONT and CONTD5):
         // y(θ) = r1 + θ(r2 + θ₁(r3 + θ(r4 + θ₁ r5))), θ₁ = 1 − θ, from the last step's stages.
-        let n = self.n as usize;
         if self.h_used == 0.0 {
             out.copy_from_slice(self.row(Y));
             return;
         }
-        let h = self.h_used;
-        let th = (t - self.t_prev) / h;
-        let th1 = 1.0 - th;
-        for i in 0..n {
-            let [y0, ydiff, bspl, r4, r5] = self.contd5(i, h);
-            out[i] = y0 + th * (ydiff + th1 * (bspl + th * (r4 + th1 * r5)));
+        // The event location evaluates it some ten times per located event: with the
+        // dimension known, the rows are taken once and the loop has no bounds checks.
+        match self.n {
+            4 => self.dense_n::<4>(t, out),
+            2 => self.dense_n::<2>(t, out),
+            1 => self.dense_n::<1>(t, out),
+            _ => self.dense_n::<0>(t, out),
         }
     }
 
@@ -861,17 +861,53 @@ impl Dopri5 {
     fn contd5(&self, i: usize, h: f64) -> [f64; 5] {
         let (n, w) = (self.n as usize, &self.w);
         let r = |row: usize| w[row * n + i];
-        let (y0, y1) = (r(Y0), r(Y1));
-        let (k1, k3, k4, k5, k6, k7) =
-            (r(K1), r(K1 + 2), r(K1 + 3), r(K1 + 4), r(K1 + 5), r(K1 + 6));
-        let ydiff = y1 - y0;
-        let bspl = h * k1 - ydiff;
-        [
-            y0,
-            ydiff,
-            bspl,
-            ydiff - h * k7 - bspl,
-            h * (D1 * k1 + D3 * k3 + D4 * k4 + D5 * k5 + D6 * k6 + D7 * k7),
-        ]
+        contd5_terms(
+            h,
+            [
+                r(Y0),
+                r(Y1),
+                r(K1),
+                r(K1 + 2),
+                r(K1 + 3),
+                r(K1 + 4),
+                r(K1 + 5),
+                r(K1 + 6),
+            ],
+        )
     }
+
+    /// [`Integrator::dense`] of a step of nonzero length, for dimension `N` (`N = 0`: the
+    /// runtime dimension): [`contd5_terms`] per component, in Hairer's nested form.
+    #[inline(always)]
+    fn dense_n<const N: usize>(&self, t: f64, out: &mut [f64]) {
+        let n = if N == 0 { self.n as usize } else { N };
+        let h = self.h_used;
+        let th = (t - self.t_prev) / h;
+        let th1 = 1.0 - th;
+        let w = &self.w[..(Y1 + 1) * n];
+        let r = |row: usize| &w[row * n..(row + 1) * n];
+        let (y0, y1, k1, k3) = (r(Y0), r(Y1), r(K1), r(K1 + 2));
+        let (k4, k5, k6, k7) = (r(K1 + 3), r(K1 + 4), r(K1 + 5), r(K1 + 6));
+        let out = &mut out[..n];
+        for i in 0..n {
+            let [y0, ydiff, bspl, r4, r5] =
+                contd5_terms(h, [y0[i], y1[i], k1[i], k3[i], k4[i], k5[i], k6[i], k7[i]]);
+            out[i] = y0 + th * (ydiff + th1 * (bspl + th * (r4 + th1 * r5)));
+        }
+    }
+}
+
+/// One component's coefficients `[y0, Δ, bspl, r4, r5]` of Shampine's interpolant (dopri5.f,
+/// CONTD5) over a step of size `h`, from that component's `[y0, y1, k1, k3, k4, k5, k6, k7]`.
+#[inline(always)]
+fn contd5_terms(h: f64, [y0, y1, k1, k3, k4, k5, k6, k7]: [f64; 8]) -> [f64; 5] {
+    let ydiff = y1 - y0;
+    let bspl = h * k1 - ydiff;
+    [
+        y0,
+        ydiff,
+        bspl,
+        ydiff - h * k7 - bspl,
+        h * (D1 * k1 + D3 * k3 + D4 * k4 + D5 * k5 + D6 * k6 + D7 * k7),
+    ]
 }
