@@ -158,9 +158,11 @@ impl EventRecord {
         })
     }
 
-    /// Gives `rec` back to this thread's pool.
+    /// Gives `rec` back to this thread's pool (or frees it, when the pool is full or the
+    /// thread's pools are already gone: a solver dropped during thread exit).
     fn give_back(rec: Box<Self>) {
-        RECORD_POOL.with_borrow_mut(|p| {
+        let _ = RECORD_POOL.try_with(|p| {
+            let mut p = p.borrow_mut();
             if p.len() < RECORD_POOL_MAX {
                 p.push(rec);
             }
@@ -279,6 +281,18 @@ impl Scratch {
 
     fn give_back(sc: Box<Self>) {
         SCRATCH_POOL.with_borrow_mut(|p| p.push(sc));
+    }
+
+    /// [`Scratch::give_back`] from a dropped solver: bounded like the record pool (a world
+    /// dropping many solvers mid-step must not grow the pool), and a no-op once the thread's
+    /// pools are gone.
+    fn give_back_bounded(sc: Box<Self>) {
+        let _ = SCRATCH_POOL.try_with(|p| {
+            let mut p = p.borrow_mut();
+            if p.len() < RECORD_POOL_MAX {
+                p.push(sc);
+            }
+        });
     }
 
     fn new(n: usize, n_ev: usize) -> Self {
@@ -540,6 +554,20 @@ impl<S: System + Clone, I: Integrator<S> + Clone> Clone for Solver<S, I> {
             EventRecord::give_back(r);
         }
         self.zeno_times.copy_from(&zeno_times[stale..]);
+    }
+}
+
+/// A dropped solver gives its borrowed buffers back to this thread's pools (a stopped solver
+/// holds its stop's event record: a canonical hop solve ends so, and the next solve's events
+/// then take the record and its three buffers from the pool instead of four allocations).
+impl<S: System, I: Integrator<S>> Drop for Solver<S, I> {
+    fn drop(&mut self) {
+        if let Some(r) = self.record.take() {
+            EventRecord::give_back(r);
+        }
+        if let Some(sc) = self.scratch.take() {
+            Scratch::give_back_bounded(sc);
+        }
     }
 }
 
