@@ -203,23 +203,122 @@ const ROWS: usize = 12;
 const LEAN_ROWS: usize = 1;
 
 thread_local! {
-    /// The tolerances expanded last on this thread (the grains of a world have the same).
-    static LAST_TOL: std::cell::RefCell<std::sync::Weak<Vec<f64>>> =
-        const { std::cell::RefCell::new(std::sync::Weak::new()) };
+    /// The tolerances expanded last on this thread (the grains of a world have the same, and
+    /// so do the solves of a benchmark one after the other). Held, not weak: one vector of
+    /// `2n` values per thread, and a solve that follows a dropped one allocates none.
+    static LAST_TOL: std::cell::RefCell<Option<Arc<Vec<f64>>>> =
+        const { std::cell::RefCell::new(None) };
+    /// The settings of the Dopri5 made last on this thread, shared with the next one made
+    /// with the same bits (as the tolerances are).
+    static LAST_OPTS: std::cell::RefCell<Option<Arc<Dopri5Options>>> =
+        const { std::cell::RefCell::new(None) };
 }
 
-/// `tol` behind an `Arc`: the one expanded last on this thread if it has the same bits.
-fn shared_tolerances(tol: Vec<f64>) -> Arc<Vec<f64>> {
-    LAST_TOL.with_borrow_mut(|last| {
-        if let Some(a) = last.upgrade() {
+/// The tolerances `rtol` then `atol`, one value per component of `n`, checked
+/// ([`Tolerance::expand`], both zero refused), behind an `Arc`: the one expanded last on this
+/// thread if it has the same bits. Scalar tolerances that the last one holds are compared,
+/// not expanded (it passed the same checks).
+fn shared_tolerances(
+    rtol: &Tolerance,
+    atol: &Tolerance,
+    n: usize,
+) -> Result<Arc<Vec<f64>>, IntegrationError> {
+    if let (Tolerance::Scalar(r), Tolerance::Scalar(a)) = (rtol, atol) {
+        let same = |v: &[f64], x: f64| v.iter().all(|y| y.to_bits() == x.to_bits());
+        let hit = LAST_TOL.with_borrow(|last| {
+            last.as_ref()
+                .filter(|v| v.len() == 2 * n && same(&v[..n], *r) && same(&v[n..], *a))
+                .cloned()
+        });
+        if let Some(v) = hit {
+            return Ok(v);
+        }
+    }
+    let (mut tol, mut atol_v) = (Vec::with_capacity(2 * n), Vec::new());
+    rtol.expand(n, "rtol", &mut tol)?;
+    atol.expand(n, "atol", &mut atol_v)?;
+    if tol.iter().zip(&atol_v).any(|(r, a)| *r == 0.0 && *a == 0.0) {
+        return Err(IntegrationError::InvalidSetting {
+            field: "rtol/atol",
+            value: "0/0".into(),
+            reason: "rtol and atol cannot both be zero for a component",
+        });
+    }
+    tol.extend_from_slice(&atol_v);
+    Ok(LAST_TOL.with_borrow_mut(|last| {
+        if let Some(a) = last.as_ref() {
             if a.len() == tol.len() && a.iter().zip(&tol).all(|(x, y)| x.to_bits() == y.to_bits()) {
-                return a;
+                return Arc::clone(a);
             }
         }
         let a = Arc::new(tol);
-        *last = Arc::downgrade(&a);
+        *last = Some(Arc::clone(&a));
+        a
+    }))
+}
+
+/// The empty tolerances of a Dopri5 before its start (one shared allocation).
+fn no_tolerances() -> Arc<Vec<f64>> {
+    static EMPTY: std::sync::OnceLock<Arc<Vec<f64>>> = std::sync::OnceLock::new();
+    Arc::clone(EMPTY.get_or_init(|| Arc::new(Vec::new())))
+}
+
+/// `opts` behind an `Arc`: the one made last on this thread if every setting has the same bits.
+fn shared_options(opts: Dopri5Options) -> Arc<Dopri5Options> {
+    LAST_OPTS.with_borrow_mut(|last| {
+        if let Some(a) = last.as_ref() {
+            if same_bits(a, &opts) {
+                return Arc::clone(a);
+            }
+        }
+        let a = Arc::new(opts);
+        *last = Some(Arc::clone(&a));
         a
     })
+}
+
+/// Whether two settings are the same bit for bit (not `==`: `-0.0` and `0.0` are equal there,
+/// NaN is not equal to itself).
+fn same_bits(a: &Dopri5Options, b: &Dopri5Options) -> bool {
+    let Dopri5Options {
+        rtol,
+        atol,
+        h0,
+        h_max,
+        h_min,
+        safety,
+        fac_min,
+        fac_max,
+        beta,
+        predictive,
+        stiffness_test,
+        fixed_step,
+    } = a;
+    let f = |x: f64, y: f64| x.to_bits() == y.to_bits();
+    let opt = |x: Option<f64>, y: Option<f64>| match (x, y) {
+        (Some(x), Some(y)) => f(x, y),
+        (None, None) => true,
+        _ => false,
+    };
+    let tol = |x: &Tolerance, y: &Tolerance| match (x, y) {
+        (Tolerance::Scalar(x), Tolerance::Scalar(y)) => f(*x, *y),
+        (Tolerance::PerComponent(x), Tolerance::PerComponent(y)) => {
+            x.len() == y.len() && x.iter().zip(y).all(|(x, y)| f(*x, *y))
+        }
+        _ => false,
+    };
+    tol(rtol, &b.rtol)
+        && tol(atol, &b.atol)
+        && opt(*h0, b.h0)
+        && f(*h_max, b.h_max)
+        && f(*h_min, b.h_min)
+        && f(*safety, b.safety)
+        && f(*fac_min, b.fac_min)
+        && f(*fac_max, b.fac_max)
+        && f(*beta, b.beta)
+        && *predictive == b.predictive
+        && *stiffness_test == b.stiffness_test
+        && opt(*fixed_step, b.fixed_step)
 }
 
 /// Splits the work array into its rows (exact-length slices, so the loops over them need no
@@ -323,8 +422,8 @@ impl Dopri5 {
     /// A Dopri5 with the given settings (checked at `start`).
     pub fn new(opts: Dopri5Options) -> Self {
         Self {
-            opts: Arc::new(opts),
-            tol: Arc::new(Vec::new()),
+            opts: shared_options(opts),
+            tol: no_tolerances(),
             n: 0,
             t: 0.0,
             t_prev: 0.0,
@@ -520,21 +619,11 @@ impl<S: System + ?Sized> Integrator<S> for Dopri5 {
     ) -> Result<(), IntegrationError> {
         self.validate()?;
         let n = y.len();
-        let (mut rtol, mut atol) = (Vec::new(), Vec::new());
-        self.opts.rtol.expand(n, "rtol", &mut rtol)?;
-        self.opts.atol.expand(n, "atol", &mut atol)?;
-        if rtol.iter().zip(&atol).any(|(r, a)| *r == 0.0 && *a == 0.0) {
-            return Err(IntegrationError::InvalidSetting {
-                field: "rtol/atol",
-                value: "0/0".into(),
-                reason: "rtol and atol cannot both be zero for a component",
-            });
-        }
+        let tol = shared_tolerances(&self.opts.rtol, &self.opts.atol, n)?;
         self.n = u32::try_from(n).expect("a dimension below 2^32");
         self.w.clear();
         self.w.resize(ROWS * n, 0.0);
-        rtol.extend_from_slice(&atol);
-        self.tol = shared_tolerances(rtol);
+        self.tol = tol;
         self.reinit(sys, t, y, ctr)?;
         // A zero-length "last step" at the start point.
         self.w[Y0 * n..(Y0 + 1) * n].copy_from_slice(y);
