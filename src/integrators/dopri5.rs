@@ -189,18 +189,39 @@ impl Dopri5Options {
 // Rows of the work array, each of length n, in one allocation. The first `LEAN_ROWS` are what
 // continuing from the current point needs (a checkpoint between steps copies only those: the
 // state; `F` is recomputed from it, `Dopri5::f_stale`), the next ones through `Y1` the
-// continuous output of the last step; the last is scratch. (The tolerances, per component,
-// are shared: `Dopri5::tol`.)
+// continuous output of the last step. The stage `K2` and the sixth stage's argument `YSTI`
+// (stiffness test) are read only within a step, and live outside the method: on the stack for
+// a dimension known at compile time, in a per-thread buffer otherwise (`STAGE_SCRATCH`).
+// Memory (issue 12): 64 B less in each grain's live solver of a many-grain world. (The
+// tolerances, per component, are shared: `Dopri5::tol`.)
 const Y: usize = 0; // current state
                     // Row 1, F: f(t, y) at the current state (FSAL).
 const Y0: usize = 2; // state at the start of the last accepted step
-const K1: usize = 3; // stages of the last step (K1..K7 = rows 3..=9)
-const Y1: usize = 10; // stage argument, then the new state of the last step
-                      // Row 11, YSTI: the sixth-stage argument (stiffness test).
-const ROWS: usize = 12;
+const K1: usize = 3; // first stage of the last step; K3..K7 are rows 4..=8 (`K1 + j - 2`)
+const Y1: usize = 9; // stage argument, then the new state of the last step
+const ROWS: usize = 10;
 /// Rows a checkpoint between steps keeps: the state (its derivative `F = f(t, y)` is
 /// recomputed before the next step, `Dopri5::f_stale`).
 const LEAN_ROWS: usize = 1;
+
+thread_local! {
+    /// `K2` and `YSTI` of a step of runtime dimension (and `HINIT`'s scratch), taken out for
+    /// the step and put back after it (a nested solve on the same thread takes an empty one).
+    static STAGE_SCRATCH: std::cell::Cell<Vec<f64>> = const { std::cell::Cell::new(Vec::new()) };
+}
+
+/// `f` on two scratch rows of length `n` (`K2`, `YSTI`): [`STAGE_SCRATCH`]'s buffer. Their
+/// values on entry are whatever an earlier step left: every use writes before it reads.
+fn with_stage_scratch<R>(n: usize, f: impl FnOnce(&mut [f64], &mut [f64]) -> R) -> R {
+    let mut v = STAGE_SCRATCH.take();
+    if v.len() < 2 * n {
+        v.resize(2 * n, 0.0);
+    }
+    let (a, b) = v[..2 * n].split_at_mut(n);
+    let r = f(a, b);
+    STAGE_SCRATCH.set(v);
+    r
+}
 
 thread_local! {
     /// The tolerances expanded last on this thread (the grains of a world have the same, and
@@ -334,10 +355,8 @@ fn rows(w: &mut [f64], n: usize) -> [&mut [f64]; ROWS] {
     let (r6, w) = w.split_at_mut(n);
     let (r7, w) = w.split_at_mut(n);
     let (r8, w) = w.split_at_mut(n);
-    let (r9, w) = w.split_at_mut(n);
-    let (r10, w) = w.split_at_mut(n);
-    let (r11, _) = w.split_at_mut(n);
-    [r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10, r11]
+    let (r9, _) = w.split_at_mut(n);
+    [r0, r1, r2, r3, r4, r5, r6, r7, r8, r9]
 }
 
 /// Adaptive Dormand–Prince 5(4) with dense output. See the module docs.
@@ -350,7 +369,7 @@ fn rows(w: &mut [f64], n: usize) -> [&mut [f64]; ROWS] {
 /// The settings are shared (`Arc`) by the clones of a method, the per-component tolerances
 /// by the clones and by methods started with the same, and a checkpoint taken between steps
 /// ([`Integrator::checkpoint`]) keeps only the state and the controller's memory: 1 of the
-/// 12 rows of the work array (the derivative at the state is recomputed before its next step,
+/// 10 rows of the work array (the derivative at the state is recomputed before its next step,
 /// the same bits: `F` is always `f(t, y)` of the current point, computed by the same code).
 #[derive(Debug)]
 pub struct Dopri5 {
@@ -579,23 +598,25 @@ impl Dopri5 {
         // Scratch rows that the continuous output does not read (K2, YSTI): after a restart
         // the last step's interpolant must stay valid (it used Y1 here and was clobbered, so
         // trajectory samples between a step's start and a reset inside it were wrong).
-        let [y, f, _, _, k2, _, _, _, _, _, _, y1] = rows(&mut self.w, n);
+        let [y, f, ..] = rows(&mut self.w, n);
         let (rtol, atol) = (&self.tol[..n], &self.tol[n..2 * n]);
-        super::adaptive::initial_step(
-            sys,
-            t,
-            HinitRows {
-                y,
-                f,
-                rtol,
-                atol,
-                y1,
-                f1: k2,
-            },
-            5,
-            h_max,
-            ctr,
-        )
+        with_stage_scratch(n, |y1, f1| {
+            super::adaptive::initial_step(
+                sys,
+                t,
+                HinitRows {
+                    y,
+                    f,
+                    rtol,
+                    atol,
+                    y1,
+                    f1,
+                },
+                5,
+                h_max,
+                ctr,
+            )
+        })
     }
 }
 
@@ -757,8 +778,8 @@ impl<S: System + ?Sized> Integrator<S> for Dopri5 {
 }
 
 impl Dopri5 {
-    /// The step for dimension `N` (`N = 0`: the runtime dimension).
-    #[allow(clippy::manual_memcpy)] // see `accept`
+    /// The step for dimension `N` (`N = 0`: the runtime dimension), with its two scratch
+    /// rows `K2` and `YSTI` on the stack (`N > 0`) or in the thread's buffer.
     #[inline(always)]
     fn step_n<const N: usize, S: System + ?Sized>(
         &mut self,
@@ -766,7 +787,30 @@ impl Dopri5 {
         t_limit: f64,
         ctr: &mut Counters,
     ) -> Result<(), IntegrationError> {
+        if N == 0 {
+            let n = self.n as usize;
+            with_stage_scratch(n, |k2, ysti| {
+                self.step_stages::<N, S>(sys, t_limit, ctr, k2, ysti)
+            })
+        } else {
+            let [mut k2, mut ysti] = [[0.0; N]; 2];
+            self.step_stages::<N, S>(sys, t_limit, ctr, &mut k2, &mut ysti)
+        }
+    }
+
+    /// [`Dopri5::step_n`]'s attempts until one is accepted.
+    #[allow(clippy::manual_memcpy)] // see `accept`
+    #[inline(always)]
+    fn step_stages<const N: usize, S: System + ?Sized>(
+        &mut self,
+        sys: &S,
+        t_limit: f64,
+        ctr: &mut Counters,
+        k2: &mut [f64],
+        ysti: &mut [f64],
+    ) -> Result<(), IntegrationError> {
         let n = if N == 0 { self.n as usize } else { N };
+        let (k2, ysti) = (&mut k2[..n], &mut ysti[..n]);
         let gains = PiGains {
             expo1: 0.2 - self.opts.beta * 0.75,
             beta: self.opts.beta,
@@ -791,7 +835,7 @@ impl Dopri5 {
                 h = t_limit - t;
             }
             let t1 = if last { t_limit } else { t + h };
-            let [y, f, _, k1, k2, k3, k4, k5, k6, k7, y1, ysti] = rows(&mut self.w, n);
+            let [y, f, _, k1, k3, k4, k5, k6, k7, y1] = rows(&mut self.w, n);
             let (rtol, atol) = (&self.tol[..n], &self.tol[n..2 * n]);
             // The six new stages; the first is the FSAL derivative.
             for i in 0..n {
@@ -852,7 +896,7 @@ impl Dopri5 {
             match verdict {
                 Ok(h_new) => {
                     if self.opts.stiffness_test {
-                        self.stiffness_test::<N>(h, ctr);
+                        self.stiffness_test::<N>(h, ysti, ctr);
                     }
                     self.accept::<N>(t, t1, h, ctr);
                     self.h = h_new;
@@ -899,7 +943,7 @@ impl Dopri5 {
     #[inline(always)]
     fn accept<const N: usize>(&mut self, t: f64, t1: f64, h: f64, ctr: &mut Counters) {
         let n = if N == 0 { self.n as usize } else { N };
-        let [y, f, y0, _, _, _, _, _, _, k7, y1, ..] = rows(&mut self.w, n);
+        let [y, f, y0, _, _, _, _, _, k7, y1] = rows(&mut self.w, n);
         for i in 0..n {
             y0[i] = y[i];
             y[i] = y1[i];
@@ -914,11 +958,11 @@ impl Dopri5 {
     /// Hairer's stiffness test: `h·|λ| ≈ h‖k7 − k6‖/‖y1 − y_sti‖ > 3.25` fifteen times without
     /// six non-stiff steps in between counts one flag.
     #[inline(always)]
-    fn stiffness_test<const N: usize>(&mut self, h: f64, ctr: &mut Counters) {
+    fn stiffness_test<const N: usize>(&mut self, h: f64, ysti: &[f64], ctr: &mut Counters) {
         let (mut stnum, mut stden) = (0.0, 0.0);
         self.hlamb = 0.0;
         let n = if N == 0 { self.n as usize } else { N };
-        let [_, _, _, _, _, _, _, _, k6, k7, y1, ysti, ..] = rows(&mut self.w, n);
+        let [_, _, _, _, _, _, _, k6, k7, y1] = rows(&mut self.w, n);
         for i in 0..n {
             stnum += (k7[i] - k6[i]).powi(2);
             stden += (y1[i] - ysti[i]).powi(2);
@@ -956,11 +1000,11 @@ impl Dopri5 {
                 r(Y0),
                 r(Y1),
                 r(K1),
+                r(K1 + 1),
                 r(K1 + 2),
                 r(K1 + 3),
                 r(K1 + 4),
                 r(K1 + 5),
-                r(K1 + 6),
             ],
         )
     }
@@ -975,8 +1019,8 @@ impl Dopri5 {
         let th1 = 1.0 - th;
         let w = &self.w[..(Y1 + 1) * n];
         let r = |row: usize| &w[row * n..(row + 1) * n];
-        let (y0, y1, k1, k3) = (r(Y0), r(Y1), r(K1), r(K1 + 2));
-        let (k4, k5, k6, k7) = (r(K1 + 3), r(K1 + 4), r(K1 + 5), r(K1 + 6));
+        let (y0, y1, k1, k3) = (r(Y0), r(Y1), r(K1), r(K1 + 1));
+        let (k4, k5, k6, k7) = (r(K1 + 2), r(K1 + 3), r(K1 + 4), r(K1 + 5));
         let out = &mut out[..n];
         for i in 0..n {
             let [y0, ydiff, bspl, r4, r5] =

@@ -185,7 +185,8 @@ pub struct CollisionRecord {
 pub struct CollisionStats {
     /// Collisions.
     pub count: u64,
-    /// Collisions a grain takes part in per second of its life: `2 · count / Σ lifetimes`.
+    /// Collisions a grain takes part in per second of its life: `2 · count / Σ lifetimes`,
+    /// a lifetime from the grain's release to the run's end or to its coming to rest.
     pub per_grain_second: f64,
     /// Share of collisions with β > 1 (they add kinetic energy).
     pub beta_gt_1_fraction: f64,

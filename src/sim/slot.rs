@@ -10,7 +10,7 @@
 //! grain. The checkpoints are clones of the live solver, and a clone holds only what
 //! continuing needs ([`Solver`]'s docs): no driver scratch (borrowed from a per-thread pool for
 //! the duration of a step), and, taken between steps as [`Slot::advance`] and the world take
-//! them, no continuous output of the last step (Dopri5 copies 1 of its 12 work rows, the
+//! them, no continuous output of the last step (Dopri5 copies 1 of its 10 work rows, the
 //! state) and no event record; restoring one (`live.clone_from(&cp_now)`) reuses the live
 //! solver's buffers and continues bit for bit as the original did. The live solver itself
 //! holds its event record and its Zeno guard's event times only around an event. What does not
