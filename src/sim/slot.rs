@@ -190,6 +190,49 @@ impl Path {
 /// order in which threads take and give them back.
 pub(super) type Spares<I> = std::sync::Mutex<Vec<Box<Solver<GrainSystem, I>>>>;
 
+/// Spares a thread's share of a parallel pass takes from and gives back to, in batches: the
+/// shared pool's lock is taken once per [`SPARE_BATCH`] boxes and when the share ends (its
+/// boxes go back then), not at every crossing (a lock per box, taken by both threads at once,
+/// cost 10–25 % of the wall time at 30 000 grains on two threads).
+pub(super) struct LocalSpares<'a, I: Integrator<GrainSystem>> {
+    pool: &'a Spares<I>,
+    boxes: Vec<Box<Solver<GrainSystem, I>>>,
+}
+
+/// Boxes a [`LocalSpares`] takes from the shared pool at once.
+const SPARE_BATCH: usize = 32;
+
+impl<'a, I: Integrator<GrainSystem>> LocalSpares<'a, I> {
+    pub(super) fn new(pool: &'a Spares<I>) -> Self {
+        Self {
+            pool,
+            boxes: Vec::new(),
+        }
+    }
+
+    fn take(&mut self) -> Option<Box<Solver<GrainSystem, I>>> {
+        if self.boxes.is_empty() {
+            let mut pool = self.pool.lock().unwrap_or_else(|e| e.into_inner());
+            let at = pool.len().saturating_sub(SPARE_BATCH);
+            self.boxes.extend(pool.drain(at..));
+        }
+        self.boxes.pop()
+    }
+
+    fn give(&mut self, b: Box<Solver<GrainSystem, I>>) {
+        self.boxes.push(b);
+    }
+}
+
+impl<I: Integrator<GrainSystem>> Drop for LocalSpares<'_, I> {
+    fn drop(&mut self) {
+        if !self.boxes.is_empty() {
+            let mut pool = self.pool.lock().unwrap_or_else(|e| e.into_inner());
+            pool.append(&mut self.boxes);
+        }
+    }
+}
+
 /// A grain's trajectory samples in the many-grain world.
 #[derive(Debug, Clone)]
 pub(super) struct Samples {
@@ -351,7 +394,7 @@ impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
     pub(super) fn advance(
         &mut self,
         target: f64,
-        spares: &Spares<I>,
+        spares: &mut LocalSpares<'_, I>,
     ) -> Result<(), IntegrationError> {
         while self.finished_at.is_none() && self.live.t_final() < target {
             let scanned = self.live.t_final() == self.live.t();
@@ -359,7 +402,7 @@ impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
                 match &mut self.cp_next {
                     Some(next) => (**next).clone_from(&self.live),
                     None => {
-                        let spare = spares.lock().unwrap_or_else(|e| e.into_inner()).pop();
+                        let spare = spares.take();
                         self.cp_next = Some(match spare {
                             Some(mut b) => {
                                 (*b).clone_from(&self.live);
@@ -409,12 +452,12 @@ impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
     /// Buffers left empty are freed rather than kept (a grain completes a hop every few
     /// hundred windows, and three solvers each kept a hop buffer: about 2 kB a grain).
     ///
-    /// The box of the next checkpoint stays for the next window's crossing if the grain will
-    /// step before `keep_until` (the next window's end, at the latest), and goes back to
-    /// `spares` otherwise: a grain in the middle of a long step holds none, and one that steps
+    /// The box of the next checkpoint stays for the next window's crossing if `steps_next` (the
+    /// grain will step before the next window's end: the world reads it from its dense
+    /// `reach`, not from the live solver), and goes back to `spares` otherwise: a grain in the middle of a long step holds none, and one that steps
     /// in every window (near the bed, colliding) keeps its own instead of taking and giving
     /// back one a window.
-    pub(super) fn commit(&mut self, hi: f64, keep_until: f64, spares: &Spares<I>) {
+    pub(super) fn commit(&mut self, hi: f64, steps_next: bool, spares: &mut LocalSpares<'_, I>) {
         if let Some(smp) = self.samples.as_deref_mut() {
             let n = smp.pending.partition_point(|p| p.t < hi);
             if n > 0 {
@@ -439,10 +482,10 @@ impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
                 self.record.drain(..first);
             }
             next.system_mut().hops = Vec::new();
-            if self.finished_at.is_none() && self.live.t_final() < keep_until {
+            if steps_next {
                 self.cp_next = Some(next);
             } else {
-                spares.lock().unwrap_or_else(|e| e.into_inner()).push(next);
+                spares.give(next);
             }
         }
         // Hops completed before the checkpoint can no longer be rolled back.

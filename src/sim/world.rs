@@ -53,7 +53,7 @@ use super::records::{
     CollectSink, CollisionRecord, CollisionStats, CollisionTally, GrainEnd, RecordSink, WorldOutput,
 };
 use super::run::release_state;
-use super::slot::{Piece, Samples, Slot, Spares};
+use super::slot::{LocalSpares, Piece, Samples, Slot, Spares};
 use super::{Progress, SimError, PAIR_STREAM};
 use crate::collision::broad::{sweep_sorted, SweptBox};
 use crate::collision::narrow;
@@ -383,9 +383,9 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             (((&'a mut Slot<I>, &'a mut f64), &'a mut bool), &'a mut Hot),
         );
         let spares = &self.spares;
-        let step = |(i, (((s, r), m), h)): Item<'_, I>| {
+        let step = |local: &mut LocalSpares<'_, I>, (i, (((s, r), m), h)): Item<'_, I>| {
             let out = s
-                .advance(hi, spares)
+                .advance(hi, local)
                 .map_err(|source| SimError::Integration {
                     particle: i,
                     source,
@@ -409,7 +409,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                 .zip(self.hot.par_iter_mut())
                 .enumerate()
                 .filter(todo)
-                .map(step)
+                .map_init(|| LocalSpares::new(spares), step)
                 .filter_map(Result::err)
                 .collect();
             errors.into_iter().next().map_or(Ok(()), Err)
@@ -421,7 +421,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                 .zip(self.hot.iter_mut())
                 .enumerate()
                 .filter(todo)
-                .try_for_each(step)
+                .try_for_each(|item| step(&mut LocalSpares::new(spares), item))
         }
     }
 
@@ -698,7 +698,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                 smp.pending.retain(|p| p.t <= t_cp);
             }
             s.live.set_t_end(tc);
-            s.advance(tc, &self.spares)
+            s.advance(tc, &mut LocalSpares::new(&self.spares))
                 .map_err(|source| SimError::Integration {
                     particle: g,
                     source,
@@ -839,7 +839,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                     .unwrap_or_else(|e| e.into_inner())
                     .push(spare);
             }
-            s.advance(hi, &self.spares)
+            s.advance(hi, &mut LocalSpares::new(&self.spares))
                 .map_err(|source| SimError::Integration {
                     particle: g,
                     source,
@@ -873,15 +873,21 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             .slots
             .par_iter_mut()
             .zip(self.moved.par_iter_mut())
+            .zip(self.reach.par_iter())
             .enumerate()
             .with_min_len(256)
-            .filter(|(_, (_, m))| all || **m)
-            .filter_map(|(i, (s, m))| {
-                s.commit(hi, keep_until, spares);
-                *m = false;
-                let samples = s.samples.as_ref().is_some_and(|m| !m.trajectory.is_empty());
-                (!s.hops.is_empty() || samples).then_some(i)
-            })
+            .filter(|(_, ((_, m), _))| all || **m)
+            .map_init(
+                || LocalSpares::new(spares),
+                |local, (i, ((s, m), r))| {
+                    // `reach` is `live.t_final()`, or infinite once the grain has ended.
+                    s.commit(hi, *r < keep_until, local);
+                    *m = false;
+                    let samples = s.samples.as_ref().is_some_and(|m| !m.trajectory.is_empty());
+                    (!s.hops.is_empty() || samples).then_some(i)
+                },
+            )
+            .flatten()
             .collect();
         let idle = self.spare_low.iter().copied().min().unwrap_or(0);
         if idle > 0 {
