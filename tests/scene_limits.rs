@@ -58,7 +58,7 @@ fn overlapping_releases_with_collisions_are_refused() {
     let (fields, msg) = refused(&format!("{FLOW}[grains]\ncount = 3\n{coll}"));
     assert_eq!(fields, "grains.release.interval, collision.model");
     assert!(
-        msg.contains("grains 0 and 1") && msg.contains("0e0 m apart") && msg.contains("= 6e-3 m"),
+        msg.contains("grains 0 and 1") && msg.contains("0 m apart") && msg.contains("= 0.006 m"),
         "{msg}"
     );
     // Without collisions the same scene is fine (grains do not see each other).
@@ -85,7 +85,7 @@ fn overlapping_releases_with_collisions_are_refused() {
     let (fields, msg) = refused(&list(0.005));
     assert_eq!(fields, "grains.release.grain, collision.model");
     assert!(
-        msg.contains("grains 0 and 2") && msg.contains("5e-3 m apart"),
+        msg.contains("grains 0 and 2") && msg.contains("0.005 m apart"),
         "{msg}"
     );
     // Exactly touching (6 mm apart, contact 6 mm) is refused too: a gap that starts at zero
@@ -98,7 +98,7 @@ fn overlapping_releases_with_collisions_are_refused() {
         "{FLOW}[grains.release]\nschedule = \"list\"\n[[grains.release.grain]]\nt = 0.0\nx = 0.0\nheight = 0.5\n[[grains.release.grain]]\nt = 0.0\nx = 0.006\nheight = 0.5\ndiameter = 0.01\ndensity = 1080.0\n{coll}"
     ));
     assert!(
-        msg.contains("7.2111025509279") && msg.contains("= 8e-3 m"),
+        msg.contains("0.0072111 m apart") && msg.contains("= 0.008 m"),
         "{msg}"
     );
 }

@@ -140,7 +140,10 @@ pub struct Scene {
     /// (from the flume), `flow.critical_shear_velocity` (van Rijn; its source is
     /// [`Scene::critical_shear_velocity_source`]), release `u` (the flow velocity), a listed
     /// grain's own diameter and density, and `collision.beta_max` (none). `file.validate()`
-    /// gives this same scene.
+    /// gives this same scene. A `list` schedule's releases are read from this file's list
+    /// ([`Scene::release`]), with [`Scene::grain`] for a listed grain's unwritten size or
+    /// density: to change a scene, change its file and validate it again (editing the fields
+    /// of a validated scene is not checked).
     pub file: SceneFile,
     /// Seed.
     pub seed: u64,

@@ -1254,8 +1254,10 @@ fn check_overlaps(scene: &Scene, f: ReleaseFields) -> Result<(), SceneError> {
                 return Err(SceneError::Contradiction {
                     fields: field,
                     reason: format!(
-                        "grains {lo} and {hi} are released at the same time t = {} s with their centres {dist:e} m apart, not more than the contact distance (D_a + D_b)/2 = {contact:e} m: with a collision model, grains must not start overlapping or touching (give them distinct positions{})",
+                        "grains {lo} and {hi} are released at the same time t = {} s with their centres {} m apart, not more than the contact distance (D_a + D_b)/2 = {} m: with a collision model, grains must not start overlapping or touching (give them distinct positions{})",
                         scene.releases[a].t,
+                        six_digits(dist),
+                        six_digits(contact),
                         if f.list { "" } else { ", or an interval long enough for each grain to leave the release point" }
                     ),
                 });
