@@ -313,3 +313,64 @@ fn a_list_release_reads_back_as_written() {
     // The echoed file gives the same scene back.
     assert_eq!(s.file.validate().unwrap(), s);
 }
+
+mod list_release_property {
+    use proptest::prelude::*;
+    use saltation::scene::{ReleaseEntry, SceneFile};
+
+    /// One listed grain, apart from the others by 0.1 m in x (no overlap), with each optional
+    /// value written or left out.
+    fn entry(i: usize) -> impl Strategy<Value = ReleaseEntry> {
+        (
+            0.0f64..1.0,
+            0.0f64..3.0,
+            proptest::option::of(-0.5f64..0.5),
+            proptest::option::of(-0.5f64..0.5),
+            proptest::option::of(0.001f64..0.008),
+            proptest::option::of(1100.0f64..3000.0),
+        )
+            .prop_map(move |(t, height, u, w, diameter, density)| ReleaseEntry {
+                t,
+                x: 0.1 * i as f64,
+                height,
+                u,
+                w,
+                diameter,
+                density,
+            })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        /// A `list` release read back (`Scene::release`, from the scene's one copy of the
+        /// list) equals the entry as written, with `w` defaulted to 0 and a grain's own size
+        /// and density when either is written, the scene's otherwise. Reference: the entries
+        /// the strategy wrote. (The validator's `debug_assert` of the same runs only in debug
+        /// builds; CI runs this in release.)
+        #[test]
+        fn list_releases_read_back_as_written(
+            list in (1usize..12).prop_flat_map(|n| {
+                (0..n).map(entry).collect::<Vec<_>>()
+            })
+        ) {
+            let mut file = SceneFile::parse(
+                "duration = 0.5\n[flow]\nshear_velocity = 0.0429\ndepth = 0.5\n[grains]\n\
+                 diameter = 0.006\ndensity = 2650.0\n[grains.release]\nschedule = \"list\"\n",
+            )
+            .unwrap();
+            file.grains.release.grain = Some(list.clone());
+            let s = file.validate().unwrap();
+            prop_assert_eq!(s.count, list.len());
+            for (i, e) in list.iter().enumerate() {
+                let r = s.release(i);
+                prop_assert_eq!((r.t, r.x, r.height, r.u, r.w), (e.t, e.x, e.height, e.u, e.w.unwrap_or(0.0)));
+                let own = e.diameter.is_some() || e.density.is_some();
+                prop_assert_eq!(r.grain.is_some(), own);
+                let g = s.grain_of(i);
+                prop_assert_eq!(g.diameter, e.diameter.unwrap_or(0.006));
+                prop_assert_eq!(g.density, e.density.unwrap_or(2650.0));
+            }
+            prop_assert_eq!(s.file.validate().unwrap(), s);
+        }
+    }
+}
