@@ -7,8 +7,9 @@
 //! the outputs must be equal), and the slope of log(time) against log(N) over N = 300 … 30 000 is printed at the
 //! end with PASS or FAIL against issue 12's goal of at most 1.05.
 //!
-//! The peak resident memory of each N run as `saltation run` makes it (records streamed into
-//! the output files) is printed too, against the goal of at most 100 MB at N = 30 000.
+//! The peak resident memory of each N run as `saltation run` makes it (the scene's TOML parsed,
+//! records streamed into the output files; a child process per run) is printed too, and at
+//! N = 30 000 × 1 s against the goal of at most 100 MB (MB = 2²⁰ B here).
 //!
 //! `cargo bench --bench world` (about 1 minute).
 
@@ -58,27 +59,43 @@ beta_max = 1.0
     file.validate().unwrap()
 }
 
-/// Peak resident memory (kB, `VmHWM`) of a run of `s` as `saltation run` makes it: records
-/// streamed into its output files (`RunWriter` into a temporary directory). The high-water
-/// mark is reset first (`/proc/self/clear_refs`, Linux); `None` elsewhere.
-fn streamed_peak_kb(s: &Scene) -> Option<u64> {
-    std::fs::write("/proc/self/clear_refs", "5").ok()?;
+/// Peak resident memory (kB) of `saltation run` on `s` (written out as its TOML file, the way a
+/// user runs it: parse, world, records streamed into the output files), in a child process of
+/// its own, so that what this bench process allocated before does not count: the child's
+/// `VmHWM` (`/proc/PID/status`, the high-water mark of its own address space after `exec`),
+/// read every 2 ms until it exits. (The bench's own high-water mark, reset before the run,
+/// gave 166 MB at N = 30 000 × 0.2 s, where `saltation run` peaks at 80–90 MB: the earlier
+/// runs' freed heap stayed resident; and `wait4`'s `ru_maxrss` counts the parent's memory,
+/// which a child started by `vfork` shares until its `exec`.) `None` off Linux or when the
+/// run fails.
+fn child_peak_kb(s: &Scene) -> Option<u64> {
     let dir = tempfile::tempdir().ok()?;
-    let out = dir.path().join("run");
-    let set = saltation::io::OutputSet::replace(&out, saltation::io::RUN_FILES).ok()?;
-    let mut w = saltation::io::RunWriter::new(&set, s).ok()?;
-    let stats = saltation::sim::simulate_scene_into(s, &Default::default(), &mut w).ok()?;
-    w.finish(stats, 0.0).ok()?;
-    set.commit().ok()?;
-    let status = std::fs::read_to_string("/proc/self/status").ok()?;
-    status
-        .lines()
-        .find_map(|l| l.strip_prefix("VmHWM:"))?
-        .trim()
-        .trim_end_matches("kB")
-        .trim()
-        .parse()
-        .ok()
+    let scene = dir.path().join("scene.toml");
+    std::fs::write(&scene, toml::to_string(&s.file).ok()?).ok()?;
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_saltation"))
+        .arg("run")
+        .arg(&scene)
+        .arg("--out")
+        .arg(dir.path().join("run"))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .ok()?;
+    let status = format!("/proc/{}/status", child.id());
+    let mut peak = None;
+    loop {
+        // Read before asking whether it exited: a reaped child has no status file.
+        let hwm = std::fs::read_to_string(&status).ok().and_then(|t| {
+            t.lines()
+                .find_map(|l| l.strip_prefix("VmHWM:"))
+                .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
+        });
+        peak = peak.max(hwm);
+        if let Some(done) = child.try_wait().ok()? {
+            return done.success().then_some(peak).flatten();
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
 }
 
 /// Wall time of one run of `s` in a rayon pool of `threads` threads.
@@ -126,18 +143,29 @@ fn bench(c: &mut Criterion) {
             per(once_off),
         );
         drop(out);
-        match streamed_peak_kb(&s) {
-            Some(kb) => eprintln!(
-                "memory N = {n}: peak RSS {:.1} MB streamed into its files ({:.2} kB per grain){}",
-                kb as f64 / 1024.0,
-                kb as f64 / n as f64,
-                match (n, kb as f64 / 1024.0 <= 100.0) {
-                    (30_000, true) => " PASS (goal <= 100 MB at N = 30000)",
-                    (30_000, false) => " FAIL (goal <= 100 MB at N = 30000)",
-                    _ => "",
-                }
-            ),
-            None => eprintln!("memory N = {n}: peak RSS not available"),
+        // Issue 12's goal is at N = 30 000 × 1 s: that run too.
+        let mut long = s.clone();
+        long.file.duration = Some(1.0);
+        let runs: &[(&Scene, f64)] = if n == 30_000 {
+            &[(&s, SIMULATED), (&long, 1.0)]
+        } else {
+            &[(&s, SIMULATED)]
+        };
+        for &(sc, simulated) in runs {
+            match child_peak_kb(sc) {
+                Some(kb) => eprintln!(
+                    "memory N = {n} x {simulated} s: peak RSS {:.1} MB ({kb} kB) as `saltation run` \
+                     makes it ({:.2} kB per grain){}",
+                    kb as f64 / 1024.0,
+                    kb as f64 / n as f64,
+                    match (n, simulated == 1.0, kb as f64 / 1024.0 <= 100.0) {
+                        (30_000, true, true) => " PASS (goal <= 100 MB at N = 30000 x 1 s)",
+                        (30_000, true, false) => " FAIL (goal <= 100 MB at N = 30000 x 1 s)",
+                        _ => "",
+                    }
+                ),
+                None => eprintln!("memory N = {n}: peak RSS not available"),
+            }
         }
         if n >= 3000 {
             let (one, a) = timed(&s, 1);
