@@ -181,8 +181,8 @@ impl Path {
 }
 
 /// Boxed solvers not in use, for the next checkpoints (`Slot::cp_next`): one is borrowed at a
-/// window crossing and given back at the window's commit, so the world holds as many as its
-/// grains hold at once, not one a grain. Memory (issue 12): a third solver inline in every slot
+/// window crossing and given back at a commit after which its grain will not step in the next
+/// window, so the world holds about as many as its stepping grains use, not one a grain. Memory (issue 12): a third solver inline in every slot
 /// was 14 MB of the 30 000-grain strip, of which about half is held at the peak. Borrowed boxes
 /// are overwritten with `clone_from` (no allocation once sized); a box and a fresh clone at each
 /// crossing instead cost 18–34 % of the wall time (docs/model.md §5.2). Which box a grain gets
@@ -192,8 +192,9 @@ pub(super) type Spares<I> = std::sync::Mutex<Vec<Box<Solver<GrainSystem, I>>>>;
 
 /// Spares a thread's share of a parallel pass takes from and gives back to, in batches: the
 /// shared pool's lock is taken once per [`SPARE_BATCH`] boxes and when the share ends (its
-/// boxes go back then), not at every crossing (a lock per box, taken by both threads at once,
-/// cost 10–25 % of the wall time at 30 000 grains on two threads).
+/// boxes go back then), not at every crossing. (Measured: no gain beyond this machine's
+/// noise over a lock per box, 30 000 grains × 0.2 s on two threads, 1.42–1.56 s against
+/// 1.45–1.53 s; kept because it takes the lock far less often.)
 pub(super) struct LocalSpares<'a, I: Integrator<GrainSystem>> {
     pool: &'a Spares<I>,
     boxes: Vec<Box<Solver<GrainSystem, I>>>,
@@ -271,7 +272,8 @@ pub(super) struct Slot<I: Integrator<GrainSystem>> {
     /// Taken before the step that crosses the current window's end: the next `cp_now`. Held
     /// only from that step to the window's commit (`None` between, as in most windows of a
     /// grain in the middle of a long step), in a box borrowed from the world's [`Spares`] and
-    /// given back at the commit.
+    /// given back at a commit after which the grain will not step in the next window
+    /// ([`Slot::commit`]).
     pub(super) cp_next: Option<Box<Solver<GrainSystem, I>>>,
     /// The path from `cp_now`'s time on, piece by piece, in time order and contiguous.
     pub(super) record: Vec<Piece>,
