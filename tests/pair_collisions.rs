@@ -736,7 +736,8 @@ fn empty_energy_sums_are_positive_zero() {
 /// naming the key, without blaming `exclusion = "none"` and `check_interval`, which it does not
 /// use (found by a trial: `scenes/paper-multi.toml` has 321 collisions at seed 1; with
 /// `max_collisions = 320` the message said its pairs collided "without end" because of
-/// settled grains without exclusion). With 321 it runs.
+/// settled grains without exclusion). With as many as it has it runs (301 at seed 1 since the
+/// rollback replays the first pass's steps, 17 Dec; 321 before).
 #[test]
 fn collision_budget_message_fits_the_scene() {
     let text = std::fs::read_to_string("scenes/paper-multi.toml").unwrap();
@@ -746,24 +747,31 @@ fn collision_budget_message_fits_the_scene() {
             &format!("[collision]\nmodel = \"paper\"\nmax_collisions = {n}\n"),
         )
     };
-    let out = simulate_scene(&scene(&with(321))).unwrap();
-    assert_eq!(out.stats.count, 321);
-    let err = simulate_scene(&scene(&with(320))).unwrap_err();
+    let n = simulate_scene(&scene(&with(1_000_000)))
+        .unwrap()
+        .stats
+        .count;
+    assert!(n > 100, "{n} collisions");
+    let out = simulate_scene(&scene(&with(n))).unwrap();
+    assert_eq!(out.stats.count, n);
+    let err = simulate_scene(&scene(&with(n - 1))).unwrap_err();
     assert!(
         matches!(
             err,
             saltation::sim::SimError::CollisionBudget {
-                limit: 320,
+                limit,
                 no_exclusion: false,
                 ..
-            }
+            } if limit == n - 1
         ),
         "{err}"
     );
     let msg = err.to_string();
     assert!(
-        msg.starts_with("320 grain-grain collisions resolved by t = ")
-            && msg.contains("(collision.max_collisions)")
+        msg.starts_with(&format!(
+            "{} grain-grain collisions resolved by t = ",
+            n - 1
+        )) && msg.contains("(collision.max_collisions)")
             && !msg.contains("exclusion")
             && !msg.contains("check_interval"),
         "{msg}"

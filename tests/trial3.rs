@@ -11,7 +11,9 @@
 //! 0.40 mm and x moves back by 2.8 um while u = +0.35 m/s. At the collision the position is
 //! reset to the first pass's (`World::resolve` takes it from the record), so z jumps back by
 //! 0.46 mm. Hops, samples and the collision's position come from two different paths.
-//! Present before 17 Dec's memory changes (the same bytes at 4b78726).
+//! Present before 17 Dec's memory changes (the same bytes at 4b78726); fixed 17 Dec by the replay
+//! of the first pass's steps (`Slot::replay_to`): hops, samples and the contact now come from
+//! one path.
 
 use saltation::scene::Scene;
 use saltation::sim::simulate_scene;
@@ -74,8 +76,9 @@ dt_out = 1e-4
     s
 }
 
+/// Fixed 17 Dec: a rolled-back grain now replays its first pass's steps to the contact
+/// (`Slot::replay_to`) instead of a re-run cut to land on it.
 #[test]
-#[ignore = "trial3 bug: a rollback re-integrates a different path than the committed samples"]
 fn a_grains_samples_do_not_jump_at_a_rollback() {
     let scene = Scene::from_toml(&jump_scene()).unwrap();
     let out = simulate_scene(&scene).unwrap();

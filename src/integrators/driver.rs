@@ -373,6 +373,9 @@ enum Status {
     Running,
     Stopped,
     Finished,
+    /// After [`Solver::step_holding_after`] held an event back: the trajectory is final up to
+    /// the hold time, and only [`Solver::restart_at`] may follow.
+    Held,
 }
 
 /// The driver of one integration (cloneable: a clone is a checkpoint to return to). The caller
@@ -770,15 +773,42 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
     pub fn restart_with(&mut self, y: &[f64]) -> Result<(), IntegrationError> {
         let t = self.method.t();
         self.method.restart(&self.system, t, y, &mut self.ctr)?;
+        self.after_external_restart();
+        Ok(())
+    }
+
+    /// Replaces the state at `t`, a time of the last step up to which the trajectory is final
+    /// ([`Solver::t_prev`] ≤ `t` ≤ [`Solver::t_final`]), and restarts the method there: the
+    /// rest of the step is dropped, as an event's reset drops it. With
+    /// [`Solver::step_holding_after`] a caller re-runs a solve from a checkpoint along the
+    /// steps it took the first time and resets it at a time inside one of them (the
+    /// many-grain world's rollback to a contact, `sim::world`), where a step cut to land on
+    /// that time would be a different step, with events of its own.
+    ///
+    /// # Panics
+    /// If `t` lies outside that part of the last step (a programmer error).
+    pub fn restart_at(&mut self, t: f64, y: &[f64]) -> Result<(), IntegrationError> {
+        let (a, b) = (self.method.t_prev(), self.t_final());
+        assert!(
+            t >= a && t <= b,
+            "restart at t = {t} outside the final part [{a}, {b}] of the last step"
+        );
+        self.method.restart(&self.system, t, y, &mut self.ctr)?;
+        self.after_external_restart();
+        Ok(())
+    }
+
+    /// The driver's side of a restart by the caller: the unscanned part of the last step is
+    /// dropped and the guards start afresh at the new state.
+    fn after_external_restart(&mut self) {
         self.scan_pending = false;
         if let Some(sc) = self.scratch.take() {
             Scratch::give_back(sc);
         }
         self.guards_at_current();
-        if self.status == Status::Stopped {
+        if matches!(self.status, Status::Stopped | Status::Held) {
             self.status = Status::Running;
         }
-        Ok(())
     }
 
     fn guards_at_current(&mut self) {
@@ -797,6 +827,22 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
 
     /// Advances by at most one step; says why it stopped.
     pub fn step(&mut self) -> Result<StepOutcome, IntegrationError> {
+        self.step_holding_after(f64::INFINITY)
+    }
+
+    /// Steps exactly as [`Solver::step`] does (the same step sizes, the same search for
+    /// events over the whole step), but handles no event located after `t_hold`: when the
+    /// earliest one lies past it, the step's trajectory is final up to `t_hold`
+    /// ([`Solver::t_final`]), the event is neither handled nor reported (the outcome is
+    /// [`StepOutcome::Advanced`]) and only [`Solver::restart_at`] (or reading the last step)
+    /// may follow. A step that reaches past `t_hold` with no event is an ordinary step. So a
+    /// re-run from a checkpoint takes the first run's steps and handles the first run's events
+    /// up to `t_hold`, and no others (a step cut to land on `t_hold` could find a grazing
+    /// event that the longer step did not).
+    ///
+    /// # Panics
+    /// If the solver holds an event from an earlier call (a programmer error).
+    pub fn step_holding_after(&mut self, t_hold: f64) -> Result<StepOutcome, IntegrationError> {
         // The previous step's event record is done with (a stopped solver reports its stop
         // again and keeps it).
         if self.status != Status::Stopped {
@@ -807,7 +853,7 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
         if !self.scan_pending {
             self.drop_stale_zeno_times();
         }
-        let outcome = self.step_inner();
+        let outcome = self.step_inner(t_hold);
         // Kept while the rest of the step is still to be scanned (it holds the guards at the
         // step's end).
         if !self.scan_pending {
@@ -818,10 +864,14 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
         outcome
     }
 
-    fn step_inner(&mut self) -> Result<StepOutcome, IntegrationError> {
+    fn step_inner(&mut self, t_hold: f64) -> Result<StepOutcome, IntegrationError> {
         match self.status {
             Status::Stopped => return Ok(StepOutcome::Stopped),
             Status::Finished => return Ok(StepOutcome::ReachedEnd),
+            Status::Held => panic!(
+                "a solver that held an event back at t = {} must be restarted (Solver::restart_at)",
+                self.scan_from
+            ),
             Status::Running => {}
         }
         if !self.scan_pending {
@@ -901,6 +951,13 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
                 self.scan_pending = false;
                 std::mem::swap(&mut self.g_start, &mut sc!(self).g_end);
                 self.scan_from = self.method.t();
+                Ok(StepOutcome::Advanced)
+            }
+            Some(t_event) if t_event > t_hold => {
+                // Held back: final up to `t_hold`, the rest is dropped by the restart that
+                // must follow (the scratch and the event record stay borrowed until then).
+                self.scan_from = t_hold.max(self.scan_from);
+                self.status = Status::Held;
                 Ok(StepOutcome::Advanced)
             }
             Some(t_event) => self.handle_event(t_event),

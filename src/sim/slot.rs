@@ -363,15 +363,17 @@ impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
     /// Trajectory samples `t_release + k·dt_out` that the last step (or its part up to an
     /// event) covers, from the integrator's continuous output, as a lone grain's run takes
     /// them.
-    pub(super) fn sample_step(&mut self) {
+    /// Only samples at or before `limit` are taken (a replay stops at the contact time).
+    pub(super) fn sample_step(&mut self, limit: f64) {
         let Some(smp) = self.samples.as_deref_mut() else {
             return;
         };
         let mut buf = [0.0; 4];
+        let last = self.live.t_final().min(limit);
         loop {
             let k = smp.committed + smp.pending.len() as u64;
             let ts = self.t_release + k as f64 * smp.dt;
-            if ts > self.live.t_final() {
+            if ts > last {
                 break;
             }
             self.live.interpolate(ts.max(self.live.t_prev()), &mut buf);
@@ -416,35 +418,71 @@ impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
                 }
             }
             let outcome = self.live.step()?;
-            self.sample_step();
-            match outcome {
-                StepOutcome::Advanced => self.push_step(),
-                StepOutcome::Event => {
-                    let ev = self.live.last_event();
-                    if ev.action == Some(ResetAction::Restart) {
-                        let t = ev.t;
-                        self.push_event(t, None);
-                    } else {
-                        self.push_step();
-                    }
-                }
-                StepOutcome::Stopped => {
-                    let ev = self.live.last_event();
-                    let (t, a) = (ev.t, four(&ev.y_after));
-                    self.push_event(t, Some(a));
-                    self.finished_at = Some(self.live.t());
-                }
-                StepOutcome::ReachedEnd => {
-                    self.push_step();
-                    if self.live.t() >= self.t_end {
-                        self.finished_at = Some(self.t_end);
-                    } else {
-                        break;
-                    }
-                }
+            self.sample_step(f64::INFINITY);
+            if !self.record_outcome(outcome) {
+                break;
             }
         }
         Ok(())
+    }
+
+    /// Records a step's outcome (its piece, an event's, the end); `false` when the solver
+    /// reached an end before the grain's own (it does not step further).
+    fn record_outcome(&mut self, outcome: StepOutcome) -> bool {
+        match outcome {
+            StepOutcome::Advanced => self.push_step(),
+            StepOutcome::Event => {
+                let ev = self.live.last_event();
+                if ev.action == Some(ResetAction::Restart) {
+                    let t = ev.t;
+                    self.push_event(t, None);
+                } else {
+                    self.push_step();
+                }
+            }
+            StepOutcome::Stopped => {
+                let ev = self.live.last_event();
+                let (t, a) = (ev.t, four(&ev.y_after));
+                self.push_event(t, Some(a));
+                self.finished_at = Some(self.live.t());
+            }
+            StepOutcome::ReachedEnd => {
+                self.push_step();
+                if self.live.t() >= self.t_end {
+                    self.finished_at = Some(self.t_end);
+                } else {
+                    return false;
+                }
+            }
+        }
+        true
+    }
+
+    /// Brings a grain just rolled back to its checkpoint to the contact time `tc` along the
+    /// path of its first pass, and returns its state there: the same steps, the same events up
+    /// to `tc` ([`Solver::step_holding_after`]; the first pass took these steps from the same
+    /// checkpoint, and a solver's steps do not depend on the windows), and the state at `tc`
+    /// read from the continuous output of the step that covers it, as the contact was located
+    /// on. The caller must restart the solver at `tc` ([`Solver::restart_at`]).
+    ///
+    /// Until 17 Dec the re-run was cut to land on `tc`: its last step was then shorter than
+    /// the first pass's, and could find a grazing bed impact that the longer step had stepped
+    /// over, so that the grain's hops came from another path than its committed samples and
+    /// the contact's position (trial 3, `tests/trial3.rs`).
+    pub(super) fn replay_to(&mut self, tc: f64) -> Result<[f64; 4], IntegrationError> {
+        while self.finished_at.is_none() && self.live.t_final() < tc {
+            let outcome = self.live.step_holding_after(tc)?;
+            self.sample_step(tc);
+            if !self.record_outcome(outcome) {
+                break;
+            }
+        }
+        // (A grain that ended before `tc`, which a contact search does not let meet another,
+        // is read at its end.)
+        let t = tc.clamp(self.live.t_prev(), self.live.t_final());
+        let mut y = [0.0; 4];
+        self.live.interpolate(t, &mut y);
+        Ok(y)
     }
 
     /// The window ending at `hi` is final: commit the trajectory samples before `hi`, move the

@@ -683,8 +683,11 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         // they counted as separated at once and collided again 1e-10–1e-7 s later (76 of the
         // 362 collisions of `scenes/paper-multi.toml`, docs/model.md §5.3).
         let at_contact = [self.slots[a].position_at(tc), self.slots[b].position_at(tc)];
-        // Bring both grains to the contact time from their checkpoints.
-        for g in [a, b] {
+        // Bring both grains back to the contact time from their checkpoints, along the steps
+        // of their first pass (`Slot::replay_to`), so that hops, samples and the contact come
+        // from one path; the velocities at the contact are read from the same step's output.
+        let mut at_tc = [[0.0; 4]; 2];
+        for (k, g) in [a, b].into_iter().enumerate() {
             let s = &mut self.slots[g];
             s.live.clone_from(&s.cp_now);
             s.finished_at = None;
@@ -697,13 +700,10 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             if let Some(smp) = s.samples.as_deref_mut() {
                 smp.pending.retain(|p| p.t <= t_cp);
             }
-            s.live.set_t_end(tc);
-            s.advance(tc, &mut LocalSpares::new(&self.spares))
-                .map_err(|source| SimError::Integration {
-                    particle: g,
-                    source,
-                })?;
-            s.live.set_t_end(s.t_end);
+            at_tc[k] = s.replay_to(tc).map_err(|source| SimError::Integration {
+                particle: g,
+                source,
+            })?;
         }
         let resolved = self.tally.count() + self.collisions.len() as u64;
         if resolved >= self.cfg.max_collisions {
@@ -714,7 +714,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                     && !self.cfg.exclude_until_separated,
             });
         }
-        let (ya, yb) = (self.slots[a].y(), self.slots[b].y());
+        let [ya, yb] = at_tc;
         let (ya, yb) = (
             [at_contact[0][0], at_contact[0][1], ya[2], ya[3]],
             [at_contact[1][0], at_contact[1][1], yb[2], yb[3]],
@@ -741,7 +741,12 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                 match geometric_response([ya[0], ya[1]], [yb[0], yb[1]], va, vb, ma, mb, beta) {
                     Some((a2, b2, phi)) => (a2, b2, phi, f64::NAN),
                     None => {
-                        // Touching but already separating along the line of centres.
+                        // Touching but already separating along the line of centres: both
+                        // go on from the contact unchanged (restarted there, where their
+                        // replays stopped).
+                        for (g, y) in [(a, ya), (b, yb)] {
+                            self.restart_at_contact(g, tc, &y)?;
+                        }
                         self.excluded.insert((a, b));
                         return self.after_contact(a, b, tc, hi);
                     }
@@ -781,16 +786,8 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             }
         }
         for (g, y, v) in [(a, ya, va2), (b, yb, vb2)] {
-            let s = &mut self.slots[g];
-            let y_new = [y[0], y[1], v[0], v[1]];
-            s.live
-                .restart_with(&y_new)
-                .map_err(|source| SimError::Integration {
-                    particle: g,
-                    source,
-                })?;
-            s.live.system_mut().note_pair_collision(&y);
-            s.record.push(Piece::point(tc, y_new));
+            self.restart_at_contact(g, tc, &[y[0], y[1], v[0], v[1]])?;
+            self.slots[g].live.system_mut().note_pair_collision(&y);
         }
         // The pair is excluded until it separates (MODEL: a random normal may leave it
         // overlapping). An exclusion of either grain with a third one that it is touching
@@ -824,6 +821,20 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         }
         self.excluded.insert((a, b));
         self.after_contact(a, b, tc, hi)
+    }
+
+    /// Restarts grain `g`, replayed to the contact at `tc`, there with the state `y`.
+    fn restart_at_contact(&mut self, g: usize, tc: f64, y: &[f64; 4]) -> Result<(), SimError> {
+        let s = &mut self.slots[g];
+        let t = tc.clamp(s.live.t_prev(), s.live.t_final());
+        s.live
+            .restart_at(t, y)
+            .map_err(|source| SimError::Integration {
+                particle: g,
+                source,
+            })?;
+        s.record.push(Piece::point(t, *y));
+        Ok(())
     }
 
     /// After a contact at `tc`: both grains checkpoint there and advance to the window end.
