@@ -18,7 +18,8 @@
 //!    that the pair moves at most `¼ min(D_A, D_B)` relative to each other between samples: the
 //!    bound that once set every grain's window length is now paid only by pairs that may meet;
 //! 4. the earliest contact of all (a heap ordered by time, then pair) is resolved. Only its two grains go back to their
-//!    checkpoints and integrate exactly to the contact time (landing on it). The response
+//!    checkpoints and replay their first pass's steps up to the contact time, where their
+//!    state is read from the step's continuous output ([`Slot::replay_to`]). The response
 //!    (Eqs. 12–14 or the line of centres) replaces their velocities, and they restart there and
 //!    advance to the window end again. No other grain is rolled back. Their contacts are
 //!    searched again (their boxes grow to cover their new paths), contacts found earlier that
@@ -676,12 +677,11 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
 
     fn resolve(&mut self, tc: f64, a: usize, b: usize, hi: f64) -> Result<(), SimError> {
         // The contact was located on the grains' recorded continuous outputs: the collision
-        // happens at the positions read there, where the gap is zero (its contact side), not
-        // at the end of the steps the solvers take again to land on `tc`, which differ from
-        // the recorded ones by the solvers' local error (1e-9–1e-8 m at rtol 1e-6). Resetting
-        // at the re-integrated positions left pairs still apart by that much and approaching:
-        // they counted as separated at once and collided again 1e-10–1e-7 s later (76 of the
-        // 362 collisions of `scenes/paper-multi.toml`, docs/model.md §5.3).
+        // happens at the positions read there, where the gap is zero (its contact side). (Once
+        // they were the ends of re-integrated steps landing on `tc`, off by the solvers'
+        // local error, 1e-9–1e-8 m at rtol 1e-6: pairs left still apart and approaching
+        // collided again 1e-10–1e-7 s later, 76 of the 362 collisions of
+        // `scenes/paper-multi.toml`, docs/model.md §5.3.)
         let at_contact = [self.slots[a].position_at(tc), self.slots[b].position_at(tc)];
         // Bring both grains back to the contact time from their checkpoints, along the steps
         // of their first pass (`Slot::replay_to`), so that hops, samples and the contact come
