@@ -132,6 +132,8 @@ struct World<'s, I: Integrator<GrainSystem>> {
     box_of: Vec<Option<SweptBox>>,
     /// Window-start boxes sorted by `x_min`, and the widest of them.
     sorted: Vec<(f64, usize)>,
+    /// Scratch for [`World::resort_boxes`]: grain already placed.
+    listed: Vec<bool>,
     widest: f64,
     /// How far left of its sort key (its window-start `x_min`) a box that grew after a
     /// collision reaches, at most (0 before any).
@@ -264,6 +266,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             candidates: Vec::new(),
             box_of: vec![None; scene.count],
             sorted: Vec::new(),
+            listed: Vec::new(),
             widest: 0.0,
             left_slack: 0.0,
             version: vec![0; scene.count],
@@ -464,18 +467,15 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                 .for_each(|(i, b)| *b = this.window_box(i, lo, hi, margin));
         }
         self.box_of = box_of;
-        self.sorted.clear();
         self.widest = 0.0;
         self.left_slack = 0.0;
         for (x, b) in self.start_x.iter_mut().zip(&self.box_of) {
             *x = b.map_or(f64::NAN, |b| b.x_min);
         }
         for b in self.box_of.iter().flatten() {
-            self.sorted.push((b.x_min, b.id));
             self.widest = self.widest.max(b.x_max - b.x_min);
         }
-        self.sorted
-            .par_sort_unstable_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+        self.resort_boxes();
         sweep_sorted(&self.sorted, &self.box_of, &mut self.candidates);
         let mut pending = std::mem::take(&mut self.pending);
         pending.clear();
@@ -590,6 +590,59 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         self.last_contact.retain(|_, t| *t >= hi);
         self.commit(hi);
         Ok(())
+    }
+
+    /// Rebuilds `sorted` (the boxes by `(x_min, id)`) from this window's boxes, starting from
+    /// the previous window's order: grains move a fraction of a diameter per window, so that
+    /// order is nearly right and an insertion sort finishes it in O(N + inversions) instead of
+    /// a full O(N log N) sort. `(x_min, id)` is a strict total order (ids are distinct), so
+    /// the result is the same sequence whatever the algorithm. If the order is far off (the
+    /// first window, a release of many grains), it falls back to the full sort.
+    fn resort_boxes(&mut self) {
+        let key = |x: &(f64, usize), y: &(f64, usize)| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1));
+        let mut listed = std::mem::take(&mut self.listed);
+        listed.clear();
+        listed.resize(self.box_of.len(), false);
+        let box_of = &self.box_of;
+        self.sorted.retain_mut(|e| match box_of[e.1] {
+            Some(b) => {
+                e.0 = b.x_min;
+                listed[e.1] = true;
+                true
+            }
+            None => false,
+        });
+        for (g, b) in self.box_of.iter().enumerate() {
+            if let (Some(b), false) = (b, listed[g]) {
+                self.sorted.push((b.x_min, g));
+            }
+        }
+        self.listed = listed;
+        // Insertion sort with a budget of element moves; past it, the full sort.
+        let v = &mut self.sorted;
+        let budget = 8 * v.len() + 64;
+        let mut moves = 0usize;
+        let mut done = true;
+        for i in 1..v.len() {
+            if key(&v[i - 1], &v[i]) != Ordering::Greater {
+                continue;
+            }
+            let x = v[i];
+            let mut j = i;
+            while j > 0 && key(&v[j - 1], &x) == Ordering::Greater {
+                v[j] = v[j - 1];
+                j -= 1;
+                moves += 1;
+            }
+            v[j] = x;
+            if moves > budget {
+                done = false;
+                break;
+            }
+        }
+        if !done {
+            v.par_sort_unstable_by(key);
+        }
     }
 
     /// The window-start `x_min` of grain `g`'s box: its sort key in `sorted` (`None`: it had no
