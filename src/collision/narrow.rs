@@ -46,6 +46,12 @@ pub fn earliest_contact(
         let (pb, _) = b.state_at(t);
         gap(pa, pb, da, db)
     };
+    // Both tracks' states at the times the scan reads, each time read once: the scan reads
+    // the same time up to three times (a piece's ends for its speed bound, a sub-interval's
+    // end for its gap and as the next one's start). `state_at` is a pure function of `t`,
+    // so the values are the same bits as reading again.
+    let mut memo = Memo::default();
+    let mut states = |t: f64, pin: bool| memo.get(a, b, t, pin);
     // Breakpoints: both tracks' joins inside, plus the ends; between them also the
     // linearised closest approach.
     pts.clear();
@@ -57,7 +63,10 @@ pub fn earliest_contact(
     pts.dedup();
     let mut separated = !excluded;
     let mut prev_t = pts[0];
-    let mut prev_g = gap_at(prev_t);
+    let mut prev_g = {
+        let (pa, _, pb, _) = states(prev_t, false);
+        gap(pa, pb, da, db)
+    };
     if prev_g > 0.0 {
         separated = true;
     } else if !excluded {
@@ -65,8 +74,7 @@ pub fn earliest_contact(
         // third grain has just changed (the exclusion ended, `World::resolve`). If the pair
         // approaches along its line of centres, it collides now; the sign of a gap of zero
         // read from two solvers' outputs is rounding, not a separation.
-        let (pa, va) = a.state_at(t0);
-        let (pb, vb) = b.state_at(t0);
+        let (pa, va, pb, vb) = states(t0, false);
         let closing = (pb[0] - pa[0]) * (vb[0] - va[0]) + (pb[1] - pa[1]) * (vb[1] - va[1]);
         if closing < 0.0 {
             return Some(t0);
@@ -77,14 +85,12 @@ pub fn earliest_contact(
     // piece's ends): a contact cannot hide between two samples. The world once imposed this
     // bound on every grain through the window length; per pair, only pairs that may meet pay.
     let reach = 0.25 * da.min(db);
-    let rel_speed = |t: f64| {
-        let (_, va) = a.state_at(t);
-        let (_, vb) = b.state_at(t);
-        (vb[0] - va[0]).hypot(vb[1] - va[1])
-    };
+    let rel_speed = |va: [f64; 2], vb: [f64; 2]| (vb[0] - va[0]).hypot(vb[1] - va[1]);
     for k in 0..pts.len() - 1 {
         let (p0, p1) = (pts[k], pts[k + 1]);
-        let v_rel = 1.25 * rel_speed(p0).max(rel_speed(p1));
+        let (_, va0, _, vb0) = states(p0, false);
+        let (_, va1, _, vb1) = states(p1, true);
+        let v_rel = 1.25 * rel_speed(va0, vb0).max(rel_speed(va1, vb1));
         let n_sub = if v_rel > 0.0 {
             ((p1 - p0) * v_rel / reach).ceil().clamp(1.0, 1e6) as usize
         } else {
@@ -99,8 +105,7 @@ pub fn earliest_contact(
                 }
             };
             let (s0, s1) = (at(j), at(j + 1));
-            let (pa, va) = a.state_at(s0);
-            let (pb, vb) = b.state_at(s0);
+            let (pa, va, pb, vb) = states(s0, false);
             let (dx, dz) = (pb[0] - pa[0], pb[1] - pa[1]);
             let (dvx, dvz) = (vb[0] - va[0], vb[1] - va[1]);
             let dv2 = dvx * dvx + dvz * dvz;
@@ -114,7 +119,10 @@ pub fn earliest_contact(
                 }
             }
             for &s in &samples[..n_samples] {
-                let g = gap_at(s);
+                let g = {
+                    let (pa, _, pb, _) = states(s, false);
+                    gap(pa, pb, da, db)
+                };
                 if !separated {
                     if g > 0.0 {
                         separated = true;
@@ -131,6 +139,42 @@ pub fn earliest_contact(
         }
     }
     None
+}
+
+/// Both tracks' states at one time: positions and velocities of `a`, then of `b`.
+type PairState = ([f64; 2], [f64; 2], [f64; 2], [f64; 2]);
+
+/// The last two times [`earliest_contact`] read, and one pinned (the current piece's end),
+/// with both tracks' states there. Times compare by their bits.
+#[derive(Default)]
+struct Memo {
+    recent: [Option<(u64, PairState)>; 2],
+    pinned: Option<(u64, PairState)>,
+}
+
+impl Memo {
+    fn get(&mut self, a: &impl Track, b: &impl Track, t: f64, pin: bool) -> PairState {
+        let bits = t.to_bits();
+        let hit = self
+            .recent
+            .iter()
+            .chain(std::iter::once(&self.pinned))
+            .flatten()
+            .find(|(k, _)| *k == bits)
+            .map(|&(_, st)| st);
+        let st = hit.unwrap_or_else(|| {
+            let (pa, va) = a.state_at(t);
+            let (pb, vb) = b.state_at(t);
+            (pa, va, pb, vb)
+        });
+        if pin {
+            self.pinned = Some((bits, st));
+        } else if hit.is_none() {
+            self.recent[1] = self.recent[0];
+            self.recent[0] = Some((bits, st));
+        }
+        st
+    }
 }
 
 /// Evaluations of the gap allowed to locate one contact (the driver's event default).
