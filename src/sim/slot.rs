@@ -138,6 +138,17 @@ impl Path {
         let terms = self.terms as usize;
         let th = (t - b.t0) / b.h;
         let th1 = 1.0 - th;
+        if terms == INLINE_TERMS {
+            // Dopri5's output, unrolled: the same operations in the same order as the loop.
+            for i in 0..2 {
+                let c = &self.c[i];
+                let v = c[3] + th1 * c[4];
+                let v = c[2] + th * v;
+                let v = c[1] + th1 * v;
+                out[i] = c[0] + th * v;
+            }
+            return out;
+        }
         for i in 0..2 {
             let mut v = self.coef(i, terms - 1);
             for k in (0..terms - 1).rev() {
@@ -165,6 +176,21 @@ impl Path {
         let terms = self.terms as usize;
         let th = (t - b.t0) / b.h;
         let th1 = 1.0 - th;
+        if terms == INLINE_TERMS {
+            // Dopri5's output, unrolled: the same operations in the same order as the loop
+            // (k = 3, 2, 1, 0: m = th1, th, th1, th; dm = -1, 1, -1, 1).
+            for i in 0..2 {
+                let c = &self.c[i];
+                let (v, dv) = (c[4], 0.0);
+                let (dv, v) = (th1 * dv + -1.0 * v, c[3] + th1 * v);
+                let (dv, v) = (th * dv + 1.0 * v, c[2] + th * v);
+                let (dv, v) = (th1 * dv + -1.0 * v, c[1] + th1 * v);
+                let (dv, v) = (th * dv + 1.0 * v, c[0] + th * v);
+                val[i] = v;
+                der[i] = dv / b.h;
+            }
+            return (val, der);
+        }
         for i in 0..2 {
             let mut v = self.coef(i, terms - 1);
             let mut dv = 0.0;
