@@ -178,14 +178,15 @@ impl Path {
         let th1 = 1.0 - th;
         if terms == INLINE_TERMS {
             // Dopri5's output, unrolled: the same operations in the same order as the loop
-            // (k = 3, 2, 1, 0: m = th1, th, th1, th; dm = -1, 1, -1, 1).
+            // (k = 3, 2, 1, 0: m = th1, th, th1, th; dm = -1, 1, -1, 1, and `x + dm * v` is
+            // `x - v` or `x + v` exactly).
             for i in 0..2 {
                 let c = &self.c[i];
                 let (v, dv) = (c[4], 0.0);
-                let (dv, v) = (th1 * dv + -1.0 * v, c[3] + th1 * v);
-                let (dv, v) = (th * dv + 1.0 * v, c[2] + th * v);
-                let (dv, v) = (th1 * dv + -1.0 * v, c[1] + th1 * v);
-                let (dv, v) = (th * dv + 1.0 * v, c[0] + th * v);
+                let (dv, v) = (th1 * dv - v, c[3] + th1 * v);
+                let (dv, v) = (th * dv + v, c[2] + th * v);
+                let (dv, v) = (th1 * dv - v, c[1] + th1 * v);
+                let (dv, v) = (th * dv + v, c[0] + th * v);
                 val[i] = v;
                 der[i] = dv / b.h;
             }
