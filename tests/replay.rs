@@ -208,3 +208,56 @@ fn a_held_solver_must_be_restarted() {
     let scene = scene("method = \"dopri5\"\nrtol = 1e-6");
     scene.integrator.visit(Held);
 }
+
+/// A rewind to a checkpoint (`Solver::rewind_to`, what a rollback does) is the checkpoint's
+/// state and continues as the checkpoint does, bit for bit, but keeps the work counted: the
+/// counters after it are the rewound solver's, plus what the re-run itself does.
+#[test]
+fn a_rewind_keeps_the_work_counted() {
+    struct Rewind;
+    impl MethodVisitor<GrainSystem> for Rewind {
+        type Output = ();
+        fn visit<I: Integrator<GrainSystem> + Clone + Send>(self, method: I) {
+            let scene = scene("method = \"dopri5\"\nrtol = 1e-6");
+            let (t0, y0) = saltation::sim::release_state(&scene, 0);
+            let system = GrainSystem::new(&scene, 0, t0, &y0);
+            let mut s =
+                Solver::new(system, method, t0, &y0, scene.duration, SolverOptions::default())
+                    .unwrap();
+            for _ in 0..7 {
+                s.step().unwrap();
+            }
+            while s.t_final() != s.t() {
+                s.step().unwrap();
+            }
+            let cp = s.clone();
+            for _ in 0..25 {
+                s.step().unwrap();
+            }
+            let work = s.counters();
+            s.rewind_to(&cp);
+            assert_eq!(s.counters(), work);
+            assert_eq!(s.t().to_bits(), cp.t().to_bits());
+            let mut alone = cp.clone();
+            for _ in 0..10 {
+                s.step().unwrap();
+                alone.step().unwrap();
+            }
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(s.y()), bits(alone.y()));
+            let (c, a, w0) = (s.counters(), alone.counters(), cp.counters());
+            assert_eq!(c.rhs_evals, work.rhs_evals + a.rhs_evals - w0.rhs_evals);
+            assert_eq!(
+                c.steps_accepted,
+                work.steps_accepted + a.steps_accepted - w0.steps_accepted
+            );
+            assert_eq!(
+                c.steps_rejected,
+                work.steps_rejected + a.steps_rejected - w0.steps_rejected
+            );
+            assert!(work.rhs_evals > cp.counters().rhs_evals);
+        }
+    }
+    let scene = scene("method = \"dopri5\"\nrtol = 1e-6");
+    scene.integrator.visit(Rewind);
+}

@@ -736,6 +736,21 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
         self.zeno_times.drop_oldest(stale);
     }
 
+    /// Returns to `checkpoint` (a clone taken earlier, see the type's docs) but keeps this
+    /// solver's work counters: the work done since the checkpoint was done, and a re-run
+    /// from it adds its own ([`Solver::counters`] counts every step attempted, including
+    /// those a rollback threw away). The step budget (`SolverOptions::max_steps`) therefore
+    /// bounds the work too. Everything else is the checkpoint's, as with `clone_from`.
+    pub fn rewind_to(&mut self, checkpoint: &Self)
+    where
+        S: Clone,
+        I: Clone,
+    {
+        let ctr = self.ctr;
+        self.clone_from(checkpoint);
+        self.ctr = ctr;
+    }
+
     /// Evaluates the continuous output of the last step at `t ∈ [t_prev, t]`.
     ///
     /// # Panics

@@ -11,7 +11,7 @@
 //! continuing needs ([`Solver`]'s docs): no driver scratch (borrowed from a per-thread pool for
 //! the duration of a step), and, taken between steps as [`Slot::advance`] and the world take
 //! them, no continuous output of the last step (Dopri5 copies 1 of its 10 work rows, the
-//! state) and no event record; restoring one (`live.clone_from(&cp_now)`) reuses the live
+//! state) and no event record; restoring one (`live.rewind_to(&cp_now)`, a `clone_from` that keeps the work counters) reuses the live
 //! solver's buffers and continues bit for bit as the original did. The live solver itself
 //! holds its event record and its Zeno guard's event times only around an event. What does not
 //! change is shared by a grain's three systems and by the grains of one size (`Arc`: the

@@ -742,7 +742,9 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         let mut at_tc = [[0.0; 4]; 2];
         for (k, g) in [a, b].into_iter().enumerate() {
             let s = &mut self.slots[g];
-            s.live.clone_from(&s.cp_now);
+            // (The work done since the checkpoint stays counted: `rhs_evals` and the step
+            // counts of a run are the work it did, replays included.)
+            s.live.rewind_to(&s.cp_now);
             s.finished_at = None;
             let t_cp = s.live.t();
             s.record.retain(|p| p.t_b <= t_cp);
