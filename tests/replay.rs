@@ -142,8 +142,9 @@ impl MethodVisitor<GrainSystem> for Check {
     }
 }
 
-const METHODS: [&str; 5] = [
+const METHODS: [&str; 6] = [
     "method = \"dopri5\"\nrtol = 1e-6",
+    "method = \"auto\"\nrtol = 1e-6",
     "method = \"dop853\"\nrtol = 1e-7",
     "method = \"rk4\"\ndt = 2e-4",
     "method = \"verlet\"\ndt = 2e-4",
