@@ -83,3 +83,51 @@ fn the_gap_scene_is_valid_and_collides() {
     assert_eq!(books.len(), 12);
     assert!(books.iter().map(|b| b.1).sum::<usize>() > 0);
 }
+
+/// A single grain (no collisions) on the geometric bed with a low restitution and high
+/// friction: after its first bed-to-bed hop it lands at 0.0367 s, takes six repeated impacts
+/// (each rebound still heading into the next bed grain) and then sinks through the bed: at
+/// 0.052 s its centre is 0.40 mm inside bed grain 2 (centre (4.92 mm, -1.23 mm)), at 0.067 s
+/// below the bed grains' tops, and it falls on at its settling velocity to z = -0.90 m by 2 s,
+/// with no further bed impact. The deepest a grain can sit is the valley between two bed
+/// grains, where it touches both.
+const SINK_SCENE: &str = r#"duration = 2.0
+[flow]
+shear_velocity = 0.0166
+depth = 0.08
+[grains]
+diameter = 0.0042
+density = 2650.0
+[bed]
+model = "geometric"
+diameter = 0.00246
+crest_level = 0.0
+restitution = 0.1
+friction = 0.5
+on_stop = "rest"
+[output]
+trajectories = true
+dt_out = 0.001
+"#;
+
+#[test]
+#[ignore = "trial 4: a grain sinks through the geometric bed after repeated impacts (restitution 0.1, friction 0.5)"]
+fn a_grain_never_sinks_through_the_geometric_bed() {
+    let scene = Scene::from_toml(SINK_SCENE).unwrap();
+    let out = simulate_scene(&scene).unwrap();
+    let (d, db) = (0.0042_f64, 0.00246_f64);
+    // Bed grains centred at (k·Db, crest − Db/2) = (k·Db, −Db/2); the lowest centre that
+    // touches two neighbours is at the valley.
+    let valley = -db / 2.0 + (((d + db) / 2.0).powi(2) - (db / 2.0).powi(2)).sqrt();
+    let below: Vec<(f64, f64)> = out.run.grains[0]
+        .trajectory
+        .iter()
+        .filter(|s| s.z < valley - 1e-6)
+        .map(|s| (s.t, s.z))
+        .take(5)
+        .collect();
+    assert!(
+        below.is_empty(),
+        "centre below the deepest valley z = {valley:.6} m: (t, z) {below:?}"
+    );
+}
