@@ -90,7 +90,12 @@ fn the_gap_scene_is_valid_and_collides() {
 /// 0.052 s its centre is 0.40 mm inside bed grain 2 (centre (4.92 mm, -1.23 mm)), at 0.067 s
 /// below the bed grains' tops, and it falls on at its settling velocity to z = -0.90 m by 2 s,
 /// with no further bed impact. The deepest a grain can sit is the valley between two bed
-/// grains, where it touches both.
+/// grains, where it touches both. Not a step passing over the bed grain: RK4 at dt = 1e-5 s,
+/// DOP853 at rtol 1e-8 and Rodas sink the same way (Dopri5 at rtol 1e-10 happens to stop the
+/// grain first). Likely cause: the bed guard is the smallest gap over the nearest bed grains;
+/// a repeated impact in the valley rebounds the grain off one bed grain while it already
+/// touches or overlaps the other, so the guard is at or below zero at the restart, its sign
+/// after the grace interval is taken as the starting sign, and it never crosses again.
 const SINK_SCENE: &str = r#"duration = 2.0
 [flow]
 shear_velocity = 0.0166
