@@ -222,9 +222,15 @@ fn a_rewind_keeps_the_work_counted() {
             let scene = scene("method = \"dopri5\"\nrtol = 1e-6");
             let (t0, y0) = saltation::sim::release_state(&scene, 0);
             let system = GrainSystem::new(&scene, 0, t0, &y0);
-            let mut s =
-                Solver::new(system, method, t0, &y0, scene.duration, SolverOptions::default())
-                    .unwrap();
+            let mut s = Solver::new(
+                system,
+                method,
+                t0,
+                &y0,
+                scene.duration,
+                SolverOptions::default(),
+            )
+            .unwrap();
             for _ in 0..7 {
                 s.step().unwrap();
             }

@@ -138,6 +138,38 @@ impl BedGeometry {
         best
     }
 
+    /// Geometric bed: among the bed grains that [`BedGeometry::gap`] looks at, other than
+    /// `skip`, the nearest that a grain of diameter `d` at `(x, z)` touches (gap at most
+    /// `touch`, m) while its velocity `v` points into it. A grain in the valley between two
+    /// bed grains touches both: after its rebound off one it may be moving into the other at
+    /// once, a contact already closed that no guard crossing would show.
+    pub fn touched_into(
+        &self,
+        d: f64,
+        x: f64,
+        z: f64,
+        v: [f64; 2],
+        skip: i64,
+        touch: f64,
+    ) -> Option<i64> {
+        let r_sum = 0.5 * (d + self.diameter);
+        let k0 = (x / self.diameter).round() as i64;
+        let zc = self.centre_height();
+        let mut best: Option<(f64, i64)> = None;
+        for k in [k0 - 1, k0, k0 + 1] {
+            if k == skip {
+                continue;
+            }
+            let (dx, dz) = (x - k as f64 * self.diameter, z - zc);
+            let dist = (dx * dx + dz * dz).sqrt();
+            let gap = dist - r_sum;
+            if gap <= touch && v[0] * dx + v[1] * dz < 0.0 && best.is_none_or(|b| gap < b.0) {
+                best = Some((gap, k));
+            }
+        }
+        best.map(|b| b.1)
+    }
+
     /// Geometric bed: the contact normal with bed grain `k` for a grain centred at `(x, z)`.
     pub fn geometric_normal(&self, k: i64, x: f64, z: f64) -> [f64; 2] {
         let c = self.grain_centre(k);

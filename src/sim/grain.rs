@@ -262,6 +262,17 @@ pub(crate) fn clone_hops(dst: &mut Vec<HopRecord>, src: &[HopRecord]) {
 /// Draws of one contact's normal before giving up on shadowing.
 const MAX_SHADOW_DRAWS: u32 = 100;
 
+/// Geometric bed: a bed grain within this fraction of the grain's diameter counts as touched
+/// at a rebound (`BedGeometry::touched_into`): far more than the travel during the driver's
+/// grace interval after a reset (about 1e-11 m), far less than any gap a step could cross
+/// unseen.
+const VALLEY_TOUCH: f64 = 1e-6;
+
+/// Geometric bed: the least share of gravity taken as pressing a grain onto a bed grain's
+/// flank in the stop test of a rebound heading down (a contact near the bed grain's equator
+/// would otherwise take no gravity at all).
+const MIN_NORMAL_Z: f64 = 0.1;
+
 impl GrainSystem {
     /// Grain `particle` of `scene`, released at time `t0` in state `y0`. Its random stream is
     /// ChaCha8 seeded with the scene's seed on stream `particle`: independent of every other
@@ -323,12 +334,20 @@ impl GrainSystem {
         rng
     }
 
-    /// Counts a grain–grain collision in the hop in progress, the grain being in state `y`
-    /// at the contact (its position is unchanged by the collision): the height there may be
-    /// the highest of the hop.
-    pub fn note_pair_collision(&mut self, y: &[f64]) {
+    /// Counts a grain–grain collision at `t` in the hop in progress, the grain being in state
+    /// `y` at the contact (its position is unchanged by the collision) and leaving it with
+    /// velocity `v_after`: the height there may be the highest of the hop. On the geometric
+    /// bed, between a rebound still heading into the next bed grain and the take-off, no hop is
+    /// in progress: the collision launches the grain, and a new hop starts at it. (Until 17 Dec
+    /// it was counted into the hop already closed, and that flight was in no row; trial 4.)
+    pub fn note_pair_collision(&mut self, t: f64, y: &[f64], v_after: [f64; 2]) {
+        if self.awaiting_takeoff {
+            self.awaiting_takeoff = false;
+            self.open_hop(t, &[y[0], y[1], v_after[0], v_after[1]], false);
+        } else {
+            self.raise_sh(y);
+        }
         self.hop.pair_collisions += 1;
-        self.raise_sh(y);
     }
 
     /// Raises the hop's SH to the height of state `y`, if higher.
@@ -415,13 +434,48 @@ impl GrainSystem {
             }
             BedModel::Geometric => {
                 // The contact is with a definite bed grain; a rebound still heading down meets
-                // the next grain as a new located event.
-                let (_, k) = geo.gap(d, x, z);
-                let n = geo.geometric_normal(k, x, z);
-                let vn = (v[0] * n[0] + v[1] * n[1]).abs();
-                let e = law.effective_restitution(vn, rho_s, d, mu);
-                v = law.rebound(v, n, e);
+                // the next grain as a new located event. Unless the grain already touches that
+                // grain (in a valley it touches two): then the rebound off it follows at once,
+                // a repeated impact, and so on while the grain moves into a bed grain it
+                // touches. (Until 17 Dec such a rebound was left to the guard, which cannot see
+                // a contact that is already closed: the grain sank through the bed, trial 4.)
+                let touch = VALLEY_TOUCH * d;
+                let (_, mut k) = geo.gap(d, x, z);
+                let mut wedged = true;
+                for attempt in 0..bed.max_repeated_impacts {
+                    if attempt > 0 {
+                        self.counters.repeated_impacts += 1;
+                    }
+                    let n = geo.geometric_normal(k, x, z);
+                    let vn = (v[0] * n[0] + v[1] * n[1]).abs();
+                    let e = law.effective_restitution(vn, rho_s, d, mu);
+                    v = law.rebound(v, n, e);
+                    match geo.touched_into(d, x, z, v, k, touch) {
+                        Some(j) => k = j,
+                        None => {
+                            wedged = false;
+                            break;
+                        }
+                    }
+                }
+                if wedged {
+                    // Still moving into the bed grains it touches after every rebound: held in
+                    // the valley, a stop.
+                    return None;
+                }
                 if v[1] <= 0.0 {
+                    // Heading on down, along or away from the bed grain: too weak to leave it
+                    // if its rise off it (the normal velocity against gravity's normal part)
+                    // stays below the stop threshold, as for a rebound upwards below. Such a
+                    // grain otherwise chatters down the bed grain's flank with ever shorter
+                    // excursions until one ends inside the grace interval after the reset,
+                    // where no crossing is seen, and it sinks through the bed (trial 4).
+                    let n = geo.geometric_normal(k, x, z);
+                    let vn = v[0] * n[0] + v[1] * n[1];
+                    let g_n = self.flight.effective_gravity * n[1].max(MIN_NORMAL_Z);
+                    if vn * vn / (2.0 * g_n) < bed.stop_apex_fraction * d {
+                        return None;
+                    }
                     return Some(v);
                 }
             }

@@ -842,7 +842,10 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         }
         for (g, y, v) in [(a, ya, va2), (b, yb, vb2)] {
             self.restart_at_contact(g, tc, &[y[0], y[1], v[0], v[1]])?;
-            self.slots[g].live.system_mut().note_pair_collision(&y);
+            self.slots[g]
+                .live
+                .system_mut()
+                .note_pair_collision(tc, &y, v);
         }
         // The pair is excluded until it separates (MODEL: a random normal may leave it
         // overlapping). An exclusion of either grain with a third one that it is touching
