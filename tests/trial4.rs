@@ -642,3 +642,66 @@ fn the_flight_scene_is_valid_and_runs() {
     let out = simulate_scene(&scene).unwrap();
     assert!(!out.collisions.is_empty());
 }
+
+/// Found while fixing the above (17 Dec), open: a grain passing fast over a geometric bed of
+/// grains larger than itself (3.7 m/s over bed grains 2 D across, DOP853 at rtol 1e-5) can
+/// cross a bed grain's crest inside one step: the bed guard is positive at both ends of the
+/// step and the dip between them (−0.032 D here, grain 0 at 0.030 s over bed grain 7) is not
+/// seen, so no impact is located and the trajectory passes through the bed grain's top. Every
+/// one of these 5 grains does it 0.03 s after its release. The driver finds an excursion
+/// between samples only around an event it found (`locate_all`); `events.samples` or a step
+/// limit tied to the bed grains' size would catch it.
+const FAST_SCENE: &str = r#"duration = 1.0
+[flow]
+shear_velocity = 0.4409403192708899
+slope = 0.02
+[grains]
+diameter = 0.007864089639129438
+density = 22000.0
+count = 5
+[grains.release]
+schedule = "uniform"
+interval = 0.2
+[bed]
+model = "geometric"
+diameter = 0.015728179278258876
+crest_level = 0.007864089639129438
+restitution = 0.0
+friction = 2.0
+[integrator]
+method = "dop853"
+rtol = 1e-05
+[output]
+trajectories = true
+dt_out = 0.002
+"#;
+
+#[test]
+#[ignore = "open: a fast grain can cross a large bed grain's crest within one step, unseen"]
+fn a_fast_grain_never_passes_through_a_bed_grain() {
+    let scene = Scene::from_toml(FAST_SCENE).unwrap();
+    let out = simulate_scene(&scene).unwrap();
+    let (d, db, crest) = (
+        0.007864089639129438_f64,
+        0.015728179278258876_f64,
+        0.007864089639129438,
+    );
+    let (zc, r) = (crest - db / 2.0, (d + db) / 2.0);
+    let mut inside = Vec::new();
+    for g in &out.run.grains {
+        for s in &g.trajectory {
+            let k0 = (s.x / db).round();
+            let gap = (-2..=2)
+                .map(|k| ((s.x - (k0 + k as f64) * db).hypot(s.z - zc)) - r)
+                .fold(f64::INFINITY, f64::min);
+            if gap < -1e-3 * d {
+                inside.push((s.particle, s.t, gap / d));
+                break;
+            }
+        }
+    }
+    assert!(
+        inside.is_empty(),
+        "(grain, t, gap/D) inside the bed: {inside:?}"
+    );
+}

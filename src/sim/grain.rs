@@ -268,11 +268,6 @@ const MAX_SHADOW_DRAWS: u32 = 100;
 /// unseen.
 const VALLEY_TOUCH: f64 = 1e-6;
 
-/// Geometric bed: the least share of gravity taken as pressing a grain onto a bed grain's
-/// flank in the stop test of a rebound heading down (a contact near the bed grain's equator
-/// would otherwise take no gravity at all).
-const MIN_NORMAL_Z: f64 = 0.1;
-
 impl GrainSystem {
     /// Grain `particle` of `scene`, released at time `t0` in state `y0`. Its random stream is
     /// ChaCha8 seeded with the scene's seed on stream `particle`: independent of every other
@@ -463,19 +458,23 @@ impl GrainSystem {
                     // the valley, a stop.
                     return None;
                 }
+                // Too weak to rise off the bed grain: the normal velocity after the rebound
+                // against what presses the grain onto the bed grain (gravity's normal part,
+                // less the centripetal need of the tangential velocity on the contact circle)
+                // gives a rise below the stop threshold. A stop, as for a rebound upwards with
+                // too low an apex (below). Without it a grain left sliding on a bed grain's
+                // flank (restitution 0 or small) chattered in ever shorter excursions until
+                // one ended inside the driver's grace interval after the reset, where no
+                // crossing is seen, and it sank through the bed (trial 4).
+                let n = geo.geometric_normal(k, x, z);
+                let vn = v[0] * n[0] + v[1] * n[1];
+                let vt2 = (v[0] * v[0] + v[1] * v[1] - vn * vn).max(0.0);
+                let r_contact = 0.5 * (d + geo.diameter);
+                let press = self.flight.effective_gravity * n[1] - vt2 / r_contact;
+                if press > 0.0 && vn * vn < 2.0 * press * bed.stop_apex_fraction * d {
+                    return None;
+                }
                 if v[1] <= 0.0 {
-                    // Heading on down, along or away from the bed grain: too weak to leave it
-                    // if its rise off it (the normal velocity against gravity's normal part)
-                    // stays below the stop threshold, as for a rebound upwards below. Such a
-                    // grain otherwise chatters down the bed grain's flank with ever shorter
-                    // excursions until one ends inside the grace interval after the reset,
-                    // where no crossing is seen, and it sinks through the bed (trial 4).
-                    let n = geo.geometric_normal(k, x, z);
-                    let vn = v[0] * n[0] + v[1] * n[1];
-                    let g_n = self.flight.effective_gravity * n[1].max(MIN_NORMAL_Z);
-                    if vn * vn / (2.0 * g_n) < bed.stop_apex_fraction * d {
-                        return None;
-                    }
                     return Some(v);
                 }
             }
