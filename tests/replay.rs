@@ -168,6 +168,22 @@ proptest! {
     }
 }
 
+/// The grain of [`scene`] under Dopri5 at rtol 1e-6, as the world builds its solver.
+fn dopri5_grain<I: Integrator<GrainSystem>>(method: I) -> Solver<GrainSystem, I> {
+    let scene = scene("method = \"dopri5\"\nrtol = 1e-6");
+    let (t0, y0) = saltation::sim::release_state(&scene, 0);
+    let system = GrainSystem::new(&scene, 0, t0, &y0);
+    Solver::new(
+        system,
+        method,
+        t0,
+        &y0,
+        scene.duration,
+        SolverOptions::default(),
+    )
+    .unwrap()
+}
+
 /// A step on a solver that holds an event back is a programmer error, not a silent wrong
 /// result.
 #[test]
@@ -177,18 +193,7 @@ fn a_held_solver_must_be_restarted() {
     impl MethodVisitor<GrainSystem> for Held {
         type Output = ();
         fn visit<I: Integrator<GrainSystem> + Clone + Send>(self, method: I) {
-            let scene = scene("method = \"dopri5\"\nrtol = 1e-6");
-            let (t0, y0) = saltation::sim::release_state(&scene, 0);
-            let system = GrainSystem::new(&scene, 0, t0, &y0);
-            let mut s = Solver::new(
-                system,
-                method,
-                t0,
-                &y0,
-                scene.duration,
-                SolverOptions::default(),
-            )
-            .unwrap();
+            let mut s = dopri5_grain(method);
             // Find the first event, then hold just before it from a checkpoint taken before
             // the step that finds it.
             let mut cp;
@@ -219,18 +224,7 @@ fn a_rewind_keeps_the_work_counted() {
     impl MethodVisitor<GrainSystem> for Rewind {
         type Output = ();
         fn visit<I: Integrator<GrainSystem> + Clone + Send>(self, method: I) {
-            let scene = scene("method = \"dopri5\"\nrtol = 1e-6");
-            let (t0, y0) = saltation::sim::release_state(&scene, 0);
-            let system = GrainSystem::new(&scene, 0, t0, &y0);
-            let mut s = Solver::new(
-                system,
-                method,
-                t0,
-                &y0,
-                scene.duration,
-                SolverOptions::default(),
-            )
-            .unwrap();
+            let mut s = dopri5_grain(method);
             for _ in 0..7 {
                 s.step().unwrap();
             }
