@@ -35,8 +35,9 @@ pub const DEFAULT_CREST_LEVEL_IN_D_BED: f64 = 0.2;
 /// stopped. The one home of the scene's `bed.stop_apex_fraction` default.
 pub const DEFAULT_STOP_APEX_FRACTION: f64 = 0.01;
 
-/// Default contact draws per impact on the stochastic bed, the first included (at most 9
-/// repeated impacts follow the first). The one home of the scene's `bed.max_repeated_impacts`
+/// Default contacts per impact, the first included (at most 9 repeated impacts follow the
+/// first): contact draws on the stochastic bed; on the geometric bed the rebounds off bed
+/// grains the grain already touches, applied at once (a valley). The one home of the scene's `bed.max_repeated_impacts`
 /// default.
 pub const DEFAULT_MAX_REPEATED_IMPACTS: u32 = 10;
 
@@ -63,8 +64,8 @@ pub struct BedConfig {
     pub rebound: ReboundLaw,
     /// Stop threshold on the predicted apex, in D (default [`DEFAULT_STOP_APEX_FRACTION`]).
     pub stop_apex_fraction: f64,
-    /// Contact draws per impact on the stochastic bed, the first included (default
-    /// [`DEFAULT_MAX_REPEATED_IMPACTS`]).
+    /// Contacts per impact, the first included (default [`DEFAULT_MAX_REPEATED_IMPACTS`]):
+    /// draws on the stochastic bed, bed grains touched at once on the geometric bed.
     pub max_repeated_impacts: u32,
     /// What a stopped grain does (default [`OnStop::Relaunch`]).
     pub on_stop: OnStop,

@@ -51,7 +51,7 @@ restitution = 0.65        # e (Moreno-Casas et al. 2020)
 friction = 0.1            # f (Moreno-Casas et al. 2020)
 stokes_damping = false    # e_wet = e exp(-35/St) (Legendre et al. 2006)
 stop_apex_fraction = 0.01 # a rebound whose apex is below this x D has stopped
-max_repeated_impacts = 10  # stochastic bed: contact draws per impact, the first included
+max_repeated_impacts = 10  # contacts per impact, the first included (stochastic: draws; geometric: bed grains touched at once)
 on_stop = "relaunch"      # relaunch with (u, w) = (2u*, 2u*) (van Rijn 1984) | rest
 
 [collision]
