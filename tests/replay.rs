@@ -48,20 +48,10 @@ impl MethodVisitor<GrainSystem> for Check {
     type Output = Result<(), TestCaseError>;
     fn visit<I: Integrator<GrainSystem> + Clone + Send>(self, method: I) -> Self::Output {
         let Check { scene, at_cp, frac } = self;
-        let (t0, mut y0) = saltation::sim::release_state(&scene, 0);
-        let mut system = GrainSystem::new(&scene, 0, t0, &y0);
-        let _ = system.settle_release(t0, &mut y0);
-        let fresh = Solver::new(
-            system,
-            method,
-            t0,
-            &y0,
-            scene.duration,
-            SolverOptions::default(),
-        )
-        .unwrap();
+        let fresh = grain_solver(&scene, method);
 
-        // The first run: a checkpoint between steps after `k_cp` steps; every event after it.
+        // The first run: a checkpoint between steps after `k_cp` steps (`at_cp` of all the
+        // run's steps); every event after it.
         // `hold` = None the first time (it only finds where the run ends), then the first
         // run's continuous output at the hold time is read when a step covers it.
         let first = |k_cp: usize, hold: Option<f64>| {
@@ -168,11 +158,12 @@ proptest! {
     }
 }
 
-/// The grain of [`scene`] under Dopri5 at rtol 1e-6, as the world builds its solver.
-fn dopri5_grain<I: Integrator<GrainSystem>>(method: I) -> Solver<GrainSystem, I> {
-    let scene = scene("method = \"dopri5\"\nrtol = 1e-6");
-    let (t0, y0) = saltation::sim::release_state(&scene, 0);
-    let system = GrainSystem::new(&scene, 0, t0, &y0);
+/// Grain 0 of `scene` with `method`, as the world builds its solver (released, settled on the
+/// bed if released on it).
+fn grain_solver<I: Integrator<GrainSystem>>(scene: &Scene, method: I) -> Solver<GrainSystem, I> {
+    let (t0, mut y0) = saltation::sim::release_state(scene, 0);
+    let mut system = GrainSystem::new(scene, 0, t0, &y0);
+    let _ = system.settle_release(t0, &mut y0);
     Solver::new(
         system,
         method,
@@ -182,6 +173,11 @@ fn dopri5_grain<I: Integrator<GrainSystem>>(method: I) -> Solver<GrainSystem, I>
         SolverOptions::default(),
     )
     .unwrap()
+}
+
+/// The grain of [`scene`] under Dopri5 at rtol 1e-6.
+fn dopri5_grain<I: Integrator<GrainSystem>>(method: I) -> Solver<GrainSystem, I> {
+    grain_solver(&scene("method = \"dopri5\"\nrtol = 1e-6"), method)
 }
 
 /// A step on a solver that holds an event back is a programmer error, not a silent wrong
