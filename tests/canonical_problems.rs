@@ -172,6 +172,28 @@ fn dopri5_work_counts_are_consistent() {
     assert_eq!(r.rhs_evals, 4 * 250 + 1);
 }
 
+/// A solve stopped by its event (the hop's landing) does no work after the stop
+/// (`Integrator::stop_at`): Dopri5's count is the flight's formula, with no derivative and no
+/// HINIT at the landing state (before 17 Dec: two evaluations more). The landing state is
+/// still the located one: the reference's, to the tolerance.
+#[test]
+fn a_stopped_dopri5_solve_does_no_work_after_the_stop() {
+    for rtol in [1e-4, 1e-6, 1e-9] {
+        let m = Method::Dopri5 {
+            rtol,
+            atol: rtol * 1e-3,
+        };
+        let h = canonical::solve(Problem::Hop, m).unwrap();
+        assert_eq!(
+            h.rhs_evals,
+            6 * (h.steps_accepted + h.steps_rejected) + 2,
+            "rtol {rtol:e}"
+        );
+        assert!(rel(h.event_time.unwrap(), reference::HOP_EVENT_TIME) < 20.0 * rtol);
+        assert!(max_rel_state(&h.state, &reference::HOP_STATE) < 20.0 * rtol);
+    }
+}
+
 /// The command prints one JSON object with the documented keys and the same numbers.
 #[test]
 fn bench_problem_command_prints_the_documented_json() {

@@ -141,41 +141,56 @@ pub(crate) struct PiGains {
     pub h_max: f64,
 }
 
+/// `ln 1e-4`: the floor of the PI term's last accepted error (Hairer's `FACOLD ≥ 1e-4`), as
+/// glibc's `log` gives it (`ln` is monotone, so `max(ln err, LN_FACOLD_MIN)` is
+/// `ln max(err, 1e-4)`).
+pub(crate) const LN_FACOLD_MIN: f64 = -9.210340371976182;
+/// `ln 1e-2`: the floor of the predictive term's last accepted error (rodas.f's `ERRACC ≥
+/// 1e-2`).
+pub(crate) const LN_ERR_ACC_MIN: f64 = -4.605170185988091;
+
 /// What the controller remembers between steps (each method keeps these in its own fields,
-/// which its checkpoints copy).
+/// which its checkpoints copy). The errors are kept as their logarithms: the controller's
+/// powers are then `exp` of sums of them, one `ln` and two `exp` per accepted step instead of
+/// three `powf` (8 % of the instructions of a Dopri5 hop solve, callgrind).
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct PiMemory {
-    /// The last accepted error (≥ 1e-4), for the PI term.
-    pub facold: f64,
+    /// `ln` of the last accepted error (≥ 1e-4), for the PI term.
+    pub ln_facold: f64,
     /// Whether the last attempt was rejected (no growth right after one).
     pub reject: bool,
     /// Accepted steps since the start (the predictive term needs one before it).
     pub n_acc: u64,
-    /// The last accepted step and its error (≥ 1e-2), for the predictive term.
+    /// The last accepted step, and `ln` of its error (≥ 1e-2), for the predictive term.
     pub h_acc: f64,
-    pub err_acc: f64,
+    pub ln_err_acc: f64,
 }
 
 /// The step after an attempt of size `h` with scaled error `err`: `Ok(h_new)` when it is
 /// accepted (`err ≤ 1`), `Err(h_retry)` when it is rejected (also when `err` is NaN:
-/// `f64::min` drops the NaN, so `h` shrinks by `fac_min`). Updates `m` as Hairer's codes do.
+/// `f64::min` drops the NaN, so `h` shrinks by `fac_min`). Updates `m` as Hairer's codes do:
+/// `fac = err^expo1 / facold^β` (dopri5.f label 12 ff.), Gustafsson's `facgus = (h_acc/h)·
+/// (err²/err_acc)^expo1 / safety`, each power computed as `exp` of the logarithms (`err = 0`
+/// gives `ln = −∞` and a factor 0, as `powf` does; `+∞` and NaN pass through alike).
 pub(crate) fn pi_control(err: f64, h: f64, m: &mut PiMemory, g: &PiGains) -> Result<f64, f64> {
-    let fac11 = err.powf(g.expo1);
-    let fac = fac11 / m.facold.powf(g.beta);
-    let fac = g.facc2.max(g.facc1.min(fac / g.safety));
-    let mut h_new = h / fac;
+    let ln_err = err.ln();
     if err <= 1.0 {
-        m.facold = err.max(1e-4);
+        // fac = err^expo1 / facold^β.
+        let fac = (g.expo1 * ln_err - g.beta * m.ln_facold).exp();
+        let fac = g.facc2.max(g.facc1.min(fac / g.safety));
+        let mut h_new = h / fac;
+        m.ln_facold = ln_err.max(LN_FACOLD_MIN);
         if g.predictive {
             // Gustafsson's predictive controller: extrapolates the trend of the error over
             // the last two accepted steps.
             if m.n_acc >= 1 {
-                let facgus = (m.h_acc / h) * (err * err / m.err_acc).powf(g.expo1) / g.safety;
+                let facgus =
+                    (m.h_acc / h) * (g.expo1 * (2.0 * ln_err - m.ln_err_acc)).exp() / g.safety;
                 let facgus = g.facc2.max(g.facc1.min(facgus));
                 h_new = h / fac.max(facgus);
             }
             m.h_acc = h;
-            m.err_acc = err.max(1e-2);
+            m.ln_err_acc = ln_err.max(LN_ERR_ACC_MIN);
             m.n_acc += 1;
         }
         h_new = h_new.min(g.h_max);
@@ -187,5 +202,7 @@ pub(crate) fn pi_control(err: f64, h: f64, m: &mut PiMemory, g: &PiGains) -> Res
         return Ok(h_new);
     }
     m.reject = true;
+    // fac11 = err^expo1.
+    let fac11 = (g.expo1 * ln_err).exp();
     Err(h / g.facc1.min(fac11 / g.safety))
 }

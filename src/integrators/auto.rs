@@ -271,6 +271,19 @@ impl<S: System + ?Sized> Integrator<S> for Auto {
         }
     }
 
+    fn stop_at(
+        &mut self,
+        sys: &S,
+        t: f64,
+        y: &[f64],
+        ctr: &mut Counters,
+    ) -> Result<(), IntegrationError> {
+        match self.cur {
+            Active::Explicit => self.explicit.stop_at(sys, t, y, ctr),
+            Active::Stiff => self.stiff.stop_at(sys, t, y, ctr),
+        }
+    }
+
     fn step(&mut self, sys: &S, t_limit: f64, ctr: &mut Counters) -> Result<(), IntegrationError> {
         if self.pending {
             self.pending = false;

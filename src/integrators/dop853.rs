@@ -37,7 +37,9 @@
 // for digit; the literals round to the nearest f64 all the same.
 #![allow(clippy::excessive_precision)]
 
-use super::adaptive::{pi_control, HinitRows, PiGains, PiMemory, StepControl};
+use super::adaptive::{
+    pi_control, HinitRows, PiGains, PiMemory, StepControl, LN_ERR_ACC_MIN, LN_FACOLD_MIN,
+};
 use super::error::check_finite;
 use super::method::{dispatch_dim, DenseBasis, Integrator, DENSE_TERMS, LANDING_SLACK};
 use super::{Counters, IntegrationError, System, Tolerance};
@@ -369,13 +371,13 @@ pub struct Dop853 {
     t_prev: f64,
     h: f64,
     h_used: f64,
-    facold: f64,
+    ln_facold: f64,
     reject: bool,
     /// Predictive controller memory: accepted steps since the last (re)start, and the size
     /// and error of the last accepted step.
     n_acc: u64,
     h_acc: f64,
-    err_acc: f64,
+    ln_err_acc: f64,
     naccpt: u64,
     hlamb: f64,
     iasti: u32,
@@ -395,11 +397,11 @@ crate::clone_reusing!(impl for Dop853 {
     t_prev,
     h,
     h_used,
-    facold,
+    ln_facold,
     reject,
     n_acc,
     h_acc,
-    err_acc,
+    ln_err_acc,
     naccpt,
     hlamb,
     iasti,
@@ -413,17 +415,17 @@ impl Dop853 {
     /// The step-size controller's memory ([`pi_control`]).
     fn memory(&self) -> PiMemory {
         PiMemory {
-            facold: self.facold,
+            ln_facold: self.ln_facold,
             reject: self.reject,
             n_acc: self.n_acc,
             h_acc: self.h_acc,
-            err_acc: self.err_acc,
+            ln_err_acc: self.ln_err_acc,
         }
     }
 
     fn set_memory(&mut self, m: PiMemory) {
-        (self.facold, self.reject, self.n_acc) = (m.facold, m.reject, m.n_acc);
-        (self.h_acc, self.err_acc) = (m.h_acc, m.err_acc);
+        (self.ln_facold, self.reject, self.n_acc) = (m.ln_facold, m.reject, m.n_acc);
+        (self.h_acc, self.ln_err_acc) = (m.h_acc, m.ln_err_acc);
     }
 
     /// A Dop853 with the given settings (checked at `start`).
@@ -435,11 +437,11 @@ impl Dop853 {
             t_prev: 0.0,
             h: 0.0,
             h_used: 0.0,
-            facold: 1e-4,
+            ln_facold: LN_FACOLD_MIN,
             reject: false,
             n_acc: 0,
             h_acc: 0.0,
-            err_acc: 1e-2,
+            ln_err_acc: LN_ERR_ACC_MIN,
             naccpt: 0,
             hlamb: 0.0,
             iasti: 0,
@@ -533,7 +535,7 @@ impl Dop853 {
         sys.rhs(t, yr, f);
         ctr.rhs_evals += 1;
         self.reject = false;
-        self.facold = 1e-4;
+        self.ln_facold = LN_FACOLD_MIN;
         self.n_acc = 0;
         if !self.g.is_empty() {
             // The first step after a (re)start always gets the dense stages: the driver reads

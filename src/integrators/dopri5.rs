@@ -6,7 +6,9 @@
 
 use std::sync::Arc;
 
-use super::adaptive::{pi_control, HinitRows, PiGains, PiMemory, StepControl};
+use super::adaptive::{
+    pi_control, HinitRows, PiGains, PiMemory, StepControl, LN_ERR_ACC_MIN, LN_FACOLD_MIN,
+};
 use super::error::check_finite;
 use super::method::{dispatch_dim, DenseBasis, Integrator, DENSE_TERMS, LANDING_SLACK};
 use super::{Counters, IntegrationError, System};
@@ -383,14 +385,14 @@ pub struct Dopri5 {
     t_prev: f64,
     h: f64,
     h_used: f64,
-    facold: f64,
+    ln_facold: f64,
     reject: bool,
     iasti: u32,
     nonsti: u32,
     hlamb: f64,
     n_acc: u64,
     h_acc: f64,
-    err_acc: f64,
+    ln_err_acc: f64,
     /// The row `F` is to be recomputed from `Y` before the next step: a checkpoint taken
     /// between steps (and a method restored from one) copies the state only. Memory (issue
     /// 12): 32 B less in each of a grain's two checkpoints, for one right-hand side evaluation
@@ -409,14 +411,14 @@ crate::clone_reusing!(impl for Dopri5 {
     t_prev,
     h,
     h_used,
-    facold,
+    ln_facold,
     reject,
     iasti,
     nonsti,
     hlamb,
     n_acc,
     h_acc,
-    err_acc,
+    ln_err_acc,
     f_stale,
     w,
 });
@@ -425,17 +427,17 @@ impl Dopri5 {
     /// The step-size controller's memory ([`pi_control`]).
     fn memory(&self) -> PiMemory {
         PiMemory {
-            facold: self.facold,
+            ln_facold: self.ln_facold,
             reject: self.reject,
             n_acc: self.n_acc,
             h_acc: self.h_acc,
-            err_acc: self.err_acc,
+            ln_err_acc: self.ln_err_acc,
         }
     }
 
     fn set_memory(&mut self, m: PiMemory) {
-        (self.facold, self.reject, self.n_acc) = (m.facold, m.reject, m.n_acc);
-        (self.h_acc, self.err_acc) = (m.h_acc, m.err_acc);
+        (self.ln_facold, self.reject, self.n_acc) = (m.ln_facold, m.reject, m.n_acc);
+        (self.h_acc, self.ln_err_acc) = (m.h_acc, m.ln_err_acc);
     }
 
     /// A Dopri5 with the given settings (checked at `start`).
@@ -448,14 +450,14 @@ impl Dopri5 {
             t_prev: 0.0,
             h: 0.0,
             h_used: 0.0,
-            facold: 1e-4,
+            ln_facold: LN_FACOLD_MIN,
             reject: false,
             iasti: 0,
             nonsti: 0,
             hlamb: 0.0,
             n_acc: 0,
             h_acc: 0.0,
-            err_acc: 1e-2,
+            ln_err_acc: LN_ERR_ACC_MIN,
             f_stale: false,
             w: Vec::new(),
         }
@@ -526,14 +528,14 @@ impl Dopri5 {
             t_prev: _,
             h,
             h_used: _,
-            facold,
+            ln_facold,
             reject,
             iasti,
             nonsti,
             hlamb,
             n_acc,
             h_acc,
-            err_acc,
+            ln_err_acc,
             f_stale: _,
             w,
         } = src;
@@ -555,14 +557,14 @@ impl Dopri5 {
         self.t_prev = *t;
         self.h = *h;
         self.h_used = 0.0;
-        self.facold = *facold;
+        self.ln_facold = *ln_facold;
         self.reject = *reject;
         self.iasti = *iasti;
         self.nonsti = *nonsti;
         self.hlamb = *hlamb;
         self.n_acc = *n_acc;
         self.h_acc = *h_acc;
-        self.err_acc = *err_acc;
+        self.ln_err_acc = *ln_err_acc;
         self.f_stale = true;
     }
 
@@ -675,6 +677,30 @@ impl<S: System + ?Sized> Integrator<S> for Dopri5 {
             let h = self.initial_step(sys, ctr);
             self.h = self.h.min(h);
         }
+        Ok(())
+    }
+
+    /// The state only, marked stale (`f_stale`: a step would recompute the derivative; none
+    /// follows before a restart), and the controller memory reset as a restart resets it. The
+    /// step size is left as it is: a later restart takes the smaller of it and the initial
+    /// step there.
+    fn stop_at(
+        &mut self,
+        _sys: &S,
+        t: f64,
+        y: &[f64],
+        _ctr: &mut Counters,
+    ) -> Result<(), IntegrationError> {
+        check_finite(t, y)?;
+        self.size_work();
+        let n = self.n as usize;
+        self.t = t;
+        let [yr, ..] = rows(&mut self.w, n);
+        yr.copy_from_slice(y);
+        self.f_stale = true;
+        self.reject = false;
+        self.ln_facold = LN_FACOLD_MIN;
+        self.n_acc = 0;
         Ok(())
     }
 
@@ -930,7 +956,7 @@ impl Dopri5 {
         self.f_stale = false;
         ctr.rhs_evals += 1;
         self.reject = false;
-        self.facold = 1e-4;
+        self.ln_facold = LN_FACOLD_MIN;
         self.n_acc = 0;
         check_finite(t, f)
     }

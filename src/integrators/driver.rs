@@ -1259,7 +1259,7 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
             ResetAction::Stop => {
                 check_finite(t_event, &rec.y_after)?;
                 self.method
-                    .restart(&self.system, t_event, &rec.y_after, &mut self.ctr)?;
+                    .stop_at(&self.system, t_event, &rec.y_after, &mut self.ctr)?;
                 self.scan_pending = false;
                 self.status = Status::Stopped;
                 Ok(StepOutcome::Stopped)
@@ -1320,7 +1320,7 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
             ZenoAction::Stop => {
                 rec.y_after.copy_from_slice(&sc.y_tmp);
                 self.method
-                    .restart(&self.system, t, &sc.y_tmp, &mut self.ctr)?;
+                    .stop_at(&self.system, t, &sc.y_tmp, &mut self.ctr)?;
                 self.status = Status::Stopped;
                 Ok(StepOutcome::Stopped)
             }

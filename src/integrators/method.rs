@@ -40,6 +40,23 @@ pub trait Integrator<S: System + ?Sized>: Send + Sync {
         ctr: &mut Counters,
     ) -> Result<(), IntegrationError>;
 
+    /// Moves to `(t, y)` where a reset stops the solve ([`super::ResetAction::Stop`], the Zeno
+    /// guard's stop): afterwards [`Integrator::t`], [`Integrator::y`] and the last step's
+    /// continuous output on `[t_prev, t]` are as after [`Integrator::restart`], but the work
+    /// that only a further step needs (the derivative at `(t, y)`, an adaptive method's next
+    /// step size) may be left out: a stopped solve takes no step before a restart. Default:
+    /// [`Integrator::restart`]. Dopri5 leaves it out (two RHS evaluations per stopped solve:
+    /// a canonical hop at rtol 1e-6 takes 128 instead of 130).
+    fn stop_at(
+        &mut self,
+        sys: &S,
+        t: f64,
+        y: &[f64],
+        ctr: &mut Counters,
+    ) -> Result<(), IntegrationError> {
+        self.restart(sys, t, y, ctr)
+    }
+
     /// Takes one accepted step, never past `t_limit`, landing exactly on `t_limit` when the
     /// next step would reach it (within 1 %). Adaptive methods retry rejected attempts inside.
     fn step(&mut self, sys: &S, t_limit: f64, ctr: &mut Counters) -> Result<(), IntegrationError>;
