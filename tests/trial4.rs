@@ -643,14 +643,14 @@ fn the_flight_scene_is_valid_and_runs() {
     assert!(!out.collisions.is_empty());
 }
 
-/// Found while fixing the above (17 Dec), open: a grain passing fast over a geometric bed of
-/// grains larger than itself (3.7 m/s over bed grains 2 D across, DOP853 at rtol 1e-5) can
-/// cross a bed grain's crest inside one step: the bed guard is positive at both ends of the
-/// step and the dip between them (−0.032 D here, grain 0 at 0.030 s over bed grain 7) is not
-/// seen, so no impact is located and the trajectory passes through the bed grain's top. Every
-/// one of these 5 grains does it 0.03 s after its release. The driver finds an excursion
-/// between samples only around an event it found (`locate_all`); `events.samples` or a step
-/// limit tied to the bed grains' size would catch it.
+/// Found while fixing the above (17 Dec), fixed the same day: a grain passing fast over a
+/// geometric bed of grains larger than itself (3.7 m/s over bed grains 2 D across, DOP853 at
+/// rtol 1e-5) crossed a bed grain's crest inside one step: the bed guard was positive at both
+/// ends of the step and the dip between them (−0.027 D at the sampled 0.030 s, grain 0 over bed
+/// grain 7) was not seen, so no impact was located and the trajectory passed through the bed
+/// grain's top. Every one of these 5 grains did it 0.03 s after its release. Now the grain's
+/// system reports such a dip (`System::hidden_crossing`, `BedGeometry::hidden_dip`: the
+/// closest approach to each bed grain the step passes) and the driver locates the impact.
 const FAST_SCENE: &str = r#"duration = 1.0
 [flow]
 shear_velocity = 0.4409403192708899
@@ -676,30 +676,95 @@ trajectories = true
 dt_out = 0.002
 "#;
 
-#[test]
-#[ignore = "open: a fast grain can cross a large bed grain's crest within one step, unseen"]
-fn a_fast_grain_never_passes_through_a_bed_grain() {
-    let scene = Scene::from_toml(FAST_SCENE).unwrap();
+/// The first sample of each grain inside a bed grain by more than 1e-3 D, as
+/// `(grain, t, gap/D)`: the gap to the nearest bed grain from the geometry alone (an
+/// independent view of `BedGeometry::gap`).
+fn samples_inside_the_bed(src: &str, d: f64, db: f64, crest: f64) -> Vec<(usize, f64, f64)> {
+    let scene = Scene::from_toml(src).unwrap();
     let out = simulate_scene(&scene).unwrap();
-    let (d, db, crest) = (
-        0.007864089639129438_f64,
-        0.015728179278258876_f64,
-        0.007864089639129438,
-    );
     let (zc, r) = (crest - db / 2.0, (d + db) / 2.0);
     let mut inside = Vec::new();
     for g in &out.run.grains {
+        assert!(g.trajectory.len() > 100, "too few samples");
         for s in &g.trajectory {
             let k0 = (s.x / db).round();
             let gap = (-2..=2)
                 .map(|k| ((s.x - (k0 + k as f64) * db).hypot(s.z - zc)) - r)
                 .fold(f64::INFINITY, f64::min);
-            if gap < -1e-3 * d {
+            // Below the bed grains' centres the nearest-grain gap means nothing: the grain
+            // went through.
+            if gap < -1e-3 * d || s.z < zc {
                 inside.push((s.particle, s.t, gap / d));
                 break;
             }
         }
     }
+    inside
+}
+
+#[test]
+fn a_fast_grain_never_passes_through_a_bed_grain() {
+    let inside = samples_inside_the_bed(
+        FAST_SCENE,
+        0.007864089639129438,
+        0.015728179278258876,
+        0.007864089639129438,
+    );
+    assert!(
+        inside.is_empty(),
+        "(grain, t, gap/D) inside the bed: {inside:?}"
+    );
+}
+
+/// Found by a rerun of trial 4's random scenes after the fix above (17 Dec, fixed the same
+/// day): a 0.3 mm grain at 1.25 m/s over bed grains half its size (Rodas at rtol 1e-3,
+/// restitution 0.9 damped by the collision Stokes number) grazed a crest that the new check
+/// found; the rebound left the bed grain tangentially (normal velocity damped to zero), so the
+/// grain began its next step a rounding error inside it (gap −8e-14 D), the bed guard's sign
+/// there was negative, and its entry into the next bed grain crossed no zero: it fell through
+/// the bed (0.015 D inside at 0.4007 s, then below the bed grains). A rebound now places the
+/// grain 1e-9 D clear of the bed grains it touches (`BedGeometry::separate`). In the random
+/// scene (100 grains) 42 grains went through with the check alone, 10 before it, none now.
+const GRAZE_SCENE: &str = r#"seed = 270026
+duration = 0.8453041644977819
+[flow]
+shear_velocity = 0.11343322975832468
+depth = 0.002147092591192833
+slope = 0.0
+[grains]
+diameter = 0.0003028131040994016
+density = 2650.0
+count = 1
+[grains.release]
+schedule = "list"
+[[grains.release.grain]]
+t = 0.08383091714976287
+x = 0.01891656531311338
+height = 3.515311343861165
+[bed]
+model = "geometric"
+diameter = 0.0001514065520497008
+crest_level = 7.57032760248504e-05
+restitution = 0.9
+friction = 0.0
+stokes_damping = true
+on_stop = "rest"
+[integrator]
+method = "rodas"
+rtol = 0.001
+[output]
+trajectories = true
+dt_out = 0.00016906083289955638
+"#;
+
+#[test]
+fn a_tangential_rebound_never_lets_a_grain_through_the_next_bed_grain() {
+    let inside = samples_inside_the_bed(
+        GRAZE_SCENE,
+        0.0003028131040994016,
+        0.0001514065520497008,
+        7.57032760248504e-05,
+    );
     assert!(
         inside.is_empty(),
         "(grain, t, gap/D) inside the bed: {inside:?}"

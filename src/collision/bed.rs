@@ -171,6 +171,107 @@ impl BedGeometry {
         best.map(|b| b.1)
     }
 
+    /// Geometric bed: the centre of a grain of diameter `d` at `(x, z)` moved out along the
+    /// normals of the bed grains it overlaps or touches (gap below `clear`, m) until its gap
+    /// to each is `clear` (two passes: a grain in a valley touches two). After a rebound the
+    /// located contact lies a rounding error inside the bed grain (its gap about −1e-13 D);
+    /// a rebound that leaves it tangentially (grazing, or a restitution damped to 0) then
+    /// starts its next step still inside by the driver's settle time, the bed guard's sign
+    /// there is negative, and the grain's entry into the next bed grain crosses no zero: it
+    /// passed through (a 0.3 mm grain at 1.25 m/s over 0.15 mm bed grains, trial 4's random
+    /// scene 1021).
+    pub fn separate(&self, d: f64, x: f64, z: f64, clear: f64) -> (f64, f64) {
+        let r_sum = 0.5 * (d + self.diameter);
+        let zc = self.centre_height();
+        let (mut x, mut z) = (x, z);
+        for _ in 0..2 {
+            let k0 = (x / self.diameter).round() as i64;
+            for k in [k0 - 1, k0, k0 + 1] {
+                let cx = k as f64 * self.diameter;
+                let (dx, dz) = (x - cx, z - zc);
+                let dist = (dx * dx + dz * dz).sqrt();
+                if dist - r_sum < clear && dist > 0.0 {
+                    let s = (r_sum + clear) / dist;
+                    (x, z) = (cx + dx * s, zc + dz * s);
+                }
+            }
+        }
+        (x, z)
+    }
+
+    /// Geometric bed: a dip into a bed grain that the gap at the ends of `[t0, t1]` does not
+    /// show, for a grain of diameter `d` whose state `[x, z, u, w]` on the interval is
+    /// `path(t, y)` (a step's continuous output). A fast grain can cross the crest of a bed
+    /// grain inside one step, clear of the bed at both ends (trial 4, `tests/trial4.rs`).
+    ///
+    /// For each bed grain `k` within reach of the step (`x` between the ends, widened by the
+    /// contact distance `r = (d + D_bed)/2`), the distance to its centre `c_k` has its least
+    /// value inside the interval when the grain approaches `c_k` at the start and recedes at
+    /// the end: the rate `(p − c_k)·v` goes from negative to positive. Its root (the closest
+    /// approach, Anderson–Björck on the path) is then checked: a gap `|p − c_k| − r < 0`
+    /// there is a dip, and the earliest such time is returned. Within one step the path is
+    /// close to a parabola, whose distance to a point has one minimum, so a dip without that
+    /// sign change of the rate would need a step that curves back around a bed grain.
+    pub fn hidden_dip(
+        &self,
+        d: f64,
+        t0: f64,
+        t1: f64,
+        path: &mut dyn FnMut(f64, &mut [f64]),
+    ) -> Option<f64> {
+        let (mut y0, mut y1) = ([0.0; 4], [0.0; 4]);
+        path(t0, &mut y0);
+        path(t1, &mut y1);
+        let r_sum = 0.5 * (d + self.diameter);
+        let zc = self.centre_height();
+        // The path's lowest point lies below its lower end by less than the step times its
+        // vertical speed (twice that, for the speed's change inside the step); clear of the
+        // bed grains' centres by more than that and `r`, there is nothing to find.
+        let h = t1 - t0;
+        let reach = r_sum + 2.0 * h * y0[3].abs().max(y1[3].abs());
+        if y0[1].min(y1[1]) - zc > reach {
+            return None;
+        }
+        let (xa, xb) = (y0[0].min(y1[0]), y0[0].max(y1[0]));
+        let k_lo = ((xa - r_sum) / self.diameter).floor();
+        let k_hi = ((xb + r_sum) / self.diameter).ceil();
+        if !(k_hi - k_lo < 1e6) {
+            return None;
+        }
+        let rate = |y: &[f64; 4], cx: f64| (y[0] - cx) * y[2] + (y[1] - zc) * y[3];
+        let mut earliest: Option<f64> = None;
+        let mut y = [0.0; 4];
+        let mut k = k_lo;
+        while k <= k_hi {
+            let cx = k * self.diameter;
+            k += 1.0;
+            let (r0, r1) = (rate(&y0, cx), rate(&y1, cx));
+            if !(r0 < 0.0 && r1 > 0.0) {
+                continue;
+            }
+            let (a, b) = crate::integrators::roots::anderson_bjorck(
+                |t| {
+                    path(t, &mut y);
+                    rate(&y, cx)
+                },
+                t0,
+                t1,
+                r0,
+                r1,
+                -1.0,
+                1e-6 * h,
+                40,
+            );
+            let tm = 0.5 * (a + b);
+            path(tm, &mut y);
+            let gap = (y[0] - cx).hypot(y[1] - zc) - r_sum;
+            if gap < 0.0 && tm > t0 && tm < t1 && earliest.is_none_or(|e| tm < e) {
+                earliest = Some(tm);
+            }
+        }
+        earliest
+    }
+
     /// Geometric bed: the contact normal with bed grain `k` for a grain centred at `(x, z)`.
     pub fn geometric_normal(&self, k: i64, x: f64, z: f64) -> [f64; 2] {
         let c = self.grain_centre(k);

@@ -935,7 +935,11 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
                 let g_end = &mut g[..n_ev];
                 self.system.guards(self.method.t(), self.method.y(), g_end);
                 self.ctr.guard_evals += 1;
-                if !self.crosses_from_start(g_end) {
+                if !self.crosses_from_start(g_end)
+                    && self
+                        .hidden_crossing(self.scan_from, self.method.t())
+                        .is_none()
+                {
                     let guard = &mut self.guard[..n_ev];
                     for k in 0..n_ev {
                         if g_end[k] != 0.0 {
@@ -1037,6 +1041,15 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
             }
         }
         let start = lo;
+        if let Some(td) = self.hidden_crossing(lo, b) {
+            // A crossing the end values do not show (`System::hidden_crossing`): the guards
+            // at `td` bracket it with those at `lo`.
+            self.eval_guards_at(td, Buf::Hi);
+            if self.interval_crosses(false) {
+                return Some(self.locate_all(lo, td, tol, false));
+            }
+            lo = td;
+        }
         for j in 1..=m + 1 {
             let hi = if j == m + 1 {
                 let sc = sc!(self);
@@ -1044,6 +1057,9 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
                 b
             } else {
                 let s = start + (b - start) * j as f64 / (m + 1) as f64;
+                if s <= lo {
+                    continue;
+                }
                 self.eval_guards_at(s, Buf::Hi);
                 s
             };
@@ -1053,6 +1069,20 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
             lo = hi;
         }
         None
+    }
+
+    /// The system's [`System::hidden_crossing`] on `(a, b]` of the last step, when it has any
+    /// (`System::may_hide_crossings`): a time strictly inside at which a guard is across.
+    #[inline]
+    fn hidden_crossing(&mut self, a: f64, b: f64) -> Option<f64> {
+        if !self.system.may_hide_crossings() || !(b > a) {
+            return None;
+        }
+        let method = &self.method;
+        let td = self
+            .system
+            .hidden_crossing(a, b, &mut |t, out| method.dense(t, out))?;
+        (td > a && td < b).then_some(td)
     }
 
     /// Whether any guard crosses (in its direction) between `g_start` and `g_end`: the test of

@@ -102,6 +102,31 @@ pub trait System {
     /// Writes all guard values `g_k(t, y)` into `g` (length [`System::n_events`]).
     fn guards(&self, _t: f64, _y: &[f64], _g: &mut [f64]) {}
 
+    /// Whether [`System::hidden_crossing`] can find anything (default `false`: the driver never
+    /// calls it, and a system without hidden crossings pays nothing). Asked on every step:
+    /// it must be cheap (a flag).
+    fn may_hide_crossings(&self) -> bool {
+        false
+    }
+
+    /// A crossing that the guard values at the ends of `[t0, t1]` do not show: a guard that
+    /// crosses in its direction and comes back inside the interval (a fast grain grazing a
+    /// bed grain's crest within one step, both ends clear of it). Given the step's continuous
+    /// output `dense(t, y)` on `[t0, t1]`, returns the earliest time found inside at which
+    /// some guard is across (strictly on the other side of zero from where it started); the
+    /// driver then locates the crossing on `[t0, t]` as any other. `None`: nothing found.
+    /// Called on every step of a solver whose system says [`System::may_hide_crossings`],
+    /// after the end-point check finds no crossing, and on every sub-interval that the
+    /// driver scans; must not allocate.
+    fn hidden_crossing(
+        &self,
+        _t0: f64,
+        _t1: f64,
+        _dense: &mut dyn FnMut(f64, &mut [f64]),
+    ) -> Option<f64> {
+        None
+    }
+
     /// The reset map, called once per event with every guard that fired within the time
     /// tolerance, sorted by index (the order in which they are to be applied). `y` holds the
     /// state at the event on entry; the system may replace it.

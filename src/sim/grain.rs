@@ -268,6 +268,13 @@ const MAX_SHADOW_DRAWS: u32 = 100;
 /// unseen.
 const VALLEY_TOUCH: f64 = 1e-6;
 
+/// Geometric bed: after a rebound the grain's centre is placed this fraction of its diameter
+/// clear of the bed grains it touches ([`crate::collision::BedGeometry::separate`]): above the
+/// located contact's rounding error inside the bed grain (about 1e-13 D) and what the event
+/// time tolerance allows (about 1e-11 D at 1 m/s), far below [`VALLEY_TOUCH`], so that the
+/// valley rule still sees a bed grain touched.
+const REBOUND_CLEAR: f64 = 1e-9;
+
 impl GrainSystem {
     /// Grain `particle` of `scene`, released at time `t0` in state `y0`. Its random stream is
     /// ChaCha8 seeded with the scene's seed on stream `particle`: independent of every other
@@ -592,6 +599,25 @@ impl System for GrainSystem {
         }
     }
 
+    /// The geometric bed's crests can hide a crossing inside a step
+    /// ([`crate::collision::BedGeometry::hidden_dip`]); the stochastic bed's level cannot.
+    #[inline]
+    fn may_hide_crossings(&self) -> bool {
+        self.consts.bed.model == BedModel::Geometric
+    }
+
+    fn hidden_crossing(
+        &self,
+        t0: f64,
+        t1: f64,
+        dense: &mut dyn FnMut(f64, &mut [f64]),
+    ) -> Option<f64> {
+        self.consts
+            .bed
+            .geometry
+            .hidden_dip(self.flight.grain.diameter, t0, t1, dense)
+    }
+
     fn reset(&mut self, t: f64, y: &mut [f64], fired: &[FiredEvent]) -> ResetAction {
         let has = |k| fired.iter().any(|f| f.index == k);
         // Whatever fired, the state before the reset is a point of the hop.
@@ -607,6 +633,16 @@ impl System for GrainSystem {
                 Some(v) => {
                     y[2] = v[0];
                     y[3] = v[1];
+                    if self.consts.bed.model == BedModel::Geometric {
+                        // Clear of the bed grains by a hair, so that the bed guard starts the
+                        // next step positive (`BedGeometry::separate`).
+                        let d = self.flight.grain.diameter;
+                        (y[0], y[1]) =
+                            self.consts
+                                .bed
+                                .geometry
+                                .separate(d, y[0], y[1], REBOUND_CLEAR * d);
+                    }
                     if v[1] <= 0.0 {
                         // Geometric bed: heading into the next bed grain; no hop yet.
                         self.awaiting_takeoff = true;
