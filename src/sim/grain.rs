@@ -600,7 +600,9 @@ impl System for GrainSystem {
     }
 
     /// The geometric bed's crests can hide a crossing inside a step
-    /// ([`crate::collision::BedGeometry::hidden_dip`]); the stochastic bed's level cannot.
+    /// ([`crate::collision::BedGeometry::hidden_dip`]). The stochastic bed's level could hide
+    /// one only in a trough below the crests inside one step, which is not checked (none was
+    /// found in the scenes measured, `docs/model.md` §1.3).
     #[inline]
     fn may_hide_crossings(&self) -> bool {
         self.consts.bed.model == BedModel::Geometric
