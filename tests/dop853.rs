@@ -1004,7 +1004,10 @@ fn a_geometric_rebound_into_the_next_bed_grain_gives_the_same_hops_without_traje
         }
         assert_eq!(a.integrator.steps_accepted, b.integrator.steps_accepted);
         assert_eq!(a.integrator.steps_rejected, b.integrator.steps_rejected);
-        assert!(a.integrator.rhs_evals < b.integrator.rhs_evals);
+        // Since 17 Dec a geometric-bed run reads the continuous output inside every step near
+        // the bed grains (the dip check), so it computes the dense stages on every step with
+        // trajectories or without: the same evaluations.
+        assert_eq!(a.integrator.rhs_evals, b.integrator.rhs_evals);
         hops += a.hops.len();
     }
     assert!(hops > 60, "{hops} hops");

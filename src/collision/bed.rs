@@ -81,6 +81,11 @@ pub struct BedGeometry {
     pub crest_level: f64,
 }
 
+/// Sub-intervals of a step on which [`BedGeometry::hidden_dip`] reads the path (8: one extra
+/// dense-output evaluation per sub-interval, on the steps of a geometric-bed grain within reach
+/// of the bed grains only).
+pub const DIP_SAMPLES: usize = 8;
+
 impl BedGeometry {
     /// Height of a bed grain's centre (m).
     pub fn centre_height(&self) -> f64 {
@@ -202,16 +207,20 @@ impl BedGeometry {
     /// Geometric bed: a dip into a bed grain that the gap at the ends of `[t0, t1]` does not
     /// show, for a grain of diameter `d` whose state `[x, z, u, w]` on the interval is
     /// `path(t, y)` (a step's continuous output). A fast grain can cross the crest of a bed
-    /// grain inside one step, clear of the bed at both ends (trial 4, `tests/trial4.rs`).
+    /// grain inside one step, clear of the bed at both ends (trial 4, `tests/trial4.rs`), and a
+    /// grain that rebounds along a bed grain's flank with almost no normal velocity can be
+    /// pressed back into it by the flow and leave again within one long step (trial 5,
+    /// `tests/trial5.rs`: 2.9e-4 D deep over 2.4 ms, one Dopri5 step).
     ///
-    /// For each bed grain `k` within reach of the step (`x` between the ends, widened by the
-    /// contact distance `r = (d + D_bed)/2`), the distance to its centre `c_k` has its least
-    /// value inside the interval when the grain approaches `c_k` at the start and recedes at
-    /// the end: the rate `(p − c_k)·v` goes from negative to positive. Its root (the closest
-    /// approach, Anderson–Björck on the path) is then checked: a gap `|p − c_k| − r < 0`
-    /// there is a dip, and the earliest such time is returned. Within one step the path is
-    /// close to a parabola, whose distance to a point has one minimum, so a dip without that
-    /// sign change of the rate would need a step that curves back around a bed grain.
+    /// The path is read at [`DIP_SAMPLES`] + 1 evenly spaced times. A sample inside a bed
+    /// grain is a dip. Between two samples, for each bed grain `k` within reach (`x` within
+    /// the samples' range widened by the contact distance `r = (d + D_bed)/2`), the distance
+    /// to its centre `c_k` has a least value inside when the grain approaches `c_k` at the
+    /// first and recedes at the second: the rate `(p − c_k)·v` goes from negative to positive.
+    /// Its root (the closest approach, Anderson–Björck on the path) is then checked, and a
+    /// gap `|p − c_k| − r < 0` there is a dip. The earliest dip is returned. Over one
+    /// sub-interval the path is close to a parabola, whose distance to a point has one
+    /// minimum, so a dip missed would need a sub-interval that curves back around a bed grain.
     pub fn hidden_dip(
         &self,
         d: f64,
@@ -232,41 +241,78 @@ impl BedGeometry {
         if y0[1].min(y1[1]) - zc > reach {
             return None;
         }
-        let (xa, xb) = (y0[0].min(y1[0]), y0[0].max(y1[0]));
+        const M: usize = DIP_SAMPLES;
+        let mut ts = [0.0; M + 1];
+        let mut ys = [[0.0; 4]; M + 1];
+        for (i, (t, y)) in ts.iter_mut().zip(ys.iter_mut()).enumerate() {
+            *t = if i == M {
+                t1
+            } else {
+                t0 + h * i as f64 / M as f64
+            };
+            *y = match i {
+                0 => y0,
+                _ if i == M => y1,
+                _ => {
+                    let mut y = [0.0; 4];
+                    path(*t, &mut y);
+                    y
+                }
+            };
+        }
+        let mut earliest: Option<f64> = None;
+        // A sample inside a bed grain.
+        for i in 1..M {
+            let (g, _) = self.gap(d, ys[i][0], ys[i][1]);
+            if g < 0.0 {
+                earliest = Some(ts[i]);
+                break;
+            }
+        }
+        let (xa, xb) = ys
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| {
+                (a.min(y[0]), b.max(y[0]))
+            });
         let k_lo = ((xa - r_sum) / self.diameter).floor();
         let k_hi = ((xb + r_sum) / self.diameter).ceil();
         if !(k_hi - k_lo < 1e6) {
-            return None;
+            return earliest;
         }
         let rate = |y: &[f64; 4], cx: f64| (y[0] - cx) * y[2] + (y[1] - zc) * y[3];
-        let mut earliest: Option<f64> = None;
         let mut y = [0.0; 4];
         let mut k = k_lo;
         while k <= k_hi {
             let cx = k * self.diameter;
             k += 1.0;
-            let (r0, r1) = (rate(&y0, cx), rate(&y1, cx));
-            if !(r0 < 0.0 && r1 > 0.0) {
-                continue;
-            }
-            let (a, b) = crate::integrators::roots::anderson_bjorck(
-                |t| {
-                    path(t, &mut y);
-                    rate(&y, cx)
-                },
-                t0,
-                t1,
-                r0,
-                r1,
-                -1.0,
-                1e-6 * h,
-                40,
-            );
-            let tm = 0.5 * (a + b);
-            path(tm, &mut y);
-            let gap = (y[0] - cx).hypot(y[1] - zc) - r_sum;
-            if gap < 0.0 && tm > t0 && tm < t1 && earliest.is_none_or(|e| tm < e) {
-                earliest = Some(tm);
+            for i in 0..M {
+                if earliest.is_some_and(|e| e <= ts[i]) {
+                    break;
+                }
+                let (r0, r1) = (rate(&ys[i], cx), rate(&ys[i + 1], cx));
+                if !(r0 < 0.0 && r1 > 0.0) {
+                    continue;
+                }
+                let (a, b) = crate::integrators::roots::anderson_bjorck(
+                    |t| {
+                        path(t, &mut y);
+                        rate(&y, cx)
+                    },
+                    ts[i],
+                    ts[i + 1],
+                    r0,
+                    r1,
+                    -1.0,
+                    1e-6 * h,
+                    40,
+                );
+                let tm = 0.5 * (a + b);
+                path(tm, &mut y);
+                let gap = (y[0] - cx).hypot(y[1] - zc) - r_sum;
+                if gap < 0.0 && tm > t0 && tm < t1 && earliest.is_none_or(|e| tm < e) {
+                    earliest = Some(tm);
+                    break;
+                }
             }
         }
         earliest

@@ -226,8 +226,8 @@ pub struct BedSection {
     /// Stokes-number damping of e. Default false ([`ReboundLaw::default`]).
     pub stokes_damping: Option<bool>,
     /// A rebound whose predicted apex is below this fraction of D means the grain stopped.
-    /// Default 0.01 ([`bed::DEFAULT_STOP_APEX_FRACTION`]). Range [0, 10]
-    /// ([`limits::STOP_APEX_FRACTION`]).
+    /// Default 0.01 ([`bed::DEFAULT_STOP_APEX_FRACTION`]). Range (0, 10]
+    /// ([`limits::STOP_APEX_FRACTION`]: with 0 a grain in a valley never stops).
     pub stop_apex_fraction: Option<f64>,
     /// Stochastic bed: contact draws per impact, the first included: a rebound still pointing
     /// into the bed meets the next bed grain, so at most 9 repeated impacts follow the first

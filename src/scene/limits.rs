@@ -93,7 +93,10 @@ pub const CREST_LEVEL_IN_D_BED: (f64, f64) = (0.0, 1.0);
 pub const RESTITUTION: (f64, f64) = (0.0, 1.0);
 /// `bed.friction` f: [0, 10] (measured values are below 1; a wide margin).
 pub const FRICTION: (f64, f64) = (0.0, 10.0);
-/// `bed.stop_apex_fraction`, in D: [0, 10] (0: a grain never stops on its apex).
+/// `bed.stop_apex_fraction`, in D: (0, 10]. Not 0: the stop rules are what end a sequence of
+/// rebounds that converges, and with 0 a grain settled in a geometric bed's valley bounced for
+/// ever at a fixed sub-microsecond period the Zeno guard does not catch (trial 5: 60 776 hops
+/// in 0.05 s; `tests/trial5.rs`).
 pub const STOP_APEX_FRACTION: (f64, f64) = (0.0, 10.0);
 /// `bed.max_repeated_impacts`: [1, 1000] contact draws per impact (the first is always drawn).
 pub const MAX_REPEATED_IMPACTS: (u32, u32) = (1, 1000);

@@ -702,7 +702,7 @@ fn bed(b: &BedSection, geometry: BedGeometry) -> Result<BedConfig, SceneError> {
             )?,
             stokes_damping: b.stokes_damping.unwrap_or(rebound.stokes_damping),
         },
-        stop_apex_fraction: in_range(
+        stop_apex_fraction: range(
             "bed.stop_apex_fraction",
             b.stop_apex_fraction.unwrap_or(DEFAULT_STOP_APEX_FRACTION),
             limits::STOP_APEX_FRACTION,

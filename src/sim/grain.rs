@@ -477,7 +477,14 @@ impl GrainSystem {
                 let vn = v[0] * n[0] + v[1] * n[1];
                 let vt2 = (v[0] * v[0] + v[1] * v[1] - vn * vn).max(0.0);
                 let r_contact = 0.5 * (d + geo.diameter);
-                let press = self.flight.effective_gravity * n[1] - vt2 / r_contact;
+                // What presses the grain onto the bed grain: every force of the grain's
+                // equations at the contact with the rebound's velocity (submerged weight,
+                // drag, lift, ...: `Flight::acceleration`), its part along −n, less the
+                // centripetal need. Until 17 Dec gravity's part alone: a grain rebounding
+                // along a bed grain's upstream flank, pushed onto it by the drag, was taken
+                // to leave the surface and slid along it in micro-hops (trial 5).
+                let (ax, az) = self.flight.acceleration(z, v[0], v[1]);
+                let press = -(ax * n[0] + az * n[1]) - vt2 / r_contact;
                 if press > 0.0 && vn * vn < 2.0 * press * bed.stop_apex_fraction * d {
                     return None;
                 }

@@ -9,6 +9,7 @@ use super::records::{
     CollectSink, CollisionStats, GrainEnd, GrainRun, RecordSink, RunOutput, TrajectorySample,
 };
 use super::Progress;
+use crate::collision::BedModel;
 use crate::integrators::{
     IntegrationError, Integrator, MethodVisitor, Reading, ResetAction, Solver, SolverOptions,
     StepOutcome,
@@ -207,8 +208,12 @@ fn run_grain_with_progress(
             simulate(self.scene, self.i, method, self.progress)
         }
     }
-    // A lone grain's output is read at its events and, with trajectories, at every sample.
-    let reading = if scene.trajectories_dt.is_some() {
+    // A lone grain's output is read at its events and, with trajectories, at every sample;
+    // on the geometric bed also inside every step near the bed grains (the dip check,
+    // `BedGeometry::hidden_dip`), which must read the same interpolant with trajectories or
+    // without (trial 5: DOP853's cubic Hermite between events found other dips than its
+    // order-7 output, and the hops differed).
+    let reading = if scene.trajectories_dt.is_some() || scene.bed.model == BedModel::Geometric {
         Reading::EveryStep
     } else {
         Reading::AtEvents
