@@ -16,6 +16,9 @@
 //! into the valley between two bed grains for 0.15 s, is hit by grain 8 at 8.2169 s, and
 //! takes off at 8.3304 s: the collision is in `collisions.csv` but in no hop.
 
+mod common;
+
+use common::bed::deepest_inside;
 use saltation::scene::Scene;
 use saltation::sim::simulate_scene;
 
@@ -676,39 +679,14 @@ trajectories = true
 dt_out = 0.002
 "#;
 
-/// The first sample of each grain inside a bed grain by more than 1e-3 D, as
-/// `(grain, t, gap/D)`: the gap to the nearest bed grain from the geometry alone (an
-/// independent view of `BedGeometry::gap`).
-fn samples_inside_the_bed(src: &str, d: f64, db: f64, crest: f64) -> Vec<(usize, f64, f64)> {
-    let scene = Scene::from_toml(src).unwrap();
-    let out = simulate_scene(&scene).unwrap();
-    let (zc, r) = (crest - db / 2.0, (d + db) / 2.0);
-    let mut inside = Vec::new();
-    for g in &out.run.grains {
-        assert!(g.trajectory.len() > 100, "too few samples");
-        for s in &g.trajectory {
-            let k0 = (s.x / db).round();
-            let gap = (-2..=2)
-                .map(|k| ((s.x - (k0 + k as f64) * db).hypot(s.z - zc)) - r)
-                .fold(f64::INFINITY, f64::min);
-            // Below the bed grains' centres the nearest-grain gap means nothing: the grain
-            // went through.
-            if gap < -1e-3 * d || s.z < zc {
-                inside.push((s.particle, s.t, gap / d));
-                break;
-            }
-        }
-    }
-    inside
-}
-
 #[test]
 fn a_fast_grain_never_passes_through_a_bed_grain() {
-    let inside = samples_inside_the_bed(
+    let inside = deepest_inside(
         FAST_SCENE,
         0.007864089639129438,
         0.015728179278258876,
         0.007864089639129438,
+        1e-3,
     );
     assert!(
         inside.is_empty(),
@@ -759,11 +737,12 @@ dt_out = 0.00016906083289955638
 
 #[test]
 fn a_tangential_rebound_never_lets_a_grain_through_the_next_bed_grain() {
-    let inside = samples_inside_the_bed(
+    let inside = deepest_inside(
         GRAZE_SCENE,
         0.0003028131040994016,
         0.0001514065520497008,
         7.57032760248504e-05,
+        1e-3,
     );
     assert!(
         inside.is_empty(),

@@ -212,3 +212,54 @@ pub fn ks(mut xs: Vec<f64>, cdf: impl Fn(f64) -> f64) -> f64 {
         })
         .fold(0.0, f64::max)
 }
+
+/// The geometric bed seen from its geometry alone (an independent view of
+/// `BedGeometry::gap`), for checks of trajectory samples.
+pub mod bed {
+    use saltation::scene::Scene;
+    use saltation::sim::simulate_scene;
+
+    /// The smallest gap of a sample `(x, z)` of a grain of diameter `d` to the bed grains of
+    /// diameter `db` centred at `(k·db, crest − db/2)`, in D; below the bed grains' centres it
+    /// is −∞ (the grain went through).
+    pub fn gap_over_d(x: f64, z: f64, d: f64, db: f64, crest: f64) -> f64 {
+        let (zc, r) = (crest - db / 2.0, (d + db) / 2.0);
+        if z < zc {
+            return f64::NEG_INFINITY;
+        }
+        let k0 = (x / db).round();
+        (-2..=2)
+            .map(|k| (x - (k0 + k as f64) * db).hypot(z - zc) - r)
+            .fold(f64::INFINITY, f64::min)
+            / d
+    }
+
+    /// Runs the scene and returns, for each grain deeper than `tol` D inside a bed grain at
+    /// one of its trajectory samples, `(grain, t, gap/D)` of its deepest sample.
+    pub fn deepest_inside(
+        src: &str,
+        d: f64,
+        db: f64,
+        crest: f64,
+        tol: f64,
+    ) -> Vec<(usize, f64, f64)> {
+        let scene = Scene::from_toml(src).unwrap();
+        let out = simulate_scene(&scene).unwrap();
+        let mut inside = Vec::new();
+        for (g, run) in out.run.grains.iter().enumerate() {
+            assert!(run.trajectory.len() > 100, "too few samples");
+            let deepest = run
+                .trajectory
+                .iter()
+                .map(|s| (s.t, gap_over_d(s.x, s.z, d, db, crest)))
+                .fold(
+                    (f64::NAN, f64::INFINITY),
+                    |a, b| if b.1 < a.1 { b } else { a },
+                );
+            if deepest.1 < -tol {
+                inside.push((g, deepest.0, deepest.1));
+            }
+        }
+        inside
+    }
+}
