@@ -698,9 +698,7 @@ impl<S: System + ?Sized> Integrator<S> for Dopri5 {
         let [yr, ..] = rows(&mut self.w, n);
         yr.copy_from_slice(y);
         self.f_stale = true;
-        self.reject = false;
-        self.ln_facold = LN_FACOLD_MIN;
-        self.n_acc = 0;
+        self.reset_controller();
         Ok(())
     }
 
@@ -950,15 +948,20 @@ impl Dopri5 {
         check_finite(t, y)?;
         let n = self.n as usize;
         self.t = t;
+        self.reset_controller();
         let [yr, f, ..] = rows(&mut self.w, n);
         yr.copy_from_slice(y);
         sys.rhs(t, yr, f);
         self.f_stale = false;
         ctr.rhs_evals += 1;
+        check_finite(t, f)
+    }
+
+    /// The controller memory a (re)start or a stop begins from (the step size is kept).
+    fn reset_controller(&mut self) {
         self.reject = false;
         self.ln_facold = LN_FACOLD_MIN;
         self.n_acc = 0;
-        check_finite(t, f)
     }
 
     /// Accepts the step just computed: the old state becomes the step's start, the new state
