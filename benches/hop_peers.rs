@@ -5,8 +5,9 @@
 //! 1e-13, [`SCIPY_HOP_EVENT_TIME`]), its RHS evaluations and its median time per solve are
 //! printed as CSV rows (`problem,solver,rtol,error,rhs_evals,seconds`, the columns of
 //! `figures/work_precision_peers.csv`), then criterion times the tolerance at which each
-//! solver reaches the goal errors 1e-8 and 1e-10 (the loosest of the ladder from which on
-//! every tighter one reaches it), and one evaluation of the right-hand side alone (the floor
+//! solver reaches the goal errors 1e-8 and 1e-10 (the loosest of the ladder, half decades,
+//! from which on every tighter one reaches it; and, where it differs, from which on every
+//! tighter one is within 10 % of it, [`SLACK`]), and one evaluation of the right-hand side alone (the floor
 //! of any solver's cost per evaluation).
 //!
 //! `ode_solvers` has no event location, so the landing is located the way a user of it
@@ -39,10 +40,19 @@ use saltation::physics::reference::Ref2002;
 use saltation::studies::accuracy::SCIPY_HOP_EVENT_TIME;
 use saltation::studies::canonical::{self, Problem, HOP_HORIZON};
 
-const RTOLS: [f64; 10] = [
-    1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12, 1e-13,
+/// Half decades (1 and 3 of each decade): at whole decades the goal 1e-8 fell between
+/// ladder points for both Dopri5s (ours 3.1e-7 at 1e-5 and 2.3e-9 at 1e-6), so the rows
+/// compared each solver at a tolerance up to 10 × tighter than it needed.
+const RTOLS: [f64; 19] = [
+    1e-4, 3e-5, 1e-5, 3e-6, 1e-6, 3e-7, 1e-7, 3e-8, 1e-8, 3e-9, 1e-9, 3e-10, 1e-10, 3e-11, 1e-11,
+    3e-12, 1e-12, 3e-13, 1e-13,
 ];
 const GOALS: [f64; 2] = [1e-8, 1e-10];
+/// The second reading of "reaches the goal": every tighter point within 10 % of it. A solver
+/// whose one tighter point misses by a few per cent (`ode_solvers`' Dopri5 at rtol 3e-7:
+/// 1.05e-8) is also timed at the tolerance that reading allows (`tools/peer_table.py
+/// --slack 1.1` reads the CSV the same way).
+const SLACK: f64 = 1.1;
 
 /// An accepted point `(t, y, f(t, y))`.
 type Point = (f64, [f64; 4], [f64; 4]);
@@ -250,9 +260,10 @@ fn error(t: f64) -> f64 {
 fn bench(c: &mut Criterion) {
     println!("problem,solver,rtol,error,rhs_evals,seconds");
     // The loosest tolerance of the ladder at which each solver meets each goal.
-    let mut at_goal: Vec<(&str, f64, f64)> = Vec::new();
+    let mut at_goal: Vec<(&str, String, f64)> = Vec::new();
     for (name, f) in SOLVERS {
-        let mut met = [None; 2];
+        // Per goal: strict, then with the slack.
+        let mut met = [[None; 2]; 2];
         for rtol in RTOLS {
             let (t, nfev) = f(name, rtol);
             let e = error(t);
@@ -262,17 +273,26 @@ fn bench(c: &mut Criterion) {
             // goal: the error is not monotone in rtol, and a user cannot know which loose
             // tolerance happens to land close.
             for (k, goal) in GOALS.iter().enumerate() {
-                if e > *goal {
-                    met[k] = None;
-                } else if met[k].is_none() {
-                    met[k] = Some(rtol);
+                for (j, bound) in [*goal, goal * SLACK].into_iter().enumerate() {
+                    if e > bound {
+                        met[k][j] = None;
+                    } else if met[k][j].is_none() {
+                        met[k][j] = Some(rtol);
+                    }
                 }
             }
         }
         for (k, goal) in GOALS.iter().enumerate() {
-            if let Some(r) = met[k] {
+            if let Some(r) = met[k][0] {
                 eprintln!("goal {goal:e}: {name} needs rtol {r:e}");
-                at_goal.push((name, *goal, r));
+                at_goal.push((name, format!("error {goal:e} (rtol {r:e})"), r));
+            }
+            match met[k][1] {
+                Some(r) if met[k][0] != Some(r) => {
+                    eprintln!("goal {goal:e} within 10 %: {name} needs rtol {r:e}");
+                    at_goal.push((name, format!("error {goal:e} within 10 % (rtol {r:e})"), r));
+                }
+                _ => {}
             }
         }
     }
@@ -289,13 +309,10 @@ fn bench(c: &mut Criterion) {
     g.warm_up_time(Duration::from_millis(500));
     g.measurement_time(Duration::from_secs(2));
     g.sample_size(20);
-    for (name, goal, rtol) in at_goal {
+    for (name, label, rtol) in at_goal {
         let f = SOLVERS.iter().find(|s| s.0 == name).unwrap().1;
         g.bench_with_input(
-            BenchmarkId::new(
-                name.replace(' ', "_"),
-                format!("error {goal:e} (rtol {rtol:e})"),
-            ),
+            BenchmarkId::new(name.replace(' ', "_"), label),
             &rtol,
             |b, r| b.iter(|| f(name, *r)),
         );

@@ -32,9 +32,12 @@ from scipy.integrate import solve_ivp  # noqa: E402
 
 import reference_ref2002 as ref  # noqa: E402
 
-# Every decade, so that SciPy's cost at a given error is read at the loosest tolerance that
-# reaches it, not two decades tighter (the error is not monotone in rtol).
-RTOLS = [1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12]
+# Half decades (1 and 3 of each), as benches/hop_peers.rs, so that each solver's cost at a
+# given error is read at the loosest tolerance that reaches it, not up to a decade tighter
+# (the error is not monotone in rtol: the table takes the loosest from which on every tighter
+# one reaches the error).
+RTOLS = [1e-4, 3e-5, 1e-5, 3e-6, 1e-6, 3e-7, 1e-7, 3e-8, 1e-8, 3e-9, 1e-9, 3e-10, 1e-10,
+         3e-11, 1e-11, 3e-12, 1e-12]
 METHODS = ["RK45", "DOP853", "LSODA"]
 
 
