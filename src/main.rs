@@ -889,6 +889,7 @@ fn load_scene(path: &Path, seed: Option<u64>) -> anyhow::Result<Scene> {
         .with_context(|| format!("cannot read scene {}", path.display()))?;
     let mut file =
         saltation::scene::SceneFile::parse(&text).with_context(|| format!("{}", path.display()))?;
+    file.resolve_paths(path.parent().unwrap_or(Path::new(".")));
     if let Some(s) = seed {
         file.seed = Some(s);
     }

@@ -49,6 +49,26 @@ impl SceneError {
             other => other,
         }
     }
+
+    /// The same error about grain `i`, row `i` of the CSV file `path` (`grains.release.file`)
+    /// starting on `line`: its explanation starts with `grain {i} (line {line} of {path}): `.
+    pub(super) fn at_file_row(self, i: usize, path: &str, line: u64) -> Self {
+        match self {
+            SceneError::Invalid {
+                field,
+                value,
+                allowed,
+            } => SceneError::Invalid {
+                field,
+                value,
+                allowed: format!(
+                    "grain {i} (line {line} of {}): {allowed}",
+                    clip(path, MAX_ECHO_CHARS)
+                ),
+            },
+            other => other,
+        }
+    }
 }
 
 /// Longest echo of a value in an error message (characters).

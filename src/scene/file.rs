@@ -143,7 +143,9 @@ pub struct GrainsSection {
 ///   bottom heights 0.5, 2.0, 3.5 D) every `interval` (default 0.1 s); count default 30
 ///   (10 batches); `u = u_f(z)`, `w = 0`; a seeded jitter of ±`jitter`·D (default 0.1) in x.
 /// - `schedule = "list"`: one `[[grains.release.grain]]` table per grain with `t`, `x`,
-///   `height` (in D), optional `u`, `w`.
+///   `height` (in D), optional `u`, `w`, `diameter`, `density`; or the same columns in a CSV
+///   file, `file = "grains.csv"` (a long list: the TOML parse takes about 50 × its text in
+///   memory, the CSV reader a row at a time).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ReleaseSection {
@@ -159,6 +161,18 @@ pub struct ReleaseSection {
     pub jitter: Option<f64>,
     /// The grains (schedule `list`).
     pub grain: Option<Vec<ReleaseEntry>>,
+    /// The grains of a `list` schedule as a CSV file instead of `[[grains.release.grain]]`
+    /// tables: a header row naming the columns `t`, `x`, `height` (required) and `u`, `w`,
+    /// `diameter`, `density` (optional; an empty cell takes the default), in any order, then
+    /// one row per grain, with the meaning, units and ranges of [`ReleaseEntry`]'s fields
+    /// (no comment lines: a message names the line of a bad row). A relative path is relative to the scene file's
+    /// directory when the scene is read from a file ([`SceneFile::resolve_paths`]: `saltation
+    /// run`, the base of a sweep), else to the working directory. The file is read when the
+    /// scene is validated; the scene echoed in `summary.json` names it (the path as resolved)
+    /// instead of listing its grains. (Not written when absent, so that the echo, and a sweep's
+    /// run ids, of every scene without it are the bytes they were before it.)
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub file: Option<String>,
     /// Streamwise position (m). Default 0. Range |x| ≤ 10⁶ D
     /// ([`limits::RELEASE_X_MAX_IN_D`]: f64 keeps 1e-9 of a hop).
     pub x: Option<f64>,
@@ -344,6 +358,22 @@ pub struct OutputSection {
 }
 
 impl SceneFile {
+    /// Makes the scene's relative paths (`grains.release.file`) relative to `dir`, the
+    /// directory of the scene file it was read from, and absolute (a relative `dir` is taken
+    /// from the working directory).
+    pub fn resolve_paths(&mut self, dir: &std::path::Path) {
+        if let Some(f) = &mut self.grains.release.file {
+            let p = std::path::Path::new(f.as_str());
+            if p.is_relative() {
+                // Absolute (without touching the file system), so that the scene echoed in
+                // `summary.json` names the file wherever it is read.
+                let joined = dir.join(p);
+                let abs = std::path::absolute(&joined).unwrap_or(joined);
+                *f = abs.to_string_lossy().into_owned();
+            }
+        }
+    }
+
     /// Parses TOML text.
     pub fn parse(text: &str) -> Result<Self, SceneError> {
         toml::from_str(text).map_err(|e| {

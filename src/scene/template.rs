@@ -35,7 +35,8 @@ count = 1                 # grains that do not see each other (collision model "
 [grains.release]
 schedule = "uniform"      # uniform | paper (batches of `heights`, default 3 grains every 0.1 s,
                           # 30 grains) | list (one [[grains.release.grain]] per grain: t, x, height,
-                          # u, w, and optionally its own diameter and density)
+                          # u, w, and optionally its own diameter and density; or the same
+                          # columns in a CSV file: file = "grains.csv", relative to this file)
 x = 0.0                   # m
 height = 0.5              # bottom height above the crests, in D (paper: heights = [0.5, 2.0, 3.5])
 # u = 0.3                 # m/s; default the flow velocity at the grain centre

@@ -3,10 +3,12 @@
 //! numbers and the work. Every default is read from its one home (see the module doc of
 //! [`super`]); every range from [`limits`].
 
-use super::error::{finite, in_range, invalid, num, range, speed, SceneError};
+use super::error::{
+    clip, finite, in_range, invalid, num, range, speed, SceneError, MAX_ECHO_CHARS,
+};
 use super::file::{
     BedSection, CollisionSection, FlowSection, FluidSection, ForcesSection, GrainsSection,
-    IntegratorSection, OutputSection, SceneFile,
+    IntegratorSection, OutputSection, ReleaseEntry, SceneFile,
 };
 use super::{
     limits, CollisionConfig, IntegratorChoice, Release, Scene, DEFAULT_CHECK_INTERVAL,
@@ -80,8 +82,9 @@ impl SceneFile {
         check_work(&scene)?;
         // Filled in last: the cross checks above name the values as written.
         scene.file = filled(self, &scene);
-        if schedule == "list" {
-            // One copy of the list: the file's (`Scene::release` reads it).
+        if schedule == "list" && self.grains.release.file.is_none() {
+            // One copy of the list: the file's (`Scene::release` reads it). (A CSV file's
+            // rows are held only as the validated releases.)
             let releases = std::mem::take(&mut scene.releases);
             debug_assert!(releases
                 .iter()
@@ -165,6 +168,11 @@ fn releases(
             only(
                 r.grain.is_some(),
                 "grains.release.grain, grains.release.schedule",
+                "list",
+            )?;
+            only(
+                r.file.is_some(),
+                "grains.release.file, grains.release.schedule",
                 "list",
             )?;
             let paper = schedule == "paper";
@@ -276,15 +284,32 @@ fn releases(
                     });
                 }
             }
-            let list =
-                r.grain
-                    .as_ref()
-                    .filter(|l| !l.is_empty())
-                    .ok_or(SceneError::Contradiction {
-                        fields: "grains.release.grain, grains.release.schedule",
-                        reason: "schedule = \"list\" needs at least one [[grains.release.grain]]"
-                            .into(),
-                    })?;
+            // The grains: the file's tables, or the rows of a CSV file (with each row's line,
+            // for the messages).
+            let read;
+            let (list, lines): (&[ReleaseEntry], Option<(&str, &[u64])>) =
+                match (&r.grain, &r.file) {
+                    (Some(_), Some(_)) => {
+                        return Err(SceneError::Contradiction {
+                            fields: "grains.release.grain, grains.release.file",
+                            reason: "give the grains either as [[grains.release.grain]] tables or in a CSV file, not both".into(),
+                        })
+                    }
+                    (None, Some(path)) => {
+                        read = read_release_file(path)?;
+                        (&read.0, Some((path.as_str(), &read.1)))
+                    }
+                    (grain, None) => (grain.as_deref().unwrap_or(&[]), None),
+                };
+            if list.is_empty() {
+                return Err(SceneError::Contradiction {
+                    fields: "grains.release.grain, grains.release.schedule",
+                    reason: match lines {
+                        Some((path, _)) => format!("schedule = \"list\": the file {} lists no grain (a header row, then one row per grain)", clip(path, MAX_ECHO_CHARS)),
+                        None => "schedule = \"list\" needs at least one [[grains.release.grain]] (or a CSV file, grains.release.file)".into(),
+                    },
+                });
+            }
             if let Some(c) = g.count {
                 if c != list.len() {
                     return Err(invalid(
@@ -341,7 +366,10 @@ fn releases(
                         grain: own,
                     })
                 };
-                releases.push(release().map_err(|err| err.at_grain(i))?);
+                releases.push(release().map_err(|err| match lines {
+                    Some((path, lines)) => err.at_file_row(i, path, lines[i]),
+                    None => err.at_grain(i),
+                })?);
             }
             Ok((releases, 0.0))
         }
@@ -351,6 +379,63 @@ fn releases(
             "must be one of uniform, paper, list",
         )),
     }
+}
+
+/// The rows of a `list` release's CSV file (`grains.release.file`), with the line each row
+/// starts on. Refuses a file that cannot be read, a header naming an unknown column or
+/// missing a required one, a cell that is not a number, and more than
+/// [`limits::GRAINS_COUNT_MAX`] rows (read no further).
+fn read_release_file(path: &str) -> Result<(Vec<ReleaseEntry>, Vec<u64>), SceneError> {
+    let bad = |allowed: String| SceneError::Invalid {
+        field: "grains.release.file",
+        value: clip(path, MAX_ECHO_CHARS),
+        allowed,
+    };
+    let mut rdr = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .from_path(path)
+        .map_err(|e| bad(format!("cannot be read: {e}")))?;
+    let headers = rdr
+        .headers()
+        .map_err(|e| bad(format!("has no header row: {e}")))?
+        .clone();
+    let (mut entries, mut lines) = (Vec::new(), Vec::new());
+    let mut record = csv::StringRecord::new();
+    loop {
+        match rdr.read_record(&mut record) {
+            Ok(false) => break,
+            Ok(true) => {}
+            Err(e) => return Err(bad(format!("is not CSV: {e}"))),
+        }
+        let line = record.position().map_or(0, |p| p.line());
+        if entries.len() == limits::GRAINS_COUNT_MAX {
+            return Err(bad(format!(
+                "lists more than {} grains (line {line}): the most a scene takes",
+                limits::GRAINS_COUNT_MAX
+            )));
+        }
+        let e: ReleaseEntry = record
+            .deserialize(Some(&headers))
+            .map_err(|e| {
+                let what = match e.kind() {
+                    csv::ErrorKind::Deserialize { err, .. } => match err.field() {
+                        Some(k) => format!(
+                            "column {}: {}",
+                            headers.get(k as usize).unwrap_or("?"),
+                            err.kind()
+                        ),
+                        None => err.kind().to_string(),
+                    },
+                    other => format!("{other:?}"),
+                };
+                bad(format!(
+                    "line {line}: {what} (columns t, x, height, and optionally u, w, diameter, density)"
+                ))
+            })?;
+        entries.push(e);
+        lines.push(line);
+    }
+    Ok((entries, lines))
 }
 
 /// `[bed]` geometry (checked before the flow: the roughness height defaults to the bed grain

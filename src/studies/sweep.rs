@@ -400,7 +400,8 @@ impl Sweep {
                 ));
             }
         }
-        let base = match (table.get("base"), table.get("scene")) {
+        let mut base_dir = dir.to_path_buf();
+        let mut base = match (table.get("base"), table.get("scene")) {
             (Some(_), Some(_)) => {
                 return Err(invalid(
                     "base",
@@ -417,6 +418,7 @@ impl Sweep {
             }
             (Some(toml::Value::String(p)), None) => {
                 let path = dir.join(p);
+                base_dir = path.parent().map_or(base_dir, Path::to_path_buf);
                 let text = std::fs::read_to_string(&path)
                     .map_err(|source| SweepError::Base { path, source })?;
                 text.parse::<toml::Table>().map_err(|e| SweepError::Point {
@@ -449,6 +451,19 @@ impl Sweep {
             (None, Some(v)) => return Err(invalid("points", v, "must be [[points]] tables")),
             (None, None) => (Vec::new(), vec![Vec::new()]),
         };
+        // Relative paths in the scene: the base's relative to its own directory, a point's
+        // relative to the sweep file's.
+        resolve_release_file(&mut base, &base_dir);
+        let mut assignments = assignments;
+        for values in &mut assignments {
+            for (k, v) in values.iter_mut() {
+                if k == RELEASE_FILE_KEY {
+                    if let toml::Value::String(f) = v {
+                        *f = absolute_in(dir, f);
+                    }
+                }
+            }
+        }
         if assignments.len().saturating_mul(seeds.len()) > MAX_RUNS {
             return Err(invalid(
                 "axes",
@@ -731,6 +746,34 @@ pub fn set_dotted(
     }
     t.insert(last.to_string(), value);
     Ok(())
+}
+
+/// The dotted key of a `list` release's CSV file, a path.
+const RELEASE_FILE_KEY: &str = "grains.release.file";
+
+/// A relative `grains.release.file` of the scene table `t` made relative to `dir`
+/// ([`SceneFile::resolve_paths`] on a table).
+fn resolve_release_file(t: &mut toml::Table, dir: &Path) {
+    let f = t
+        .get_mut("grains")
+        .and_then(|g| g.get_mut("release"))
+        .and_then(|r| r.get_mut("file"));
+    if let Some(toml::Value::String(f)) = f {
+        *f = absolute_in(dir, f);
+    }
+}
+
+/// `f` if it is absolute, else `dir/f` made absolute (from the working directory, without
+/// touching the file system).
+fn absolute_in(dir: &Path, f: &str) -> String {
+    if Path::new(f).is_absolute() {
+        return f.to_string();
+    }
+    let joined = dir.join(f);
+    std::path::absolute(&joined)
+        .unwrap_or(joined)
+        .to_string_lossy()
+        .into_owned()
 }
 
 /// The point's scene: the base with its assignments (then `t_star`), validated; returned with
