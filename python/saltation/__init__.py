@@ -113,12 +113,14 @@ class Scene:
     def from_toml(cls, path_or_text: Union[PathLike, str]) -> "Scene":
         """A scene from a TOML file (a path: ``str`` or ``pathlib.Path``) or from TOML text (a
         string holding a newline, ``=`` or ``[``; an empty string is the default scene).
-        Raises :class:`SceneError` for a bad scene, ``FileNotFoundError`` for a missing file."""
+        Raises :class:`SceneError` for a bad scene, ``FileNotFoundError`` for a missing file.
+        A relative ``grains.release.file`` (a CSV list of grains) is read from the scene file's
+        directory when a path is given, else from the working directory."""
         if isinstance(path_or_text, str) and _looks_like_text(path_or_text):
-            text = path_or_text
-        else:
-            text = Path(os.fspath(path_or_text)).read_text(encoding="utf-8")
-        return cls(_native.scene_normalize(text))
+            return cls(_native.scene_normalize(path_or_text))
+        path = Path(os.fspath(path_or_text))
+        text = path.read_text(encoding="utf-8")
+        return cls(_native.scene_normalize(text, str(path.parent)))
 
     @classmethod
     def template(cls) -> "Scene":

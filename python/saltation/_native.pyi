@@ -5,7 +5,7 @@ from typing import Any, List, Optional, Sequence, Tuple
 
 __version__: str
 
-def scene_normalize(text: str) -> str:
+def scene_normalize(text: str, base_dir: Optional[str] = None) -> str:
     """The scene in ``text`` parsed and validated, as TOML. Raises ``SceneError``."""
 
 def scene_filled(text: str) -> str:

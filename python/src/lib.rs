@@ -230,11 +230,17 @@ fn file_text(file: &SceneFile) -> Res<String> {
     toml::to_string(file).map_err(|e| Failure::Other(format!("cannot write the scene: {e}")))
 }
 
-/// The scene in `text` as written (parsed, then validated), re-serialised as TOML.
+/// The scene in `text` as written (parsed, then validated), re-serialised as TOML; with
+/// `base_dir` (the directory of the file it was read from), its relative paths
+/// (`grains.release.file`) made relative to that directory, as `saltation run` does.
 #[pyfunction]
-fn scene_normalize(py: Python<'_>, text: &str) -> PyResult<String> {
+#[pyo3(signature = (text, base_dir=None))]
+fn scene_normalize(py: Python<'_>, text: &str, base_dir: Option<PathBuf>) -> PyResult<String> {
     let r = || -> Res<String> {
-        let file = parse_file(text)?;
+        let mut file = parse_file(text)?;
+        if let Some(dir) = &base_dir {
+            file.resolve_paths(dir);
+        }
         file.validate()?;
         file_text(&file)
     };

@@ -124,3 +124,23 @@ def test_with_refuses_a_bad_value_naming_the_field(root):
     assert e.value.field == "grains.diameter"
     with pytest.raises(TypeError):
         s.with_({"grains.diameter": object()})
+
+
+def test_a_csv_release_is_read_beside_its_scene_file(tmp_path, monkeypatch):
+    # grains.release.file is relative to the scene file when the scene is read from a path
+    # (as `saltation run` reads it), whatever the working directory; from text, to the
+    # working directory.
+    sub = tmp_path / "scenes"
+    sub.mkdir()
+    (sub / "grains.csv").write_text("t,x,height,diameter\n0,0,0.5,\n0,0.02,1.0,0.004\n")
+    (sub / "s.toml").write_text(
+        'duration = 0.2\n[flow]\nshear_velocity = 0.0429\n'
+        '[grains.release]\nschedule = "list"\nfile = "grains.csv"\n')
+    monkeypatch.chdir(tmp_path)
+    s = Scene.from_toml(sub / "s.toml")
+    release = s.filled().to_toml()
+    assert str(sub / "grains.csv") in release
+    r = saltation.run(s)
+    assert r.summary["scene"]["grains"]["count"] == 2
+    with pytest.raises(SceneError, match="grains.release.file"):
+        Scene.from_toml((sub / "s.toml").read_text())
