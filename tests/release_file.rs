@@ -170,7 +170,20 @@ fn bad_release_files_are_refused_naming_the_line_and_column() {
         "ragged",
         Some("t,x,height\n0,0,0.5\n0,0.01\n"),
         &list("ragged"),
-        &["grains.release.file", "is not CSV"],
+        &[
+            "grains.release.file",
+            "line 3: 2 cells where the header row",
+        ],
+    );
+    case(
+        "comment_line",
+        Some("# grains measured on 17 Dec\nt,x,height\n0,0,0.5\n"),
+        &list("comment_line"),
+        &[
+            "grains.release.file",
+            "line 2: 3 cells where the header row",
+            "1 columns",
+        ],
     );
     case(
         "nan_height",

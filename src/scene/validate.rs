@@ -405,7 +405,19 @@ fn read_release_file(path: &str) -> Result<(Vec<ReleaseEntry>, Vec<u64>), SceneE
         match rdr.read_record(&mut record) {
             Ok(false) => break,
             Ok(true) => {}
-            Err(e) => return Err(bad(format!("is not CSV: {e}"))),
+            Err(e) => {
+                return Err(bad(match e.kind() {
+                    csv::ErrorKind::UnequalLengths {
+                        expected_len,
+                        len,
+                        pos,
+                    } => format!(
+                        "line {}: {len} cells where the header row (the first line) names {expected_len} columns (t, x, height, and optionally u, w, diameter, density; no comment lines)",
+                        pos.as_ref().map_or(0, |p| p.line())
+                    ),
+                    _ => format!("is not CSV: {e}"),
+                }))
+            }
         }
         let line = record.position().map_or(0, |p| p.line());
         if entries.len() == limits::GRAINS_COUNT_MAX {
