@@ -901,6 +901,22 @@ fn load_scene(path: &Path, seed: Option<u64>) -> anyhow::Result<Scene> {
     scene
 }
 
+/// A note on standard error when the flow is below the threshold of motion of the scene's
+/// grain (u* < u*c, T* < 0): the run is valid, but its hops are not saltation driven by the
+/// flow, only the releases (and relaunches) falling back to the bed, which a reader of its
+/// statistics should know (found by a sweep of random geometric-bed scenes: all counted hops
+/// of such runs were bounces in the valleys between bed grains).
+fn below_threshold_note(scene: &saltation::scene::Scene) {
+    let (us, usc) = (scene.flow.shear_velocity, scene.critical_shear_velocity);
+    if us < usc {
+        eprintln!(
+            "saltation: note: u* = {us:.4} m/s is below the grain's critical shear velocity u*c = {usc:.4} m/s (T* = {:.2}, {}): the flow cannot set this grain in motion: its hops are released and relaunched grains falling back to the bed and bouncing, not saltation",
+            (us / usc).powi(2) - 1.0,
+            scene.critical_shear_velocity_source
+        );
+    }
+}
+
 /// Hands the allocator's free memory back to the system (glibc: `malloc_trim(0)`, which
 /// releases free pages in the middle of the heap too, not only at its top).
 fn release_free_memory() {
@@ -920,6 +936,7 @@ const RUN_SPILL_BUDGET: usize = 1 << 20;
 
 fn run_scene(path: &Path, out: &Path, seed: Option<u64>) -> anyhow::Result<()> {
     let scene = load_scene(path, seed)?;
+    below_threshold_note(&scene);
     // The output directory is checked, and the staging directory made, before simulating.
     let staged = Staged::create(|| OutputSet::replace(out, RUN_FILES))?;
     let progress = Arc::new(Progress::new());

@@ -290,6 +290,38 @@ fn run_command_writes_summary_and_hops() {
     assert_eq!(names.len(), 2, "{names:?}");
 }
 
+/// `saltation run` notes on standard error a flow below the grain's threshold of motion (u* <
+/// u*c from van Rijn's Shields curve: here u* = 0.01 m/s against u*c = 0.0168 m/s for the
+/// 6 mm grain of C-3, T* = (0.01/0.0168)² − 1 = −0.65), and runs it all the same; C-3 itself
+/// (T* = 5.5) gets no note.
+#[test]
+fn a_flow_below_the_threshold_of_motion_is_noted() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("weak.toml");
+    std::fs::write(
+        &scene,
+        "duration = 0.5\n[flow]\nshear_velocity = 0.01\ndepth = 0.05\ncritical_shear_velocity = 0.0168\n",
+    )
+    .unwrap();
+    let out = dir.path().join("weak");
+    let o = saltation(&[
+        "run",
+        scene.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("note: u* = 0.0100 m/s is below the grain's critical shear velocity u*c = 0.0168 m/s (T* = -0.65, scene)"),
+        "{err}"
+    );
+    assert!(out.join("summary.json").exists());
+    let c3 = dir.path().join("c3");
+    let o = saltation(&["run", "scenes/C-3.toml", "--out", c3.to_str().unwrap()]);
+    assert!(!String::from_utf8_lossy(&o.stderr).contains("note:"));
+}
+
 /// trajectories.csv through the binary: every row is the library's trajectory sample of the
 /// same scene (the CLI writes what the library computes), sampled every dt_out from the
 /// release, and the file is compared with the committed reference
