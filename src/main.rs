@@ -572,8 +572,11 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     anyhow::bail!("--noise = {x}: must be a number in [0, 0.5]");
                 }
             }
-            if resamples > 100_000 {
-                anyhow::bail!("--resamples = {resamples}: must be in [0, 100000]");
+            if resamples > saltation::analysis::bootstrap::RESAMPLES_MAX {
+                anyhow::bail!(
+                    "--resamples = {resamples}: must be in [0, {}]",
+                    saltation::analysis::bootstrap::RESAMPLES_MAX
+                );
             }
             let mut opts = cal::Options::new(k_threshold, 9.81);
             opts.method = if method == "naive" {
@@ -656,8 +659,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 }
                 None => {
                     let n = n.unwrap_or(0);
-                    if n == 0 {
-                        anyhow::bail!("--n = 0: must be at least 1");
+                    let max = saltation::studies::synth::SYNTH_MAX;
+                    if !(1..=max).contains(&n) {
+                        anyhow::bail!("--n = {n}: must be in [1, {max}]");
                     }
                     saltation::studies::synth::synthesize(n, seed, noise, 9.81)
                 }
@@ -749,8 +753,11 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             resamples,
             bootstrap_seed,
         } => {
-            if resamples < 100 {
-                anyhow::bail!("--resamples = {resamples}: must be at least 100");
+            use saltation::analysis::bootstrap::{RESAMPLES_MAX, RESAMPLES_MIN};
+            if !(RESAMPLES_MIN..=RESAMPLES_MAX).contains(&resamples) {
+                anyhow::bail!(
+                    "--resamples = {resamples}: must be in [{RESAMPLES_MIN}, {RESAMPLES_MAX}]"
+                );
             }
             let boot = saltation::analysis::bootstrap::Bootstrap {
                 resamples,

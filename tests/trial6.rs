@@ -170,7 +170,6 @@ fn json_numbers(text: &str) -> HashMap<String, f64> {
 /// `float_roundtrip` feature (Cargo.toml: `serde_json = "1"`), whose default parser is not
 /// correctly rounded.
 #[test]
-#[ignore = "trial 6: merge's runs.csv numbers differ from the runs' summary.json by 1 ulp"]
 fn merged_numbers_equal_the_run_summaries_bit_for_bit() {
     let tmp = tempfile::tempdir().unwrap();
     let sweep = tmp.path().join("s.toml");
@@ -220,7 +219,6 @@ fn merged_numbers_equal_the_run_summaries_bit_for_bit() {
 /// 4 no interval is computed, and the same flag passes). (10^7 resamples ran for more than a
 /// minute before the trial stopped it.)
 #[test]
-#[ignore = "trial 6: merge --resamples 100000000000 aborts on a failed allocation"]
 fn merge_refuses_an_absurd_resample_count() {
     let tmp = tempfile::tempdir().unwrap();
     let sweep = tmp.path().join("s.toml");
@@ -812,7 +810,6 @@ fn trajectory_output_without_collisions_is_held_in_bounded_memory() {
 /// with "memory allocation of 16800000000000 bytes failed" (SIGABRT, exit status 134, a stack
 /// trace) instead of a one-line refusal naming `--n` and its range.
 #[test]
-#[ignore = "trial 6: synth-collisions --n 100000000000 aborts on a failed allocation"]
 fn synth_collisions_refuses_an_absurd_count() {
     let r = saltation(&["synth-collisions", "--n", "100000000000"]);
     let err = stderr(&r);
@@ -833,7 +830,6 @@ fn synth_collisions_refuses_an_absurd_count() {
 /// mixed list, all 5 equal pairs filmed (3 of 0.008 m / 1080, 2 of 0.006 m / 2650) were
 /// written as 0.006 m / 1080.
 #[test]
-#[ignore = "trial 6: synth-collisions --from-run films listed grains with the scene's d and rho_s"]
 fn films_of_listed_grains_carry_their_own_density() {
     let tmp = tempfile::tempdir().unwrap();
     let text = r#"duration = 0.5

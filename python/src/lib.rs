@@ -543,7 +543,7 @@ fn calibrate(
                 return Err(invalid("noise", x, "must be a number in [0, 0.5]"));
             }
         }
-        if resamples > 100_000 {
+        if resamples > saltation::analysis::bootstrap::RESAMPLES_MAX {
             return Err(invalid("resamples", resamples, "must be in [0, 100000]"));
         }
         let mut opts = cal::Options::new(k_threshold, 9.81);
@@ -708,11 +708,17 @@ fn merge(
     resamples: Option<usize>,
     bootstrap_seed: Option<u64>,
 ) -> PyResult<String> {
-    use saltation::analysis::bootstrap::{Bootstrap, DEFAULT_RESAMPLES, DEFAULT_SEED};
+    use saltation::analysis::bootstrap::{
+        Bootstrap, DEFAULT_RESAMPLES, DEFAULT_SEED, RESAMPLES_MAX, RESAMPLES_MIN,
+    };
     let r = || -> Res<String> {
         let resamples = resamples.unwrap_or(DEFAULT_RESAMPLES);
-        if resamples < 100 {
-            return Err(invalid("resamples", resamples, "must be at least 100"));
+        if !(RESAMPLES_MIN..=RESAMPLES_MAX).contains(&resamples) {
+            return Err(invalid(
+                "resamples",
+                resamples,
+                &format!("must be in [{RESAMPLES_MIN}, {RESAMPLES_MAX}]"),
+            ));
         }
         let boot = Bootstrap {
             resamples,

@@ -23,6 +23,11 @@ use statrs::distribution::{ContinuousCDF, Normal, StudentsT};
 
 /// Default number of resamples.
 pub const DEFAULT_RESAMPLES: usize = 2000;
+/// Fewest resamples `merge` takes (fewer give no usable 95 % interval).
+pub const RESAMPLES_MIN: usize = 100;
+/// Most resamples `merge` and `reproduce` take: 50 × the default, a few seconds a point;
+/// 10¹¹ asked the allocator for 800 GB (found by a new user's trial).
+pub const RESAMPLES_MAX: usize = 100_000;
 /// Default seed of the resampling stream.
 pub const DEFAULT_SEED: u64 = 1;
 /// Default confidence level.

@@ -6,6 +6,10 @@
 use crate::analysis::calibration::Measurement;
 use crate::collision::{pair, BetaLaw};
 
+/// Most films `synth-collisions --n` writes: 10⁷ (about 1 GB of CSV; 10¹¹ asked the allocator
+/// for 17 TB, found by a new user's trial).
+pub const SYNTH_MAX: usize = 10_000_000;
+
 /// Synthetic measurements from the forward model: equal grains (D = 6 mm, ρs = 1080 kg/m³,
 /// water), `dt = 1/30 s`, velocities before from U(0.2, 0.6) (u) and U(−0.2, 0.2) (w) m/s,
 /// the paper's response with its Φ and β laws, gravity drift over ±dt/2, and multiplicative
@@ -112,6 +116,8 @@ pub enum FromRunError {
 /// One row of a run's `collisions.csv` (the columns [`from_run`] uses).
 #[derive(Debug, Clone, Copy, serde::Deserialize)]
 struct RunCollision {
+    a: usize,
+    b: usize,
     m_a: f64,
     m_b: f64,
     ua_before: f64,
@@ -130,8 +136,11 @@ struct RunCollision {
 /// the velocities before and after contact are moved to frames `dt/2` before and after it by
 /// the submerged weight (the convention of [`crate::analysis::calibration`]), each vector is
 /// scaled by `1 + noise·N(0, 1)`, and the positions put B at one diameter from A along the
-/// recorded normal. Diameter and densities come from `DIR/summary.json` (its scene). Returns
-/// the measurements and the number of collisions of unequal grains left out.
+/// recorded normal. Diameter and densities come from `DIR/summary.json` (its scene, validated
+/// again): each pair's own, a listed grain's own size and density included (until 17 Dec the
+/// scene's `grains` for every pair, found by a new user's trial; a pair of equal masses but
+/// different sizes is not filmed). Returns the measurements and the number of collisions of
+/// unequal grains left out.
 pub fn from_run(
     dir: &std::path::Path,
     film: &Film,
@@ -151,21 +160,24 @@ pub fn from_run(
             path: summary_path.clone(),
             reason: e.to_string(),
         })?;
-    let num = |ptr: &str| summary.pointer(ptr).and_then(serde_json::Value::as_f64);
-    let d = num("/scene/grains/diameter").ok_or_else(|| FromRunError::Read {
-        path: summary_path.clone(),
-        reason: "no scene.grains.diameter (a mixed-size scene cannot be filmed)".into(),
-    })?;
-    let rho_s = num("/scene/grains/density").ok_or_else(|| FromRunError::Read {
-        path: summary_path.clone(),
-        reason: "no scene.grains.density".into(),
-    })?;
-    let rho_f = num("/scene/fluid/density").unwrap_or(1000.0);
+    // The run's scene, as it echoed it: each grain's own size and density.
+    let scene = summary
+        .get("scene")
+        .cloned()
+        .ok_or_else(|| "no scene".to_string())
+        .and_then(|v| {
+            serde_json::from_value::<crate::scene::SceneFile>(v).map_err(|e| e.to_string())
+        })
+        .and_then(|f| f.validate().map_err(|e| e.to_string()))
+        .map_err(|reason| FromRunError::Read {
+            path: summary_path.clone(),
+            reason: format!("its scene does not validate again: {reason}"),
+        })?;
+    let rho_f = scene.fluid.density;
     let csv_path = dir.join("collisions.csv").display().to_string();
     let text = read("collisions.csv")?;
     let mut rdr = csv::Reader::from_reader(text.as_bytes());
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(film.seed);
-    let half = (1.0 - rho_f / rho_s) * film.gravity * film.dt / 2.0;
     let (mut out, mut rows, mut unequal) = (Vec::new(), 0usize, 0usize);
     for (i, rec) in rdr.deserialize::<RunCollision>().enumerate() {
         let c = rec.map_err(|e| FromRunError::Read {
@@ -173,10 +185,25 @@ pub fn from_run(
             reason: format!("row {}: {e}", i + 1),
         })?;
         rows += 1;
-        if (c.m_a - c.m_b).abs() > 1e-9 * c.m_a.abs().max(c.m_b.abs()) {
+        if c.a >= scene.count || c.b >= scene.count {
+            return Err(FromRunError::Read {
+                path: csv_path.clone(),
+                reason: format!(
+                    "row {}: grain {} or {} is not one of the scene's {} grains",
+                    i + 1,
+                    c.a,
+                    c.b,
+                    scene.count
+                ),
+            });
+        }
+        let (ga, gb) = (scene.grain_of(c.a), scene.grain_of(c.b));
+        if ga != gb || (c.m_a - c.m_b).abs() > 1e-9 * c.m_a.abs().max(c.m_b.abs()) {
             unequal += 1;
             continue;
         }
+        let (d, rho_s) = (ga.diameter, ga.density);
+        let half = (1.0 - rho_f / rho_s) * film.gravity * film.dt / 2.0;
         let mut factor = || {
             let e: f64 = StandardNormal.sample(&mut rng);
             1.0 + film.noise * e
