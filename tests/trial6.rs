@@ -629,7 +629,6 @@ fn synth(dir: &Path, n: &str, seed: &str, noise: &str) -> PathBuf {
 /// blames the data for something it does not show. (The β per row: the same five rows
 /// calibrated together with 30 noise-free ones, `collisions_analysed.csv`.)
 #[test]
-#[ignore = "trial 6: calibrate says 'every kept β is the same value' when they differ"]
 fn a_degenerate_fit_does_not_claim_the_betas_are_equal() {
     let tmp = tempfile::tempdir().unwrap();
     let m = synth(tmp.path(), "5", "2", "0.05");
@@ -656,7 +655,6 @@ fn a_degenerate_fit_does_not_claim_the_betas_are_equal() {
 /// μ_ln = -17. Of 15 small synthetic sets (n = 5 and 10 at 1–10 % noise, 5 seeds each) 5
 /// failed like this or as in the test above; from n = 20 none did.
 #[test]
-#[ignore = "trial 6: calibrate's corrected fit fails on 10 noisy films without naming --method naive"]
 fn a_failed_corrected_fit_points_to_the_naive_one() {
     let tmp = tempfile::tempdir().unwrap();
     let m = synth(tmp.path(), "10", "3", "0.1");

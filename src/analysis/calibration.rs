@@ -885,9 +885,20 @@ pub fn calibrate_with(
         && naive.se_mu > 0.0
         && naive.se_sigma > 0.0)
     {
+        // Which condition failed: a zero spread is equal values; a spread with no standard
+        // errors is a likelihood without a maximum's curvature there (a trial's 5 films: 2 of
+        // β > 0, 3 censored, σ_ln = 0.175 and standard errors 0).
+        let why = if !(naive.sigma_ln > 0.0) {
+            format!("every kept β > 0 is the same value ({positive} of them)")
+        } else {
+            format!(
+                "its standard errors cannot be estimated: {positive} of the {} kept collisions have β > 0 and the others are censored, too few to fit two parameters; film more collisions",
+                kept.len()
+            )
+        };
         return Err(CalibrationError::FitFailed {
             reason: format!(
-                "the fitted lognormal is degenerate (μ_ln = {}, σ_ln = {}, standard errors {} and {}): every kept β is the same value",
+                "the fitted lognormal is degenerate (μ_ln = {}, σ_ln = {}, standard errors {} and {}): {why}",
                 naive.mu_ln, naive.sigma_ln, naive.se_mu, naive.se_sigma
             ),
         });
@@ -910,7 +921,13 @@ pub fn calibrate_with(
                 &opts.eiv,
             )
             .map_err(|e| CalibrationError::FitFailed {
-                reason: e.to_string(),
+                // The noise correction needs more collisions than the naive fit (a trial's
+                // 10 films at 10 % noise: the corrected fit wandered to μ_ln = −17).
+                reason: format!(
+                    "{e}; with {} kept collisions ({} with β > 0) the naive fit, without the noise correction (`--method naive`; `method=\"naive\"` in Python), may still fit",
+                    kept.len(),
+                    positive
+                ),
             })?,
         ),
     };
