@@ -327,7 +327,6 @@ fn check_scene(text: &str) -> Output {
 /// 1000000]"). The same for `bed.max_repeated_impacts = -1` (`expected u32`),
 /// `collision.max_collisions = -1` (`expected u64`), `seed = -1`, and `count = 1.0`.
 #[test]
-#[ignore = "trial 6: a negative integer key gets the TOML parser's message, not field and range"]
 fn a_negative_integer_key_names_the_field_and_its_range() {
     let head = "[flow]\nshear_velocity = 0.0429\ndepth = 0.05\n";
     for (body, field, range) in [
@@ -354,7 +353,6 @@ fn a_negative_integer_key_names_the_field_and_its_range() {
 /// 4, column 11 | 4 | on_stop = \"bogus\" | ^^^^^^^ unknown variant `bogus`, expected
 /// `relaunch` or `rest`", which does not name `bed.on_stop`.
 #[test]
-#[ignore = "trial 6: bed.on_stop = \"bogus\" gets the TOML parser's message without the field"]
 fn an_unknown_on_stop_names_the_field() {
     let o =
         check_scene("[flow]\nshear_velocity = 0.0429\ndepth = 0.05\n[bed]\non_stop = \"bogus\"\n");

@@ -374,9 +374,18 @@ impl SceneFile {
         }
     }
 
-    /// Parses TOML text.
+    /// Parses TOML text. A value of the wrong type (a negative or fractional integer, a string
+    /// for a number, an unknown choice) is refused by the TOML deserialiser; its message is
+    /// given with the field's dotted name and the value as written, and, for the integer,
+    /// boolean and choice keys, what is allowed ([`typed_field_error`]).
     pub fn parse(text: &str) -> Result<Self, SceneError> {
         toml::from_str(text).map_err(|e| {
+            if let Some(err) = e
+                .span()
+                .and_then(|span| typed_field_error(text, span, e.message()))
+            {
+                return err;
+            }
             // Cut before flattening: a parser message can quote the whole offending input.
             let msg = e.to_string();
             let head: String = msg.trim().chars().take(4 * MAX_PART_CHARS).collect();
@@ -506,5 +515,85 @@ impl IntegratorSection {
             atol,
             implicit,
         }
+    }
+}
+
+/// The keys whose values the TOML deserialiser checks by type (not the validator by range),
+/// with what is allowed: their refusals name the field and the range as the validator's do
+/// (found by a new user's trial: `count = -1` got the parser's "invalid value: integer `-1`,
+/// expected usize", `on_stop = "bogus"` its "unknown variant").
+const TYPED_KEYS: &[(&str, &str)] = &[
+    ("seed", "must be an integer in [0, 18446744073709551615]"),
+    ("grains.count", "must be an integer in [1, 1000000]"),
+    ("bed.model", "must be one of stochastic, geometric"),
+    ("bed.stokes_damping", "must be true or false"),
+    (
+        "bed.max_repeated_impacts",
+        "must be an integer in [1, 1000]",
+    ),
+    ("bed.on_stop", "must be one of relaunch, rest"),
+    (
+        "collision.max_collisions",
+        "must be an integer in [1, 1000000000]",
+    ),
+    ("output.trajectories", "must be true or false"),
+];
+
+/// The deserialiser's refusal at `span` of `text` as a field error: the key on the span's
+/// line (`key = value`) under the last table header above it gives the dotted field; a key of
+/// [`TYPED_KEYS`] becomes [`SceneError::Invalid`] with its range, any other a
+/// [`SceneError::Parse`] that names the field and the value before the parser's `message`.
+/// `None` where the line is not a `key = value` line (the parser's message is kept whole).
+fn typed_field_error(
+    text: &str,
+    span: std::ops::Range<usize>,
+    message: &str,
+) -> Option<SceneError> {
+    let start = span.start.min(text.len());
+    let line_start = text[..start].rfind('\n').map_or(0, |i| i + 1);
+    let line = text[line_start..].lines().next()?;
+    let (key, value) = line.split_once('=')?;
+    let key = key.trim().trim_matches('"');
+    if key.is_empty() || key.contains(['[', ']', '{', '}']) {
+        return None;
+    }
+    // A value that is an inline table or array would need its own path: keep the parser's.
+    let value = value.split('#').next().unwrap_or("").trim();
+    if value.starts_with('{') || value.starts_with('[') {
+        return None;
+    }
+    let header = text[..line_start]
+        .lines()
+        .rev()
+        .map(str::trim)
+        .find(|l| l.starts_with('['))
+        .map(|h| {
+            h.trim_start_matches('[')
+                .split(']')
+                .next()
+                .unwrap_or("")
+                .trim()
+                .to_string()
+        })
+        .unwrap_or_default();
+    let field = if header.is_empty() {
+        key.to_string()
+    } else {
+        format!("{header}.{key}")
+    };
+    let why = clip(&message.trim().replace('\n', " "), MAX_PART_CHARS);
+    match TYPED_KEYS.iter().find(|(k, _)| *k == field) {
+        Some((k, allowed)) => Some(SceneError::Invalid {
+            field: k,
+            value: clip(value, super::error::MAX_ECHO_CHARS),
+            allowed: format!("{allowed} ({why})"),
+        }),
+        None => Some(SceneError::Parse(clip(
+            &format!(
+                "scene field `{field}` = {}: {why}",
+                clip(value, super::error::MAX_ECHO_CHARS)
+            ),
+            MAX_PART_CHARS,
+        ))),
     }
 }
