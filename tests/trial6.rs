@@ -784,7 +784,6 @@ fn peak_rss_kb(scene: &Path, out: &Path) -> u64 {
 /// samples on window by window) peak at 11 MB. At 1024 grains × 10 s × dt_out 1e-4 that is
 /// some 4 GB.
 #[test]
-#[ignore = "trial 6: without collisions a run holds every grain's whole trajectory in memory"]
 fn trajectory_output_without_collisions_is_held_in_bounded_memory() {
     let tmp = tempfile::tempdir().unwrap();
     let scene = tmp.path().join("long.toml");

@@ -138,24 +138,48 @@ pub fn run_scene_with_progress(scene: &Scene, progress: &Progress) -> Result<Run
 /// in memory are those of at most this many grains.
 const BATCH: usize = 1024;
 
+/// Trajectory samples a batch may hold (about 25 MB): with trajectories, a batch has at most
+/// `SAMPLE_BUDGET / samples per grain` grains (at least one). Until 17 Dec a batch was always
+/// 1024 grains, whole trajectories held until the batch ended (a new user's trial: 200 grains
+/// × 2 s at dt_out 1e-4 peaked at 197 MB, one C-3 grain × 100 s at 5e-5 at 103 MB).
+const SAMPLE_BUDGET: usize = 1 << 19;
+
+/// Samples handed to the sink at a time by a grain that runs alone ([`SAMPLE_BUDGET`] or more
+/// samples: one grain at a time, on the calling thread, its samples streamed as they come).
+const SAMPLE_CHUNK: usize = 1 << 14;
+
 /// [`run_scene_with_progress`], handing each grain's records to `sink` (grain by grain) instead
-/// of keeping them: grains run in parallel batches of [`BATCH`], so at most one batch's records
-/// are held.
+/// of keeping them: grains run in parallel batches of [`BATCH`] (fewer with trajectories:
+/// [`SAMPLE_BUDGET`]), so at most one batch's records are held; a grain whose trajectory alone
+/// exceeds the budget runs by itself and streams its samples in chunks of [`SAMPLE_CHUNK`].
+/// The sink's files do not depend on how the records are batched (the same bytes).
 pub fn run_scene_into(
     scene: &Scene,
     progress: &Progress,
     sink: &mut dyn RecordSink,
 ) -> Result<(), SimError> {
     progress.start(scene.count, scene.duration * scene.count as f64);
+    let per_grain = scene.trajectories_dt.map_or(0, |dt| {
+        // Samples t0 + k·dt ≤ t0 + duration (an upper bound: one more for roundoff).
+        ((scene.duration / dt).min(1e15) as usize).saturating_add(2)
+    });
+    if per_grain >= SAMPLE_BUDGET {
+        return run_streaming(scene, progress, sink);
+    }
+    let batch = if per_grain > 0 {
+        (SAMPLE_BUDGET / per_grain).clamp(1, BATCH)
+    } else {
+        BATCH
+    };
     // Every grain runs to its end (or error) and the first error in grain order is reported:
     // a short-circuiting parallel collect would report whichever failing grain a thread met
     // first, and the same scene could fail differently from run to run.
     let mut first_error = None;
-    for lo in (0..scene.count).step_by(BATCH) {
-        let hi = (lo + BATCH).min(scene.count);
+    for lo in (0..scene.count).step_by(batch) {
+        let hi = (lo + batch).min(scene.count);
         let results: Vec<Result<GrainRun, SimError>> = (lo..hi)
             .into_par_iter()
-            .map(|i| run_grain_with_progress(scene, i, progress))
+            .map(|i| run_grain_with_progress(scene, i, progress, None))
             .collect();
         for (i, r) in (lo..hi).zip(results) {
             match r {
@@ -186,26 +210,58 @@ pub fn run_scene_into(
     first_error.map_or(Ok(()), Err)
 }
 
-/// Runs grain `i` alone.
+/// [`run_scene_into`] for grains whose trajectories exceed [`SAMPLE_BUDGET`] each: one grain
+/// at a time on this thread, its samples handed to `sink` as they come, in chunks of
+/// [`SAMPLE_CHUNK`] (writing them is the run's cost here, not integrating).
+fn run_streaming(
+    scene: &Scene,
+    progress: &Progress,
+    sink: &mut dyn RecordSink,
+) -> Result<(), SimError> {
+    for i in 0..scene.count {
+        let mut emit = |chunk: &[TrajectorySample]| sink.samples(i, chunk);
+        let g = run_grain_with_progress(scene, i, progress, Some(&mut emit))?;
+        sink.hops(i, g.diameter, &g.hops);
+        sink.samples(i, &g.trajectory);
+        sink.grain_done(
+            i,
+            &GrainEnd {
+                diameter: g.diameter,
+                grain: g.grain,
+                integrator: g.integrator,
+                resting: g.resting,
+            },
+        );
+    }
+    Ok(())
+}
+
+/// Hands trajectory chunks of a grain to the sink while the grain runs.
+type Emit<'a> = &'a mut dyn FnMut(&[TrajectorySample]);
+
+/// Runs grain `i` alone; with `emit`, its trajectory samples are handed to it in chunks of
+/// [`SAMPLE_CHUNK`] as they come (the returned trajectory holds the rest).
 fn run_grain_with_progress(
     scene: &Scene,
     i: usize,
     progress: &Progress,
+    emit: Option<Emit<'_>>,
 ) -> Result<GrainRun, SimError> {
     let wrap = |source| SimError::Integration {
         particle: i,
         source,
     };
     /// Runs the grain with the scene's method.
-    struct Visit<'a> {
+    struct Visit<'a, 'e> {
         scene: &'a Scene,
         i: usize,
         progress: &'a Progress,
+        emit: Option<Emit<'e>>,
     }
-    impl MethodVisitor<GrainSystem> for Visit<'_> {
+    impl MethodVisitor<GrainSystem> for Visit<'_, '_> {
         type Output = Result<GrainRun, Interrupt>;
         fn visit<I: Integrator<GrainSystem> + Clone + Send>(self, method: I) -> Self::Output {
-            simulate(self.scene, self.i, method, self.progress)
+            simulate(self.scene, self.i, method, self.progress, self.emit)
         }
     }
     // A lone grain's output is read at its events and, with trajectories, at every sample;
@@ -220,7 +276,15 @@ fn run_grain_with_progress(
     };
     scene
         .integrator
-        .visit_reading(reading, Visit { scene, i, progress })
+        .visit_reading(
+            reading,
+            Visit {
+                scene,
+                i,
+                progress,
+                emit,
+            },
+        )
         .map_err(|e| match e {
             Interrupt::Cancelled => SimError::Cancelled,
             Interrupt::Failed(source) => wrap(source),
@@ -247,6 +311,7 @@ fn simulate<I: Integrator<GrainSystem>>(
     i: usize,
     method: I,
     progress: &Progress,
+    mut emit: Option<Emit<'_>>,
 ) -> Result<GrainRun, Interrupt> {
     let (t0, mut y0) = release_state(scene, i);
     let mut system = GrainSystem::new(scene, i, t0, &y0);
@@ -295,6 +360,12 @@ fn simulate<I: Integrator<GrainSystem>>(
                     w: buf[3],
                 });
                 next_sample += 1;
+            }
+            if let Some(emit) = emit.as_mut() {
+                if trajectory.len() >= SAMPLE_CHUNK {
+                    emit(&trajectory);
+                    trajectory.clear();
+                }
             }
         }
         match outcome {
