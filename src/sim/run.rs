@@ -166,11 +166,9 @@ pub fn run_scene_into(
     if per_grain >= SAMPLE_BUDGET {
         return run_streaming(scene, progress, sink);
     }
-    let batch = if per_grain > 0 {
-        (SAMPLE_BUDGET / per_grain).clamp(1, BATCH)
-    } else {
-        BATCH
-    };
+    let batch = SAMPLE_BUDGET
+        .checked_div(per_grain)
+        .map_or(BATCH, |b| b.clamp(1, BATCH));
     // Every grain runs to its end (or error) and the first error in grain order is reported:
     // a short-circuiting parallel collect would report whichever failing grain a thread met
     // first, and the same scene could fail differently from run to run.
