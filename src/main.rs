@@ -489,9 +489,12 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             json: _,
         } => {
             let method = method_choice(&integrator, rtol, atol, dt)?;
-            if repeat == Some(0) {
+            // At most 10⁸ solves (about 20 minutes of the slowest canonical solve here);
+            // 10¹⁴ ran until interrupted (a new user's trial).
+            const REPEAT_MAX: usize = 100_000_000;
+            if let Some(n) = repeat.filter(|n| !(1..=REPEAT_MAX).contains(n)) {
                 anyhow::bail!(
-                    "--repeat = 0: must be at least 1 (leave it out for one untimed solve)"
+                    "--repeat = {n}: must be in [1, {REPEAT_MAX}] (leave it out for one untimed solve)"
                 );
             }
             let out = match repeat {

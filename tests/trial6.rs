@@ -1,7 +1,10 @@
 //! Trial 6 (17–18 Dec): a new user's trial away from the geometric bed: listed releases of
 //! grains of different sizes and densities under every integrator, sweeps and merge,
 //! `calibrate` with good and bad inputs, output directories and interrupted runs, and invalid
-//! scenes. Tests of bugs still present are `#[ignore = "trial 6: …"]`.
+//! scenes. Tests of bugs still present are `#[ignore = "trial 6: …"]`. Nine of the ten
+//! findings were fixed the same evening; their tests now assert the fixed behaviour, and their
+//! doc comments still describe what the trial saw before the fix. Open: `submit.sh` checks a
+//! merge option (`--fit`) only when the merge job runs.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -934,4 +937,44 @@ fn submit_refuses_a_bad_merge_option_before_queueing() {
         o.status,
         stderr(&o)
     );
+}
+
+/// Smaller findings of trial 6, fixed: an absurd `bench-problem --repeat` (10^14 ran until
+/// interrupted) and an empty `[axes]` table (a one-point sweep by accident) are refused in
+/// one line naming the flag or the key and what is allowed.
+#[test]
+fn an_absurd_repeat_and_an_empty_axes_table_are_refused() {
+    let r = saltation(&[
+        "bench-problem",
+        "--problem",
+        "hop",
+        "--integrator",
+        "dopri5",
+        "--repeat",
+        "100000000000000",
+    ]);
+    let err = stderr(&r);
+    assert_eq!(r.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("--repeat = 100000000000000: must be in [1, 100000000]"),
+        "{err}"
+    );
+    let tmp = tempfile::tempdir().unwrap();
+    let sweep = tmp.path().join("s.toml");
+    std::fs::write(
+        &sweep,
+        format!("base = {:?}\nseeds = 1\n[axes]\n", c3().to_str().unwrap()),
+    )
+    .unwrap();
+    let out = tmp.path().join("out");
+    let r = saltation(&[
+        "sweep",
+        sweep.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let err = stderr(&r);
+    assert_eq!(r.status.code(), Some(1), "{err}");
+    assert!(err.contains("`axes`") && err.contains("is empty"), "{err}");
+    assert!(!out.join("runs").exists());
 }

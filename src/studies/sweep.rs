@@ -651,6 +651,14 @@ fn check_key(field: &str, key: &str) -> Result<(), SweepError> {
 fn product(
     axes: &toml::Table,
 ) -> Result<(Vec<String>, Vec<Vec<(String, toml::Value)>>), SweepError> {
+    if axes.is_empty() {
+        // A one-point sweep of the base by accident (a trial's empty table): say so.
+        return Err(invalid(
+            "axes",
+            "{}",
+            "is empty: give at least one key = [values], or leave [axes] out for the base scene alone",
+        ));
+    }
     let mut keys = Vec::new();
     let mut points: Vec<Vec<(String, toml::Value)>> = vec![Vec::new()];
     for (key, values) in axes {
