@@ -36,6 +36,11 @@ impl SceneError {
     /// The same error about grain `i` of a `list` release: its explanation starts with
     /// `grain {i}: `, as the release checks' do.
     pub(super) fn at_grain(self, i: usize) -> Self {
+        self.explained_after(format!("grain {i}"))
+    }
+
+    /// An [`SceneError::Invalid`] with `who: ` before its explanation; any other as it is.
+    fn explained_after(self, who: String) -> Self {
         match self {
             SceneError::Invalid {
                 field,
@@ -44,7 +49,7 @@ impl SceneError {
             } => SceneError::Invalid {
                 field,
                 value,
-                allowed: format!("grain {i}: {allowed}"),
+                allowed: format!("{who}: {allowed}"),
             },
             other => other,
         }
@@ -53,21 +58,10 @@ impl SceneError {
     /// The same error about grain `i`, row `i` of the CSV file `path` (`grains.release.file`)
     /// starting on `line`: its explanation starts with `grain {i} (line {line} of {path}): `.
     pub(super) fn at_file_row(self, i: usize, path: &str, line: u64) -> Self {
-        match self {
-            SceneError::Invalid {
-                field,
-                value,
-                allowed,
-            } => SceneError::Invalid {
-                field,
-                value,
-                allowed: format!(
-                    "grain {i} (line {line} of {}): {allowed}",
-                    clip(path, MAX_ECHO_CHARS)
-                ),
-            },
-            other => other,
-        }
+        self.explained_after(format!(
+            "grain {i} (line {line} of {})",
+            clip(path, MAX_ECHO_CHARS)
+        ))
     }
 }
 

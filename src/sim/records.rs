@@ -39,6 +39,25 @@ pub struct GrainRun {
     pub resting: bool,
 }
 
+impl GrainRun {
+    /// What a sink is told when the grain is done ([`RecordSink::grain_done`]).
+    pub fn end(&self) -> GrainEnd {
+        GrainEnd {
+            diameter: self.diameter,
+            grain: self.grain,
+            integrator: self.integrator,
+            resting: self.resting,
+        }
+    }
+
+    /// Hands the whole grain to `sink` as grain `i`: its hops, its samples, its end.
+    pub fn hand_to(&self, i: usize, sink: &mut dyn RecordSink) {
+        sink.hops(i, self.diameter, &self.hops);
+        sink.samples(i, &self.trajectory);
+        sink.grain_done(i, &self.end());
+    }
+}
+
 /// Counters summed over the grains of a run.
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
 pub struct RunCounters {
@@ -382,14 +401,6 @@ pub fn replay(out: &WorldOutput, sink: &mut dyn RecordSink) {
         sink.collision(c);
     }
     for (i, g) in out.run.grains.iter().enumerate() {
-        sink.grain_done(
-            i,
-            &GrainEnd {
-                diameter: g.diameter,
-                grain: g.grain,
-                integrator: g.integrator,
-                resting: g.resting,
-            },
-        );
+        sink.grain_done(i, &g.end());
     }
 }

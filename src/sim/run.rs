@@ -6,7 +6,7 @@ use rayon::prelude::*;
 
 use super::grain::GrainSystem;
 use super::records::{
-    CollectSink, CollisionStats, GrainEnd, GrainRun, RecordSink, RunOutput, TrajectorySample,
+    CollectSink, CollisionStats, GrainRun, RecordSink, RunOutput, TrajectorySample,
 };
 use super::Progress;
 use crate::collision::BedModel;
@@ -181,19 +181,7 @@ pub fn run_scene_into(
             .collect();
         for (i, r) in (lo..hi).zip(results) {
             match r {
-                Ok(g) if first_error.is_none() => {
-                    sink.hops(i, g.diameter, &g.hops);
-                    sink.samples(i, &g.trajectory);
-                    sink.grain_done(
-                        i,
-                        &GrainEnd {
-                            diameter: g.diameter,
-                            grain: g.grain,
-                            integrator: g.integrator,
-                            resting: g.resting,
-                        },
-                    );
-                }
+                Ok(g) if first_error.is_none() => g.hand_to(i, sink),
                 Ok(_) => {}
                 Err(e) => {
                     first_error.get_or_insert(e);
@@ -219,17 +207,7 @@ fn run_streaming(
     for i in 0..scene.count {
         let mut emit = |chunk: &[TrajectorySample]| sink.samples(i, chunk);
         let g = run_grain_with_progress(scene, i, progress, Some(&mut emit))?;
-        sink.hops(i, g.diameter, &g.hops);
-        sink.samples(i, &g.trajectory);
-        sink.grain_done(
-            i,
-            &GrainEnd {
-                diameter: g.diameter,
-                grain: g.grain,
-                integrator: g.integrator,
-                resting: g.resting,
-            },
-        );
+        g.hand_to(i, sink);
     }
     Ok(())
 }
