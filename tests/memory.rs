@@ -211,7 +211,7 @@ fn stream_synthetic(n: usize, dir: &Path) -> (usize, saltation::io::RunSummary) 
 
 /// 10⁶ collisions and 3.3·10⁵ hops stream through the writer in bounded memory, as 10⁵
 /// collisions do: the peak heap stays under 8 MB for both (1 MB chunk budget and its
-/// doubling, at most 64 merge read buffers of 16 kB, the sketches) while the files hold
+/// doubling, the merge's read buffers of 16 kB, 7 a level, the sketches) while the files hold
 /// about 300 MB; `hops.csv` comes out whole and in grain order, and the summary's quantiles
 /// are within the sketch's bound of the exact ones.
 #[test]

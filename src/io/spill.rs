@@ -9,7 +9,9 @@
 //! set's staging directory. At the end the chunks are merged by (grain, chunk): a grain's rows
 //! come out in the order they were taken, grains in increasing order, which is the file a run
 //! that held every record would write, byte for byte. Memory: one chunk plus one read buffer
-//! per spill file (1/64 of the budget each); more than [`MAX_CHUNKS`] spill files are first merged into one. The spill
+//! per spill file (1/64 of the budget each); every [`MERGE_FAN`] spill files of one size are
+//! merged into one of the next size (logarithmically many files, each row rewritten
+//! logarithmically often). The spill
 //! files are removed once merged; on an error the set's staging directory goes, with them.
 
 use std::cmp::Reverse;
@@ -23,8 +25,13 @@ use serde::Serialize;
 
 use super::OutputError;
 
-/// Spill files merged into one before more are made (bounds the open files of the merge).
-pub(crate) const MAX_CHUNKS: usize = 64;
+/// Spill files of one size merged into one of the next size (a binary-counter scheme in base
+/// `MERGE_FAN`): each row is rewritten about `log_FAN(files)` times, and a merge has at most
+/// `(FAN − 1)·levels + 1` files open (36 for 10⁴ spill files). Until 17 Dec every 64th spill
+/// merged *all* files into one, the growing first one included, so the rows were rewritten
+/// about files/64 times: quadratic (a new user's trial: trajectories of 5 000 grains, 854 MB,
+/// took 56 s against 0.33 s without them, 2.4 × per doubling of the grains).
+pub(crate) const MERGE_FAN: usize = 8;
 
 /// Bytes of one read or write buffer.
 const IO_BUFFER: usize = 1 << 16;
@@ -85,7 +92,10 @@ pub(crate) struct GrainSpill {
     csv: csv::Writer<SharedBuf>,
     index: Vec<Entry>,
     header: Option<Vec<u8>>,
+    /// Spill files in the order made (merged ones in the place of what they merged), with the
+    /// size level of each (0: one chunk; `l + 1`: [`MERGE_FAN`] files of level `l`).
     chunks: Vec<PathBuf>,
+    levels: Vec<u32>,
     made: usize,
     rows: u64,
 }
@@ -107,6 +117,7 @@ impl GrainSpill {
             index: Vec::new(),
             header: None,
             chunks: Vec::new(),
+            levels: Vec::new(),
             made: 0,
             rows: 0,
         }
@@ -184,7 +195,8 @@ impl GrainSpill {
     }
 
     /// Bytes of each spill file's read buffer in a merge: 1/64 of the budget (4 kB … 64 kB),
-    /// so that the merge's [`MAX_CHUNKS`] buffers together stay within the budget's order.
+    /// so that a merge's buffers (a few dozen files at most, [`MERGE_FAN`]) stay within the
+    /// budget's order.
     fn read_buffer(&self) -> usize {
         (self.budget / 64).clamp(4 << 10, IO_BUFFER)
     }
@@ -193,9 +205,6 @@ impl GrainSpill {
     fn spill(&mut self) -> Result<(), OutputError> {
         if self.index.is_empty() {
             return Ok(());
-        }
-        if self.chunks.len() >= MAX_CHUNKS {
-            self.compact()?;
         }
         let p = self.spill_path();
         let io = self.io(&p);
@@ -217,12 +226,24 @@ impl GrainSpill {
         self.index.clear();
         res.map_err(io)?;
         self.chunks.push(p);
+        self.levels.push(0);
+        // The last MERGE_FAN files of one level become one of the next, and so on up.
+        while self.levels.len() >= MERGE_FAN {
+            let tail = &self.levels[self.levels.len() - MERGE_FAN..];
+            if tail.iter().any(|l| *l != tail[0]) {
+                break;
+            }
+            self.compact_tail()?;
+        }
         Ok(())
     }
 
-    /// Merges every spill file into one.
-    fn compact(&mut self) -> Result<(), OutputError> {
-        let chunks = std::mem::take(&mut self.chunks);
+    /// Merges the last [`MERGE_FAN`] spill files (contiguous, so the order by (grain, file,
+    /// position) is kept) into one, one level up.
+    fn compact_tail(&mut self) -> Result<(), OutputError> {
+        let at = self.chunks.len() - MERGE_FAN;
+        let chunks = self.chunks.split_off(at);
+        let level = self.levels.split_off(at)[0] + 1;
         let p = self.spill_path();
         let mut w = BufWriter::with_capacity(IO_BUFFER, File::create(&p).map_err(self.io(&p))?);
         merge(&chunks, self.read_buffer(), |grain, bytes| {
@@ -236,6 +257,7 @@ impl GrainSpill {
             let _ = std::fs::remove_file(c);
         }
         self.chunks.push(p);
+        self.levels.push(level);
         Ok(())
     }
 
