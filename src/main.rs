@@ -911,18 +911,56 @@ fn load_scene(path: &Path, seed: Option<u64>) -> anyhow::Result<Scene> {
     scene
 }
 
-/// A note on standard error when the flow is below the threshold of motion of the scene's
-/// grain (u* < u*c, T* < 0): the run is valid, but its hops are not saltation driven by the
+/// A note on standard error when the flow is below the threshold of motion of the released
+/// grains (u* < u*c, T* < 0): the run is valid, but its hops are not saltation driven by the
 /// flow, only the releases (and relaunches) falling back to the bed, which a reader of its
 /// statistics should know (found by a sweep of random geometric-bed scenes: all counted hops
-/// of such runs were bounces in the valleys between bed grains).
+/// of such runs were bounces in the valleys between bed grains). Each grain is judged by its
+/// own u*c: the scene's (`flow.critical_shear_velocity` or van Rijn's for `[grains]`) for a
+/// grain of `[grains]`'s size and density, van Rijn's for a listed grain of its own (trial 7:
+/// the note had judged `[grains]`'s grain even when no such grain was released).
 fn below_threshold_note(scene: &saltation::scene::Scene) {
-    let (us, usc) = (scene.flow.shear_velocity, scene.critical_shear_velocity);
-    if us < usc {
+    use saltation::physics::numbers::critical_shear_velocity_van_rijn;
+    let us = scene.flow.shear_velocity;
+    let usc_of = |g: &saltation::physics::Grain| {
+        if *g == scene.grain {
+            (
+                scene.critical_shear_velocity,
+                scene.critical_shear_velocity_source,
+            )
+        } else {
+            (
+                critical_shear_velocity_van_rijn(g, &scene.fluid),
+                "van_rijn_1984",
+            )
+        }
+    };
+    let first = scene.grain_of(0);
+    let (mut below, mut one_kind) = (0usize, true);
+    let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+    for i in 0..scene.count {
+        let g = scene.grain_of(i);
+        one_kind &= g == first;
+        let (usc, _) = usc_of(&g);
+        if us < usc {
+            below += 1;
+            (lo, hi) = (lo.min(usc), hi.max(usc));
+        }
+    }
+    if below == 0 {
+        return;
+    }
+    let what = "the flow cannot set it in motion: its hops are released and relaunched grains falling back to the bed and bouncing, not saltation";
+    if one_kind {
+        let (usc, source) = usc_of(&first);
         eprintln!(
-            "saltation: note: u* = {us:.4} m/s is below the grain's critical shear velocity u*c = {usc:.4} m/s (T* = {:.2}, {}): the flow cannot set this grain in motion: its hops are released and relaunched grains falling back to the bed and bouncing, not saltation",
-            (us / usc).powi(2) - 1.0,
-            scene.critical_shear_velocity_source
+            "saltation: note: u* = {us:.4} m/s is below the grain's critical shear velocity u*c = {usc:.4} m/s (T* = {:.2}, {source}): {what}",
+            (us / usc).powi(2) - 1.0
+        );
+    } else {
+        eprintln!(
+            "saltation: note: u* = {us:.4} m/s is below the critical shear velocity of {below} of the {} grains (their u*c {lo:.4}–{hi:.4} m/s, each grain's own): for those {what}",
+            scene.count
         );
     }
 }

@@ -1,7 +1,8 @@
 //! Trial 7 (18 Dec): a new user's trial of the features added for trial 6: a `list` release
 //! read from a CSV file (`grains.release.file`), bounded trajectory output without
 //! collisions, the one-line messages for wrong-typed scene values, and the note for a flow
-//! below the threshold of motion. Tests of bugs still present are `#[ignore = "trial 7: …"]`;
+//! below the threshold of motion. The trial's five findings were fixed the same night; their
+//! tests now assert the fixed behaviour (their doc comments still say what the trial saw);
 //! the others check behaviour that held up.
 
 use std::path::{Path, PathBuf};
@@ -261,7 +262,6 @@ fn bad_csv_rows_are_refused_in_one_line() {
 /// single-line file peaks at 234 MB. Under `ulimit -v 1000000` the run aborts on a failed
 /// allocation instead of refusing the file.
 #[test]
-#[ignore = "trial 7: a release file without line ends (/dev/zero) is read whole into memory (OOM-killed at 24 GB)"]
 fn a_release_file_without_line_ends_is_refused_in_bounded_memory() {
     let tmp = tempfile::tempdir().unwrap();
     let scene = csv_scene(tmp.path(), "zero.toml", "/dev/zero");
@@ -374,7 +374,6 @@ fn wrong_typed_values_name_the_dotted_field_in_most_syntaxes() {
 /// likewise. `typed_field_error` (src/scene/file.rs) returns `None` for a value starting with
 /// `{` ("would need its own path: keep the parser's").
 #[test]
-#[ignore = "trial 7: a wrong type inside an inline table gets the raw parser message, not the dotted field and range"]
 fn wrong_typed_values_in_inline_tables_name_the_dotted_field() {
     let err = check(&format!("{FLOW}grains = {{ count = -1 }}\n"));
     assert!(
@@ -394,7 +393,6 @@ fn wrong_typed_values_in_inline_tables_name_the_dotted_field() {
 /// `grains . count = -1` names `` `grains . count` ``, `'seed' = 1.5` names `` `'seed'` ``
 /// (`typed_field_error` only trims `"` from both ends of the whole key).
 #[test]
-#[ignore = "trial 7: quoted or spaced dotted-key segments give a garbled field name and no range"]
 fn quoted_key_segments_name_the_dotted_field() {
     for (text, field, range) in [
         ("grains.\"count\" = -1\n", "`grains.count`", "[1, 1000000]"),
@@ -415,7 +413,6 @@ fn quoted_key_segments_name_the_dotted_field() {
 /// in [1, 1000000] (unknown field `grains.count`, expected one of `seed`, …)": the message
 /// says an in-range value is out of range. Expected: the unknown key, without the range.
 #[test]
-#[ignore = "trial 7: an unknown quoted key \"grains.count\" = 5 is refused as out of [1, 1000000]"]
 fn an_unknown_quoted_dotted_key_is_not_called_out_of_range() {
     let err = check(&format!("\"grains.count\" = 5\n{FLOW}"));
     assert!(err.contains("unknown field"), "{err}");
@@ -461,7 +458,6 @@ fn the_threshold_note_appears_exactly_below_the_threshold() {
 /// and a 1 mm grain of s = 1.08 (u*c = 0.0051 m/s) at u* = 0.01 m/s gets one, naming u*c =
 /// 0.1334 m/s of a `[grains]` grain that is not released.
 #[test]
-#[ignore = "trial 7: the threshold note judges [grains]'s grain, not the listed grains' own size and density"]
 fn the_threshold_note_judges_the_listed_grains() {
     let scene = |us: f64, d: f64, rho: f64, own_d: f64, own_rho: f64| {
         format!(

@@ -539,61 +539,127 @@ const TYPED_KEYS: &[(&str, &str)] = &[
     ("output.trajectories", "must be true or false"),
 ];
 
-/// The deserialiser's refusal at `span` of `text` as a field error: the key on the span's
-/// line (`key = value`) under the last table header above it gives the dotted field; a key of
-/// [`TYPED_KEYS`] becomes [`SceneError::Invalid`] with its range, any other a
-/// [`SceneError::Parse`] that names the field and the value before the parser's `message`.
-/// `None` where the line is not a `key = value` line (the parser's message is kept whole).
+/// The deserialiser's refusal at `span` of `text` as a field error, for a value of the wrong
+/// type (`invalid type`, `invalid value`, `unknown variant`, an enum's `wanted string or
+/// table`; any other refusal, an unknown key
+/// among them, keeps the parser's message: `None`). The field is the key before the value:
+/// the last table header above its line, the keys of the inline tables it is inside, then its
+/// own key, each dotted key split into its segments, quotes and spaces around them removed (a
+/// quoted segment may hold a dot: one segment). A key of [`TYPED_KEYS`] becomes
+/// [`SceneError::Invalid`] with its range; any other a [`SceneError::Parse`] naming the
+/// field and the value before the parser's `message`. `None` inside an array.
 fn typed_field_error(
     text: &str,
     span: std::ops::Range<usize>,
     message: &str,
 ) -> Option<SceneError> {
+    let m = message.trim();
+    if ![
+        "invalid type",
+        "invalid value",
+        "unknown variant",
+        "wanted string or table",
+    ]
+    .iter()
+    .any(|p| m.starts_with(p))
+    {
+        return None;
+    }
     let start = span.start.min(text.len());
+    let end = span.end.clamp(start, text.len());
     let line_start = text[..start].rfind('\n').map_or(0, |i| i + 1);
-    let line = text[line_start..].lines().next()?;
-    let (key, value) = line.split_once('=')?;
-    let key = key.trim().trim_matches('"');
-    if key.is_empty() || key.contains(['[', ']', '{', '}']) {
-        return None;
-    }
-    // A value that is an inline table or array would need its own path: keep the parser's.
-    let value = value.split('#').next().unwrap_or("").trim();
-    if value.starts_with('{') || value.starts_with('[') {
-        return None;
-    }
+    let (table, key) = key_before(&text[line_start..start])?;
     let header = text[..line_start]
         .lines()
         .rev()
         .map(str::trim)
         .find(|l| l.starts_with('['))
         .map(|h| {
-            h.trim_start_matches('[')
-                .split(']')
-                .next()
-                .unwrap_or("")
-                .trim()
-                .to_string()
+            let h = h.trim_start_matches('[');
+            let close = h.rfind(']').unwrap_or(h.len());
+            let h = h[..close].trim_end_matches(']');
+            key_segments(h)
         })
         .unwrap_or_default();
-    let field = if header.is_empty() {
-        key.to_string()
-    } else {
-        format!("{header}.{key}")
-    };
-    let why = clip(&message.trim().replace('\n', " "), MAX_PART_CHARS);
+    let field = header
+        .into_iter()
+        .chain(table)
+        .chain(key)
+        .collect::<Vec<_>>()
+        .join(".");
+    if field.is_empty() {
+        return None;
+    }
+    let value = clip(text[start..end].trim(), super::error::MAX_ECHO_CHARS);
+    let why = clip(&m.replace('\n', " "), MAX_PART_CHARS);
     match TYPED_KEYS.iter().find(|(k, _)| *k == field) {
         Some((k, allowed)) => Some(SceneError::Invalid {
             field: k,
-            value: clip(value, super::error::MAX_ECHO_CHARS),
+            value,
             allowed: format!("{allowed} ({why})"),
         }),
         None => Some(SceneError::Parse(clip(
-            &format!(
-                "scene field `{field}` = {}: {why}",
-                clip(value, super::error::MAX_ECHO_CHARS)
-            ),
+            &format!("scene field `{field}` = {value}: {why}"),
             MAX_PART_CHARS,
         ))),
     }
+}
+
+/// The key segments of a line's text before a value (`a.b = { c = `): those of the inline
+/// tables still open, then those of the value's own key. `None` inside an array, or without
+/// a key.
+fn key_before(prefix: &str) -> Option<(Vec<String>, Vec<String>)> {
+    let (mut open, mut key_start, mut last_key) = (Vec::<Vec<String>>::new(), 0, None);
+    let mut quote = None;
+    for (i, c) in prefix.char_indices() {
+        if let Some(q) = quote {
+            if c == q {
+                quote = None;
+            }
+            continue;
+        }
+        match c {
+            '"' | '\'' => quote = Some(c),
+            '=' => last_key = Some(key_segments(&prefix[key_start..i])),
+            '{' => {
+                open.push(last_key.take()?);
+                key_start = i + 1;
+            }
+            '}' => {
+                open.pop();
+                key_start = i + 1;
+            }
+            ',' => {
+                key_start = i + 1;
+                last_key = None;
+            }
+            '[' if last_key.is_some() => return None,
+            '#' => return None,
+            _ => {}
+        }
+    }
+    let key = last_key?;
+    if key.is_empty() {
+        return None;
+    }
+    Some((open.into_iter().flatten().collect(), key))
+}
+
+/// The segments of a (dotted) key as TOML reads them: split at the dots outside quotes,
+/// spaces around each segment removed, and a segment's quotes (`"…"` or `'…'`) too.
+fn key_segments(key: &str) -> Vec<String> {
+    let (mut segs, mut cur, mut quote) = (Vec::new(), String::new(), None);
+    for c in key.chars() {
+        match quote {
+            Some(q) if c == q => quote = None,
+            Some(_) => cur.push(c),
+            None if c == '"' || c == '\'' => quote = Some(c),
+            None if c == '.' => segs.push(std::mem::take(&mut cur)),
+            None if c.is_whitespace() => {}
+            None => cur.push(c),
+        }
+    }
+    segs.push(cur);
+    segs.retain(|s| !s.is_empty());
+    segs
 }

@@ -381,6 +381,45 @@ fn releases(
     }
 }
 
+/// Longest line of a release file (bytes): a row of seven numbers is under 200 B. A file that
+/// never ends a line (`/dev/zero`, a binary file named by mistake) is refused at this length
+/// instead of read into one record (a new user's trial: 24 GB, then the kernel's OOM killer).
+const RELEASE_LINE_MAX: usize = 1 << 16;
+
+/// A reader that fails once a line exceeds [`RELEASE_LINE_MAX`] bytes.
+struct LineBound<R> {
+    inner: R,
+    since_newline: usize,
+}
+
+impl<R> LineBound<R> {
+    fn new(inner: R) -> Self {
+        Self {
+            inner,
+            since_newline: 0,
+        }
+    }
+}
+
+impl<R: std::io::Read> std::io::Read for LineBound<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.inner.read(buf)?;
+        for &b in &buf[..n] {
+            if b == b'\n' || b == b'\r' {
+                self.since_newline = 0;
+            } else {
+                self.since_newline += 1;
+                if self.since_newline > RELEASE_LINE_MAX {
+                    return Err(std::io::Error::other(format!(
+                        "a line longer than {RELEASE_LINE_MAX} bytes: not a CSV list of grains"
+                    )));
+                }
+            }
+        }
+        Ok(n)
+    }
+}
+
 /// The rows of a `list` release's CSV file (`grains.release.file`), with the line each row
 /// starts on. Refuses a file that cannot be read, a header naming an unknown column or
 /// missing a required one, a cell that is not a number, and more than
@@ -391,10 +430,10 @@ fn read_release_file(path: &str) -> Result<(Vec<ReleaseEntry>, Vec<u64>), SceneE
         value: clip(path, MAX_ECHO_CHARS),
         allowed,
     };
+    let file = std::fs::File::open(path).map_err(|e| bad(format!("cannot be read: {e}")))?;
     let mut rdr = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
-        .from_path(path)
-        .map_err(|e| bad(format!("cannot be read: {e}")))?;
+        .from_reader(LineBound::new(file));
     let headers = rdr
         .headers()
         .map_err(|e| bad(format!("has no header row: {e}")))?
