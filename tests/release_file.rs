@@ -152,13 +152,13 @@ fn bad_release_files_are_refused_naming_the_line_and_column() {
         "unknown_column",
         Some("t,x,height,speed\n0,0,0.5,1\n"),
         &list("unknown_column"),
-        &["grains.release.file", "line 2", "unknown field `speed`"],
+        &["grains.release.file", "line 1: unknown column `speed`"],
     );
     case(
         "missing_column",
         Some("t,x\n0,0\n"),
         &list("missing_column"),
-        &["grains.release.file", "line 2", "missing field `height`"],
+        &["grains.release.file", "line 1: no column `height`"],
     );
     case(
         "not_a_number",
@@ -181,8 +181,7 @@ fn bad_release_files_are_refused_naming_the_line_and_column() {
         &list("comment_line"),
         &[
             "grains.release.file",
-            "line 2: 3 cells where the header row",
-            "1 columns",
+            "line 1 is a comment where the header row should be",
         ],
     );
     case(

@@ -187,7 +187,8 @@ fn csv_paths_resolve_beside_the_scene_from_any_working_directory() {
 }
 
 /// Held up: bad rows are refused in one line naming the field and the line: a trailing comma
-/// (an empty-named column), a duplicate column, NaN, ±inf, a negative time or height, a cell
+/// (an empty-named column), a duplicate column (both named at the header, line 1, since the
+/// header is checked before any row), NaN, ±inf, a negative time or height, a cell
 /// of another delimiter.
 #[test]
 fn bad_csv_rows_are_refused_in_one_line() {
@@ -197,7 +198,7 @@ fn bad_csv_rows_are_refused_in_one_line() {
         (
             "trailing_comma",
             "t,x,height,\n0,0,0.5,\n",
-            &["line 2", "unknown field ``"][..],
+            &["line 1: unknown column ``"][..],
         ),
         (
             "trailing_comma_row",
@@ -207,7 +208,7 @@ fn bad_csv_rows_are_refused_in_one_line() {
         (
             "duplicate",
             "t,x,height,height\n0,0,0.5,1\n",
-            &["duplicate field `height`"][..],
+            &["line 1: column `height` twice"][..],
         ),
         (
             "nan_u",
@@ -237,7 +238,7 @@ fn bad_csv_rows_are_refused_in_one_line() {
         (
             "semicolons",
             "t;x;height\n0;0;0.5\n",
-            &["unknown field `t;x;height`"][..],
+            &["line 1: unknown column `t;x;height`"][..],
         ),
         ("empty_x", "t,x,height\n0,,0.5\n", &["line 2: column x"][..]),
         ("empty_file", "", &["lists no grain"][..]),

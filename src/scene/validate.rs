@@ -438,6 +438,37 @@ fn read_release_file(path: &str) -> Result<(Vec<ReleaseEntry>, Vec<u64>), SceneE
         .headers()
         .map_err(|e| bad(format!("has no header row: {e}")))?
         .clone();
+    // The header row itself (line 1), before any row: an unknown or missing column is named
+    // there, also in a file without rows (trial 7: a header-only file with an unknown column
+    // read "lists no grain").
+    if headers.iter().all(str::is_empty) {
+        // An empty file: "lists no grain" (the caller's message).
+        return Ok((Vec::new(), Vec::new()));
+    }
+    const COLUMNS: [&str; 7] = ["t", "x", "height", "u", "w", "diameter", "density"];
+    let columns = "columns t, x, height, and optionally u, w, diameter, density";
+    for (k, h) in headers.iter().enumerate() {
+        let h = h.trim_start_matches('\u{feff}');
+        if k == 0 && h.starts_with('#') {
+            return Err(bad(format!(
+                "line 1 is a comment where the header row should be: a release file has no comment lines ({columns})"
+            )));
+        }
+        if !COLUMNS.contains(&h) {
+            return Err(bad(format!("line 1: unknown column `{h}` ({columns})")));
+        }
+        if headers.iter().skip(k + 1).any(|o| o == h) {
+            return Err(bad(format!("line 1: column `{h}` twice ({columns})")));
+        }
+    }
+    for required in ["t", "x", "height"] {
+        if !headers
+            .iter()
+            .any(|h| h.trim_start_matches('\u{feff}') == required)
+        {
+            return Err(bad(format!("line 1: no column `{required}` ({columns})")));
+        }
+    }
     let (mut entries, mut lines) = (Vec::new(), Vec::new());
     let mut record = csv::StringRecord::new();
     loop {
