@@ -544,7 +544,14 @@ fn calibrate(
             }
         }
         if resamples > saltation::analysis::bootstrap::RESAMPLES_MAX {
-            return Err(invalid("resamples", resamples, "must be in [0, 100000]"));
+            return Err(invalid(
+                "resamples",
+                resamples,
+                &format!(
+                    "must be in [0, {}]",
+                    saltation::analysis::bootstrap::RESAMPLES_MAX
+                ),
+            ));
         }
         let mut opts = cal::Options::new(k_threshold, 9.81);
         opts.method = match method {

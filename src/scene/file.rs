@@ -518,26 +518,27 @@ impl IntegratorSection {
     }
 }
 
-/// The keys whose values the TOML deserialiser checks by type (not the validator by range),
-/// with what is allowed: their refusals name the field and the range as the validator's do
+/// A key whose value the TOML deserialiser checks by type (not the validator by range), and
+/// what is allowed (the ranges from [`super::limits`]): its refusal names the field and the
+/// range as the validator's do
 /// (found by a new user's trial: `count = -1` got the parser's "invalid value: integer `-1`,
 /// expected usize", `on_stop = "bogus"` its "unknown variant").
-const TYPED_KEYS: &[(&str, &str)] = &[
-    ("seed", "must be an integer in [0, 18446744073709551615]"),
-    ("grains.count", "must be an integer in [1, 1000000]"),
-    ("bed.model", "must be one of stochastic, geometric"),
-    ("bed.stokes_damping", "must be true or false"),
-    (
-        "bed.max_repeated_impacts",
-        "must be an integer in [1, 1000]",
-    ),
-    ("bed.on_stop", "must be one of relaunch, rest"),
-    (
-        "collision.max_collisions",
-        "must be an integer in [1, 1000000000]",
-    ),
-    ("output.trajectories", "must be true or false"),
-];
+fn typed_key(field: &str) -> Option<(&'static str, String)> {
+    let int = |(lo, hi): (u64, u64)| format!("must be an integer in [{lo}, {hi}]");
+    use super::limits;
+    let (lo, hi) = limits::MAX_REPEATED_IMPACTS;
+    Some(match field {
+        "seed" => ("seed", int((0, u64::MAX))),
+        "grains.count" => ("grains.count", int((1, limits::GRAINS_COUNT_MAX as u64))),
+        "bed.model" => ("bed.model", "must be one of stochastic, geometric".into()),
+        "bed.stokes_damping" => ("bed.stokes_damping", "must be true or false".into()),
+        "bed.max_repeated_impacts" => ("bed.max_repeated_impacts", int((lo.into(), hi.into()))),
+        "bed.on_stop" => ("bed.on_stop", "must be one of relaunch, rest".into()),
+        "collision.max_collisions" => ("collision.max_collisions", int(limits::MAX_COLLISIONS)),
+        "output.trajectories" => ("output.trajectories", "must be true or false".into()),
+        _ => return None,
+    })
+}
 
 /// The deserialiser's refusal at `span` of `text` as a field error, for a value of the wrong
 /// type (`invalid type`, `invalid value`, `unknown variant`, an enum's `wanted string or
@@ -545,7 +546,7 @@ const TYPED_KEYS: &[(&str, &str)] = &[
 /// among them, keeps the parser's message: `None`). The field is the key before the value:
 /// the last table header above its line, the keys of the inline tables it is inside, then its
 /// own key, each dotted key split into its segments, quotes and spaces around them removed (a
-/// quoted segment may hold a dot: one segment). A key of [`TYPED_KEYS`] becomes
+/// quoted segment may hold a dot: one segment). A key of [`typed_key`] becomes
 /// [`SceneError::Invalid`] with its range; any other a [`SceneError::Parse`] naming the
 /// field and the value before the parser's `message`. `None` inside an array.
 fn typed_field_error(
@@ -592,7 +593,7 @@ fn typed_field_error(
     }
     let value = clip(text[start..end].trim(), super::error::MAX_ECHO_CHARS);
     let why = clip(&m.replace('\n', " "), MAX_PART_CHARS);
-    match TYPED_KEYS.iter().find(|(k, _)| *k == field) {
+    match typed_key(&field) {
         Some((k, allowed)) => Some(SceneError::Invalid {
             field: k,
             value,
