@@ -363,14 +363,9 @@ impl SceneFile {
     /// from the working directory).
     pub fn resolve_paths(&mut self, dir: &std::path::Path) {
         if let Some(f) = &mut self.grains.release.file {
-            let p = std::path::Path::new(f.as_str());
-            if p.is_relative() {
-                // Absolute (without touching the file system), so that the scene echoed in
-                // `summary.json` names the file wherever it is read.
-                let joined = dir.join(p);
-                let abs = std::path::absolute(&joined).unwrap_or(joined);
-                *f = abs.to_string_lossy().into_owned();
-            }
+            // Absolute, so that the scene echoed in `summary.json` names the file wherever it
+            // is read.
+            *f = absolute_in(dir, f);
         }
     }
 
@@ -516,6 +511,19 @@ impl IntegratorSection {
             implicit,
         }
     }
+}
+
+/// `f` if it is absolute, else `dir/f` made absolute (from the working directory, without
+/// touching the file system): a scene's relative path read from `dir`.
+pub(crate) fn absolute_in(dir: &std::path::Path, f: &str) -> String {
+    if std::path::Path::new(f).is_absolute() {
+        return f.to_string();
+    }
+    let joined = dir.join(f);
+    std::path::absolute(&joined)
+        .unwrap_or(joined)
+        .to_string_lossy()
+        .into_owned()
 }
 
 /// A key whose value the TOML deserialiser checks by type (not the validator by range), and

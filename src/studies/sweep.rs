@@ -459,7 +459,7 @@ impl Sweep {
             for (k, v) in values.iter_mut() {
                 if k == RELEASE_FILE_KEY {
                     if let toml::Value::String(f) = v {
-                        *f = absolute_in(dir, f);
+                        *f = crate::scene::absolute_in(dir, f);
                     }
                 }
             }
@@ -767,21 +767,8 @@ fn resolve_release_file(t: &mut toml::Table, dir: &Path) {
         .and_then(|g| g.get_mut("release"))
         .and_then(|r| r.get_mut("file"));
     if let Some(toml::Value::String(f)) = f {
-        *f = absolute_in(dir, f);
+        *f = crate::scene::absolute_in(dir, f);
     }
-}
-
-/// `f` if it is absolute, else `dir/f` made absolute (from the working directory, without
-/// touching the file system).
-fn absolute_in(dir: &Path, f: &str) -> String {
-    if Path::new(f).is_absolute() {
-        return f.to_string();
-    }
-    let joined = dir.join(f);
-    std::path::absolute(&joined)
-        .unwrap_or(joined)
-        .to_string_lossy()
-        .into_owned()
 }
 
 /// The point's scene: the base with its assignments (then `t_star`), validated; returned with
