@@ -291,6 +291,15 @@ impl Samples {
     }
 }
 
+/// Pieces a grain's record holds inline, in its slot: after a commit a record holds the
+/// piece from the checkpoint on and the step across the window's end, and a window's next step
+/// makes three; a longer record (an impact or a collision in the window) moves to the heap
+/// until the commit shrinks it back.
+pub(super) const RECORD_INLINE: usize = 3;
+
+/// A grain's record of its path ([`Slot::record`]).
+pub(super) type Record = smallvec::SmallVec<[Piece; RECORD_INLINE]>;
+
 #[derive(Clone)]
 pub(super) struct Slot<I: Integrator<GrainSystem>> {
     pub(super) live: Solver<GrainSystem, I>,
@@ -303,7 +312,7 @@ pub(super) struct Slot<I: Integrator<GrainSystem>> {
     /// ([`Slot::commit`]).
     pub(super) cp_next: Option<Box<Solver<GrainSystem, I>>>,
     /// The path from `cp_now`'s time on, piece by piece, in time order and contiguous.
-    pub(super) record: Vec<Piece>,
+    pub(super) record: Record,
     pub(super) t_release: f64,
     pub(super) t_end: f64,
     pub(super) diameter: f64,
@@ -572,9 +581,13 @@ impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
         // shrunk only past 16 pieces: the record's capacity was 4.25 pieces on average at the
         // commits of the 30 000-grain strip, 1 s, 17 MB; the length at a commit was 2 in all of
         // 598 sampled. The shrink is a realloc in place, once per impact or collision.)
-        let (len, cap) = (self.record.len(), self.record.capacity());
-        if cap > len + 1 {
-            self.record.shrink_to(len + 1);
+        if self.record.spilled() {
+            let len = self.record.len();
+            if len <= RECORD_INLINE {
+                self.record.shrink_to_fit();
+            } else if self.record.capacity() > len + 1 {
+                self.record.grow(len + 1);
+            }
         }
     }
 

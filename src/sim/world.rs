@@ -236,7 +236,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                     cp_now: live.clone(),
                     cp_next: None,
                     live,
-                    record: vec![Piece::point(t0, y0)],
+                    record: smallvec::smallvec![Piece::point(t0, y0)],
                     t_release: t0,
                     t_end,
                     diameter: scene.grain_of(i).diameter,
