@@ -162,7 +162,7 @@ struct World<'s, I: Integrator<GrainSystem>> {
     /// Grains with hops or trajectory samples to hand on after the last commit, in order.
     handoff: Vec<usize>,
     /// Each grain's last recorded piece with what its box needs, beside the slots
-    /// ([`World::window_box`]).
+    /// ([`window_box`]).
     hot: Vec<Hot>,
     /// Boxes for the grains' next checkpoints ([`Spares`]).
     spares: Spares<I>,
@@ -170,6 +170,9 @@ struct World<'s, I: Integrator<GrainSystem>> {
     spare_low: [usize; SPARE_MEMORY],
     /// The boxes' margin: 5 % of the smallest grain's diameter (m).
     margin: f64,
+    /// The end of the last window, while its commit is still to be done (by the next
+    /// window's first pass, [`World::advance_all`], or by `finish`).
+    uncommitted: Option<f64>,
 }
 
 /// Windows a spare checkpoint may stay unused before it is freed ([`World::commit`]).
@@ -283,6 +286,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             spares: Spares::default(),
             spare_low: [0; SPARE_MEMORY],
             margin: 0.05 * scene.min_diameter(),
+            uncommitted: None,
         })
     }
 
@@ -379,95 +383,115 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         Ok(())
     }
 
-    fn advance_all(&mut self, hi: f64) -> Result<(), SimError> {
-        // Only grains whose trajectory is not yet final past `hi` step (a Dopri5 step of a
-        // free grain spans several windows); the rest are skipped on `reach` alone.
+    /// Advances every grain whose trajectory is not yet final past `hi` (a Dopri5 step of a
+    /// free grain spans several windows; the rest are skipped on `reach` alone), and computes
+    /// every grain's box over the window `[lo, hi]` into `box_of` in the same pass, while a
+    /// grain that just stepped has its slot in cache (issue 12: a second pass over the slots
+    /// of the grains that stepped cost a third of the first; the boxes are the same bits).
+    fn advance_all(&mut self, lo: f64, hi: f64) -> Result<(), SimError> {
         type Item<'a, I> = (
             usize,
-            (((&'a mut Slot<I>, &'a mut f64), &'a mut bool), &'a mut Hot),
+            (
+                (((&'a mut Slot<I>, &'a mut f64), &'a mut bool), &'a mut Hot),
+                &'a mut Option<SweptBox>,
+            ),
         );
         let spares = &self.spares;
-        let step = |local: &mut LocalSpares<'_, I>, (i, (((s, r), m), h)): Item<'_, I>| {
-            let out = s
-                .advance(hi, local)
-                .map_err(|source| SimError::Integration {
-                    particle: i,
-                    source,
-                });
-            *r = reach(s);
-            *m = true;
-            h.update(s);
-            out
+        let margin = self.margin;
+        // The last window's commit, if it is still to be done ([`World::window`]), for each
+        // grain before it steps: the same per-grain work as [`World::commit`]'s pass.
+        let pending = self.uncommitted.take();
+        let all = self.scene.trajectories_dt.is_some();
+        let keep_until = pending.map(|t| t + self.cfg.window_max);
+        // `Ok(true)`: the grain has committed records to hand on.
+        let step = |local: &mut LocalSpares<'_, I>,
+                    (i, ((((s, r), m), h), bx)): Item<'_, I>|
+         -> Result<bool, SimError> {
+            let mut handoff = false;
+            if let (Some(prev), Some(keep)) = (pending, keep_until) {
+                if all || *m {
+                    // `reach` is `live.t_final()`, or infinite once the grain has ended.
+                    s.commit(prev, *r < keep, local);
+                    *m = false;
+                    let samples = s.samples.as_ref().is_some_and(|m| !m.trajectory.is_empty());
+                    handoff = !s.hops.is_empty() || samples;
+                }
+            }
+            if *r < hi {
+                s.advance(hi, local)
+                    .map_err(|source| SimError::Integration {
+                        particle: i,
+                        source,
+                    })?;
+                *r = reach(s);
+                *m = true;
+                h.update(s);
+            }
+            *bx = window_box(s, h, *r, i, lo, hi, margin);
+            Ok(handoff)
         };
-        let todo = |(_, (((_, r), _), _)): &Item<'_, I>| **r < hi;
-        if self.slots.len() >= 64 {
-            // The first error in grain order, whatever the thread timing (a short-circuiting
-            // `try_for_each` reports whichever failing grain a thread met first). Only the
-            // errors are collected (in grain order): a `Result` per stepped grain was 2.7 MB of
-            // the 30 000-grain strip's heap (issue 12).
-            let errors: Vec<SimError> = self
-                .slots
+        let mut box_of = std::mem::take(&mut self.box_of);
+        // Grains with records to hand on, and the errors, in grain order (the first error in
+        // grain order is reported, whatever the thread timing: a short-circuiting
+        // `try_for_each` reports whichever failing grain a thread met first). Only these are
+        // collected: a `Result` per stepped grain was 2.7 MB of the 30 000-grain strip's heap
+        // (issue 12).
+        let keep = |(i, r): (usize, Result<bool, SimError>)| match r {
+            Ok(true) => Some(Ok(i)),
+            Ok(false) => None,
+            Err(e) => Some(Err(e)),
+        };
+        let listed: Vec<Result<usize, SimError>> = if self.slots.len() >= 64 {
+            self.slots
                 .par_iter_mut()
                 .zip(self.reach.par_iter_mut())
                 .zip(self.moved.par_iter_mut())
                 .zip(self.hot.par_iter_mut())
+                .zip(box_of.par_iter_mut())
                 .enumerate()
-                .filter(todo)
-                .map_init(|| LocalSpares::new(spares), step)
-                .filter_map(Result::err)
-                .collect();
-            errors.into_iter().next().map_or(Ok(()), Err)
+                .with_min_len(64)
+                .map_init(
+                    || LocalSpares::new(spares),
+                    |local, item| (item.0, step(local, item)),
+                )
+                .filter_map(keep)
+                .collect()
         } else {
+            let mut local = LocalSpares::new(spares);
             self.slots
                 .iter_mut()
                 .zip(self.reach.iter_mut())
                 .zip(self.moved.iter_mut())
                 .zip(self.hot.iter_mut())
+                .zip(box_of.iter_mut())
                 .enumerate()
-                .filter(todo)
-                .try_for_each(|item| step(&mut LocalSpares::new(spares), item))
+                .map(|item| (item.0, step(&mut local, item)))
+                .filter_map(keep)
+                .collect()
+        };
+        self.box_of = box_of;
+        if pending.is_some() {
+            self.trim_spares();
         }
-    }
-
-    /// Grain `g`'s box in the window `[lo, hi]`: [`Slot::swept_box`], read from [`Hot`]
-    /// when its last recorded piece spans the whole window (the same evaluations, so the
-    /// same box to the bit), from the slot otherwise.
-    fn window_box(&self, g: usize, lo: f64, hi: f64, margin: f64) -> Option<SweptBox> {
-        let h = &self.hot[g];
-        let p = &h.last;
-        let inside = self.reach[g].is_finite()
-            && h.t_release <= lo
-            && h.t_end >= hi
-            && p.path.basis.h != 0.0
-            && p.t_a <= lo
-            && p.t_b >= hi
-            && lo < hi;
-        if !inside {
-            return self.slots[g].swept_box(g, lo, hi, margin);
+        let mut handoff = std::mem::take(&mut self.handoff);
+        handoff.clear();
+        for r in listed {
+            match r {
+                Ok(i) => handoff.push(i),
+                Err(e) => return Err(e),
+            }
         }
-        let mut bx = SweptBox::empty(g);
-        for t in [lo, hi, 0.5 * (lo + hi)] {
-            bx.add(p.path.eval(t));
+        if pending.is_some() {
+            self.handoff = handoff;
         }
-        Some(bx.widened(0.5 * h.diameter + margin))
+        Ok(())
     }
 
     fn window(&mut self, lo: f64, hi: f64) -> Result<(), SimError> {
         self.windows += 1;
-        self.advance_all(hi)?;
-        // Broad phase over the window.
+        // The grains' steps, and every grain's box over the window (the broad phase's input).
+        self.advance_all(lo, hi)?;
         let margin = self.margin;
-        // Every grain's box, in parallel, collected in grain order.
-        let mut box_of = std::mem::take(&mut self.box_of);
-        {
-            let this = &*self;
-            box_of
-                .par_iter_mut()
-                .enumerate()
-                .with_min_len(256)
-                .for_each(|(i, b)| *b = this.window_box(i, lo, hi, margin));
-        }
-        self.box_of = box_of;
         self.widest = 0.0;
         self.left_slack = 0.0;
         for (x, b) in self.start_x.iter_mut().zip(&self.box_of) {
@@ -589,7 +613,12 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         // A fixed-step pair's last contact matters only while it is not before the window
         // start (`first_overlap_on_grid` checks times after it and in the window).
         self.last_contact.retain(|_, t| *t >= hi);
-        self.commit(hi);
+        // The window is final. Its commit is done grain by grain in the next window's first
+        // pass, before each grain steps (one pass over the slots instead of two: issue 12), or
+        // by `finish` after the last window; the records it makes final are handed on after
+        // that pass, before the next commit.
+        self.note_spare_low();
+        self.uncommitted = Some(hi);
         Ok(())
     }
 
@@ -933,8 +962,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         // are to save; freeing at once what one window left idle allocated again whatever
         // the next took more (measured: 24 % more wall time at 30 000 grains × 0.2 s, one
         // thread, with each window's boxes all given back and the spares cut to their count).
-        let pool = self.spares.get_mut().unwrap_or_else(|e| e.into_inner());
-        self.spare_low[self.windows as usize % SPARE_MEMORY] = pool.len();
+        self.note_spare_low();
         let all = self.scene.trajectories_dt.is_some();
         let keep_until = hi + self.cfg.window_max;
         let spares = &self.spares;
@@ -958,6 +986,18 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             )
             .flatten()
             .collect();
+        self.trim_spares();
+    }
+
+    /// The spare pool's length at a window's end (its boxes taken, none yet given back by a
+    /// commit): what that window left idle.
+    fn note_spare_low(&mut self) {
+        let pool = self.spares.get_mut().unwrap_or_else(|e| e.into_inner());
+        self.spare_low[self.windows as usize % SPARE_MEMORY] = pool.len();
+    }
+
+    /// Frees the spares that no window of the last [`SPARE_MEMORY`] used.
+    fn trim_spares(&mut self) {
         let idle = self.spare_low.iter().copied().min().unwrap_or(0);
         if idle > 0 {
             let pool = self.spares.get_mut().unwrap_or_else(|e| e.into_inner());
@@ -970,7 +1010,9 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
 
     /// Hands the records made final by the last commit to the sink (grain order) and the
     /// window's collisions (resolution order), so that the world holds only what a rollback
-    /// may still change.
+    /// may still change. After a window, the last commit is the one before it (done in its
+    /// first pass): its hops come out one window after its collisions, in the same order
+    /// within each kind, which is all a sink sees (hops and collisions are separate streams).
     fn hand_on(&mut self, sink: &mut dyn RecordSink) {
         for c in self.collisions.drain(..) {
             self.tally.add(&c);
@@ -991,9 +1033,13 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                 }
             }
         }
+        self.handoff.clear();
     }
 
     fn finish(mut self, sink: &mut dyn RecordSink) -> Result<CollisionStats, SimError> {
+        if let Some(hi) = self.uncommitted.take() {
+            self.commit(hi);
+        }
         self.hand_on(sink);
         let mut lifetime = 0.0;
         for (i, s) in self.slots.iter_mut().enumerate() {
@@ -1019,6 +1065,36 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         }
         Ok(self.tally.stats(lifetime, self.windows))
     }
+}
+
+/// Grain `g`'s box in the window `[lo, hi]`: [`Slot::swept_box`], read from its [`Hot`] copy
+/// when its last recorded piece spans the whole window (the same evaluations, so the same box
+/// to the bit), from the slot otherwise. `reach` is the grain's [`reach`].
+fn window_box<I: Integrator<GrainSystem> + Clone>(
+    s: &Slot<I>,
+    h: &Hot,
+    reach: f64,
+    g: usize,
+    lo: f64,
+    hi: f64,
+    margin: f64,
+) -> Option<SweptBox> {
+    let p = &h.last;
+    let inside = reach.is_finite()
+        && h.t_release <= lo
+        && h.t_end >= hi
+        && p.path.basis.h != 0.0
+        && p.t_a <= lo
+        && p.t_b >= hi
+        && lo < hi;
+    if !inside {
+        return s.swept_box(g, lo, hi, margin);
+    }
+    let mut bx = SweptBox::empty(g);
+    for t in [lo, hi, 0.5 * (lo + hi)] {
+        bx.add(p.path.eval(t));
+    }
+    Some(bx.widened(0.5 * h.diameter + margin))
 }
 
 /// The time up to which the grain's trajectory is final ([`Solver::t_final`]; infinite once
@@ -1136,14 +1212,10 @@ mod tests {
         let mut sink = CollectSink::new(scene.count);
         while t < scene.duration {
             let hi = (t + cfg.window_max).min(scene.duration);
-            world.advance_all(hi).unwrap();
+            world.advance_all(t, hi).unwrap();
             for g in 0..scene.count {
                 let from_slot = world.slots[g].swept_box(g, t, hi, margin);
-                assert_eq!(
-                    world.window_box(g, t, hi, margin),
-                    from_slot,
-                    "grain {g}, [{t}, {hi}]"
-                );
+                assert_eq!(world.box_of[g], from_slot, "grain {g}, [{t}, {hi}]");
                 let h = &world.hot[g];
                 if world.reach[g].is_finite() && h.last.t_a <= t && h.last.t_b >= hi {
                     fast += 1;
