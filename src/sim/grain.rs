@@ -236,8 +236,15 @@ impl Clone for GrainSystem {
             resting,
             awaiting_takeoff,
         } = src;
-        self.flight.clone_from(flight);
-        self.consts.clone_from(consts);
+        // `Arc::clone_from` is a plain `clone`: two atomic writes to a count that every grain
+        // of one size shares, at every checkpoint, on both threads (the line moves between the
+        // cores). The grain's own copies already point at the same flight and constants.
+        if !Arc::ptr_eq(&self.flight, flight) {
+            self.flight = Arc::clone(flight);
+        }
+        if !Arc::ptr_eq(&self.consts, consts) {
+            self.consts = Arc::clone(consts);
+        }
         self.particle = *particle;
         self.rng_word_pos = *rng_word_pos;
         self.hop = *hop;
