@@ -300,28 +300,32 @@ pub(super) const RECORD_INLINE: usize = 3;
 /// A grain's record of its path ([`Slot::record`]).
 pub(super) type Record = smallvec::SmallVec<[Piece; RECORD_INLINE]>;
 
+/// One grain. `repr(C)`, so that what the contact search reads (the record and the times beside
+/// it) comes first, in the slot's first few cache lines ([`Slot::prefetch_track`]), before the
+/// solvers.
 #[derive(Clone)]
+#[repr(C)]
 pub(super) struct Slot<I: Integrator<GrainSystem>> {
-    pub(super) live: Solver<GrainSystem, I>,
-    /// State at or before the current window's start: where a collision rolls back to.
-    pub(super) cp_now: Solver<GrainSystem, I>,
+    /// The path from `cp_now`'s time on, piece by piece, in time order and contiguous.
+    pub(super) record: Record,
+    pub(super) finished_at: Option<f64>,
+    pub(super) t_release: f64,
+    pub(super) t_end: f64,
+    pub(super) diameter: f64,
+    pub(super) mass: f64,
     /// Taken before the step that crosses the current window's end: the next `cp_now`. Held
     /// only from that step to the window's commit (`None` between, as in most windows of a
     /// grain in the middle of a long step), in a box borrowed from the world's [`Spares`] and
     /// given back at a commit after which the grain will not step in the next window
     /// ([`Slot::commit`]).
     pub(super) cp_next: Option<Box<Solver<GrainSystem, I>>>,
-    /// The path from `cp_now`'s time on, piece by piece, in time order and contiguous.
-    pub(super) record: Record,
-    pub(super) t_release: f64,
-    pub(super) t_end: f64,
-    pub(super) diameter: f64,
-    pub(super) mass: f64,
     pub(super) hops: Vec<HopRecord>,
     /// The trajectory samples, when the scene asks for them (boxed: 72 B a grain that most
     /// scenes of many grains do not use).
     pub(super) samples: Option<Box<Samples>>,
-    pub(super) finished_at: Option<f64>,
+    pub(super) live: Solver<GrainSystem, I>,
+    /// State at or before the current window's start: where a collision rolls back to.
+    pub(super) cp_now: Solver<GrainSystem, I>,
 }
 
 impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
@@ -591,6 +595,35 @@ impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
         }
     }
 
+    /// Asks the cache for this slot's memory (a hint, [`prefetch_memory`]).
+    #[inline]
+    pub(super) fn prefetch(&self) {
+        prefetch_memory((self as *const Self).cast(), std::mem::size_of::<Self>());
+    }
+
+    /// Asks the cache for what the contact search reads of this slot: the record and the
+    /// fields before the solvers (a hint, [`prefetch_memory`]).
+    #[inline]
+    pub(super) fn prefetch_track(&self) {
+        prefetch_memory(
+            (self as *const Self).cast(),
+            std::mem::offset_of!(Self, hops),
+        );
+    }
+
+    /// Asks the cache for the next checkpoint's box, if the slot holds one (read from the
+    /// slot: call [`Slot::prefetch`] some time before). (The live method's work array, on the
+    /// heap too, was asked for the same way and measured no faster.)
+    #[inline]
+    pub(super) fn prefetch_next(&self) {
+        if let Some(b) = &self.cp_next {
+            prefetch_memory(
+                (&**b as *const Solver<GrainSystem, I>).cast(),
+                std::mem::size_of::<Solver<GrainSystem, I>>(),
+            );
+        }
+    }
+
     /// Position and velocity at `t` from the record: the method's continuous output of the
     /// step that covers `t` (the later piece at a join: right-continuous, so at a reset the
     /// state after it), velocity its time derivative. Before the record: its first point;
@@ -639,6 +672,31 @@ impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
         }
         Some(bx.widened(0.5 * self.diameter + margin))
     }
+}
+
+/// Asks the cache for the `bytes` bytes from `p`, one line (64 B) at a time, into every level
+/// (`_MM_HINT_T0`; into the second level only, `_MM_HINT_T1`, measured no faster on the
+/// many-grain strip): a hint that reads nothing the program sees, so no result depends on it
+/// (a no-op off x86_64).
+#[inline(always)]
+fn prefetch_memory(p: *const u8, bytes: usize) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        let mut off = 0;
+        while off < bytes {
+            // SAFETY: a prefetch hint has no effect on memory and does not fault, whatever the
+            // address (`wrapping_add` computes it without dereferencing); SSE, which provides
+            // it, is part of every x86_64 target.
+            unsafe {
+                core::arch::x86_64::_mm_prefetch::<{ core::arch::x86_64::_MM_HINT_T0 }>(
+                    p.wrapping_add(off).cast(),
+                )
+            };
+            off += 64;
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (p, bytes);
 }
 
 pub(super) fn four(y: &[f64]) -> [f64; 4] {

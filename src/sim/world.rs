@@ -175,6 +175,15 @@ struct World<'s, I: Integrator<GrainSystem>> {
     uncommitted: Option<f64>,
 }
 
+/// Grains in one share of the window's first pass ([`World::advance_all`]).
+const PASS_CHUNK: usize = 64;
+
+/// How many grains ahead of the one it steps the first pass asks the cache for a slot it will
+/// touch (and for its next checkpoint's box half as far ahead, once the slot that points at it
+/// is in cache). A grain's step and commit take about a microsecond, a slot read from memory a
+/// tenth of that: a few grains ahead is enough.
+const PREFETCH_AHEAD: usize = 4;
+
 /// Windows a spare checkpoint may stay unused before it is freed ([`World::commit`]).
 const SPARE_MEMORY: usize = 16;
 
@@ -441,33 +450,76 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             Ok(false) => None,
             Err(e) => Some(Err(e)),
         };
+        // Each share of the pass is a run of `PASS_CHUNK` grains stepped in order, so that it
+        // can see the grains ahead of the one it steps and ask the cache for the slots it will
+        // touch (`Slot::prefetch`): a grain's slot (1.4 kB) is read from memory at its commit,
+        // and the pass touches about a third of the grains in a window, too sparsely for the
+        // hardware's own prefetcher (issue 12: the commit's first reads of a slot were most of
+        // its time). A hint: the results do not depend on it.
+        let chunk = |local: &mut LocalSpares<'_, I>,
+                     base: usize,
+                     slots: &mut [Slot<I>],
+                     reach: &mut [f64],
+                     moved: &mut [bool],
+                     hot: &mut [Hot],
+                     boxes: &mut [Option<SweptBox>]|
+         -> Vec<Result<usize, SimError>> {
+            let mut out = Vec::new();
+            let touched = |j: usize, reach: &[f64], moved: &[bool]| {
+                reach[j] < hi || (pending.is_some() && (all || moved[j]))
+            };
+            for k in 0..slots.len() {
+                if let Some(j) = k.checked_add(PREFETCH_AHEAD).filter(|&j| j < slots.len()) {
+                    if touched(j, reach, moved) {
+                        slots[j].prefetch();
+                    }
+                }
+                if let Some(j) = k
+                    .checked_add(PREFETCH_AHEAD / 2)
+                    .filter(|&j| j < slots.len())
+                {
+                    if touched(j, reach, moved) {
+                        slots[j].prefetch_next();
+                    }
+                }
+                let item = (
+                    base + k,
+                    (
+                        (((&mut slots[k], &mut reach[k]), &mut moved[k]), &mut hot[k]),
+                        &mut boxes[k],
+                    ),
+                );
+                if let Some(r) = keep((base + k, step(local, item))) {
+                    out.push(r);
+                }
+            }
+            out
+        };
         let listed: Vec<Result<usize, SimError>> = if self.slots.len() >= 64 {
             self.slots
-                .par_iter_mut()
-                .zip(self.reach.par_iter_mut())
-                .zip(self.moved.par_iter_mut())
-                .zip(self.hot.par_iter_mut())
-                .zip(box_of.par_iter_mut())
+                .par_chunks_mut(PASS_CHUNK)
+                .zip(self.reach.par_chunks_mut(PASS_CHUNK))
+                .zip(self.moved.par_chunks_mut(PASS_CHUNK))
+                .zip(self.hot.par_chunks_mut(PASS_CHUNK))
+                .zip(box_of.par_chunks_mut(PASS_CHUNK))
                 .enumerate()
-                .with_min_len(64)
                 .map_init(
                     || LocalSpares::new(spares),
-                    |local, item| (item.0, step(local, item)),
+                    |local, (c, ((((s, r), m), h), b))| chunk(local, c * PASS_CHUNK, s, r, m, h, b),
                 )
-                .filter_map(keep)
+                .flat_map_iter(Vec::into_iter)
                 .collect()
         } else {
             let mut local = LocalSpares::new(spares);
-            self.slots
-                .iter_mut()
-                .zip(self.reach.iter_mut())
-                .zip(self.moved.iter_mut())
-                .zip(self.hot.iter_mut())
-                .zip(box_of.iter_mut())
-                .enumerate()
-                .map(|item| (item.0, step(&mut local, item)))
-                .filter_map(keep)
-                .collect()
+            chunk(
+                &mut local,
+                0,
+                &mut self.slots,
+                &mut self.reach,
+                &mut self.moved,
+                &mut self.hot,
+                &mut box_of,
+            )
         };
         self.box_of = box_of;
         if pending.is_some() {
@@ -506,16 +558,24 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         pending.clear();
         let mut scratch = std::mem::take(&mut self.scratch);
         // The candidates' earliest contacts, in parallel, collected in candidate order.
-        let found: Vec<Option<f64>> = {
+        // In shares of `PASS_CHUNK` candidates, each asking the cache for the two grains'
+        // records a few candidates ahead (`Slot::prefetch_track`; a hint, as in the first pass).
+        let mut found: Vec<Option<f64>> = vec![None; self.candidates.len()];
+        {
             let this = &*self;
-            this.candidates
-                .par_iter()
-                .with_min_len(64)
-                .map_init(Vec::new, |pts, &(a, b)| {
-                    this.earliest_contact(a, b, lo, hi, pts)
-                })
-                .collect()
-        };
+            found
+                .par_chunks_mut(PASS_CHUNK)
+                .zip(this.candidates.par_chunks(PASS_CHUNK))
+                .for_each_init(Vec::new, |pts, (found, pairs)| {
+                    for (k, (f, &(a, b))) in found.iter_mut().zip(pairs).enumerate() {
+                        if let Some(&(p, q)) = pairs.get(k + PREFETCH_AHEAD) {
+                            this.slots[p].prefetch_track();
+                            this.slots[q].prefetch_track();
+                        }
+                        *f = this.earliest_contact(a, b, lo, hi, pts);
+                    }
+                });
+        }
         for (&(a, b), tc) in self.candidates.iter().zip(found) {
             if let Some(t) = tc {
                 pending.push(Reverse(Contact {
@@ -562,6 +622,9 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             for g in [a, b] {
                 self.neighbours(g, &mut neighbours);
                 for &o in &neighbours {
+                    self.slots[o].prefetch_track();
+                }
+                for &o in &neighbours {
                     if g == b && o == a {
                         continue;
                     }
@@ -589,8 +652,8 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             alive_at(sa)
                 && alive_at(sb)
                 && crate::collision::pair::gap(
-                    sa.state_at(hi).0,
-                    sb.state_at(hi).0,
+                    sa.position_at(hi),
+                    sb.position_at(hi),
                     sa.diameter,
                     sb.diameter,
                 ) <= 0.0
@@ -598,11 +661,20 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         if self.excluded.len() >= EXCLUSIONS_IN_PARALLEL {
             // Decided in parallel (each pair reads its two grains' records only); the set is
             // the same whatever the order.
+            // In shares of `PASS_CHUNK` pairs, each asking the cache for the records of the
+            // pair a few ahead (the set's order is random in the grains).
             let pairs: Vec<(usize, usize)> = self.excluded.iter().copied().collect();
             let ended: Vec<(usize, usize)> = pairs
-                .into_par_iter()
-                .with_min_len(256)
-                .filter(|p| !held(p))
+                .par_chunks(PASS_CHUNK)
+                .flat_map_iter(|share| {
+                    share.iter().enumerate().filter_map(move |(k, p)| {
+                        if let Some(&(a, b)) = share.get(k + PREFETCH_AHEAD) {
+                            slots[a].prefetch_track();
+                            slots[b].prefetch_track();
+                        }
+                        (!held(p)).then_some(*p)
+                    })
+                })
                 .collect();
             for pair in ended {
                 self.excluded.remove(&pair);
