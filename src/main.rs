@@ -282,9 +282,10 @@ enum Command {
     Sweep {
         /// The sweep file (TOML).
         file: PathBuf,
-        /// Output directory: created if missing; its sweep.json must be this sweep's.
-        #[arg(long, value_name = "DIR")]
-        out: PathBuf,
+        /// Output directory: created if missing; its sweep.json must be this sweep's. Needed
+        /// to run; with --check, optional (given, its state is checked too).
+        #[arg(long, value_name = "DIR", required_unless_present = "check")]
+        out: Option<PathBuf>,
         /// Run only shard K of N (runs whose index is K mod N), K in 0..N. Default: from
         /// SLURM_ARRAY_TASK_ID/_MIN/_MAX (or _COUNT) inside a Slurm job array, else all runs.
         #[arg(long, value_name = "K/N", allow_hyphen_values = true)]
@@ -292,7 +293,8 @@ enum Command {
         /// Worker threads (default: one per core). Results do not depend on it.
         #[arg(long, allow_negative_numbers = true, value_name = "J")]
         threads: Option<usize>,
-        /// Check the sweep file and print its points and runs without running anything.
+        /// Check the sweep file and print its points and runs without running anything; with
+        /// --out, also whether DIR is new or holds this sweep (and how many runs are done).
         #[arg(long)]
         check: bool,
     },
@@ -749,7 +751,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             shard,
             threads,
             check,
-        } => sweep(&file, &out, shard.as_deref(), threads, check),
+        } => sweep(&file, out.as_deref(), shard.as_deref(), threads, check),
         Command::Merge {
             dir,
             fit,
@@ -813,7 +815,7 @@ const MAX_THREADS: usize = 1024;
 
 fn sweep(
     file: &Path,
-    out: &Path,
+    out: Option<&Path>,
     shard: Option<&str>,
     threads: Option<usize>,
     check: bool,
@@ -831,29 +833,35 @@ fn sweep(
         _ => {}
     }
     if check {
-        let resumes = saltation::studies::sweep::check_dir(&sweep, out)?;
+        let resumes = match out {
+            Some(out) => Some(saltation::studies::sweep::check_dir(&sweep, out)?),
+            None => None,
+        };
         for p in &sweep.points {
             println!("point {}: {}", p.index, p.label());
         }
         let mine = sweep.shard(shard).count();
-        let state = if resumes {
-            let done = saltation::studies::sweep::complete_count(&sweep, out, shard);
-            format!(
-                "holds this sweep: {done} of the shard's {mine} runs complete (skipped), {} to run",
-                mine - done
-            )
-        } else {
-            "is new".to_string()
+        let state = match (out, resumes) {
+            (Some(out), Some(true)) => {
+                let done = saltation::studies::sweep::complete_count(&sweep, out, shard);
+                format!(
+                    "; {} holds this sweep: {done} of the shard's {mine} runs complete (skipped), {} to run",
+                    out.display(),
+                    mine - done
+                )
+            }
+            (Some(out), _) => format!("; {} is new", out.display()),
+            (None, _) => String::new(),
         };
         println!(
-            "ok: {} points × {} seeds = {} runs; shard {shard}: {mine} runs; {} {state}",
+            "ok: {} points × {} seeds = {} runs; shard {shard}: {mine} runs{state}",
             sweep.points.len(),
             sweep.seeds.len(),
             sweep.runs.len(),
-            out.display(),
         );
         return Ok(());
     }
+    let out = out.expect("clap requires --out unless --check");
     let progress = Arc::new(Progress::new());
     signal_state().cooperative = Some(Arc::clone(&progress));
     let pool = rayon::ThreadPoolBuilder::new()

@@ -657,3 +657,41 @@ fn a_damaged_manifest_is_named_and_the_runs_kept() {
     assert_eq!(read(&manifest), whole);
     ok(&saltation(&["merge", o]));
 }
+
+/// `sweep --check` needs no output directory (found by trial 6: it required `--out` to check a
+/// sweep file alone): without `--out` it validates the file and lists its points and runs,
+/// and says nothing of a directory; a bad point is still refused, and running (no `--check`)
+/// still requires `--out`. Reference: the sweep's own point and run counts.
+#[test]
+fn sweep_check_needs_no_output_directory() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = small_sweep(tmp.path(), 2);
+    let f = file.to_str().unwrap();
+    let check = saltation(&["sweep", f, "--check"]);
+    let said = String::from_utf8_lossy(&check.stdout).into_owned();
+    assert!(check.status.success(), "{said}");
+    let last = said.lines().last().unwrap_or_default();
+    assert!(
+        last.starts_with("ok: 4 points × 2 seeds = 8 runs; shard 0/1: 8 runs")
+            && !last.contains("is new")
+            && !last.contains("holds"),
+        "{said}"
+    );
+    assert_eq!(said.lines().filter(|l| l.starts_with("point ")).count(), 4);
+    // With `--out`, the directory's state as before.
+    let out = tmp.path().join("sw");
+    let check = saltation(&["sweep", f, "--out", out.to_str().unwrap(), "--check"]);
+    let said = String::from_utf8_lossy(&check.stdout).into_owned();
+    assert!(said.trim_end().ends_with("is new"), "{said}");
+    assert!(!out.exists(), "a check creates nothing");
+    // Running needs the directory.
+    let run = saltation(&["sweep", f]);
+    let msg = String::from_utf8_lossy(&run.stderr).into_owned();
+    assert!(!run.status.success() && msg.contains("--out"), "{msg}");
+    // A bad sweep file is refused by the check alone too.
+    let bad = tmp.path().join("bad.toml");
+    let text = String::from_utf8(read(&file)).unwrap();
+    std::fs::write(&bad, text.replace("seeds", "sedes")).unwrap();
+    let e = saltation(&["sweep", bad.to_str().unwrap(), "--check"]);
+    assert!(!e.status.success(), "{}", String::from_utf8_lossy(&e.stdout));
+}
