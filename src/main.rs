@@ -317,6 +317,12 @@ enum Command {
         /// Seed of the bootstrap.
         #[arg(long, allow_negative_numbers = true, default_value_t = saltation::analysis::bootstrap::DEFAULT_SEED)]
         bootstrap_seed: u64,
+        /// Check these options against the sweep file SWEEP before its runs exist (what a job
+        /// script does before it queues them: `examples/slurm/submit.sh`): each --fit against
+        /// the statistics the sweep's runs will have, --resamples against its range. Reads
+        /// and writes nothing in DIR.
+        #[arg(long, value_name = "SWEEP")]
+        check: Option<PathBuf>,
     },
     /// Print the help of saltation, or of a command (`saltation help run`).
     Help {
@@ -757,12 +763,25 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             fit,
             resamples,
             bootstrap_seed,
+            check,
         } => {
             use saltation::analysis::bootstrap::{RESAMPLES_MAX, RESAMPLES_MIN};
             if !(RESAMPLES_MIN..=RESAMPLES_MAX).contains(&resamples) {
                 anyhow::bail!(
                     "--resamples = {resamples}: must be in [{RESAMPLES_MIN}, {RESAMPLES_MAX}]"
                 );
+            }
+            if let Some(file) = check {
+                use saltation::studies::sweep::Sweep;
+                let sweep =
+                    Sweep::from_path(&file).with_context(|| format!("{}", file.display()))?;
+                saltation::studies::merge::check_fits(&sweep, &fit)?;
+                println!(
+                    "ok: merge options for {} ({} fits, {resamples} resamples)",
+                    file.display(),
+                    fit.len()
+                );
+                return Ok(());
             }
             let boot = saltation::analysis::bootstrap::Bootstrap {
                 resamples,

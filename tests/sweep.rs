@@ -693,5 +693,83 @@ fn sweep_check_needs_no_output_directory() {
     let text = String::from_utf8(read(&file)).unwrap();
     std::fs::write(&bad, text.replace("seeds", "sedes")).unwrap();
     let e = saltation(&["sweep", bad.to_str().unwrap(), "--check"]);
-    assert!(!e.status.success(), "{}", String::from_utf8_lossy(&e.stdout));
+    assert!(
+        !e.status.success(),
+        "{}",
+        String::from_utf8_lossy(&e.stdout)
+    );
+}
+
+/// The statistics a merge reads, known before any run exists
+/// (`merge::prospective_columns`, which `merge DIR --check SWEEP` and `submit.sh` use to
+/// refuse a misspelt `--fit` before queueing), are exactly the statistic columns of the
+/// `runs.csv` that merging the runs writes: for a sweep of one grain without collisions and
+/// for one of many grains with them (its `collisions.*` columns). Reference: the merged file.
+#[test]
+fn the_prospective_columns_are_the_merged_runs_columns() {
+    use saltation::studies::merge::{check_fits, prospective_columns};
+    let tmp = tempfile::tempdir().unwrap();
+    for (name, base, duration) in [
+        ("single", "C-3.toml", 2.0),
+        ("multi", "paper-multi.toml", 0.3),
+    ] {
+        let file = tmp.path().join(format!("{name}.toml"));
+        std::fs::write(
+            &file,
+            format!(
+                "base = {:?}\nseeds = 2\n[axes]\nduration = [{duration}]\nt_star = [2, 5]\n",
+                scenes().join(base).to_str().unwrap()
+            ),
+        )
+        .unwrap();
+        let out = tmp.path().join(name);
+        let (f, o) = (file.to_str().unwrap(), out.to_str().unwrap());
+        ok(&saltation(&["sweep", f, "--out", o]));
+        ok(&saltation(&["merge", o]));
+        let runs = String::from_utf8(read(&out.join("runs.csv"))).unwrap();
+        let header: Vec<&str> = runs.lines().next().unwrap().split(',').collect();
+        let sweep = Sweep::from_path(&file).unwrap();
+        let prospective = prospective_columns(&sweep).unwrap();
+        // runs.csv: the run and point columns, then the statistics.
+        let merged = &header[header.len() - prospective.len()..];
+        assert_eq!(prospective, merged, "{name}");
+        assert!(
+            !header[..header.len() - prospective.len()]
+                .iter()
+                .any(|c| c.contains('.')),
+            "{name}: {header:?}"
+        );
+        assert_eq!(
+            name == "multi",
+            merged.iter().any(|c| c.starts_with("collisions.")),
+            "{name}"
+        );
+        assert!(check_fits(&sweep, &["stats.sh_over_d.mean".into()]).is_ok());
+        let e = check_fits(&sweep, &["stats.sh_over_d.meen".into()]).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("--fit stats.sh_over_d.meen: not a statistic"),
+            "{e}"
+        );
+        // The command: refuses before any run, touches nothing in DIR.
+        let fresh = tmp.path().join(format!("{name}-fresh"));
+        let e = saltation(&[
+            "merge",
+            fresh.to_str().unwrap(),
+            "--check",
+            f,
+            "--fit",
+            "stats.nosuch",
+        ]);
+        assert!(!e.status.success() && !fresh.exists());
+        ok(&saltation(&[
+            "merge",
+            fresh.to_str().unwrap(),
+            "--check",
+            f,
+            "--fit",
+            "stats.sh_over_d.mean",
+        ]));
+        assert!(!fresh.exists());
+    }
 }

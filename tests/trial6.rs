@@ -2,9 +2,9 @@
 //! grains of different sizes and densities under every integrator, sweeps and merge,
 //! `calibrate` with good and bad inputs, output directories and interrupted runs, and invalid
 //! scenes. Tests of bugs still present are `#[ignore = "trial 6: …"]`. Nine of the ten
-//! findings were fixed the same evening; their tests now assert the fixed behaviour, and their
-//! doc comments still describe what the trial saw before the fix. Open: `submit.sh` checks a
-//! merge option (`--fit`) only when the merge job runs.
+//! findings were fixed the same evening, the tenth (`submit.sh` checked a merge option,
+//! `--fit`, only when the merge job ran) on 18 Dec; their tests now assert the fixed
+//! behaviour, and their doc comments still describe what the trial saw before the fix.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -885,9 +885,9 @@ model = "geometric"
 /// merge options it passes on: `submit.sh sweep.toml OUT 2 --fit stats.nosuch` queues the
 /// array and the merge job, and the typo shows only in `OUT/logs/merge-<id>.out` after every
 /// task has run ("--fit stats.nosuch: not a statistic of the runs"). Shown here with a stub
-/// `sbatch` that records its calls (no cluster needed); a usability finding.
+/// `sbatch` that records its calls (no cluster needed); a usability finding. Fixed 18 Dec:
+/// `submit.sh` checks the merge options by `saltation merge OUT --check SWEEP ...` first.
 #[test]
-#[ignore = "trial 6: submit.sh queues the array before a bad merge option (--fit typo) is seen"]
 fn submit_refuses_a_bad_merge_option_before_queueing() {
     use std::os::unix::fs::PermissionsExt;
     let tmp = tempfile::tempdir().unwrap();

@@ -52,6 +52,10 @@ if [ -n "$runs" ] && [ "$tasks" -gt "$runs" ]; then
     echo "submit.sh: note: $tasks tasks for $runs runs: tasks $runs-$((tasks - 1)) have none" >&2
 fi
 
+# And the merge options, against the statistics the sweep's runs will have: a misspelt --fit
+# fails now, not in the merge job after every task has run.
+"$bin" merge "$out" --check "$sweep_file" "$@" >/dev/null || exit 1
+
 mkdir -p "$out/logs"
 out=$(cd "$out" && pwd)
 cpus=${CPUS_PER_TASK:-1}

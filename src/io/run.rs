@@ -143,6 +143,19 @@ impl RunSummary {
     }
 
     /// The summary of a scene's run from its hop statistics and counters.
+    /// The summary a run of `scene` has before it has run: no hops, zero counters (and, with a
+    /// collision model, zero collisions). Its fields are those of every summary of the scene's
+    /// runs, which is what a sweep's merge reads as columns
+    /// ([`crate::studies::merge::check_fits`]).
+    pub fn before_running(scene: &Scene) -> Self {
+        let b = HopStatsBuilder::new(scene.flow.shear_velocity, EXACT_UP_TO);
+        let mut s = Self::with(scene, &b, RunCounters::default(), 0.0);
+        if scene.collision.is_some() {
+            s.collisions = Some(CollisionStats::default());
+        }
+        s
+    }
+
     fn with(
         scene: &Scene,
         stats: &HopStatsBuilder,

@@ -22,7 +22,7 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 use serde_json::Value;
 
-use super::sweep::{run_dir, Failure};
+use super::sweep::{run_dir, Failure, Sweep};
 use crate::analysis::bootstrap::{self, Bootstrap, PowerLawIntervals};
 use crate::analysis::FitError;
 use crate::io::{OutputError, OutputSet};
@@ -173,6 +173,47 @@ fn list(ids: &[String]) -> String {
         s.push_str(&format!(" and {} more", ids.len() - 5));
     }
     s
+}
+
+/// The columns of the statistics a merge of `sweep`'s runs will read (`runs.csv`'s, after its
+/// point and run columns), known before any run exists: each point's summary as it is before
+/// running ([`crate::io::RunSummary::before_running`]) has the fields of every summary of
+/// that point's runs. By section, sorted within it, the union over the points (as `merge`).
+pub fn prospective_columns(sweep: &Sweep) -> Result<Vec<String>, MergeError> {
+    let mut names: Vec<BTreeSet<String>> = vec![BTreeSet::new(); SECTIONS.len()];
+    for p in &sweep.points {
+        let scene = p.scene.clone().validate().map_err(|e| MergeError::Read {
+            path: PathBuf::from(format!("sweep point {}", p.index)),
+            reason: e.to_string(),
+        })?;
+        let summary = crate::io::RunSummary::before_running(&scene);
+        let v = serde_json::to_value(&summary).map_err(|e| MergeError::Read {
+            path: PathBuf::from(format!("sweep point {}", p.index)),
+            reason: e.to_string(),
+        })?;
+        for (k, sec) in SECTIONS.iter().enumerate() {
+            let mut out = Vec::new();
+            flatten(sec, &v[*sec], &mut out);
+            let within = format!("{sec}.");
+            names[k].extend(
+                out.into_iter()
+                    .map(|(n, _)| n)
+                    .filter(|n| n.starts_with(&within)),
+            );
+        }
+    }
+    Ok(names.into_iter().flatten().collect())
+}
+
+/// Checks `fits` against the statistics `sweep`'s runs will have ([`prospective_columns`]),
+/// before they exist: a job script checks its merge options so before it queues the runs,
+/// instead of finding a misspelt `--fit` in the merge job's log after every run (trial 6).
+pub fn check_fits(sweep: &Sweep, fits: &[String]) -> Result<(), MergeError> {
+    let columns = prospective_columns(sweep)?;
+    match fits.iter().find(|f| !columns.contains(f)) {
+        Some(f) => Err(MergeError::UnknownStatistic(f.clone())),
+        None => Ok(()),
+    }
 }
 
 /// Merges the sweep in `dir`: writes `runs.csv`, `points.csv` and (with `fits`) `fits.json`
