@@ -48,13 +48,16 @@ trajectories = true
 "#;
 
 /// Six grains, three of their own size or density, some with velocities, released at three
-/// times; the columns out of order, spaces around cells, empty optional cells.
+/// times; the columns out of order, spaces around cells, empty optional cells. (The fifth
+/// was released at x = 0.02 m until 18 Dec, onto grain 1 in flight: the overlap check at
+/// t = 0.05 s was skipped, because the summed window ends fell a few ulps short of the release
+/// and the window across it was at least 1 ns long; trial 8.)
 const CSV: &str = "height, t, x, u, w, diameter, density\n\
 0.5,0.0,0.0,,,,\n\
 2.0,0.0,0.006,0.2,0.05,,\n\
 3.5, 0.0, 0.012,,,0.004,\n\
 0.5,0.05,0.0,,-0.1,0.008,2650\n\
-2.0,0.05,0.02,0.1,,,\n\
+2.0,0.05,0.2,0.1,,,\n\
 1.0,0.1,0.06,,,0.005,1500\n";
 
 /// The same grains as tables.
@@ -62,7 +65,7 @@ const TABLES: &str = "[[grains.release.grain]]\nt = 0.0\nx = 0.0\nheight = 0.5\n
 [[grains.release.grain]]\nt = 0.0\nx = 0.006\nheight = 2.0\nu = 0.2\nw = 0.05\n\
 [[grains.release.grain]]\nt = 0.0\nx = 0.012\nheight = 3.5\ndiameter = 0.004\n\
 [[grains.release.grain]]\nt = 0.05\nx = 0.0\nheight = 0.5\nw = -0.1\ndiameter = 0.008\ndensity = 2650.0\n\
-[[grains.release.grain]]\nt = 0.05\nx = 0.02\nheight = 2.0\nu = 0.1\n\
+[[grains.release.grain]]\nt = 0.05\nx = 0.2\nheight = 2.0\nu = 0.1\n\
 [[grains.release.grain]]\nt = 0.1\nx = 0.06\nheight = 1.0\ndiameter = 0.005\ndensity = 1500.0\n";
 
 /// The run of a CSV release is the run of the same grains as tables, byte for byte (hops,

@@ -18,7 +18,7 @@ pub use run::{
     release_state, run_scene, run_scene_with_progress, simulate_scene, simulate_scene_into,
     simulate_scene_with_progress, SimError,
 };
-pub use world::run_world;
+pub use world::{run_world, CASCADE_MAX};
 
 /// Random streams. Every stream is ChaCha8 keyed by the scene's seed; the stream number says
 /// whose it is, so no two users share one: grain `i`'s bed draws use stream `i`, its release

@@ -79,6 +79,25 @@ pub enum SimError {
         /// contacts that merely had more collisions than its budget; found by a trial).
         no_exclusion: bool,
     },
+    /// Grains collided again and again at one instant without coming apart: an inelastic
+    /// collapse, which pairwise collisions cannot resolve (trial 8: a stack of grains in lasting
+    /// contact with the geometric response and β = 0.1 collided thousands of times at one
+    /// instant, and the run never ended).
+    #[error(
+        "grains {a} and {b} collided {count} times at t = {t:e} s without coming apart (more than {limit} collisions of one grain at one instant): an inelastic collapse of grains in lasting contact, which pairwise collisions cannot resolve; release the grains apart, or use a β nearer 1 or collision.model = \"paper\""
+    )]
+    CollisionCascade {
+        /// The grain with the most collisions at the instant.
+        a: usize,
+        /// Its partner in the last of them.
+        b: usize,
+        /// The instant (s).
+        t: f64,
+        /// Grain `a`'s collisions at it.
+        count: u32,
+        /// The limit ([`crate::sim::CASCADE_MAX`]).
+        limit: u32,
+    },
     /// The run was cancelled through its [`Progress`] (Ctrl-C in the CLI).
     #[error("cancelled")]
     Cancelled,

@@ -175,6 +175,20 @@ struct World<'s, I: Integrator<GrainSystem>> {
     uncommitted: Option<f64>,
 }
 
+/// Most collisions one grain may take part in at one instant (the same contact time, bit for
+/// bit) before the run stops with [`SimError::CollisionCascade`]. A Newton's cradle resolves
+/// in one or two per grain; a stack of grains in lasting contact with β < 1 under the
+/// geometric response collides without end at one instant (an inelastic collapse: trial 8,
+/// 9 000 collisions of 10 grains at one instant, then a hang).
+pub const CASCADE_MAX: u32 = 100;
+
+/// A window that would end this close before a release or the run's end (s) ends there instead
+/// ([`World::run`]).
+const SNAP: f64 = 1e-9;
+
+/// Collisions resolved between two looks at the run's cancellation inside a window.
+const CANCEL_EVERY: u64 = 64;
+
 /// Grains in one share of the window's first pass ([`World::advance_all`]).
 const PASS_CHUNK: usize = 64;
 
@@ -325,7 +339,17 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             // Do not skip past a release: a new grain joins at its window's start.
             let later = self.releases.partition_point(|&r| r <= t);
             let next_release = self.releases.get(later).copied().unwrap_or(f64::INFINITY);
-            let hi = (t + dt).min(t_last).min(next_release.max(t + 1e-9));
+            // A window ends at the next release, exactly, however close it is, and one that
+            // would end within `SNAP` of a release or of the end is stretched to it (window
+            // ends summed in floating point fall a few ulps off a release on the window grid).
+            // Until 18 Dec a window was at least 1e-9 s long instead: it stepped over a
+            // release that close to its start, whose grains were then never checked for
+            // overlap (trial 8: releases 9e-10 s apart; and any release a summed window end
+            // fell just short of). If `t + dt` rounds to `t`, the window runs to the next
+            // release or the end, so time always moves.
+            let stop = next_release.min(t_last);
+            let hi = t + dt;
+            let hi = if hi > t && hi < stop - SNAP { hi } else { stop };
             self.check_releases(t)?;
             if self.slots.len() >= 64 && rayon::current_num_threads() > 1 {
                 // On one of the pool's threads: the window's parallel parts (a few for each
@@ -335,9 +359,9 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                 // grains × 1 s (0.668 → 0.601 s, 0.684 → 0.610 s; fastest of 3 and 5 runs).
                 // The work and its order are the same either way.
                 let this = &mut self;
-                rayon::scope(move |_| this.window(t, hi))?;
+                rayon::scope(move |_| this.window(t, hi, progress))?;
             } else {
-                self.window(t, hi)?;
+                self.window(t, hi, progress)?;
             }
             self.hand_on(sink);
             progress.add(hi - t, (self.hops_out - hops_reported) as u64);
@@ -539,7 +563,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         Ok(())
     }
 
-    fn window(&mut self, lo: f64, hi: f64) -> Result<(), SimError> {
+    fn window(&mut self, lo: f64, hi: f64, progress: &Progress) -> Result<(), SimError> {
         self.windows += 1;
         // The grains' steps, and every grain's box over the window (the broad phase's input).
         self.advance_all(lo, hi)?;
@@ -590,11 +614,47 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         // Resolve in time order; after each, search the two grains' contacts again.
         let mut floor = lo;
         let mut neighbours: Vec<usize> = Vec::new();
+        // The grains' collisions at the instant being resolved (few: a grain takes part in
+        // one or a few collisions at one instant, a cradle's), for the cascade guard.
+        let mut instant = (f64::NAN, Vec::<(usize, u32)>::new());
+        let mut resolved = 0u64;
         while let Some(Reverse(c)) = pending.pop() {
             if c.va != self.version[c.a] || c.vb != self.version[c.b] {
                 continue;
             }
+            // A window can resolve many collisions (and, before the cascade guard, did so
+            // without end): the run stops here too when it is cancelled (SIGTERM, Ctrl-C),
+            // not only between windows (trial 8).
+            if resolved % CANCEL_EVERY == 0 && progress.is_cancelled() {
+                return Err(SimError::Cancelled);
+            }
+            resolved += 1;
             let (tc, a, b) = (c.t, c.a, c.b);
+            if tc != instant.0 {
+                instant.0 = tc;
+                instant.1.clear();
+            }
+            for g in [a, b] {
+                let n = match instant.1.iter_mut().find(|(h, _)| *h == g) {
+                    Some((_, n)) => {
+                        *n += 1;
+                        *n
+                    }
+                    None => {
+                        instant.1.push((g, 1));
+                        1
+                    }
+                };
+                if n > CASCADE_MAX {
+                    return Err(SimError::CollisionCascade {
+                        a: g,
+                        b: if g == a { b } else { a },
+                        t: tc,
+                        count: n,
+                        limit: CASCADE_MAX,
+                    });
+                }
+            }
             self.resolve(tc, a, b, hi)?;
             floor = floor.max(tc);
             self.version[a] += 1;
@@ -1268,6 +1328,45 @@ mod tests {
         SceneFile::parse(&text).unwrap().validate().unwrap()
     }
 
+    /// A cancelled run stops inside a window, at its next collision, not only between windows
+    /// (trial 8: a window that resolved collisions without end ignored SIGTERM). Windows with
+    /// no collision to resolve run as before; the strip's first window with one returns
+    /// `Cancelled`. Reference: the same strip uncancelled collides in that window.
+    #[test]
+    fn a_cancelled_run_stops_inside_a_window() {
+        let scene = strip(300, 0.2);
+        let cfg = scene.collision.expect("collisions on");
+        let make = || Dopri5::new(Dopri5Options::with_tolerances(1e-6, 1e-9));
+        let cancelled = Progress::new();
+        cancelled.cancel();
+        let mut world = World::new(&scene, &cfg, make).unwrap();
+        let mut sink = CollectSink::new(scene.count);
+        let mut t = 0.0;
+        let stopped_at = loop {
+            assert!(t < scene.duration, "the strip never collided");
+            let hi = (t + cfg.window_max).min(scene.duration);
+            match world.window(t, hi, &cancelled) {
+                Ok(()) => {
+                    world.hand_on(&mut sink);
+                    t = hi;
+                }
+                Err(SimError::Cancelled) => break t,
+                Err(e) => panic!("{e}"),
+            }
+        };
+        assert_eq!(world.tally.count(), 0, "no collision before the stop");
+        // Uncancelled, the same windows run and the stopping window resolves collisions.
+        let mut world = World::new(&scene, &cfg, make).unwrap();
+        let mut t = 0.0;
+        while t <= stopped_at {
+            let hi = (t + cfg.window_max).min(scene.duration);
+            world.window(t, hi, &Progress::new()).unwrap();
+            world.hand_on(&mut sink);
+            t = hi;
+        }
+        assert!(world.tally.count() > 0);
+    }
+
     /// The box a window reads from the dense copy of a grain's last step is the box its slot
     /// gives, bit for bit, for every grain in every window of a colliding strip; and the dense
     /// copy is used for most grain-windows (the reason it exists).
@@ -1294,7 +1393,7 @@ mod tests {
                 }
                 all += 1;
             }
-            world.window(t, hi).unwrap();
+            world.window(t, hi, &Progress::new()).unwrap();
             world.hand_on(&mut sink);
             t = hi;
         }
