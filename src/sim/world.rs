@@ -625,7 +625,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             // A window can resolve many collisions (and, before the cascade guard, did so
             // without end): the run stops here too when it is cancelled (SIGTERM, Ctrl-C),
             // not only between windows (trial 8).
-            if resolved % CANCEL_EVERY == 0 && progress.is_cancelled() {
+            if resolved.is_multiple_of(CANCEL_EVERY) && progress.is_cancelled() {
                 return Err(SimError::Cancelled);
             }
             resolved += 1;
