@@ -30,22 +30,8 @@ fn run(scene: &Path, out: &Path) -> Output {
     run_in(scene.parent().unwrap(), scene, out, None)
 }
 
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn ok(o: &Output) {
-    assert!(o.status.success(), "status {:?}: {}", o.status, stderr(o));
-}
-
-/// A refusal: exit status 1, one line, no panic.
-fn refused(o: &Output) -> String {
-    let err = stderr(o);
-    assert_eq!(o.status.code(), Some(1), "{err}");
-    assert!(!err.contains("panicked"), "{err}");
-    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
-    err
-}
+mod common;
+use common::cli::{ok, refused, stderr};
 
 const HEAD: &str = "duration = 0.3\n[flow]\nshear_velocity = 0.0429\ndepth = 0.05\n\
 [grains]\ndiameter = 0.006\ndensity = 1080.0\n[grains.release]\nschedule = \"list\"\n";

@@ -33,22 +33,8 @@ fn run(scene: &Path, out: &Path) -> Output {
     run_with(scene, out, None)
 }
 
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn ok(o: &Output) {
-    assert!(o.status.success(), "status {:?}: {}", o.status, stderr(o));
-}
-
-/// A refusal: exit status 1, one line, no panic.
-fn refused(o: &Output) -> String {
-    let err = stderr(o);
-    assert_eq!(o.status.code(), Some(1), "{err}");
-    assert!(!err.contains("panicked"), "{err}");
-    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
-    err
-}
+mod common;
+use common::cli::{ok, refused, stderr};
 
 fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     let p = dir.join(name);

@@ -263,3 +263,27 @@ pub mod bed {
         inside
     }
 }
+
+/// The command-line outputs of the trials' tests (`tests/trial7.rs`, `tests/trial8.rs`).
+pub mod cli {
+    use std::process::Output;
+
+    /// The output's stderr as text.
+    pub fn stderr(o: &Output) -> String {
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    }
+
+    /// Asserts a success.
+    pub fn ok(o: &Output) {
+        assert!(o.status.success(), "status {:?}: {}", o.status, stderr(o));
+    }
+
+    /// Asserts a refusal (exit status 1, one line, no panic) and returns its message.
+    pub fn refused(o: &Output) -> String {
+        let err = stderr(o);
+        assert_eq!(o.status.code(), Some(1), "{err}");
+        assert!(!err.contains("panicked"), "{err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+        err
+    }
+}
