@@ -17,13 +17,16 @@
 //! change is shared by a grain's three systems and by the grains of one size (`Arc`: the
 //! flight, the bed constants, the solver's and the method's options, the tolerances), and a
 //! grain's random stream is kept as its position ([`GrainSystem`]). The record's pieces keep 5
-//! coefficients inline ([`Path`]); the record and the hop buffers are sized to what they hold
-//! ([`Slot::commit`], `grain::clone_hops`), not to `Vec`'s minimum of 4, and the record starts
-//! at the checkpoint (the piece that ends there is dropped). Trajectory fields are boxed
+//! coefficients inline ([`Path`]); the record holds up to [`RECORD_INLINE`] pieces inline in
+//! the slot (a longer one moves to the heap until the commit shrinks it back: until 18 Dec it
+//! was a `Vec` grown by one piece and shrunk back at nearly every window crossing), the hop
+//! buffers are sized to what they hold (`grain::clone_hops`), not to `Vec`'s minimum of 4, and
+//! the record starts at the checkpoint (the piece that ends there is dropped). Trajectory fields are boxed
 //! ([`Samples`]), for the scenes that ask for them.
 //! Measured on the 3 000-grain strip (`tests/memory.rs`, heap per grain at the peak): 9.3 kB
-//! at d7d4133, 3.46 kB at 80cf5c3, 2.71 kB at 4b78726, 2.47 kB now over the set-up (0.001 s);
-//! 3.85 kB at 80cf5c3, 3.03 kB at 4b78726, 2.59 kB now over 0.2 s (hops and collisions). A
+//! at d7d4133, 3.46 kB at 80cf5c3, 2.71 kB at 4b78726, 2.47 kB at 6e0645a, 2.52 kB now over the set-up (0.001 s;
+//! the record inline, three pieces in every slot);
+//! 3.85 kB at 80cf5c3, 3.03 kB at 4b78726, 2.59 kB at 6e0645a, 2.53 kB now over 0.2 s (hops and collisions). A
 //! solver is 464 B inline (552 B at 80cf5c3).
 
 use super::grain::{GrainSystem, HopRecord};
