@@ -13,7 +13,7 @@
 //! 1−α/2}`, which corrects both the `n − 1` divisor and the t quantile the bootstrap leaves
 //! out. Its coverage of the mean over 1 000 synthetic ensembles is measured in
 //! `tests/sweep.rs` (the numbers are in `docs/model.md` §11). At n = 2 and 3 the resamples
-//! have too few distinct values for any bootstrap interval to be honest: [`interval`] gives
+//! have too few distinct values for any bootstrap interval to be honest: [`Bootstrap::interval`] gives
 //! none below [`MIN_REPLICATES`].
 
 use rand::{RngExt, SeedableRng};

@@ -372,7 +372,7 @@ impl SceneFile {
     /// Parses TOML text. A value of the wrong type (a negative or fractional integer, a string
     /// for a number, an unknown choice) is refused by the TOML deserialiser; its message is
     /// given with the field's dotted name and the value as written, and, for the integer,
-    /// boolean and choice keys, what is allowed ([`typed_field_error`]).
+    /// boolean and choice keys, what is allowed (`typed_field_error`).
     pub fn parse(text: &str) -> Result<Self, SceneError> {
         toml::from_str(text).map_err(|e| {
             if let Some(err) = e
