@@ -705,6 +705,7 @@ fn sweep_check_needs_no_output_directory() {
 /// refuse a misspelt `--fit` before queueing), are exactly the statistic columns of the
 /// `runs.csv` that merging the runs writes: for a sweep of one grain without collisions and
 /// for one of many grains with them (its `collisions.*` columns). Reference: the merged file.
+/// (Four points, two D* by two T*: the check also refuses a design no fit can be made on.)
 #[test]
 fn the_prospective_columns_are_the_merged_runs_columns() {
     use saltation::studies::merge::{check_fits, prospective_columns};
@@ -717,7 +718,7 @@ fn the_prospective_columns_are_the_merged_runs_columns() {
         std::fs::write(
             &file,
             format!(
-                "base = {:?}\nseeds = 2\n[axes]\nduration = [{duration}]\nt_star = [2, 5]\n",
+                "base = {:?}\nseeds = 2\n[axes]\nduration = [{duration}]\n\"grains.diameter\" = [0.004, 0.006]\nt_star = [2, 5]\n",
                 scenes().join(base).to_str().unwrap()
             ),
         )
@@ -736,7 +737,7 @@ fn the_prospective_columns_are_the_merged_runs_columns() {
         assert!(
             !header[..header.len() - prospective.len()]
                 .iter()
-                .any(|c| c.contains('.')),
+                .any(|c| prospective.iter().any(|p| p == c)),
             "{name}: {header:?}"
         );
         assert_eq!(

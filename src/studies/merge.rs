@@ -26,6 +26,7 @@ use super::sweep::{run_dir, Failure, Sweep};
 use crate::analysis::bootstrap::{self, Bootstrap, PowerLawIntervals};
 use crate::analysis::FitError;
 use crate::io::{OutputError, OutputSet};
+use crate::scene::SceneFile;
 
 /// The files `saltation merge` writes (merged into the sweep's directory).
 pub const MERGE_FILES: &[&str] = &["runs.csv", "points.csv", "fits.json"];
@@ -79,6 +80,17 @@ pub enum MergeError {
         "--fit {0}: not a statistic of the runs (a column of runs.csv, e.g. stats.sh_over_d.mean)"
     )]
     UnknownStatistic(String),
+    /// `--fit` names a statistic of the sweep's runs that none of its successful runs has:
+    /// the runs that would have it all failed.
+    #[error("--fit {what}: no successful run has this statistic ({failed} of the {total} runs failed: see their failure.json)")]
+    NoRunWith {
+        /// The statistic.
+        what: String,
+        /// Failed runs.
+        failed: usize,
+        /// All runs.
+        total: usize,
+    },
     /// A fit could not be made.
     #[error("--fit {what}")]
     Fit {
@@ -180,17 +192,27 @@ fn list(ids: &[String]) -> String {
 /// running ([`crate::io::RunSummary::before_running`]) has the fields of every summary of
 /// that point's runs. By section, sorted within it, the union over the points (as `merge`).
 pub fn prospective_columns(sweep: &Sweep) -> Result<Vec<String>, MergeError> {
+    let scenes: Vec<SceneFile> = sweep.points.iter().map(|p| p.scene.clone()).collect();
+    Ok(prospective(&scenes)?.0)
+}
+
+/// The statistic columns and each point's `(D*, T*)` of runs of `scenes` (one a point), known
+/// before running ([`prospective_columns`]).
+/// The statistic columns, and each point's `(D*, T*)`.
+type Prospective = (Vec<String>, Vec<(f64, f64)>);
+
+fn prospective(scenes: &[SceneFile]) -> Result<Prospective, MergeError> {
     let mut names: Vec<BTreeSet<String>> = vec![BTreeSet::new(); SECTIONS.len()];
-    for p in &sweep.points {
-        let scene = p.scene.clone().validate().map_err(|e| MergeError::Read {
-            path: PathBuf::from(format!("sweep point {}", p.index)),
-            reason: e.to_string(),
-        })?;
+    let mut design = Vec::new();
+    for (i, file) in scenes.iter().enumerate() {
+        let at = |e: String| MergeError::Read {
+            path: PathBuf::from(format!("sweep point {i}")),
+            reason: e,
+        };
+        let scene = file.clone().validate().map_err(|e| at(e.to_string()))?;
         let summary = crate::io::RunSummary::before_running(&scene);
-        let v = serde_json::to_value(&summary).map_err(|e| MergeError::Read {
-            path: PathBuf::from(format!("sweep point {}", p.index)),
-            reason: e.to_string(),
-        })?;
+        design.push((summary.numbers.d_star, summary.numbers.t_star));
+        let v = serde_json::to_value(&summary).map_err(|e| at(e.to_string()))?;
         for (k, sec) in SECTIONS.iter().enumerate() {
             let mut out = Vec::new();
             flatten(sec, &v[*sec], &mut out);
@@ -202,18 +224,34 @@ pub fn prospective_columns(sweep: &Sweep) -> Result<Vec<String>, MergeError> {
             );
         }
     }
-    Ok(names.into_iter().flatten().collect())
+    Ok((names.into_iter().flatten().collect(), design))
 }
 
 /// Checks `fits` against the statistics `sweep`'s runs will have ([`prospective_columns`]),
 /// before they exist: a job script checks its merge options so before it queues the runs,
 /// instead of finding a misspelt `--fit` in the merge job's log after every run (trial 6).
+///
+/// The fit's design is checked too: its points' D* and T* are known before running, so a sweep
+/// of fewer than 4 points, or whose D* and T* do not each take two values independently (one
+/// grain size, say), is refused here as the merge would refuse it after every run (trial 9).
+/// What only the runs can tell (a statistic that is zero, or not positive, at some point; runs
+/// that fail) is not.
 pub fn check_fits(sweep: &Sweep, fits: &[String]) -> Result<(), MergeError> {
-    let columns = prospective_columns(sweep)?;
-    match fits.iter().find(|f| !columns.contains(f)) {
-        Some(f) => Err(MergeError::UnknownStatistic(f.clone())),
-        None => Ok(()),
+    let scenes: Vec<SceneFile> = sweep.points.iter().map(|p| p.scene.clone()).collect();
+    let (columns, design) = prospective(&scenes)?;
+    if let Some(f) = fits.iter().find(|f| !columns.contains(f)) {
+        return Err(MergeError::UnknownStatistic(f.clone()));
     }
+    if let Some(f) = fits.first() {
+        let (d, t): (Vec<f64>, Vec<f64>) = design.into_iter().unzip();
+        crate::analysis::fit_power_law(&d, &t, &vec![1.0; d.len()]).map_err(|source| {
+            MergeError::Fit {
+                what: f.clone(),
+                source,
+            }
+        })?;
+    }
+    Ok(())
 }
 
 /// Merges the sweep in `dir`: writes `runs.csv`, `points.csv` and (with `fits`) `fits.json`
@@ -440,6 +478,23 @@ pub fn merge(dir: &Path, fits: &[String], boot: &Bootstrap) -> Result<Merged, Me
     let mut fit_rows = Vec::new();
     for stat in fits {
         if !columns.contains(stat) {
+            // A statistic of these points' runs that no successful run has (every run that
+            // would have it failed) is named as such, not as unknown (trial 9).
+            let scenes: Option<Vec<SceneFile>> = points
+                .iter()
+                .map(|p| serde_json::from_value(p["scene"].clone()).ok())
+                .collect();
+            let known = scenes
+                .and_then(|s| prospective(&s).ok())
+                .is_some_and(|(c, _)| c.contains(stat));
+            if known {
+                let failed = rows.iter().filter(|r| r.stats.is_err()).count();
+                return Err(MergeError::NoRunWith {
+                    what: stat.clone(),
+                    failed,
+                    total: rows.len(),
+                });
+            }
             return Err(MergeError::UnknownStatistic(stat.clone()));
         }
         let (mut d, mut t, mut y) = (Vec::new(), Vec::new(), Vec::new());
