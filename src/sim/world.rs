@@ -43,7 +43,9 @@
 //! back and takes exactly the steps it takes alone.
 
 use std::cmp::{Ordering, Reverse};
-use std::collections::{BinaryHeap, HashMap, HashSet};
+use std::collections::BinaryHeap;
+
+use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -283,8 +285,8 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             scene,
             cfg: *cfg,
             slots,
-            excluded: HashSet::new(),
-            last_contact: HashMap::new(),
+            excluded: HashSet::default(),
+            last_contact: HashMap::default(),
             collisions: Vec::new(),
             tally: CollisionTally::default(),
             hops_out: 0,
