@@ -7,8 +7,13 @@ import subprocess
 import sys
 import time
 
+# The child restores Python's own SIGINT handler first: a process started in the background by
+# a shell without job control (`(cmd &)`, as a CI script may be) inherits SIGINT ignored, and
+# Python keeps an inherited SIG_IGN, so the signal would never reach the run (seen 18 Dec: the
+# run then finished, exit 0). What is tested is the bindings' response to Python's handler.
 CHILD = r"""
-import sys, time, saltation
+import signal, sys, time, saltation
+signal.signal(signal.SIGINT, signal.default_int_handler)
 scene = saltation.Scene.from_toml(sys.argv[1]).with_(
     {"duration": 10000.0, "collision.beta_max": 1.0})
 print("running", flush=True)
@@ -28,7 +33,7 @@ def test_sigint_ends_a_long_run_within_a_second_and_leaves_no_output(root, tmp_p
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         assert p.stdout.readline().strip() == "running"
-        time.sleep(1.5)  # well inside the run (30 grains x 10^4 s: about a minute)
+        time.sleep(1.5)  # well inside the run (30 grains x 10^4 s: about 15 s on 18 Dec)
         assert p.poll() is None
         sent = time.time()
         p.send_signal(signal.SIGINT)
