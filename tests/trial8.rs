@@ -34,27 +34,12 @@ fn run(scene: &Path, out: &Path) -> Output {
 }
 
 mod common;
-use common::cli::{ok, refused, stderr};
+use common::cli::{ok, refused, rows, stderr};
 
 fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     let p = dir.join(name);
     std::fs::write(&p, text).unwrap();
     p
-}
-
-/// A CSV file as rows of (column → cell).
-fn rows(path: &Path) -> Vec<HashMap<String, String>> {
-    let mut r = csv::Reader::from_path(path).unwrap();
-    let head: Vec<String> = r.headers().unwrap().iter().map(str::to_string).collect();
-    r.records()
-        .map(|rec| {
-            let rec = rec.unwrap();
-            head.iter()
-                .cloned()
-                .zip(rec.iter().map(str::to_string))
-                .collect()
-        })
-        .collect()
 }
 
 fn f(r: &HashMap<String, String>, k: &str) -> f64 {

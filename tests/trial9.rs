@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 mod common;
-use common::cli::{ok, refused, stderr};
+use common::cli::{ok, refused, rows, stderr};
 
 fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_saltation"))
@@ -32,21 +32,6 @@ fn s(p: &Path) -> &str {
 
 fn run(scene: &Path, out: &Path) -> Output {
     saltation(&["run", s(scene), "--out", s(out)])
-}
-
-/// A CSV file as rows of (column → cell).
-fn rows(path: &Path) -> Vec<HashMap<String, String>> {
-    let mut r = csv::Reader::from_path(path).unwrap();
-    let head: Vec<String> = r.headers().unwrap().iter().map(str::to_string).collect();
-    r.records()
-        .map(|rec| {
-            let rec = rec.unwrap();
-            head.iter()
-                .cloned()
-                .zip(rec.iter().map(str::to_string))
-                .collect()
-        })
-        .collect()
 }
 
 /// The statistic columns of a merged sweep's `runs.csv` (after `error`).
@@ -796,21 +781,7 @@ fn weak_geometric_stacks_stop_as_a_collapse_and_leave_the_previous_set() {
                 "{err}"
             );
             fired += 1;
-            for (p, b) in &before {
-                assert_eq!(&std::fs::read(p).unwrap(), b, "{} changed", p.display());
-            }
-            assert_eq!(std::fs::read_dir(&out).unwrap().count(), before.len());
-            let staging = std::fs::read_dir(d)
-                .unwrap()
-                .filter(|e| {
-                    e.as_ref()
-                        .unwrap()
-                        .file_name()
-                        .to_string_lossy()
-                        .contains("staging")
-                })
-                .count();
-            assert_eq!(staging, 0);
+            assert_left_as_it_was(&out, d, &before);
             // The paper response of the same stack runs.
             let p = write(
                 d,
@@ -902,17 +873,24 @@ fn sigterm_inside_a_one_second_window_leaves_the_previous_set() {
         "finished before the signal"
     );
     let t0 = std::time::Instant::now();
-    unsafe_kill(child.id());
+    sigterm(child.id());
     let o = child.wait_with_output().unwrap();
     let waited = t0.elapsed().as_secs_f64();
     assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
     assert!(stderr(&o).contains("interrupted"), "{}", stderr(&o));
     assert!(waited < 3.0, "stopped {waited} s after SIGTERM");
-    for (p, b) in &before {
+    assert_left_as_it_was(&out, d, &before);
+}
+
+/// SIGTERM to one process by its id (the `kill` command, as the trials do not link libc).
+/// `out` holds exactly the files of `before`, byte for byte, and no staging folder is left in
+/// `parent` (a failed or interrupted run leaves the previous set as it was).
+fn assert_left_as_it_was(out: &Path, parent: &Path, before: &[(PathBuf, Vec<u8>)]) {
+    for (p, b) in before {
         assert_eq!(&std::fs::read(p).unwrap(), b, "{} changed", p.display());
     }
-    assert_eq!(std::fs::read_dir(&out).unwrap().count(), before.len());
-    let staging = std::fs::read_dir(d)
+    assert_eq!(std::fs::read_dir(out).unwrap().count(), before.len());
+    let staging = std::fs::read_dir(parent)
         .unwrap()
         .filter(|e| {
             e.as_ref()
@@ -925,8 +903,8 @@ fn sigterm_inside_a_one_second_window_leaves_the_previous_set() {
     assert_eq!(staging, 0);
 }
 
-/// SIGTERM to one process by its id (the `kill` command, as the trials do not link libc).
-fn unsafe_kill(pid: u32) {
+/// Sends SIGTERM to `pid` (by `kill`).
+fn sigterm(pid: u32) {
     let st = Command::new("kill")
         .args(["-TERM", &pid.to_string()])
         .status()

@@ -266,7 +266,24 @@ pub mod bed {
 
 /// The command-line outputs of the trials' tests (`tests/trial7.rs`, `tests/trial8.rs`).
 pub mod cli {
+    use std::collections::HashMap;
+    use std::path::Path;
     use std::process::Output;
+
+    /// A CSV file as rows of (column → cell).
+    pub fn rows(path: &Path) -> Vec<HashMap<String, String>> {
+        let mut r = csv::Reader::from_path(path).unwrap();
+        let head: Vec<String> = r.headers().unwrap().iter().map(str::to_string).collect();
+        r.records()
+            .map(|rec| {
+                let rec = rec.unwrap();
+                head.iter()
+                    .cloned()
+                    .zip(rec.iter().map(str::to_string))
+                    .collect()
+            })
+            .collect()
+    }
 
     /// The output's stderr as text.
     pub fn stderr(o: &Output) -> String {
