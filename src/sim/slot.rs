@@ -363,14 +363,11 @@ impl<I: Integrator<GrainSystem> + Clone> Slot<I> {
         });
     }
 
-    /// Appends `p` to the record, growing it by one piece when it is full. Memory (issue 12):
-    /// `Vec::push` grows a record of one piece to four (512 B), where a grain's record mostly
-    /// holds two or three (the piece that ends at the checkpoint and the steps after it); the
-    /// record's length is bounded over a run, so it grows a few times per grain, not per step.
+    /// Appends `p` to the record. Past [`RECORD_INLINE`] pieces (a window with an impact or a
+    /// collision) it moves to the heap, growing as `SmallVec` does, and the commit shrinks it
+    /// back ([`Slot::commit`]). (While the record was a `Vec`, it grew by exactly one piece at a
+    /// time to save memory, a realloc per piece past its room.)
     fn push_piece(&mut self, p: Piece) {
-        if self.record.len() == self.record.capacity() {
-            self.record.reserve_exact(1);
-        }
         self.record.push(p);
     }
 
