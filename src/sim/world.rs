@@ -444,13 +444,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
          -> Result<bool, SimError> {
             let mut handoff = false;
             if let (Some(prev), Some(keep)) = (pending, keep_until) {
-                if all || *m {
-                    // `reach` is `live.t_final()`, or infinite once the grain has ended.
-                    s.commit(prev, *r < keep, local);
-                    *m = false;
-                    let samples = s.samples.as_ref().is_some_and(|m| !m.trajectory.is_empty());
-                    handoff = !s.hops.is_empty() || samples;
-                }
+                handoff = commit_grain(s, m, *r, prev, keep, all, local);
             }
             if *r < hi {
                 s.advance(hi, local)
@@ -1107,15 +1101,10 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             .zip(self.reach.par_iter())
             .enumerate()
             .with_min_len(256)
-            .filter(|(_, ((_, m), _))| all || **m)
             .map_init(
                 || LocalSpares::new(spares),
                 |local, (i, ((s, m), r))| {
-                    // `reach` is `live.t_final()`, or infinite once the grain has ended.
-                    s.commit(hi, *r < keep_until, local);
-                    *m = false;
-                    let samples = s.samples.as_ref().is_some_and(|m| !m.trajectory.is_empty());
-                    (!s.hops.is_empty() || samples).then_some(i)
+                    commit_grain(s, m, *r, hi, keep_until, all, local).then_some(i)
                 },
             )
             .flatten()
@@ -1199,6 +1188,28 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         }
         Ok(self.tally.stats(lifetime, self.windows))
     }
+}
+
+/// One grain's part of the commit of the window ending at `hi` ([`Slot::commit`]), if it has
+/// any (it `moved` since the last, or trajectory samples are written: `all`); `true` if it then
+/// has records to hand on. `reach` is the grain's [`reach`] (`live.t_final()`, infinite once
+/// it has ended): it keeps its next checkpoint's box if it will step before `keep_until`.
+fn commit_grain<I: Integrator<GrainSystem> + Clone>(
+    s: &mut Slot<I>,
+    moved: &mut bool,
+    reach: f64,
+    hi: f64,
+    keep_until: f64,
+    all: bool,
+    local: &mut LocalSpares<'_, I>,
+) -> bool {
+    if !(all || *moved) {
+        return false;
+    }
+    s.commit(hi, reach < keep_until, local);
+    *moved = false;
+    let samples = s.samples.as_ref().is_some_and(|m| !m.trajectory.is_empty());
+    !s.hops.is_empty() || samples
 }
 
 /// Grain `g`'s box in the window `[lo, hi]`: [`Slot::swept_box`], read from its [`Hot`] copy
