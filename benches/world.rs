@@ -7,6 +7,9 @@
 //! the outputs must be equal), and the slope of log(time) against log(N) over N = 300 … 30 000 is printed at the
 //! end with PASS or FAIL against issue 12's goal of at most 1.05.
 //!
+//! At N = 30 000 the same grains spread 15 × farther apart (no contact in 0.2 s) are run with
+//! collisions on and off too: the windows' bookkeeping alone.
+//!
 //! The peak resident memory of each N run as `saltation run` makes it (the scene's TOML parsed,
 //! records streamed into the output files; a child process per run) is printed too, and at
 //! N = 30 000 × 1 s against the goal of at most 100 MB (MB = 2²⁰ B here).
@@ -23,6 +26,13 @@ const SIMULATED: f64 = 0.2;
 
 /// The dense scene with `n` grains.
 fn dense_scene(n: usize) -> Scene {
+    spaced_scene(n, 1.0)
+}
+
+/// The dense scene's grains with their x spacing multiplied by `spread` (`spread = 15`: no
+/// two grains ever meet in 0.2 s, so a run with collisions on does only the windows'
+/// bookkeeping: boxes, checkpoints, commits, the sort and sweep).
+fn spaced_scene(n: usize, spread: f64) -> Scene {
     let d = 0.006;
     let mut file = SceneFile::parse(
         r#"duration = 0.2
@@ -47,7 +57,7 @@ beta_max = 1.0
         (0..n)
             .map(|i| ReleaseEntry {
                 t: 0.0,
-                x: (i / 3) as f64 * 3.0 * d + (i % 3) as f64 * d,
+                x: ((i / 3) as f64 * 3.0 * d + (i % 3) as f64 * d) * spread,
                 height: heights[i % 3],
                 u: None,
                 w: None,
@@ -143,6 +153,21 @@ fn bench(c: &mut Criterion) {
             per(once_off),
         );
         drop(out);
+        if n == 30_000 {
+            // What the windows cost with no contact at all: the same grains 15 × farther
+            // apart (docs/model.md §5.2).
+            let sparse = spaced_scene(n, 15.0);
+            let (on, out) = timed(&sparse, threads);
+            let mut free = sparse.clone();
+            free.collision = None;
+            let (off, _) = timed(&free, threads);
+            eprintln!(
+                "bookkeeping N = {n}, spread 15 x ({} collisions): {on:.3} s on, {off:.3} s off; \
+                 on/off = {:.2}",
+                out.stats.count,
+                on / off
+            );
+        }
         // Issue 12's goal is at N = 30 000 × 1 s: that run too.
         let mut long = s.clone();
         long.file.duration = Some(1.0);
