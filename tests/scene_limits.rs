@@ -210,12 +210,12 @@ fn work_beyond_the_bounds_is_refused_with_its_estimate() {
     ));
     assert_eq!(field, "output.dt_out");
     assert!(msg.contains("1.000e8 trajectory samples"), "{msg}");
-    // 2·10⁵ grains with collisions: 8.4 kB each is 1.68 GB, above 1 GiB (1.07 GB).
+    // Grains with collisions: 3 kB each, above 1 GiB (1.07 GB) past 3.6·10⁵.
     let (field, msg) = refused(&format!(
-        "duration = 1.0\n{FLOW}[grains]\ncount = 200000\n[grains.release]\ninterval = 0.1\n[collision]\nmodel = \"paper\"\n"
+        "duration = 1.0\n{FLOW}[grains]\ncount = 400000\n[grains.release]\ninterval = 0.1\n[collision]\nmodel = \"paper\"\n"
     ));
     assert_eq!(field, "grains.count");
-    assert!(msg.contains("1.68 GB") && msg.contains("1.07 GB"), "{msg}");
+    assert!(msg.contains("1.20 GB") && msg.contains("1.07 GB"), "{msg}");
     let max = (limits::WORLD_BYTES_MAX / limits::WORLD_BYTES_PER_GRAIN).floor();
     assert!(msg.contains(&format!("at most {max} grains")), "{msg}");
 }

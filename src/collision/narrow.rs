@@ -67,6 +67,12 @@ pub fn earliest_contact(
         let (pa, _, pb, _) = states(prev_t, false);
         gap(pa, pb, da, db)
     };
+    // The rate at which the centres part, `Δp·Δv` (positive: separating), at a time.
+    let parting = |st: PairState| {
+        let (pa, va, pb, vb) = st;
+        (pb[0] - pa[0]) * (vb[0] - va[0]) + (pb[1] - pa[1]) * (vb[1] - va[1])
+    };
+    let mut prev_c = parting(states(prev_t, false));
     if prev_g > 0.0 {
         separated = true;
     } else if !excluded {
@@ -124,9 +130,54 @@ pub fn earliest_contact(
                     gap(pa, pb, da, db)
                 };
                 if !separated {
+                    let c = parting(states(s, false));
                     if g > 0.0 {
                         separated = true;
+                    } else if prev_c > 0.0 && c <= 0.0 {
+                        // An excluded pair that stopped parting between two samples: the gap
+                        // is largest where `Δp·Δv` = 0. Light grains that drag turns round
+                        // within microseconds part by nanometres for as long, which the
+                        // samples, spaced for a quarter diameter of relative motion, step
+                        // over: the pair stayed excluded and passed through each other
+                        // (trial 11). Read the gap at that time: apart there, the pair has
+                        // separated, and its next contact is searched from there.
+                        let parting_at = |t: f64| parting(states(t, false));
+                        let tol = 1e-13 * (s.abs() + 1.0);
+                        let (_, t_m) = anderson_bjorck(
+                            parting_at,
+                            prev_t,
+                            s,
+                            prev_c,
+                            c,
+                            1.0,
+                            tol,
+                            MAX_ITERATIONS,
+                        );
+                        let g_m = {
+                            let (pa, _, pb, _) = states(t_m, false);
+                            gap(pa, pb, da, db)
+                        };
+                        if g_m > 0.0 {
+                            separated = true;
+                            // The search goes on from the widest point: the contact, if the
+                            // pair closes again, lies between it and `s`.
+                            if g <= 0.0 {
+                                let tol = 1e-13 * (s.abs() + 1.0);
+                                let (_, t_contact) = anderson_bjorck(
+                                    gap_at,
+                                    t_m,
+                                    s,
+                                    g_m,
+                                    g,
+                                    1.0,
+                                    tol,
+                                    MAX_ITERATIONS,
+                                );
+                                return Some(t_contact);
+                            }
+                        }
                     }
+                    prev_c = c;
                 } else if prev_g > 0.0 && g <= 0.0 {
                     let tol = 1e-13 * (s.abs() + 1.0);
                     let (_, t_contact) =

@@ -128,7 +128,7 @@ pub struct GrainsSection {
     /// the listed grains). Grains do not see each other unless a collision model is selected.
     /// Range [1, 10⁶] ([`limits::GRAINS_COUNT_MAX`]); with a collision model the world's memory
     /// estimate (count × [`limits::WORLD_BYTES_PER_GRAIN`], measured) must stay below
-    /// [`limits::WORLD_BYTES_MAX`] (1 GiB, about 1.3·10⁵ grains).
+    /// [`limits::WORLD_BYTES_MAX`] (1 GiB, about 3.6·10⁵ grains).
     pub count: Option<usize>,
     /// `[grains.release]`.
     #[serde(default)]

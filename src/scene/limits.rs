@@ -59,16 +59,21 @@ pub const GRAIN_SECONDS_MAX: f64 = 1.0e6;
 /// about 0.3 µs a step (one grain, RK4) 10⁹ steps are some minutes; the paper's scene at
 /// the default dt = 1e-4 s needs 3·10⁶.
 pub const FIXED_STEPS_MAX: f64 = 1.0e9;
-/// Trajectory samples kept in memory (grains × duration / dt_out): 2·10⁷ samples of 48 B
-/// are about 1 GB.
+/// Trajectory samples of a run (grains × duration / dt_out): 2·10⁷ samples are about 2 GB
+/// of `trajectories.csv` (about 95 B a row). They are streamed to the file as the run goes
+/// (docs/model.md §3.6), so the bound is on the output's size, not on memory (until trial
+/// 11, 18 Dec, its message still said "~1 GB in memory", from when samples were held).
 pub const TRAJECTORY_SAMPLES_MAX: f64 = 2.0e7;
-/// Memory of the many-grain world per grain (bytes), measured: the paper scene with 999
-/// and 9999 grains for 0.05 s (`/usr/bin/time -v saltation run`, 13.6 MB and 89.4 MB
-/// maximum resident set) gives 8.4 kB a grain (each grain holds about three solver clones
-/// and its records).
-pub const WORLD_BYTES_PER_GRAIN: f64 = 8.4e3;
-/// Largest memory estimate of a world with collisions (bytes): 1 GiB, about 1.3·10⁵
-/// grains (10⁶ grains grew past 6 GB).
+/// Bytes of `trajectories.csv` per sample, measured (for the message of
+/// [`TRAJECTORY_SAMPLES_MAX`]).
+pub const TRAJECTORY_BYTES_PER_SAMPLE: f64 = 95.0;
+/// Memory of the many-grain world per grain (bytes), measured: the dense strip of
+/// `benches/world.rs` with 10⁵ grains for 10 s peaks at 286 MB (`/usr/bin/time`, 18 Dec
+/// 2026: 2.9 kB a grain; 91 MB at 30 000 grains × 1 s), and the README gives about 3 kB.
+/// Until trial 11 (18 Dec) 8.4 kB, measured on 13 Dec before the grains' memory was cut.
+pub const WORLD_BYTES_PER_GRAIN: f64 = 3.0e3;
+/// Largest memory estimate of a world with collisions (bytes): 1 GiB, about 3.6·10⁵
+/// grains (10⁶ grains grew past 6 GB at the memory of 13 Dec).
 pub const WORLD_BYTES_MAX: f64 = 1024.0 * 1024.0 * 1024.0;
 
 // Ranges of the remaining fields (each used by its field's doc and by the validator).

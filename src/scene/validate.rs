@@ -1341,7 +1341,7 @@ fn check_releases(scene: &Scene, f: ReleaseFields) -> Result<(), SceneError> {
                     f.height,
                     r.height,
                     &format!(
-                        "{}the grain's top (crest level + D + height·D = {top:.6} m) must be below the water surface (flow.depth = {h} m): height < {max:.6} (in D = {d} m)",
+                        "{}the grain's top (crest level + D + height·D = {top} m) must be below the water surface (flow.depth = {h} m): height < {max} (in D = {d} m)",
                         which(i)
                     ),
                 ));
@@ -1591,8 +1591,9 @@ fn check_work(scene: &Scene) -> Result<(), SceneError> {
                 "output.dt_out",
                 dt_out,
                 &format!(
-                    "grains.count × duration / dt_out = {samples:.3e} trajectory samples exceeds {:e} (~1 GB in memory); raise dt_out or lower duration or grains.count",
-                    limits::TRAJECTORY_SAMPLES_MAX
+                    "grains.count × duration / dt_out = {samples:.3e} trajectory samples exceeds {:e} (about {:.0} GB of trajectories.csv); raise dt_out or lower duration or grains.count",
+                    limits::TRAJECTORY_SAMPLES_MAX,
+                    samples * limits::TRAJECTORY_BYTES_PER_SAMPLE / 1e9
                 ),
             ));
         }
