@@ -40,7 +40,7 @@ else:
     fig, ax = plt.subplots(figsize=(6, 3.5))
     ax.plot(t, sh_mm, color="0.6", lw=0.8)
     ax.plot(t[counted], sh_mm[counted], "o", label="counted hops")
-    ax.plot(t[~counted], sh_mm[~counted], "o", mfc="none", label="not counted (first two)")
+    ax.plot(t[~counted], sh_mm[~counted], "o", mfc="none", label="not counted (the first three: hop < 3)")
     ax.set_xlabel("take-off time t (s)")
     ax.set_ylabel("saltation height SH (mm)")
     ax.set_title("Run C-3, one grain, seed 1")

@@ -186,7 +186,7 @@ enum Command {
         /// The multiplicative velocity noise, if known (default: estimated from the k factors).
         #[arg(long, allow_negative_numbers = true)]
         noise: Option<f64>,
-        /// Bootstrap resamples of the 95 % intervals (0: none).
+        /// Bootstrap resamples of the 95 % intervals: 0 (none) or 100 … 100 000.
         #[arg(long, allow_negative_numbers = true, default_value_t = 1000)]
         resamples: usize,
         /// Seed of the bootstrap and of the corrected fit's simulation.
@@ -376,8 +376,9 @@ impl std::error::Error for Interrupted {}
 
 /// What the SIGINT/SIGTERM handler must know.
 struct SignalState {
-    /// The staging directory of the set being written: removed on a signal.
-    staging: Option<PathBuf>,
+    /// The set being written: its staging directory (and the directories made for it)
+    /// removed on a signal.
+    staging: Option<saltation::io::Abandon>,
     /// A simulation that stops by itself when cancelled (`run`): the first signal cancels it
     /// and the main thread cleans up; a second one exits at once.
     cooperative: Option<Arc<Progress>>,
@@ -413,8 +414,9 @@ fn on_signal() {
         return;
     }
     match s.staging.take() {
-        Some(dir) => {
-            remove_tree(&dir);
+        Some(set) => {
+            remove_tree(set.staging());
+            set.remove_created();
             eprintln!("saltation: interrupted; the output directory was left as it was");
         }
         None => eprintln!("saltation: interrupted"),
@@ -446,7 +448,7 @@ impl Staged {
     ) -> anyhow::Result<Self> {
         let mut s = signal_state();
         let set = make()?;
-        s.staging = Some(set.dir().to_path_buf());
+        s.staging = Some(set.abandon());
         Ok(Self(Some(set)))
     }
 
@@ -583,11 +585,16 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     anyhow::bail!("--noise = {x}: must be a number in [0, 0.5]");
                 }
             }
-            if resamples > saltation::analysis::bootstrap::RESAMPLES_MAX {
-                anyhow::bail!(
-                    "--resamples = {resamples}: must be in [0, {}]",
-                    saltation::analysis::bootstrap::RESAMPLES_MAX
-                );
+            {
+                use saltation::analysis::bootstrap::{RESAMPLES_MAX, RESAMPLES_MIN};
+                // 0: no intervals; else as `merge` (trial 10: 1 resample printed a
+                // zero-width "95 %" interval that excluded its own estimate).
+                if resamples != 0 && !(RESAMPLES_MIN..=RESAMPLES_MAX).contains(&resamples) {
+                    anyhow::bail!(
+                        "--resamples = {resamples}: must be 0 (no intervals) or in \
+                         [{RESAMPLES_MIN}, {RESAMPLES_MAX}]"
+                    );
+                }
             }
             let mut opts = cal::Options::new(k_threshold, 9.81);
             opts.method = if method == "naive" {

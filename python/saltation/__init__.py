@@ -135,10 +135,14 @@ class Scene:
         switches grain–grain collisions off) and ``t_star`` sets u* = u*c √(1 + T*) from the
         grain's own critical shear velocity. Values in SI units. Raises :class:`SceneError`
         naming the field for a bad value (nothing is changed)."""
+        if keys is not None and not isinstance(keys, Mapping):
+            raise TypeError("with_ takes a mapping of dotted keys to values (or keyword "
+                            f"arguments), not {type(keys).__name__}")
         items = list((keys or {}).items()) + list(more.items())
-        for k, _ in items:
+        for k, v in items:
             if not isinstance(k, str):
                 raise TypeError(f"scene keys are dotted strings, not {type(k).__name__}")
+            _scene_ints(k, v)
         return Scene(_native.scene_with(self._toml, items))
 
     def to_toml(self) -> str:
@@ -158,8 +162,13 @@ class Scene:
         return json.loads(_native.scene_numbers(self._toml))
 
     def write(self, path: PathLike) -> None:
-        """Writes :meth:`to_toml` to ``path``."""
-        Path(os.fspath(path)).write_text(self._toml, encoding="utf-8")
+        """Writes :meth:`to_toml` to ``path``. Raises :class:`OutputError` if it cannot be
+        written (a directory, a missing folder, a path under a file)."""
+        try:
+            Path(os.fspath(path)).write_text(self._toml, encoding="utf-8")
+        except OSError as e:
+            raise OutputError(f"{os.fspath(path)}: cannot write the scene: {e.strerror or e}") \
+                from e
 
     def __eq__(self, other: object) -> bool:
         return isinstance(other, Scene) and other._toml == self._toml
@@ -249,10 +258,7 @@ def run(scene: Union[Scene, PathLike, str], seed: Optional[int] = None,
     :class:`IntegrationError`, :class:`RunawayError`."""
     if not isinstance(scene, Scene):
         scene = Scene.from_toml(scene)
-    if seed is not None and (not isinstance(seed, int) or isinstance(seed, bool)
-                             or not 0 <= seed < 2**64):
-        raise ArgumentError(f"seed = {seed!r}: must be an integer in [0, 2^64)", "seed",
-                            repr(seed), "must be an integer in [0, 2^64)")
+    _uint("seed", seed, optional=True)
     summary, tables = _native.run(scene.to_toml(), seed,
                                   None if out is None else os.fspath(out))
     return Run(scene, json.loads(summary), {name: _table(name, cols) for name, cols in tables})
@@ -280,6 +286,37 @@ def _opt(x: Optional[float]) -> Optional[float]:
     return None if x is None else float(x)
 
 
+def _uint(name: str, value: Any, optional: bool = False) -> Any:
+    """``value`` checked as an unsigned 64-bit integer argument: :class:`ArgumentError`
+    naming it otherwise (a negative or too large int reached the native layer as a bare
+    ``OverflowError``: trial 10)."""
+    if optional and value is None:
+        return None
+    if not isinstance(value, int) or isinstance(value, bool) or not 0 <= value < 2**64:
+        raise ArgumentError(f"{name} = {value!r}: must be an integer in [0, 2^64)", name,
+                            repr(value), "must be an integer in [0, 2^64)")
+    return value
+
+
+def _scene_ints(key: str, value: Any) -> None:
+    """A scene value's integers (nested in tables and arrays too) within TOML's 64-bit
+    range, else :class:`SceneError` naming the key (trial 10: ``2**70`` raised a bare
+    ``OverflowError``)."""
+    if isinstance(value, bool):
+        return
+    if isinstance(value, int):
+        if not -2**63 <= value < 2**63:
+            raise SceneError(f"scene field `{key}` = {value}: an integer must be in "
+                             "[-2^63, 2^63) (TOML's integers)", key, str(value),
+                             "must be an integer in [-2^63, 2^63)")
+    elif isinstance(value, Mapping):
+        for k, v in value.items():
+            _scene_ints(f"{key}.{k}", v)
+    elif isinstance(value, (list, tuple)):
+        for v in value:
+            _scene_ints(key, v)
+
+
 def reproduce(out: Optional[PathLike] = None, quick: bool = False, seed: int = 1,
               seeds: int = 6, beta_max: Optional[float] = None,
               preset: Optional[str] = None) -> Dict[str, Any]:
@@ -294,6 +331,8 @@ def reproduce(out: Optional[PathLike] = None, quick: bool = False, seed: int = 1
 
     Seconds of work; Ctrl-C takes effect when it ends (then ``KeyboardInterrupt``, and
     ``out`` is left as it was)."""
+    _uint("seed", seed)
+    _uint("seeds", seeds)
     if out is None:
         with tempfile.TemporaryDirectory(prefix="saltation-reproduce-") as d:
             return json.loads(_native.reproduce(os.path.join(d, "out"), seed, quick,
@@ -317,22 +356,34 @@ def calibrate(path_or_dataframe: Any, out: Optional[PathLike] = None, k_threshol
     ``"corrected"`` or ``"naive"``; ``noise`` a known noise (fraction, in [0, 0.5]);
     ``resamples`` of the bootstrap (0: none). Rows that cannot be used are reported as
     warnings by line number."""
+    _uint("resamples", resamples)
+    _uint("seed", seed)
     if hasattr(path_or_dataframe, "to_csv"):
         with tempfile.TemporaryDirectory(prefix="saltation-calibrate-") as d:
             p = os.path.join(d, "measurements.csv")
             path_or_dataframe.to_csv(p, index=False)
+            # A DataFrame has rows, not lines: line L of the CSV written from it (its header
+            # line 1) is the row of label `index[L - 2]` (trial 10: the warning said "line 7"
+            # for the row labelled 5).
+            index = list(path_or_dataframe.index)
+
+            def where(line: int) -> str:
+                k = line - 2
+                return f"row {index[k]!r}" if 0 <= k < len(index) else f"line {line}"
             return _calibrate(p, "the DataFrame", out, k_threshold, method, noise,
-                              resamples, seed)
+                              resamples, seed, where)
     p = os.fspath(path_or_dataframe)
-    return _calibrate(p, p, out, k_threshold, method, noise, resamples, seed)
+    return _calibrate(p, p, out, k_threshold, method, noise, resamples, seed,
+                      lambda line: f"line {line}")
 
 
 def _calibrate(path: str, name: str, out: Optional[PathLike], k_threshold: float, method: str,
-               noise: Optional[float], resamples: int, seed: int) -> Dict[str, Any]:
+               noise: Optional[float], resamples: int, seed: int,
+               where: Any) -> Dict[str, Any]:
     text, bad = _native.calibrate(path, None if out is None else os.fspath(out),
                                   float(k_threshold), method, _opt(noise), resamples, seed)
     for line, reason in bad:
-        warnings.warn(f"{name}: line {line}: {reason} (row not used)", stacklevel=3)
+        warnings.warn(f"{name}: {where(line)}: {reason} (row not used)", stacklevel=3)
     return json.loads(text)
 
 
@@ -344,6 +395,7 @@ def sweep(file: PathLike, out: PathLike, shard: Optional[str] = None,
     is K mod N; ``threads`` the worker threads (default one per core). Returns the report
     (``runs``, ``skipped``, ``done``, ``failed``). Ctrl-C stops it (``KeyboardInterrupt``);
     the runs completed are kept."""
+    _uint("threads", threads, optional=True)
     return json.loads(_native.sweep(os.fspath(file), os.fspath(out), shard, threads))
 
 
@@ -353,4 +405,6 @@ def merge(dir: PathLike, fit: Iterable[str] = (), resamples: Optional[int] = Non
     ``runs.csv``, ``points.csv`` (means over seeds with 95 % bootstrap intervals) and, with
     ``fit`` (e.g. ``["stats.sh_over_d.mean"]``), ``fits.json`` (STAT = a D*^b T*^c). Returns
     what was merged (``runs``, ``failed``, ``points``, ``fits``)."""
+    _uint("resamples", resamples, optional=True)
+    _uint("bootstrap_seed", bootstrap_seed, optional=True)
     return json.loads(_native.merge(os.fspath(dir), list(fit), resamples, bootstrap_seed))

@@ -543,15 +543,15 @@ fn calibrate(
                 return Err(invalid("noise", x, "must be a number in [0, 0.5]"));
             }
         }
-        if resamples > saltation::analysis::bootstrap::RESAMPLES_MAX {
-            return Err(invalid(
-                "resamples",
-                resamples,
-                &format!(
-                    "must be in [0, {}]",
-                    saltation::analysis::bootstrap::RESAMPLES_MAX
-                ),
-            ));
+        {
+            use saltation::analysis::bootstrap::{RESAMPLES_MAX, RESAMPLES_MIN};
+            if resamples != 0 && !(RESAMPLES_MIN..=RESAMPLES_MAX).contains(&resamples) {
+                return Err(invalid(
+                    "resamples",
+                    resamples,
+                    &format!("must be 0 (no intervals) or in [{RESAMPLES_MIN}, {RESAMPLES_MAX}]"),
+                ));
+            }
         }
         let mut opts = cal::Options::new(k_threshold, 9.81);
         opts.method = match method {

@@ -239,6 +239,11 @@ pub struct OutputSet {
     files: &'static [&'static str],
     mode: Mode,
     committed: bool,
+    /// The highest directory of `target`'s path that [`OutputSet::merge`] created (`target`
+    /// itself or one of its parents), removed again, if still empty, when the set is dropped
+    /// without a commit (trial 10: an interrupted `reproduce --out NEW/DIR` left `NEW/DIR`
+    /// behind, empty, while saying the directory was left as it was).
+    created: Option<PathBuf>,
 }
 
 impl OutputSet {
@@ -275,6 +280,7 @@ impl OutputSet {
             files,
             mode: Mode::Replace,
             committed: false,
+            created: None,
         })
     }
 
@@ -290,6 +296,11 @@ impl OutputSet {
             parent: dir.to_path_buf(),
             source,
         };
+        let created = target
+            .ancestors()
+            .take_while(|a| std::fs::symlink_metadata(a).is_err())
+            .last()
+            .map(Path::to_path_buf);
         std::fs::create_dir_all(&target).map_err(staging_err)?;
         remove_stale(&target, ".");
         let staging = make_unique_dir(&target, &format!(".{STAGING}")).map_err(staging_err)?;
@@ -300,6 +311,7 @@ impl OutputSet {
             files,
             mode: Mode::Merge,
             committed: false,
+            created,
         })
     }
 
@@ -429,6 +441,47 @@ impl Drop for OutputSet {
     fn drop(&mut self) {
         if !self.committed {
             let _ = std::fs::remove_dir_all(&self.staging);
+            self.abandon().remove_created();
+        }
+    }
+}
+
+/// What leaving an uncommitted set undone takes, for a signal handler that exits without
+/// dropping the set ([`OutputSet::abandon`]): its staging directory, and the directories
+/// [`OutputSet::merge`] created for it.
+#[derive(Debug, Clone)]
+pub struct Abandon {
+    staging: PathBuf,
+    target: PathBuf,
+    created: Option<PathBuf>,
+}
+
+impl Abandon {
+    /// The staging directory (remove it first).
+    pub fn staging(&self) -> &Path {
+        &self.staging
+    }
+
+    /// Removes the directories made for the set, innermost first, each only if nothing else
+    /// was put in it meanwhile (`remove_dir` fails on a non-empty one).
+    pub fn remove_created(&self) {
+        if let Some(top) = &self.created {
+            for d in self.target.ancestors() {
+                if std::fs::remove_dir(d).is_err() || d == top.as_path() {
+                    break;
+                }
+            }
+        }
+    }
+}
+
+impl OutputSet {
+    /// What removing this set, uncommitted, takes ([`Abandon`]).
+    pub fn abandon(&self) -> Abandon {
+        Abandon {
+            staging: self.staging.clone(),
+            target: self.target.clone(),
+            created: self.created.clone(),
         }
     }
 }

@@ -359,9 +359,14 @@ fn cheapest_of<'a>(rows: impl Iterator<Item = &'a Row> + Clone) -> Option<&'a Ro
 }
 
 /// The cheapest `(setting, number of hops)` for a total error `target` on mean SH/D, with
-/// integration and sampling errors added in quadrature: `n = cv² / (target² − e_int²)`.
+/// integration and sampling errors added in quadrature: `n = cv² / (target² − e_int²)`. As
+/// [`cheapest_of`]: among the pairs whose cost `n × seconds` is within [`TIME_NOISE`] of the
+/// cheapest (a tie in time), the one with the fewest RHS evaluations in all (`n × rhs_evals`),
+/// then the cheaper. (Until trial 10 the raw cost alone: `auto` and `dopri5`, identical on
+/// this scene, were named at random.)
 fn cheapest_pair(s: &Study, target: f64) -> Option<(&Row, f64, f64)> {
-    s.rows
+    let pairs: Vec<(&Row, f64, f64)> = s
+        .rows
         .iter()
         .filter(|r| r.case == "scene" && r.error < target)
         .map(|r| {
@@ -370,7 +375,16 @@ fn cheapest_pair(s: &Study, target: f64) -> Option<(&Row, f64, f64)> {
                 .max(1.0);
             (r, n, n * r.seconds)
         })
-        .min_by(|a, b| a.2.total_cmp(&b.2))
+        .collect();
+    let fastest = pairs.iter().map(|p| p.2).min_by(f64::total_cmp)?;
+    pairs
+        .into_iter()
+        .filter(|p| p.2 <= fastest * (1.0 + TIME_NOISE))
+        .min_by(|a, b| {
+            (a.1 * a.0.rhs_evals)
+                .total_cmp(&(b.1 * b.0.rhs_evals))
+                .then(a.2.total_cmp(&b.2))
+        })
 }
 
 fn label(r: &Row) -> String {

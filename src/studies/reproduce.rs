@@ -262,9 +262,10 @@ pub struct RunStats {
     pub sh_max: f64,
     /// SV/u*: mean.
     pub sv_mean: f64,
-    /// Counted hops.
+    /// Counted hops (in a mean over seeds, [`mean_stats`]: their total over the seeds).
     pub hops: usize,
-    /// Grain–grain collisions.
+    /// Grain–grain collisions (in a mean over seeds: their total over the seeds; report.md
+    /// shows the mean per seed).
     pub collisions: u64,
     /// Share of collisions with β > 1.
     pub beta_gt_1_fraction: f64,
@@ -536,7 +537,8 @@ pub struct Report {
     pub bootstrap_coverage: Option<f64>,
     /// Reduced matrix?
     pub quick: bool,
-    /// Cap of β, if one was set (`null`: the paper's lognormal, uncapped).
+    /// Cap of β the multi runs had, if one was set (`--beta-max`, or the reading's
+    /// `collision.beta_max`, which overrides it; `null`: none).
     pub beta_max: Option<f64>,
     /// Fits of the multi-particle runs of the matrix.
     pub fits: Fits,
@@ -822,7 +824,19 @@ pub fn compute(opts: &Options, progress: &dyn ProgressSink) -> Result<Report, Re
         bootstrap_coverage: (opts.seeds >= bootstrap::MIN_REPLICATES)
             .then(|| bootstrap::measured_coverage(&opts.bootstrap, opts.seeds, 1000, 7)),
         quick: opts.quick,
-        beta_max: opts.beta_max,
+        // The cap the multi runs had: the reading's key overrides `--beta-max`
+        // ([`matrix_sweep`]; trial 10: `beta-cap-1` reported `null`).
+        beta_max: opts
+            .reading
+            .as_ref()
+            .and_then(|rd| {
+                rd.overrides
+                    .iter()
+                    .rev()
+                    .find(|(k, _)| k == "collision.beta_max")
+                    .and_then(|(_, v)| v.as_float())
+            })
+            .or(opts.beta_max),
         reading: opts.reading.as_ref().map(|r| r.name.clone()),
         fits,
         fits_single,
@@ -1184,7 +1198,7 @@ fn markdown(r: &Report, readings: Option<&serde_json::Value>) -> String {
         if r.seeds == 1 { "" } else { "s" },
         r.seed,
         if r.quick { ", **quick (reduced) matrix**" } else { "" },
-        r.beta_max.map_or("from the paper's lognormal, uncapped".to_string(), |b| format!("capped at {b}"))
+        beta_ran(r).text()
     );
     if let Some(name) = &r.reading {
         let keys = super::readings::preset(name).map_or(String::new(), |rd| {
@@ -1282,7 +1296,7 @@ fn markdown(r: &Report, readings: Option<&serde_json::Value>) -> String {
             x.max
         );
     }
-    let _ = writeln!(s, "\n## The Table 1 runs (paper scene, 30 grains)\n\nMeans over the seeds that succeeded (their number in the fourth column; the others are listed below).\n\n| run | D* | T* | seeds multi/single | SH/D mean multi | single | SH/D max multi | single | SV/u* multi | single | collisions |\n|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "\n## The Table 1 runs (paper scene, 30 grains)\n\nMeans over the seeds that succeeded (their number in the fourth column; the others are listed below).\n\n| run | D* | T* | seeds multi/single | SH/D mean multi | single | SH/D max multi | single | SV/u* multi | single | collisions per seed |\n|---|---|---|---|---|---|---|---|---|---|---|");
     for row in r.runs.iter().filter(|x| !x.condition.in_matrix) {
         let g = |x: Option<RunStats>, p: fn(&RunStats) -> f64| {
             x.map_or("failed".to_string(), |v| format!("{:.2}", p(&v)))
@@ -1301,7 +1315,12 @@ fn markdown(r: &Report, readings: Option<&serde_json::Value>) -> String {
             g(row.single, |v| v.sh_max),
             g(row.multi, |v| v.sv_mean),
             g(row.single, |v| v.sv_mean),
-            row.multi.map_or(0, |v| v.collisions)
+            // `collisions` of a mean is the total over its seeds (trial 10: the column showed
+            // that total under a header that says means).
+            row.multi.map_or("failed".to_string(), |v| format!(
+                "{:.1}",
+                v.collisions as f64 / row.seeds_ok[0].max(1) as f64
+            ))
         );
     }
     let failed: Vec<_> = r
@@ -1501,14 +1520,17 @@ fn discussion(r: &Report) -> String {
     );
     // What β can do in this run: the paper's uncapped lognormal adds energy in about 42 % of
     // draws; a cap at or below 1 never does.
-    let capped = r.beta_max.is_some_and(|b| b <= 1.0);
-    let energy = if capped {
-        format!(
-            "With β capped at {}, no collision adds kinetic energy.",
-            r.beta_max.unwrap_or(1.0)
-        )
-    } else {
-        "Its β > 1 draws (about 42 % under the paper's lognormal) do add energy.".to_string()
+    let beta = beta_ran(r);
+    let capped = !beta.adds_energy();
+    let energy = match beta {
+        _ if capped => format!("With β {}, no collision adds kinetic energy.", beta.text()),
+        BetaRan::Lognormal { cap: None } => {
+            "Its β > 1 draws (about 42 % under the paper's lognormal) do add energy.".to_string()
+        }
+        BetaRan::Lognormal { cap: Some(_) } => {
+            format!("Its β > 1 draws (β {}) do add energy.", beta.text())
+        }
+        BetaRan::Constant { .. } => format!("With β {}, every collision adds energy.", beta.text()),
     };
     if sh.mean < 1.5 {
         out += &format!(
@@ -1547,13 +1569,34 @@ fn discussion(r: &Report) -> String {
         .iter()
         .filter(|x| x.condition.in_matrix && x.multi.is_some())
         .count();
+    // Under a reading without a surface nothing bounds the largest hop at the flume's depth
+    // (trial 10: the report said it "reaches the water surface" there too).
+    let where_it_goes = if surface_absent(r) {
+        let above = r
+            .runs
+            .iter()
+            .filter(|x| x.condition.in_matrix)
+            .filter(|x| {
+                let limit = FLUME_DEPTH / x.condition.d - 1.2;
+                x.multi.is_some_and(|m| m.sh_max > limit)
+            })
+            .count();
+        format!(
+            "with no water surface in this reading, the largest hop of {above} of {n_matrix} \
+             multi runs rises above the flume's depth (SH/D > H/D − 1.2), so the ratio measures \
+             a few far flights, not the saltation"
+        )
+    } else {
+        format!(
+            "in {at_surface} of {n_matrix} multi runs the largest hop reaches the water surface \
+             (SH/D = H/D − 1.2), so the ratio measures the depth, not the saltation"
+        )
+    };
     out +=
         &format!(
         "The abstract speaks of the *maximum* saltation height. The largest hop of a multi run is \
          {:.2} × the single run's on average (range {:.2}–{:.2}), but that statistic is dominated \
-         by a few grains {} by collisions: in {at_surface} of {n_matrix} multi runs \
-         the largest hop reaches the water surface (SH/D = H/D − 1.2), so the ratio measures \
-         the depth, not the saltation. Of our three SH statistics, {} comes \
+         by a few grains {} by collisions: {where_it_goes}. Of our three SH statistics, {} comes \
          closest to Eq. 15's coefficients. ",
         smax.mean,
         smax.min,
@@ -1581,6 +1624,68 @@ fn discussion(r: &Report) -> String {
         }
     );
     out
+}
+
+/// What β was in a report's multi runs: the reading's `collision` keys over `--beta-max`
+/// over the paper's lognormal (the reading's keys come last in [`matrix_sweep`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum BetaRan {
+    /// Eq. 10's lognormal, capped at `cap` if one was set.
+    Lognormal { cap: Option<f64> },
+    /// `collision.beta = "constant"` at `beta`, capped at `cap` if one was set.
+    Constant { beta: f64, cap: Option<f64> },
+}
+
+impl BetaRan {
+    /// The largest β a collision can have.
+    fn largest(self) -> f64 {
+        match self {
+            BetaRan::Lognormal { cap } => cap.unwrap_or(f64::INFINITY),
+            BetaRan::Constant { beta, cap } => cap.map_or(beta, |c| beta.min(c)),
+        }
+    }
+
+    /// Whether a collision can add kinetic energy (β > 1).
+    fn adds_energy(self) -> bool {
+        self.largest() > 1.0
+    }
+
+    /// As report.md's first line says it: "from the paper's lognormal, uncapped", "capped at
+    /// 1", "constant at 0.7019".
+    fn text(self) -> String {
+        match self {
+            BetaRan::Lognormal { cap: None } => "from the paper's lognormal, uncapped".to_string(),
+            BetaRan::Lognormal { cap: Some(b) } => format!("capped at {b}"),
+            BetaRan::Constant { .. } => format!("constant at {}", self.largest()),
+        }
+    }
+}
+
+/// The value of `key` in the report's reading, if it sets it.
+fn reading_key(r: &Report, key: &str) -> Option<toml::Value> {
+    let reading = super::readings::preset(r.reading.as_deref()?)?;
+    let (_, v) = reading.overrides.iter().rev().find(|(k, _)| k == key)?;
+    Some(v.clone())
+}
+
+/// [`BetaRan`] of a report. `r.beta_max` is already the cap that ran ([`compute`]).
+fn beta_ran(r: &Report) -> BetaRan {
+    let constant = reading_key(r, "collision.beta").and_then(|v| v.as_str().map(str::to_string));
+    match (
+        constant.as_deref(),
+        reading_key(r, "collision.beta_constant"),
+    ) {
+        (Some("constant"), Some(b)) => BetaRan::Constant {
+            beta: b.as_float().unwrap_or(f64::NAN),
+            cap: r.beta_max,
+        },
+        _ => BetaRan::Lognormal { cap: r.beta_max },
+    }
+}
+
+/// Whether the report's reading has no water surface (`flow.surface = "absent"`).
+fn surface_absent(r: &Report) -> bool {
+    reading_key(r, "flow.surface").is_some_and(|v| v.as_str() == Some("absent"))
 }
 
 /// ` (95 % interval lo–hi)`, or nothing without an interval.
