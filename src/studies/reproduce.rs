@@ -1554,16 +1554,20 @@ fn discussion(r: &Report) -> String {
         );
     }
     let smax = r.single_vs_multi.sh_max;
-    let at_surface = r
-        .runs
-        .iter()
-        .filter(|x| x.condition.in_matrix)
-        .filter(|x| {
-            // The highest a grain's bottom can be above the crests: H − Δ − D = H/D − 1.2 (in D).
-            let limit = FLUME_DEPTH / x.condition.d - 1.2;
-            x.multi.is_some_and(|m| m.sh_max >= 0.97 * limit)
-        })
-        .count();
+    // Multi runs of the matrix whose largest hop is at least `frac` × the highest a grain's
+    // bottom can be above the crests under the surface: H − Δ − D = H/D − 1.2 (in D).
+    let reaching = |frac: f64, strictly: bool| {
+        r.runs
+            .iter()
+            .filter(|x| x.condition.in_matrix)
+            .filter(|x| {
+                let limit = frac * (FLUME_DEPTH / x.condition.d - 1.2);
+                x.multi
+                    .is_some_and(|m| m.sh_max > limit || !strictly && m.sh_max == limit)
+            })
+            .count()
+    };
+    let at_surface = reaching(0.97, false);
     let n_matrix = r
         .runs
         .iter()
@@ -1572,15 +1576,7 @@ fn discussion(r: &Report) -> String {
     // Under a reading without a surface nothing bounds the largest hop at the flume's depth
     // (trial 10: the report said it "reaches the water surface" there too).
     let where_it_goes = if surface_absent(r) {
-        let above = r
-            .runs
-            .iter()
-            .filter(|x| x.condition.in_matrix)
-            .filter(|x| {
-                let limit = FLUME_DEPTH / x.condition.d - 1.2;
-                x.multi.is_some_and(|m| m.sh_max > limit)
-            })
-            .count();
+        let above = reaching(1.0, true);
         format!(
             "with no water surface in this reading, the largest hop of {above} of {n_matrix} \
              multi runs rises above the flume's depth (SH/D > H/D − 1.2), so the ratio measures \
