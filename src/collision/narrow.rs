@@ -308,6 +308,59 @@ mod tests {
         fn breakpoints(&self, _t0: f64, _t1: f64, _out: &mut Vec<f64>) {}
     }
 
+    /// A grain that parts from its excluded partner by a nanometre and comes back:
+    /// `x(t) = D + ε sin ωt`, ε = 1e-9 D, ω = 1.25π, beside a grain at rest, over [0, 1] s.
+    /// The gap `ε sin ωt` is positive on (0, 0.8) and zero again at t = π/ω = 0.8 s
+    /// (analytic). The samples (one sub-interval: the pair moves 4e-9 D) read the gap at 0
+    /// (touching) and at 1 (overlapping) only, so without the parting test the pair never
+    /// counted as separated and the contact at 0.8 s was missed (trial 11: light grains
+    /// passed through each other). The parting rate `Δp·Δv` goes from positive to negative
+    /// over the interval; at its root, 0.4 s, the gap is ε: separated, and the contact is
+    /// located between there and the sample.
+    #[test]
+    fn an_excluded_pair_that_parts_between_samples_collides_when_it_closes_again() {
+        struct Wobble {
+            eps: f64,
+            w: f64,
+        }
+        impl Track for Wobble {
+            fn state_at(&self, t: f64) -> ([f64; 2], [f64; 2]) {
+                (
+                    [1.0 + self.eps * (self.w * t).sin(), 0.0],
+                    [self.eps * self.w * (self.w * t).cos(), 0.0],
+                )
+            }
+            fn breakpoints(&self, _t0: f64, _t1: f64, _out: &mut Vec<f64>) {}
+        }
+        let rest = Line {
+            p0: [0.0, 0.0],
+            v: [0.0, 0.0],
+        };
+        let w = Wobble {
+            eps: 1e-9,
+            w: 1.25 * std::f64::consts::PI,
+        };
+        let t = earliest_contact(&rest, &w, 1.0, 1.0, 0.0, 1.0, true, &mut Vec::new());
+        // The gap's rounding (1e-16 m against a slope of εω = 4e-9 m/s) bounds the root's
+        // accuracy at about 3e-8 s.
+        assert!(t.is_some_and(|t| (t - 0.8).abs() < 1e-6), "{t:?}");
+        // A pair that keeps parting (ω small enough that Δp·Δv stays positive) never
+        // collides; one that never parts (already closing at the start) neither.
+        let slow = Wobble { eps: 1e-9, w: 1.0 };
+        assert_eq!(
+            earliest_contact(&rest, &slow, 1.0, 1.0, 0.0, 1.0, true, &mut Vec::new()),
+            None
+        );
+        let closing = Line {
+            p0: [1.0, 0.0],
+            v: [-1e-9, 0.0],
+        };
+        assert_eq!(
+            earliest_contact(&rest, &closing, 1.0, 1.0, 0.0, 1.0, true, &mut Vec::new()),
+            None
+        );
+    }
+
     /// Fixed-step checks: head-on at closing speed 2 m/s from a gap of 1 m touches at 0.5 s
     /// (analytic); with checks every 0.3 s the first check at which the pair overlaps is 0.6
     /// s; after a collision recorded at 0.6 s the next check, 0.9 s, still overlaps; excluded,
