@@ -356,7 +356,11 @@ def calibrate(path_or_dataframe: Any, out: Optional[PathLike] = None, k_threshol
     ``"corrected"`` or ``"naive"``; ``noise`` a known noise (fraction, in [0, 0.5]);
     ``resamples`` of the bootstrap (0: none). Rows that cannot be used are reported as
     warnings by line number."""
-    _uint("resamples", resamples)
+    if not isinstance(resamples, int) or isinstance(resamples, bool) \
+            or not (resamples == 0 or 100 <= resamples <= 100_000):
+        allowed = "must be 0 (no intervals) or in [100, 100000]"
+        raise ArgumentError(f"resamples = {resamples!r}: {allowed}", "resamples",
+                            repr(resamples), allowed)
     _uint("seed", seed)
     if hasattr(path_or_dataframe, "to_csv"):
         with tempfile.TemporaryDirectory(prefix="saltation-calibrate-") as d:

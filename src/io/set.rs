@@ -239,10 +239,13 @@ pub struct OutputSet {
     files: &'static [&'static str],
     mode: Mode,
     committed: bool,
-    /// The highest directory of `target`'s path that [`OutputSet::merge`] created (`target`
-    /// itself or one of its parents), removed again, if still empty, when the set is dropped
-    /// without a commit (trial 10: an interrupted `reproduce --out NEW/DIR` left `NEW/DIR`
-    /// behind, empty, while saying the directory was left as it was).
+    /// The highest directory of `target`'s path that the set created (`target` itself or
+    /// one of its parents for [`OutputSet::merge`], a parent of `target` for
+    /// [`OutputSet::replace`], whose staging directory goes beside `target`), removed again,
+    /// if still empty, when the set is dropped without a commit (trial 10: an interrupted
+    /// `reproduce --out NEW/DIR` left `NEW/DIR` behind, empty, while saying the directory was
+    /// left as it was; trial 12: a failed `run` or an interrupted `accuracy` or `study` left
+    /// the parents they had made).
     created: Option<PathBuf>,
 }
 
@@ -268,6 +271,7 @@ impl OutputSet {
             parent: parent.to_path_buf(),
             source,
         };
+        let created = missing_top(parent);
         std::fs::create_dir_all(parent).map_err(staging_err)?;
         let prefix = hidden_prefix(&target);
         remove_stale(parent, &prefix);
@@ -280,7 +284,7 @@ impl OutputSet {
             files,
             mode: Mode::Replace,
             committed: false,
-            created: None,
+            created,
         })
     }
 
@@ -296,11 +300,7 @@ impl OutputSet {
             parent: dir.to_path_buf(),
             source,
         };
-        let created = target
-            .ancestors()
-            .take_while(|a| std::fs::symlink_metadata(a).is_err())
-            .last()
-            .map(Path::to_path_buf);
+        let created = missing_top(&target);
         std::fs::create_dir_all(&target).map_err(staging_err)?;
         remove_stale(&target, ".");
         let staging = make_unique_dir(&target, &format!(".{STAGING}")).map_err(staging_err)?;
@@ -467,7 +467,9 @@ impl Abandon {
     pub fn remove_created(&self) {
         if let Some(top) = &self.created {
             for d in self.target.ancestors() {
-                if std::fs::remove_dir(d).is_err() || d == top.as_path() {
+                // (`target` itself is missing for a set that replaces it.)
+                let gone = std::fs::symlink_metadata(d).is_err();
+                if !gone && std::fs::remove_dir(d).is_err() || d == top.as_path() {
                     break;
                 }
             }
@@ -484,6 +486,15 @@ impl OutputSet {
             created: self.created.clone(),
         }
     }
+}
+
+/// The highest missing directory of `dir`'s path (`dir` itself or one of its parents), which
+/// `create_dir_all(dir)` would create; `None` if `dir` exists.
+fn missing_top(dir: &Path) -> Option<PathBuf> {
+    dir.ancestors()
+        .take_while(|a| std::fs::symlink_metadata(a).is_err())
+        .last()
+        .map(Path::to_path_buf)
 }
 
 /// `dir` made absolute, symbolic links resolved when it exists; it must have a final name.
