@@ -10,8 +10,9 @@
 //! response still lets light fine grains pass through each other (a burst of 7–108
 //! collisions ending at picometre-per-second separation speeds, then the pair stays excluded
 //! and interpenetrates by 0.19–1.14 D); trial 11's fix holds only for β = 1 (and β = 2). The
-//! tests of it are `#[ignore]`d so that the suite stays green (still present: docs/model.md
-//! §5.2). The two minor findings (a failed `run` and an interrupted `accuracy` / `study` left
+//! tests of it were `#[ignore]`d; fixed the same evening (under the geometric response an
+//! excluded pair still in contact that turns to closing collides again, docs/model.md §5.2),
+//! and they now assert the fixed behaviour. The two minor findings (a failed `run` and an interrupted `accuracy` / `study` left
 //! the missing parents of `--out` they created, which `reproduce` no longer did; a Python
 //! message named the CLI flag and the wrong range) were fixed the same day and their tests
 //! assert the fixed behaviour. The others held up.
@@ -200,7 +201,6 @@ const MIXED: [(&str, &str, &str, &str); 2] = [
 /// collided interpenetrated (0.18–1.14 D, several of them after 30 or 31 collisions; grains
 /// of 3 pairs overlapping by 1.14 D, i.e. through each other), every β = 1 scene stayed within 1e-6 D.
 #[test]
-#[ignore = "trial 12: geometric response, lognormal beta: two light 30 um grains (s = 1.05) collide 31 times, then stay excluded and overlap by 0.41 D"]
 fn light_equal_grains_with_lognormal_beta_do_not_pass_through_each_other() {
     let tmp = tempfile::tempdir().unwrap();
     let scene = light_scene(tmp.path(), "same", &SAME_SIZE, 0.002, false);
@@ -224,7 +224,6 @@ fn light_equal_grains_with_lognormal_beta_do_not_pass_through_each_other() {
 /// distance is 2.39e-5 m, deepest at t = 19.51 ms, 0.21 of the smaller D. With β = 1: 10 435
 /// collisions and no overlap (`light_grain_runs_hold_their_invariants`).
 #[test]
-#[ignore = "trial 12: geometric response, lognormal beta: a 30 um grain passes through an 18 um grain (s = 1.03-1.10) after 31 collisions, overlap 0.21 D"]
 fn light_mixed_grains_with_lognormal_beta_do_not_pass_through_each_other() {
     let tmp = tempfile::tempdir().unwrap();
     let scene = light_scene(tmp.path(), "mixed", &MIXED, 0.01, false);
@@ -252,7 +251,6 @@ fn light_mixed_grains_with_lognormal_beta_do_not_pass_through_each_other() {
 /// `light_equal_grains_with_lognormal_beta_do_not_pass_through_each_other`: constant β 0.5 →
 /// 0.42 D, 0.1 → 0.43 D, the lognormal capped at 1 → 0.42 D; constant β = 2 → none.
 #[test]
-#[ignore = "trial 12: trial 11's 10 um pair (s = 1.01, geometric) still interpenetrates 0.19 D at constant beta 0.9 and 0.5; only beta = 1 was fixed"]
 fn trial11_pair_with_inelastic_beta_does_not_interpenetrate() {
     let tmp = tempfile::tempdir().unwrap();
     let mut seen = Vec::new();

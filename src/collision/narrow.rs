@@ -19,8 +19,10 @@ pub trait Track {
 
 /// The earliest time in `[t0, t1]` at which the gap of grains `a` (diameter `da`) and `b`
 /// (`db`) goes from positive to zero, or `None`. `excluded`: the pair has just collided and
-/// counts only once its gap has been positive again (it must separate first). `pts` is
-/// scratch space (reused between calls).
+/// counts only once its gap has been positive again (it must separate first); with `hard`
+/// (the geometric response: hard spheres, no overlap), an excluded pair still in contact
+/// that turns to closing collides again ([`IN_CONTACT`]). `pts` is scratch space (reused
+/// between calls).
 ///
 /// The interval is cut at both tracks' breakpoints, and each piece into sub-intervals over
 /// which the pair moves at most a quarter of the smaller diameter relative to each other; in
@@ -36,6 +38,7 @@ pub fn earliest_contact(
     t0: f64,
     t1: f64,
     excluded: bool,
+    hard: bool,
     pts: &mut Vec<f64>,
 ) -> Option<f64> {
     if t0 >= t1 {
@@ -45,6 +48,22 @@ pub fn earliest_contact(
         let (pa, _) = a.state_at(t);
         let (pb, _) = b.state_at(t);
         gap(pa, pb, da, db)
+    };
+    // The time in `[lo, hi]` at which the gap falls below `below` (`glo`, `ghi`: the gap
+    // minus `below` at the ends, > 0 and < 0), the side past it.
+    let gap_falls = |lo: f64, hi: f64, glo: f64, ghi: f64, below: f64| {
+        let tol = 1e-13 * (hi.abs() + 1.0);
+        anderson_bjorck(
+            |t| gap_at(t) - below,
+            lo,
+            hi,
+            glo,
+            ghi,
+            1.0,
+            tol,
+            MAX_ITERATIONS,
+        )
+        .1
     };
     // Both tracks' states at the times the scan reads, each time read once: the scan reads
     // the same time up to three times (a piece's ends for its speed bound, a sub-interval's
@@ -73,6 +92,19 @@ pub fn earliest_contact(
         (pb[0] - pa[0]) * (vb[0] - va[0]) + (pb[1] - pa[1]) * (vb[1] - va[1])
     };
     let mut prev_c = parting(states(prev_t, false));
+    // With `hard`: an excluded pair still in contact (overlapping by less than `IN_CONTACT` of
+    // the smaller diameter; a collision leaves it at about `TOUCH`) when it turned from
+    // parting to closing collides again once it has closed by a further `TOUCH`
+    // (`closing_below`: the gap it must fall below), the approach then under way (trial 12:
+    // an inelastic response leaves light grains parting at picometres per second, a gap no
+    // sample resolves, and they passed through each other). Already so at the start: a
+    // response that left the pair at rest relative to each other, or parting at a rate that
+    // rounds to zero or below.
+    let touch = TOUCH * da.min(db);
+    let in_contact = IN_CONTACT * da.min(db);
+    let mut closing_below =
+        (hard && excluded && prev_g <= 0.0 && prev_g >= -in_contact && prev_c <= 0.0)
+            .then_some(prev_g - touch);
     if prev_g > 0.0 {
         separated = true;
     } else if !excluded {
@@ -175,7 +207,19 @@ pub fn earliest_contact(
                                 );
                                 return Some(t_contact);
                             }
+                        } else if hard && g_m >= -in_contact {
+                            // Still in contact where it turned: it collides again when it has
+                            // closed by `TOUCH`. (A pair the paper's response left touching or
+                            // overlapping stays excluded: applied there, this rule's extra
+                            // collisions drew more β and `paper-multi.toml` ran away.)
+                            let below = g_m - touch;
+                            if g < below {
+                                return Some(gap_falls(t_m, s, g_m - below, g - below, below));
+                            }
+                            closing_below = Some(below);
                         }
+                    } else if let Some(below) = closing_below.filter(|&b| g < b) {
+                        return Some(gap_falls(prev_t, s, prev_g - below, g - below, below));
                     }
                     prev_c = c;
                 } else if prev_g > 0.0 && g <= 0.0 {
@@ -230,6 +274,16 @@ impl Memo {
 
 /// Evaluations of the gap allowed to locate one contact (the driver's event default).
 const MAX_ITERATIONS: u32 = 100;
+
+/// A gap within `TOUCH · min(D)` of zero is touching (rounding of two solvers' outputs), not
+/// an overlap: the world's rule for exclusions with a third grain uses the same bound.
+pub(crate) const TOUCH: f64 = 1e-9;
+
+/// Under a hard response ([`earliest_contact`]'s `hard`), an excluded pair overlapping by
+/// less than `IN_CONTACT · min(D)` is in contact: if it closes, it collides again. A chatter
+/// of such collisions, each placing the pair about `TOUCH` deeper, stops being followed at
+/// this depth.
+pub const IN_CONTACT: f64 = 1e-3;
 
 /// How grain–grain contacts are found (`collision.contact`, docs/model.md §5.4).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -340,7 +394,7 @@ mod tests {
             eps: 1e-9,
             w: 1.25 * std::f64::consts::PI,
         };
-        let t = earliest_contact(&rest, &w, 1.0, 1.0, 0.0, 1.0, true, &mut Vec::new());
+        let t = earliest_contact(&rest, &w, 1.0, 1.0, 0.0, 1.0, true, false, &mut Vec::new());
         // The gap's rounding (1e-16 m against a slope of εω = 4e-9 m/s) bounds the root's
         // accuracy at about 3e-8 s.
         assert!(t.is_some_and(|t| (t - 0.8).abs() < 1e-6), "{t:?}");
@@ -348,7 +402,17 @@ mod tests {
         // collides; one that never parts (already closing at the start) neither.
         let slow = Wobble { eps: 1e-9, w: 1.0 };
         assert_eq!(
-            earliest_contact(&rest, &slow, 1.0, 1.0, 0.0, 1.0, true, &mut Vec::new()),
+            earliest_contact(
+                &rest,
+                &slow,
+                1.0,
+                1.0,
+                0.0,
+                1.0,
+                true,
+                false,
+                &mut Vec::new()
+            ),
             None
         );
         let closing = Line {
@@ -356,7 +420,17 @@ mod tests {
             v: [-1e-9, 0.0],
         };
         assert_eq!(
-            earliest_contact(&rest, &closing, 1.0, 1.0, 0.0, 1.0, true, &mut Vec::new()),
+            earliest_contact(
+                &rest,
+                &closing,
+                1.0,
+                1.0,
+                0.0,
+                1.0,
+                true,
+                false,
+                &mut Vec::new()
+            ),
             None
         );
     }
@@ -394,7 +468,9 @@ mod tests {
             p0: [0.5, 0.0],
             v: [-1.0, 0.0],
         };
-        assert!(earliest_contact(&c, &d, 1.0, 1.0, 0.0, 1.0, false, &mut Vec::new()).is_some());
+        assert!(
+            earliest_contact(&c, &d, 1.0, 1.0, 0.0, 1.0, false, false, &mut Vec::new()).is_some()
+        );
         assert_eq!(
             first_overlap_on_grid(&c, &d, 1.0, 1.0, 0.0, 1.0, 0.3, f64::NEG_INFINITY, false),
             None
@@ -413,7 +489,8 @@ mod tests {
             p0: [2.0, 0.0],
             v: [-1.0, 0.0],
         };
-        let t = earliest_contact(&a, &b, 1.0, 1.0, 0.0, 1.0, false, &mut Vec::new()).unwrap();
+        let t =
+            earliest_contact(&a, &b, 1.0, 1.0, 0.0, 1.0, false, false, &mut Vec::new()).unwrap();
         assert!((t - 0.5).abs() <= 2e-13, "t = {t}");
     }
 
@@ -436,15 +513,15 @@ mod tests {
         };
         let mut pts = Vec::new();
         assert_eq!(
-            earliest_contact(&a, &closing, 1.0, 1.0, 0.0, 0.4, false, &mut pts),
+            earliest_contact(&a, &closing, 1.0, 1.0, 0.0, 0.4, false, false, &mut pts),
             Some(0.0)
         );
         assert_eq!(
-            earliest_contact(&a, &closing, 1.0, 1.0, 0.0, 0.4, true, &mut pts),
+            earliest_contact(&a, &closing, 1.0, 1.0, 0.0, 0.4, true, false, &mut pts),
             None
         );
         assert_eq!(
-            earliest_contact(&a, &opening, 1.0, 1.0, 0.0, 0.4, false, &mut pts),
+            earliest_contact(&a, &opening, 1.0, 1.0, 0.0, 0.4, false, false, &mut pts),
             None
         );
     }
@@ -462,7 +539,7 @@ mod tests {
             v: [-1.0, 0.0],
         };
         assert_eq!(
-            earliest_contact(&a, &b, 1.0, 1.0, 0.0, 2.0, false, &mut Vec::new()),
+            earliest_contact(&a, &b, 1.0, 1.0, 0.0, 2.0, false, false, &mut Vec::new()),
             None
         );
         // Overlapping (gap −0.5) and closing: excluded, so no contact is reported.
@@ -471,7 +548,7 @@ mod tests {
             v: [-1.0, 0.0],
         };
         assert_eq!(
-            earliest_contact(&a, &c, 1.0, 1.0, 0.0, 0.2, true, &mut Vec::new()),
+            earliest_contact(&a, &c, 1.0, 1.0, 0.0, 0.2, true, false, &mut Vec::new()),
             None
         );
     }

@@ -881,6 +881,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             a0.max(b0),
             a1.min(b1),
             self.excluded.contains(&(a, b)),
+            matches!(self.cfg.model, PairModel::Geometric),
             pts,
         )
     }
@@ -1268,7 +1269,7 @@ const EXCLUSIONS_IN_PARALLEL: usize = 4096;
 /// Two grains whose gap is within this fraction of the smaller diameter are touching, not
 /// overlapping (the gap of a pair that collided, read from two solvers' outputs, is zero to
 /// rounding: about 1e-16 of the positions).
-const TOUCH: f64 = 1e-9;
+use crate::collision::narrow::TOUCH;
 
 /// The speed past which a grain has run away (m/s): far beyond anything a grain reaches in
 /// water, 1000 u*, never below 10 m/s, and never below ten times the fastest release speed
