@@ -50,7 +50,8 @@ pub fn earliest_contact(
         gap(pa, pb, da, db)
     };
     // The time in `[lo, hi]` at which the gap falls below `below` (`glo`, `ghi`: the gap
-    // minus `below` at the ends, > 0 and < 0), the side past it.
+    // minus `below` at the ends, > 0 and ≤ 0), the side past it: with `below = 0`, the
+    // contact (`g − 0.0` is `g`, bit for bit).
     let gap_falls = |lo: f64, hi: f64, glo: f64, ghi: f64, below: f64| {
         let tol = 1e-13 * (hi.abs() + 1.0);
         anderson_bjorck(
@@ -190,23 +191,9 @@ pub fn earliest_contact(
                             gap(pa, pb, da, db)
                         };
                         if g_m > 0.0 {
-                            separated = true;
-                            // The search goes on from the widest point: the contact, if the
-                            // pair closes again, lies between it and `s`.
-                            if g <= 0.0 {
-                                let tol = 1e-13 * (s.abs() + 1.0);
-                                let (_, t_contact) = anderson_bjorck(
-                                    gap_at,
-                                    t_m,
-                                    s,
-                                    g_m,
-                                    g,
-                                    1.0,
-                                    tol,
-                                    MAX_ITERATIONS,
-                                );
-                                return Some(t_contact);
-                            }
+                            // Separated at the widest point: the contact, as the pair closes
+                            // again (g ≤ 0 at `s`), lies between it and `s`.
+                            return Some(gap_falls(t_m, s, g_m, g, 0.0));
                         } else if hard && g_m >= -in_contact {
                             // Still in contact where it turned: it collides again when it has
                             // closed by `TOUCH`. (A pair the paper's response left touching or
@@ -223,10 +210,7 @@ pub fn earliest_contact(
                     }
                     prev_c = c;
                 } else if prev_g > 0.0 && g <= 0.0 {
-                    let tol = 1e-13 * (s.abs() + 1.0);
-                    let (_, t_contact) =
-                        anderson_bjorck(gap_at, prev_t, s, prev_g, g, 1.0, tol, MAX_ITERATIONS);
-                    return Some(t_contact);
+                    return Some(gap_falls(prev_t, s, prev_g, g, 0.0));
                 }
                 prev_t = s;
                 prev_g = g;
