@@ -10,42 +10,14 @@
 
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 mod common;
-use common::cli::{ok, refused, rows, stderr};
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_saltation"))
-}
-
-fn saltation(args: &[&str]) -> Output {
-    bin().args(args).output().unwrap()
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
+use common::cli::{bin, f, json, ok, refused, rows, s, saltation, sigint, stderr, write};
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
-}
-
-fn json(p: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
-}
-
-fn f(row: &HashMap<String, String>, k: &str) -> f64 {
-    row[k]
-        .parse()
-        .unwrap_or_else(|_| panic!("{k} = {:?}", row[k]))
 }
 
 fn without_wall(mut v: serde_json::Value) -> serde_json::Value {
@@ -155,14 +127,6 @@ fn power_fit_errors(pts: &[(f64, f64, f64)]) -> (f64, f64, f64, f64) {
         (s2 * inv22).sqrt(),
         (1.0 - rss / tss).sqrt(),
     )
-}
-
-fn sigint(child: &std::process::Child) {
-    let st = Command::new("kill")
-        .args(["-s", "INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(st.success());
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -22,49 +22,19 @@
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 mod common;
-use common::cli::{ok, refused, rows, stderr};
-
-type Row = HashMap<String, String>;
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_saltation"))
-}
-
-fn run_threads(scene: &Path, out: &Path, threads: &str) -> Output {
-    bin()
-        .args(["run", s(scene), "--out", s(out)])
-        .env("RAYON_NUM_THREADS", threads)
-        .output()
-        .unwrap()
-}
+use common::cli::{
+    bin, f, ok, peak_rss, refused, rows, run_threads, s, stderr, summary, write, Row,
+};
 
 fn run(scene: &Path, out: &Path) -> Output {
     run_threads(scene, out, "1")
 }
 
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
-
-fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
-}
-
-fn f(r: &Row, k: &str) -> f64 {
-    r[k].parse().unwrap_or_else(|_| panic!("{k} = {:?}", r[k]))
-}
-
 fn u(r: &Row, k: &str) -> usize {
     r[k].parse().unwrap()
-}
-
-fn summary(out: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
 }
 
 fn summary_without_wall(out: &Path) -> serde_json::Value {
@@ -901,31 +871,6 @@ fn a_grain_released_at_the_surface_reflects_at_once() {
 // ---------------------------------------------------------------------------------------------
 // A limit refused for a reason that no longer holds
 // ---------------------------------------------------------------------------------------------
-
-/// Peak resident memory (VmHWM, bytes) of a `saltation run`, polled from /proc while it runs.
-fn peak_rss(scene: &Path, out: &Path) -> u64 {
-    let mut child = bin()
-        .args(["run", s(scene), "--out", s(out)])
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
-    let status = format!("/proc/{}/status", child.id());
-    let mut peak = 0;
-    loop {
-        if let Ok(text) = std::fs::read_to_string(&status) {
-            if let Some(l) = text.lines().find(|l| l.starts_with("VmHWM:")) {
-                let kb: u64 = l.split_whitespace().nth(1).unwrap().parse().unwrap();
-                peak = peak.max(kb * 1024);
-            }
-        }
-        if child.try_wait().unwrap().is_some() {
-            break;
-        }
-        std::thread::sleep(std::time::Duration::from_millis(2));
-    }
-    assert!(child.wait().unwrap().success());
-    peak
-}
 
 /// A fine trajectory sampling: 30 C-3 grains for 1 s at `dt_out` = 1 µs, 3·10⁷ samples.
 /// Refused: "grains.count × duration / dt_out = 3.000e7 trajectory samples exceeds 2e7 (~1 GB

@@ -10,13 +10,8 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_saltation"))
-}
-
-fn saltation(args: &[&str]) -> Output {
-    bin().args(args).output().unwrap()
-}
+mod common;
+use common::cli::{bin, saltation};
 
 fn ok(o: &Output) -> String {
     assert!(

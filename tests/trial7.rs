@@ -8,10 +8,6 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_saltation"))
-}
-
 fn run_in(cwd: &Path, scene: &Path, out: &Path, threads: Option<&str>) -> Output {
     let mut c = bin();
     c.current_dir(cwd).args([
@@ -31,7 +27,7 @@ fn run(scene: &Path, out: &Path) -> Output {
 }
 
 mod common;
-use common::cli::{ok, refused, stderr};
+use common::cli::{bin, ok, refused, stderr};
 
 const HEAD: &str = "duration = 0.3\n[flow]\nshear_velocity = 0.0429\ndepth = 0.05\n\
 [grains]\ndiameter = 0.006\ndensity = 1080.0\n[grains.release]\nschedule = \"list\"\n";

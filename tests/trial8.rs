@@ -11,10 +11,6 @@ use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_saltation"))
-}
-
 fn run_with(scene: &Path, out: &Path, threads: Option<&str>) -> Output {
     let mut c = bin();
     c.args([
@@ -34,24 +30,10 @@ fn run(scene: &Path, out: &Path) -> Output {
 }
 
 mod common;
-use common::cli::{ok, refused, rows, stderr};
-
-fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
-}
-
-fn f(r: &HashMap<String, String>, k: &str) -> f64 {
-    r[k].parse().unwrap_or_else(|_| panic!("{k} = {:?}", r[k]))
-}
+use common::cli::{bin, f, ok, refused, rows, stderr, summary, write};
 
 fn u(r: &HashMap<String, String>, k: &str) -> usize {
     r[k].parse().unwrap()
-}
-
-fn summary(out: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
 }
 
 /// summary.json without its one wall-clock line.

@@ -10,25 +10,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 mod common;
-use common::cli::{ok, refused, rows, stderr};
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_saltation"))
-}
-
-fn saltation(args: &[&str]) -> Output {
-    bin().args(args).output().unwrap()
-}
-
-fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
+use common::cli::{bin, ok, refused, rows, s, saltation, stderr, write};
 
 fn run(scene: &Path, out: &Path) -> Output {
     saltation(&["run", s(scene), "--out", s(out)])

@@ -267,11 +267,96 @@ pub mod bed {
 /// The command-line outputs of the trials' tests (`tests/trial7.rs`, `tests/trial8.rs`).
 pub mod cli {
     use std::collections::HashMap;
-    use std::path::Path;
-    use std::process::Output;
+    use std::path::{Path, PathBuf};
+    use std::process::{Child, Command, Output, Stdio};
+    use std::time::Duration;
+
+    /// A CSV row: column → cell.
+    pub type Row = HashMap<String, String>;
+
+    /// The `saltation` binary of this build.
+    pub fn bin() -> Command {
+        Command::new(env!("CARGO_BIN_EXE_saltation"))
+    }
+
+    /// `saltation ARGS...`, run to its end.
+    pub fn saltation(args: &[&str]) -> Output {
+        bin().args(args).output().unwrap()
+    }
+
+    /// `saltation run SCENE --out OUT` with `RAYON_NUM_THREADS=threads`.
+    pub fn run_threads(scene: &Path, out: &Path, threads: &str) -> Output {
+        bin()
+            .args(["run", s(scene), "--out", s(out)])
+            .env("RAYON_NUM_THREADS", threads)
+            .output()
+            .unwrap()
+    }
+
+    /// A path as a command-line argument.
+    pub fn s(p: &Path) -> &str {
+        p.to_str().unwrap()
+    }
+
+    /// Writes `text` to `dir/name` and returns the path.
+    pub fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+
+    /// A JSON file, parsed.
+    pub fn json(p: &Path) -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+    }
+
+    /// A run's `summary.json`, parsed.
+    pub fn summary(out: &Path) -> serde_json::Value {
+        json(&out.join("summary.json"))
+    }
+
+    /// A numeric cell of a CSV row.
+    pub fn f(r: &Row, k: &str) -> f64 {
+        r[k].parse().unwrap_or_else(|_| panic!("{k} = {:?}", r[k]))
+    }
+
+    /// Sends SIGINT to a child process (as Ctrl-C would).
+    pub fn sigint(child: &Child) {
+        let st = Command::new("kill")
+            .args(["-s", "INT", &child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(st.success());
+    }
+
+    /// The peak resident memory (bytes; `VmHWM` of `/proc/PID/status`, polled every 2 ms) of
+    /// `saltation run SCENE --out OUT`, which must succeed.
+    pub fn peak_rss(scene: &Path, out: &Path) -> u64 {
+        let mut child = bin()
+            .args(["run", s(scene), "--out", s(out)])
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        let status = format!("/proc/{}/status", child.id());
+        let mut peak = 0;
+        loop {
+            if let Ok(text) = std::fs::read_to_string(&status) {
+                if let Some(l) = text.lines().find(|l| l.starts_with("VmHWM:")) {
+                    let kb: u64 = l.split_whitespace().nth(1).unwrap().parse().unwrap();
+                    peak = peak.max(kb * 1024);
+                }
+            }
+            if child.try_wait().unwrap().is_some() {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        assert!(child.wait().unwrap().success());
+        peak
+    }
 
     /// A CSV file as rows of (column → cell).
-    pub fn rows(path: &Path) -> Vec<HashMap<String, String>> {
+    pub fn rows(path: &Path) -> Vec<Row> {
         let mut r = csv::Reader::from_path(path).unwrap();
         let head: Vec<String> = r.headers().unwrap().iter().map(str::to_string).collect();
         r.records()
