@@ -15,7 +15,7 @@ use saltation::io::{
     OutputSet, ACCURACY_FILES, CALIBRATE_FILES, READINGS_FILES, REPRODUCE_FILES, RUN_FILES,
     SENSITIVITY_FILES,
 };
-use saltation::scene::{Scene, TEMPLATE};
+use saltation::scene::{num, Scene, TEMPLATE};
 use saltation::sim::{CollisionStats, Progress, RecordSink, SimError};
 use saltation::studies::canonical::{self, Problem};
 use saltation::studies::ProgressSink;
@@ -578,11 +578,14 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         } => {
             use saltation::analysis::calibration as cal;
             if !(k_threshold.is_finite() && k_threshold > 0.0) {
-                anyhow::bail!("--k-threshold = {k_threshold}: must be a finite number > 0");
+                anyhow::bail!(
+                    "--k-threshold = {}: must be a finite number > 0",
+                    num(k_threshold)
+                );
             }
             if let Some(x) = noise {
                 if !(x.is_finite() && (0.0..=0.5).contains(&x)) {
-                    anyhow::bail!("--noise = {x}: must be a number in [0, 0.5]");
+                    anyhow::bail!("--noise = {}: must be a number in [0, 0.5]", num(x));
                 }
             }
             {
@@ -656,12 +659,12 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             dt,
         } => {
             if !(noise.is_finite() && (0.0..=0.5).contains(&noise)) {
-                anyhow::bail!("--noise = {noise}: must be a number in [0, 0.5]");
+                anyhow::bail!("--noise = {}: must be a number in [0, 0.5]", num(noise));
             }
             let rows = match from_run {
                 Some(dir) => {
                     if !(dt.is_finite() && dt > 0.0 && dt <= 1.0) {
-                        anyhow::bail!("--dt = {dt}: must be a number in (0, 1] s");
+                        anyhow::bail!("--dt = {}: must be a number in (0, 1] s", num(dt));
                     }
                     let film = saltation::studies::synth::Film {
                         dt,
@@ -709,7 +712,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 let (lo, hi) = saltation::scene::limits::BETA_MAX;
                 if !(b.is_finite() && (lo..=hi).contains(&b)) {
                     anyhow::bail!(
-                        "--beta-max = {b}: must be in [{lo:e}, {hi:e}], or inf (no cap), as collision.beta_max"
+                        "--beta-max = {}: must be in [{lo:e}, {hi:e}], or inf (no cap), as collision.beta_max", num(b)
                     );
                 }
             }
@@ -1122,7 +1125,7 @@ fn study(which: StudyCommand) -> anyhow::Result<()> {
                 let (lo, hi) = saltation::scene::limits::BETA_MAX;
                 if !(b.is_finite() && (lo..=hi).contains(&b)) {
                     anyhow::bail!(
-                        "--beta-max = {b}: must be in [{lo:e}, {hi:e}], or inf (no cap), as collision.beta_max"
+                        "--beta-max = {}: must be in [{lo:e}, {hi:e}], or inf (no cap), as collision.beta_max", num(b)
                     );
                 }
             }
@@ -1268,7 +1271,7 @@ fn method_choice(
     let positive = |flag: &str, v: Option<f64>| -> anyhow::Result<()> {
         match v {
             Some(v) if !(v.is_finite() && v > 0.0) => {
-                anyhow::bail!("--{flag} = {v}: must be a finite number > 0")
+                anyhow::bail!("--{flag} = {}: must be a finite number > 0", num(v))
             }
             _ => Ok(()),
         }

@@ -195,27 +195,30 @@ fn work_beyond_the_bounds_is_refused_with_its_estimate() {
         "{FLOW}[integrator]\nmethod = \"rk4\"\ndt = 1e-9\n"
     ));
     assert_eq!(field, "integrator.dt");
-    assert!(msg.contains("1.000e10 steps"), "{msg}");
+    assert!(msg.contains("1e10 steps"), "{msg}");
     // 30 grains × 10 s at dt = 2e-7: 5·10⁷ per grain (within the budget), 1.5·10⁹ in all.
     let (field, msg) = refused(&format!(
         "{FLOW}[grains]\ncount = 30\n[integrator]\nmethod = \"verlet\"\ndt = 2e-7\n"
     ));
     assert_eq!(field, "integrator.dt");
     assert!(
-        msg.contains("1.500e9 steps") && msg.contains("1e9"),
+        msg.contains("1.5e9 steps") && msg.contains("work bound 1e9"),
         "{msg}"
     );
     let (field, msg) = refused(&format!(
         "duration = 1000.0\n{FLOW}[output]\ntrajectories = true\ndt_out = 1e-5\n"
     ));
     assert_eq!(field, "output.dt_out");
-    assert!(msg.contains("1.000e8 trajectory samples"), "{msg}");
+    assert!(msg.contains("1e8 trajectory samples exceeds 2e7"), "{msg}");
     // Grains with collisions: 3 kB each, above 1 GiB (1.07 GB) past 3.6·10⁵.
     let (field, msg) = refused(&format!(
         "duration = 1.0\n{FLOW}[grains]\ncount = 400000\n[grains.release]\ninterval = 0.1\n[collision]\nmodel = \"paper\"\n"
     ));
     assert_eq!(field, "grains.count");
-    assert!(msg.contains("1.20 GB") && msg.contains("1.07 GB"), "{msg}");
+    assert!(
+        msg.contains("about 1.2 GB") && msg.contains("limit 1.07 GB"),
+        "{msg}"
+    );
     let max = (limits::WORLD_BYTES_MAX / limits::WORLD_BYTES_PER_GRAIN).floor();
     assert!(msg.contains(&format!("at most {max} grains")), "{msg}");
 }

@@ -17,57 +17,16 @@
 //! message named the CLI flag and the wrong range) were fixed the same day and their tests
 //! assert the fixed behaviour. The others held up.
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::Duration;
 
 mod common;
-use common::cli::{ok, refused, rows, stderr};
-
-type Row = HashMap<String, String>;
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_saltation"))
-}
-
-fn saltation(args: &[&str]) -> Output {
-    bin().args(args).output().unwrap()
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
-
-fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
-}
-
-fn json(p: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
-}
-
-fn f(r: &Row, k: &str) -> f64 {
-    r[k].parse().unwrap_or_else(|_| panic!("{k} = {:?}", r[k]))
-}
-
-fn run_threads(scene: &Path, out: &Path, threads: &str) -> Output {
-    bin()
-        .args(["run", s(scene), "--out", s(out)])
-        .env("RAYON_NUM_THREADS", threads)
-        .output()
-        .unwrap()
-}
-
-fn sigint(child: &std::process::Child) {
-    let st = Command::new("kill")
-        .args(["-s", "INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(st.success());
-}
+use common::cli::{
+    bin, f, json, ok, peak_rss, refused, rows, run_threads, s, saltation, sigint, stderr, write,
+    Row,
+};
 
 const PRESETS: [&str; 12] = [
     "default",
@@ -925,30 +884,6 @@ fn failed_or_interrupted_commands_leave_no_created_parents() {
 // Scene refusals
 // ---------------------------------------------------------------------------------------------
 
-fn peak_rss(scene: &Path, out: &Path) -> u64 {
-    let mut child = bin()
-        .args(["run", s(scene), "--out", s(out)])
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let status = format!("/proc/{}/status", child.id());
-    let mut peak = 0;
-    loop {
-        if let Ok(text) = std::fs::read_to_string(&status) {
-            if let Some(l) = text.lines().find(|l| l.starts_with("VmHWM:")) {
-                let kb: u64 = l.split_whitespace().nth(1).unwrap().parse().unwrap();
-                peak = peak.max(kb * 1024);
-            }
-        }
-        if child.try_wait().unwrap().is_some() {
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(2));
-    }
-    assert!(child.wait().unwrap().success());
-    peak
-}
-
 /// The world-memory refusal: 360 000 and 400 000 colliding grains refused with "the world
 /// needs about 1.08 GB (3000 B a grain, measured), more than the limit 1.07 GB: at most 357913
 /// grains". Checked: the figure against the measured growth of peak memory between 10 000 and
@@ -1006,7 +941,10 @@ fn the_world_memory_refusal_figure_and_bound_hold() {
         "measured {measured:.0} B a grain, the refusal: {msg}"
     );
     assert!(
-        msg.contains(&format!("about {:.2} GB", 400_000.0 * claimed / 1e9)),
+        msg.contains(&format!(
+            "about {} GB",
+            saltation::scene::apart(400_000.0 * claimed / 1e9, 1.073741824).0
+        )),
         "{msg}"
     );
     let most: usize = msg

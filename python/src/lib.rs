@@ -17,7 +17,7 @@ use pyo3::types::{PyDict, PyList};
 
 use saltation::embed::ArgumentError;
 use saltation::io::{OutputError, OutputSet, CALIBRATE_FILES, REPRODUCE_FILES, RUN_FILES};
-use saltation::scene::{SceneError, SceneFile, TEMPLATE};
+use saltation::scene::{num, SceneError, SceneFile, TEMPLATE};
 use saltation::sim::{Progress, SimError};
 
 /// How often the waiting thread checks for signals.
@@ -143,7 +143,16 @@ impl Failure {
                 }
             }
             Failure::Argument(e) => {
-                let msg = e.to_string();
+                // Named as the Python keyword (`k_threshold = -1: …`), not as the command
+                // line's flag (`--k-threshold`), which the library's message gives.
+                let msg = match &e {
+                    ArgumentError::Invalid {
+                        flag,
+                        value,
+                        allowed,
+                    } => format!("{} = {value}: {allowed}", flag.replace('-', "_")),
+                    e => e.to_string(),
+                };
                 let (field, value, allowed) = match &e {
                     ArgumentError::Invalid {
                         flag,
@@ -534,13 +543,13 @@ fn calibrate(
         if !(k_threshold.is_finite() && k_threshold > 0.0) {
             return Err(invalid(
                 "k-threshold",
-                k_threshold,
+                num(k_threshold),
                 "must be a finite number > 0",
             ));
         }
         if let Some(x) = noise {
             if !(x.is_finite() && (0.0..=0.5).contains(&x)) {
-                return Err(invalid("noise", x, "must be a number in [0, 0.5]"));
+                return Err(invalid("noise", num(x), "must be a number in [0, 0.5]"));
             }
         }
         {
@@ -620,9 +629,19 @@ fn reproduce(
             if !(b.is_finite() && (lo..=hi).contains(&b)) {
                 return Err(invalid(
                     "beta-max",
-                    b,
+                    num(b),
                     &format!("must be in [{lo:e}, {hi:e}], or inf (no cap), as collision.beta_max"),
                 ));
+            }
+        }
+        if let (Some(name), Some(r), Some(_)) = (preset.as_deref(), reading.as_ref(), beta_max) {
+            if r.overrides
+                .iter()
+                .any(|(k, _)| k.starts_with("collision.beta"))
+            {
+                return Err(Failure::Argument(ArgumentError::Conflict(format!(
+                    "preset = {name:?} sets β itself; leave out beta_max (or choose a preset that does not set β)"
+                ))));
             }
         }
         let set = OutputSet::merge(&out, REPRODUCE_FILES)?;
@@ -657,7 +676,8 @@ fn sweep(
     threads: Option<usize>,
 ) -> PyResult<String> {
     use saltation::studies::sweep::{execute, Shard, Sweep, SweepError};
-    let sweep_err = |e: SweepError| match e {
+    let sweep_err = |e: SweepError| {
+        match e {
         SweepError::Point { .. } => {
             let msg = saltation::error_chain(&e);
             match e {
@@ -678,7 +698,17 @@ fn sweep(
         }
         SweepError::Cancelled => Failure::Py(PyKeyboardInterrupt::new_err("interrupted")),
         SweepError::Output(e) => Failure::from(e),
+        // The library's messages name the command line's `--out`.
+        SweepError::Foreign { dir, entry } => Failure::Other(format!(
+            "{}: holds `{entry}`, which is not a sweep's (no sweep.json): give an empty or new out directory",
+            dir.display()
+        )),
+        SweepError::OtherSweep { dir } => Failure::Other(format!(
+            "{}: holds a different sweep (its sweep.json differs from this sweep's); give another out directory, or remove it",
+            dir.display()
+        )),
         e => other(&e),
+    }
     };
     let r = || -> Res<String> {
         let sw = Sweep::from_path(&file).map_err(sweep_err)?;
@@ -735,10 +765,39 @@ fn merge(
         let m = detached(py, None, || {
             saltation::studies::merge::merge(&dir, &fit, &boot)
         })?
-        .map_err(|e| other(&e))?;
+        .map_err(merge_failure)?;
         Ok(serde_json::to_string(&m).expect("a merge encodes"))
     };
     r().map_err(|e| e.into_py(py))
+}
+
+/// A merge's refusal in the terms of the Python call (`fit=[...]`, `saltation.sweep`), not
+/// of the command line's flags, which the library's messages name.
+fn merge_failure(e: saltation::studies::merge::MergeError) -> Failure {
+    use saltation::studies::merge::MergeError as M;
+    let msg = match &e {
+        M::NoManifest(dir) => format!(
+            "{}: no sweep.json (not a sweep's output directory; saltation.sweep(file, out) makes one)",
+            dir.display()
+        ),
+        M::UnknownStatistic(what) => format!(
+            "fit {what:?}: not a statistic of the runs (a column of runs.csv, e.g. \"stats.sh_over_d.mean\")"
+        ),
+        M::NoRunWith {
+            what,
+            failed,
+            total,
+        } => format!(
+            "fit {what:?}: no successful run has this statistic ({failed} of the {total} runs failed: see their failure.json)"
+        ),
+        M::Fit { what, source } => format!(
+            "fit {what:?}: {}",
+            saltation::error_chain(source)
+        ),
+        M::Output(o) => return Failure::Output(saltation::error_chain(o)),
+        e => saltation::error_chain(e),
+    };
+    Failure::Other(msg)
 }
 
 /// The extension module.

@@ -94,6 +94,35 @@ pub fn num(v: f64) -> String {
     }
 }
 
+/// `v` to `digits` significant digits, in the shortest form that reads back as the rounded
+/// value: plain in [1e-4, 1e6) (`1.0737418`), in exponent form outside (`2.0001e7`, `1.5e9`).
+pub fn sig(v: f64, digits: usize) -> String {
+    if !v.is_finite() || v == 0.0 {
+        return num(v);
+    }
+    let rounded: f64 = format!("{v:.*e}", digits.clamp(1, 17) - 1)
+        .parse()
+        .unwrap_or(v);
+    if (1e-4..1e6).contains(&rounded.abs()) {
+        format!("{rounded}")
+    } else {
+        format!("{rounded:e}")
+    }
+}
+
+/// An estimate and the limit it is compared with, each to the fewest significant digits (3 at
+/// least) at which the two read differently, so that a refusal never says "1.07 GB, more than
+/// the limit 1.07 GB" (trial 12). Equal values read equal.
+pub fn apart(value: f64, limit: f64) -> (String, String) {
+    for digits in 3..=17 {
+        let (a, b) = (sig(value, digits), sig(limit, digits));
+        if a != b || digits == 17 {
+            return (a, b);
+        }
+    }
+    unreachable!("the loop returns at 17 digits")
+}
+
 /// How a value is echoed in an error message.
 pub(super) trait Echo {
     fn echo(&self) -> String;
@@ -188,6 +217,21 @@ mod tests {
         assert_eq!(clip("a\nb\rc", 10), "a b c");
         assert_eq!(clip("", 0), "");
         assert_eq!(clip("x", 0), "…");
+    }
+
+    #[test]
+    fn apart_reads_a_value_and_its_limit_differently_whenever_they_differ() {
+        // trial 12's two: 357 914 grains × 3.0e3 B against 2^30 B, and 2.0001e7 samples.
+        assert_eq!(
+            apart(357_914.0 * 3.0e3 / 1e9, 1.073741824),
+            ("1.073742".into(), "1.0737418".into())
+        );
+        assert_eq!(apart(2.0001e7, 2e7), ("2.0001e7".into(), "2e7".into()));
+        assert_eq!(apart(1.5, 1.0), ("1.5".into(), "1".into()));
+        assert_eq!(apart(2.0, 2.0), ("2".into(), "2".into()));
+        assert_eq!(apart(1e300, 1e6), ("1e300".into(), "1e6".into()));
+        assert_eq!(apart(1.5e9, 1e9), ("1.5e9".into(), "1e9".into()));
+        assert_eq!(sig(1.0 / 3.0, 3), "0.333");
     }
 
     #[test]

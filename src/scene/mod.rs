@@ -25,7 +25,7 @@ mod validate;
 use serde::Serialize;
 
 pub use crate::collision::bed::{BedConfig, OnStop};
-pub use error::{clip, num, SceneError, MAX_ECHO_CHARS, MAX_PART_CHARS};
+pub use error::{apart, clip, num, sig, SceneError, MAX_ECHO_CHARS, MAX_PART_CHARS};
 pub(crate) use file::absolute_in;
 pub use file::{
     BedSection, CollisionSection, FlowSection, FluidSection, ForcesSection, GrainsSection,

@@ -1533,69 +1533,59 @@ fn check_work(scene: &Scene) -> Result<(), SceneError> {
     if scene.collision.is_some() {
         let bytes = n * limits::WORLD_BYTES_PER_GRAIN;
         if bytes > limits::WORLD_BYTES_MAX {
-            return Err(invalid(
-                "grains.count",
-                scene.count,
-                &format!(
-                    "with a collision model the world needs about {:.2} GB ({} B a grain, measured), more than the limit {:.2} GB: at most {} grains",
-                    bytes / 1e9,
-                    limits::WORLD_BYTES_PER_GRAIN,
-                    limits::WORLD_BYTES_MAX / 1e9,
-                    (limits::WORLD_BYTES_MAX / limits::WORLD_BYTES_PER_GRAIN).floor()
-                ),
-            ));
+            return Err(invalid("grains.count", scene.count, &{
+                let (need, limit) = super::apart(bytes / 1e9, limits::WORLD_BYTES_MAX / 1e9);
+                format!(
+                        "with a collision model the world needs about {need} GB ({} B a grain, measured), more than the limit {limit} GB: at most {} grains",
+                        limits::WORLD_BYTES_PER_GRAIN,
+                        (limits::WORLD_BYTES_MAX / limits::WORLD_BYTES_PER_GRAIN).floor()
+                    )
+            }));
         }
     }
     let grain_seconds = n * scene.duration;
     if grain_seconds > limits::GRAIN_SECONDS_MAX {
-        return Err(invalid(
-            "duration",
-            scene.duration,
-            &format!(
-                "grains.count × duration = {} × {} s = {grain_seconds:e} grain·s exceeds the work bound {:e} grain·s (hop records are kept in memory: about {:.1e} records at C-3's 2.3 hops/s); lower duration or grains.count",
-                scene.count,
-                scene.duration,
-                limits::GRAIN_SECONDS_MAX,
-                2.3 * grain_seconds
-            ),
-        ));
+        return Err(invalid("duration", scene.duration, &{
+            let (work, bound) = super::apart(grain_seconds, limits::GRAIN_SECONDS_MAX);
+            format!(
+                    "grains.count × duration = {} × {} s = {work} grain·s exceeds the work bound {bound} grain·s (hop records are kept in memory: about {:.1e} records at C-3's 2.3 hops/s); lower duration or grains.count",
+                    scene.count,
+                    num(scene.duration),
+                    2.3 * grain_seconds
+                )
+        }));
     }
     if let IntegratorChoice::Rk4 { dt } | IntegratorChoice::Verlet { dt, .. } = scene.integrator {
         let per_grain = scene.duration / dt;
         let budget = crate::integrators::SolverOptions::default().max_steps as f64;
         if per_grain > budget {
-            return Err(invalid(
-                "integrator.dt",
-                dt,
-                &format!(
-                    "duration / dt = {per_grain:.3e} steps per grain exceeds the solver's step budget {budget:e}; raise dt or lower duration"
-                ),
-            ));
+            return Err(invalid("integrator.dt", dt, &{
+                let (steps, budget) = super::apart(per_grain, budget);
+                format!(
+                        "duration / dt = {steps} steps per grain exceeds the solver's step budget {budget}; raise dt or lower duration"
+                    )
+            }));
         }
         let steps = grain_seconds / dt;
         if steps > limits::FIXED_STEPS_MAX {
-            return Err(invalid(
-                "integrator.dt",
-                dt,
-                &format!(
-                    "grains.count × duration / dt = {steps:.3e} steps exceeds the work bound {:e} (minutes of work at ~0.3 µs a step); raise dt or lower duration or grains.count",
-                    limits::FIXED_STEPS_MAX
-                ),
-            ));
+            return Err(invalid("integrator.dt", dt, &{
+                let (steps, bound) = super::apart(steps, limits::FIXED_STEPS_MAX);
+                format!(
+                        "grains.count × duration / dt = {steps} steps exceeds the work bound {bound} (minutes of work at ~0.3 µs a step); raise dt or lower duration or grains.count"
+                    )
+            }));
         }
     }
     if let Some(dt_out) = scene.trajectories_dt {
         let samples = grain_seconds / dt_out;
         if samples > limits::TRAJECTORY_SAMPLES_MAX {
-            return Err(invalid(
-                "output.dt_out",
-                dt_out,
-                &format!(
-                    "grains.count × duration / dt_out = {samples:.3e} trajectory samples exceeds {:e} (about {:.0} GB of trajectories.csv); raise dt_out or lower duration or grains.count",
-                    limits::TRAJECTORY_SAMPLES_MAX,
-                    samples * limits::TRAJECTORY_BYTES_PER_SAMPLE / 1e9
-                ),
-            ));
+            return Err(invalid("output.dt_out", dt_out, &{
+                let (count, bound) = super::apart(samples, limits::TRAJECTORY_SAMPLES_MAX);
+                format!(
+                        "grains.count × duration / dt_out = {count} trajectory samples exceeds {bound} (about {:.0} GB of trajectories.csv); raise dt_out or lower duration or grains.count",
+                        samples * limits::TRAJECTORY_BYTES_PER_SAMPLE / 1e9
+                    )
+            }));
         }
     }
     Ok(())
