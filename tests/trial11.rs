@@ -16,9 +16,10 @@
 //! three refusals whose stated reason or bound is wrong. Fixed the same day (an excluded pair
 //! is looked at where it stops parting, `collision::narrow`; the world's memory estimate, the
 //! trajectory bound's reason and the release-height bound's digits), and their tests assert
-//! the fixed behaviour; one stays `#[ignore]`d: the fine grain no longer passes through the
-//! boulder, but chatters against it until the step budget ends the run (the model has no
-//! resting contact). The others check behaviour that held up.
+//! the fixed behaviour. The fine grain no longer passes through the boulder, but chatters
+//! against it (the model has no resting contact) until the step budget ends the run, after
+//! some 54 s; its test was ignored until 18 Dec, when the refusal came to say why (a lasting
+//! contact, naming the pair). The others check behaviour that held up.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -154,9 +155,14 @@ dt_out = 1e-5
 /// at 0.24 s. With the paper's lognormal β (uncapped) the same: 5.2 cm. The mechanism is the
 /// one of `elastic_geometric_pair_of_light_fine_grains_does_not_interpenetrate`: the small
 /// grain's drag (relaxation time 15 µs) closes the pair again after each rebound.
+///
+/// Since 18 Dec the grain no longer passes through (the exclusion's `hard` rule) but chatters
+/// against the boulder, one collision every 6 ns, which the model (no resting contact between
+/// grains) cannot end: the step budget stops it after some 54 s of wall time, and since 18 Dec
+/// the refusal says why (a lasting contact, naming the pair and its collisions: docs/model.md
+/// §5.2) instead of only "step budget exhausted"; nothing is written.
 #[test]
-#[ignore = "trial 11: a 10 µm grain driven into a 0.5 m grain no longer passes through it (fixed), but chatters against it until the step budget ends the run at 0.12 s (no resting contact in the model)"]
-fn a_fine_grain_does_not_pass_through_a_boulder() {
+fn a_fine_grain_pressed_on_a_boulder_ends_with_a_lasting_contact_error() {
     let tmp = tempfile::tempdir().unwrap();
     let scene = write(
         tmp.path(),
@@ -192,15 +198,28 @@ dt_out = 1e-3
 "#,
     );
     let out = tmp.path().join("out");
-    ok(&run(&scene, &out));
-    let n = rows(&out.join("collisions.csv")).len();
-    assert!(n >= 1, "the grains collide");
-    let (gap, t) = min_gap(&samples(&out), 0, 1, 0.5, 1e-5);
+    let msg = refused(&run(&scene, &out));
     assert!(
-        gap > -1e-3,
-        "after {n} elastic collisions the 10 µm grain is {:.1} mm inside the boulder at t = {t} s",
-        -gap * 0.250005 * 1e3
+        msg.contains("grain 1: step budget exhausted at t = ")
+            && msg.contains("in a lasting contact: grains 0 and 1 collided ")
+            && msg.contains("no resting contact between grains"),
+        "{msg}"
     );
+    // The first contact is at 0.1106 s and the budget runs out within 10 ms of it; the streak
+    // starts there or at a later window end where the pair read apart for a moment (0.115 s),
+    // and holds 10⁵ collisions or more (401 653 from 0.1106 to 0.113 s).
+    let after = |key: &str| -> f64 {
+        msg.split(key)
+            .nth(1)
+            .and_then(|r| r.split_whitespace().next())
+            .and_then(|v| v.parse().ok())
+            .unwrap_or_else(|| panic!("no {key:?} in {msg}"))
+    };
+    let (t_first, count) = (after("from t = "), after("collided "));
+    let t_out = after("exhausted at t = ");
+    assert!((0.110..0.12).contains(&t_first) && t_first < t_out, "{msg}");
+    assert!(t_out - 0.1106 < 0.01 && count > 1e5, "{msg}");
+    assert!(!out.exists(), "a failed run writes nothing");
 }
 
 /// A release height just below its limit: D = 1 mm, crests at 0.2 mm, depth 3.2 mm − 1e-12 m,
@@ -980,7 +999,7 @@ fn the_world_memory_limit_uses_the_measured_memory_per_grain() {
 
 /// The smallest and the largest documented diameter in one scene with the paper's collision
 /// model (lognormal β, random angle): the 10 µm grain of
-/// `a_fine_grain_does_not_pass_through_a_boulder` carried into the 0.5 m grain. Expected: the
+/// `a_fine_grain_pressed_on_a_boulder_ends_with_a_lasting_contact_error` carried into the 0.5 m grain. Expected: the
 /// collision rows conserve momentum (masses 1.4e-12 and 173 kg: a ratio of 1e14), φ is Eq. 12's,
 /// the hop rows count the collisions, no sample jumps, and the same bytes with 1 and 2 threads.
 /// Seen: two collisions 15 µs apart (the small grain's drag turns it back onto the boulder

@@ -110,7 +110,8 @@ impl Failure {
                 let f = |v: f64| v.into_pyobject(py).unwrap().into_any().unbind();
                 let u = |v: usize| v.into_pyobject(py).unwrap().into_any().unbind();
                 match e {
-                    SimError::Integration { particle, .. } => {
+                    SimError::Integration { particle, .. }
+                    | SimError::LastingContact { particle, .. } => {
                         raise(py, "IntegrationError", msg, &[("particle", u(particle))])
                     }
                     SimError::Runaway {

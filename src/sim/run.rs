@@ -98,6 +98,32 @@ pub enum SimError {
         /// The limit ([`crate::sim::CASCADE_MAX`]).
         limit: u32,
     },
+    /// A grain ran out of steps while in a long streak of collisions with another, without
+    /// the two being seen apart: a lasting contact (the flow pressing a light grain on a
+    /// heavier one), which the model, having no resting contact between grains, resolves
+    /// only as an endless chatter of collisions (trial 11: a 10 µm grain on a 0.5 m one, one
+    /// collision every 6 ns from t = 0.1106 s until its 10⁸ steps were spent at 0.119 s).
+    #[error(
+        "grain {particle}: step budget exhausted at t = {t:e} s after {steps} steps, in a lasting contact: grains {a} and {b} collided {count} times from t = {t_first:e} to {t_last:e} s without coming apart, which the model cannot resolve (it has no resting contact between grains: docs/model.md §5.2); release the grains apart, or use collision.model = \"paper\""
+    )]
+    LastingContact {
+        /// The pair's lower index.
+        a: usize,
+        /// The pair's higher index.
+        b: usize,
+        /// The grain that ran out of steps (`a` or `b`).
+        particle: usize,
+        /// The streak's first collision (s).
+        t_first: f64,
+        /// Its last (s).
+        t_last: f64,
+        /// The pair's collisions in the streak.
+        count: u32,
+        /// Where the grain's steps ran out (s).
+        t: f64,
+        /// Its steps.
+        steps: u64,
+    },
     /// The run was cancelled through its [`Progress`] (Ctrl-C in the CLI).
     #[error("cancelled")]
     Cancelled,

@@ -45,7 +45,7 @@
 use std::cmp::{Ordering, Reverse};
 use std::collections::BinaryHeap;
 
-use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
+use rustc_hash::FxHashMap as HashMap;
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -63,7 +63,9 @@ use crate::collision::narrow;
 use crate::collision::narrow::ContactRule;
 use crate::collision::pair::{geometric_response, kinetic_energy, paper_response};
 use crate::collision::PairModel;
-use crate::integrators::{Integrator, MethodVisitor, ResetAction, Solver, SolverOptions};
+use crate::integrators::{
+    IntegrationError, Integrator, MethodVisitor, ResetAction, Solver, SolverOptions,
+};
 use crate::scene::{CollisionConfig, Scene};
 
 /// Runs a scene whose grains collide. Errors name the grain.
@@ -116,7 +118,8 @@ struct World<'s, I: Integrator<GrainSystem>> {
     scene: &'s Scene,
     cfg: CollisionConfig,
     slots: Vec<Slot<I>>,
-    excluded: HashSet<(usize, usize)>,
+    /// Pairs excluded until they separate, each with its [`Streak`].
+    excluded: HashMap<(usize, usize), Streak>,
     /// Each pair's latest contact time (fixed-step contacts: a pair collides at most once per
     /// check time).
     last_contact: HashMap<(usize, usize), f64>,
@@ -184,6 +187,11 @@ struct World<'s, I: Integrator<GrainSystem>> {
 /// 9 000 collisions of 10 grains at one instant, then a hang).
 pub const CASCADE_MAX: u32 = 100;
 
+/// Collisions of one pair without its being seen apart at a window's end from which a grain of
+/// the pair that runs out of steps is said to be in a lasting contact
+/// ([`SimError::LastingContact`]) rather than only out of steps.
+const LASTING_CONTACT_HINT: u32 = 1000;
+
 /// A window that would end this close before a release or the run's end (s) ends there instead
 /// ([`World::run`]).
 const SNAP: f64 = 1e-9;
@@ -202,6 +210,17 @@ const PREFETCH_AHEAD: usize = 4;
 
 /// Windows a spare checkpoint may stay unused before it is freed ([`World::commit`]).
 const SPARE_MEMORY: usize = 16;
+
+/// An excluded pair's collisions since it was last seen apart at a window's end (a pair that
+/// collides and parts is apart at the next one, which ends its streak; under the geometric
+/// response a pair in lasting contact chatters: trial 11's light pair took 184 943 collisions
+/// in 1.6 ms and came apart).
+#[derive(Debug, Clone, Copy)]
+struct Streak {
+    t_first: f64,
+    t_last: f64,
+    count: u32,
+}
 
 /// What the box of a grain that one recorded step carries through a whole window needs, kept
 /// in one dense array: most grains in most windows are in the middle of a step (a free
@@ -285,7 +304,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             scene,
             cfg: *cfg,
             slots,
-            excluded: HashSet::default(),
+            excluded: HashMap::default(),
             last_contact: HashMap::default(),
             collisions: Vec::new(),
             tally: CollisionTally::default(),
@@ -361,9 +380,11 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                 // grains × 1 s (0.668 → 0.601 s, 0.684 → 0.610 s; fastest of 3 and 5 runs).
                 // The work and its order are the same either way.
                 let this = &mut self;
-                rayon::scope(move |_| this.window(t, hi, progress))?;
-            } else {
-                self.window(t, hi, progress)?;
+                if let Err(e) = rayon::scope(move |_| this.window(t, hi, progress)) {
+                    return Err(self.explain(e));
+                }
+            } else if let Err(e) = self.window(t, hi, progress) {
+                return Err(self.explain(e));
             }
             self.hand_on(sink);
             progress.add(hi - t, (self.hops_out - hops_reported) as u64);
@@ -719,7 +740,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             // the same whatever the order.
             // In shares of `PASS_CHUNK` pairs, each asking the cache for the records of the
             // pair a few ahead (the set's order is random in the grains).
-            let pairs: Vec<(usize, usize)> = self.excluded.iter().copied().collect();
+            let pairs: Vec<(usize, usize)> = self.excluded.keys().copied().collect();
             let ended: Vec<(usize, usize)> = pairs
                 .par_chunks(PASS_CHUNK)
                 .flat_map_iter(|share| {
@@ -736,7 +757,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                 self.excluded.remove(&pair);
             }
         } else {
-            self.excluded.retain(held);
+            self.excluded.retain(|p, _| held(p));
         }
         // A fixed-step pair's last contact matters only while it is not before the window
         // start (`first_overlap_on_grid` checks times after it and in the window).
@@ -870,7 +891,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                 a1.min(b1),
                 interval,
                 after,
-                self.cfg.exclude_until_separated && self.excluded.contains(&(a, b)),
+                self.cfg.exclude_until_separated && self.excluded.contains_key(&(a, b)),
             );
         }
         narrow::earliest_contact(
@@ -880,7 +901,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             sb.diameter,
             a0.max(b0),
             a1.min(b1),
-            self.excluded.contains(&(a, b)),
+            self.excluded.contains_key(&(a, b)),
             matches!(self.cfg.model, PairModel::Geometric),
             pts,
         )
@@ -960,7 +981,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                         for (g, y) in [(a, ya), (b, yb)] {
                             self.restart_at_contact(g, tc, &y)?;
                         }
-                        self.excluded.insert((a, b));
+                        self.exclude(a, b, tc);
                         return self.after_contact(a, b, tc, hi);
                     }
                 }
@@ -1026,7 +1047,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             self.neighbours(g, &mut near);
             for &o in &near {
                 let pair = (g.min(o), g.max(o));
-                if o != partner && self.excluded.contains(&pair) && touching(g, pos, o) {
+                if o != partner && self.excluded.contains_key(&pair) && touching(g, pos, o) {
                     lifted.push(pair);
                 }
             }
@@ -1035,8 +1056,61 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         for pair in lifted {
             self.excluded.remove(&pair);
         }
-        self.excluded.insert((a, b));
+        self.exclude(a, b, tc);
         self.after_contact(a, b, tc, hi)
+    }
+
+    /// Excludes the pair `(a, b)` after its collision at `tc` until it separates, and counts
+    /// the collision in its [`Streak`].
+    fn exclude(&mut self, a: usize, b: usize, tc: f64) {
+        let s = self.excluded.entry((a, b)).or_insert(Streak {
+            t_first: tc,
+            t_last: tc,
+            count: 0,
+        });
+        s.t_last = tc;
+        s.count += 1;
+    }
+
+    /// A grain that ran out of steps while in a long streak of collisions with another
+    /// ([`LASTING_CONTACT_HINT`] or more) is in a lasting contact, which the model cannot
+    /// resolve: said so ([`SimError::LastingContact`]) instead of only "step budget
+    /// exhausted", which reads as a solver's trouble (trial 11: a 10 µm grain pressed on a
+    /// 0.5 m one collided with it every 6 ns until its 10⁸ steps were spent). Other errors
+    /// are returned as they are.
+    fn explain(&self, e: SimError) -> SimError {
+        let SimError::Integration {
+            particle,
+            source: IntegrationError::StepBudgetExhausted { t, steps },
+        } = e
+        else {
+            return e;
+        };
+        // The longest streak of the grain, ties to the lowest pair (the map's order is not
+        // the program's: the choice must not depend on it).
+        let longest = self
+            .excluded
+            .iter()
+            .filter(|((a, b), s)| {
+                (*a == particle || *b == particle) && s.count >= LASTING_CONTACT_HINT
+            })
+            .max_by(|(p, s), (q, r)| s.count.cmp(&r.count).then(q.cmp(p)));
+        match longest {
+            Some((&(a, b), s)) => SimError::LastingContact {
+                a,
+                b,
+                particle,
+                t_first: s.t_first,
+                t_last: s.t_last,
+                count: s.count,
+                t,
+                steps,
+            },
+            None => SimError::Integration {
+                particle,
+                source: IntegrationError::StepBudgetExhausted { t, steps },
+            },
+        }
     }
 
     /// Restarts grain `g`, replayed to the contact at `tc`, there with the state `y`.
