@@ -193,11 +193,22 @@ const SAMPLE_BUDGET: usize = 1 << 19;
 /// samples: one grain at a time, on the calling thread, its samples streamed as they come).
 const SAMPLE_CHUNK: usize = 1 << 14;
 
+/// Simulated time (s) a batch of grains runs between two hand-overs of their completed hops
+/// to the sink, so that the hops held are those of one slice, whatever the duration. Until 18
+/// Dec each grain held all of its hops to its end, and a copy of them (trial 13: one C-3 grain
+/// peaked at 191 MB for 690 681 hops, 270 B a hop, though the README said runs stream them).
+/// At C-3's 2.3 hops/s a slice is some 20 hops a grain, 2 MB for a batch of 1 024; the grains'
+/// steps do not depend on it (a grain stops after the step that crosses the slice's end and
+/// takes the next one from there), so neither do the files.
+const SLICE: f64 = 8.0;
+
 /// [`run_scene_with_progress`], handing each grain's records to `sink` (grain by grain) instead
 /// of keeping them: grains run in parallel batches of [`BATCH`] (fewer with trajectories:
-/// [`SAMPLE_BUDGET`]), so at most one batch's records are held; a grain whose trajectory alone
-/// exceeds the budget runs by itself and streams its samples in chunks of [`SAMPLE_CHUNK`].
-/// The sink's files do not depend on how the records are batched (the same bytes).
+/// [`SAMPLE_BUDGET`]), in slices of [`SLICE`] simulated seconds after each of which their
+/// completed hops go to the sink, so at most one slice's hops and one batch's samples are
+/// held; a grain whose trajectory alone exceeds the budget runs by itself and streams its
+/// samples in chunks of [`SAMPLE_CHUNK`]. The sink's files do not depend on how the records
+/// are batched or sliced (the same bytes).
 pub fn run_scene_into(
     scene: &Scene,
     progress: &Progress,
@@ -208,83 +219,14 @@ pub fn run_scene_into(
         // Samples t0 + k·dt ≤ t0 + duration (an upper bound: one more for roundoff).
         ((scene.duration / dt).min(1e15) as usize).saturating_add(2)
     });
-    if per_grain >= SAMPLE_BUDGET {
-        return run_streaming(scene, progress, sink);
-    }
-    let batch = SAMPLE_BUDGET
-        .checked_div(per_grain)
-        .map_or(BATCH, |b| b.clamp(1, BATCH));
-    // Every grain runs to its end (or error) and the first error in grain order is reported:
-    // a short-circuiting parallel collect would report whichever failing grain a thread met
-    // first, and the same scene could fail differently from run to run.
-    let mut first_error = None;
-    for lo in (0..scene.count).step_by(batch) {
-        let hi = (lo + batch).min(scene.count);
-        let results: Vec<Result<GrainRun, SimError>> = (lo..hi)
-            .into_par_iter()
-            .map(|i| run_grain_with_progress(scene, i, progress, None))
-            .collect();
-        for (i, r) in (lo..hi).zip(results) {
-            match r {
-                Ok(g) if first_error.is_none() => g.hand_to(i, sink),
-                Ok(_) => {}
-                Err(e) => {
-                    first_error.get_or_insert(e);
-                }
-            }
-        }
-        if first_error.is_some() {
-            // The first error in grain order is in this batch.
-            break;
-        }
-    }
-    first_error.map_or(Ok(()), Err)
-}
-
-/// [`run_scene_into`] for grains whose trajectories exceed [`SAMPLE_BUDGET`] each: one grain
-/// at a time on this thread, its samples handed to `sink` as they come, in chunks of
-/// [`SAMPLE_CHUNK`] (writing them is the run's cost here, not integrating).
-fn run_streaming(
-    scene: &Scene,
-    progress: &Progress,
-    sink: &mut dyn RecordSink,
-) -> Result<(), SimError> {
-    for i in 0..scene.count {
-        let mut emit = |chunk: &[TrajectorySample]| sink.samples(i, chunk);
-        let g = run_grain_with_progress(scene, i, progress, Some(&mut emit))?;
-        g.hand_to(i, sink);
-    }
-    Ok(())
-}
-
-/// Hands trajectory chunks of a grain to the sink while the grain runs.
-type Emit<'a> = &'a mut dyn FnMut(&[TrajectorySample]);
-
-/// Runs grain `i` alone; with `emit`, its trajectory samples are handed to it in chunks of
-/// [`SAMPLE_CHUNK`] as they come (the returned trajectory holds the rest).
-fn run_grain_with_progress(
-    scene: &Scene,
-    i: usize,
-    progress: &Progress,
-    emit: Option<Emit<'_>>,
-) -> Result<GrainRun, SimError> {
-    let wrap = |source| SimError::Integration {
-        particle: i,
-        source,
+    let streaming = per_grain >= SAMPLE_BUDGET;
+    let batch = if streaming {
+        1
+    } else {
+        SAMPLE_BUDGET
+            .checked_div(per_grain)
+            .map_or(BATCH, |b| b.clamp(1, BATCH))
     };
-    /// Runs the grain with the scene's method.
-    struct Visit<'a, 'e> {
-        scene: &'a Scene,
-        i: usize,
-        progress: &'a Progress,
-        emit: Option<Emit<'e>>,
-    }
-    impl MethodVisitor<GrainSystem> for Visit<'_, '_> {
-        type Output = Result<GrainRun, Interrupt>;
-        fn visit<I: Integrator<GrainSystem> + Clone + Send>(self, method: I) -> Self::Output {
-            simulate(self.scene, self.i, method, self.progress, self.emit)
-        }
-    }
     // A lone grain's output is read at its events and, with trajectories, at every sample;
     // on the geometric bed also inside every step near the bed grains (the dip check,
     // `BedGeometry::hidden_dip`), which must read the same interpolant with trajectories or
@@ -295,21 +237,106 @@ fn run_grain_with_progress(
     } else {
         Reading::AtEvents
     };
-    scene
-        .integrator
-        .visit_reading(
+    for lo in (0..scene.count).step_by(batch) {
+        let hi = (lo + batch).min(scene.count);
+        scene.integrator.visit_reading(
             reading,
-            Visit {
+            Batch {
                 scene,
-                i,
+                grains: lo..hi,
+                streaming,
                 progress,
-                emit,
+                sink: &mut *sink,
             },
-        )
-        .map_err(|e| match e {
+        )?;
+    }
+    Ok(())
+}
+
+/// Hands trajectory chunks of a grain to the sink while the grain runs.
+type Emit<'a> = &'a mut dyn FnMut(&[TrajectorySample]);
+
+/// Runs the grains `grains` with the scene's method, in slices of [`SLICE`]; with
+/// `streaming` (one grain), its samples go to the sink in chunks as they come.
+struct Batch<'a> {
+    scene: &'a Scene,
+    grains: std::ops::Range<usize>,
+    streaming: bool,
+    progress: &'a Progress,
+    sink: &'a mut dyn RecordSink,
+}
+
+impl MethodVisitor<GrainSystem> for Batch<'_> {
+    type Output = Result<(), SimError>;
+    fn visit<I: Integrator<GrainSystem> + Clone + Send>(self, method: I) -> Self::Output {
+        let Batch {
+            scene,
+            grains,
+            streaming,
+            progress,
+            sink,
+        } = self;
+        let fail = |i: usize, e: Interrupt| match e {
             Interrupt::Cancelled => SimError::Cancelled,
-            Interrupt::Failed(source) => wrap(source),
-        })
+            Interrupt::Failed(source) => SimError::Integration {
+                particle: i,
+                source,
+            },
+        };
+        // Every grain runs to its end (or error) and the first error in grain order is
+        // reported: a short-circuiting parallel collect would report whichever failing grain
+        // a thread met first, and the same scene could fail differently from run to run.
+        let mut runs: Vec<Result<Lone<I>, SimError>> = grains
+            .clone()
+            .into_par_iter()
+            .map(|i| Lone::new(scene, i, method.clone()).map_err(|e| fail(i, e)))
+            .collect();
+        let t_first = grains
+            .clone()
+            .map(|i| release_state(scene, i).0)
+            .fold(f64::INFINITY, f64::min);
+        let mut slice = 1.0;
+        while runs.iter().any(|r| r.as_ref().is_ok_and(|g| !g.done)) {
+            let until = t_first + slice * SLICE;
+            slice += 1.0;
+            if streaming {
+                let r = &mut runs[0];
+                if let Ok(g) = r {
+                    let i = g.i;
+                    let mut emit = |chunk: &[TrajectorySample]| sink.samples(i, chunk);
+                    if let Err(e) = g.advance(scene, progress, until, Some(&mut emit)) {
+                        *r = Err(fail(i, e));
+                    }
+                }
+            } else {
+                runs.par_iter_mut().for_each(|r| {
+                    if let Ok(g) = r {
+                        if let Err(e) = g.advance(scene, progress, until, None) {
+                            let i = g.i;
+                            *r = Err(fail(i, e));
+                        }
+                    }
+                });
+            }
+            for g in runs.iter_mut().flatten() {
+                g.hand_hops(progress, &mut *sink);
+            }
+        }
+        let mut first_error = None;
+        for r in runs {
+            match r {
+                Ok(g) if first_error.is_none() => {
+                    let i = g.i;
+                    g.finish(progress).hand_to(i, &mut *sink);
+                }
+                Ok(_) => {}
+                Err(e) => {
+                    first_error.get_or_insert(e);
+                }
+            }
+        }
+        first_error.map_or(Ok(()), Err)
+    }
 }
 
 /// Why a grain's loop ended early.
@@ -327,87 +354,135 @@ impl From<IntegrationError> for Interrupt {
 /// Steps between two progress reports of one grain (a report is two relaxed atomic adds).
 const PROGRESS_EVERY: u32 = 256;
 
-fn simulate<I: Integrator<GrainSystem>>(
-    scene: &Scene,
+/// One grain running on its own, resumable: [`Lone::advance`] steps it to a time, its
+/// completed hops are handed on between ([`Lone::hand_hops`]), and [`Lone::finish`] gives the
+/// rest.
+struct Lone<I: Integrator<GrainSystem>> {
     i: usize,
-    method: I,
-    progress: &Progress,
-    mut emit: Option<Emit<'_>>,
-) -> Result<GrainRun, Interrupt> {
-    let (t0, mut y0) = release_state(scene, i);
-    let mut system = GrainSystem::new(scene, i, t0, &y0);
-    let rests = system.settle_release(t0, &mut y0) == Some(ResetAction::Stop);
-    let mut solver = Solver::new(
-        system,
-        method,
-        t0,
-        &y0,
-        t0 + scene.duration,
-        SolverOptions::default(),
-    )?;
-    let mut trajectory = Vec::new();
-    let mut next_sample = 0u64;
-    let mut buf = [0.0; 4];
-    let (mut t_reported, mut hops_reported, mut since_report) = (t0, 0usize, 0u32);
-    loop {
-        if rests {
-            break;
-        }
-        let outcome = solver.step()?;
-        since_report += 1;
-        if since_report >= PROGRESS_EVERY {
-            since_report = 0;
-            if progress.is_cancelled() {
-                return Err(Interrupt::Cancelled);
-            }
-            let (t, n) = (solver.t(), solver.system().hops.len());
-            progress.add(t - t_reported, (n - hops_reported) as u64);
-            (t_reported, hops_reported) = (t, n);
-        }
-        if let Some(dt_out) = scene.trajectories_dt {
-            // Samples t0 + k·dt_out that the last step (or its part up to an event) covers.
-            loop {
-                let ts = t0 + next_sample as f64 * dt_out;
-                if ts > solver.t_final() {
-                    break;
+    t0: f64,
+    solver: Solver<GrainSystem, I>,
+    done: bool,
+    trajectory: Vec<TrajectorySample>,
+    next_sample: u64,
+    t_reported: f64,
+    /// Hops of `solver.system().hops` already reported to the progress.
+    hops_reported: usize,
+    since_report: u32,
+}
+
+impl<I: Integrator<GrainSystem>> Lone<I> {
+    fn new(scene: &Scene, i: usize, method: I) -> Result<Self, Interrupt> {
+        let (t0, mut y0) = release_state(scene, i);
+        let mut system = GrainSystem::new(scene, i, t0, &y0);
+        let rests = system.settle_release(t0, &mut y0) == Some(ResetAction::Stop);
+        let solver = Solver::new(
+            system,
+            method,
+            t0,
+            &y0,
+            t0 + scene.duration,
+            SolverOptions::default(),
+        )?;
+        Ok(Self {
+            i,
+            t0,
+            solver,
+            done: rests,
+            trajectory: Vec::new(),
+            next_sample: 0,
+            t_reported: t0,
+            hops_reported: 0,
+            since_report: 0,
+        })
+    }
+
+    /// Steps until the grain ends or its time reaches `until` (the step that crosses it
+    /// included); with `emit`, trajectory samples go to it in chunks of [`SAMPLE_CHUNK`].
+    fn advance(
+        &mut self,
+        scene: &Scene,
+        progress: &Progress,
+        until: f64,
+        mut emit: Option<Emit<'_>>,
+    ) -> Result<(), Interrupt> {
+        let mut buf = [0.0; 4];
+        while !self.done && self.solver.t() < until {
+            let outcome = self.solver.step()?;
+            self.since_report += 1;
+            if self.since_report >= PROGRESS_EVERY {
+                self.since_report = 0;
+                if progress.is_cancelled() {
+                    return Err(Interrupt::Cancelled);
                 }
-                solver.interpolate(ts.max(solver.t_prev()), &mut buf);
-                trajectory.push(TrajectorySample {
-                    particle: i,
-                    t: ts,
-                    x: buf[0],
-                    z: buf[1],
-                    u: buf[2],
-                    w: buf[3],
-                });
-                next_sample += 1;
+                let (t, n) = (self.solver.t(), self.solver.system().hops.len());
+                progress.add(t - self.t_reported, (n - self.hops_reported) as u64);
+                (self.t_reported, self.hops_reported) = (t, n);
             }
-            if let Some(emit) = emit.as_mut() {
-                if trajectory.len() >= SAMPLE_CHUNK {
-                    emit(&trajectory);
-                    trajectory.clear();
+            if let Some(dt_out) = scene.trajectories_dt {
+                // Samples t0 + k·dt_out that the last step (or its part up to an event) covers.
+                loop {
+                    let ts = self.t0 + self.next_sample as f64 * dt_out;
+                    if ts > self.solver.t_final() {
+                        break;
+                    }
+                    self.solver
+                        .interpolate(ts.max(self.solver.t_prev()), &mut buf);
+                    self.trajectory.push(TrajectorySample {
+                        particle: self.i,
+                        t: ts,
+                        x: buf[0],
+                        z: buf[1],
+                        u: buf[2],
+                        w: buf[3],
+                    });
+                    self.next_sample += 1;
+                }
+                if let Some(emit) = emit.as_mut() {
+                    if self.trajectory.len() >= SAMPLE_CHUNK {
+                        emit(&self.trajectory);
+                        self.trajectory.clear();
+                    }
                 }
             }
+            match outcome {
+                StepOutcome::Advanced | StepOutcome::Event => {}
+                StepOutcome::Stopped | StepOutcome::ReachedEnd => self.done = true,
+            }
         }
-        match outcome {
-            StepOutcome::Advanced | StepOutcome::Event => {}
-            StepOutcome::Stopped | StepOutcome::ReachedEnd => break,
+        Ok(())
+    }
+
+    /// Hands the grain's completed hops to `sink` and forgets them (the hop index is kept by
+    /// the grain's system, not by the list).
+    fn hand_hops(&mut self, progress: &Progress, sink: &mut dyn RecordSink) {
+        let sys = self.solver.system_mut();
+        if sys.hops.is_empty() {
+            return;
+        }
+        progress.add(0.0, (sys.hops.len() - self.hops_reported) as u64);
+        self.hops_reported = 0;
+        sink.hops(self.i, sys.flight.grain.diameter, &sys.hops);
+        sys.hops.clear();
+    }
+
+    /// The grain's records not yet handed on, its counters and its end.
+    fn finish(mut self, progress: &Progress) -> GrainRun {
+        let integrator = self.solver.counters();
+        let end = self.solver.t_end();
+        let sys = self.solver.system_mut();
+        progress.add(
+            end - self.t_reported,
+            (sys.hops.len() - self.hops_reported) as u64,
+        );
+        GrainRun {
+            diameter: sys.flight.grain.diameter,
+            hops: std::mem::take(&mut sys.hops),
+            trajectory: self.trajectory,
+            grain: sys.counters,
+            integrator,
+            resting: sys.resting,
         }
     }
-    let integrator = solver.counters();
-    let sys = solver.system();
-    progress.add(
-        t0 + scene.duration - t_reported,
-        (sys.hops.len() - hops_reported) as u64,
-    );
-    Ok(GrainRun {
-        diameter: sys.flight.grain.diameter,
-        hops: sys.hops.clone(),
-        trajectory,
-        grain: sys.counters,
-        integrator,
-        resting: sys.resting,
-    })
 }
 
 /// Runs a scene with or without grain–grain collisions, as the scene says. Without a collision
