@@ -22,8 +22,12 @@
 //!   the point in front", which for the same key in a file is "scene field `grains.count` =
 //!   -1: must be an integer in [1, 1000000] ..."), and `bed.model = 5` reads "invalid type:
 //!   unit variant, expected string only" instead of "must be one of stochastic, geometric";
+//! - a wrong-typed float key gets serde's "invalid type: string \"0.006\", expected f64" with
+//!   no range, and `integrator.method = 5` "expected a string" with no choices (README.md:869
+//!   "wrong-typed scene keys get one line naming the field and its range");
 //! - `numbers --diameter -1` echoes `-1e0` and "must be in [1e-5, 5e-1] (the scene's range)",
-//!   where the scene itself says `= -1: must be in [1e-5, 0.5]`.
+//!   where the scene itself says `= -1: must be in [1e-5, 0.5]` (and `bench-problem --rtol
+//!   0.5`: "--rtol = 5e-1: must be in [1e-14, 1e-1]").
 //!
 //! What held up: the README's commands (template, C-3's 23 hops, numbers, reproduce --quick's
 //! six files, calibrate's files, sweep --check), the defaults of the template equal to a
@@ -32,7 +36,7 @@
 //! field, value, range; NaN, inf, 1e300, huge integers), the estimate/limit wording ("about
 //! 1.073742 GB ... the limit 1.0737418 GB"), the preset/β conflict, SIGKILL/SIGINT/SIGTERM
 //! of `run` and SIGKILL of `sweep` (staging left hidden, removed by the next run, the same
-//! bytes on rerun), and every count of a colliding dozen (paper and geometric, stochastic and
+//! bytes on rerun; an interrupted swap put back), and every count of a colliding dozen (paper and geometric, stochastic and
 //! geometric bed, with surface hits) against its CSV rows and samples.
 
 use std::collections::HashMap;
@@ -268,6 +272,37 @@ fn a_sweep_axis_of_a_bad_float_and_a_file_integer_get_the_scenes_message() {
 }
 
 // ---------------------------------------------------------------------------------------------
+// Finding (minor): a wrong-typed float or `integrator.method` key gets no range or choices
+// ---------------------------------------------------------------------------------------------
+
+/// README.md:869-870: "wrong-typed scene keys get one line naming the field and its range";
+/// README.md:196 "what is allowed". Held for integer, boolean and most choice keys
+/// (`grains.count = "3"`: "must be an integer in [1, 1000000]"; `bed.model = 5`: "must be one
+/// of stochastic, geometric"). Seen for a float key: "scene does not parse: scene field
+/// `grains.diameter` = "0.006": invalid type: string "0.006", expected f64" (no range; "f64"
+/// is Rust's), and for `integrator.method = 5`: "invalid type: integer `5`, expected a
+/// string" (no choices). (tests/trial7.rs accepted "f64" for `flow.slope = "0.005"`.)
+#[test]
+#[ignore = "trial 13: a wrong-typed float key ('grains.diameter = \"0.006\"') gets serde's 'expected f64' with no range; integrator.method = 5 gets no choices"]
+fn wrong_typed_float_and_method_keys_name_what_is_allowed() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut bad = Vec::new();
+    for (body, want) in [
+        ("[grains]\ndiameter = \"0.006\"", "[1e-5, 0.5]"),
+        ("[grains]\ndiameter = true", "[1e-5, 0.5]"),
+        ("[bed]\nfriction = \"0.1\"", "[0, 10]"),
+        ("[integrator]\nmethod = 5", "dopri5, dop853, rodas, auto, rk4, verlet"),
+    ] {
+        let p = write(dir.path(), "s.toml", &format!("duration = 0.5\n{FLOW}{body}\n"));
+        let err = refused(&saltation(&["scene", "--check", s(&p)]));
+        if !err.contains(want) {
+            bad.push(format!("{body:?}: {err}"));
+        }
+    }
+    assert!(bad.is_empty(), "{}", bad.join("\n"));
+}
+
+// ---------------------------------------------------------------------------------------------
 // Finding (minor): `numbers` echoes -1 as -1e0 and the scene's range in another notation
 // ---------------------------------------------------------------------------------------------
 
@@ -281,6 +316,11 @@ fn numbers_echoes_the_value_and_the_scenes_range_as_the_scene_does() {
     let r = saltation(&["numbers", "--diameter", "-1", "--density", "1080", "--shear-velocity", "0.04"]);
     let err = refused(&r);
     assert!(err.contains("--diameter = -1:") && err.contains("[1e-5, 0.5]"), "{err}");
+    // The same notation in bench-problem: "--rtol = 5e-1: must be in [1e-14, 1e-1]" (the
+    // scene: "`integrator.rtol` = ...: must be in [1e-14, 0.1]").
+    let r = saltation(&["bench-problem", "--problem", "hop", "--integrator", "dopri5", "--rtol", "0.5"]);
+    let err = refused(&r);
+    assert!(err.contains("--rtol = 0.5:") && err.contains("[1e-14, 0.1]"), "{err}");
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -538,6 +578,36 @@ fn a_run_killed_mid_write_leaves_only_hidden_staging_and_reruns_whole() {
         assert_eq!(names(&work), ["o"], "SIG{sig}");
         same_set(&reference, &out);
     }
+}
+
+/// README.md:183-185: "killed in the instant its new set is swapped in, it leaves the
+/// previous set hidden beside `DIR`, and the next run puts it back first". Simulated: a set
+/// renamed to `.o.saltation-old.<dead pid>.0` with no `o`. Held: a refused run (bad scene)
+/// leaves it alone; the next good run puts it back and replaces it, leaving only `o` with the
+/// new run's files (a previous set's `collisions.csv` and `trajectories.csv` are gone with it:
+/// "`DIR` then holds exactly this run's files").
+#[test]
+fn an_interrupted_swap_is_put_back_and_replaced() {
+    let dir = tempfile::tempdir().unwrap();
+    let work = dir.path().join("work");
+    std::fs::create_dir(&work).unwrap();
+    let dozen_scene = write(dir.path(), "d.toml", &dozen("paper", "", "0.0429", "0.05", "1.0"));
+    let o = work.join("o");
+    ok(&saltation(&["run", s(&dozen_scene), "--out", s(&o)]));
+    assert_eq!(names(&o), ["collisions.csv", "hops.csv", "summary.json", "trajectories.csv"]);
+    let mut pid = 4_000_000u32;
+    while Path::new(&format!("/proc/{pid}")).exists() {
+        pid += 1;
+    }
+    let old = work.join(format!(".o.saltation-old.{pid}.0"));
+    std::fs::rename(&o, &old).unwrap();
+    let bad = write(dir.path(), "bad.toml", "bogus = 1\n");
+    refused(&saltation(&["run", s(&bad), "--out", s(&o)]));
+    assert!(old.is_dir() && !o.exists());
+    ok(&saltation(&["run", &scene_path("C-3.toml"), "--out", s(&o), "--seed", "5"]));
+    assert_eq!(names(&work), ["o"]);
+    assert_eq!(names(&o), ["hops.csv", "summary.json"]);
+    assert_eq!(summary(&o)["seed"], 5);
 }
 
 /// README.md:251-253: "a killed sweep (even by SIGKILL) resumes where it stopped, recomputing
