@@ -98,6 +98,22 @@ def test_numbers_echoes_the_value_as_given():
     assert "diameter = -1:" in str(e.value) and "[1e-5, 0.5]" in str(e.value), str(e.value)
 
 
+@pytest.mark.xfail(strict=True, reason=(
+    "trial 13: with_(seed=2**63) is refused as 'an integer must be in [-2^63, 2^63) (TOML's "
+    "integers)', though the scene's seed is [0, 2^64): Scene.from_toml('seed = "
+    "18446744073709551615 ...'), run(seed=2**64-1) and --seed accept it"))
+def test_with_accepts_every_seed_the_scene_accepts(root):
+    """The scene's `seed` is "an integer in [0, 18446744073709551615]" (its refusal), and the
+    TOML text `seed = 18446744073709551615` parses (so "TOML's integers" is not the limit
+    here); `run(scene, seed=2**64 - 1)` runs. python/README.md documents `with_`'s [-2^63,
+    2^63) for scene integers; for `seed` it refuses a value every other path takes."""
+    sc = saltation.Scene.from_toml(root / "scenes/C-3.toml").with_(duration=0.2)
+    text = sc.to_toml().replace("seed = 1\n", "seed = 18446744073709551615\n")
+    assert "18446744073709551615" in saltation.Scene.from_toml(text).filled().to_toml()
+    assert saltation.run(sc, seed=2**64 - 1).seed == 2**64 - 1
+    assert "18446744073709551615" in sc.with_(seed=2**64 - 1).to_toml()
+
+
 # --------------------------------------------------------------------------------------------
 # Held up
 # --------------------------------------------------------------------------------------------
@@ -240,3 +256,18 @@ def test_template_defaults_are_the_scenes_own(root):
         "critical_shear_velocity = 0.0168\n[grains]\ndiameter = 0.006\ndensity = 1080.0\n"
     ).filled().to_toml()
     assert t == m
+
+
+def test_reproduce_out_writes_the_six_files_and_returns_report_json(tmp_path, cli):
+    """python/README.md: `reproduce(...)` returns `report.json`; with `out`, writes the six
+    files there. Held, and the report equals the CLI's `reproduce --quick` (apart from the
+    wall time)."""
+    r = saltation.reproduce(out=tmp_path / "py", quick=True)
+    assert sorted(p.name for p in (tmp_path / "py").iterdir()) == [
+        "fig11.png", "fig12.png", "fig13.png", "fig_published.png", "report.json", "report.md"]
+    on_disk = json.loads((tmp_path / "py/report.json").read_text())
+    run_cli(cli, "reproduce", "--quick", "--out", str(tmp_path / "cli"))
+    from_cli = json.loads((tmp_path / "cli/report.json").read_text())
+    for d in (r, on_disk, from_cli):
+        d.pop("wall_seconds", None)
+    assert r == on_disk == from_cli
