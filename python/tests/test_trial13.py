@@ -114,9 +114,38 @@ def test_with_accepts_every_seed_the_scene_accepts(root):
     assert "18446744073709551615" in sc.with_(seed=2**64 - 1).to_toml()
 
 
+@pytest.mark.xfail(strict=True, reason=(
+    "trial 13: calibrate(DataFrame) with a NaN cell warns 'row 5: column `uai` = `` is not a "
+    "number': the value NaN is echoed as an empty string (the CLI: 'line 7: column `uai` = "
+    "NaN is not finite')"))
+def test_calibrate_dataframe_nan_cell_is_echoed_as_nan(tmp_path):
+    """python/README.md: "rows that cannot be used are warnings naming their line (for a
+    DataFrame, their index label: "row 5")"; the CLI echoes a NaN cell as `NaN`. Seen from a
+    DataFrame: the cell is echoed as ``` `` ``` (empty), as if it had been left blank."""
+    pd = pytest.importorskip("pandas")
+    m = tmp_path / "m.csv"
+    m.write_text(subprocess_run_text(["synth-collisions", "--n", "200", "--seed", "4"]))
+    df = pd.read_csv(m)
+    df.loc[5, "uai"] = float("nan")
+    with pytest.warns(UserWarning) as w:
+        saltation.calibrate(df, resamples=0)
+    msgs = [str(x.message) for x in w if "row 5" in str(x.message)]
+    assert msgs, [str(x.message) for x in w]
+    assert "NaN" in msgs[0] and "``" not in msgs[0], msgs[0]
+
+
 # --------------------------------------------------------------------------------------------
 # Held up
 # --------------------------------------------------------------------------------------------
+
+def subprocess_run_text(args):
+    import os
+    import subprocess
+    from conftest import ROOT
+    b = os.environ.get("SALTATION_BIN") or str(ROOT / "target" / "release" / "saltation")
+    r = subprocess.run([b, *args], capture_output=True, text=True, check=True)
+    return r.stdout
+
 
 def subprocess_run(cli, *args):
     import subprocess
