@@ -25,6 +25,8 @@
 //! - a wrong-typed float key gets serde's "invalid type: string \"0.006\", expected f64" with
 //!   no range, and `integrator.method = 5` "expected a string" with no choices (README.md:869
 //!   "wrong-typed scene keys get one line naming the field and its range");
+//! - `sweep --shard 3/2` does not name `--shard`; python/README.md:120 states the runaway
+//!   threshold without the error's "10 × the fastest release speed";
 //! - `numbers --diameter -1` echoes `-1e0` and "must be in [1e-5, 5e-1] (the scene's range)",
 //!   where the scene itself says `= -1: must be in [1e-5, 0.5]` (and `bench-problem --rtol
 //!   0.5`: "--rtol = 5e-1: must be in [1e-14, 1e-1]").
@@ -169,6 +171,32 @@ fn a_negative_n_is_refused_naming_n() {
     let r = saltation(&["synth-collisions", "--n", "-1"]);
     let err = refused(&r);
     assert!(err.contains("--n") && err.contains("[1, 10000000]"), "{err}");
+}
+
+/// The brief of today's refusals: a bad flag value names the flag. `sweep --shard 3/2` (and
+/// `--shard x`) says "shard 3/2: must be K/N with 0 <= K < N (e.g. 0/4), N >= 1": the value
+/// and the rule, but not `--shard` (every other flag's refusal starts `--flag = value`).
+#[test]
+#[ignore = "trial 13: sweep --shard 3/2 says 'shard 3/2: must be K/N ...', not naming the flag --shard"]
+fn a_bad_shard_names_the_flag() {
+    let sweep = scene_path("sweeps/t-star.toml");
+    for v in ["3/2", "x"] {
+        let err = refused(&saltation(&["sweep", &sweep, "--check", "--shard", v]));
+        assert!(err.contains(&format!("--shard {v}")) || err.contains(&format!("--shard = {v}")), "{err}");
+    }
+}
+
+/// python/README.md:119-120: "`RunawayError` ...: collisions with β > 1 pumped a grain past
+/// max(1000 u*, 10 m/s)"; the error itself (src/sim/run.rs:35), docs/model.md:888 and every
+/// runaway in figures/report.md say "max(1000 u*, 10 m/s, 10 × the fastest release speed)".
+#[test]
+#[ignore = "trial 13: python/README.md gives the runaway threshold as max(1000 u*, 10 m/s), without the error's '10 × the fastest release speed'"]
+fn the_python_readme_states_the_runaway_threshold_of_the_error() {
+    let readme = std::fs::read_to_string(root().join("python/README.md")).unwrap();
+    let line = readme.lines().skip_while(|l| !l.contains("`RunawayError`")).take(3).collect::<Vec<_>>().join(" ");
+    assert!(line.contains("10 × the fastest release speed"), "{line}");
+    let report = std::fs::read_to_string(root().join("figures/report.md")).unwrap();
+    assert!(report.contains("max(1000 u*, 10 m/s, 10 × the fastest release speed)"));
 }
 
 /// Held: the in-type bad values of the same flags get one line with the range, exit 1.
