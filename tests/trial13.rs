@@ -25,6 +25,8 @@
 //! - a wrong-typed float key gets serde's "invalid type: string \"0.006\", expected f64" with
 //!   no range, and `integrator.method = 5` "expected a string" with no choices (README.md:869
 //!   "wrong-typed scene keys get one line naming the field and its range");
+//! - `synth-collisions | head -1` ends "saltation: error: Broken pipe (os error 32)", exit 1;
+//!   `--from-run` of a run without collisions says only "collisions.csv: No such file";
 //! - `sweep --shard 3/2` does not name `--shard`; python/README.md:120 states the runaway
 //!   threshold without the error's "10 × the fastest release speed";
 //! - `numbers --diameter -1` echoes `-1e0` and "must be in [1e-5, 5e-1] (the scene's range)",
@@ -197,6 +199,44 @@ fn the_python_readme_states_the_runaway_threshold_of_the_error() {
     assert!(line.contains("10 × the fastest release speed"), "{line}");
     let report = std::fs::read_to_string(root().join("figures/report.md")).unwrap();
     assert!(report.contains("max(1000 u*, 10 m/s, 10 × the fastest release speed)"));
+}
+
+/// README.md "Calibrate": `synth-collisions --n 2000 ... > m.csv` "or your own films": the
+/// films go to stdout. Piped into `head -1` (a user looking at the header), `synth-collisions
+/// --n 100000` ends with "saltation: error: Broken pipe (os error 32)" and exit status 1;
+/// `scene --template | head -1` ends quietly with 0. Expected: a closed stdout ends the
+/// command quietly, as for `scene --template`.
+#[test]
+#[ignore = "trial 13: synth-collisions piped into head ends with 'saltation: error: Broken pipe (os error 32)', exit 1"]
+fn synth_collisions_into_a_closed_pipe_ends_quietly() {
+    use std::io::{BufRead, BufReader};
+    let mut child = bin()
+        .args(["synth-collisions", "--n", "100000"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap()).read_line(&mut line).unwrap();
+    assert!(line.starts_with("id,dt,"), "{line}");
+    // the reader is dropped here: the pipe is closed
+    let out = child.wait_with_output().unwrap();
+    let err = stderr(&out);
+    assert!(!err.contains("error"), "status {:?}: {err}", out.status.code());
+}
+
+/// `synth-collisions --from-run DIR` of a run without a collision model (README.md's own
+/// `run scenes/C-3.toml --out out/c3`): "out/c3/collisions.csv: No such file or directory (os
+/// error 2)". The flag's help says "a `saltation run --out` directory ... of a scene with a
+/// collision model"; the message names a missing file instead of the reason.
+#[test]
+#[ignore = "trial 13: synth-collisions --from-run of a run without collisions says only 'collisions.csv: No such file or directory'"]
+fn films_of_a_run_without_collisions_say_why() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = dir.path().join("c3");
+    ok(&saltation(&["run", &scene_path("C-3.toml"), "--out", s(&o)]));
+    let err = refused(&saltation(&["synth-collisions", "--from-run", s(&o)]));
+    assert!(err.contains("collision model"), "{err}");
 }
 
 /// Held: the in-type bad values of the same flags get one line with the range, exit 1.
