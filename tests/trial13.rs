@@ -825,3 +825,46 @@ fn a_colliding_dozen_agrees_with_its_own_files() {
         assert_eq!(st["max"].as_f64().unwrap(), max, "{name}");
     }
 }
+
+/// README.md:160-162: "`per_grain_second` is `2 · count / Σ lifetimes`, where a grain's
+/// lifetime runs from its release to the end of the run or to the time it came to rest for
+/// good". Held with `on_stop = "rest"` in a slow flow (u* = 0.025 m/s: 6 of 12 grains rest):
+/// a resting grain's samples end at its rest, its lifetime ends at its last impact, and the
+/// reported rate equals 2·27/Σ to the last bit's order.
+#[test]
+fn per_grain_second_stops_counting_at_rest() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = dozen("paper", "[bed]\non_stop = \"rest\"\n", "0.025", "0.05", "1.0");
+    let p = write(dir.path(), "rest.toml", &text);
+    let o = dir.path().join("o");
+    ok(&saltation(&["run", s(&p), "--out", s(&o)]));
+    let sm = summary(&o);
+    let hops = rows(&o.join("hops.csv"));
+    let traj = rows(&o.join("trajectories.csv"));
+    let mut span: HashMap<usize, (f64, f64)> = HashMap::new();
+    for r in &traj {
+        let e = span.entry(r["particle"].parse().unwrap()).or_insert((f64::INFINITY, f64::NEG_INFINITY));
+        e.0 = e.0.min(f(r, "t"));
+        e.1 = e.1.max(f(r, "t"));
+    }
+    let mut last_impact: HashMap<usize, f64> = HashMap::new();
+    for h in &hops {
+        let e = last_impact.entry(h["particle"].parse().unwrap()).or_insert(0.0);
+        *e = e.max(f(h, "t_impact"));
+    }
+    let (mut life, mut resting) = (0.0, 0);
+    for g in 0..12 {
+        let (t0, t_last) = span[&g];
+        if t_last < t0 + 4.0 - 2e-4 {
+            resting += 1;
+            life += last_impact[&g] - t0;
+        } else {
+            life += 4.0;
+        }
+    }
+    assert_eq!(resting, sm["counters"]["grains_resting"].as_u64().unwrap());
+    assert!(resting > 0);
+    let count = sm["collisions"]["count"].as_f64().unwrap();
+    let pgs = sm["collisions"]["per_grain_second"].as_f64().unwrap();
+    assert!((pgs - 2.0 * count / life).abs() < 1e-12 * pgs, "{pgs} against {}", 2.0 * count / life);
+}
