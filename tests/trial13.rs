@@ -7,7 +7,8 @@
 //! Findings (`#[ignore = "trial 13: ..."]`, each fails when run with `--ignored`):
 //! - a run without collisions holds every hop of a grain in memory for the grain's whole
 //!   life, and clones them at its end: peak RSS 13.7 MB at 21 550 hops, 54 MB at 172 609,
-//!   191 MB at 690 681 (one grain of C-3), where README.md:635-638 says "`saltation run` holds
+//!   191 MB at 690 681 (one grain of C-3; 1000 grains × 200 s: 93 MB for 432 442 hops, as a
+//!   batch of 1024 grains holds them all), where README.md:635-638 says "`saltation run` holds
 //!   no hops ... `hops.csv` ... pass[es] through bounded buffers" (the collision world does
 //!   stream: 11.4 → 15.0 MB from 21 575 to 86 428 hops);
 //! - integer command-line flags given a negative, fractional or out-of-u64 value (`--seed -1`,
