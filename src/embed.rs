@@ -61,16 +61,23 @@ pub fn numbers(
         };
         let ok = v.is_finite() && v <= hi && if lo == 0.0 { v > 0.0 } else { v >= lo };
         let allowed = if lo == 0.0 {
-            format!("must be in (0, {hi:e}] (the scene's range)")
+            format!(
+                "must be in (0, {}] (the scene's range)",
+                crate::scene::num(hi)
+            )
         } else {
-            format!("must be in [{lo:e}, {hi:e}] (the scene's range)")
+            format!(
+                "must be in [{}, {}] (the scene's range)",
+                crate::scene::num(lo),
+                crate::scene::num(hi)
+            )
         };
         if ok {
             Ok(v)
         } else {
             Err(ArgumentError::Invalid {
                 flag,
-                value: format!("{v:e}"),
+                value: crate::scene::num(v),
                 allowed,
             })
         }

@@ -42,10 +42,10 @@ enum StudyCommand {
         #[arg(long, value_name = "DIR", default_value = "figures/readings")]
         out: PathBuf,
         /// First seed.
-        #[arg(long, allow_negative_numbers = true, default_value_t = 1)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = 1, value_parser = whole::<u64>)]
         seed: u64,
         /// Seeds per run (intervals need at least 4).
-        #[arg(long, allow_negative_numbers = true, default_value_t = saltation::studies::readings::DEFAULT_SEEDS)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = saltation::studies::readings::DEFAULT_SEEDS, value_parser = whole::<usize>)]
         seeds: usize,
         /// The reduced matrix of `reproduce --quick` (3 s runs).
         #[arg(long)]
@@ -66,13 +66,13 @@ enum StudyCommand {
         #[arg(long, value_name = "DIR", default_value = "figures/sensitivity")]
         out: PathBuf,
         /// Seed of the design and first seed of the runs.
-        #[arg(long, allow_negative_numbers = true, default_value_t = 1)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = 1, value_parser = whole::<u64>)]
         seed: u64,
         /// Seeds per design point (common random numbers).
-        #[arg(long, allow_negative_numbers = true, default_value_t = saltation::studies::sensitivity::DEFAULT_SEEDS)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = saltation::studies::sensitivity::DEFAULT_SEEDS, value_parser = whole::<usize>)]
         seeds: usize,
         /// Morris trajectories (at least 2; 20 by default).
-        #[arg(long, allow_negative_numbers = true, default_value_t = saltation::studies::sensitivity::DEFAULT_TRAJECTORIES)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = saltation::studies::sensitivity::DEFAULT_TRAJECTORIES, value_parser = whole::<usize>)]
         trajectories: usize,
         /// 3 s runs instead of 10 s.
         #[arg(long)]
@@ -103,7 +103,7 @@ enum Command {
         #[arg(long, allow_negative_numbers = true)]
         dt: Option<f64>,
         /// Solve N times in-process and add `seconds_per_solve` (median over batches).
-        #[arg(long, allow_negative_numbers = true)]
+        #[arg(long, allow_negative_numbers = true, value_parser = whole::<usize>)]
         repeat: Option<usize>,
         /// Print one JSON object (the default and only format for now; kept for scripts).
         #[arg(long)]
@@ -126,7 +126,7 @@ enum Command {
         #[arg(long, value_name = "DIR")]
         out: PathBuf,
         /// Override the scene's seed.
-        #[arg(long, allow_negative_numbers = true)]
+        #[arg(long, allow_negative_numbers = true, value_parser = whole::<u64>)]
         seed: Option<u64>,
     },
     /// Scene utilities.
@@ -187,10 +187,10 @@ enum Command {
         #[arg(long, allow_negative_numbers = true)]
         noise: Option<f64>,
         /// Bootstrap resamples of the 95 % intervals: 0 (none) or 100 … 100 000.
-        #[arg(long, allow_negative_numbers = true, default_value_t = 1000)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = 1000, value_parser = whole::<usize>)]
         resamples: usize,
         /// Seed of the bootstrap and of the corrected fit's simulation.
-        #[arg(long, allow_negative_numbers = true, default_value_t = 1)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = 1, value_parser = whole::<u64>)]
         seed: u64,
         /// Print the summary as JSON.
         #[arg(long)]
@@ -203,11 +203,13 @@ enum Command {
         #[arg(
             long,
             required_unless_present = "from_run",
-            conflicts_with = "from_run"
+            conflicts_with = "from_run",
+            allow_negative_numbers = true,
+            value_parser = whole_in(1, saltation::studies::synth::SYNTH_MAX)
         )]
         n: Option<usize>,
         /// Seed (of the noise, and of the forward model's draws).
-        #[arg(long, allow_negative_numbers = true, default_value_t = 1)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = 1, value_parser = whole::<u64>)]
         seed: u64,
         /// Multiplicative velocity noise (standard deviation), default 0.
         #[arg(long, allow_negative_numbers = true, default_value_t = 0.0)]
@@ -239,7 +241,7 @@ enum Command {
         #[arg(long, value_name = "DIR", default_value = "figures")]
         out: PathBuf,
         /// Seed of every run.
-        #[arg(long, allow_negative_numbers = true, default_value_t = 1)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = 1, value_parser = whole::<u64>)]
         seed: u64,
         /// A reduced matrix for smoke tests: 9 conditions (8 of the regression matrix, D = 4
         /// and 6 mm of s = 1.78 at T* = 1, 2, 4, 8, and run C-3), each run single and multi
@@ -254,7 +256,7 @@ enum Command {
         /// seeds, and the fits and the multi/single ratios get 95 % bootstrap intervals over
         /// seeds (at least 4 seeds for an interval; 6, the default, cover at about 92-93 %,
         /// 8 at 94 %; report.md quotes the coverage it measures).
-        #[arg(long, allow_negative_numbers = true, default_value_t = saltation::studies::reproduce::DEFAULT_SEEDS)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = saltation::studies::reproduce::DEFAULT_SEEDS, value_parser = whole::<usize>)]
         seeds: usize,
         /// Run a named reading of the paper's text instead of the default model (the readings
         /// of `saltation study readings`, docs/model.md §5.4); the report says which.
@@ -291,7 +293,7 @@ enum Command {
         #[arg(long, value_name = "K/N", allow_hyphen_values = true)]
         shard: Option<String>,
         /// Worker threads (default: one per core). Results do not depend on it.
-        #[arg(long, allow_negative_numbers = true, value_name = "J")]
+        #[arg(long, allow_negative_numbers = true, value_name = "J", value_parser = whole::<usize>)]
         threads: Option<usize>,
         /// Check the sweep file and print its points and runs without running anything; with
         /// --out, also whether DIR is new or holds this sweep (and how many runs are done).
@@ -312,10 +314,10 @@ enum Command {
         #[arg(long, value_name = "STATISTIC")]
         fit: Vec<String>,
         /// Bootstrap resamples.
-        #[arg(long, allow_negative_numbers = true, default_value_t = saltation::analysis::bootstrap::DEFAULT_RESAMPLES)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = saltation::analysis::bootstrap::DEFAULT_RESAMPLES, value_parser = whole::<usize>)]
         resamples: usize,
         /// Seed of the bootstrap.
-        #[arg(long, allow_negative_numbers = true, default_value_t = saltation::analysis::bootstrap::DEFAULT_SEED)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = saltation::analysis::bootstrap::DEFAULT_SEED, value_parser = whole::<u64>)]
         bootstrap_seed: u64,
         /// Check these options against the sweep file SWEEP before its runs exist (what a job
         /// script does before it queues them: `examples/slurm/submit.sh`): each --fit against
@@ -332,7 +334,24 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    // A closed stdout (`saltation synth-collisions … | head -1`) ends the program quietly, as
+    // it does any Unix filter, instead of an error (or a panic of `println!`) on the next
+    // write: Rust ignores SIGPIPE unless told otherwise (trial 13).
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: setting a signal's disposition to its default before any thread is started.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => match one_line(&e) {
+            Some(msg) => {
+                eprintln!("saltation: error: {msg}");
+                return ExitCode::FAILURE;
+            }
+            None => e.exit(),
+        },
+    };
     if let Err(e) = ctrlc::set_handler(on_signal) {
         eprintln!(
             "saltation: warning: cannot catch Ctrl-C/SIGTERM ({e}); an interrupted run may leave \
@@ -345,11 +364,80 @@ fn main() -> ExitCode {
             eprintln!("saltation: {e}");
             ExitCode::from(130)
         }
+        // Where SIGPIPE is not reset: a write to a closed stdout ends quietly too.
+        Err(e) if broken_pipe(&e) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("saltation: error: {e:#}");
             ExitCode::FAILURE
         }
     }
+}
+
+/// An integer flag's value: a whole number in [0, 2^64) (`T`'s range); the flag's own range, if
+/// narrower, is checked with the command. Given as the parser of every integer flag, so that
+/// `--seed -1` or `--seeds 1e300` gets one line naming the flag, the value and what is allowed
+/// ([`one_line`]), not clap's usage error (trial 13).
+fn whole<T: TryFrom<u64>>(s: &str) -> Result<T, String> {
+    let bound = if std::mem::size_of::<T>() >= 8 {
+        "2^64"
+    } else {
+        "2^32"
+    };
+    let msg = || format!("must be a whole number in [0, {bound})");
+    s.parse::<u64>()
+        .ok()
+        .and_then(|v| T::try_from(v).ok())
+        .ok_or_else(msg)
+}
+
+/// [`whole`] for a flag whose range is `[lo, hi]`, named in the refusal of a value outside
+/// it or not a whole number (`--n -1`: "must be in [1, 10000000]").
+fn whole_in(lo: usize, hi: usize) -> impl Fn(&str) -> Result<usize, String> + Clone {
+    move |s| {
+        s.parse::<usize>()
+            .ok()
+            .filter(|v| (lo..=hi).contains(v))
+            .ok_or_else(|| format!("must be in [{lo}, {hi}]"))
+    }
+}
+
+/// A flag's value that clap refused, as the other refusals are worded: one line, `--flag =
+/// value: what is allowed` (exit status 1). `None` for clap's other errors (an unknown flag, a
+/// missing argument, `--help`), which keep clap's own message.
+fn one_line(e: &clap::Error) -> Option<String> {
+    use clap::error::{ContextKind, ContextValue, ErrorKind};
+    let text = |k: ContextKind| match e.get(k) {
+        Some(ContextValue::String(s)) => Some(s.clone()),
+        _ => None,
+    };
+    let arg = text(ContextKind::InvalidArg)?;
+    let flag = arg.split_whitespace().next()?.to_string();
+    let value = text(ContextKind::InvalidValue)?;
+    let value = saltation::scene::clip(&value, saltation::scene::MAX_ECHO_CHARS);
+    match e.kind() {
+        ErrorKind::ValueValidation => {
+            let why = std::error::Error::source(e).map(|s| s.to_string())?;
+            Some(format!("{flag} = {value}: {why}"))
+        }
+        ErrorKind::InvalidValue => match e.get(ContextKind::ValidValue) {
+            Some(ContextValue::Strings(v)) => {
+                Some(format!("{flag} = {value}: must be one of {}", v.join(", ")))
+            }
+            _ => None,
+        },
+        _ => None,
+    }
+}
+
+/// Whether `e` comes from writing to a closed pipe.
+fn broken_pipe(e: &anyhow::Error) -> bool {
+    e.chain().any(|c| {
+        c.downcast_ref::<std::io::Error>()
+            .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+            || c.downcast_ref::<csv::Error>().is_some_and(|c| {
+                matches!(c.kind(), csv::ErrorKind::Io(io) if io.kind() == std::io::ErrorKind::BrokenPipe)
+            })
+    })
 }
 
 /// The run was stopped by SIGINT or SIGTERM (exit status 130).
@@ -852,7 +940,7 @@ fn sweep(
     use saltation::studies::sweep::{execute, Shard, Sweep, SweepError};
     let sweep = Sweep::from_path(file).with_context(|| format!("{}", file.display()))?;
     let shard = match shard {
-        Some(s) => Shard::parse(s)?,
+        Some(s) => Shard::parse(s).map_err(|e| anyhow::anyhow!("--{e}"))?,
         None => Shard::from_slurm(|v| std::env::var(v).ok())?.unwrap_or(Shard::ALL),
     };
     match threads {

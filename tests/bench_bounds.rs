@@ -24,12 +24,12 @@ fn cli_refuses_out_of_range_settings() {
         (
             &["--problem", "hop", "--integrator", "rk4", "--dt", "1e-300"][..],
             "--dt = 1e-300",
-            "[1e-7, 1e-1]",
+            "[1e-7, 0.1]",
         ),
         (
             &["--problem", "hop", "--integrator", "verlet", "--dt", "1"][..],
-            "--dt = 1e0",
-            "[1e-7, 1e-1]",
+            "--dt = 1:",
+            "[1e-7, 0.1]",
         ),
         (
             &[
@@ -41,7 +41,7 @@ fn cli_refuses_out_of_range_settings() {
                 "1e-300",
             ][..],
             "--rtol = 1e-300",
-            "[1e-14, 1e-1]",
+            "[1e-14, 0.1]",
         ),
         (
             &[
@@ -54,8 +54,8 @@ fn cli_refuses_out_of_range_settings() {
                 "--atol",
                 "10",
             ][..],
-            "--atol = 1e1",
-            "[1e-100, 1e0]",
+            "--atol = 10:",
+            "[1e-100, 1]",
         ),
     ] {
         let out = bench(args);

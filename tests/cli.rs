@@ -187,11 +187,11 @@ fn contradictions_and_ranges_refused_up_front() {
     // numbers outside the scene's ranges.
     refused(
         &["numbers", "--diameter", "1e-9", "--density", "2650"],
-        "--diameter = 1e-9: must be in [1e-5, 5e-1]",
+        "--diameter = 1e-9: must be in [1e-5, 0.5]",
     );
     refused(
         &["numbers", "--diameter", "5", "--density", "2650"],
-        "--diameter = 5e0: must be in [1e-5, 5e-1]",
+        "--diameter = 5: must be in [1e-5, 0.5]",
     );
     // bench-problem --repeat 0.
     refused(

@@ -1243,7 +1243,7 @@ fn impossible_study_and_bench_options_name_the_option_the_value_and_the_range() 
                 "--dt",
                 "1",
             ],
-            "--dt = 1e0: must be in [1e-7, 1e-1]",
+            "--dt = 1: must be in [1e-7, 0.1]",
         ),
         (
             &[
@@ -1267,7 +1267,7 @@ fn impossible_study_and_bench_options_name_the_option_the_value_and_the_range() 
                 "--rtol",
                 "1e-20",
             ],
-            "--rtol = 1e-20: must be in [1e-14, 1e-1]",
+            "--rtol = 1e-20: must be in [1e-14, 0.1]",
         ),
         (
             &[
@@ -1279,7 +1279,7 @@ fn impossible_study_and_bench_options_name_the_option_the_value_and_the_range() 
                 "--atol",
                 "1e-300",
             ],
-            "--atol = 1e-300: must be in [1e-100, 1e0]",
+            "--atol = 1e-300: must be in [1e-100, 1]",
         ),
         (
             &[
@@ -1324,11 +1324,25 @@ fn impossible_study_and_bench_options_name_the_option_the_value_and_the_range() 
         assert!(err.contains(says), "{args:?}: {err}");
         assert!(!err.contains("RUST_BACKTRACE"), "{err}");
     }
+    // A value clap refuses is one line naming the flag and what is allowed, exit 1, like the
+    // others (since 18 Dec, trial 13); a usage error (flags that conflict, a value clap does
+    // not take for a value) keeps clap's message and exit 2.
+    for (args, says) in [
+        (
+            &["study", "readings", "--readings", "nope"][..],
+            "--readings = nope: must be one of default, ",
+        ),
+        (
+            &["reproduce", "--seed", "-1"],
+            "--seed = -1: must be a whole number in [0, 2^64)",
+        ),
+    ] {
+        let err = refused(&saltation(args));
+        assert!(err.contains(says), "{args:?}: {err}");
+    }
     for args in [
-        &["study", "readings", "--readings", "nope"][..],
-        &["study", "readings", "--all", "--readings", "default"],
+        &["study", "readings", "--all", "--readings", "default"][..],
         &["reproduce", "--beta-max", "-inf"],
-        &["reproduce", "--seed", "-1"],
     ] {
         let o = saltation(args);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));

@@ -694,10 +694,18 @@ fn calibrate_resamples_accepts_exactly_its_documented_range() {
             "{msg}"
         );
     }
+    // Not a whole number: one line, exit 1, as every refused value (since 18 Dec, trial 13;
+    // clap's usage error and exit 2 before).
     for n in ["-1", "1e3", "abc", "18446744073709551616"] {
-        let o = saltation(&["calibrate", s(&file), &format!("--resamples={n}")]);
-        assert_eq!(o.status.code(), Some(2), "{n}");
-        assert!(stderr(&o).contains("--resamples"), "{}", stderr(&o));
+        let msg = refused(&saltation(&[
+            "calibrate",
+            s(&file),
+            &format!("--resamples={n}"),
+        ]));
+        assert!(
+            msg.contains(&format!("--resamples = {n}: must be a whole number")),
+            "{msg}"
+        );
     }
 }
 

@@ -4,7 +4,7 @@
 //! run's outputs. Each test says what was done, what was expected and from which doc line,
 //! and what was seen.
 //!
-//! Findings (`#[ignore = "trial 13: ..."]`, each fails when run with `--ignored`):
+//! Findings (all fixed the same day, session 15; each test asserts the fixed behaviour):
 //! - a run without collisions holds every hop of a grain in memory for the grain's whole
 //!   life, and clones them at its end: peak RSS 13.7 MB at 21 550 hops, 54 MB at 172 609,
 //!   191 MB at 690 681 (one grain of C-3; 1000 grains × 200 s: 93 MB for 432 442 hops, as a
@@ -50,14 +50,21 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 mod common;
-use common::cli::{bin, f, json, ok, peak_rss, refused, rows, s, saltation, stderr, summary, write};
+use common::cli::{
+    bin, f, json, ok, peak_rss, refused, rows, s, saltation, stderr, summary, write,
+};
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
 fn scene_path(name: &str) -> String {
-    root().join("scenes").join(name).to_str().unwrap().to_string()
+    root()
+        .join("scenes")
+        .join(name)
+        .to_str()
+        .unwrap()
+        .to_string()
 }
 
 /// The C-3 flow every small scene below uses.
@@ -80,11 +87,18 @@ const FLOW: &str = "[flow]\nshear_velocity = 0.0429\ncritical_shear_velocity = 0
 /// src/sim/run.rs keeps the grain's `hops` for its whole life and clones them into its
 /// `GrainRun` at the end; only its trajectory is emitted in chunks.
 #[test]
-#[ignore = "trial 13: a run without collisions holds every hop of a grain in memory (267 B a hop of peak RSS; README says saltation run holds no hops)"]
 fn a_long_single_grain_run_holds_its_hops_in_bounded_memory() {
     let dir = tempfile::tempdir().unwrap();
-    let short = write(dir.path(), "short.toml", &format!("duration = 10000.0\n{FLOW}"));
-    let long = write(dir.path(), "long.toml", &format!("duration = 80000.0\n{FLOW}"));
+    let short = write(
+        dir.path(),
+        "short.toml",
+        &format!("duration = 10000.0\n{FLOW}"),
+    );
+    let long = write(
+        dir.path(),
+        "long.toml",
+        &format!("duration = 80000.0\n{FLOW}"),
+    );
     let (o1, o2) = (dir.path().join("o1"), dir.path().join("o2"));
     let m1 = peak_rss(&short, &o1);
     let m2 = peak_rss(&long, &o2);
@@ -138,27 +152,67 @@ fn the_collision_world_streams_its_hops() {
 /// `error: invalid value '-1' for '--seed <SEED>': invalid digit found in string`, a blank
 /// line, `For more information, try '--help'.`, exit status 2, no range.
 #[test]
-#[ignore = "trial 13: integer flags given -1, 1e300 or 2^64+ get clap's 3-line usage error (exit 2) with no allowed range"]
 fn integer_flags_out_of_their_type_get_one_line_with_the_range() {
     let c3 = scene_path("C-3.toml");
     let dir = tempfile::tempdir().unwrap();
     let o = dir.path().join("o");
     let cases: Vec<(Vec<&str>, &str)> = vec![
         (vec!["run", &c3, "--out", s(&o), "--seed", "-1"], "--seed"),
-        (vec!["run", &c3, "--out", s(&o), "--seed", "99999999999999999999"], "--seed"),
-        (vec!["reproduce", "--quick", "--out", s(&o), "--seeds", "99999999999999999999"], "--seeds"),
-        (vec!["calibrate", "m.csv", "--resamples", "1e300"], "--resamples"),
-        (vec!["bench-problem", "--problem", "hop", "--integrator", "dopri5", "--repeat", "1e12"], "--repeat"),
-        (vec!["sweep", "t.toml", "--check", "--threads", "-1"], "--threads"),
-        (vec!["merge", "x", "--bootstrap-seed", "-1"], "--bootstrap-seed"),
+        (
+            vec!["run", &c3, "--out", s(&o), "--seed", "99999999999999999999"],
+            "--seed",
+        ),
+        (
+            vec![
+                "reproduce",
+                "--quick",
+                "--out",
+                s(&o),
+                "--seeds",
+                "99999999999999999999",
+            ],
+            "--seeds",
+        ),
+        (
+            vec!["calibrate", "m.csv", "--resamples", "1e300"],
+            "--resamples",
+        ),
+        (
+            vec![
+                "bench-problem",
+                "--problem",
+                "hop",
+                "--integrator",
+                "dopri5",
+                "--repeat",
+                "1e12",
+            ],
+            "--repeat",
+        ),
+        (
+            vec!["sweep", "t.toml", "--check", "--threads", "-1"],
+            "--threads",
+        ),
+        (
+            vec!["merge", "x", "--bootstrap-seed", "-1"],
+            "--bootstrap-seed",
+        ),
     ];
     let mut bad = Vec::new();
     for (args, flag) in &cases {
         let r = saltation(args);
         let err = stderr(&r);
         let one_line = err.trim_end().lines().count() == 1;
-        if r.status.code() != Some(1) || !one_line || !err.contains(flag) || !err.contains("must be") {
-            bad.push(format!("{}: status {:?}: {err}", args.join(" "), r.status.code()));
+        if r.status.code() != Some(1)
+            || !one_line
+            || !err.contains(flag)
+            || !err.contains("must be")
+        {
+            bad.push(format!(
+                "{}: status {:?}: {err}",
+                args.join(" "),
+                r.status.code()
+            ));
         }
     }
     assert!(!o.exists(), "nothing may be written");
@@ -169,23 +223,27 @@ fn integer_flags_out_of_their_type_get_one_line_with_the_range() {
 /// '-1' found", naming neither `--n` nor its range [1, 10000000] (`--n 100000000000` gets
 /// `--n = 100000000000: must be in [1, 10000000]`).
 #[test]
-#[ignore = "trial 13: synth-collisions --n -1 says \"unexpected argument '-1' found\", naming neither --n nor its range"]
 fn a_negative_n_is_refused_naming_n() {
     let r = saltation(&["synth-collisions", "--n", "-1"]);
     let err = refused(&r);
-    assert!(err.contains("--n") && err.contains("[1, 10000000]"), "{err}");
+    assert!(
+        err.contains("--n") && err.contains("[1, 10000000]"),
+        "{err}"
+    );
 }
 
 /// The brief of today's refusals: a bad flag value names the flag. `sweep --shard 3/2` (and
 /// `--shard x`) says "shard 3/2: must be K/N with 0 <= K < N (e.g. 0/4), N >= 1": the value
 /// and the rule, but not `--shard` (every other flag's refusal starts `--flag = value`).
 #[test]
-#[ignore = "trial 13: sweep --shard 3/2 says 'shard 3/2: must be K/N ...', not naming the flag --shard"]
 fn a_bad_shard_names_the_flag() {
     let sweep = scene_path("sweeps/t-star.toml");
     for v in ["3/2", "x"] {
         let err = refused(&saltation(&["sweep", &sweep, "--check", "--shard", v]));
-        assert!(err.contains(&format!("--shard {v}")) || err.contains(&format!("--shard = {v}")), "{err}");
+        assert!(
+            err.contains(&format!("--shard {v}")) || err.contains(&format!("--shard = {v}")),
+            "{err}"
+        );
     }
 }
 
@@ -193,10 +251,14 @@ fn a_bad_shard_names_the_flag() {
 /// max(1000 u*, 10 m/s)"; the error itself (src/sim/run.rs:35), docs/model.md:888 and every
 /// runaway in figures/report.md say "max(1000 u*, 10 m/s, 10 × the fastest release speed)".
 #[test]
-#[ignore = "trial 13: python/README.md gives the runaway threshold as max(1000 u*, 10 m/s), without the error's '10 × the fastest release speed'"]
 fn the_python_readme_states_the_runaway_threshold_of_the_error() {
     let readme = std::fs::read_to_string(root().join("python/README.md")).unwrap();
-    let line = readme.lines().skip_while(|l| !l.contains("`RunawayError`")).take(3).collect::<Vec<_>>().join(" ");
+    let line = readme
+        .lines()
+        .skip_while(|l| !l.contains("`RunawayError`"))
+        .take(3)
+        .collect::<Vec<_>>()
+        .join(" ");
     assert!(line.contains("10 × the fastest release speed"), "{line}");
     let report = std::fs::read_to_string(root().join("figures/report.md")).unwrap();
     assert!(report.contains("max(1000 u*, 10 m/s, 10 × the fastest release speed)"));
@@ -208,7 +270,6 @@ fn the_python_readme_states_the_runaway_threshold_of_the_error() {
 /// `scene --template | head -1` ends quietly with 0. Expected: a closed stdout ends the
 /// command quietly, as for `scene --template`.
 #[test]
-#[ignore = "trial 13: synth-collisions piped into head ends with 'saltation: error: Broken pipe (os error 32)', exit 1"]
 fn synth_collisions_into_a_closed_pipe_ends_quietly() {
     use std::io::{BufRead, BufReader};
     let mut child = bin()
@@ -218,12 +279,18 @@ fn synth_collisions_into_a_closed_pipe_ends_quietly() {
         .spawn()
         .unwrap();
     let mut line = String::new();
-    BufReader::new(child.stdout.take().unwrap()).read_line(&mut line).unwrap();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
     assert!(line.starts_with("id,dt,"), "{line}");
     // the reader is dropped here: the pipe is closed
     let out = child.wait_with_output().unwrap();
     let err = stderr(&out);
-    assert!(!err.contains("error"), "status {:?}: {err}", out.status.code());
+    assert!(
+        !err.contains("error"),
+        "status {:?}: {err}",
+        out.status.code()
+    );
 }
 
 /// `synth-collisions --from-run DIR` of a run without a collision model (README.md's own
@@ -231,11 +298,15 @@ fn synth_collisions_into_a_closed_pipe_ends_quietly() {
 /// error 2)". The flag's help says "a `saltation run --out` directory ... of a scene with a
 /// collision model"; the message names a missing file instead of the reason.
 #[test]
-#[ignore = "trial 13: synth-collisions --from-run of a run without collisions says only 'collisions.csv: No such file or directory'"]
 fn films_of_a_run_without_collisions_say_why() {
     let dir = tempfile::tempdir().unwrap();
     let o = dir.path().join("c3");
-    ok(&saltation(&["run", &scene_path("C-3.toml"), "--out", s(&o)]));
+    ok(&saltation(&[
+        "run",
+        &scene_path("C-3.toml"),
+        "--out",
+        s(&o),
+    ]));
     let err = refused(&saltation(&["synth-collisions", "--from-run", s(&o)]));
     assert!(err.contains("collision model"), "{err}");
 }
@@ -247,19 +318,104 @@ fn in_type_bad_flag_values_get_one_line_with_the_range() {
     let o = dir.path().join("o");
     let sweep = scene_path("sweeps/t-star.toml");
     let cases: Vec<(Vec<&str>, &str)> = vec![
-        (vec!["reproduce", "--quick", "--out", s(&o), "--seeds", "0"], "--seeds = 0: must be in [1, 1000]"),
-        (vec!["reproduce", "--quick", "--out", s(&o), "--beta-max", "nan"], "--beta-max = NaN: must be in [1e-6, 1e6], or inf"),
-        (vec!["reproduce", "--quick", "--out", s(&o), "--beta-max", "1e300"], "--beta-max = 1e300: must be in"),
-        (vec!["reproduce", "--quick", "--out", s(&o), "--seed", "18446744073709551615"], "--seed must be at most 18446744073709551610"),
-        (vec!["calibrate", "m.csv", "--k-threshold", "-1"], "--k-threshold = -1: must be a finite number > 0"),
-        (vec!["calibrate", "m.csv", "--noise", "inf"], "--noise = inf: must be a number in [0, 0.5]"),
-        (vec!["calibrate", "m.csv", "--resamples", "50"], "--resamples = 50: must be 0 (no intervals) or in [100, 100000]"),
-        (vec!["synth-collisions", "--n", "100000000000"], "--n = 100000000000: must be in [1, 10000000]"),
-        (vec!["bench-problem", "--problem", "hop", "--integrator", "dopri5", "--repeat", "99999999999999"], "--repeat = 99999999999999: must be in [1, 100000000]"),
-        (vec!["bench-problem", "--problem", "hop", "--integrator", "rk4", "--dt", "1e300"], "--dt = 1e300: must be in [1e-7, 1e-1]"),
-        (vec!["sweep", &sweep, "--check", "--threads", "100000"], "--threads = 100000: must be in [1, 1024]"),
-        (vec!["study", "sensitivity", "--quick", "--out", s(&o), "--trajectories", "1"], "--trajectories = 1: must be in [2, 1000]"),
-        (vec!["study", "readings", "--quick", "--out", s(&o), "--seeds", "0"], "--seeds = 0: must be in [4, 1000]"),
+        (
+            vec!["reproduce", "--quick", "--out", s(&o), "--seeds", "0"],
+            "--seeds = 0: must be in [1, 1000]",
+        ),
+        (
+            vec!["reproduce", "--quick", "--out", s(&o), "--beta-max", "nan"],
+            "--beta-max = NaN: must be in [1e-6, 1e6], or inf",
+        ),
+        (
+            vec![
+                "reproduce",
+                "--quick",
+                "--out",
+                s(&o),
+                "--beta-max",
+                "1e300",
+            ],
+            "--beta-max = 1e300: must be in",
+        ),
+        (
+            vec![
+                "reproduce",
+                "--quick",
+                "--out",
+                s(&o),
+                "--seed",
+                "18446744073709551615",
+            ],
+            "--seed must be at most 18446744073709551610",
+        ),
+        (
+            vec!["calibrate", "m.csv", "--k-threshold", "-1"],
+            "--k-threshold = -1: must be a finite number > 0",
+        ),
+        (
+            vec!["calibrate", "m.csv", "--noise", "inf"],
+            "--noise = inf: must be a number in [0, 0.5]",
+        ),
+        (
+            vec!["calibrate", "m.csv", "--resamples", "50"],
+            "--resamples = 50: must be 0 (no intervals) or in [100, 100000]",
+        ),
+        (
+            vec!["synth-collisions", "--n", "100000000000"],
+            "--n = 100000000000: must be in [1, 10000000]",
+        ),
+        (
+            vec![
+                "bench-problem",
+                "--problem",
+                "hop",
+                "--integrator",
+                "dopri5",
+                "--repeat",
+                "99999999999999",
+            ],
+            "--repeat = 99999999999999: must be in [1, 100000000]",
+        ),
+        (
+            vec![
+                "bench-problem",
+                "--problem",
+                "hop",
+                "--integrator",
+                "rk4",
+                "--dt",
+                "1e300",
+            ],
+            "--dt = 1e300: must be in [1e-7, 0.1]",
+        ),
+        (
+            vec!["sweep", &sweep, "--check", "--threads", "100000"],
+            "--threads = 100000: must be in [1, 1024]",
+        ),
+        (
+            vec![
+                "study",
+                "sensitivity",
+                "--quick",
+                "--out",
+                s(&o),
+                "--trajectories",
+                "1",
+            ],
+            "--trajectories = 1: must be in [2, 1000]",
+        ),
+        (
+            vec![
+                "study",
+                "readings",
+                "--quick",
+                "--out",
+                s(&o),
+                "--seeds",
+                "0",
+            ],
+            "--seeds = 0: must be in [4, 1000]",
+        ),
     ];
     for (args, want) in &cases {
         let r = saltation(args);
@@ -275,10 +431,28 @@ fn in_type_bad_flag_values_get_one_line_with_the_range() {
 fn a_preset_that_sets_beta_refuses_beta_max() {
     let dir = tempfile::tempdir().unwrap();
     let o = dir.path().join("o");
-    for p in ["beta-cap-1", "beta-constant", "explicit-capped", "density-capped", "deep-capped"] {
-        let r = saltation(&["reproduce", "--quick", "--out", s(&o), "--preset", p, "--beta-max", "2"]);
+    for p in [
+        "beta-cap-1",
+        "beta-constant",
+        "explicit-capped",
+        "density-capped",
+        "deep-capped",
+    ] {
+        let r = saltation(&[
+            "reproduce",
+            "--quick",
+            "--out",
+            s(&o),
+            "--preset",
+            p,
+            "--beta-max",
+            "2",
+        ]);
         let err = refused(&r);
-        assert!(err.contains(&format!("--preset {p}")) && err.contains("--beta-max"), "{err}");
+        assert!(
+            err.contains(&format!("--preset {p}")) && err.contains("--beta-max"),
+            "{err}"
+        );
     }
     assert!(!o.exists());
 }
@@ -305,7 +479,6 @@ fn sweep_check(dir: &Path, axis: &str) -> String {
 /// (...)"; from an axis it is "scene does not parse: invalid value: integer `-1`, expected
 /// usize in `grains.count` " (no range, a trailing blank).
 #[test]
-#[ignore = "trial 13: a sweep axis grains.count = -1 gets serde's 'scene does not parse: ... expected usize', not the scene's own message with the range"]
 fn a_sweep_axis_of_a_bad_integer_gets_the_scenes_own_message() {
     let dir = tempfile::tempdir().unwrap();
     let err = sweep_check(dir.path(), "\"grains.count\" = [1, -1]");
@@ -319,11 +492,13 @@ fn a_sweep_axis_of_a_bad_integer_gets_the_scenes_own_message() {
 /// stochastic, geometric (wanted string or table)"; the axis "invalid type: unit variant,
 /// expected string only in `bed.model`" (a "unit variant" is serde's, not the user's).
 #[test]
-#[ignore = "trial 13: a sweep axis bed.model = 5 reads 'invalid type: unit variant, expected string only', not 'must be one of stochastic, geometric'"]
 fn a_sweep_axis_of_a_bad_choice_names_the_choices() {
     let dir = tempfile::tempdir().unwrap();
     let err = sweep_check(dir.path(), "\"bed.model\" = [5]");
-    assert!(err.contains("must be one of stochastic, geometric"), "{err}");
+    assert!(
+        err.contains("must be one of stochastic, geometric"),
+        "{err}"
+    );
 }
 
 /// Held: the README's own example, and a scene file's integer key.
@@ -335,9 +510,16 @@ fn a_sweep_axis_of_a_bad_float_and_a_file_integer_get_the_scenes_message() {
         err.contains("sweep point 1 (grains.diameter = -0.001): scene field `grains.diameter` = -0.001: must be in [1e-5, 0.5]"),
         "{err}"
     );
-    let p = write(dir.path(), "c.toml", &format!("{FLOW}[grains]\ncount = -1\n"));
+    let p = write(
+        dir.path(),
+        "c.toml",
+        &format!("{FLOW}[grains]\ncount = -1\n"),
+    );
     let err = refused(&saltation(&["scene", "--check", s(&p)]));
-    assert!(err.contains("scene field `grains.count` = -1: must be an integer in [1, 1000000]"), "{err}");
+    assert!(
+        err.contains("scene field `grains.count` = -1: must be an integer in [1, 1000000]"),
+        "{err}"
+    );
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -352,7 +534,6 @@ fn a_sweep_axis_of_a_bad_float_and_a_file_integer_get_the_scenes_message() {
 /// is Rust's), and for `integrator.method = 5`: "invalid type: integer `5`, expected a
 /// string" (no choices). (tests/trial7.rs accepted "f64" for `flow.slope = "0.005"`.)
 #[test]
-#[ignore = "trial 13: a wrong-typed float key ('grains.diameter = \"0.006\"') gets serde's 'expected f64' with no range; integrator.method = 5 gets no choices"]
 fn wrong_typed_float_and_method_keys_name_what_is_allowed() {
     let dir = tempfile::tempdir().unwrap();
     let mut bad = Vec::new();
@@ -360,9 +541,16 @@ fn wrong_typed_float_and_method_keys_name_what_is_allowed() {
         ("[grains]\ndiameter = \"0.006\"", "[1e-5, 0.5]"),
         ("[grains]\ndiameter = true", "[1e-5, 0.5]"),
         ("[bed]\nfriction = \"0.1\"", "[0, 10]"),
-        ("[integrator]\nmethod = 5", "dopri5, dop853, rodas, auto, rk4, verlet"),
+        (
+            "[integrator]\nmethod = 5",
+            "dopri5, dop853, rodas, auto, rk4, verlet",
+        ),
     ] {
-        let p = write(dir.path(), "s.toml", &format!("duration = 0.5\n{FLOW}{body}\n"));
+        let p = write(
+            dir.path(),
+            "s.toml",
+            &format!("duration = 0.5\n{FLOW}{body}\n"),
+        );
         let err = refused(&saltation(&["scene", "--check", s(&p)]));
         if !err.contains(want) {
             bad.push(format!("{body:?}: {err}"));
@@ -380,16 +568,37 @@ fn wrong_typed_float_and_method_keys_name_what_is_allowed() {
 /// flag echoes what was typed (`--seeds = 0`, `--beta-max = 1e300`). Python's `numbers(
 /// diameter=-1, ...)` says the same ("diameter = -1e0").
 #[test]
-#[ignore = "trial 13: numbers --diameter -1 echoes '-1e0' and the scene's range as '[1e-5, 5e-1]' (the scene says '= -1: must be in [1e-5, 0.5]')"]
 fn numbers_echoes_the_value_and_the_scenes_range_as_the_scene_does() {
-    let r = saltation(&["numbers", "--diameter", "-1", "--density", "1080", "--shear-velocity", "0.04"]);
+    let r = saltation(&[
+        "numbers",
+        "--diameter",
+        "-1",
+        "--density",
+        "1080",
+        "--shear-velocity",
+        "0.04",
+    ]);
     let err = refused(&r);
-    assert!(err.contains("--diameter = -1:") && err.contains("[1e-5, 0.5]"), "{err}");
+    assert!(
+        err.contains("--diameter = -1:") && err.contains("[1e-5, 0.5]"),
+        "{err}"
+    );
     // The same notation in bench-problem: "--rtol = 5e-1: must be in [1e-14, 1e-1]" (the
     // scene: "`integrator.rtol` = ...: must be in [1e-14, 0.1]").
-    let r = saltation(&["bench-problem", "--problem", "hop", "--integrator", "dopri5", "--rtol", "0.5"]);
+    let r = saltation(&[
+        "bench-problem",
+        "--problem",
+        "hop",
+        "--integrator",
+        "dopri5",
+        "--rtol",
+        "0.5",
+    ]);
     let err = refused(&r);
-    assert!(err.contains("--rtol = 0.5:") && err.contains("[1e-14, 0.1]"), "{err}");
+    assert!(
+        err.contains("--rtol = 0.5:") && err.contains("[1e-14, 0.1]"),
+        "{err}"
+    );
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -459,19 +668,27 @@ fn estimates_and_limits_read_differently() {
     let p = write(dir.path(), "a.toml", &sc(357_914));
     let err = refused(&saltation(&["scene", "--check", s(&p)]));
     assert!(
-        err.contains("about 1.073742 GB") && err.contains("the limit 1.0737418 GB") && err.contains("at most 357913 grains"),
+        err.contains("about 1.073742 GB")
+            && err.contains("the limit 1.0737418 GB")
+            && err.contains("at most 357913 grains"),
         "{err}"
     );
     let p = write(dir.path(), "b.toml", &sc(1_000_000));
     let err = refused(&saltation(&["scene", "--check", s(&p)]));
-    assert!(err.contains("about 3 GB") && err.contains("the limit 1.07 GB"), "{err}");
+    assert!(
+        err.contains("about 3 GB") && err.contains("the limit 1.07 GB"),
+        "{err}"
+    );
     let p = write(
         dir.path(),
         "c.toml",
         &format!("duration = 1.0000001\n{FLOW}[grains]\ncount = 1000000\n"),
     );
     let err = refused(&saltation(&["scene", "--check", s(&p)]));
-    assert!(err.contains("= 1.0000001e6 grain·s exceeds the work bound 1e6 grain·s"), "{err}");
+    assert!(
+        err.contains("= 1.0000001e6 grain·s exceeds the work bound 1e6 grain·s"),
+        "{err}"
+    );
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -499,7 +716,12 @@ fn the_readme_run_walkthrough() {
     assert_eq!(summary(&a)["scene"], summary(&b)["scene"]);
 
     let out = dir.path().join("c3");
-    ok(&saltation(&["run", &scene_path("C-3.toml"), "--out", s(&out)]));
+    ok(&saltation(&[
+        "run",
+        &scene_path("C-3.toml"),
+        "--out",
+        s(&out),
+    ]));
     let mut names: Vec<String> = std::fs::read_dir(&out)
         .unwrap()
         .map(|e| e.unwrap().file_name().into_string().unwrap())
@@ -507,11 +729,24 @@ fn the_readme_run_walkthrough() {
     names.sort();
     assert_eq!(names, ["hops.csv", "summary.json"]);
     use std::os::unix::fs::PermissionsExt;
-    let mode = std::fs::metadata(out.join("hops.csv")).unwrap().permissions().mode() & 0o777;
+    let mode = std::fs::metadata(out.join("hops.csv"))
+        .unwrap()
+        .permissions()
+        .mode()
+        & 0o777;
     assert_eq!(mode & 0o600, 0o600);
     let sm = summary(&out);
     assert_eq!(sm["counters"]["hops"], 23);
-    for k in ["d_star", "theta", "t_star", "re_star", "settling_velocity", "critical_shear_velocity", "critical_shear_velocity_source", "z0"] {
+    for k in [
+        "d_star",
+        "theta",
+        "t_star",
+        "re_star",
+        "settling_velocity",
+        "critical_shear_velocity",
+        "critical_shear_velocity_source",
+        "z0",
+    ] {
         assert!(sm["numbers"].get(k).is_some(), "numbers.{k}");
     }
     for st in ["sh_over_d", "sl_over_d", "sv_over_ustar"] {
@@ -519,12 +754,33 @@ fn the_readme_run_walkthrough() {
             assert!(sm["stats"][st].get(k).is_some(), "stats.{st}.{k}");
         }
     }
-    for k in ["hops", "hops_counted", "relaunches", "surface_hits", "rhs_evals", "wall_seconds"] {
+    for k in [
+        "hops",
+        "hops_counted",
+        "relaunches",
+        "surface_hits",
+        "rhs_evals",
+        "wall_seconds",
+    ] {
         assert!(sm["counters"].get(k).is_some(), "counters.{k}");
     }
     let hops = rows(&out.join("hops.csv"));
     assert_eq!(hops.len(), 23);
-    for k in ["particle", "hop", "t_takeoff", "t_impact", "duration", "sl", "sh", "sv", "relaunched", "cut", "pair_collisions", "surface_hits", "counted"] {
+    for k in [
+        "particle",
+        "hop",
+        "t_takeoff",
+        "t_impact",
+        "duration",
+        "sl",
+        "sh",
+        "sv",
+        "relaunched",
+        "cut",
+        "pair_collisions",
+        "surface_hits",
+        "counted",
+    ] {
         assert!(hops[0].contains_key(k), "hops.csv column {k}");
     }
 }
@@ -539,17 +795,45 @@ fn reproduce_quick_and_the_committed_report() {
     let r = saltation(&["reproduce", "--quick", "--out", s(&o)]);
     ok(&r);
     let err = stderr(&r);
-    assert!(err.trim_end().lines().last().unwrap().contains("9 conditions in "), "{err}");
-    for f in ["fig11.png", "fig12.png", "fig13.png", "fig_published.png", "report.json", "report.md"] {
+    assert!(
+        err.trim_end()
+            .lines()
+            .last()
+            .unwrap()
+            .contains("9 conditions in "),
+        "{err}"
+    );
+    for f in [
+        "fig11.png",
+        "fig12.png",
+        "fig13.png",
+        "fig_published.png",
+        "report.json",
+        "report.md",
+    ] {
         assert!(o.join(f).is_file(), "{f}");
     }
     let report = std::fs::read_to_string(root().join("figures/report.md")).unwrap();
-    let failed: Vec<&str> = report.lines().filter(|l| l.starts_with("- ") && l.contains("(seed ")).collect();
-    assert_eq!(failed.iter().filter(|l| l.contains(" reached ")).count(), 26);
-    assert_eq!(failed.iter().filter(|l| l.contains(" is released at ")).count(), 5);
+    let failed: Vec<&str> = report
+        .lines()
+        .filter(|l| l.starts_with("- ") && l.contains("(seed "))
+        .collect();
+    assert_eq!(
+        failed.iter().filter(|l| l.contains(" reached ")).count(),
+        26
+    );
+    assert_eq!(
+        failed
+            .iter()
+            .filter(|l| l.contains(" is released at "))
+            .count(),
+        5
+    );
     let mut lost: HashMap<&str, usize> = HashMap::new();
     for l in &failed {
-        *lost.entry(l[2..].split(" (seed").next().unwrap()).or_default() += 1;
+        *lost
+            .entry(l[2..].split(" (seed").next().unwrap())
+            .or_default() += 1;
     }
     assert!(lost.values().all(|&n| n <= 4), "{lost:?}");
     assert!(report.contains("in 16 of 24 multi runs"));
@@ -582,16 +866,36 @@ fn names(dir: &Path) -> Vec<String> {
 /// is writing), then 0.5 s more, and sends `sig`; returns the exit status. The process must
 /// still be running when the signal is sent.
 fn kill_mid_write(args: &[&str], staging_in: &Path, sig: &str) -> Option<i32> {
-    let mut child: Child = bin().args(args).stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap();
+    let mut child: Child = bin()
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
     let t0 = Instant::now();
-    while !names(staging_in).iter().any(|n| n.contains(".saltation-staging.")) {
-        assert!(t0.elapsed() < Duration::from_secs(20), "no staging folder appeared");
-        assert!(child.try_wait().unwrap().is_none(), "the run ended before it was killed");
+    while !names(staging_in)
+        .iter()
+        .any(|n| n.contains(".saltation-staging."))
+    {
+        assert!(
+            t0.elapsed() < Duration::from_secs(20),
+            "no staging folder appeared"
+        );
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the run ended before it was killed"
+        );
         std::thread::sleep(Duration::from_millis(10));
     }
     std::thread::sleep(Duration::from_millis(500));
-    assert!(child.try_wait().unwrap().is_none(), "the run ended before it was killed");
-    let st = Command::new("kill").args(["-s", sig, &child.id().to_string()]).status().unwrap();
+    assert!(
+        child.try_wait().unwrap().is_none(),
+        "the run ended before it was killed"
+    );
+    let st = Command::new("kill")
+        .args(["-s", sig, &child.id().to_string()])
+        .status()
+        .unwrap();
     assert!(st.success());
     child.wait().unwrap().code()
 }
@@ -599,10 +903,15 @@ fn kill_mid_write(args: &[&str], staging_in: &Path, sig: &str) -> Option<i32> {
 fn same_set(a: &Path, b: &Path) {
     assert_eq!(names(a), names(b));
     for n in names(a) {
-        let (x, y) = (std::fs::read(a.join(&n)).unwrap(), std::fs::read(b.join(&n)).unwrap());
+        let (x, y) = (
+            std::fs::read(a.join(&n)).unwrap(),
+            std::fs::read(b.join(&n)).unwrap(),
+        );
         if n == "summary.json" {
-            let (mut x, mut y): (serde_json::Value, serde_json::Value) =
-                (serde_json::from_slice(&x).unwrap(), serde_json::from_slice(&y).unwrap());
+            let (mut x, mut y): (serde_json::Value, serde_json::Value) = (
+                serde_json::from_slice(&x).unwrap(),
+                serde_json::from_slice(&y).unwrap(),
+            );
             x["counters"]["wall_seconds"] = 0.into();
             y["counters"]["wall_seconds"] = 0.into();
             assert_eq!(x, y, "summary.json");
@@ -660,10 +969,22 @@ fn an_interrupted_swap_is_put_back_and_replaced() {
     let dir = tempfile::tempdir().unwrap();
     let work = dir.path().join("work");
     std::fs::create_dir(&work).unwrap();
-    let dozen_scene = write(dir.path(), "d.toml", &dozen("paper", "", "0.0429", "0.05", "1.0"));
+    let dozen_scene = write(
+        dir.path(),
+        "d.toml",
+        &dozen("paper", "", "0.0429", "0.05", "1.0"),
+    );
     let o = work.join("o");
     ok(&saltation(&["run", s(&dozen_scene), "--out", s(&o)]));
-    assert_eq!(names(&o), ["collisions.csv", "hops.csv", "summary.json", "trajectories.csv"]);
+    assert_eq!(
+        names(&o),
+        [
+            "collisions.csv",
+            "hops.csv",
+            "summary.json",
+            "trajectories.csv"
+        ]
+    );
     let mut pid = 4_000_000u32;
     while Path::new(&format!("/proc/{pid}")).exists() {
         pid += 1;
@@ -673,7 +994,14 @@ fn an_interrupted_swap_is_put_back_and_replaced() {
     let bad = write(dir.path(), "bad.toml", "bogus = 1\n");
     refused(&saltation(&["run", s(&bad), "--out", s(&o)]));
     assert!(old.is_dir() && !o.exists());
-    ok(&saltation(&["run", &scene_path("C-3.toml"), "--out", s(&o), "--seed", "5"]));
+    ok(&saltation(&[
+        "run",
+        &scene_path("C-3.toml"),
+        "--out",
+        s(&o),
+        "--seed",
+        "5",
+    ]));
     assert_eq!(names(&work), ["o"]);
     assert_eq!(names(&o), ["hops.csv", "summary.json"]);
     assert_eq!(summary(&o)["seed"], 5);
@@ -702,17 +1030,27 @@ fn a_sweep_killed_mid_write_resumes_to_the_same_merge() {
     let t0 = Instant::now();
     loop {
         let done = part.join("runs").is_dir()
-            && names(&part.join("runs")).iter().filter(|n| !n.starts_with('.')).count() >= 3;
+            && names(&part.join("runs"))
+                .iter()
+                .filter(|n| !n.starts_with('.'))
+                .count()
+                >= 3;
         if done {
             break;
         }
         assert!(t0.elapsed() < Duration::from_secs(30));
-        assert!(child.try_wait().unwrap().is_none(), "the sweep ended before it was killed");
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the sweep ended before it was killed"
+        );
         std::thread::sleep(Duration::from_millis(10));
     }
     child.kill().unwrap();
     child.wait().unwrap();
-    let complete = names(&part.join("runs")).iter().filter(|n| !n.starts_with('.')).count();
+    let complete = names(&part.join("runs"))
+        .iter()
+        .filter(|n| !n.starts_with('.'))
+        .count();
     assert!(complete < 24, "killed too late");
     let check = saltation(&["sweep", s(&sweep), "--check", "--out", s(&part)]);
     ok(&check);
@@ -720,11 +1058,16 @@ fn a_sweep_killed_mid_write_resumes_to_the_same_merge() {
     assert!(text.contains("holds this sweep"), "{text}");
 
     ok(&saltation(&["sweep", s(&sweep), "--out", s(&part)]));
-    assert!(names(&part.join("runs")).iter().all(|n| !n.starts_with('.')));
+    assert!(names(&part.join("runs"))
+        .iter()
+        .all(|n| !n.starts_with('.')));
     ok(&saltation(&["merge", s(&whole)]));
     ok(&saltation(&["merge", s(&part)]));
     for f in ["runs.csv", "points.csv"] {
-        assert!(std::fs::read(whole.join(f)).unwrap() == std::fs::read(part.join(f)).unwrap(), "{f}");
+        assert!(
+            std::fs::read(whole.join(f)).unwrap() == std::fs::read(part.join(f)).unwrap(),
+            "{f}"
+        );
     }
 }
 
@@ -756,7 +1099,16 @@ fn a_colliding_dozen_agrees_with_its_own_files() {
     let cases = [
         ("paper", dozen("paper", "", "0.0429", "0.05", "1.0")),
         ("geometric", dozen("geometric", "", "0.0429", "0.05", "1.0")),
-        ("geometric-bed", dozen("geometric", "[bed]\nmodel = \"geometric\"\n", "0.07", "0.05", "1.0")),
+        (
+            "geometric-bed",
+            dozen(
+                "geometric",
+                "[bed]\nmodel = \"geometric\"\n",
+                "0.07",
+                "0.05",
+                "1.0",
+            ),
+        ),
         ("surface", dozen("paper", "", "0.0429", "0.03", "20.0")),
     ];
     for (name, text) in &cases {
@@ -770,15 +1122,25 @@ fn a_colliding_dozen_agrees_with_its_own_files() {
         let c = &sm["counters"];
         assert_eq!(c["hops"].as_u64().unwrap() as usize, hops.len(), "{name}");
         let counted: Vec<_> = hops.iter().filter(|h| h["counted"] == "true").collect();
-        assert_eq!(c["hops_counted"].as_u64().unwrap() as usize, counted.len(), "{name}");
+        assert_eq!(
+            c["hops_counted"].as_u64().unwrap() as usize,
+            counted.len(),
+            "{name}"
+        );
         let count = sm["collisions"]["count"].as_u64().unwrap() as usize;
         assert_eq!(count, cols.len(), "{name}");
         assert!(count > 10, "{name}: {count} collisions");
         let life = 12.0 * 4.0;
         let pgs = sm["collisions"]["per_grain_second"].as_f64().unwrap();
-        assert!((pgs - 2.0 * count as f64 / life).abs() < 1e-12, "{name}: {pgs}");
+        assert!(
+            (pgs - 2.0 * count as f64 / life).abs() < 1e-12,
+            "{name}: {pgs}"
+        );
         let relaunched = hops.iter().filter(|h| h["relaunched"] == "true").count() as u64;
-        let surface: u64 = hops.iter().map(|h| h["surface_hits"].parse::<u64>().unwrap()).sum();
+        let surface: u64 = hops
+            .iter()
+            .map(|h| h["surface_hits"].parse::<u64>().unwrap())
+            .sum();
         assert!(c["relaunches"].as_u64().unwrap() >= relaunched, "{name}");
         assert!(c["surface_hits"].as_u64().unwrap() >= surface, "{name}");
         if *name == "surface" {
@@ -792,7 +1154,10 @@ fn a_colliding_dozen_agrees_with_its_own_files() {
         let crest = sm["scene"]["bed"]["crest_level"].as_f64().unwrap();
         let mut samples: HashMap<usize, Vec<(f64, f64)>> = HashMap::new();
         for r in &traj {
-            samples.entry(r["particle"].parse().unwrap()).or_default().push((f(r, "t"), f(r, "z")));
+            samples
+                .entry(r["particle"].parse().unwrap())
+                .or_default()
+                .push((f(r, "t"), f(r, "z")));
         }
         for h in &hops {
             let p: usize = h["particle"].parse().unwrap();
@@ -805,7 +1170,12 @@ fn a_colliding_dozen_agrees_with_its_own_files() {
                         && f(r, "t") <= t1
                 })
                 .count();
-            assert_eq!(n, h["pair_collisions"].parse::<usize>().unwrap(), "{name}: grain {p} hop {}", h["hop"]);
+            assert_eq!(
+                n,
+                h["pair_collisions"].parse::<usize>().unwrap(),
+                "{name}: grain {p} hop {}",
+                h["hop"]
+            );
             let top = samples[&p]
                 .iter()
                 .filter(|(t, _)| *t >= t0 && *t <= t1)
@@ -813,15 +1183,26 @@ fn a_colliding_dozen_agrees_with_its_own_files() {
                 .fold(f64::NEG_INFINITY, f64::max);
             if top.is_finite() {
                 let sh = f(h, "sh");
-                assert!(top <= sh + 1e-12 * d, "{name}: grain {p} hop {}: sample {top} above sh {sh}", h["hop"]);
-                assert!(sh - top < 2e-3 * d, "{name}: grain {p} hop {}: sh {sh}, samples reach {top}", h["hop"]);
+                assert!(
+                    top <= sh + 1e-12 * d,
+                    "{name}: grain {p} hop {}: sample {top} above sh {sh}",
+                    h["hop"]
+                );
+                assert!(
+                    sh - top < 2e-3 * d,
+                    "{name}: grain {p} hop {}: sh {sh}, samples reach {top}",
+                    h["hop"]
+                );
             }
         }
         let sh: Vec<f64> = counted.iter().map(|h| f(h, "sh") / d).collect();
         let st = &sm["stats"]["sh_over_d"];
         assert_eq!(st["n"].as_u64().unwrap() as usize, sh.len(), "{name}");
         let mean = sh.iter().sum::<f64>() / sh.len() as f64;
-        assert!((st["mean"].as_f64().unwrap() - mean).abs() < 1e-12 * mean, "{name}");
+        assert!(
+            (st["mean"].as_f64().unwrap() - mean).abs() < 1e-12 * mean,
+            "{name}"
+        );
         let max = sh.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
         assert_eq!(st["max"].as_f64().unwrap(), max, "{name}");
     }
@@ -835,7 +1216,13 @@ fn a_colliding_dozen_agrees_with_its_own_files() {
 #[test]
 fn per_grain_second_stops_counting_at_rest() {
     let dir = tempfile::tempdir().unwrap();
-    let text = dozen("paper", "[bed]\non_stop = \"rest\"\n", "0.025", "0.05", "1.0");
+    let text = dozen(
+        "paper",
+        "[bed]\non_stop = \"rest\"\n",
+        "0.025",
+        "0.05",
+        "1.0",
+    );
     let p = write(dir.path(), "rest.toml", &text);
     let o = dir.path().join("o");
     ok(&saltation(&["run", s(&p), "--out", s(&o)]));
@@ -844,13 +1231,17 @@ fn per_grain_second_stops_counting_at_rest() {
     let traj = rows(&o.join("trajectories.csv"));
     let mut span: HashMap<usize, (f64, f64)> = HashMap::new();
     for r in &traj {
-        let e = span.entry(r["particle"].parse().unwrap()).or_insert((f64::INFINITY, f64::NEG_INFINITY));
+        let e = span
+            .entry(r["particle"].parse().unwrap())
+            .or_insert((f64::INFINITY, f64::NEG_INFINITY));
         e.0 = e.0.min(f(r, "t"));
         e.1 = e.1.max(f(r, "t"));
     }
     let mut last_impact: HashMap<usize, f64> = HashMap::new();
     for h in &hops {
-        let e = last_impact.entry(h["particle"].parse().unwrap()).or_insert(0.0);
+        let e = last_impact
+            .entry(h["particle"].parse().unwrap())
+            .or_insert(0.0);
         *e = e.max(f(h, "t_impact"));
     }
     let (mut life, mut resting) = (0.0, 0);
@@ -867,5 +1258,9 @@ fn per_grain_second_stops_counting_at_rest() {
     assert!(resting > 0);
     let count = sm["collisions"]["count"].as_f64().unwrap();
     let pgs = sm["collisions"]["per_grain_second"].as_f64().unwrap();
-    assert!((pgs - 2.0 * count / life).abs() < 1e-12 * pgs, "{pgs} against {}", 2.0 * count / life);
+    assert!(
+        (pgs - 2.0 * count / life).abs() < 1e-12 * pgs,
+        "{pgs} against {}",
+        2.0 * count / life
+    );
 }

@@ -324,7 +324,7 @@ fn wrong_typed_values_name_the_dotted_field_in_most_syntaxes() {
         ("[bed]\nstokes_damping = \"true\"\n", &["`bed.stokes_damping`", "true or false"]),
         ("[output]\ntrajectories = 1\n", &["`output.trajectories` = 1", "true or false"]),
         ("[bed]\nmodel = 5\n", &["`bed.model` = 5", "stochastic, geometric"]),
-        ("flow.slope = \"0.005\"\n", &["`flow.slope` = \"0.005\"", "f64"]),
+        ("flow.slope = \"0.005\"\n", &["`flow.slope` = \"0.005\"", "must be in [0, 1] (got a string)"]),
         ("[grains.release]\nschedule = \"list\"\n[[grains.release.grain]]\nt = \"0\"\nx = 0\nheight = 0.5\n", &["`grains.release.grain.t` = \"0\""]),
     ];
     for (extra, needles) in cases {

@@ -305,6 +305,10 @@ def _scene_ints(key: str, value: Any) -> None:
     if isinstance(value, bool):
         return
     if isinstance(value, int):
+        # The seed is a 64-bit unsigned integer, which the scene's TOML takes whole (trial 13:
+        # `with_(seed=2**63)` was refused though `seed = 18446744073709551615` parses).
+        if key == "seed" and 0 <= value < 2**64:
+            return
         if not -2**63 <= value < 2**63:
             raise SceneError(f"scene field `{key}` = {value}: an integer must be in "
                              "[-2^63, 2^63) (TOML's integers)", key, str(value),
@@ -333,6 +337,13 @@ def reproduce(out: Optional[PathLike] = None, quick: bool = False, seed: int = 1
     ``out`` is left as it was)."""
     _uint("seed", seed)
     _uint("seeds", seeds)
+    if isinstance(seeds, int) and seeds >= 1 and seed + seeds - 1 >= 2**64:
+        # As the CLI refuses it: seeds past 2^64 - 1 would wrap round to 0, 1, … and repeat
+        # other seeds' runs (trial 13).
+        last = 2**64 - seeds
+        raise ArgumentError(f"seed = {seed} with seeds = {seeds}: the last seed would pass "
+                            f"2^64 - 1; seed must be at most {last}", "seed", str(seed),
+                            f"must be at most {last} with seeds = {seeds}")
     if out is None:
         with tempfile.TemporaryDirectory(prefix="saltation-reproduce-") as d:
             return json.loads(_native.reproduce(os.path.join(d, "out"), seed, quick,
@@ -374,20 +385,26 @@ def calibrate(path_or_dataframe: Any, out: Optional[PathLike] = None, k_threshol
             def where(line: int) -> str:
                 k = line - 2
                 return f"row {index[k]!r}" if 0 <= k < len(index) else f"line {line}"
+            # A DataFrame's missing value (NaN) is written as an empty cell, which the reader
+            # takes as absent (the optional `m`) or refuses as "``": said as the NaN it was
+            # (trial 13).
             return _calibrate(p, "the DataFrame", out, k_threshold, method, noise,
-                              resamples, seed, where)
+                              resamples, seed, where,
+                              lambda r: r.replace("= `` is not a number",
+                                                  "= NaN (a missing value) is not a number"))
     p = os.fspath(path_or_dataframe)
     return _calibrate(p, p, out, k_threshold, method, noise, resamples, seed,
-                      lambda line: f"line {line}")
+                      lambda line: f"line {line}", lambda r: r)
 
 
 def _calibrate(path: str, name: str, out: Optional[PathLike], k_threshold: float, method: str,
                noise: Optional[float], resamples: int, seed: int,
-               where: Any) -> Dict[str, Any]:
+               where: Any, reason_of: Any) -> Dict[str, Any]:
     text, bad = _native.calibrate(path, None if out is None else os.fspath(out),
                                   float(k_threshold), method, _opt(noise), resamples, seed)
     for line, reason in bad:
-        warnings.warn(f"{name}: {where(line)}: {reason} (row not used)", stacklevel=3)
+        warnings.warn(f"{name}: {where(line)}: {reason_of(reason)} (row not used)",
+                      stacklevel=3)
     return json.loads(text)
 
 

@@ -152,6 +152,7 @@ impl Failure {
                         value,
                         allowed,
                     } => format!("{} = {value}: {allowed}", flag.replace('-', "_")),
+                    ArgumentError::Conflict(m) => keywords(m),
                     e => e.to_string(),
                 };
                 let (field, value, allowed) = match &e {
@@ -173,6 +174,33 @@ impl Failure {
             Failure::Other(msg) => raise(py, "SaltationError", msg, &[]),
         }
     }
+}
+
+/// A library message's command-line flags as the Python keywords they stand for:
+/// `--flume-width` → `flume_width` (trial 13: `numbers()`'s conflicts named the flags).
+fn keywords(msg: &str) -> String {
+    let mut out = String::with_capacity(msg.len());
+    let mut rest = msg;
+    while let Some(i) = rest.find("--") {
+        let after = &rest[i + 2..];
+        let n = after
+            .find(|c: char| !(c.is_ascii_lowercase() || c == '-'))
+            .unwrap_or(after.len());
+        let starts_word = rest[..i]
+            .chars()
+            .next_back()
+            .is_none_or(|c| !c.is_alphanumeric());
+        if n == 0 || !starts_word {
+            out.push_str(&rest[..i + 2]);
+            rest = after;
+            continue;
+        }
+        out.push_str(&rest[..i]);
+        out.push_str(&after[..n].replace('-', "_"));
+        rest = &after[n..];
+    }
+    out.push_str(rest);
+    out
 }
 
 type Res<T> = Result<T, Failure>;
@@ -317,12 +345,22 @@ fn scene_with(
     items: Vec<(String, Bound<'_, PyAny>)>,
 ) -> PyResult<String> {
     let mut values = Vec::with_capacity(items.len());
+    // The seed is a u64, which TOML's (i64) integers cannot all hold: set on the scene itself
+    // (trial 13: `with_(seed=2**63)` was refused, though the scene file takes that seed).
+    let mut seed = None;
     for (k, v) in &items {
-        values.push((k.clone(), to_toml(v)?));
+        match (k.as_str(), v.extract::<u64>()) {
+            ("seed", Ok(u)) if !v.is_instance_of::<pyo3::types::PyBool>() => seed = Some(u),
+            _ => values.push((k.clone(), to_toml(v)?)),
+        }
     }
     let r = || -> Res<String> {
-        let file = parse_file(text)?;
-        file_text(&saltation::embed::with_keys(&file, &values)?)
+        let mut file = parse_file(text)?;
+        // Set aside while the keys are set through a TOML table, whose integers are i64.
+        let kept = file.seed.take();
+        let mut out = saltation::embed::with_keys(&file, &values)?;
+        out.seed = seed.or(kept);
+        file_text(&out)
     };
     r().map_err(|e| e.into_py(py))
 }
@@ -714,7 +752,13 @@ fn sweep(
     let r = || -> Res<String> {
         let sw = Sweep::from_path(&file).map_err(sweep_err)?;
         let shard = match shard.as_deref() {
-            Some(s) => Shard::parse(s).map_err(sweep_err)?,
+            Some(s) => Shard::parse(s).map_err(|_| {
+                invalid(
+                    "shard",
+                    s,
+                    "must be \"K/N\" with 0 <= K < N (e.g. \"0/4\"), N >= 1",
+                )
+            })?,
             None => Shard::ALL,
         };
         if let Some(j) = threads {

@@ -34,7 +34,7 @@ def test_argument_errors_name_the_keyword(tmp_path):
         (lambda: saltation.reproduce(tmp_path / "r", beta_max=-1.0), "beta_max = -1:"),
         (lambda: saltation.reproduce(tmp_path / "r", beta_max=1e300), "beta_max = 1e300:"),
         (lambda: saltation.reproduce(tmp_path / "r", preset="nope"), "preset = nope:"),
-        (lambda: saltation.numbers(-0.001, 1080.0), "diameter = -1e-3:"),
+        (lambda: saltation.numbers(-0.001, 1080.0), "diameter = -0.001:"),
     ]
     for call, start in cases:
         with pytest.raises(saltation.ArgumentError) as e:

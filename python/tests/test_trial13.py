@@ -1,8 +1,9 @@
 """Trial 13 (18 Dec): a new user's trial of the Python bindings' refusals, changed today
 (python/README.md "Errors": "every error ... in the call's own terms: an argument is named as
 its keyword ... and the same conflicts the CLI refuses"), and of one colliding run's tables
-against the command line's files. Findings are ``xfail(strict=True)`` with the finding as the
-reason; the other tests check behaviour that held up. Each test says what was done, what was
+against the command line's files. The findings (first as ``xfail(strict=True)``) were fixed
+the same day (session 15), and their tests assert the fixed behaviour; the other tests check
+behaviour that held up. Each test says what was done, what was
 expected (and from which line) and what was seen."""
 
 import json
@@ -19,10 +20,6 @@ from conftest import run_cli
 # Findings
 # --------------------------------------------------------------------------------------------
 
-@pytest.mark.xfail(strict=True, reason=(
-    "trial 13: numbers()'s conflicts name the command line's flags: '--shear-velocity and "
-    "--flume-width/--depth/--slope both give u*: give one of them', '--flume-width, --depth "
-    "and --slope go together'"))
 @pytest.mark.parametrize("kwargs", [
     dict(shear_velocity=0.04, flume_width=0.3, depth=0.05, slope=0.005),
     dict(flume_width=0.3, depth=0.05),
@@ -37,9 +34,6 @@ def test_numbers_conflicts_name_the_keywords(kwargs):
     assert "flume_width" in msg, msg
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "trial 13: reproduce(seed=2**64-1) runs, its seeds wrapping round to 0, 1, ...; the CLI "
-    "refuses '--seed = 18446744073709551615 with --seeds = 6: the last seed would pass ...'"))
 def test_reproduce_refuses_seeds_that_wrap_as_the_cli_does(cli, tmp_path):
     """The CLI refuses `reproduce --seed 18446744073709551615` with the default 6 seeds
     (src/main.rs `seed_range`: "they would wrap round to 0, 1, … and repeat other seeds'
@@ -54,10 +48,6 @@ def test_reproduce_refuses_seeds_that_wrap_as_the_cli_does(cli, tmp_path):
     assert "seed" in str(e.value)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "trial 13: with_({'grains.count': -1}) raises SceneError with .field None and serde's "
-    "'scene does not parse: invalid value: integer `-1`, expected usize in `grains.count` ', "
-    "not the field and range that Scene.from_toml gives"))
 @pytest.mark.parametrize("key, value, allowed", [
     ("grains.count", -1, "must be an integer in [1, 1000000]"),
     ("grains.count", 1.5, "must be an integer in [1, 1000000]"),
@@ -76,9 +66,6 @@ def test_with_a_wrong_typed_key_names_its_field(root, key, value, allowed):
     assert allowed in str(e.value), str(e.value)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "trial 13: sweep(shard='3/2') raises a plain SaltationError 'shard 3/2: must be K/N ...' "
-    "with no .field, not an ArgumentError naming shard"))
 def test_sweep_bad_shard_is_an_argument_error(root, tmp_path):
     """python/README.md: `ArgumentError`: a function's argument out of range, `.field` naming
     it (`threads=100000` is one: "threads = 100000: must be in [1, 1024]", field "threads").
@@ -89,19 +76,12 @@ def test_sweep_bad_shard_is_an_argument_error(root, tmp_path):
     assert not (tmp_path / "sw").exists()
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "trial 13: numbers(diameter=-1) echoes 'diameter = -1e0: must be in [1e-5, 5e-1] (the "
-    "scene's range)'; the scene says '= -1: must be in [1e-5, 0.5]'"))
 def test_numbers_echoes_the_value_as_given():
     with pytest.raises(saltation.ArgumentError) as e:
         saltation.numbers(diameter=-1, density=1080.0, shear_velocity=0.04)
     assert "diameter = -1:" in str(e.value) and "[1e-5, 0.5]" in str(e.value), str(e.value)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "trial 13: with_(seed=2**63) is refused as 'an integer must be in [-2^63, 2^63) (TOML's "
-    "integers)', though the scene's seed is [0, 2^64): Scene.from_toml('seed = "
-    "18446744073709551615 ...'), run(seed=2**64-1) and --seed accept it"))
 def test_with_accepts_every_seed_the_scene_accepts(root):
     """The scene's `seed` is "an integer in [0, 18446744073709551615]" (its refusal), and the
     TOML text `seed = 18446744073709551615` parses (so "TOML's integers" is not the limit
@@ -114,10 +94,6 @@ def test_with_accepts_every_seed_the_scene_accepts(root):
     assert "18446744073709551615" in sc.with_(seed=2**64 - 1).to_toml()
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "trial 13: calibrate(DataFrame) with a NaN cell warns 'row 5: column `uai` = `` is not a "
-    "number': the value NaN is echoed as an empty string (the CLI: 'line 7: column `uai` = "
-    "NaN is not finite')"))
 def test_calibrate_dataframe_nan_cell_is_echoed_as_nan(tmp_path):
     """python/README.md: "rows that cannot be used are warnings naming their line (for a
     DataFrame, their index label: "row 5")"; the CLI echoes a NaN cell as `NaN`. Seen from a

@@ -601,16 +601,69 @@ fn typed_field_error(
     }
     let value = clip(text[start..end].trim(), super::error::MAX_ECHO_CHARS);
     let why = clip(&m.replace('\n', " "), MAX_PART_CHARS);
-    match typed_key(&field) {
-        Some((k, allowed)) => Some(SceneError::Invalid {
+    if let Some((k, allowed)) = typed_key(&field) {
+        return Some(SceneError::Invalid {
             field: k,
             value,
             allowed: format!("{allowed} ({why})"),
-        }),
-        None => Some(SceneError::Parse(clip(
-            &format!("scene field `{field}` = {value}: {why}"),
-            MAX_PART_CHARS,
-        ))),
+        });
+    }
+    if let Some((k, allowed)) = allowed_by_validator(text, start..end, &field, m) {
+        let got = kind_of(&value);
+        return Some(SceneError::Invalid {
+            field: k,
+            value,
+            allowed: format!("{allowed} (got {got})"),
+        });
+    }
+    Some(SceneError::Parse(clip(
+        &format!("scene field `{field}` = {value}: {why}"),
+        MAX_PART_CHARS,
+    )))
+}
+
+/// What the validator allows for `field`, a number or a choice the deserialiser refused for
+/// its type (`message`: "expected f64", "expected a string"): the scene is parsed and
+/// validated again with a value of the right type that no range or choice admits (`nan`, an
+/// unnamed choice) at `span`, and the validator's refusal of `field` says what is allowed
+/// (trial 13: `grains.diameter = "0.006"` got "expected f64" and no range). `None` when the
+/// validator refuses something else first, or accepts the probe.
+fn allowed_by_validator(
+    text: &str,
+    span: std::ops::Range<usize>,
+    field: &str,
+    message: &str,
+) -> Option<(&'static str, String)> {
+    let probe = if message.contains("expected f64") {
+        "nan"
+    } else if message.contains("expected a string") {
+        "\"?\""
+    } else {
+        return None;
+    };
+    let mut t = String::with_capacity(text.len());
+    t.push_str(&text[..span.start]);
+    t.push_str(probe);
+    t.push_str(&text[span.end..]);
+    match SceneFile::parse(&t).ok()?.validate() {
+        Err(SceneError::Invalid {
+            field: f, allowed, ..
+        }) if f == field => Some((f, allowed)),
+        _ => None,
+    }
+}
+
+/// What a TOML value as written is, for a refusal ("a string", "a boolean", …).
+fn kind_of(value: &str) -> &'static str {
+    match value.chars().next() {
+        Some('"' | '\'') => "a string",
+        Some('[') => "an array",
+        Some('{') => "a table",
+        _ if value == "true" || value == "false" => "a boolean",
+        _ if value.contains(['.', 'e', 'E']) || value.contains("inf") || value.contains("nan") => {
+            "a number"
+        }
+        _ => "an integer",
     }
 }
 

@@ -49,9 +49,10 @@ pub const DURATION_MIN: f64 = 1.0e-6;
 /// long; at |x| = 10⁶ D the resolution of x, ulp(x) ≈ 2.2e-16 |x| = 2.2e-10 D, is below
 /// 1e-9 of the shortest hop. (At x = 1e16 m every hop had `sl = 0`.)
 pub const RELEASE_X_MAX_IN_D: f64 = 1.0e6;
-/// Work bound: grains × duration (grain·s). Hop records are kept in memory (about 200 B
-/// each; C-3 makes 2.3 hops per grain-second, small grains more): 10⁶ grain·s is about
-/// 2.3·10⁶ C-3 records, ~0.5 GB. The paper's scene (30 grains × 10 s = 300 grain·s) is
+/// Work bound: grains × duration (grain·s). A run held in memory (Python's `saltation.run`,
+/// the library's `simulate_scene`) keeps every hop record (about 200 B each; C-3 makes 2.3
+/// hops per grain-second, small grains more): 10⁶ grain·s is about 2.3·10⁶ C-3 records,
+/// ~0.5 GB. (`saltation run` streams them to disk: since 18 Dec also without collisions.) The paper's scene (30 grains × 10 s = 300 grain·s) is
 /// 3000 times below; a 10⁶ s single-grain run (10⁶ hops, `tests/extremes.rs`) is at it.
 pub const GRAIN_SECONDS_MAX: f64 = 1.0e6;
 /// Work bound for the fixed-step methods (rk4, verlet): grains × duration / dt steps (and

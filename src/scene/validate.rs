@@ -1548,7 +1548,7 @@ fn check_work(scene: &Scene) -> Result<(), SceneError> {
         return Err(invalid("duration", scene.duration, &{
             let (work, bound) = super::apart(grain_seconds, limits::GRAIN_SECONDS_MAX);
             format!(
-                    "grains.count × duration = {} × {} s = {work} grain·s exceeds the work bound {bound} grain·s (hop records are kept in memory: about {:.1e} records at C-3's 2.3 hops/s); lower duration or grains.count",
+                    "grains.count × duration = {} × {} s = {work} grain·s exceeds the work bound {bound} grain·s (a run held in memory, as Python's saltation.run and the library's simulate_scene hold it, keeps about {:.1e} hop records at C-3's 2.3 hops/s); lower duration or grains.count",
                     scene.count,
                     num(scene.duration),
                     2.3 * grain_seconds

@@ -42,7 +42,12 @@ pub const MAX_STEPS: u64 = 200_000_000;
 
 /// A setting of [`solve`] outside its documented range.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("--{option} = {value:e}: must be in [{lo:e}, {hi:e}] ({why})")]
+#[error(
+    "--{option} = {}: must be in [{}, {}] ({why})",
+    crate::scene::num(*value),
+    crate::scene::num(*lo),
+    crate::scene::num(*hi)
+)]
 pub struct RangeError {
     /// `dt`, `rtol` or `atol` (the command-line option).
     pub option: &'static str,

@@ -805,11 +805,28 @@ fn point_scene(
             set_dotted(&mut t, k, v.clone())?;
         }
     }
-    let mut file: SceneFile = toml::Value::Table(t)
-        .try_into()
-        .map_err(|e: toml::de::Error| {
-            SceneError::Parse(clip(&e.to_string().replace('\n', " "), MAX_PART_CHARS))
-        })?;
+    let mut file: SceneFile = match toml::Value::Table(t.clone()).try_into() {
+        Ok(f) => f,
+        // Refused for a value's type: the scene as text says which field and what is
+        // allowed, as a scene file's refusal does (`SceneFile::parse`; trial 13: an axis
+        // `grains.count = [-1]` got the deserialiser's "expected usize" and no range).
+        Err(e) => {
+            let e: toml::de::Error = e;
+            // (Only a field's refusal: any other, an unknown key among them, keeps the
+            // deserialiser's message, which names no line of a text the user never wrote.)
+            return Err(toml::to_string(&t)
+                .ok()
+                .and_then(|text| SceneFile::parse(&text).err())
+                .filter(|e| match e {
+                    SceneError::Invalid { .. } => true,
+                    SceneError::Parse(m) => m.starts_with("scene field"),
+                    _ => false,
+                })
+                .unwrap_or_else(|| {
+                    SceneError::Parse(clip(&e.to_string().replace('\n', " "), MAX_PART_CHARS))
+                }));
+        }
+    };
     if let Some(ts) = t_star {
         // u*c does not depend on u*; a base that leaves u* to t_star gets a placeholder only
         // to validate the rest and read u*c (u* enters validation only through finiteness).

@@ -175,6 +175,21 @@ pub fn from_run(
         })?;
     let rho_f = scene.fluid.density;
     let csv_path = dir.join("collisions.csv").display().to_string();
+    if scene.collision.is_none() || scene.count < 2 {
+        // A run without grain–grain collisions writes no collisions.csv (trial 13: the
+        // message named the missing file, not the reason).
+        return Err(FromRunError::Read {
+            path: summary_path,
+            reason: format!(
+                "the run's scene has {}: it wrote no collisions.csv to film; run a scene with `[collision] model = \"paper\"`, more than one grain and one grain size",
+                if scene.collision.is_none() {
+                    "no collision model"
+                } else {
+                    "a single grain"
+                }
+            ),
+        });
+    }
     let text = read("collisions.csv")?;
     let mut rdr = csv::Reader::from_reader(text.as_bytes());
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(film.seed);
