@@ -69,10 +69,10 @@ enum StudyCommand {
         #[arg(long, allow_negative_numbers = true, default_value_t = 1, value_parser = whole::<u64>)]
         seed: u64,
         /// Seeds per design point (common random numbers).
-        #[arg(long, allow_negative_numbers = true, default_value_t = saltation::studies::sensitivity::DEFAULT_SEEDS, value_parser = whole::<usize>)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = saltation::studies::sensitivity::DEFAULT_SEEDS, value_parser = whole_in(1, 100))]
         seeds: usize,
         /// Morris trajectories (at least 2; 20 by default).
-        #[arg(long, allow_negative_numbers = true, default_value_t = saltation::studies::sensitivity::DEFAULT_TRAJECTORIES, value_parser = whole::<usize>)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = saltation::studies::sensitivity::DEFAULT_TRAJECTORIES, value_parser = whole_in(2, 1000))]
         trajectories: usize,
         /// 3 s runs instead of 10 s.
         #[arg(long)]
@@ -256,7 +256,7 @@ enum Command {
         /// seeds, and the fits and the multi/single ratios get 95 % bootstrap intervals over
         /// seeds (at least 4 seeds for an interval; 6, the default, cover at about 92-93 %,
         /// 8 at 94 %; report.md quotes the coverage it measures).
-        #[arg(long, allow_negative_numbers = true, default_value_t = saltation::studies::reproduce::DEFAULT_SEEDS, value_parser = whole::<usize>)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = saltation::studies::reproduce::DEFAULT_SEEDS, value_parser = whole_in(1, 1000))]
         seeds: usize,
         /// Run a named reading of the paper's text instead of the default model (the readings
         /// of `saltation study readings`, docs/model.md §5.4); the report says which.
@@ -293,7 +293,7 @@ enum Command {
         #[arg(long, value_name = "K/N", allow_hyphen_values = true)]
         shard: Option<String>,
         /// Worker threads (default: one per core). Results do not depend on it.
-        #[arg(long, allow_negative_numbers = true, value_name = "J", value_parser = whole::<usize>)]
+        #[arg(long, allow_negative_numbers = true, value_name = "J", value_parser = whole_in(1, MAX_THREADS))]
         threads: Option<usize>,
         /// Check the sweep file and print its points and runs without running anything; with
         /// --out, also whether DIR is new or holds this sweep (and how many runs are done).
