@@ -28,7 +28,12 @@
 //! - releases spread in time cost wall time in proportion to the span: 1000 grains × 1 s
 //!   released 999 s apart take 3.5 s against 0.03 s at the commit before the slices
 //!   (1866009) and 0.14 s released together; every slice of 8 s of the batch's span is
-//!   visited for every grain, though none has work in it.
+//!   visited for every grain, though none has work in it;
+//! - `synth-collisions --n 10 --dt -1` (or `--dt 0`) exits 0 and drops `--dt` (with
+//!   `--from-run` it is refused "--dt = -1: must be a number in (0, 1] s");
+//! - a float flag given a word: "--rtol = abc: invalid float literal", no range;
+//! - `synth-collisions --n 1.5` (and `--n 1e3`) reads "--n = 1.5: must be in [1, 10000000]",
+//!   a range the value is in (no "whole number").
 //!
 //! What held up: the same bytes at 1, 2 and 3 threads and against the commit before the
 //! slices (1866009, built in /tmp) for durations just below, at and above 8 s and 16 s, the
@@ -397,7 +402,6 @@ fn an_integer_flag_out_of_its_type_names_the_flags_range() {
 fn flag_refusals_that_held_up() {
     for (args, want) in [
         (vec!["run", "x.toml", "--out", "r", "--seed", "-1"], "--seed = -1: must be a whole number in [0, 2^64)"),
-        (vec!["synth-collisions", "--n", "1e3"], "--n = 1e3: must be in [1, 10000000]"),
         (vec!["calibrate", "x.csv", "--method", "nope"], "--method = nope: must be one of corrected, naive"),
         (vec!["bench-problem", "--problem", "nope", "--integrator", "dopri5"], "--problem = nope: must be one of flight, hop"),
         (vec!["bench-problem", "--problem", "hop", "--integrator", "euler"], "--integrator = euler: must be one of dopri5, dop853, rodas, auto, rk4, verlet"),
@@ -514,3 +518,50 @@ fn a_wrong_typed_release_x_names_its_range() {
     assert!(a.contains("6e3"), "{a}");
 }
 
+
+/// `synth-collisions --n 10 --dt -1` (and `--dt 0`). Expected: refused as with `--from-run`
+/// ("--dt = -1: must be a number in (0, 1] s"), or refused as not going with `--n` (as
+/// `--from-run` with `--n` is, exit 2), since the help says "Time between the two frames
+/// with --from-run". Seen: exit 0, the rows written with the default dt 0.0333…: the value
+/// is silently dropped.
+#[test]
+#[ignore = "trial 14: synth-collisions --n 10 --dt -1 exits 0 and ignores --dt (refused with --from-run)"]
+fn synth_collisions_dt_with_n_is_not_silently_dropped() {
+    for v in ["-1", "0", "0.5"] {
+        let o = saltation(&["synth-collisions", "--n", "10", "--dt", v]);
+        let text = String::from_utf8_lossy(&o.stdout).to_string();
+        let used = text.lines().nth(1).is_some_and(|l| l.split(',').nth(1) == Some(v));
+        assert!(!o.status.success() || used, "--dt {v}: exit {:?}, first row {:?}", o.status.code(), text.lines().nth(1));
+    }
+}
+
+/// A float flag given a non-number. Expected (today's change: bad flag values get "--flag =
+/// value: must be ..."; the same flag's out-of-range value names its range): the range.
+/// Seen: "--rtol = abc: invalid float literal", "--noise = abc: invalid float literal",
+/// "--beta-max = abc: invalid float literal", "--diameter = abc: invalid float literal".
+#[test]
+#[ignore = "trial 14: a float flag given a non-number says 'invalid float literal', not what is allowed"]
+fn a_float_flag_given_a_word_names_what_is_allowed() {
+    let cases: [&[&str]; 4] = [
+        &["bench-problem", "--problem", "hop", "--integrator", "dopri5", "--rtol", "abc"],
+        &["calibrate", "x.csv", "--noise", "abc"],
+        &["reproduce", "--quick", "--out", "/tmp/trial14-none", "--beta-max", "abc"],
+        &["numbers", "--diameter", "abc", "--density", "1080", "--shear-velocity", "0.04"],
+    ];
+    for args in cases {
+        let msg = refused(&saltation(args));
+        assert!(msg.contains("= abc: must be"), "{msg}");
+    }
+}
+
+/// `synth-collisions --n 1.5` and `--n 1e3`. Expected: a message the value does not meet
+/// (as "--seed = 1.5: must be a whole number in [0, 2^64)"). Seen: "--n = 1.5: must be in [1,
+/// 10000000]" and "--n = 1e3: must be in [1, 10000000]": both values lie in that range.
+#[test]
+#[ignore = "trial 14: '--n = 1.5: must be in [1, 10000000]' (and 1e3): the value is in the range the message gives"]
+fn synth_collisions_n_fractional_says_whole_number() {
+    for v in ["1.5", "1e3"] {
+        let msg = refused(&saltation(&["synth-collisions", "--n", v]));
+        assert!(msg.contains(&format!("--n = {v}: must be a whole number")), "{msg}");
+    }
+}

@@ -102,6 +102,41 @@ def test_reproduce_seeds_out_of_type_names_its_range():
         assert "[1, 1000]" in str(e.value), str(e.value)
 
 
+def test_with_list_grain_wrong_type_as_in_a_file(tmp_path):
+    """Held up (not a finding: a first probe without `schedule = "list"` met the schedule's own
+    conflict). In a file, `[[grains.release.grain]] t = "0"` reads "scene field
+    `grains.release.grain.t` = \"0\": grain 0: must be in [0, 1000000] (got a string)"; python/
+    README.md: `with_` sets keys "exactly as a sweep's axes set them". Seen from `with_`: the
+    same field and range."""
+    text = ('[flow]\nshear_velocity = 0.0429\n[grains.release]\nschedule = "list"\n'
+            '[[grains.release.grain]]\nt = "0"\nx = 0.0\nheight = 1.0\n')
+    with pytest.raises(saltation.SceneError) as e:
+        saltation.Scene.from_toml(text)
+    assert e.value.field == "grains.release.grain.t" and "[0, 1000000]" in str(e.value)
+    with pytest.raises(saltation.SceneError) as e:
+        saltation.Scene.template().with_({"grains.release": {
+            "schedule": "list", "grain": [{"t": "0", "x": 0.0, "height": 1.0}]}})
+    assert e.value.field == "grains.release.grain.t", str(e.value)
+    assert "[0, 1000000]" in str(e.value), str(e.value)
+
+
+@pytest.mark.xfail(strict=True, reason="trial 14: with_(t_star='3') says 'must be a number', "
+                   "no range; t_star=-5 says 'must be in (-1, 10000]'")
+def test_with_t_star_wrong_type_names_its_range():
+    with pytest.raises(saltation.SceneError) as e:
+        saltation.Scene.template().with_(t_star="3")
+    assert e.value.field == "t_star" and "(-1, 10000]" in str(e.value), str(e.value)
+
+
+@pytest.mark.xfail(strict=True, reason="trial 14: collision.max_collisions = 2**64 says 'an "
+                   "integer must be in [-2^63, 2^63)', not its range [1, 1000000000]")
+def test_with_huge_max_collisions_names_its_range():
+    with pytest.raises(saltation.SceneError) as e:
+        saltation.Scene.template().with_({"collision.max_collisions": 2**64})
+    assert e.value.field == "collision.max_collisions"
+    assert "[1, 1000000000]" in str(e.value), str(e.value)
+
+
 # --------------------------------------------------------------------------------------------
 # What held up
 # --------------------------------------------------------------------------------------------
