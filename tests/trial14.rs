@@ -345,9 +345,10 @@ fn a_lasting_contact_ended_by_the_collision_cap_names_the_pair() {
 // ------------------------------------------------------------------------------------------
 
 /// A flag that takes a value given none, at the end of the line or before another flag.
-/// Expected (brief of today's change, and clap's rule for missing arguments): clap's usage
-/// message "a value is required for '--seed <SEED>' but none was supplied", exit 2. Seen:
-/// "saltation: error: --seed = : must be one of " (an empty list), exit 1, for every flag.
+/// Expected (today's change keeps clap's message for missing arguments): clap's "error: a
+/// value is required for '--seed <SEED>' but none was supplied", exit 2, as at 1866009 (the
+/// commit before today's refusals, built in /tmp). Seen: "saltation: error: --seed = : must
+/// be one of " (an empty list), exit 1, for every flag (also `scene --check`): a regression.
 #[test]
 #[ignore = "trial 14: a flag given no value reads '--seed = : must be one of ' (exit 1) instead of clap's usage (exit 2)"]
 fn a_flag_without_its_value_keeps_clap_usage() {
@@ -364,7 +365,7 @@ fn a_flag_without_its_value_keeps_clap_usage() {
         let o = saltation(&args);
         let err = stderr(&o);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-        assert!(err.contains("a value is required") && err.contains("Usage:"), "{args:?}: {err}");
+        assert!(err.contains("a value is required for '--"), "{args:?}: {err}");
     }
 }
 
@@ -564,4 +565,30 @@ fn synth_collisions_n_fractional_says_whole_number() {
         let msg = refused(&saltation(&["synth-collisions", "--n", v]));
         assert!(msg.contains(&format!("--n = {v}: must be a whole number")), "{msg}");
     }
+}
+
+/// One grain against many: grain 0, 5 and 39 of a 40-grain run (with trajectories, 0.37 s
+/// apart, 24 s: three slices) against the same grains of a 2 000-grain run without
+/// trajectories (two batches) and grain 0 against a one-grain run. Expected: a grain's hops
+/// do not depend on its batch (commit bdfce32). Seen: the same rows.
+#[test]
+fn a_grains_hops_do_not_depend_on_the_others() {
+    let tmp = tempfile::tempdir().unwrap();
+    let base = "seed = 7\nduration = 24.0\n[flow]\nshear_velocity = 0.0429\ndepth = 0.05\nslope = 0.005\n";
+    let go = |name: &str, text: String| {
+        let o = tmp.path().join(name);
+        ok(&run_threads(&write(tmp.path(), &format!("{name}.toml"), &text), &o, "2"));
+        std::fs::read_to_string(o.join("hops.csv")).unwrap()
+    };
+    let forty = go("forty", format!("{base}[grains]\ncount = 40\n[grains.release]\ninterval = 0.37\n[output]\ntrajectories = true\ndt_out = 0.01\n"));
+    let many = go("many", format!("{base}[grains]\ncount = 2000\n[grains.release]\ninterval = 0.37\n"));
+    let one = go("one", format!("{base}[grains]\ncount = 1\n"));
+    let of = |text: &str, i: usize| -> Vec<String> {
+        text.lines().filter(|l| l.starts_with(&format!("{i},"))).map(str::to_string).collect()
+    };
+    for i in [0, 5, 39] {
+        assert!(!of(&forty, i).is_empty());
+        assert_eq!(of(&forty, i), of(&many, i), "grain {i}");
+    }
+    assert_eq!(of(&forty, 0), of(&one, 0));
 }
