@@ -137,6 +137,38 @@ def test_with_huge_max_collisions_names_its_range():
     assert "[1, 1000000000]" in str(e.value), str(e.value)
 
 
+@pytest.mark.xfail(strict=True, reason="trial 14: merge(fit='stats.sh_over_d.mean') iterates "
+                   "the string: 'fit \"s\": not a statistic of the runs'")
+def test_merge_fit_given_one_name_as_a_string(cli, tmp_path):
+    """python/README.md: `merge(dir, fit=(), ...)`. A single statistic passed as a string (the
+    command line's `--fit stats.sh_over_d.mean`) is read character by character. Expected: that
+    statistic fitted, or a TypeError/ArgumentError naming `fit` and asking for a sequence.
+    Seen: SaltationError 'fit "s": not a statistic of the runs (a column of runs.csv, e.g.
+    "stats.sh_over_d.mean")'."""
+    sweep = tmp_path / "sw.toml"
+    sweep.write_text(f'base = "{ROOT / "scenes/C-3.toml"}"\nseeds = 4\n[axes]\n'
+                     '"grains.diameter" = [0.004, 0.006]\nduration = [1.0]\n')
+    out = tmp_path / "o"
+    saltation.sweep(sweep, out)
+    try:
+        saltation.merge(out, fit="stats.sh_over_d.mean")
+    except (TypeError, saltation.ArgumentError) as e:
+        assert "fit" in str(e)
+    except saltation.SaltationError as e:
+        pytest.fail(str(e))
+
+
+@pytest.mark.xfail(strict=True, reason="trial 14: numbers(shear_velocity='x') raises a bare "
+                   "ValueError \"could not convert string to float: 'x'\", no keyword")
+def test_a_string_for_a_number_argument_names_the_keyword():
+    """python/README.md "Errors": every error is a `saltation.SaltationError`, an argument named
+    as its keyword. Seen: `ValueError: could not convert string to float: 'x'` (also
+    `calibrate(path, noise="x")`)."""
+    with pytest.raises(saltation.ArgumentError) as e:
+        saltation.numbers(0.006, 1080.0, shear_velocity="x")
+    assert e.value.field == "shear_velocity"
+
+
 # --------------------------------------------------------------------------------------------
 # What held up
 # --------------------------------------------------------------------------------------------
