@@ -17,7 +17,12 @@
 //!   of trial 11 with `max_collisions = 20000`) is reported only as "20000 grain-grain
 //!   collisions resolved by t = 1.1088786557953409e-1 s (collision.max_collisions): raise
 //!   collision.max_collisions if the run needs more collisions": no pair, no lasting
-//!   contact, and advice that cannot help (the pair never parts);
+//!   contact, and advice that cannot help (the pair never parts); and with the default cap
+//!   but `window_max = 1e-6` the same boulder ends after 50 s with "10000000 grain-grain
+//!   collisions resolved by t = 1.782535440923111e-1 s (collision.max_collisions): raise
+//!   collision.max_collisions if the run needs more collisions" (with the default window:
+//!   "grain 1: step budget exhausted ..., in a lasting contact: grains 0 and 1 collided
+//!   252932 times ...", 56 s);
 //! - two wrong-typed keys in one scene (`duration = "10"` and `grains.count = "3"`): the
 //!   first gets serde's "scene does not parse: ... invalid type: string \"10\", expected f64",
 //!   no range (alone it gets "must be in [1e-6, 1000000] (got a string)");
@@ -591,4 +596,22 @@ fn a_grains_hops_do_not_depend_on_the_others() {
         assert_eq!(of(&forty, i), of(&many, i), "grain {i}");
     }
     assert_eq!(of(&forty, 0), of(&one, 0));
+}
+
+/// The same boulder at the default cap (10⁷ collisions) but with `window_max = 1e-6` (the
+/// smallest window the scene allows). Expected (docs/model.md §5.2): the run ends reported as
+/// a lasting contact of grains 0 and 1, as it does with the default window (56 s: "grain 1:
+/// step budget exhausted at t = 1.1646496453182671e-1 s after 100000000 steps, in a lasting
+/// contact: grains 0 and 1 collided 252932 times ..."). Seen after 50 s: "10000000
+/// grain-grain collisions resolved by t = 1.782535440923111e-1 s (collision.max_collisions):
+/// raise collision.max_collisions if the run needs more collisions": no pair, no contact, and
+/// advice that only lengthens the run.
+#[test]
+#[ignore = "trial 14: with window_max = 1e-6 the boulder's lasting contact ends at the default collision cap, reported as 10000000 collisions (no pair, 'raise collision.max_collisions')"]
+fn a_lasting_contact_with_small_windows_is_reported_as_one() {
+    let tmp = tempfile::tempdir().unwrap();
+    let text = BOULDER.replace("max_collisions = 20000", "window_max = 1e-6");
+    let scene = write(tmp.path(), "b.toml", &text);
+    let msg = refused(&saltation(&["run", s(&scene), "--out", s(&tmp.path().join("o"))]));
+    assert!(msg.contains("lasting contact") && msg.contains("grains 0 and 1"), "{msg}");
 }
