@@ -45,7 +45,7 @@ enum StudyCommand {
         #[arg(long, allow_negative_numbers = true, default_value_t = 1, value_parser = whole::<u64>)]
         seed: u64,
         /// Seeds per run (intervals need at least 4).
-        #[arg(long, allow_negative_numbers = true, default_value_t = saltation::studies::readings::DEFAULT_SEEDS, value_parser = whole::<usize>)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = saltation::studies::readings::DEFAULT_SEEDS, value_parser = whole_or("a whole number in [4, 1000]"))]
         seeds: usize,
         /// The reduced matrix of `reproduce --quick` (3 s runs).
         #[arg(long)]
@@ -78,7 +78,7 @@ enum StudyCommand {
         #[arg(long)]
         quick: bool,
         /// Cap of β in the multi runs (default 1; `inf`: the paper's uncapped lognormal).
-        #[arg(long, allow_negative_numbers = true, default_value_t = 1.0)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = 1.0, value_parser = number)]
         beta_max: f64,
     },
 }
@@ -94,16 +94,16 @@ enum Command {
         #[arg(long, value_parser = clap::builder::PossibleValuesParser::new(Method::NAMES))]
         integrator: String,
         /// Relative tolerance (the adaptive methods: dopri5, dop853, rodas). Default 1e-6.
-        #[arg(long, allow_negative_numbers = true)]
+        #[arg(long, allow_negative_numbers = true, value_parser = number)]
         rtol: Option<f64>,
         /// Absolute tolerance (the adaptive methods). Default rtol·1e-3.
-        #[arg(long, allow_negative_numbers = true)]
+        #[arg(long, allow_negative_numbers = true, value_parser = number)]
         atol: Option<f64>,
         /// Fixed step in seconds (the fixed-step methods: rk4, verlet). Default 1e-4.
-        #[arg(long, allow_negative_numbers = true)]
+        #[arg(long, allow_negative_numbers = true, value_parser = number)]
         dt: Option<f64>,
         /// Solve N times in-process and add `seconds_per_solve` (median over batches).
-        #[arg(long, allow_negative_numbers = true, value_parser = whole::<usize>)]
+        #[arg(long, allow_negative_numbers = true, value_parser = whole_or("a whole number in [1, 100000000]"))]
         repeat: Option<usize>,
         /// Print one JSON object (the default and only format for now; kept for scripts).
         #[arg(long)]
@@ -141,25 +141,25 @@ enum Command {
     /// Dimensionless numbers of a grain and flow (SI in, SI out).
     Numbers {
         /// Grain diameter D (m).
-        #[arg(long, allow_negative_numbers = true)]
+        #[arg(long, allow_negative_numbers = true, value_parser = number)]
         diameter: f64,
         /// Grain density ρs (kg/m³).
-        #[arg(long, allow_negative_numbers = true)]
+        #[arg(long, allow_negative_numbers = true, value_parser = number)]
         density: f64,
         /// Shear velocity u* (m/s).
-        #[arg(long, allow_negative_numbers = true)]
+        #[arg(long, allow_negative_numbers = true, value_parser = number)]
         shear_velocity: Option<f64>,
         /// Critical shear velocity u*c (m/s); default from van Rijn's Shields curve.
-        #[arg(long, allow_negative_numbers = true)]
+        #[arg(long, allow_negative_numbers = true, value_parser = number)]
         critical_shear_velocity: Option<f64>,
         /// Flume width B (m), with --depth and --slope: u* = √(g R_h S0).
-        #[arg(long, allow_negative_numbers = true)]
+        #[arg(long, allow_negative_numbers = true, value_parser = number)]
         flume_width: Option<f64>,
         /// Flow depth H (m).
-        #[arg(long, allow_negative_numbers = true)]
+        #[arg(long, allow_negative_numbers = true, value_parser = number)]
         depth: Option<f64>,
         /// Bed slope S0.
-        #[arg(long, allow_negative_numbers = true)]
+        #[arg(long, allow_negative_numbers = true, value_parser = number)]
         slope: Option<f64>,
         /// Print JSON (the only format; kept for scripts).
         #[arg(long)]
@@ -177,17 +177,17 @@ enum Command {
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
         /// Keep collisions with every |k| at most this (the paper: 0.5).
-        #[arg(long, allow_negative_numbers = true, default_value_t = 0.5)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = 0.5, value_parser = number)]
         k_threshold: f64,
         /// The fit reported as `beta`: `corrected` for the measurement noise (indirect
         /// inference, docs/model.md §8) or `naive` (the measured β as they are).
         #[arg(long, default_value = "corrected", value_parser = ["corrected", "naive"])]
         method: String,
         /// The multiplicative velocity noise, if known (default: estimated from the k factors).
-        #[arg(long, allow_negative_numbers = true)]
+        #[arg(long, allow_negative_numbers = true, value_parser = number)]
         noise: Option<f64>,
         /// Bootstrap resamples of the 95 % intervals: 0 (none) or 100 … 100 000.
-        #[arg(long, allow_negative_numbers = true, default_value_t = 1000, value_parser = whole::<usize>)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = 1000, value_parser = whole_or("0 (no intervals) or a whole number in [100, 100000]"))]
         resamples: usize,
         /// Seed of the bootstrap and of the corrected fit's simulation.
         #[arg(long, allow_negative_numbers = true, default_value_t = 1, value_parser = whole::<u64>)]
@@ -212,15 +212,16 @@ enum Command {
         #[arg(long, allow_negative_numbers = true, default_value_t = 1, value_parser = whole::<u64>)]
         seed: u64,
         /// Multiplicative velocity noise (standard deviation), default 0.
-        #[arg(long, allow_negative_numbers = true, default_value_t = 0.0)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = 0.0, value_parser = number)]
         noise: f64,
         /// A `saltation run --out` directory (collisions.csv, summary.json) of a scene with a
         /// collision model: film its collisions of equal grains.
         #[arg(long, value_name = "DIR")]
         from_run: Option<PathBuf>,
-        /// Time between the two frames with --from-run (s); the contact is halfway.
-        #[arg(long, allow_negative_numbers = true, default_value_t = 1.0 / 30.0)]
-        dt: f64,
+        /// Time between the two frames with --from-run (s; default 1/30 s); the contact is
+        /// halfway. Only with --from-run (the forward model of --n draws its own).
+        #[arg(long, allow_negative_numbers = true, value_parser = number)]
+        dt: Option<f64>,
     },
     /// Measure the speed/accuracy trade (work–precision) of every integrator.
     Accuracy {
@@ -250,7 +251,7 @@ enum Command {
         #[arg(long)]
         quick: bool,
         /// Cap β (default: the paper's lognormal, uncapped).
-        #[arg(long, allow_negative_numbers = true)]
+        #[arg(long, allow_negative_numbers = true, value_parser = number)]
         beta_max: Option<f64>,
         /// Seeds per run (seed, seed + 1, …): each condition's statistics are means over its
         /// seeds, and the fits and the multi/single ratios get 95 % bootstrap intervals over
@@ -314,7 +315,7 @@ enum Command {
         #[arg(long, value_name = "STATISTIC")]
         fit: Vec<String>,
         /// Bootstrap resamples.
-        #[arg(long, allow_negative_numbers = true, default_value_t = saltation::analysis::bootstrap::DEFAULT_RESAMPLES, value_parser = whole::<usize>)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = saltation::analysis::bootstrap::DEFAULT_RESAMPLES, value_parser = whole_or("a whole number in [100, 100000]"))]
         resamples: usize,
         /// Seed of the bootstrap.
         #[arg(long, allow_negative_numbers = true, default_value_t = saltation::analysis::bootstrap::DEFAULT_SEED, value_parser = whole::<u64>)]
@@ -393,12 +394,25 @@ fn whole<T: TryFrom<u64>>(s: &str) -> Result<T, String> {
 /// [`whole`] for a flag whose range is `[lo, hi]`, named in the refusal of a value outside
 /// it or not a whole number (`--n -1`: "must be in [1, 10000000]").
 fn whole_in(lo: usize, hi: usize) -> impl Fn(&str) -> Result<usize, String> + Clone {
-    move |s| {
-        s.parse::<usize>()
-            .ok()
-            .filter(|v| (lo..=hi).contains(v))
-            .ok_or_else(|| format!("must be in [{lo}, {hi}]"))
+    move |s| match s.parse::<usize>() {
+        Ok(v) if (lo..=hi).contains(&v) => Ok(v),
+        Ok(_) => Err(format!("must be in [{lo}, {hi}]")),
+        Err(_) => Err(format!("must be a whole number in [{lo}, {hi}]")),
     }
+}
+
+/// [`whole`] for a flag whose range the command checks with its own message: a value that is
+/// not a whole number is refused saying what is allowed (`allowed`, after "must be").
+fn whole_or(allowed: &'static str) -> impl Fn(&str) -> Result<usize, String> + Clone {
+    move |s| s.parse::<usize>().map_err(|_| format!("must be {allowed}"))
+}
+
+/// A number flag's value (`f64`, as Rust reads it: `inf` and `nan` too, which the command
+/// then checks against the flag's range): a word is refused as not a number, not with the
+/// parser's "invalid float literal" (trial 14).
+fn number(s: &str) -> Result<f64, String> {
+    s.parse::<f64>()
+        .map_err(|_| "must be a number (as 0.5, 1e-6 or inf)".to_string())
 }
 
 /// A flag's value that clap refused, as the other refusals are worded: one line, `--flag =
@@ -413,6 +427,10 @@ fn one_line(e: &clap::Error) -> Option<String> {
     let arg = text(ContextKind::InvalidArg)?;
     let flag = arg.split_whitespace().next()?.to_string();
     let value = text(ContextKind::InvalidValue)?;
+    if value.is_empty() {
+        // No value given ("a value is required"): clap's usage message (trial 14).
+        return None;
+    }
     let value = saltation::scene::clip(&value, saltation::scene::MAX_ECHO_CHARS);
     match e.kind() {
         ErrorKind::ValueValidation => {
@@ -420,7 +438,7 @@ fn one_line(e: &clap::Error) -> Option<String> {
             Some(format!("{flag} = {value}: {why}"))
         }
         ErrorKind::InvalidValue => match e.get(ContextKind::ValidValue) {
-            Some(ContextValue::Strings(v)) => {
+            Some(ContextValue::Strings(v)) if !v.is_empty() => {
                 Some(format!("{flag} = {value}: must be one of {}", v.join(", ")))
             }
             _ => None,
@@ -749,11 +767,19 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             if !(noise.is_finite() && (0.0..=0.5).contains(&noise)) {
                 anyhow::bail!("--noise = {}: must be a number in [0, 0.5]", num(noise));
             }
+            // Trial 14: with --n a given --dt was ignored in silence.
+            if let (Some(dt), None) = (dt, &from_run) {
+                anyhow::bail!(
+                    "--dt = {}: applies to films of a run (--from-run DIR) only; the forward model of --n draws its own",
+                    num(dt)
+                );
+            }
+            let dt = dt.unwrap_or(1.0 / 30.0);
+            if !(dt.is_finite() && dt > 0.0 && dt <= 1.0) {
+                anyhow::bail!("--dt = {}: must be a number in (0, 1] s", num(dt));
+            }
             let rows = match from_run {
                 Some(dir) => {
-                    if !(dt.is_finite() && dt > 0.0 && dt <= 1.0) {
-                        anyhow::bail!("--dt = {}: must be a number in (0, 1] s", num(dt));
-                    }
                     let film = saltation::studies::synth::Film {
                         dt,
                         noise,

@@ -55,7 +55,9 @@ use std::process::Stdio;
 use std::time::{Duration, Instant};
 
 mod common;
-use common::cli::{bin, f, ok, peak_rss, refused, rows, run_threads, s, saltation, stderr, summary, write, Row};
+use common::cli::{
+    bin, f, ok, peak_rss, refused, rows, run_threads, s, saltation, stderr, summary, write, Row,
+};
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -88,14 +90,24 @@ fn consistent(out: &Path) {
     let sum = summary(out);
     let hops: Vec<Row> = rows(&out.join("hops.csv"));
     let c = &sum["counters"];
-    assert_eq!(hops.len() as u64, c["hops"].as_u64().unwrap(), "{}", out.display());
+    assert_eq!(
+        hops.len() as u64,
+        c["hops"].as_u64().unwrap(),
+        "{}",
+        out.display()
+    );
     let counted = hops.iter().filter(|r| r["counted"] == "true").count() as u64;
     assert_eq!(counted, c["hops_counted"].as_u64().unwrap());
     assert_eq!(counted, sum["stats"]["sh_over_d"]["n"].as_u64().unwrap());
     let mut next = std::collections::HashMap::<String, usize>::new();
     for r in &hops {
         let k = next.entry(r["particle"].clone()).or_default();
-        assert_eq!(r["hop"].parse::<usize>().unwrap(), *k, "hop numbers of grain {}", r["particle"]);
+        assert_eq!(
+            r["hop"].parse::<usize>().unwrap(),
+            *k,
+            "hop numbers of grain {}",
+            r["particle"]
+        );
         *k += 1;
     }
     let traj = out.join("trajectories.csv");
@@ -104,10 +116,15 @@ fn consistent(out: &Path) {
         let crest = sum["scene"]["bed"]["crest_level"].as_f64().unwrap();
         let mut by = std::collections::HashMap::<String, Vec<(f64, f64)>>::new();
         for r in rows(&traj) {
-            by.entry(r["particle"].clone()).or_default().push((f(&r, "t"), f(&r, "z")));
+            by.entry(r["particle"].clone())
+                .or_default()
+                .push((f(&r, "t"), f(&r, "z")));
         }
         for v in by.values() {
-            assert!(v.windows(2).all(|w| w[1].0 > w[0].0), "samples in time order");
+            assert!(
+                v.windows(2).all(|w| w[1].0 > w[0].0),
+                "samples in time order"
+            );
         }
         for r in &hops {
             let (a, b, sh) = (f(r, "t_takeoff"), f(r, "t_impact"), f(r, "sh"));
@@ -116,7 +133,12 @@ fn consistent(out: &Path) {
                 .filter(|(t, _)| (a..=b).contains(t))
                 .map(|&(_, z)| z - d / 2.0 - crest)
                 .fold(f64::NEG_INFINITY, f64::max);
-            assert!(top <= sh + 1e-12, "hop {} of {}: a sample {top} above SH {sh}", r["hop"], r["particle"]);
+            assert!(
+                top <= sh + 1e-12,
+                "hop {} of {}: a sample {top} above SH {sh}",
+                r["hop"],
+                r["particle"]
+            );
         }
     }
 }
@@ -137,7 +159,11 @@ fn same_bytes_at_any_thread_count(text: &str) {
     for o in &outs[1..] {
         for name in ["hops.csv", "trajectories.csv"] {
             if outs[0].join(name).exists() {
-                assert!(bytes(&outs[0].join(name)) == bytes(&o.join(name)), "{name} differs at {}", o.display());
+                assert!(
+                    bytes(&outs[0].join(name)) == bytes(&o.join(name)),
+                    "{name} differs at {}",
+                    o.display()
+                );
             }
         }
         assert_eq!(summary_text(&outs[0]), summary_text(o));
@@ -168,7 +194,9 @@ fn durations_around_slice_ends_give_the_same_bytes() {
 #[test]
 fn staggered_releases_give_the_same_bytes() {
     let g = |t: &str, x: &str, extra: &str| {
-        format!("[[grains.release.grain]]\nt = {t}\nx = {x}\nheight = 1.0\nu = 0.3\nw = 0.0\n{extra}")
+        format!(
+            "[[grains.release.grain]]\nt = {t}\nx = {x}\nheight = 1.0\nu = 0.3\nw = 0.0\n{extra}"
+        )
     };
     same_bytes_at_any_thread_count(&format!(
         "seed = 3\nduration = 9\n{FLOW}{TRAJ}[grains.release]\nschedule = \"list\"\n{}{}{}{}",
@@ -207,7 +235,13 @@ fn resting_grains_and_the_geometric_bed_give_the_same_bytes() {
 /// Every integrator over a slice's end (9 s, two grains). Seen: the same bytes.
 #[test]
 fn every_integrator_gives_the_same_bytes_over_a_slice_end() {
-    for (m, extra) in [("dop853", ""), ("rodas", ""), ("auto", ""), ("rk4", "dt = 1e-4\n"), ("verlet", "dt = 1e-4\n")] {
+    for (m, extra) in [
+        ("dop853", ""),
+        ("rodas", ""),
+        ("auto", ""),
+        ("rk4", "dt = 1e-4\n"),
+        ("verlet", "dt = 1e-4\n"),
+    ] {
         same_bytes_at_any_thread_count(&format!(
             "seed = 3\nduration = 9\n{FLOW}{TRAJ}[grains]\ncount = 2\n[integrator]\nmethod = \"{m}\"\n{extra}"
         ));
@@ -230,7 +264,11 @@ fn two_batches_give_the_same_bytes() {
 fn peak_memory_stays_flat_in_the_number_of_hops() {
     let tmp = tempfile::tempdir().unwrap();
     let rss = |dur: u32| {
-        let scene = write(tmp.path(), &format!("m{dur}.toml"), &format!("duration = {dur}\n[flow]\nshear_velocity = 0.0429\n"));
+        let scene = write(
+            tmp.path(),
+            &format!("m{dur}.toml"),
+            &format!("duration = {dur}\n[flow]\nshear_velocity = 0.0429\n"),
+        );
         let out = tmp.path().join(format!("o{dur}"));
         let p = peak_rss(&scene, &out);
         (p, rows(&out.join("hops.csv")).len())
@@ -238,7 +276,10 @@ fn peak_memory_stays_flat_in_the_number_of_hops() {
     let (small, n_small) = rss(2000);
     let (big, n_big) = rss(16000);
     assert!(n_big > 7 * n_small, "{n_small} {n_big}");
-    assert!(big < small + 4 * 1024 * 1024, "peak {small} B at {n_small} hops, {big} B at {n_big}");
+    assert!(
+        big < small + 4 * 1024 * 1024,
+        "peak {small} B at {n_small} hops, {big} B at {n_big}"
+    );
 }
 
 /// SIGINT mid-run (40 grains × 2 000 s with trajectories) into a directory holding a previous
@@ -269,7 +310,10 @@ fn ctrl_c_mid_slice_leaves_the_directory_as_it_was() {
     assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
     assert!(t.elapsed() < Duration::from_secs(5));
     assert_eq!(bytes(&out.join("hops.csv")), before);
-    let mut left: Vec<_> = std::fs::read_dir(tmp.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+    let mut left: Vec<_> = std::fs::read_dir(tmp.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
     left.sort();
     assert_eq!(left, ["long.toml", "o"], "no staging directory left");
 }
@@ -282,19 +326,28 @@ fn ctrl_c_mid_slice_leaves_the_directory_as_it_was() {
 /// same 2 547 hops as released together, 0.14 s; 0.03 s at 1866009, before the slices).
 /// Seen: 3.5 s, every 8 s slice of the batch's 10⁶ s span visited for every grain.
 #[test]
-#[ignore = "trial 14: a batch visits every 8 s slice of its releases' span: 1000 grains x 1 s released 999 s apart take 3.5 s (0.03 s before the slices)"]
 fn releases_spread_in_time_cost_no_more_than_their_work() {
     let tmp = tempfile::tempdir().unwrap();
     let spread = write(tmp.path(), "a.toml", "duration = 1\n[flow]\nshear_velocity = 0.0429\n[grains]\ncount = 1000\n[grains.release]\ninterval = 999\n");
-    let together = write(tmp.path(), "b.toml", "duration = 1\n[flow]\nshear_velocity = 0.0429\n[grains]\ncount = 1000\n");
+    let together = write(
+        tmp.path(),
+        "b.toml",
+        "duration = 1\n[flow]\nshear_velocity = 0.0429\n[grains]\ncount = 1000\n",
+    );
     let time = |p: &Path, o: &str| {
         let t = Instant::now();
         ok(&saltation(&["run", s(p), "--out", s(&tmp.path().join(o))]));
         t.elapsed().as_secs_f64()
     };
     let (a, b) = (time(&spread, "a"), time(&together, "b"));
-    assert_eq!(summary(&tmp.path().join("a"))["counters"]["hops"], summary(&tmp.path().join("b"))["counters"]["hops"]);
-    assert!(a < 1.0 && a < 4.0 * b + 0.2, "spread {a:.2} s, together {b:.2} s");
+    assert_eq!(
+        summary(&tmp.path().join("a"))["counters"]["hops"],
+        summary(&tmp.path().join("b"))["counters"]["hops"]
+    );
+    assert!(
+        a < 1.0 && a < 4.0 * b + 0.2,
+        "spread {a:.2} s, together {b:.2} s"
+    );
 }
 
 // ------------------------------------------------------------------------------------------
@@ -336,13 +389,20 @@ max_collisions = 20000
 /// (collision.max_collisions): raise collision.max_collisions if the run needs more
 /// collisions": no pair, and advice that cannot help (the default cap ends in the step budget).
 #[test]
-#[ignore = "trial 14: a lasting contact ended by collision.max_collisions is not reported as one (no pair; advises raising the cap)"]
 fn a_lasting_contact_ended_by_the_collision_cap_names_the_pair() {
     let tmp = tempfile::tempdir().unwrap();
     let scene = write(tmp.path(), "b.toml", BOULDER);
-    let msg = refused(&saltation(&["run", s(&scene), "--out", s(&tmp.path().join("o"))]));
+    let msg = refused(&saltation(&[
+        "run",
+        s(&scene),
+        "--out",
+        s(&tmp.path().join("o")),
+    ]));
     assert!(msg.contains("collision.max_collisions"), "{msg}");
-    assert!(msg.contains("lasting contact") && msg.contains("grains 0 and 1"), "{msg}");
+    assert!(
+        msg.contains("lasting contact") && msg.contains("grains 0 and 1"),
+        "{msg}"
+    );
 }
 
 // ------------------------------------------------------------------------------------------
@@ -355,7 +415,6 @@ fn a_lasting_contact_ended_by_the_collision_cap_names_the_pair() {
 /// commit before today's refusals, built in /tmp). Seen: "saltation: error: --seed = : must
 /// be one of " (an empty list), exit 1, for every flag (also `scene --check`): a regression.
 #[test]
-#[ignore = "trial 14: a flag given no value reads '--seed = : must be one of ' (exit 1) instead of clap's usage (exit 2)"]
 fn a_flag_without_its_value_keeps_clap_usage() {
     let c3 = c3();
     let cases: Vec<Vec<&str>> = vec![
@@ -370,7 +429,10 @@ fn a_flag_without_its_value_keeps_clap_usage() {
         let o = saltation(&args);
         let err = stderr(&o);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-        assert!(err.contains("a value is required for '--"), "{args:?}: {err}");
+        assert!(
+            err.contains("a value is required for '--"),
+            "{args:?}: {err}"
+        );
     }
 }
 
@@ -381,14 +443,39 @@ fn a_flag_without_its_value_keeps_clap_usage() {
 /// 100000000], `merge --resamples` [100, 100000], `study sensitivity --trajectories` [2,
 /// 1000], `study readings --seeds` [4, 1000].
 #[test]
-#[ignore = "trial 14: '--seeds -1' says 'must be a whole number in [0, 2^64)' where '--seeds 0' says 'must be in [1, 1000]'"]
 fn an_integer_flag_out_of_its_type_names_the_flags_range() {
     let cases: [(&[&str], &str, &str); 5] = [
-        (&["reproduce", "--quick", "--out", "/tmp/trial14-none"], "--seeds", "[1, 1000]"),
-        (&["bench-problem", "--problem", "hop", "--integrator", "dopri5"], "--repeat", "[1, 100000000]"),
-        (&["merge", "/tmp/trial14-none"], "--resamples", "[100, 100000]"),
-        (&["study", "sensitivity", "--out", "/tmp/trial14-none"], "--trajectories", "[2, 1000]"),
-        (&["study", "readings", "--out", "/tmp/trial14-none"], "--seeds", "[4, 1000]"),
+        (
+            &["reproduce", "--quick", "--out", "/tmp/trial14-none"],
+            "--seeds",
+            "[1, 1000]",
+        ),
+        (
+            &[
+                "bench-problem",
+                "--problem",
+                "hop",
+                "--integrator",
+                "dopri5",
+            ],
+            "--repeat",
+            "[1, 100000000]",
+        ),
+        (
+            &["merge", "/tmp/trial14-none"],
+            "--resamples",
+            "[100, 100000]",
+        ),
+        (
+            &["study", "sensitivity", "--out", "/tmp/trial14-none"],
+            "--trajectories",
+            "[2, 1000]",
+        ),
+        (
+            &["study", "readings", "--out", "/tmp/trial14-none"],
+            "--seeds",
+            "[4, 1000]",
+        ),
     ];
     for (pre, flag, range) in cases {
         for v in ["0", "-1", "1.5", "99999999999999999999"] {
@@ -407,24 +494,64 @@ fn an_integer_flag_out_of_its_type_names_the_flags_range() {
 #[test]
 fn flag_refusals_that_held_up() {
     for (args, want) in [
-        (vec!["run", "x.toml", "--out", "r", "--seed", "-1"], "--seed = -1: must be a whole number in [0, 2^64)"),
-        (vec!["calibrate", "x.csv", "--method", "nope"], "--method = nope: must be one of corrected, naive"),
-        (vec!["bench-problem", "--problem", "nope", "--integrator", "dopri5"], "--problem = nope: must be one of flight, hop"),
-        (vec!["bench-problem", "--problem", "hop", "--integrator", "euler"], "--integrator = euler: must be one of dopri5, dop853, rodas, auto, rk4, verlet"),
-        (vec!["reproduce", "--quick", "--out", "r", "--preset", "nope"], "--preset = nope: must be one of default,"),
-        (vec!["sweep", "x.toml", "--out", "r", "--threads", "1.5"], "--threads = 1.5: must be a whole number"),
-        (vec!["merge", "r", "--bootstrap-seed", "-1"], "--bootstrap-seed = -1: must be a whole number"),
+        (
+            vec!["run", "x.toml", "--out", "r", "--seed", "-1"],
+            "--seed = -1: must be a whole number in [0, 2^64)",
+        ),
+        (
+            vec!["calibrate", "x.csv", "--method", "nope"],
+            "--method = nope: must be one of corrected, naive",
+        ),
+        (
+            vec![
+                "bench-problem",
+                "--problem",
+                "nope",
+                "--integrator",
+                "dopri5",
+            ],
+            "--problem = nope: must be one of flight, hop",
+        ),
+        (
+            vec!["bench-problem", "--problem", "hop", "--integrator", "euler"],
+            "--integrator = euler: must be one of dopri5, dop853, rodas, auto, rk4, verlet",
+        ),
+        (
+            vec!["reproduce", "--quick", "--out", "r", "--preset", "nope"],
+            "--preset = nope: must be one of default,",
+        ),
+        (
+            vec!["sweep", "x.toml", "--out", "r", "--threads", "1.5"],
+            "--threads = 1.5: must be a whole number",
+        ),
+        (
+            vec!["merge", "r", "--bootstrap-seed", "-1"],
+            "--bootstrap-seed = -1: must be a whole number",
+        ),
     ] {
         let msg = refused(&saltation(&args));
         assert!(msg.contains(want), "{args:?}: {msg}");
     }
-    for args in [vec!["run", "x.toml", "--out", "r", "--bogus"], vec!["run"], vec!["study", "sensitivity", "--out", "r", "--method", "x"]] {
+    for args in [
+        vec!["run", "x.toml", "--out", "r", "--bogus"],
+        vec!["run"],
+        vec!["study", "sensitivity", "--out", "r", "--method", "x"],
+    ] {
         let o = saltation(&args);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
         assert!(stderr(&o).contains("Usage:"));
     }
-    for args in [["scene", "--template"].as_slice(), &["synth-collisions", "--n", "100000"], &["help", "run"]] {
-        let mut child = bin().args(args).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
+    for args in [
+        ["scene", "--template"].as_slice(),
+        &["synth-collisions", "--n", "100000"],
+        &["help", "run"],
+    ] {
+        let mut child = bin()
+            .args(args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
         let mut first = [0u8; 1];
         use std::io::Read;
         child.stdout.take().unwrap().read_exact(&mut first).unwrap();
@@ -463,26 +590,67 @@ fn wrong_typed_keys_name_the_validators_range() {
         ("forces", "lift_coefficient", "\"0.2\"", "1e9"),
         ("integrator", "rtol", "\"1e-6\"", "1.0"),
     ] {
-        let pre = if table == "flow" { U.to_string() } else { format!("{U}[{table}]\n") };
+        let pre = if table == "flow" {
+            U.to_string()
+        } else {
+            format!("{U}[{table}]\n")
+        };
         let a = check_scene(tmp.path(), &format!("{pre}{key} = {bad}\n"));
         let b = check_scene(tmp.path(), &format!("{pre}{key} = {right}\n"));
-        let range = b.split(": must be").nth(1).unwrap_or_else(|| panic!("{b}")).trim().to_string();
-        assert!(a.contains(&format!("scene field `{table}.{key}` = {bad}: must be")), "{a}");
+        let range = b
+            .split(": must be")
+            .nth(1)
+            .unwrap_or_else(|| panic!("{b}"))
+            .trim()
+            .to_string();
+        assert!(
+            a.contains(&format!("scene field `{table}.{key}` = {bad}: must be")),
+            "{a}"
+        );
         assert!(a.contains(&range), "{a} / {b}");
     }
     for (key, bad, want) in [
-        ("flow.roughness", "5", "must be one of rough, van_rijn, fitted, given"),
+        (
+            "flow.roughness",
+            "5",
+            "must be one of rough, van_rijn, fitted, given",
+        ),
         ("bed.model", "5", "must be one of stochastic, geometric"),
-        ("integrator.method", "5", "must be one of dopri5, dop853, rodas, auto, rk4, verlet"),
-        ("grains.count", "\"3\"", "must be an integer in [1, 1000000]"),
+        (
+            "integrator.method",
+            "5",
+            "must be one of dopri5, dop853, rodas, auto, rk4, verlet",
+        ),
+        (
+            "grains.count",
+            "\"3\"",
+            "must be an integer in [1, 1000000]",
+        ),
     ] {
         let (t, k) = key.rsplit_once('.').unwrap();
-        let text = if t == "flow" { format!("{U}{k} = {bad}\n") } else { format!("{U}[{t}]\n{k} = {bad}\n") };
+        let text = if t == "flow" {
+            format!("{U}{k} = {bad}\n")
+        } else {
+            format!("{U}[{t}]\n{k} = {bad}\n")
+        };
         let a = check_scene(tmp.path(), &text);
-        assert!(a.contains(&format!("`{key}` = {bad}")) && a.contains(want), "{a}");
+        assert!(
+            a.contains(&format!("`{key}` = {bad}")) && a.contains(want),
+            "{a}"
+        );
         let c3 = c3();
-        let sw = write(tmp.path(), "sw.toml", &format!("base = \"{c3}\"\nseeds = 1\n[axes]\n\"{key}\" = [{bad}]\n"));
-        let m = refused(&saltation(&["sweep", s(&sw), "--out", s(&tmp.path().join("swo")), "--check"]));
+        let sw = write(
+            tmp.path(),
+            "sw.toml",
+            &format!("base = \"{c3}\"\nseeds = 1\n[axes]\n\"{key}\" = [{bad}]\n"),
+        );
+        let m = refused(&saltation(&[
+            "sweep",
+            s(&sw),
+            "--out",
+            s(&tmp.path().join("swo")),
+            "--check",
+        ]));
         assert!(m.contains("sweep point 0") && m.contains(want), "{m}");
     }
 }
@@ -493,21 +661,28 @@ fn wrong_typed_keys_name_the_validators_range() {
 /// `duration` = \"10\": invalid type: string \"10\", expected f64" (also in a sweep point of
 /// two axes, and from Python's with_).
 #[test]
-#[ignore = "trial 14: beside a second wrong-typed key, a wrong-typed key gets serde's 'expected f64' and no range"]
 fn two_wrong_typed_keys_still_name_a_range() {
     let tmp = tempfile::tempdir().unwrap();
-    let a = check_scene(tmp.path(), &format!("duration = \"10\"\n{U}[grains]\ncount = \"3\"\n"));
-    assert!(a.contains("scene field `duration` = \"10\": must be in [1e-6, 1000000]"), "{a}");
+    let a = check_scene(
+        tmp.path(),
+        &format!("duration = \"10\"\n{U}[grains]\ncount = \"3\"\n"),
+    );
+    assert!(
+        a.contains("scene field `duration` = \"10\": must be in [1e-6, 1000000]"),
+        "{a}"
+    );
 }
 
 /// `grains.release.file = 3`. Expected: "must be" a path (a string) naming the field. Seen:
 /// "scene field `grains.release.file` = 3: cannot be read: No such file or directory (os
 /// error 2) (got an integer)": the error of the probe's own file.
 #[test]
-#[ignore = "trial 14: grains.release.file = 3 reads 'cannot be read: No such file or directory (os error 2) (got an integer)'"]
 fn a_release_file_of_the_wrong_type_asks_for_a_path() {
     let tmp = tempfile::tempdir().unwrap();
-    let a = check_scene(tmp.path(), &format!("{U}[grains.release]\nschedule = \"list\"\nfile = 3\n"));
+    let a = check_scene(
+        tmp.path(),
+        &format!("{U}[grains.release]\nschedule = \"list\"\nfile = 3\n"),
+    );
     assert!(a.contains("`grains.release.file` = 3: must be"), "{a}");
     assert!(!a.contains("No such file"), "{a}");
 }
@@ -515,7 +690,6 @@ fn a_release_file_of_the_wrong_type_asks_for_a_path() {
 /// `grains.release.x = "0"`. Expected: the validator's range ("|x| must be <= 6e3 m", what
 /// `x = 1e9` gets). Seen: "must be a finite number (got a string)".
 #[test]
-#[ignore = "trial 14: grains.release.x = \"0\" says 'must be a finite number' where the validator's range is |x| <= 6e3 m"]
 fn a_wrong_typed_release_x_names_its_range() {
     let tmp = tempfile::tempdir().unwrap();
     let b = check_scene(tmp.path(), &format!("{U}[grains.release]\nx = 1e9\n"));
@@ -524,20 +698,26 @@ fn a_wrong_typed_release_x_names_its_range() {
     assert!(a.contains("6e3"), "{a}");
 }
 
-
 /// `synth-collisions --n 10 --dt -1` (and `--dt 0`). Expected: refused as with `--from-run`
 /// ("--dt = -1: must be a number in (0, 1] s"), or refused as not going with `--n` (as
 /// `--from-run` with `--n` is, exit 2), since the help says "Time between the two frames
 /// with --from-run". Seen: exit 0, the rows written with the default dt 0.0333…: the value
 /// is silently dropped.
 #[test]
-#[ignore = "trial 14: synth-collisions --n 10 --dt -1 exits 0 and ignores --dt (refused with --from-run)"]
 fn synth_collisions_dt_with_n_is_not_silently_dropped() {
     for v in ["-1", "0", "0.5"] {
         let o = saltation(&["synth-collisions", "--n", "10", "--dt", v]);
         let text = String::from_utf8_lossy(&o.stdout).to_string();
-        let used = text.lines().nth(1).is_some_and(|l| l.split(',').nth(1) == Some(v));
-        assert!(!o.status.success() || used, "--dt {v}: exit {:?}, first row {:?}", o.status.code(), text.lines().nth(1));
+        let used = text
+            .lines()
+            .nth(1)
+            .is_some_and(|l| l.split(',').nth(1) == Some(v));
+        assert!(
+            !o.status.success() || used,
+            "--dt {v}: exit {:?}, first row {:?}",
+            o.status.code(),
+            text.lines().nth(1)
+        );
     }
 }
 
@@ -546,13 +726,35 @@ fn synth_collisions_dt_with_n_is_not_silently_dropped() {
 /// Seen: "--rtol = abc: invalid float literal", "--noise = abc: invalid float literal",
 /// "--beta-max = abc: invalid float literal", "--diameter = abc: invalid float literal".
 #[test]
-#[ignore = "trial 14: a float flag given a non-number says 'invalid float literal', not what is allowed"]
 fn a_float_flag_given_a_word_names_what_is_allowed() {
     let cases: [&[&str]; 4] = [
-        &["bench-problem", "--problem", "hop", "--integrator", "dopri5", "--rtol", "abc"],
+        &[
+            "bench-problem",
+            "--problem",
+            "hop",
+            "--integrator",
+            "dopri5",
+            "--rtol",
+            "abc",
+        ],
         &["calibrate", "x.csv", "--noise", "abc"],
-        &["reproduce", "--quick", "--out", "/tmp/trial14-none", "--beta-max", "abc"],
-        &["numbers", "--diameter", "abc", "--density", "1080", "--shear-velocity", "0.04"],
+        &[
+            "reproduce",
+            "--quick",
+            "--out",
+            "/tmp/trial14-none",
+            "--beta-max",
+            "abc",
+        ],
+        &[
+            "numbers",
+            "--diameter",
+            "abc",
+            "--density",
+            "1080",
+            "--shear-velocity",
+            "0.04",
+        ],
     ];
     for args in cases {
         let msg = refused(&saltation(args));
@@ -564,11 +766,13 @@ fn a_float_flag_given_a_word_names_what_is_allowed() {
 /// (as "--seed = 1.5: must be a whole number in [0, 2^64)"). Seen: "--n = 1.5: must be in [1,
 /// 10000000]" and "--n = 1e3: must be in [1, 10000000]": both values lie in that range.
 #[test]
-#[ignore = "trial 14: '--n = 1.5: must be in [1, 10000000]' (and 1e3): the value is in the range the message gives"]
 fn synth_collisions_n_fractional_says_whole_number() {
     for v in ["1.5", "1e3"] {
         let msg = refused(&saltation(&["synth-collisions", "--n", v]));
-        assert!(msg.contains(&format!("--n = {v}: must be a whole number")), "{msg}");
+        assert!(
+            msg.contains(&format!("--n = {v}: must be a whole number")),
+            "{msg}"
+        );
     }
 }
 
@@ -579,17 +783,28 @@ fn synth_collisions_n_fractional_says_whole_number() {
 #[test]
 fn a_grains_hops_do_not_depend_on_the_others() {
     let tmp = tempfile::tempdir().unwrap();
-    let base = "seed = 7\nduration = 24.0\n[flow]\nshear_velocity = 0.0429\ndepth = 0.05\nslope = 0.005\n";
+    let base =
+        "seed = 7\nduration = 24.0\n[flow]\nshear_velocity = 0.0429\ndepth = 0.05\nslope = 0.005\n";
     let go = |name: &str, text: String| {
         let o = tmp.path().join(name);
-        ok(&run_threads(&write(tmp.path(), &format!("{name}.toml"), &text), &o, "2"));
+        ok(&run_threads(
+            &write(tmp.path(), &format!("{name}.toml"), &text),
+            &o,
+            "2",
+        ));
         std::fs::read_to_string(o.join("hops.csv")).unwrap()
     };
     let forty = go("forty", format!("{base}[grains]\ncount = 40\n[grains.release]\ninterval = 0.37\n[output]\ntrajectories = true\ndt_out = 0.01\n"));
-    let many = go("many", format!("{base}[grains]\ncount = 2000\n[grains.release]\ninterval = 0.37\n"));
+    let many = go(
+        "many",
+        format!("{base}[grains]\ncount = 2000\n[grains.release]\ninterval = 0.37\n"),
+    );
     let one = go("one", format!("{base}[grains]\ncount = 1\n"));
     let of = |text: &str, i: usize| -> Vec<String> {
-        text.lines().filter(|l| l.starts_with(&format!("{i},"))).map(str::to_string).collect()
+        text.lines()
+            .filter(|l| l.starts_with(&format!("{i},")))
+            .map(str::to_string)
+            .collect()
     };
     for i in [0, 5, 39] {
         assert!(!of(&forty, i).is_empty());
@@ -607,11 +822,18 @@ fn a_grains_hops_do_not_depend_on_the_others() {
 /// raise collision.max_collisions if the run needs more collisions": no pair, no contact, and
 /// advice that only lengthens the run.
 #[test]
-#[ignore = "trial 14: with window_max = 1e-6 the boulder's lasting contact ends at the default collision cap, reported as 10000000 collisions (no pair, 'raise collision.max_collisions')"]
 fn a_lasting_contact_with_small_windows_is_reported_as_one() {
     let tmp = tempfile::tempdir().unwrap();
     let text = BOULDER.replace("max_collisions = 20000", "window_max = 1e-6");
     let scene = write(tmp.path(), "b.toml", &text);
-    let msg = refused(&saltation(&["run", s(&scene), "--out", s(&tmp.path().join("o"))]));
-    assert!(msg.contains("lasting contact") && msg.contains("grains 0 and 1"), "{msg}");
+    let msg = refused(&saltation(&[
+        "run",
+        s(&scene),
+        "--out",
+        s(&tmp.path().join("o")),
+    ]));
+    assert!(
+        msg.contains("lasting contact") && msg.contains("grains 0 and 1"),
+        "{msg}"
+    );
 }

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import tempfile
 import warnings
 from pathlib import Path
@@ -142,7 +143,19 @@ class Scene:
         for k, v in items:
             if not isinstance(k, str):
                 raise TypeError(f"scene keys are dotted strings, not {type(k).__name__}")
-            _scene_ints(k, v)
+            try:
+                _scene_ints(k, v)
+            except SceneError as e:
+                # An integer key's own range, if it has one: what the scene says of -1 there
+                # (trial 14: `collision.max_collisions = 2**64` was told TOML's range).
+                if isinstance(v, int) and e.field == k:
+                    try:
+                        _native.scene_with(self._toml, [(k, -1)])
+                    except SceneError as probe:
+                        if probe.field == k and probe.allowed:
+                            raise SceneError(f"scene field `{k}` = {v}: {probe.allowed}", k,
+                                             str(v), probe.allowed) from None
+                raise
         return Scene(_native.scene_with(self._toml, items))
 
     def to_toml(self) -> str:
@@ -277,24 +290,41 @@ def numbers(diameter: float, density: float, shear_velocity: Optional[float] = N
     u* = √(g R_h S0)); without u*, ``theta`` and ``t_star`` are ``None``.
     ``critical_shear_velocity`` (m/s) defaults to van Rijn's Shields curve. Raises
     :class:`ArgumentError` naming the argument."""
-    return json.loads(_native.numbers(float(diameter), float(density),
-                                      _opt(shear_velocity), _opt(critical_shear_velocity),
-                                      _opt(flume_width), _opt(depth), _opt(slope)))
+    return json.loads(_native.numbers(_num("diameter", diameter), _num("density", density),
+                                      _opt(shear_velocity, "shear_velocity"),
+                                      _opt(critical_shear_velocity, "critical_shear_velocity"),
+                                      _opt(flume_width, "flume_width"), _opt(depth, "depth"),
+                                      _opt(slope, "slope")))
 
 
-def _opt(x: Optional[float]) -> Optional[float]:
-    return None if x is None else float(x)
+def _num(name: str, x: Any) -> float:
+    """``x`` as a number argument: :class:`ArgumentError` naming it otherwise (trial 14:
+    ``shear_velocity="x"`` raised a bare ``ValueError`` from ``float``)."""
+    if isinstance(x, bool):
+        x = None
+    try:
+        return float(x)
+    except (TypeError, ValueError):
+        raise ArgumentError(f"{name} = {x!r}: must be a number", name, repr(x),
+                            "must be a number") from None
 
 
-def _uint(name: str, value: Any, optional: bool = False) -> Any:
-    """``value`` checked as an unsigned 64-bit integer argument: :class:`ArgumentError`
-    naming it otherwise (a negative or too large int reached the native layer as a bare
-    ``OverflowError``: trial 10)."""
+def _opt(x: Optional[float], name: str = "value") -> Optional[float]:
+    return None if x is None else _num(name, x)
+
+
+def _uint(name: str, value: Any, optional: bool = False, lo: int = 0,
+          hi: Optional[int] = None) -> Any:
+    """``value`` checked as an unsigned 64-bit integer argument, in ``[lo, hi]`` when a range
+    is given: :class:`ArgumentError` naming it otherwise (a negative or too large int reached
+    the native layer as a bare ``OverflowError``: trial 10; trial 14: an argument with its own
+    range is refused naming that range, not the type's)."""
     if optional and value is None:
         return None
-    if not isinstance(value, int) or isinstance(value, bool) or not 0 <= value < 2**64:
-        raise ArgumentError(f"{name} = {value!r}: must be an integer in [0, 2^64)", name,
-                            repr(value), "must be an integer in [0, 2^64)")
+    allowed = "must be an integer in [0, 2^64)" if hi is None else f"must be in [{lo}, {hi}]"
+    top = 2**64 - 1 if hi is None else hi
+    if not isinstance(value, int) or isinstance(value, bool) or not lo <= value <= top:
+        raise ArgumentError(f"{name} = {value!r}: {allowed}", name, repr(value), allowed)
     return value
 
 
@@ -307,7 +337,11 @@ def _scene_ints(key: str, value: Any) -> None:
     if isinstance(value, int):
         # The seed is a 64-bit unsigned integer, which the scene's TOML takes whole (trial 13:
         # `with_(seed=2**63)` was refused though `seed = 18446744073709551615` parses).
-        if key == "seed" and 0 <= value < 2**64:
+        if key == "seed":
+            if not 0 <= value < 2**64:
+                raise SceneError(f"scene field `seed` = {value}: must be an integer in "
+                                 "[0, 18446744073709551615]", "seed", str(value),
+                                 "must be an integer in [0, 18446744073709551615]")
             return
         if not -2**63 <= value < 2**63:
             raise SceneError(f"scene field `{key}` = {value}: an integer must be in "
@@ -336,8 +370,8 @@ def reproduce(out: Optional[PathLike] = None, quick: bool = False, seed: int = 1
     Seconds of work; Ctrl-C takes effect when it ends (then ``KeyboardInterrupt``, and
     ``out`` is left as it was)."""
     _uint("seed", seed)
-    _uint("seeds", seeds)
-    if isinstance(seeds, int) and seeds >= 1 and seed + seeds - 1 >= 2**64:
+    _uint("seeds", seeds, lo=1, hi=1000)
+    if seed + seeds - 1 >= 2**64:
         # As the CLI refuses it: seeds past 2^64 - 1 would wrap round to 0, 1, … and repeat
         # other seeds' runs (trial 13).
         last = 2**64 - seeds
@@ -347,8 +381,8 @@ def reproduce(out: Optional[PathLike] = None, quick: bool = False, seed: int = 1
     if out is None:
         with tempfile.TemporaryDirectory(prefix="saltation-reproduce-") as d:
             return json.loads(_native.reproduce(os.path.join(d, "out"), seed, quick,
-                                                _opt(beta_max), seeds, preset))
-    return json.loads(_native.reproduce(os.fspath(out), seed, quick, _opt(beta_max), seeds,
+                                                _opt(beta_max, "beta_max"), seeds, preset))
+    return json.loads(_native.reproduce(os.fspath(out), seed, quick, _opt(beta_max, "beta_max"), seeds,
                                         preset))
 
 
@@ -374,9 +408,18 @@ def calibrate(path_or_dataframe: Any, out: Optional[PathLike] = None, k_threshol
                             repr(resamples), allowed)
     _uint("seed", seed)
     if hasattr(path_or_dataframe, "to_csv"):
+        frame = path_or_dataframe
+        if "id" in frame.columns and frame["id"].dtype.kind == "f":
+            # A NaN in `id` makes pandas hold the column as floats, written `0.0`, which the
+            # reader refuses as not a whole number in every row (trial 14): written as the
+            # integers they are, the NaN row alone is refused.
+            ids = frame["id"]
+            if ((ids.dropna() % 1) == 0).all():
+                frame = frame.copy()
+                frame["id"] = ids.astype("Int64")
         with tempfile.TemporaryDirectory(prefix="saltation-calibrate-") as d:
             p = os.path.join(d, "measurements.csv")
-            path_or_dataframe.to_csv(p, index=False)
+            frame.to_csv(p, index=False)
             # A DataFrame has rows, not lines: line L of the CSV written from it (its header
             # line 1) is the row of label `index[L - 2]` (trial 10: the warning said "line 7"
             # for the row labelled 5).
@@ -388,10 +431,17 @@ def calibrate(path_or_dataframe: Any, out: Optional[PathLike] = None, k_threshol
             # A DataFrame's missing value (NaN) is written as an empty cell, which the reader
             # takes as absent (the optional `m`) or refuses as "``": said as the NaN it was
             # (trial 13).
-            return _calibrate(p, "the DataFrame", out, k_threshold, method, noise,
-                              resamples, seed, where,
-                              lambda r: r.replace("= `` is not a number",
-                                                  "= NaN (a missing value) is not a number"))
+            def reason(r: str) -> str:
+                return r.replace("= `` is not", "= NaN (a missing value) is not")
+            try:
+                return _calibrate(p, "the DataFrame", out, k_threshold, method, noise,
+                                  resamples, seed, where, reason)
+            except SaltationError as e:
+                # The refusal of the whole frame, in the frame's terms: not the temporary
+                # file's path and lines (trial 14).
+                msg = reason(str(e).replace(p, "the DataFrame"))
+                msg = re.sub(r"\bline (\d+)", lambda m: where(int(m.group(1))), msg)
+                raise type(e)(msg) from None
     p = os.fspath(path_or_dataframe)
     return _calibrate(p, p, out, k_threshold, method, noise, resamples, seed,
                       lambda line: f"line {line}", lambda r: r)
@@ -401,7 +451,8 @@ def _calibrate(path: str, name: str, out: Optional[PathLike], k_threshold: float
                noise: Optional[float], resamples: int, seed: int,
                where: Any, reason_of: Any) -> Dict[str, Any]:
     text, bad = _native.calibrate(path, None if out is None else os.fspath(out),
-                                  float(k_threshold), method, _opt(noise), resamples, seed)
+                                  _num("k_threshold", k_threshold), method, _opt(noise, "noise"),
+                                  resamples, seed)
     for line, reason in bad:
         warnings.warn(f"{name}: {where(line)}: {reason_of(reason)} (row not used)",
                       stacklevel=3)
@@ -428,4 +479,6 @@ def merge(dir: PathLike, fit: Iterable[str] = (), resamples: Optional[int] = Non
     what was merged (``runs``, ``failed``, ``points``, ``fits``)."""
     _uint("resamples", resamples, optional=True)
     _uint("bootstrap_seed", bootstrap_seed, optional=True)
-    return json.loads(_native.merge(os.fspath(dir), list(fit), resamples, bootstrap_seed))
+    # One statistic given as a string is that statistic, not its letters (trial 14).
+    fits = [fit] if isinstance(fit, str) else list(fit)
+    return json.loads(_native.merge(os.fspath(dir), fits, resamples, bootstrap_seed))

@@ -111,9 +111,10 @@ impl Failure {
                 let u = |v: usize| v.into_pyobject(py).unwrap().into_any().unbind();
                 match e {
                     SimError::Integration { particle, .. }
-                    | SimError::LastingContact { particle, .. } => {
-                        raise(py, "IntegrationError", msg, &[("particle", u(particle))])
-                    }
+                    | SimError::LastingContact {
+                        particle: Some(particle),
+                        ..
+                    } => raise(py, "IntegrationError", msg, &[("particle", u(particle))]),
                     SimError::Runaway {
                         particle,
                         t,

@@ -1,7 +1,7 @@
 """Trial 14 (18 Dec): a sediment-transport researcher's trial of the Python bindings' changes
 of today: messages in Python's terms, `reproduce`'s seed range, `Scene.with_(seed=2**64-1)`,
 `calibrate(DataFrame)` echoing NaN, and wrong-typed keys from `with_`. Findings are
-``xfail(strict=True)``; the other tests check what held up. Each test says what was done,
+``xfail(strict=True)`` at first, fixed the same day (session 15) and asserted as fixed; the other tests check what held up. Each test says what was done,
 what was expected (and from which line) and what was seen."""
 
 import math
@@ -36,8 +36,6 @@ def _calibrate(df):
 # Findings
 # --------------------------------------------------------------------------------------------
 
-@pytest.mark.xfail(strict=True, reason="trial 14: a DataFrame with no usable row is refused "
-                   "naming a temporary measurements.csv and 'line 2', its NaN echoed as ``")
 def test_calibrate_dataframe_without_a_usable_row_speaks_of_the_dataframe(measurements):
     """python/README.md "The studies": rows that cannot be used are named "for a DataFrame,
     their index label: 'row 5'"; today's change: NaN cells are echoed as NaN. Done: every
@@ -52,8 +50,6 @@ def test_calibrate_dataframe_without_a_usable_row_speaks_of_the_dataframe(measur
     assert "row 0" in msg and "NaN" in msg, msg
 
 
-@pytest.mark.xfail(strict=True, reason="trial 14: one NaN in `id` (pandas makes the column "
-                   "float) refuses every row: column `id` = `0.0` is not a whole number")
 def test_calibrate_dataframe_with_one_missing_id_drops_that_row(measurements):
     """A NaN in any other column drops that row with a warning ("row 3: column `uaf` = NaN (a
     missing value) is not a number (row not used)"). Done: `id` NaN in row 3. Seen:
@@ -65,8 +61,6 @@ def test_calibrate_dataframe_with_one_missing_id_drops_that_row(measurements):
     assert len(w) == 1 and "row 3" in w[0] and "NaN" in w[0], w
 
 
-@pytest.mark.xfail(strict=True, reason="trial 14: with_(seed=2**64) says 'an integer must be in "
-                   "[-2^63, 2^63)' though seeds up to 2^64-1 are taken")
 def test_with_seed_past_u64_names_the_seeds_range():
     """Today: `with_(seed=2**64-1)` works (it does, and runs with seed 18446744073709551615),
     and 2**63 too. So the refusal of 2**64 should name the seed's range [0,
@@ -78,8 +72,6 @@ def test_with_seed_past_u64_names_the_seeds_range():
     assert "18446744073709551615" in str(e.value), str(e.value)
 
 
-@pytest.mark.xfail(strict=True, reason="trial 14: with_ of two wrong-typed keys: field None, "
-                   "serde's 'expected f64', no range")
 def test_with_two_wrong_typed_keys_names_a_field():
     """python/README.md "Errors": a wrong type names its field (`.field`, `.allowed`). Done:
     `with_({"duration": "10", "grains.count": "3"})`. Seen: field None, "scene does not parse:
@@ -90,8 +82,6 @@ def test_with_two_wrong_typed_keys_names_a_field():
     assert "must be" in str(e.value)
 
 
-@pytest.mark.xfail(strict=True, reason="trial 14: reproduce(seeds=2**64) says 'must be an integer "
-                   "in [0, 2^64)' where its range is [1, 1000]")
 def test_reproduce_seeds_out_of_type_names_its_range():
     """`reproduce(seeds=0)` says "seeds = 0: must be in [1, 1000]"; `seeds=2**64` and
     `seeds=1.5` say "must be an integer in [0, 2^64)", a range that admits 5000."""
@@ -120,16 +110,12 @@ def test_with_list_grain_wrong_type_as_in_a_file(tmp_path):
     assert "[0, 1000000]" in str(e.value), str(e.value)
 
 
-@pytest.mark.xfail(strict=True, reason="trial 14: with_(t_star='3') says 'must be a number', "
-                   "no range; t_star=-5 says 'must be in (-1, 10000]'")
 def test_with_t_star_wrong_type_names_its_range():
     with pytest.raises(saltation.SceneError) as e:
         saltation.Scene.template().with_(t_star="3")
     assert e.value.field == "t_star" and "(-1, 10000]" in str(e.value), str(e.value)
 
 
-@pytest.mark.xfail(strict=True, reason="trial 14: collision.max_collisions = 2**64 says 'an "
-                   "integer must be in [-2^63, 2^63)', not its range [1, 1000000000]")
 def test_with_huge_max_collisions_names_its_range():
     with pytest.raises(saltation.SceneError) as e:
         saltation.Scene.template().with_({"collision.max_collisions": 2**64})
@@ -137,8 +123,6 @@ def test_with_huge_max_collisions_names_its_range():
     assert "[1, 1000000000]" in str(e.value), str(e.value)
 
 
-@pytest.mark.xfail(strict=True, reason="trial 14: merge(fit='stats.sh_over_d.mean') iterates "
-                   "the string: 'fit \"s\": not a statistic of the runs'")
 def test_merge_fit_given_one_name_as_a_string(cli, tmp_path):
     """python/README.md: `merge(dir, fit=(), ...)`. A single statistic passed as a string (the
     command line's `--fit stats.sh_over_d.mean`) is read character by character. Expected: that
@@ -155,11 +139,11 @@ def test_merge_fit_given_one_name_as_a_string(cli, tmp_path):
     except (TypeError, saltation.ArgumentError) as e:
         assert "fit" in str(e)
     except saltation.SaltationError as e:
-        pytest.fail(str(e))
+        # Read as the one statistic it names (fixed): with two points no power law fits,
+        # and the refusal says so of that statistic, not of "s".
+        assert str(e).startswith('fit "stats.sh_over_d.mean": a power-law fit needs'), str(e)
 
 
-@pytest.mark.xfail(strict=True, reason="trial 14: numbers(shear_velocity='x') raises a bare "
-                   "ValueError \"could not convert string to float: 'x'\", no keyword")
 def test_a_string_for_a_number_argument_names_the_keyword():
     """python/README.md "Errors": every error is a `saltation.SaltationError`, an argument named
     as its keyword. Seen: `ValueError: could not convert string to float: 'x'` (also

@@ -616,6 +616,14 @@ fn typed_field_error(
             allowed: format!("{allowed} (got {got})"),
         });
     }
+    // The deserialiser's words for the two commonest types, in the scene's terms.
+    let why = if m.contains("expected f64") {
+        format!("must be a number (got {})", kind_of(&value))
+    } else if m.contains("expected a string") {
+        format!("must be a string (got {})", kind_of(&value))
+    } else {
+        why
+    };
     Some(SceneError::Parse(clip(
         &format!("scene field `{field}` = {value}: {why}"),
         MAX_PART_CHARS,
@@ -624,33 +632,62 @@ fn typed_field_error(
 
 /// What the validator allows for `field`, a number or a choice the deserialiser refused for
 /// its type (`message`: "expected f64", "expected a string"): the scene is parsed and
-/// validated again with a value of the right type that no range or choice admits (`nan`, an
-/// unnamed choice) at `span`, and the validator's refusal of `field` says what is allowed
-/// (trial 13: `grains.diameter = "0.006"` got "expected f64" and no range). `None` when the
-/// validator refuses something else first, or accepts the probe.
+/// validated again with a value of the right type that no range or choice admits (`1e300`,
+/// then `nan`; an unnamed choice) at `span`, and the validator's refusal of `field` says what
+/// is allowed (trial 13: `grains.diameter = "0.006"` got "expected f64" and no range). Other
+/// assignments the deserialiser refuses for their type are left out of the probe (their
+/// defaults stand in: trial 14, a second wrong-typed key hid the first one's range). `None`
+/// when the validator refuses something else first, accepts every probe, or refuses a probe
+/// for another reason than a range or a choice (a file that cannot be read).
 fn allowed_by_validator(
     text: &str,
     span: std::ops::Range<usize>,
     field: &str,
     message: &str,
 ) -> Option<(&'static str, String)> {
-    let probe = if message.contains("expected f64") {
-        "nan"
+    let probes: &[&str] = if message.contains("expected f64") {
+        &["1e300", "nan"]
     } else if message.contains("expected a string") {
-        "\"?\""
+        &["\"?\""]
     } else {
         return None;
     };
-    let mut t = String::with_capacity(text.len());
-    t.push_str(&text[..span.start]);
-    t.push_str(probe);
-    t.push_str(&text[span.end..]);
-    match SceneFile::parse(&t).ok()?.validate() {
-        Err(SceneError::Invalid {
+    for probe in probes {
+        let mut t = String::with_capacity(text.len());
+        t.push_str(&text[..span.start]);
+        t.push_str(probe);
+        t.push_str(&text[span.end..]);
+        // Up to 8 other wrong-typed assignments, each on a line of its own, left out.
+        let mut parsed = None;
+        for _ in 0..8 {
+            match toml::from_str::<SceneFile>(&t) {
+                Ok(f) => {
+                    parsed = Some(f);
+                    break;
+                }
+                Err(e) => {
+                    let Some(other) = e.span() else { break };
+                    let line_start = t[..other.start].rfind('\n').map_or(0, |i| i + 1);
+                    let line_end = t[other.end..].find('\n').map_or(t.len(), |i| other.end + i);
+                    let line = &t[line_start..line_end];
+                    if line.contains(['{', '[']) || !line.contains('=') {
+                        break;
+                    }
+                    t.replace_range(line_start..line_end, "");
+                }
+            }
+        }
+        let Some(file) = parsed else { continue };
+        if let Err(SceneError::Invalid {
             field: f, allowed, ..
-        }) if f == field => Some((f, allowed)),
-        _ => None,
+        }) = file.validate()
+        {
+            if f == field && allowed.contains("must") {
+                return Some((f, allowed));
+            }
+        }
     }
+    None
 }
 
 /// What a TOML value as written is, for a refusal ("a string", "a boolean", …).

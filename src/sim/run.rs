@@ -98,31 +98,33 @@ pub enum SimError {
         /// The limit ([`crate::sim::CASCADE_MAX`]).
         limit: u32,
     },
-    /// A grain ran out of steps while in a long streak of collisions with another, without
-    /// the two being seen apart: a lasting contact (the flow pressing a light grain on a
-    /// heavier one), which the model, having no resting contact between grains, resolves
-    /// only as an endless chatter of collisions (trial 11: a 10 µm grain on a 0.5 m one, one
-    /// collision every 6 ns from t = 0.1106 s until its 10⁸ steps were spent at 0.119 s).
+    /// A grain ran out of steps, or the run out of its collision budget, while a pair was in
+    /// a long streak of collisions without being seen apart: a lasting contact (the flow
+    /// pressing a light grain on a heavier one), which the model, having no resting contact
+    /// between grains, resolves only as an endless chatter of collisions (trial 11: a 10 µm
+    /// grain on a 0.5 m one, one collision every 6 ns from t = 0.1106 s until its 10⁸ steps
+    /// were spent at 0.119 s; trial 14: with short windows, until the 10⁷ collisions of
+    /// `collision.max_collisions`).
     #[error(
-        "grain {particle}: step budget exhausted at t = {t:e} s after {steps} steps, in a lasting contact: grains {a} and {b} collided {count} times from t = {t_first:e} to {t_last:e} s without coming apart, which the model cannot resolve (it has no resting contact between grains: docs/model.md §5.2); release the grains apart, or use collision.model = \"paper\""
+        "{ended}, in a lasting contact: grains {a} and {b} collided {count} times from t = {t_first:e} to {t_last:e} s without coming apart, which the model cannot resolve (it has no resting contact between grains: docs/model.md §5.2); release the grains apart, or use collision.model = \"paper\""
     )]
     LastingContact {
         /// The pair's lower index.
         a: usize,
         /// The pair's higher index.
         b: usize,
-        /// The grain that ran out of steps (`a` or `b`).
-        particle: usize,
+        /// The grain that ran out of steps (`a` or `b`), or `None` when the run's collision
+        /// budget ended it.
+        particle: Option<usize>,
         /// The streak's first collision (s).
         t_first: f64,
         /// Its last (s).
         t_last: f64,
         /// The pair's collisions in the streak.
         count: u32,
-        /// Where the grain's steps ran out (s).
-        t: f64,
-        /// Its steps.
-        steps: u64,
+        /// What ended the run: "grain 1: step budget exhausted at t = … s after … steps", or
+        /// "10000000 grain-grain collisions resolved by t = … s (collision.max_collisions)".
+        ended: String,
     },
     /// The run was cancelled through its [`Progress`] (Ctrl-C in the CLI).
     #[error("cancelled")]
@@ -291,14 +293,17 @@ impl MethodVisitor<GrainSystem> for Batch<'_> {
             .into_par_iter()
             .map(|i| Lone::new(scene, i, method.clone()).map_err(|e| fail(i, e)))
             .collect();
-        let t_first = grains
-            .clone()
-            .map(|i| release_state(scene, i).0)
-            .fold(f64::INFINITY, f64::min);
-        let mut slice = 1.0;
-        while runs.iter().any(|r| r.as_ref().is_ok_and(|g| !g.done)) {
-            let until = t_first + slice * SLICE;
-            slice += 1.0;
+        // Each slice ends `SLICE` after the earliest time a grain still running has reached,
+        // so that a batch whose releases are far apart skips the time between them (trial
+        // 14: 1 000 grains released 999 s apart took 3.5 s, visiting every slice of the
+        // span, against 0.03 s). The slices' ends do not change a grain's steps.
+        while let Some(t_min) = runs
+            .iter()
+            .filter_map(|r| r.as_ref().ok().filter(|g| !g.done))
+            .map(|g| g.solver.t())
+            .min_by(f64::total_cmp)
+        {
+            let until = t_min + SLICE;
             if streaming {
                 let r = &mut runs[0];
                 if let Ok(g) = r {

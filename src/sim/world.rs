@@ -45,7 +45,7 @@
 use std::cmp::{Ordering, Reverse};
 use std::collections::BinaryHeap;
 
-use rustc_hash::FxHashMap as HashMap;
+use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -118,8 +118,10 @@ struct World<'s, I: Integrator<GrainSystem>> {
     scene: &'s Scene,
     cfg: CollisionConfig,
     slots: Vec<Slot<I>>,
-    /// Pairs excluded until they separate, each with its [`Streak`].
-    excluded: HashMap<(usize, usize), Streak>,
+    /// Pairs excluded until they separate.
+    excluded: HashSet<(usize, usize)>,
+    /// Each pair's [`Streak`] of collisions, while it lasts (pruned at each window's end).
+    streaks: HashMap<(usize, usize), Streak>,
     /// Each pair's latest contact time (fixed-step contacts: a pair collides at most once per
     /// check time).
     last_contact: HashMap<(usize, usize), f64>,
@@ -187,10 +189,13 @@ struct World<'s, I: Integrator<GrainSystem>> {
 /// 9 000 collisions of 10 grains at one instant, then a hang).
 pub const CASCADE_MAX: u32 = 100;
 
-/// Collisions of one pair without its being seen apart at a window's end from which a grain of
-/// the pair that runs out of steps is said to be in a lasting contact
-/// ([`SimError::LastingContact`]) rather than only out of steps.
+/// Collisions of one pair in a [`Streak`] from which a run that runs out of steps (a grain of
+/// the pair) or out of its collision budget is said to have met a lasting contact
+/// ([`SimError::LastingContact`]) rather than only to have run out.
 const LASTING_CONTACT_HINT: u32 = 1000;
+
+/// Longest time (s) between two collisions of a pair in one [`Streak`].
+const STREAK_GAP: f64 = 1e-3;
 
 /// A window that would end this close before a release or the run's end (s) ends there instead
 /// ([`World::run`]).
@@ -211,10 +216,11 @@ const PREFETCH_AHEAD: usize = 4;
 /// Windows a spare checkpoint may stay unused before it is freed ([`World::commit`]).
 const SPARE_MEMORY: usize = 16;
 
-/// An excluded pair's collisions since it was last seen apart at a window's end (a pair that
-/// collides and parts is apart at the next one, which ends its streak; under the geometric
+/// A pair's collisions, each within [`STREAK_GAP`] of the one before (under the geometric
 /// response a pair in lasting contact chatters: trial 11's light pair took 184 943 collisions
-/// in 1.6 ms and came apart).
+/// in 1.6 ms and came apart; its boulder one every 6 ns without end). Until trial 14 a streak
+/// ended when the pair was seen apart at a window's end, which with windows of 1 µs happened
+/// between every two collisions of the chatter.
 #[derive(Debug, Clone, Copy)]
 struct Streak {
     t_first: f64,
@@ -304,7 +310,8 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             scene,
             cfg: *cfg,
             slots,
-            excluded: HashMap::default(),
+            excluded: HashSet::default(),
+            streaks: HashMap::default(),
             last_contact: HashMap::default(),
             collisions: Vec::new(),
             tally: CollisionTally::default(),
@@ -740,7 +747,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             // the same whatever the order.
             // In shares of `PASS_CHUNK` pairs, each asking the cache for the records of the
             // pair a few ahead (the set's order is random in the grains).
-            let pairs: Vec<(usize, usize)> = self.excluded.keys().copied().collect();
+            let pairs: Vec<(usize, usize)> = self.excluded.iter().copied().collect();
             let ended: Vec<(usize, usize)> = pairs
                 .par_chunks(PASS_CHUNK)
                 .flat_map_iter(|share| {
@@ -757,8 +764,10 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                 self.excluded.remove(&pair);
             }
         } else {
-            self.excluded.retain(|p, _| held(p));
+            self.excluded.retain(held);
         }
+        // A streak is over once its pair has gone `STREAK_GAP` without a collision.
+        self.streaks.retain(|_, s| s.t_last >= hi - STREAK_GAP);
         // A fixed-step pair's last contact matters only while it is not before the window
         // start (`first_overlap_on_grid` checks times after it and in the window).
         self.last_contact.retain(|_, t| *t >= hi);
@@ -891,7 +900,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                 a1.min(b1),
                 interval,
                 after,
-                self.cfg.exclude_until_separated && self.excluded.contains_key(&(a, b)),
+                self.cfg.exclude_until_separated && self.excluded.contains(&(a, b)),
             );
         }
         narrow::earliest_contact(
@@ -901,7 +910,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             sb.diameter,
             a0.max(b0),
             a1.min(b1),
-            self.excluded.contains_key(&(a, b)),
+            self.excluded.contains(&(a, b)),
             matches!(self.cfg.model, PairModel::Geometric),
             pts,
         )
@@ -1047,7 +1056,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             self.neighbours(g, &mut near);
             for &o in &near {
                 let pair = (g.min(o), g.max(o));
-                if o != partner && self.excluded.contains_key(&pair) && touching(g, pos, o) {
+                if o != partner && self.excluded.contains(&pair) && touching(g, pos, o) {
                     lifted.push(pair);
                 }
             }
@@ -1063,53 +1072,68 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
     /// Excludes the pair `(a, b)` after its collision at `tc` until it separates, and counts
     /// the collision in its [`Streak`].
     fn exclude(&mut self, a: usize, b: usize, tc: f64) {
-        let s = self.excluded.entry((a, b)).or_insert(Streak {
+        self.excluded.insert((a, b));
+        let s = self.streaks.entry((a, b)).or_insert(Streak {
             t_first: tc,
             t_last: tc,
             count: 0,
         });
+        if tc - s.t_last > STREAK_GAP {
+            *s = Streak {
+                t_first: tc,
+                t_last: tc,
+                count: 0,
+            };
+        }
         s.t_last = tc;
         s.count += 1;
     }
 
     /// A grain that ran out of steps while in a long streak of collisions with another
-    /// ([`LASTING_CONTACT_HINT`] or more) is in a lasting contact, which the model cannot
-    /// resolve: said so ([`SimError::LastingContact`]) instead of only "step budget
-    /// exhausted", which reads as a solver's trouble (trial 11: a 10 µm grain pressed on a
-    /// 0.5 m one collided with it every 6 ns until its 10⁸ steps were spent). Other errors
-    /// are returned as they are.
+    /// ([`LASTING_CONTACT_HINT`] or more), or a run that ran out of its collision budget while
+    /// a pair was in one, met a lasting contact, which the model cannot resolve: said so
+    /// ([`SimError::LastingContact`]) instead of only "step budget exhausted" (which reads
+    /// as a solver's trouble; trial 11: a 10 µm grain pressed on a 0.5 m one collided with it
+    /// every 6 ns until its 10⁸ steps were spent) or "raise collision.max_collisions" (which
+    /// only makes the run longer; trial 14). Other errors are returned as they are.
     fn explain(&self, e: SimError) -> SimError {
-        let SimError::Integration {
-            particle,
-            source: IntegrationError::StepBudgetExhausted { t, steps },
-        } = e
-        else {
-            return e;
+        // The grain that ran out of steps, or none for the collision budget (any pair).
+        let (grain, ended) = match &e {
+            SimError::Integration {
+                particle,
+                source: IntegrationError::StepBudgetExhausted { t, steps },
+            } => (
+                Some(*particle),
+                format!("grain {particle}: step budget exhausted at t = {t:e} s after {steps} steps"),
+            ),
+            SimError::CollisionBudget { limit, t, .. } => (
+                None,
+                format!(
+                    "{limit} grain-grain collisions resolved by t = {t:e} s (collision.max_collisions)"
+                ),
+            ),
+            _ => return e,
         };
-        // The longest streak of the grain, ties to the lowest pair (the map's order is not
-        // the program's: the choice must not depend on it).
+        // The longest streak (of the grain, if one ran out of steps), ties to the lowest pair
+        // (the map's order is not the program's: the choice must not depend on it).
         let longest = self
-            .excluded
+            .streaks
             .iter()
             .filter(|((a, b), s)| {
-                (*a == particle || *b == particle) && s.count >= LASTING_CONTACT_HINT
+                grain.is_none_or(|g| *a == g || *b == g) && s.count >= LASTING_CONTACT_HINT
             })
             .max_by(|(p, s), (q, r)| s.count.cmp(&r.count).then(q.cmp(p)));
         match longest {
             Some((&(a, b), s)) => SimError::LastingContact {
                 a,
                 b,
-                particle,
+                particle: grain,
                 t_first: s.t_first,
                 t_last: s.t_last,
                 count: s.count,
-                t,
-                steps,
+                ended,
             },
-            None => SimError::Integration {
-                particle,
-                source: IntegrationError::StepBudgetExhausted { t, steps },
-            },
+            None => e,
         }
     }
 

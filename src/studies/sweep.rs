@@ -785,11 +785,12 @@ fn point_scene(
                 toml::Value::Float(f) => *f,
                 toml::Value::Integer(i) => *i as f64,
                 other => {
+                    let (lo, hi) = T_STAR_RANGE;
                     return Err(SceneError::Invalid {
                         field: T_STAR_KEY,
                         value: clip(&other.to_string(), MAX_ECHO_CHARS),
-                        allowed: "must be a number".into(),
-                    })
+                        allowed: format!("must be a number in ({}, {}]", num(lo), num(hi)),
+                    });
                 }
             };
             let (lo, hi) = T_STAR_RANGE;
