@@ -1106,7 +1106,13 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                 Some(*particle),
                 format!("grain {particle}: step budget exhausted at t = {t:e} s after {steps} steps"),
             ),
-            SimError::CollisionBudget { limit, t, .. } => (
+            // (Without exclusion at fixed-step checks, settled grains collide at every check,
+            // and the budget's own message names that cause.)
+            SimError::CollisionBudget {
+                limit,
+                t,
+                no_exclusion: false,
+            } => (
                 None,
                 format!(
                     "{limit} grain-grain collisions resolved by t = {t:e} s (collision.max_collisions)"
