@@ -703,7 +703,9 @@ fn calibrate_resamples_accepts_exactly_its_documented_range() {
             &format!("--resamples={n}"),
         ]));
         assert!(
-            msg.contains(&format!("--resamples = {n}: must be a whole number")),
+            msg.contains(&format!(
+                "--resamples = {n}: must be 0 (no intervals) or a whole number in [100, 100000]"
+            )),
             "{msg}"
         );
     }
