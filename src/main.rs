@@ -42,7 +42,7 @@ enum StudyCommand {
         #[arg(long, value_name = "DIR", default_value = "figures/readings")]
         out: PathBuf,
         /// First seed.
-        #[arg(long, allow_negative_numbers = true, default_value_t = 1, value_parser = whole::<u64>)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = 1, value_parser = whole)]
         seed: u64,
         /// Seeds per run (intervals need at least 4).
         #[arg(long, allow_negative_numbers = true, default_value_t = saltation::studies::readings::DEFAULT_SEEDS, value_parser = whole_or("a whole number in [4, 1000]"))]
@@ -66,7 +66,7 @@ enum StudyCommand {
         #[arg(long, value_name = "DIR", default_value = "figures/sensitivity")]
         out: PathBuf,
         /// Seed of the design and first seed of the runs.
-        #[arg(long, allow_negative_numbers = true, default_value_t = 1, value_parser = whole::<u64>)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = 1, value_parser = whole)]
         seed: u64,
         /// Seeds per design point (common random numbers).
         #[arg(long, allow_negative_numbers = true, default_value_t = saltation::studies::sensitivity::DEFAULT_SEEDS, value_parser = whole_in(1, 100))]
@@ -126,7 +126,7 @@ enum Command {
         #[arg(long, value_name = "DIR")]
         out: PathBuf,
         /// Override the scene's seed.
-        #[arg(long, allow_negative_numbers = true, value_parser = whole::<u64>)]
+        #[arg(long, allow_negative_numbers = true, value_parser = whole)]
         seed: Option<u64>,
     },
     /// Scene utilities.
@@ -190,7 +190,7 @@ enum Command {
         #[arg(long, allow_negative_numbers = true, default_value_t = 1000, value_parser = whole_or("0 (no intervals) or a whole number in [100, 100000]"))]
         resamples: usize,
         /// Seed of the bootstrap and of the corrected fit's simulation.
-        #[arg(long, allow_negative_numbers = true, default_value_t = 1, value_parser = whole::<u64>)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = 1, value_parser = whole)]
         seed: u64,
         /// Print the summary as JSON.
         #[arg(long)]
@@ -209,7 +209,7 @@ enum Command {
         )]
         n: Option<usize>,
         /// Seed (of the noise, and of the forward model's draws).
-        #[arg(long, allow_negative_numbers = true, default_value_t = 1, value_parser = whole::<u64>)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = 1, value_parser = whole)]
         seed: u64,
         /// Multiplicative velocity noise (standard deviation), default 0.
         #[arg(long, allow_negative_numbers = true, default_value_t = 0.0, value_parser = number)]
@@ -242,7 +242,7 @@ enum Command {
         #[arg(long, value_name = "DIR", default_value = "figures")]
         out: PathBuf,
         /// Seed of every run.
-        #[arg(long, allow_negative_numbers = true, default_value_t = 1, value_parser = whole::<u64>)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = 1, value_parser = whole)]
         seed: u64,
         /// A reduced matrix for smoke tests: 9 conditions (8 of the regression matrix, D = 4
         /// and 6 mm of s = 1.78 at T* = 1, 2, 4, 8, and run C-3), each run single and multi
@@ -318,7 +318,7 @@ enum Command {
         #[arg(long, allow_negative_numbers = true, default_value_t = saltation::analysis::bootstrap::DEFAULT_RESAMPLES, value_parser = whole_or("a whole number in [100, 100000]"))]
         resamples: usize,
         /// Seed of the bootstrap.
-        #[arg(long, allow_negative_numbers = true, default_value_t = saltation::analysis::bootstrap::DEFAULT_SEED, value_parser = whole::<u64>)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = saltation::analysis::bootstrap::DEFAULT_SEED, value_parser = whole)]
         bootstrap_seed: u64,
         /// Check these options against the sweep file SWEEP before its runs exist (what a job
         /// script does before it queues them: `examples/slurm/submit.sh`): each --fit against
@@ -374,21 +374,13 @@ fn main() -> ExitCode {
     }
 }
 
-/// An integer flag's value: a whole number in [0, 2^64) (`T`'s range); the flag's own range, if
+/// An integer flag's value: a whole number in [0, 2^64); the flag's own range, if
 /// narrower, is checked with the command. Given as the parser of every integer flag, so that
 /// `--seed -1` or `--seeds 1e300` gets one line naming the flag, the value and what is allowed
 /// ([`one_line`]), not clap's usage error (trial 13).
-fn whole<T: TryFrom<u64>>(s: &str) -> Result<T, String> {
-    let bound = if std::mem::size_of::<T>() >= 8 {
-        "2^64"
-    } else {
-        "2^32"
-    };
-    let msg = || format!("must be a whole number in [0, {bound})");
+fn whole(s: &str) -> Result<u64, String> {
     s.parse::<u64>()
-        .ok()
-        .and_then(|v| T::try_from(v).ok())
-        .ok_or_else(msg)
+        .map_err(|_| "must be a whole number in [0, 2^64)".to_string())
 }
 
 /// [`whole`] for a flag whose range is `[lo, hi]`, named in the refusal of a value outside

@@ -131,11 +131,15 @@ pub enum SimError {
     Cancelled,
 }
 
+/// What a spent collision budget says first (also the start of a lasting contact's message
+/// when the budget ended the run).
+pub(crate) fn budget_head(limit: u64, t: f64) -> String {
+    format!("{limit} grain-grain collisions resolved by t = {t:e} s (collision.max_collisions)")
+}
+
 /// The message of [`SimError::CollisionBudget`].
 fn budget_message(limit: u64, t: f64, no_exclusion: bool) -> String {
-    let head = format!(
-        "{limit} grain-grain collisions resolved by t = {t:e} s (collision.max_collisions)"
-    );
+    let head = budget_head(limit, t);
     if no_exclusion {
         format!(
             "{head}: pairs are colliding without end (settled grains with exclusion = \"none\" \

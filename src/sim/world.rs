@@ -1104,7 +1104,9 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                 source: IntegrationError::StepBudgetExhausted { t, steps },
             } => (
                 Some(*particle),
-                format!("grain {particle}: step budget exhausted at t = {t:e} s after {steps} steps"),
+                format!(
+                    "grain {particle}: step budget exhausted at t = {t:e} s after {steps} steps"
+                ),
             ),
             // (Without exclusion at fixed-step checks, settled grains collide at every check,
             // and the budget's own message names that cause.)
@@ -1112,12 +1114,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                 limit,
                 t,
                 no_exclusion: false,
-            } => (
-                None,
-                format!(
-                    "{limit} grain-grain collisions resolved by t = {t:e} s (collision.max_collisions)"
-                ),
-            ),
+            } => (None, super::run::budget_head(*limit, *t)),
             _ => return e,
         };
         // The longest streak (of the grain, if one ran out of steps), ties to the lowest pair
