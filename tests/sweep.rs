@@ -363,6 +363,8 @@ fn bad_sweep_files_are_refused_naming_the_field() {
         ("[axes]\nt_star = [2]\n\"flow.shear_velocity\" = [0.03]\n", "sweep point 0: keys `t_star` and `flow.shear_velocity` overlap"),
         ("[axes]\n\"grains.diameter\" = [0.004]\ngrains = [{diameter = 0.005}]\n", "sweep point 0: keys `grains.diameter` and `grains` overlap"),
         ("[axes]\n\"collision.model\" = [\"paper\"]\n\"collision.beta_max\" = [nan]\n", "scene field `collision.beta_max` = NaN"),
+        // A string value is shown as the string it is (trial 14: bare, `grains.count = 3`).
+        ("[axes]\n\"grains.count\" = [\"3\"]\n", "sweep point 0 (grains.count = \"3\"): scene field `grains.count` = \"3\""),
     ];
     for (i, (body, want)) in cases.iter().enumerate() {
         let p = tmp.path().join(format!("bad{i}.toml"));

@@ -311,13 +311,19 @@ impl Point {
     }
 }
 
+/// `key = value, …`, each value as in a scene file: a string in quotes (`grains.count = "3"`,
+/// where the scene's refusal is of a string: trial 14 found it shown bare, as the number it
+/// is not), numbers as [`value_text`] writes them.
 fn label_of(values: &[(String, toml::Value)]) -> String {
     if values.is_empty() {
         return "the base scene".into();
     }
     values
         .iter()
-        .map(|(k, v)| format!("{k} = {}", value_text(v)))
+        .map(|(k, v)| match v {
+            toml::Value::String(_) => format!("{k} = {v}"),
+            _ => format!("{k} = {}", value_text(v)),
+        })
         .collect::<Vec<_>>()
         .join(", ")
 }
