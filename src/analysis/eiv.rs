@@ -330,9 +330,16 @@ pub fn corrected_fit(
     };
     let res = |bt: [f64; 2]| [bt[0] - target[0], bt[1] - target[1]];
     let norm = |r: [f64; 2]| r[0].abs().max(r[1].abs());
-    // θ₀ = θ_naive, then one bias-correction step.
+    // θ₀ = θ_naive, then one bias-correction step, σ kept at half the naive one or more (the
+    // step can overshoot below 0). Until 18 Dec σ was kept at 0.05 or more, and at 1e-3 or more
+    // in the Newton steps below: a naive σ under 0.05 was then never its own corrected fit
+    // without noise, and one under 1e-3 never reached (trial 15: naive 8.5e-4 gave 0.0015625,
+    // 0.05 halved five times before the evaluations ran out).
     let b0 = eval(&mut b, target)?;
-    let mut theta = [2.0 * target[0] - b0[0], (2.0 * target[1] - b0[1]).max(0.05)];
+    let mut theta = [
+        2.0 * target[0] - b0[0],
+        (2.0 * target[1] - b0[1]).max(0.5 * target[1]),
+    ];
     let mut bt = eval(&mut b, theta)?;
     let tol = 1e-9 * (1.0 + naive.se_mu.max(naive.se_sigma));
     // The Jacobian by forward differences (common random numbers make b nearly smooth).
@@ -364,7 +371,7 @@ pub fn corrected_fit(
         let det = jac[0][0] * jac[1][1] - jac[0][1] * jac[1][0];
         let step = solve2(&jac, res(bt)).ok_or(EivError::Singular { det, noise })?;
         let mut next = [theta[0] - step[0], theta[1] - step[1]];
-        next[1] = next[1].max(0.5 * theta[1]).max(1e-3);
+        next[1] = next[1].max(0.5 * theta[1]);
         let bn = eval(&mut b, next)?;
         theta = next;
         bt = bn;
