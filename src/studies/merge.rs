@@ -426,7 +426,10 @@ pub fn merge(dir: &Path, fits: &[String], boot: &Bootstrap) -> Result<Merged, Me
         v.sort_by_key(|r| r.index);
     }
 
-    // points.csv: mean and interval of each statistic over the point's successful seeds.
+    // points.csv: mean and interval of each statistic over the point's successful seeds that
+    // have it, and their number (`.n`: a run with no counted hop has no hop statistics; until
+    // 18 Dec the mean of the seeds that had one stood beside the count of all successful
+    // seeds, with nothing to say it was fewer: trial 15).
     let points_path = set.target().join("points.csv");
     let mut w = csv::Writer::from_writer(Vec::new());
     let enc = |e: csv::Error| OutputError::encode(&points_path, e);
@@ -434,7 +437,12 @@ pub fn merge(dir: &Path, fits: &[String], boot: &Bootstrap) -> Result<Merged, Me
     header.extend(keys.iter().cloned());
     header.extend(["runs".into(), "ok".into(), "failed".into()]);
     for c in &columns {
-        header.extend([c.clone(), format!("{c}.lo"), format!("{c}.hi")]);
+        header.extend([
+            c.clone(),
+            format!("{c}.lo"),
+            format!("{c}.hi"),
+            format!("{c}.n"),
+        ]);
     }
     w.write_record(&header).map_err(enc)?;
     let f = |v: f64| {
@@ -466,6 +474,7 @@ pub fn merge(dir: &Path, fits: &[String], boot: &Bootstrap) -> Result<Merged, Me
                     rec.extend([f(m), String::new(), String::new()]);
                 }
             }
+            rec.push(vals.len().to_string());
         }
         w.write_record(&rec).map_err(enc)?;
     }
