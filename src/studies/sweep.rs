@@ -392,11 +392,27 @@ impl Sweep {
 
     /// Parses and validates a sweep file's text; a relative `base` is read from `dir`.
     pub fn parse(text: &str, dir: &Path) -> Result<Self, SweepError> {
-        let table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
+        let parse_error = |e: toml::de::Error| {
             let msg = e.to_string();
             let head: String = msg.trim().chars().take(4 * MAX_PART_CHARS).collect();
             SweepError::Parse(clip(&head.replace('\n', " "), MAX_PART_CHARS))
-        })?;
+        };
+        // `seeds` read on its own, as unsigned 64-bit integers: a TOML table holds integers
+        // as i64, and seeds from 2^63 up (which a scene's `seed` takes) made the whole file
+        // "not parse" (trial 15). The rest is read as a table.
+        let raw: RawSweep = toml::from_str(text).map_err(parse_error)?;
+        let mut table = raw.other;
+        for (k, v) in [
+            ("base", raw.base),
+            ("scene", raw.scene),
+            ("records", raw.records),
+            ("axes", raw.axes),
+            ("points", raw.points),
+        ] {
+            if let Some(v) = v {
+                table.insert(k.to_string(), v);
+            }
+        }
         for k in table.keys() {
             if !SWEEP_KEYS.contains(&k.as_str()) {
                 return Err(invalid(
@@ -437,7 +453,7 @@ impl Sweep {
             (None, Some(toml::Value::Table(t))) => t.clone(),
             (None, Some(v)) => return Err(invalid("scene", v, "must be a table ([scene])")),
         };
-        let seeds = parse_seeds(table.get("seeds"))?;
+        let seeds = parse_seeds(raw.seeds)?;
         let records = match table.get("records") {
             None => false,
             Some(toml::Value::Boolean(b)) => *b,
@@ -571,9 +587,35 @@ impl Sweep {
     }
 }
 
-fn parse_seeds(v: Option<&toml::Value>) -> Result<Vec<u64>, SweepError> {
+/// A sweep file as read: `seeds` typed (unsigned 64-bit), the rest as TOML values.
+#[derive(serde::Deserialize)]
+struct RawSweep {
+    base: Option<toml::Value>,
+    scene: Option<toml::Value>,
+    seeds: Option<SeedsField>,
+    records: Option<toml::Value>,
+    axes: Option<toml::Value>,
+    points: Option<toml::Value>,
+    /// Any other key (refused, naming it).
+    #[serde(flatten)]
+    other: toml::Table,
+}
+
+/// A sweep's `seeds` as written.
+#[derive(serde::Deserialize)]
+#[serde(untagged)]
+enum SeedsField {
+    /// `seeds = N`.
+    Count(u64),
+    /// `seeds = [s, …]`, each in [0, 2^64).
+    List(Vec<u64>),
+    /// Anything else (refused, echoed).
+    Other(toml::Value),
+}
+
+fn parse_seeds(v: Option<SeedsField>) -> Result<Vec<u64>, SweepError> {
     let allowed = format!(
-        "must be a count in [1, {MAX_SEEDS}] (seeds 1..=count) or a list of distinct non-negative integers"
+        "must be a count in [1, {MAX_SEEDS}] (seeds 1..=count) or a list of distinct integers in [0, 2^64)"
     );
     let seeds: Vec<u64> = match v {
         None => {
@@ -583,17 +625,22 @@ fn parse_seeds(v: Option<&toml::Value>) -> Result<Vec<u64>, SweepError> {
                 "give seeds = N (seeds 1..=N) or a list: a sweep is an ensemble over seeds",
             ))
         }
-        Some(toml::Value::Integer(n)) if (1..=MAX_SEEDS as i64).contains(n) => {
-            (1..=*n as u64).collect()
+        Some(SeedsField::Count(n)) if (1..=MAX_SEEDS as u64).contains(&n) => (1..=n).collect(),
+        Some(SeedsField::Count(n)) => return Err(invalid("seeds", n, &allowed)),
+        Some(SeedsField::List(a)) if !a.is_empty() && a.len() <= MAX_SEEDS => a,
+        Some(SeedsField::List(a)) => {
+            return Err(invalid("seeds", format!("a list of {}", a.len()), &allowed))
         }
-        Some(toml::Value::Array(a)) if !a.is_empty() && a.len() <= MAX_SEEDS => a
-            .iter()
-            .map(|s| match s {
-                toml::Value::Integer(i) if *i >= 0 => Ok(*i as u64),
-                other => Err(invalid("seeds", other, &allowed)),
-            })
-            .collect::<Result<_, _>>()?,
-        Some(other) => return Err(invalid("seeds", other, &allowed)),
+        Some(SeedsField::Other(toml::Value::Array(a))) => {
+            // The first entry that is not a seed.
+            let bad = a
+                .iter()
+                .find(|s| !matches!(s, toml::Value::Integer(i) if *i >= 0))
+                .cloned()
+                .unwrap_or(toml::Value::Array(a));
+            return Err(invalid("seeds", bad, &allowed));
+        }
+        Some(SeedsField::Other(other)) => return Err(invalid("seeds", other, &allowed)),
     };
     let mut sorted = seeds.clone();
     sorted.sort_unstable();
