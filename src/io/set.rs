@@ -98,13 +98,14 @@ pub enum OutputError {
     },
     /// The output directory holds something the command does not write: it is not replaced.
     #[error(
-        "output directory {dir} holds {entry}, which is not one of the files this command \
-         writes ({allowed}); refusing to replace it: choose another directory, or empty this one"
+        "output directory {dir} holds {entry}, and this command writes only the files \
+         {allowed}; refusing to replace it: choose another directory, or empty this one"
     )]
     Foreign {
         /// The output directory as given.
         dir: PathBuf,
-        /// The first foreign entry, quoted (and how many more there are).
+        /// The first foreign entry, quoted, with what it is if it has the name of one of the
+        /// files (`hops.csv`, a directory), and how many more there are.
         entry: String,
         /// The files the command writes, comma-separated.
         allowed: String,
@@ -532,10 +533,19 @@ fn check_replaceable(shown: &Path, target: &Path, files: &[&str]) -> Result<(), 
     for entry in std::fs::read_dir(target).map_err(io_err(shown))? {
         let entry = entry.map_err(io_err(shown))?;
         let name = entry.file_name();
-        let ours = name.to_str().is_some_and(|n| files.contains(&n))
-            && entry.file_type().is_ok_and(|t| t.is_file());
-        if !ours {
-            foreign.push(name.to_string_lossy().into_owned());
+        let named = name.to_str().is_some_and(|n| files.contains(&n));
+        let kind = entry.file_type().ok();
+        if !(named && kind.is_some_and(|t| t.is_file())) {
+            // An entry with one of the files' names that is not a regular file says what it
+            // is (trial 15: a directory `hops.csv` was refused as "not one of the files this
+            // command writes (…, hops.csv, …)").
+            let what = match kind {
+                _ if !named => "",
+                Some(t) if t.is_dir() => ", a directory",
+                Some(t) if t.is_symlink() => ", a symbolic link",
+                _ => ", not a regular file",
+            };
+            foreign.push(format!("`{}`{what}", name.to_string_lossy()));
         }
     }
     foreign.sort();
@@ -544,9 +554,9 @@ fn check_replaceable(shown: &Path, target: &Path, files: &[&str]) -> Result<(), 
         n => Err(OutputError::Foreign {
             dir: shown.to_path_buf(),
             entry: if n == 1 {
-                format!("`{}`", foreign[0])
+                foreign[0].clone()
             } else {
-                format!("`{}` (and {} more)", foreign[0], n - 1)
+                format!("{} (and {} more)", foreign[0], n - 1)
             },
             allowed: allowed(files),
         }),
