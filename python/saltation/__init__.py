@@ -25,6 +25,7 @@ within a fraction of a second, raises ``KeyboardInterrupt`` and leaves no output
 from __future__ import annotations
 
 import json
+import numbers
 import os
 import re
 import tempfile
@@ -139,7 +140,7 @@ class Scene:
         if keys is not None and not isinstance(keys, Mapping):
             raise TypeError("with_ takes a mapping of dotted keys to values (or keyword "
                             f"arguments), not {type(keys).__name__}")
-        items = list((keys or {}).items()) + list(more.items())
+        items = [(k, _plain(v)) for k, v in list((keys or {}).items()) + list(more.items())]
         for k, v in items:
             if not isinstance(k, str):
                 raise TypeError(f"scene keys are dotted strings, not {type(k).__name__}")
@@ -313,6 +314,27 @@ def _opt(x: Optional[float], name: str = "value") -> Optional[float]:
     return None if x is None else _num(name, x)
 
 
+def _plain(value: Any) -> Any:
+    """``value`` with numpy's scalars made Python's own, in nested mappings and sequences too:
+    ``np.int64(2)`` an ``int``, ``np.bool_`` a ``bool``, other real scalars ``float`` (trial 15:
+    ``with_({"grains.count": np.int64(2)})`` reached the scene as 2.0 and was refused)."""
+    if isinstance(value, (bool, int, float, str)) or value is None:
+        return value
+    if isinstance(value, np.bool_):
+        return bool(value)
+    if isinstance(value, numbers.Integral):
+        return int(value)
+    if isinstance(value, numbers.Real):
+        return float(value)
+    if isinstance(value, Mapping):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return [_plain(v) for v in value.tolist()]
+    return value
+
+
 def _uint(name: str, value: Any, optional: bool = False, lo: int = 0,
           hi: Optional[int] = None) -> Any:
     """``value`` checked as an unsigned 64-bit integer argument, in ``[lo, hi]`` when a range
@@ -321,6 +343,10 @@ def _uint(name: str, value: Any, optional: bool = False, lo: int = 0,
     range is refused naming that range, not the type's)."""
     if optional and value is None:
         return None
+    # numpy's integers are integers (trial 15: `seed=np.int64(5)`, as a loop over
+    # `np.arange` gives it, was refused as "must be an integer").
+    if isinstance(value, numbers.Integral) and not isinstance(value, (bool, np.bool_)):
+        value = int(value)
     allowed = "must be an integer in [0, 2^64)" if hi is None else f"must be in [{lo}, {hi}]"
     top = 2**64 - 1 if hi is None else hi
     if not isinstance(value, int) or isinstance(value, bool) or not lo <= value <= top:
@@ -401,6 +427,7 @@ def calibrate(path_or_dataframe: Any, out: Optional[PathLike] = None, k_threshol
     ``"corrected"`` or ``"naive"``; ``noise`` a known noise (fraction, in [0, 0.5]);
     ``resamples`` of the bootstrap (0: none). Rows that cannot be used are reported as
     warnings by line number."""
+    resamples = _plain(resamples)
     if not isinstance(resamples, int) or isinstance(resamples, bool) \
             or not (resamples == 0 or 100 <= resamples <= 100_000):
         allowed = "must be 0 (no intervals) or in [100, 100000]"
