@@ -27,7 +27,10 @@
 //!   (tested to 1e-9)"): films of a run with `beta_sigma_ln = 0.001` (`synth-collisions
 //!   --from-run`, noise 0) give with `calibrate --noise 0 --json` a naive σ_ln 8.5e-4 and a
 //!   corrected σ_ln 0.0015625 (the same with the estimated noise, 1e-16); a constant β = 1
-//!   (naive σ_ln 9e-16) also gives 0.0015625: the corrected σ_ln has a floor.
+//!   (naive σ_ln 9e-16) also gives 0.0015625: the corrected σ_ln has a floor;
+//! - a sweep's `seeds` list refuses seeds from 2^63 to 2^64 − 1 ("sweep does not parse: TOML
+//!   parse error ... seeds = [9223372036854775808] ... u64 value was too large", no field, no
+//!   range, and a value that fits a u64), though a scene's `seed` and `run --seed` take them.
 //!
 //! What held up: in colliding runs (the paper's 30-grain scene at β ≤ 1, paper and geometric
 //! responses, every integrator; mixed sizes and densities from a `list` release) every hop's
@@ -603,6 +606,50 @@ fn merged_point_says_how_many_seeds_its_mean_is_over() {
             .filter(|k| k.starts_with("stats.sh_over_d.mean"))
             .collect::<Vec<_>>()
     );
+}
+
+/// A sweep whose `seeds` list holds 2^63 (and 2^64 − 1), checked with `sweep --check`.
+/// Expected: a scene takes every seed in [0, 2^64) (`seed = 9223372036854775808` runs;
+/// tests/trial13.rs: "must be an integer in [0, 18446744073709551615]"), and a sweep is "a base
+/// scene varied over scene keys, each point run with several seeds" (README "Sweeps"), so the
+/// same seeds, or a one-line refusal naming `seeds` and its range like `seeds = [-1]`'s
+/// ("sweep field `seeds` = -1: must be a count in [1, 100000] ... or a list of distinct
+/// non-negative integers"). Seen: "sweep does not parse: TOML parse error at line 2, column
+/// 10 | 2 | seeds = [9223372036854775808] | ^^^ u64 value was too large", a value that fits
+/// in a u64, no field and no range.
+#[test]
+#[ignore = "trial 15: a sweep's seeds list refuses 2^63..2^64-1 with 'u64 value was too large' (a scene takes them)"]
+fn sweep_seed_list_takes_every_scene_seed() {
+    let tmp = tempfile::tempdir().unwrap();
+    let c3 = root().join("scenes/C-3.toml");
+    // The scene itself takes the seed.
+    let scene = std::fs::read_to_string(&c3)
+        .unwrap()
+        .replace("seed = 1\n", "")
+        .to_string();
+    let scene = write(
+        tmp.path(),
+        "s.toml",
+        &format!("seed = 9223372036854775808\n{scene}"),
+    );
+    ok(&saltation(&["scene", "--check", s(&scene)]));
+    for seeds in ["[9223372036854775808]", "[18446744073709551615]"] {
+        let sw = write(
+            tmp.path(),
+            "sw.toml",
+            &format!(
+                "base = \"{}\"\nseeds = {seeds}\n[axes]\nduration = [1.0]\n",
+                c3.display()
+            ),
+        );
+        let o = saltation(&["sweep", s(&sw), "--check"]);
+        let err = stderr(&o);
+        assert!(
+            o.status.success()
+                || (err.contains("sweep field `seeds`") && !err.contains("too large")),
+            "seeds = {seeds}: {err}"
+        );
+    }
 }
 
 // ------------------------------------------------------------------------------------------
