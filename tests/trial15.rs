@@ -30,7 +30,11 @@
 //!   (naive σ_ln 9e-16) also gives 0.0015625: the corrected σ_ln has a floor;
 //! - a sweep's `seeds` list refuses seeds from 2^63 to 2^64 − 1 ("sweep does not parse: TOML
 //!   parse error ... seeds = [9223372036854775808] ... u64 value was too large", no field, no
-//!   range, and a value that fits a u64), though a scene's `seed` and `run --seed` take them.
+//!   range, and a value that fits a u64), though a scene's `seed` and `run --seed` take them;
+//! - `run --out od` where `od/hops.csv` is a directory: refused (good) as "output directory od
+//!   holds `hops.csv`, which is not one of the files this command writes (summary.json,
+//!   hops.csv, collisions.csv, trajectories.csv)": the refused name is in its own list, and
+//!   that it is a directory is not said.
 //!
 //! What held up: in colliding runs (the paper's 30-grain scene at β ≤ 1, paper and geometric
 //! responses, every integrator; mixed sizes and densities from a `list` release) every hop's
@@ -730,4 +734,28 @@ fn bad_out_paths_are_refused_and_a_symlink_is_followed() {
             .is_symlink());
         assert!(real.join("hops.csv").exists());
     }
+}
+
+/// `--out DIR` where DIR holds a directory named `hops.csv` (with a file in it). Expected
+/// (README "Run a scene": "`DIR` may be missing, empty, or hold only the files the command
+/// writes; anything else in it ... is refused"): refused, and the one line saying what is
+/// wrong. Seen: refused (good), but "output directory od holds `hops.csv`, which is not one
+/// of the files this command writes (summary.json, hops.csv, collisions.csv,
+/// trajectories.csv)": the name it refuses is in the list it gives; that it is a directory is
+/// not said.
+#[test]
+#[ignore = "trial 15: a directory named hops.csv in --out is refused as 'not one of the files this command writes (... hops.csv ...)'"]
+fn a_directory_named_like_an_output_is_called_a_directory() {
+    let tmp = tempfile::tempdir().unwrap();
+    let od = tmp.path().join("od");
+    std::fs::create_dir_all(od.join("hops.csv")).unwrap();
+    write(&od.join("hops.csv"), "inner", "x\n");
+    let o = saltation(&["run", s(&root().join("scenes/C-3.toml")), "--out", s(&od)]);
+    let err = common::cli::refused(&o);
+    assert!(od.join("hops.csv/inner").exists());
+    // Fixed when the line stops saying that `hops.csv` is not one of the names it lists.
+    assert!(
+        !err.contains("`hops.csv`, which is not one of the files"),
+        "{err}"
+    );
 }
