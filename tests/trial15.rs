@@ -21,7 +21,8 @@
 //!   points.csv"): the paper's 30-grain scene for 0.6 s, seeds 1–8, β uncapped: all 8 runs
 //!   `ok`, 3 of them with no counted hop (`stats.sh_over_d.mean` empty in runs.csv), and
 //!   points.csv reads `ok` = 8 with `stats.sh_over_d.mean` = 0.8591, the mean of 5 seeds;
-//!   no column says 5 (its interval and any `--fit` use the 5 as well);
+//!   no column says 5 (a `--fit` takes that mean as the point's value; whether the interval
+//!   resamples 5 or 8 seeds was not checked);
 //! - `calibrate`'s corrected β fit does not equal the naive one without noise (docs/model.md
 //!   §8: "without noise, exactly the identity: the corrected fit then equals the naive one
 //!   (tested to 1e-9)"): films of a run with `beta_sigma_ln = 0.001` (`synth-collisions
