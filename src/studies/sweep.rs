@@ -628,8 +628,13 @@ fn parse_seeds(v: Option<SeedsField>) -> Result<Vec<u64>, SweepError> {
         Some(SeedsField::Count(n)) if (1..=MAX_SEEDS as u64).contains(&n) => (1..=n).collect(),
         Some(SeedsField::Count(n)) => return Err(invalid("seeds", n, &allowed)),
         Some(SeedsField::List(a)) if !a.is_empty() && a.len() <= MAX_SEEDS => a,
+        Some(SeedsField::List(a)) if a.is_empty() => return Err(invalid("seeds", "[]", &allowed)),
         Some(SeedsField::List(a)) => {
-            return Err(invalid("seeds", format!("a list of {}", a.len()), &allowed))
+            return Err(invalid(
+                "seeds",
+                format!("a list of {} seeds", a.len()),
+                &allowed,
+            ))
         }
         Some(SeedsField::Other(toml::Value::Array(a))) => {
             // The first entry that is not a seed.
