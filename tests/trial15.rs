@@ -5,7 +5,8 @@
 //! program does, random valid scenes over the documented ranges with collisions on, output
 //! sets, sweeps and merges, and the Python bindings (`python/tests/test_trial15.py`). Each test
 //! says what was done, what was expected and from which doc line, and what was seen. Findings
-//! are `#[ignore = "trial 15: ..."]` (they fail today); the other tests check what held up.
+//! were `#[ignore = "trial 15: ..."]` (they failed that day); all were fixed the same day and
+//! their tests run. The other tests check what held up.
 //!
 //! Findings:
 //! - docs/model.md §3.2 (line 553) says the committed 10 s run `saltation run scenes/C-3.toml`
@@ -409,7 +410,6 @@ fn per_grain_second_counts_lifetimes_to_rest() {
 /// `steps_rejected` 95 of 522 attempts, 18 %, in `summary.json`'s `counters`)"). Seen:
 /// `steps_rejected` 20, `steps_accepted` 464: 20 of 484 attempts, 4.1 %.
 #[test]
-#[ignore = "trial 15: docs/model.md §3.2 quotes C-3's 10 s run as 95 of 522 rejected steps (18 %); the run has 20 of 484 (4.1 %)"]
 fn docs_rejected_steps_of_the_c3_run_are_the_runs() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("c3");
@@ -439,7 +439,6 @@ fn docs_rejected_steps_of_the_c3_run_are_the_runs() {
 /// each"). Seen: the matrix runs T* = 1, 2, 4, 8 (8 conditions and C-3: "9 conditions", as
 /// `reproduce --help` says).
 #[test]
-#[ignore = "trial 15: docs/model.md §7 says reproduce --quick runs T* ∈ {2, 8}; it runs T* ∈ {1, 2, 4, 8} (9 conditions)"]
 fn docs_quick_matrix_is_the_one_reproduce_runs() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("rq");
@@ -562,7 +561,6 @@ fn sweeps_give_the_same_bytes_at_any_thread_count_and_shard() {
 /// seeds, or points.csv saying over how many it is. Seen: `ok` = 8 and `stats.sh_over_d.mean`
 /// = 0.8591, the mean of the 5 seeds that have the statistic; no column says 5.
 #[test]
-#[ignore = "trial 15: points.csv averages a statistic over the seeds that have it (5 of 8 ok seeds) and says ok = 8; nothing gives the 5"]
 fn merged_point_says_how_many_seeds_its_mean_is_over() {
     let tmp = tempfile::tempdir().unwrap();
     let sw = sweep_file(
@@ -623,7 +621,6 @@ fn merged_point_says_how_many_seeds_its_mean_is_over() {
 /// 10 | 2 | seeds = [9223372036854775808] | ^^^ u64 value was too large", a value that fits
 /// in a u64, no field and no range.
 #[test]
-#[ignore = "trial 15: a sweep's seeds list refuses 2^63..2^64-1 with 'u64 value was too large' (a scene takes them)"]
 fn sweep_seed_list_takes_every_scene_seed() {
     let tmp = tempfile::tempdir().unwrap();
     let c3 = root().join("scenes/C-3.toml");
@@ -666,7 +663,6 @@ fn sweep_seed_list_takes_every_scene_seed() {
 /// "without noise, exactly the identity: the corrected fit then equals the naive one (tested
 /// to 1e-9)"). Seen: naive σ_ln 8.506e-4, corrected σ_ln 0.0015625 (μ_ln equal to 1e-15).
 #[test]
-#[ignore = "trial 15: calibrate's corrected sigma_ln is floored at 0.0015625: without noise it is not the naive fit (8.5e-4)"]
 fn corrected_beta_fit_equals_the_naive_one_without_noise() {
     let tmp = tempfile::tempdir().unwrap();
     let text = paper_multi("paper", "method = \"dopri5\"")
@@ -745,7 +741,6 @@ fn bad_out_paths_are_refused_and_a_symlink_is_followed() {
 /// trajectories.csv)": the name it refuses is in the list it gives; that it is a directory is
 /// not said.
 #[test]
-#[ignore = "trial 15: a directory named hops.csv in --out is refused as 'not one of the files this command writes (... hops.csv ...)'"]
 fn a_directory_named_like_an_output_is_called_a_directory() {
     let tmp = tempfile::tempdir().unwrap();
     let od = tmp.path().join("od");

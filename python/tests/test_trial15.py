@@ -1,7 +1,8 @@
 """Trial 15 (18 Dec): a sediment-transport researcher who will publish with saltation uses the
 Python bindings as python/README.md documents them: a colliding run against the command line's
 files, the errors a run can raise, `reproduce`, and the numbers a script takes from numpy.
-Findings are ``xfail(strict=True)``; the other tests check what held up. Each test says what
+Findings were ``xfail(strict=True)``; all were fixed the same day and their tests run. The
+other tests check what held up. Each test says what
 was done, what was expected (and from which line) and what was seen.
 
 Findings:
@@ -147,8 +148,6 @@ def test_reproduce_quick_returns_the_command_lines_report(cli, tmp_path):
 # Findings
 # --------------------------------------------------------------------------------------------
 
-@pytest.mark.xfail(strict=True, reason="trial 15: seed=np.int64(5) is refused as 'must be an "
-                   "integer in [0, 2^64)'")
 def test_a_numpy_integer_seed_is_an_integer():
     """python/README.md "Errors": ArgumentError for "an integer argument such as `seed` ...
     outside [0, 2^64)". Done: `saltation.run(C-3 for 1 s, seed=np.int64(5))`, as a loop over
@@ -158,8 +157,6 @@ def test_a_numpy_integer_seed_is_an_integer():
     assert saltation.run(scene, seed=np.int64(5)).seed == 5
 
 
-@pytest.mark.xfail(strict=True, reason="trial 15: with_({'grains.count': np.int64(2)}) reads "
-                   "the count as 2.0 and refuses it")
 def test_a_numpy_integer_count_stays_an_integer():
     """python/README.md "Scenes": `scene.with_({...})` sets dotted keys "exactly as a sweep's
     axes set them". Done: `with_({"grains.count": np.int64(2)})`. Seen: SceneError "scene
@@ -170,8 +167,6 @@ def test_a_numpy_integer_count_stays_an_integer():
     assert r.summary["scene"]["grains"]["count"] == 2
 
 
-@pytest.mark.xfail(strict=True, reason="trial 15: calibrate's corrected sigma_ln is floored at "
-                   "0.0015625, not the naive fit, without noise")
 def test_calibrate_without_noise_returns_the_naive_fit(cli, tmp_path):
     """docs/model.md §8: "without noise, exactly the identity: the corrected fit then equals
     the naive one (tested to 1e-9)". Done: the paper's 30-grain scene with `beta_mu_ln = -0.3`,
