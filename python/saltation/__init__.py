@@ -25,7 +25,7 @@ within a fraction of a second, raises ``KeyboardInterrupt`` and leaves no output
 from __future__ import annotations
 
 import json
-import numbers
+import numbers as _numbers
 import os
 import re
 import tempfile
@@ -322,9 +322,9 @@ def _plain(value: Any) -> Any:
         return value
     if isinstance(value, np.bool_):
         return bool(value)
-    if isinstance(value, numbers.Integral):
+    if isinstance(value, _numbers.Integral):
         return int(value)
-    if isinstance(value, numbers.Real):
+    if isinstance(value, _numbers.Real):
         return float(value)
     if isinstance(value, Mapping):
         return {k: _plain(v) for k, v in value.items()}
@@ -345,7 +345,7 @@ def _uint(name: str, value: Any, optional: bool = False, lo: int = 0,
         return None
     # numpy's integers are integers (trial 15: `seed=np.int64(5)`, as a loop over
     # `np.arange` gives it, was refused as "must be an integer").
-    if isinstance(value, numbers.Integral) and not isinstance(value, (bool, np.bool_)):
+    if isinstance(value, _numbers.Integral) and not isinstance(value, (bool, np.bool_)):
         value = int(value)
     allowed = "must be an integer in [0, 2^64)" if hi is None else f"must be in [{lo}, {hi}]"
     top = 2**64 - 1 if hi is None else hi
