@@ -356,7 +356,7 @@ fn bad_sweep_files_are_refused_naming_the_field() {
         ("[axes]\n\"grains.diameter\" = []\n", "sweep field `axes.\"grains.diameter\"` = []: must be a non-empty list"),
         ("[axes]\n\"grains.diameter\" = [0.004, -0.001]\n", "sweep point 1 (grains.diameter = -0.001): scene field `grains.diameter` = -0.001: must be in [1e-5, 0.5]"),
         ("[axes]\n\"grains.diamter\" = [0.004]\n", "sweep point 0 (grains.diamter = 0.004): scene does not parse: unknown field `diamter`"),
-        ("[axes]\nseed = [1, 2]\n", "sweep field `axes.\"seed\"` = seed: the seed is not an axis"),
+        ("[axes]\nseed = [1, 2]\n", "sweep field `axes.\"seed\"` = [1, 2]: the seed is not an axis"),
         ("[axes]\nt_star = [-2]\n", "sweep point 0 (t_star = -2): scene field `t_star` = -2: must be in (-1, 10000]"),
         ("[axes]\n\"grains.diameter\" = [0.006, 0.006]\n", "sweep points 0 and 1 give the same scene"),
         ("bogus = 1\n", "sweep field `bogus` = 1: unknown key"),

@@ -17,7 +17,7 @@ pub use run::{
     write_run, write_run_into, HopStats, HopStatsBuilder, HopStatsPhysical, Numbers, RunSummary,
     RunWriter, SummaryCounters,
 };
-pub use set::{write_atomic, Abandon, EncodeError, OutputError, OutputSet};
+pub use set::{entry_kind, write_atomic, Abandon, EncodeError, OutputError, OutputSet};
 
 /// The files `saltation run` writes ([`write_run`]).
 pub const RUN_FILES: &[&str] = &[

@@ -112,10 +112,25 @@ pub enum OutputError {
     },
     /// An entry of a merge set's directory that has the name of one of the set's files is not
     /// a regular file: it is not replaced.
-    #[error("{path} exists and is not a regular file; refusing to replace it")]
+    #[error("{}: `{name}` is {what}, not a regular file; refusing to replace it", .dir.display())]
     NotAFile {
-        /// The entry.
-        path: PathBuf,
+        /// The directory.
+        dir: PathBuf,
+        /// The entry's name.
+        name: String,
+        /// What it is ([`entry_kind`]).
+        what: &'static str,
+    },
+    /// An entry a command writes into (a sweep's `runs/`) is not a directory of its own (a
+    /// symbolic link would have the runs written outside the output directory: trial 16).
+    #[error("{}: `{name}` is {what}, not a directory; refusing to write through it: remove it or choose another --out", .dir.display())]
+    NotARealDirectory {
+        /// The directory.
+        dir: PathBuf,
+        /// The entry's name.
+        name: String,
+        /// What it is ([`entry_kind`]).
+        what: &'static str,
     },
     /// The parent of the output directory cannot take the staging directory.
     #[error("cannot prepare output directory {target}: cannot create a directory in {parent}")]
@@ -540,10 +555,9 @@ fn check_replaceable(shown: &Path, target: &Path, files: &[&str]) -> Result<(), 
             // is (trial 15: a directory `hops.csv` was refused as "not one of the files this
             // command writes (…, hops.csv, …)").
             let what = match kind {
-                _ if !named => "",
-                Some(t) if t.is_dir() => ", a directory",
-                Some(t) if t.is_symlink() => ", a symbolic link",
-                _ => ", not a regular file",
+                Some(t) if named => format!(", {}", entry_kind(&t)),
+                None if named => ", not a regular file".to_string(),
+                _ => String::new(),
             };
             foreign.push(format!("`{}`{what}", name.to_string_lossy()));
         }
@@ -579,12 +593,42 @@ fn check_mergeable(shown: &Path, target: &Path, files: &[&str]) -> Result<(), Ou
         if let Ok(m) = std::fs::symlink_metadata(target.join(f)) {
             if !m.is_file() {
                 return Err(OutputError::NotAFile {
-                    path: shown.join(f),
+                    dir: shown.to_path_buf(),
+                    name: f.to_string(),
+                    what: entry_kind(&m.file_type()),
                 });
             }
         }
     }
     Ok(())
+}
+
+/// What a directory entry that is not where a file or directory is expected is, in words: "a
+/// directory", "a symbolic link", "a named pipe (FIFO)", … (trial 16: a FIFO was "not a
+/// regular file", a merge's directory "exists and is not a regular file").
+pub fn entry_kind(t: &std::fs::FileType) -> &'static str {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if t.is_fifo() {
+            return "a named pipe (FIFO)";
+        }
+        if t.is_socket() {
+            return "a socket";
+        }
+        if t.is_block_device() || t.is_char_device() {
+            return "a device";
+        }
+    }
+    if t.is_dir() {
+        "a directory"
+    } else if t.is_symlink() {
+        "a symbolic link"
+    } else if t.is_file() {
+        "a regular file"
+    } else {
+        "not a regular file"
+    }
 }
 
 /// `.<name>.`, the start of the hidden names beside `target` (the name cut to 100 bytes).

@@ -322,6 +322,16 @@ fn label_of(values: &[(String, toml::Value)]) -> String {
         .iter()
         .map(|(k, v)| match v {
             toml::Value::String(_) => format!("{k} = {v}"),
+            // A whole float keeps its point (trial 16: `grains.count = [6.0]` was labelled
+            // `grains.count = 6` beside the scene's refusal of the float 6.0).
+            toml::Value::Float(_) => {
+                let t = value_text(v);
+                if t.contains(['.', 'e', 'E', 'i', 'n']) {
+                    format!("{k} = {t}")
+                } else {
+                    format!("{k} = {t}.0")
+                }
+            }
             _ => format!("{k} = {}", value_text(v)),
         })
         .collect::<Vec<_>>()
@@ -400,7 +410,28 @@ impl Sweep {
         // `seeds` read on its own, as unsigned 64-bit integers: a TOML table holds integers
         // as i64, and seeds from 2^63 up (which a scene's `seed` takes) made the whole file
         // "not parse" (trial 15). The rest is read as a table.
-        let raw: RawSweep = toml::from_str(text).map_err(parse_error)?;
+        let raw: RawSweep = toml::from_str(text).map_err(|e| {
+            // An integer past u64 (or below i64) under `seeds` is the seeds' refusal, named
+            // (trial 16: "does not parse … as i128, expected any value").
+            let line = e.span().map(|sp| {
+                let start = text[..sp.start].rfind('\n').map_or(0, |i| i + 1);
+                (&text[start..], &text[sp.clone()])
+            });
+            match line {
+                Some((line, value))
+                    if line.trim_start().starts_with("seeds") && e.message().contains("i128") =>
+                {
+                    invalid(
+                        "seeds",
+                        value.trim(),
+                        &format!(
+                            "must be a count in [1, {MAX_SEEDS}] or a list of distinct integers in [0, 2^64)"
+                        ),
+                    )
+                }
+                _ => parse_error(e),
+            }
+        })?;
         let mut table = raw.other;
         for (k, v) in [
             ("base", raw.base),
@@ -633,7 +664,7 @@ fn parse_seeds(v: Option<SeedsField>) -> Result<Vec<u64>, SweepError> {
             return Err(invalid(
                 "seeds",
                 format!("a list of {} seeds", a.len()),
-                &allowed,
+                &format!("{allowed}, at most {MAX_SEEDS} of them"),
             ))
         }
         Some(SeedsField::Other(toml::Value::Array(a))) => {
@@ -686,11 +717,13 @@ fn check_overlaps(index: usize, values: &[(String, toml::Value)]) -> Result<(), 
     Ok(())
 }
 
-fn check_key(field: &str, key: &str) -> Result<(), SweepError> {
+/// `key` (at `field`, whose value is `value`) can be an axis or a point's key. The seed's
+/// refusal echoes the value given (trial 16: it echoed the key's name, "= seed").
+fn check_key(field: &str, key: &str, value: &toml::Value) -> Result<(), SweepError> {
     if key == "seed" {
         return Err(invalid(
             field,
-            key,
+            value,
             "the seed is not an axis: use seeds = N or seeds = [..]",
         ));
     }
@@ -721,7 +754,7 @@ fn product(
     let mut points: Vec<Vec<(String, toml::Value)>> = vec![Vec::new()];
     for (key, values) in axes {
         let field = format!("axes.\"{key}\"");
-        check_key(&field, key)?;
+        check_key(&field, key, values)?;
         let values = match values {
             toml::Value::Array(a) if !a.is_empty() => a,
             other => return Err(invalid(field, other, "must be a non-empty list of values")),
@@ -772,7 +805,7 @@ fn listed(
         };
         let mut values = Vec::new();
         for (k, v) in t {
-            check_key(&format!("points[{i}].\"{k}\""), k)?;
+            check_key(&format!("points[{i}].\"{k}\""), k, v)?;
             if !keys.contains(k) {
                 keys.push(k.clone());
             }
@@ -1029,6 +1062,30 @@ pub fn check_dir(sweep: &Sweep, dir: &Path) -> Result<bool, SweepError> {
             path: dir.to_path_buf(),
         }
         .into());
+    }
+    // The manifest is read only as a regular file, and the runs are written only into a
+    // directory of `dir`'s own (trial 16: a FIFO `sweep.json` hung the sweep, and under
+    // `--check`; a directory `sweep.json` gave "cannot write … Is a directory"; a symbolic
+    // link `runs` had the runs written outside `--out`).
+    if let Ok(m) = std::fs::symlink_metadata(&manifest_path) {
+        if !m.is_file() {
+            return Err(OutputError::NotAFile {
+                dir: dir.to_path_buf(),
+                name: "sweep.json".into(),
+                what: crate::io::entry_kind(&m.file_type()),
+            }
+            .into());
+        }
+    }
+    if let Ok(m) = std::fs::symlink_metadata(dir.join("runs")) {
+        if !m.is_dir() {
+            return Err(OutputError::NotARealDirectory {
+                dir: dir.to_path_buf(),
+                name: "runs".into(),
+                what: crate::io::entry_kind(&m.file_type()),
+            }
+            .into());
+        }
     }
     match std::fs::read(&manifest_path) {
         // A manifest that does not parse was damaged (it is written atomically): "holds a
