@@ -137,7 +137,8 @@ pub struct FitRow {
     /// The fit and its intervals.
     #[serde(flatten)]
     pub fit: PowerLawIntervals,
-    /// Points used (a point with no successful run, or non-positive values, is left out).
+    /// Points used (a point with no seed that has the statistic, or with non-positive values,
+    /// is left out).
     pub points_used: usize,
 }
 
@@ -516,8 +517,11 @@ pub fn merge(dir: &Path, fits: &[String], boot: &Bootstrap) -> Result<Merged, Me
                 continue;
             };
             let row: Vec<Option<f64>> = prs.iter().map(|r| value_of(r, stat)).collect();
+            // A point none of whose seeds has the statistic is not fitted, nor counted in
+            // `points_used` (trial 16: 6 used beside a fit of 4 points).
             if row.len() != n_seeds
                 || !(ds > 0.0 && ts > 0.0)
+                || row.iter().all(Option::is_none)
                 || row.iter().flatten().any(|v| !(*v > 0.0))
             {
                 continue;
