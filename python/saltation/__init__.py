@@ -154,8 +154,11 @@ class Scene:
                         _native.scene_with(self._toml, [(k, -1)])
                     except SceneError as probe:
                         if probe.field == k and probe.allowed:
-                            raise SceneError(f"scene field `{k}` = {v}: {probe.allowed}", k,
-                                             str(v), probe.allowed) from None
+                            # The range without the probe's own value (trial 16: "(invalid
+                            # value: integer `-1`, expected usize)" named a value not given).
+                            allowed = re.sub(r"\s*\(invalid [^)]*\)$", "", probe.allowed)
+                            raise SceneError(f"scene field `{k}` = {v}: {allowed}", k,
+                                             str(v), allowed) from None
                 raise
         return Scene(_native.scene_with(self._toml, items))
 
@@ -331,7 +334,8 @@ def _plain(value: Any) -> Any:
     if isinstance(value, (list, tuple)):
         return [_plain(v) for v in value]
     if isinstance(value, np.ndarray):
-        return [_plain(v) for v in value.tolist()]
+        # (A 0-d array is its scalar: trial 16, `np.array(0.2)` was "not iterable".)
+        return _plain(value.tolist())
     return value
 
 
