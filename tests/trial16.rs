@@ -5,7 +5,8 @@
 //! output directories holding same-named entries that are not regular files (`run`, `merge`,
 //! `sweep`); numpy scalars in the Python bindings (`python/tests/test_trial16.py`). Each test
 //! says what was done, what was expected and from which doc line, and what was seen. Findings
-//! are `#[ignore = "trial 16: ..."]` (they fail today); the other tests check what held up.
+//! were `#[ignore = "trial 16: ..."]` (they failed that day); all were fixed the same day and
+//! their tests run. The other tests check what held up.
 //!
 //! Findings:
 //! - `merge --fit`'s `fits.json` says `points_used` 6 (and stderr "(6 points, 6 seeds)") where
@@ -271,7 +272,6 @@ fn fit_uses_the_points_csv_means() {
 /// doc: "a point with no successful run, or non-positive values, is left out"; stderr prints it
 /// as "(N points, ...)"). Seen: `points_used` 6, `fit.n` 4, stderr "(6 points, 6 seeds)".
 #[test]
-#[ignore = "trial 16: fits.json points_used counts points with no value of the statistic (6, fit.n 4)"]
 fn fit_points_used_is_the_points_fitted() {
     let tmp = tempfile::tempdir().unwrap();
     let sw = fit_design(tmp.path());
@@ -478,7 +478,6 @@ fn seeds_refusals_name_seeds_the_value_and_the_range() {
 /// [0, 2^64)". Seen: "sweep does not parse: TOML parse error at line 2, column 9 ... invalid
 /// type: integer `18446744073709551616` as i128, expected any value".
 #[test]
-#[ignore = "trial 16: seeds = 2^64 (or < -2^63) is 'does not parse ... as i128', no field or range"]
 fn seeds_past_u64_name_seeds_and_the_range() {
     let tmp = tempfile::tempdir().unwrap();
     for v in [
@@ -495,7 +494,6 @@ fn seeds_past_u64_name_seeds_and_the_range() {
 /// "`seeds` = a list of 100001 seeds: must be a count in [1, 100000] (seeds 1..=count) or a
 /// list of distinct integers in [0, 2^64)".
 #[test]
-#[ignore = "trial 16: a seeds list over 100000 is refused without saying a list's length limit"]
 fn seeds_list_too_long_says_the_limit() {
     let tmp = tempfile::tempdir().unwrap();
     let list = |n: u64| {
@@ -624,7 +622,6 @@ fn labels_quote_strings_and_show_tables_arrays_booleans() {
 /// given, as the field's message does (`= 6.0`). Seen: "sweep point 0 (grains.count = 6):
 /// scene field `grains.count` = 6.0: must be an integer ..."; `point 0: duration = 1`.
 #[test]
-#[ignore = "trial 16: a whole float axis value is labelled as an integer (grains.count = 6 for 6.0)"]
 fn labels_keep_a_float_a_float() {
     let tmp = tempfile::tempdir().unwrap();
     let a = sweep_file(
@@ -648,7 +645,6 @@ fn labels_keep_a_float_a_float() {
 /// `seed = [7]` as an axis and `seed = 7` in a point. Expected: the refusal shows the value
 /// given. Seen: "sweep field `axes."seed"` = seed: the seed is not an axis" (the key's name).
 #[test]
-#[ignore = "trial 16: 'seed' as an axis or point key is echoed as `= seed`, not its value"]
 fn seed_as_an_axis_echoes_its_value() {
     let tmp = tempfile::tempdir().unwrap();
     let a = sweep_file(tmp.path(), "a.toml", "seeds = 2\n[axes]\nseed = [7]\n");
@@ -739,7 +735,6 @@ fn run_out_refuses_directories_and_symlinks_by_what_they_are() {
 /// Expected: as a directory and a symlink are named, a FIFO is ("a FIFO", "a named pipe").
 /// Seen: "holds `hops.csv`, not a regular file".
 #[test]
-#[ignore = "trial 16: run --out with a FIFO hops.csv says 'not a regular file', not what it is"]
 fn run_out_names_a_fifo() {
     let tmp = tempfile::tempdir().unwrap();
     let scene = short_scene(tmp.path());
@@ -782,7 +777,6 @@ fn merge_refuses_non_regular_entries_and_touches_nothing() {
 /// Expected: as `run` does, what the entry is ("a directory", "a symbolic link"). Seen:
 /// "DIR/points.csv exists and is not a regular file; refusing to replace it".
 #[test]
-#[ignore = "trial 16: merge's refusal of a same-named directory/symlink does not say what it is"]
 fn merge_names_what_the_entry_is() {
     let tmp = tempfile::tempdir().unwrap();
     let (_, out) = small_sweep(tmp.path());
@@ -799,7 +793,6 @@ fn merge_names_what_the_entry_is() {
 /// claiming to write. Seen: "cannot write X/sweep.json: Is a directory (os error 21)", for
 /// `sweep --check --out X` too.
 #[test]
-#[ignore = "trial 16: sweep --out with sweep.json a directory: an OS write error, also under --check"]
 fn sweep_out_with_a_sweep_json_directory_is_refused_by_name() {
     let tmp = tempfile::tempdir().unwrap();
     let sw = sweep_file(
@@ -834,7 +827,6 @@ fn sweep_out_with_a_sweep_json_directory_is_refused_by_name() {
 /// Expected: refused at once (brief: a FIFO named like one of the command's files). Seen: the
 /// sweep blocks opening the FIFO (killed after 5 s), with and without `--check`.
 #[test]
-#[ignore = "trial 16: sweep --out whose sweep.json is a FIFO hangs for ever"]
 fn sweep_out_with_a_sweep_json_fifo_is_refused_at_once() {
     let tmp = tempfile::tempdir().unwrap();
     let sw = sweep_file(
@@ -877,7 +869,6 @@ fn sweep_out_with_a_sweep_json_fifo_is_refused_at_once() {
 /// one of the command's entries is refused naming what it is; nothing touched). Seen: the
 /// sweep runs and writes both runs into the link's target.
 #[test]
-#[ignore = "trial 16: sweep --out whose runs/ is a symlink writes the runs through it, outside --out"]
 fn sweep_out_with_a_runs_symlink_is_refused() {
     let tmp = tempfile::tempdir().unwrap();
     let sw = sweep_file(

@@ -153,8 +153,6 @@ def test_calibrate_takes_numpy_arguments(tmp_path, cli):
 # Findings
 # --------------------------------------------------------------------------------------------
 
-@pytest.mark.xfail(strict=True, reason="trial 16: a 0-d numpy array in with_ is a bare "
-                   "TypeError \"'float' object is not iterable\"")
 def test_zero_d_numpy_array_in_with_is_its_value_or_a_scene_error():
     """Done: `with_({"duration": np.array(0.2)})` and `with_({"grains.count": np.array(6)})`.
     Expected (README: numpy values as `with_` values; a bad one a SceneError naming its key):
@@ -168,8 +166,6 @@ def test_zero_d_numpy_array_in_with_is_its_value_or_a_scene_error():
         # any other exception fails the test
 
 
-@pytest.mark.xfail(strict=True, reason="trial 16: grains.count = np.uint64(2**63) is refused "
-                   "as '(invalid value: integer `-1`, expected usize)'")
 def test_huge_numpy_count_refusal_names_the_value_given():
     """Done: `with_({"grains.count": np.uint64(2**63)})` and `np.uint64(2**64 - 1)`. Expected
     (README: a SceneError naming its key; `.value` as echoed): the message about the value
