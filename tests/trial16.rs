@@ -693,11 +693,14 @@ fn short_scene(dir: &Path) -> PathBuf {
 /// Expected (brief; src/io/set.rs: "refuses the set before the work starts, naming the
 /// entry"). Seen: `hops.csv` a directory: "holds `hops.csv`, a directory"; `summary.json` a
 /// symlink: "a symbolic link"; a stray file: "holds `stray.txt`"; the directory unchanged.
+/// A case: the entry's name, how it is made in the output directory, what the refusal says.
+type EntryCase<'a> = (&'a str, &'a dyn Fn(&Path), &'a str);
+
 #[test]
 fn run_out_refuses_directories_and_symlinks_by_what_they_are() {
     let tmp = tempfile::tempdir().unwrap();
     let scene = short_scene(tmp.path());
-    let cases: [(&str, &dyn Fn(&Path), &str); 4] = [
+    let cases: [EntryCase; 4] = [
         (
             "hops.csv",
             &|d: &Path| std::fs::create_dir(d.join("hops.csv")).unwrap(),
