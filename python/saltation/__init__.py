@@ -319,9 +319,10 @@ def _opt(x: Optional[float], name: str = "value") -> Optional[float]:
 
 def _plain(value: Any) -> Any:
     """``value`` with numpy's scalars made Python's own, in nested mappings and sequences too:
-    ``np.int64(2)`` an ``int``, ``np.bool_`` a ``bool``, other real scalars ``float`` (trial 15:
+    ``np.int64(2)`` an ``int``, ``np.bool_`` a ``bool``, other real scalars (``np.float64``
+    too, a ``float`` subclass echoed as its repr) ``float`` (trial 15:
     ``with_({"grains.count": np.int64(2)})`` reached the scene as 2.0 and was refused)."""
-    if isinstance(value, (bool, int, float, str)) or value is None:
+    if type(value) in (bool, int, float, str) or value is None:
         return value
     if isinstance(value, np.bool_):
         return bool(value)

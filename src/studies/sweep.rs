@@ -421,29 +421,12 @@ impl Sweep {
                 Some((line, value))
                     if line.trim_start().starts_with("seeds") && e.message().contains("i128") =>
                 {
-                    invalid(
-                        "seeds",
-                        value.trim(),
-                        &format!(
-                            "must be a count in [1, {MAX_SEEDS}] or a list of distinct integers in [0, 2^64)"
-                        ),
-                    )
+                    invalid("seeds", value.trim(), &seeds_allowed())
                 }
                 _ => parse_error(e),
             }
         })?;
-        let mut table = raw.other;
-        for (k, v) in [
-            ("base", raw.base),
-            ("scene", raw.scene),
-            ("records", raw.records),
-            ("axes", raw.axes),
-            ("points", raw.points),
-        ] {
-            if let Some(v) = v {
-                table.insert(k.to_string(), v);
-            }
-        }
+        let table = raw.rest;
         for k in table.keys() {
             if !SWEEP_KEYS.contains(&k.as_str()) {
                 return Err(invalid(
@@ -621,15 +604,10 @@ impl Sweep {
 /// A sweep file as read: `seeds` typed (unsigned 64-bit), the rest as TOML values.
 #[derive(serde::Deserialize)]
 struct RawSweep {
-    base: Option<toml::Value>,
-    scene: Option<toml::Value>,
     seeds: Option<SeedsField>,
-    records: Option<toml::Value>,
-    axes: Option<toml::Value>,
-    points: Option<toml::Value>,
-    /// Any other key (refused, naming it).
+    /// Every other key, in the file's order.
     #[serde(flatten)]
-    other: toml::Table,
+    rest: toml::Table,
 }
 
 /// A sweep's `seeds` as written.
@@ -644,10 +622,15 @@ enum SeedsField {
     Other(toml::Value),
 }
 
-fn parse_seeds(v: Option<SeedsField>) -> Result<Vec<u64>, SweepError> {
-    let allowed = format!(
+/// What a sweep's `seeds` may be.
+fn seeds_allowed() -> String {
+    format!(
         "must be a count in [1, {MAX_SEEDS}] (seeds 1..=count) or a list of distinct integers in [0, 2^64)"
-    );
+    )
+}
+
+fn parse_seeds(v: Option<SeedsField>) -> Result<Vec<u64>, SweepError> {
+    let allowed = seeds_allowed();
     let seeds: Vec<u64> = match v {
         None => {
             return Err(invalid(
