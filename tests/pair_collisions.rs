@@ -328,10 +328,13 @@ fn paper_multi_scene_runs() {
     // collisions the share is binomial, within 4 standard errors √(p(1 − p)/n).
     let n = out.stats.count as f64;
     let se = (0.4203f64 * (1.0 - 0.4203) / n).sqrt();
+    let share = out
+        .stats
+        .beta_gt_1_fraction
+        .expect("collisions were resolved");
     assert!(
-        (out.stats.beta_gt_1_fraction - 0.4203).abs() < 4.0 * se,
-        "{} vs 0.4203 ± {}",
-        out.stats.beta_gt_1_fraction,
+        (share - 0.4203).abs() < 4.0 * se,
+        "{share} vs 0.4203 ± {}",
         4.0 * se
     );
     let per_hop: u64 = out.run.hops().map(|h| h.pair_collisions as u64).sum();
@@ -776,4 +779,42 @@ fn collision_budget_message_fits_the_scene() {
             && !msg.contains("check_interval"),
         "{msg}"
     );
+}
+
+/// A run with grain–grain collisions on that resolves none has no share of collisions with
+/// β > 1: `collisions.beta_gt_1_fraction` is `null` in summary.json, as every other statistic
+/// of an empty set, not 0.0 (until 18 Dec it was 0.0, and a merged mean over seeds counted
+/// those runs as collisions that never drew β > 1; noticed by trial 16). Two 6 mm grains 20 D
+/// apart, released at rest in still water, never meet.
+#[test]
+fn share_of_beta_above_one_is_null_without_collisions() {
+    let none = saltation::sim::CollisionStats::of(&[], 1.0, 0);
+    assert_eq!(none.beta_gt_1_fraction, None);
+    let text = listed(
+        "duration = 0.2\nseed = 1",
+        1e-6,
+        &[(0.0, 2.0, 0.0), (0.12, 2.0, 0.0)],
+        "model = \"paper\"",
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("apart.toml");
+    std::fs::write(&path, text).unwrap();
+    let out = dir.path().join("out");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_saltation"))
+        .args([
+            "run",
+            path.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["collisions"]["count"].as_u64(), Some(0), "{s}");
+    assert!(s["collisions"]["beta_gt_1_fraction"].is_null(), "{s}");
+    // The independent view: collisions.csv has its header and no row.
+    let rows = std::fs::read_to_string(out.join("collisions.csv")).unwrap();
+    assert_eq!(rows.lines().count(), 1, "{rows}");
 }

@@ -492,9 +492,16 @@ fn check(out: &WorldOutput, scene: &Scene, dt_out: f64, sh_vs_samples: bool) -> 
         return Err(format!("counters {c:?} vs records"));
     }
     let st = &out.stats;
+    // The share of β > 1 is null exactly when no collision was resolved.
+    if st.beta_gt_1_fraction.is_some() != (st.count > 0) {
+        return Err(format!(
+            "beta_gt_1_fraction with {} collisions: {st:?}",
+            st.count
+        ));
+    }
     let sv = [
         st.per_grain_second,
-        st.beta_gt_1_fraction,
+        st.beta_gt_1_fraction.unwrap_or(0.0),
         st.energy_added,
         st.energy_change,
     ];

@@ -207,8 +207,10 @@ pub struct CollisionStats {
     /// Collisions a grain takes part in per second of its life: `2 · count / Σ lifetimes`,
     /// a lifetime from the grain's release to the run's end or to its coming to rest.
     pub per_grain_second: f64,
-    /// Share of collisions with β > 1 (they add kinetic energy).
-    pub beta_gt_1_fraction: f64,
+    /// Share of collisions with β > 1 (they add kinetic energy); `None` (`null` in
+    /// summary.json) when no collision was resolved, as the other statistics of an empty set
+    /// (until 18 Dec 0.0, which a merged mean over seeds then counted as a share).
+    pub beta_gt_1_fraction: Option<f64>,
     /// Net kinetic energy added by the collisions with β > 1 (J).
     pub energy_added: f64,
     /// Net change of kinetic energy over all collisions (J).
@@ -287,11 +289,7 @@ impl CollisionTally {
             } else {
                 0.0
             },
-            beta_gt_1_fraction: if n > 0.0 {
-                self.beta_gt_1 as f64 / n
-            } else {
-                0.0
-            },
+            beta_gt_1_fraction: (self.count > 0).then(|| self.beta_gt_1 as f64 / n),
             // `+ 0.0` turns an empty sum's -0.0 (Rust's `Sum for f64` starts there) into 0.0
             // and leaves every other value's bits alone: a run without a collision of β > 1
             // wrote `"energy_added": -0.0` into summary.json and `-0` into a sweep's runs.csv.

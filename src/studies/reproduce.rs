@@ -267,8 +267,9 @@ pub struct RunStats {
     /// Grain–grain collisions (in a mean over seeds: their total over the seeds; report.md
     /// shows the mean per seed).
     pub collisions: u64,
-    /// Share of collisions with β > 1.
-    pub beta_gt_1_fraction: f64,
+    /// Share of collisions with β > 1; `None` (`null`) without a collision (in a mean over
+    /// seeds: the mean over the seeds that had collisions; `None` if none had).
+    pub beta_gt_1_fraction: Option<f64>,
 }
 
 /// The statistics of a run from its summary (what `summary.json` holds).
@@ -281,7 +282,7 @@ fn stats_of_summary(s: &RunSummary, _ustar: f64) -> RunStats {
         sv_mean: sv.mean,
         hops: sh.n,
         collisions: s.collisions.map_or(0, |c| c.count),
-        beta_gt_1_fraction: s.collisions.map_or(0.0, |c| c.beta_gt_1_fraction),
+        beta_gt_1_fraction: s.collisions.and_then(|c| c.beta_gt_1_fraction),
     }
 }
 
@@ -300,7 +301,10 @@ fn mean_stats(v: &[Option<RunStats>]) -> Option<RunStats> {
         sv_mean: m(|s| s.sv_mean),
         hops: ok.iter().map(|s| s.hops).sum(),
         collisions: ok.iter().map(|s| s.collisions).sum(),
-        beta_gt_1_fraction: m(|s| s.beta_gt_1_fraction),
+        beta_gt_1_fraction: {
+            let with: Vec<f64> = ok.iter().filter_map(|s| s.beta_gt_1_fraction).collect();
+            (!with.is_empty()).then(|| with.iter().sum::<f64>() / with.len() as f64)
+        },
     })
 }
 
