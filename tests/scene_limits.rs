@@ -229,10 +229,11 @@ fn error_lines_are_bounded() {
     let long = "a".repeat(20_000_000);
     let (field, msg) = refused(&format!("{FLOW}[forces]\ndrag = \"{long}\"\n"));
     assert_eq!(field, "forces.drag");
+    // A string value is echoed in quotes: its opening quote, then as much as fits.
     assert!(
-        msg.contains(&format!("{}…", "a".repeat(MAX_ECHO_CHARS))),
+        msg.contains(&format!("= \"{}…", "a".repeat(MAX_ECHO_CHARS - 3))),
         "{}",
-        &msg[..200]
+        msg.chars().take(200).collect::<String>()
     );
     assert!(msg.len() < 400, "{} bytes", msg.len());
     let deep = format!("x = {}{}\n", "[".repeat(100_000), "]".repeat(100_000));

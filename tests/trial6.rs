@@ -284,7 +284,7 @@ fn more_bad_sweep_files_are_refused_naming_the_field() {
         ),
         (
             "seeds = 2\n[axes]\n\"integrator.method\" = [\"bogus\"]\n",
-            "scene field `integrator.method` = bogus: must be one of",
+            "scene field `integrator.method` = \"bogus\": must be one of",
         ),
         ("seeds = 2\npoints = []\n", "sweep field `points` = 0"),
         (

@@ -148,6 +148,25 @@ impl Echo for u32 {
     }
 }
 
+/// A string value, echoed in quotes as the scene file writes it (`collision.model = "papr"`,
+/// as a wrong-typed `output.trajectories = "true"` is echoed; until 18 Dec a misspelt name
+/// was echoed bare).
+pub(super) struct Quoted<'a>(pub(super) &'a str);
+impl Echo for Quoted<'_> {
+    /// In quotes, escaped as Rust's `Debug` (a newline as `\n`); a value longer than the
+    /// echo limit keeps its opening quote and ends in `…`.
+    fn echo(&self) -> String {
+        let keep = MAX_ECHO_CHARS - 3;
+        let head: String = self.0.chars().take(keep).collect();
+        let quoted = format!("{head:?}");
+        if self.0.chars().nth(keep).is_some() {
+            format!("{}…", &quoted[..quoted.len() - 1])
+        } else {
+            quoted
+        }
+    }
+}
+
 /// `field` = `value` is refused: `allowed` says what is allowed.
 pub(super) fn invalid(field: &'static str, value: impl Echo, allowed: &str) -> SceneError {
     SceneError::Invalid {

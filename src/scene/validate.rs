@@ -4,7 +4,7 @@
 //! [`super`]); every range from [`limits`].
 
 use super::error::{
-    clip, finite, in_range, invalid, num, range, speed, SceneError, MAX_ECHO_CHARS,
+    clip, finite, in_range, invalid, num, range, speed, Quoted, SceneError, MAX_ECHO_CHARS,
 };
 use super::file::{
     BedSection, CollisionSection, FlowSection, FluidSection, ForcesSection, GrainsSection,
@@ -375,7 +375,7 @@ fn releases(
         }
         other => Err(invalid(
             "grains.release.schedule",
-            other,
+            Quoted(other),
             "must be one of uniform, paper, list",
         )),
     }
@@ -653,7 +653,7 @@ fn flow(
         other => {
             return Err(invalid(
                 "flow.roughness",
-                other,
+                Quoted(other),
                 "must be one of rough, van_rijn, fitted, given",
             ))
         }
@@ -738,7 +738,7 @@ fn flow(
         (Some(other), _) => {
             return Err(invalid(
                 "flow.surface",
-                other,
+                Quoted(other),
                 "must be one of reflecting, absent",
             ))
         }
@@ -785,7 +785,7 @@ fn forces(fo: &ForcesSection) -> Result<ForceSet, SceneError> {
         other => {
             return Err(invalid(
                 "forces.drag",
-                other,
+                Quoted(other),
                 "must be one of clift_gauvin, schiller_naumann, constant",
             ))
         }
@@ -816,7 +816,7 @@ fn forces(fo: &ForcesSection) -> Result<ForceSet, SceneError> {
         other => {
             return Err(invalid(
                 "forces.lift",
-                other,
+                Quoted(other),
                 "must be one of wiberg_smith, saffman, none",
             ))
         }
@@ -981,7 +981,7 @@ fn collision(c: &CollisionSection) -> Result<Option<CollisionConfig>, SceneError
                 other => {
                     return Err(invalid(
                         "collision.beta",
-                        other,
+                        Quoted(other),
                         "must be one of lognormal, constant",
                     ))
                 }
@@ -992,7 +992,7 @@ fn collision(c: &CollisionSection) -> Result<Option<CollisionConfig>, SceneError
                     let law = AngleLaw::from_name(name).ok_or_else(|| {
                         invalid(
                             "collision.angle",
-                            name,
+                            Quoted(name),
                             &format!("must be one of {}", AngleLaw::NAMES.join(", ")),
                         )
                     })?;
@@ -1028,7 +1028,7 @@ fn collision(c: &CollisionSection) -> Result<Option<CollisionConfig>, SceneError
                 other => {
                     return Err(invalid(
                         "collision.contact",
-                        other,
+                        Quoted(other),
                         "must be one of located, fixed_step",
                     ))
                 }
@@ -1051,7 +1051,7 @@ fn collision(c: &CollisionSection) -> Result<Option<CollisionConfig>, SceneError
                 other => {
                     return Err(invalid(
                         "collision.exclusion",
-                        other,
+                        Quoted(other),
                         "must be one of until_separated, none",
                     ))
                 }
@@ -1081,7 +1081,7 @@ fn collision(c: &CollisionSection) -> Result<Option<CollisionConfig>, SceneError
         }
         other => Err(invalid(
             "collision.model",
-            other,
+            Quoted(other),
             "must be one of none, paper, geometric",
         )),
     }
@@ -1121,12 +1121,12 @@ fn integrator(section: &IntegratorSection) -> Result<IntegratorChoice, SceneErro
         },
         MethodSettingError::UnknownImplicit { value } => invalid(
             "integrator.implicit",
-            value.as_str(),
+            Quoted(value.as_str()),
             "must be one of fixed_point, newton",
         ),
         _ => invalid(
             "integrator.method",
-            name,
+            Quoted(name),
             &format!("must be one of {}", Method::NAMES.join(", ")),
         ),
     })?;
