@@ -1062,8 +1062,10 @@ fn load_scene(path: &Path, seed: Option<u64>) -> anyhow::Result<Scene> {
 /// own u*c: the scene's (`flow.critical_shear_velocity` or van Rijn's for `[grains]`) for a
 /// grain of `[grains]`'s size and density, van Rijn's for a listed grain of its own (trial 7:
 /// the note had judged `[grains]`'s grain even when no such grain was released).
+/// Speeds to 4 significant digits (`{:.4}` printed u* = 1e-7 m/s as 0.0000; trial 16).
 fn below_threshold_note(scene: &saltation::scene::Scene) {
     use saltation::physics::numbers::critical_shear_velocity_van_rijn;
+    use saltation::scene::sig;
     let us = scene.flow.shear_velocity;
     let usc_of = |g: &saltation::physics::Grain| {
         if *g == scene.grain {
@@ -1097,13 +1099,18 @@ fn below_threshold_note(scene: &saltation::scene::Scene) {
     if one_kind {
         let (usc, source) = usc_of(&first);
         eprintln!(
-            "saltation: note: u* = {us:.4} m/s is below the grain's critical shear velocity u*c = {usc:.4} m/s (T* = {:.2}, {source}): {what}",
+            "saltation: note: u* = {} m/s is below the grain's critical shear velocity u*c = {} m/s (T* = {:.2}, {source}): {what}",
+            sig(us, 4),
+            sig(usc, 4),
             (us / usc).powi(2) - 1.0
         );
     } else {
         eprintln!(
-            "saltation: note: u* = {us:.4} m/s is below the critical shear velocity of {below} of the {} grains (their u*c {lo:.4}–{hi:.4} m/s, each grain's own): for those {what}",
-            scene.count
+            "saltation: note: u* = {} m/s is below the critical shear velocity of {below} of the {} grains (their u*c {}–{} m/s, each grain's own): for those {what}",
+            sig(us, 4),
+            scene.count,
+            sig(lo, 4),
+            sig(hi, 4)
         );
     }
 }

@@ -313,9 +313,26 @@ fn a_flow_below_the_threshold_of_motion_is_noted() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
     assert!(
-        err.contains("note: u* = 0.0100 m/s is below the grain's critical shear velocity u*c = 0.0168 m/s (T* = -0.65, scene)"),
+        err.contains("note: u* = 0.01 m/s is below the grain's critical shear velocity u*c = 0.0168 m/s (T* = -0.65, scene)"),
         "{err}"
     );
+    // Speeds keep 4 significant digits however small (`{:.4}` printed u* = 1e-7 m/s as
+    // 0.0000 m/s; trial 16).
+    let still = dir.path().join("still.toml");
+    std::fs::write(
+        &still,
+        "duration = 0.2\n[flow]\nshear_velocity = 1e-7\ndepth = 0.05\ncritical_shear_velocity = 0.0168\n",
+    )
+    .unwrap();
+    let o = saltation(&[
+        "run",
+        still.to_str().unwrap(),
+        "--out",
+        dir.path().join("still").to_str().unwrap(),
+    ]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{e}");
+    assert!(e.contains("note: u* = 1e-7 m/s is below"), "{e}");
     assert!(out.join("summary.json").exists());
     let c3 = dir.path().join("c3");
     let o = saltation(&["run", "scenes/C-3.toml", "--out", c3.to_str().unwrap()]);
