@@ -656,3 +656,29 @@ fn a_kill_between_the_commit_renames_loses_no_work() {
     assert_eq!(contents(&out), before);
     assert!(leftovers(tmp.path()).is_empty(), "{:?}", names(tmp.path()));
 }
+
+/// A replaced output directory keeps its permissions: a read-only one (`chmod 555`) stays
+/// read-only, a `chmod 750` one stays 750 (until 18 Dec both came back 755, the default: the
+/// set swaps a new directory in; trial 16), and nothing is left beside it (for a non-root
+/// user the read-only old set could not be removed: its files cannot be unlinked until the
+/// directory is writable again).
+#[test]
+fn a_replaced_directory_keeps_its_permissions() {
+    let tmp = tempfile::tempdir().unwrap();
+    let one = write_scene(tmp.path(), "one.toml", ONE_GRAIN);
+    let parent = tmp.path().join("results");
+    std::fs::create_dir(&parent).unwrap();
+    let out = parent.join("out");
+    let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
+    let o = saltation(&["run", s(&one), "--out", s(&out)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for want in [0o555, 0o750] {
+        std::fs::set_permissions(&out, std::fs::Permissions::from_mode(want)).unwrap();
+        let o = saltation(&["run", s(&one), "--out", s(&out)]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert_eq!(mode(&out), want, "{:o}", want);
+        assert_eq!(names(&parent), ["out/"], "{:o}", want);
+        assert_eq!(names(&out), ["hops.csv", "summary.json"]);
+    }
+    std::fs::set_permissions(&out, std::fs::Permissions::from_mode(0o755)).unwrap();
+}

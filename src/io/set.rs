@@ -24,7 +24,8 @@
 //! work starts, naming the entry: the user's unrelated files are never deleted. A `DIR` that is
 //! itself a regular file is refused; a `DIR` that is a symbolic link to a directory is resolved
 //! and the directory it points to is the one replaced. Replacing `DIR` replaces the directory
-//! itself: its permissions become the default ones.
+//! itself; the new one gets the old one's permissions (a read-only `DIR`, `chmod 555`, stays
+//! read-only and is still replaced: it is the parent's permissions that allow the swap).
 //!
 //! ## Merging into a shared directory
 //! `saltation reproduce` writes into `figures/`, which also holds other commands' files. Its
@@ -410,6 +411,12 @@ impl OutputSet {
             Mode::Replace => {
                 check_replaceable(&self.shown, &self.target, self.files)?;
                 let parent = self.target.parent().expect("resolved").to_path_buf();
+                // The new set keeps the directory's permissions (until 18 Dec it came back with
+                // the default ones: a `chmod 555` directory became 755; trial 16).
+                if let Ok(m) = std::fs::metadata(&self.target) {
+                    std::fs::set_permissions(&self.staging, m.permissions())
+                        .map_err(io_err(&self.staging))?;
+                }
                 let old = if std::fs::symlink_metadata(&self.target).is_ok() {
                     let old = loop {
                         let p = parent.join(format!(
@@ -435,7 +442,7 @@ impl OutputSet {
                 self.committed = true;
                 let synced = sync_dir(&parent);
                 if let Some(old) = old {
-                    let _ = std::fs::remove_dir_all(old);
+                    remove_aside(&old);
                 }
                 synced
             }
@@ -451,6 +458,23 @@ impl OutputSet {
             }
         }
     }
+}
+
+/// Removes a directory set aside, first making it writable: the files of a read-only
+/// directory (`chmod 555`) cannot be unlinked, and it was left behind as a hidden
+/// `.DIR.saltation-old.*` directory with the previous set in it.
+fn remove_aside(dir: &Path) {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        if let Ok(m) = std::fs::symlink_metadata(dir) {
+            if m.is_dir() {
+                let mode = m.permissions().mode() | 0o700;
+                let _ = std::fs::set_permissions(dir, std::fs::Permissions::from_mode(mode));
+            }
+        }
+    }
+    let _ = std::fs::remove_dir_all(dir);
 }
 
 impl Drop for OutputSet {
@@ -716,7 +740,7 @@ fn remove_stale(dir: &Path, prefix: &str) {
             && !process_alive(pid)
             && entry.file_type().is_ok_and(|t| t.is_dir())
         {
-            let _ = std::fs::remove_dir_all(entry.path());
+            remove_aside(&entry.path());
         }
     }
 }
