@@ -4,11 +4,14 @@
 //! solver's relative error of the landing time against the reference (SciPy's DOP853 at rtol
 //! 1e-13, [`SCIPY_HOP_EVENT_TIME`]), its RHS evaluations and its median time per solve are
 //! printed as CSV rows (`problem,solver,rtol,error,rhs_evals,seconds`, the columns of
-//! `figures/work_precision_peers.csv`), then criterion times the tolerance at which each
-//! solver reaches the goal errors 1e-8 and 1e-10 (the loosest of the ladder, half decades,
-//! from which on every tighter one reaches it; and, where it differs, from which on every
-//! tighter one is within 10 % of it, [`SLACK`]), and one evaluation of the right-hand side alone (the floor
-//! of any solver's cost per evaluation).
+//! `figures/work_precision_peers.csv`; the ladder: tenths of decades, 1e-4 … 1e-12). Two
+//! readings of each solver's cost at the goal errors 1e-8 and 1e-10 follow on stderr: fitted
+//! (least-squares lines of ln work and ln time against ln error through the points within a
+//! decade of the goal, evaluated at it: [`fitted`]) and the threshold (the loosest tolerance
+//! from which on every tighter one reaches the goal; and, where it differs, from which on
+//! every tighter one is within 10 % of it, [`SLACK`]). Criterion then times each solver at its
+//! threshold tolerances, and one evaluation of the right-hand side alone (the floor of any
+//! solver's cost per evaluation).
 //!
 //! `ode_solvers` has no event location, so the landing is located the way a user of it
 //! would: its `solout` stops the integration after the first accepted step that ends below
@@ -27,7 +30,7 @@
 //! (`Dop853Options::dense_on_crossings`, as SciPy's `solve_ivp` does for events), and steps
 //! with Gustafsson's predictive controller (its default); `ode_solvers`' Dop853 has dop853.f's.
 //!
-//! `cargo bench --bench hop_peers` (about 1 minute on 2 cores); the CSV rows go to stdout.
+//! `cargo bench --bench hop_peers` (about 3 minutes on 2 cores); the CSV rows go to stdout.
 
 use std::cell::Cell;
 use std::time::{Duration, Instant};
@@ -40,13 +43,19 @@ use saltation::physics::reference::Ref2002;
 use saltation::studies::accuracy::SCIPY_HOP_EVENT_TIME;
 use saltation::studies::canonical::{self, Problem, HOP_HORIZON};
 
-/// Half decades (1 and 3 of each decade): at whole decades the goal 1e-8 fell between
-/// ladder points for both Dopri5s (ours 3.1e-7 at 1e-5 and 2.3e-9 at 1e-6), so the rows
-/// compared each solver at a tolerance up to 10 × tighter than it needed.
-const RTOLS: [f64; 19] = [
-    1e-4, 3e-5, 1e-5, 3e-6, 1e-6, 3e-7, 1e-7, 3e-8, 1e-8, 3e-9, 1e-9, 3e-10, 1e-10, 3e-11, 1e-11,
-    3e-12, 1e-12, 3e-13, 1e-13,
-];
+/// Tenths of decades, 1e-4 … 1e-12 (81 tolerances, `10^(−4 − k/10)` to three digits, as
+/// `tools/scipy_peer.py`'s). Until 18 Dec half decades (1 and 3 of each decade): on them our
+/// Dopri5's rtol 3e-6 happened to land at 6.8e-9 while 2.5e-6 lands at 1.5e-7, so the
+/// threshold reading depended on the ladder; before 17 Dec whole decades, where the goal 1e-8
+/// fell between two points for both Dopri5s.
+fn rtols() -> Vec<f64> {
+    (0..=80)
+        .map(|k| {
+            let r = 10f64.powf(-4.0 - f64::from(k) / 10.0);
+            format!("{r:.2e}").parse().unwrap()
+        })
+        .collect()
+}
 const GOALS: [f64; 2] = [1e-8, 1e-10];
 /// The second reading of "reaches the goal": every tighter point within 10 % of it. A solver
 /// whose one tighter point misses by a few per cent (`ode_solvers`' Dopri5 at rtol 3e-7:
@@ -257,6 +266,36 @@ fn error(t: f64) -> f64 {
     (t - SCIPY_HOP_EVENT_TIME).abs() / SCIPY_HOP_EVENT_TIME
 }
 
+/// The cost at error `goal` read from the work–precision points `(error, RHS evaluations,
+/// seconds)` around it, as `tools/peer_table.py --rule fit`: least-squares lines of ln(work)
+/// and ln(seconds) against ln(error) through the points within a decade of the goal (at
+/// least five, on both sides of it), evaluated at the goal; `None` without such points.
+fn fitted(points: &[(f64, u32, f64)], goal: f64) -> Option<(f64, f64)> {
+    let near: Vec<_> = points
+        .iter()
+        .filter(|p| p.0 > 0.0 && p.0 >= goal / FIT_SPAN && p.0 <= goal * FIT_SPAN)
+        .collect();
+    if near.len() < 5 || !near.iter().any(|p| p.0 <= goal) || !near.iter().any(|p| p.0 > goal) {
+        return None;
+    }
+    let line = |y: &dyn Fn(&(f64, u32, f64)) -> f64| {
+        let n = near.len() as f64;
+        let (mx, my) = near
+            .iter()
+            .fold((0.0, 0.0), |(a, b), p| (a + p.0.ln(), b + y(p)));
+        let (mx, my) = (mx / n, my / n);
+        let (sxx, sxy) = near.iter().fold((0.0, 0.0), |(a, b), p| {
+            let dx = p.0.ln() - mx;
+            (a + dx * dx, b + dx * (y(p) - my))
+        });
+        (my + sxy / sxx * (goal.ln() - mx)).exp()
+    };
+    Some((line(&|p| f64::from(p.1).ln()), line(&|p| p.2.ln())))
+}
+
+/// The fitted reading's span: points with errors within this factor of the goal.
+const FIT_SPAN: f64 = 10.0;
+
 fn bench(c: &mut Criterion) {
     println!("problem,solver,rtol,error,rhs_evals,seconds");
     // The loosest tolerance of the ladder at which each solver meets each goal.
@@ -264,11 +303,13 @@ fn bench(c: &mut Criterion) {
     for (name, f) in SOLVERS {
         // Per goal: strict, then with the slack.
         let mut met = [[None; 2]; 2];
-        for rtol in RTOLS {
+        let mut points = Vec::new();
+        for rtol in rtols() {
             let (t, nfev) = f(name, rtol);
             let e = error(t);
             let sec = median_seconds(|| f(name, rtol));
-            println!("hop,{name},{rtol:.0e},{e:.3e},{nfev},{sec:.3e}");
+            println!("hop,{name},{rtol:.2e},{e:.3e},{nfev},{sec:.3e}");
+            points.push((e, nfev, sec));
             // The loosest tolerance from which on every tighter one of the ladder meets the
             // goal: the error is not monotone in rtol, and a user cannot know which loose
             // tolerance happens to land close.
@@ -283,6 +324,13 @@ fn bench(c: &mut Criterion) {
             }
         }
         for (k, goal) in GOALS.iter().enumerate() {
+            match fitted(&points, *goal) {
+                Some((n, sec)) => eprintln!(
+                    "goal {goal:e} fitted: {name} {n:.0} RHS evaluations, {:.2} us",
+                    sec * 1e6
+                ),
+                None => eprintln!("goal {goal:e} fitted: {name} has too few points near it"),
+            }
             if let Some(r) = met[k][0] {
                 eprintln!("goal {goal:e}: {name} needs rtol {r:e}");
                 at_goal.push((name, format!("error {goal:e} (rtol {r:e})"), r));

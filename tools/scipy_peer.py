@@ -32,12 +32,13 @@ from scipy.integrate import solve_ivp  # noqa: E402
 
 import reference_ref2002 as ref  # noqa: E402
 
-# Half decades (1 and 3 of each), as benches/hop_peers.rs, so that each solver's cost at a
-# given error is read at the loosest tolerance that reaches it, not up to a decade tighter
-# (the error is not monotone in rtol: the table takes the loosest from which on every tighter
-# one reaches the error).
-RTOLS = [1e-4, 3e-5, 1e-5, 3e-6, 1e-6, 3e-7, 1e-7, 3e-8, 1e-8, 3e-9, 1e-9, 3e-10, 1e-10,
-         3e-11, 1e-11, 3e-12, 1e-12]
+# Tenths of decades, 1e-4 … 1e-12 (81 tolerances, 10^(−4 − k/10) to three digits), as
+# benches/hop_peers.rs: each solver's cost at a given error is read from the points around it
+# (tools/peer_table.py: a least-squares line through them, or the loosest tolerance from which
+# on every tighter one reaches the error: the error is not monotone in rtol). Until 18 Dec a
+# ladder of half decades (1 and 3 of each), on which our Dopri5's rtol 3e-6 happened to land
+# at 6.8e-9 while 2.5e-6 lands at 1.5e-7: the threshold reading on it depended on the ladder.
+RTOLS = [float(f"{10 ** (-4 - k / 10):.2e}") for k in range(81)]
 METHODS = ["RK45", "DOP853", "LSODA"]
 
 
@@ -105,7 +106,7 @@ def main():
           f"{rhs_best * 1e6:.2f} us per call (best of 5 x 20000)")
     print("problem,method,rtol,error,nfev,seconds")
     for (problem, method, rtol), (err, nfev, sec) in best.items():
-        print(f"{problem},{method},{rtol:.0e},{err:.3e},{nfev},{sec:.4e}")
+        print(f"{problem},{method},{rtol:.2e},{err:.3e},{nfev},{sec:.4e}")
 
 
 OURS = ["dopri5", "dop853", "rodas", "auto"]
@@ -130,7 +131,7 @@ def work_precision(scipy_csv, peers_csv):
                     continue  # order 4: tens of thousands of steps, nothing to learn
                 repeat = 200 if m == "rodas" else 2000
                 out = subprocess.run([exe, "bench-problem", "--problem", problem,
-                                      "--integrator", m, "--rtol", f"{rtol:.0e}", "--repeat",
+                                      "--integrator", m, "--rtol", f"{rtol:.2e}", "--repeat",
                                       str(repeat), "--json"], check=True, capture_output=True,
                                      text=True).stdout
                 o = json.loads(out)
@@ -138,7 +139,7 @@ def work_precision(scipy_csv, peers_csv):
                     err = abs(o["event_time"] - te_ref) / te_ref
                 else:
                     err = max(abs(a - b) / abs(b) for a, b in zip(o["state"], y_ref))
-                rows.append(f"{problem},saltation {m},{rtol:.0e},{err:.3e},{o['rhs_evals']},"
+                rows.append(f"{problem},saltation {m},{rtol:.2e},{err:.3e},{o['rhs_evals']},"
                             f"{o['seconds_per_solve']:.3e}")
     load1 = os.getloadavg()
     with open(peers_csv) as f:
