@@ -919,8 +919,16 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                         |i| format!("[{:.3}, {:.3}]", i.lo, i.hi),
                     )
                 };
+                let sp = f.seeds_per_point;
+                let per_point = if sp.min == f.fit.seeds && sp.max == f.fit.seeds {
+                    String::new()
+                } else if sp.min == sp.max {
+                    format!("; {} with the statistic at each point", sp.min)
+                } else {
+                    format!("; {}–{} with the statistic at a point", sp.min, sp.max)
+                };
                 eprintln!(
-                    "saltation: {} = {:.4} D*^{:.3} T*^{:.3}; 95 % intervals a {}, b {}, c {} ({} points, {} seeds)",
+                    "saltation: {} = {:.4} D*^{:.3} T*^{:.3}; 95 % intervals a {}, b {}, c {} ({} points, {} seeds{per_point})",
                     f.statistic, f.fit.fit.a, f.fit.fit.b, f.fit.fit.c,
                     iv(f.fit.a), iv(f.fit.b), iv(f.fit.c), f.points_used, f.fit.seeds
                 );

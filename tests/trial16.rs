@@ -284,6 +284,21 @@ fn fit_points_used_is_the_points_fitted() {
     assert_eq!(row["fit"]["n"], 4);
     assert_eq!(row["points_used"], 4, "{row}");
     assert!(stderr(&o).contains("(4 points"), "{}", stderr(&o));
+    // Session 17: `seeds_per_point` is the fewest and most seeds that have the statistic at a
+    // used point, the same counts as points.csv's `.n` column of those points.
+    let ns: Vec<u64> = rows(&out.join("points.csv"))
+        .iter()
+        .filter(|p| !p["stats.sh_over_d.mean"].is_empty())
+        .map(|p| p["stats.sh_over_d.mean.n"].parse().unwrap())
+        .collect();
+    assert_eq!(ns.len(), 4);
+    let (lo, hi) = (*ns.iter().min().unwrap(), *ns.iter().max().unwrap());
+    assert_eq!(row["seeds_per_point"]["min"], lo, "{row}");
+    assert_eq!(row["seeds_per_point"]["max"], hi, "{row}");
+    if lo != hi {
+        let said = format!("{lo}–{hi} with the statistic at a point");
+        assert!(stderr(&o).contains(&said), "{}", stderr(&o));
+    }
 }
 
 /// The fit design and the β runaway design at 1 and 2 threads and over 3 shards. Expected

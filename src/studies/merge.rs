@@ -140,6 +140,19 @@ pub struct FitRow {
     /// Points used (a point with no seed that has the statistic, or with non-positive values,
     /// is left out).
     pub points_used: usize,
+    /// The fewest and most seeds that have the statistic at a point used: the fit's mean at a
+    /// point is over those, and a point backed by one seed widens the bootstrap intervals
+    /// (`fit.seeds` is the sweep's seeds, resampled jointly; trial 16).
+    pub seeds_per_point: SeedsPerPoint,
+}
+
+/// [`FitRow::seeds_per_point`]: `0, 0` when no point was used.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct SeedsPerPoint {
+    /// Fewest seeds with the statistic at a used point.
+    pub min: usize,
+    /// Most.
+    pub max: usize,
 }
 
 fn read_json(path: &Path) -> Result<Value, MergeError> {
@@ -531,6 +544,11 @@ pub fn merge(dir: &Path, fits: &[String], boot: &Bootstrap) -> Result<Merged, Me
             y.push(row);
         }
         let used = y.len();
+        let with = |r: &Vec<Option<f64>>| r.iter().flatten().count();
+        let seeds_per_point = SeedsPerPoint {
+            min: y.iter().map(with).min().unwrap_or(0),
+            max: y.iter().map(with).max().unwrap_or(0),
+        };
         let fit = bootstrap::power_law(&d, &t, &y, boot).map_err(|source| MergeError::Fit {
             what: stat.clone(),
             source,
@@ -539,6 +557,7 @@ pub fn merge(dir: &Path, fits: &[String], boot: &Bootstrap) -> Result<Merged, Me
             statistic: stat.clone(),
             fit,
             points_used: used,
+            seeds_per_point,
         });
     }
     if !fits.is_empty() {
