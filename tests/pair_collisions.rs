@@ -685,7 +685,10 @@ fn endless_collisions_stop_at_the_budget() {
             limit,
             t,
             no_exclusion,
+            touches,
         } => {
+            // The paper's response has no touches.
+            assert_eq!(*touches, 0);
             assert_eq!(*limit, 2000);
             assert!(*t > 0.0 && *t < 10.0);
             assert!(*no_exclusion);
@@ -817,4 +820,68 @@ fn share_of_beta_above_one_is_null_without_collisions() {
     // The independent view: collisions.csv has its header and no row.
     let rows = std::fs::read_to_string(out.join("collisions.csv")).unwrap();
     assert_eq!(rows.lines().count(), 1, "{rows}");
+}
+
+/// Twelve 43.5 µm grains released 1.2 D apart near the bed of a violent shallow flow (u* =
+/// 0.79 m/s, depth 2.2 mm; geometric bed and response, rodas at rtol 1e-3) fall into a lasting
+/// contact in which most contacts are *touches*: located where the pair is already moving
+/// apart along the line of centres, so the response changes nothing. They cost a collision's
+/// work, so the budget (`collision.max_collisions`) counts them, and the lasting-contact
+/// message counts a streak's collisions apart from its contacts. Until 18 Dec neither did: a
+/// budget of 5 000 "collisions" let one pair make 13 594 contacts, and the message said it
+/// "collided 13594 times" beside a run of 5 000 collisions. The independent view: the pair's
+/// contacts cannot exceed the run's, and the run's collisions plus touches are the budget.
+#[test]
+fn touches_count_in_the_budget_and_the_streak() {
+    let d = 4.35e-5;
+    let grains: String = (0..12)
+        .map(|i| {
+            format!(
+                "[[grains.release.grain]]\nt = 0.0\nx = {}\nheight = {}\n",
+                i as f64 * 1.2 * d,
+                0.6 + 0.3 * (i % 2) as f64
+            )
+        })
+        .collect();
+    let budget = 2000u64;
+    let text = format!(
+        "duration = 0.05\nseed = 3\n[flow]\nshear_velocity = 0.79\ndepth = 0.0022\n\
+         [grains]\ndiameter = {d}\n[grains.release]\nschedule = \"list\"\n{grains}\
+         [bed]\nmodel = \"geometric\"\n[collision]\nmodel = \"geometric\"\nmax_collisions = {budget}\n\
+         [integrator]\nmethod = \"rodas\"\nrtol = 1e-3\n"
+    );
+    let err = simulate_scene(&scene(&text)).unwrap_err();
+    let saltation::sim::SimError::LastingContact {
+        count,
+        collisions,
+        ref ended,
+        particle: None,
+        ..
+    } = err
+    else {
+        panic!("{err}");
+    };
+    assert!(u64::from(count) <= budget, "{err}");
+    assert!(collisions < count, "touches among the contacts: {err}");
+    let msg = err.to_string();
+    assert!(
+        msg.contains(&format!(
+            "met {count} times ({collisions} collisions, the others touches"
+        )),
+        "{msg}"
+    );
+    // "2000 grain-grain contacts resolved by t = … s (C collisions and T touches …)".
+    let numbers: Vec<u64> = ended
+        .split(|c: char| !c.is_ascii_digit())
+        .filter_map(|w| w.parse().ok())
+        .collect();
+    let head = format!("{budget} grain-grain contacts resolved by t = ");
+    assert!(ended.starts_with(&head), "{ended}");
+    let tail = &ended[ended.find(" s (").expect("the counts") + 4..];
+    let counts: Vec<u64> = tail
+        .split(|c: char| !c.is_ascii_digit())
+        .filter_map(|w| w.parse().ok())
+        .collect();
+    assert_eq!(counts[0] + counts[1], budget, "{ended} ({numbers:?})");
+    assert!(counts[0] >= u64::from(collisions), "{ended}");
 }

@@ -293,9 +293,11 @@ pub struct CollisionSection {
     /// has been positive) or `none` (only with `contact = "fixed_step"`: a pair still
     /// overlapping at the next check collides again).
     pub exclusion: Option<String>,
-    /// Most grain–grain collisions a run may resolve; past it the run stops with
-    /// [`crate::sim::SimError::CollisionBudget`] rather than run on without end (settled
-    /// grains with `exclusion = "none"` collide at every check). Default 10⁷
+    /// Most grain–grain contacts a run may resolve (its collisions, and the touches of pairs
+    /// already moving apart that the geometric response leaves alone: they cost a collision's
+    /// work); past it the run stops with [`crate::sim::SimError::CollisionBudget`] rather than
+    /// run on without end (settled grains with `exclusion = "none"` collide at every check; a
+    /// lasting contact chatters). Default 10⁷
     /// ([`super::DEFAULT_MAX_COLLISIONS`]). Range [1, 10⁹] ([`limits::MAX_COLLISIONS`]).
     pub max_collisions: Option<u64>,
 }

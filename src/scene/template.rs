@@ -65,7 +65,7 @@ model = "none"            # grain-grain collisions: none | paper (Eqs. 11-14, ra
 # angle = "sin2_cdf"      # Eq. 9 reading: sin2_cdf | sin2_density | uniform (paper model only)
 # contact = "located"     # located (in time) | fixed_step (overlap tested every check_interval)
 # check_interval = 1e-3   # s, fixed_step only
-# max_collisions = 10000000  # a run stops (with an error) past this many collisions
+# max_collisions = 10000000  # a run stops (with an error) past this many contacts (collisions and touches)
 # exclusion = "until_separated"  # until_separated | none (fixed_step only)
 
 [forces]

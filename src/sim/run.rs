@@ -66,13 +66,20 @@ pub enum SimError {
         /// Contact distance (D_a + D_b)/2 (m).
         contact: f64,
     },
-    /// The run resolved `collision.max_collisions` collisions and would resolve more.
-    #[error("{}", budget_message(*limit, *t, *no_exclusion))]
+    /// The run resolved `collision.max_collisions` contacts (collisions, and touches of pairs
+    /// already moving apart) and would resolve more.
+    #[error("{}", budget_message(*limit, *t, *touches, *no_exclusion))]
     CollisionBudget {
-        /// The budget (collisions).
+        /// The budget (contacts).
         limit: u64,
-        /// Time of the collision that would have exceeded it (s).
+        /// Time of the contact that would have exceeded it (s).
         t: f64,
+        /// Of the contacts resolved, the touches: contacts located where the pair was already
+        /// moving apart along the line of centres (the geometric response), which change no
+        /// velocity but cost a collision's work (both grains replayed and restarted). Until 18
+        /// Dec they were not counted, and a lasting contact's chatter of them ran on past the
+        /// budget (a streak of 151 114 contacts beside a budget of 100 000).
+        touches: u64,
         /// Whether the scene tests contacts at fixed steps without exclusion
         /// (`exclusion = "none"`), where settled grains collide at every check: the message
         /// names that cause only then (it named it for every scene, also one with located
@@ -99,14 +106,15 @@ pub enum SimError {
         limit: u32,
     },
     /// A grain ran out of steps, or the run out of its collision budget, while a pair was in
-    /// a long streak of collisions without being seen apart: a lasting contact (the flow
+    /// a long streak of contacts without being seen apart: a lasting contact (the flow
     /// pressing a light grain on a heavier one), which the model, having no resting contact
     /// between grains, resolves only as an endless chatter of collisions (trial 11: a 10 µm
     /// grain on a 0.5 m one, one collision every 6 ns from t = 0.1106 s until its 10⁸ steps
     /// were spent at 0.119 s; trial 14: with short windows, until the 10⁷ collisions of
     /// `collision.max_collisions`).
     #[error(
-        "{ended}, in a lasting contact: grains {a} and {b} collided {count} times from t = {t_first:e} to {t_last:e} s without coming apart, which the model cannot resolve (it has no resting contact between grains: docs/model.md §5.2); release the grains apart, or use collision.model = \"paper\""
+        "{ended}, in a lasting contact: grains {a} and {b} {} from t = {t_first:e} to {t_last:e} s without coming apart, which the model cannot resolve (it has no resting contact between grains: docs/model.md §5.2); release the grains apart, or use collision.model = \"paper\"",
+        streak_text(*count, *collisions)
     )]
     LastingContact {
         /// The pair's lower index.
@@ -120,8 +128,12 @@ pub enum SimError {
         t_first: f64,
         /// Its last (s).
         t_last: f64,
-        /// The pair's collisions in the streak.
+        /// The pair's contacts in the streak: its collisions and its touches (contacts where it
+        /// was already moving apart, which change no velocity).
         count: u32,
+        /// Of them, the collisions (until 18 Dec the message said "collided `count` times",
+        /// touches included: 151 114 beside a run's 100 000 collisions).
+        collisions: u32,
         /// What ended the run: "grain 1: step budget exhausted at t = … s after … steps", or
         /// "10000000 grain-grain collisions resolved by t = … s (collision.max_collisions)".
         ended: String,
@@ -132,14 +144,34 @@ pub enum SimError {
 }
 
 /// What a spent collision budget says first (also the start of a lasting contact's message
-/// when the budget ended the run).
-pub(crate) fn budget_head(limit: u64, t: f64) -> String {
-    format!("{limit} grain-grain collisions resolved by t = {t:e} s (collision.max_collisions)")
+/// when the budget ended the run): the contacts resolved, and of them the touches if any.
+pub(crate) fn budget_head(limit: u64, t: f64, touches: u64) -> String {
+    if touches == 0 {
+        format!("{limit} grain-grain collisions resolved by t = {t:e} s (collision.max_collisions)")
+    } else {
+        format!(
+            "{limit} grain-grain contacts resolved by t = {t:e} s ({} collisions and {touches} \
+             touches of pairs already moving apart; collision.max_collisions)",
+            limit - touches.min(limit)
+        )
+    }
+}
+
+/// A lasting contact's streak: "collided N times", or with touches among its contacts "met N
+/// times (C collisions, the others touches while already moving apart)".
+fn streak_text(count: u32, collisions: u32) -> String {
+    if collisions == count {
+        format!("collided {count} times")
+    } else {
+        format!(
+            "met {count} times ({collisions} collisions, the others touches while already moving apart)"
+        )
+    }
 }
 
 /// The message of [`SimError::CollisionBudget`].
-fn budget_message(limit: u64, t: f64, no_exclusion: bool) -> String {
-    let head = budget_head(limit, t);
+fn budget_message(limit: u64, t: f64, touches: u64, no_exclusion: bool) -> String {
+    let head = budget_head(limit, t, touches);
     if no_exclusion {
         format!(
             "{head}: pairs are colliding without end (settled grains with exclusion = \"none\" \

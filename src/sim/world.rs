@@ -122,6 +122,10 @@ struct World<'s, I: Integrator<GrainSystem>> {
     excluded: HashSet<(usize, usize)>,
     /// Each pair's [`Streak`] of collisions, while it lasts (pruned at each window's end).
     streaks: HashMap<(usize, usize), Streak>,
+    /// Touches resolved: contacts where the pair was already moving apart along the line of
+    /// centres (the geometric response leaves its velocities alone). Counted in the collision
+    /// budget, which bounds the work.
+    touches: u64,
     /// Each pair's latest contact time (fixed-step contacts: a pair collides at most once per
     /// check time).
     last_contact: HashMap<(usize, usize), f64>,
@@ -225,7 +229,10 @@ const SPARE_MEMORY: usize = 16;
 struct Streak {
     t_first: f64,
     t_last: f64,
+    /// Contacts: collisions and touches.
     count: u32,
+    /// Of them, collisions (the others changed no velocity).
+    collisions: u32,
 }
 
 /// What the box of a grain that one recorded step carries through a whole window needs, kept
@@ -312,6 +319,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             slots,
             excluded: HashSet::default(),
             streaks: HashMap::default(),
+            touches: 0,
             last_contact: HashMap::default(),
             collisions: Vec::new(),
             tally: CollisionTally::default(),
@@ -948,11 +956,14 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                 source,
             })?;
         }
-        let resolved = self.tally.count() + self.collisions.len() as u64;
+        // The budget bounds the work: touches cost a collision's (both grains replayed here and
+        // restarted), so they count too.
+        let resolved = self.tally.count() + self.collisions.len() as u64 + self.touches;
         if resolved >= self.cfg.max_collisions {
             return Err(SimError::CollisionBudget {
                 limit: self.cfg.max_collisions,
                 t: tc,
+                touches: self.touches,
                 no_exclusion: matches!(self.cfg.contact, ContactRule::FixedStep { .. })
                     && !self.cfg.exclude_until_separated,
             });
@@ -990,7 +1001,8 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                         for (g, y) in [(a, ya), (b, yb)] {
                             self.restart_at_contact(g, tc, &y)?;
                         }
-                        self.exclude(a, b, tc);
+                        self.touches += 1;
+                        self.exclude(a, b, tc, false);
                         return self.after_contact(a, b, tc, hi);
                     }
                 }
@@ -1065,28 +1077,27 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         for pair in lifted {
             self.excluded.remove(&pair);
         }
-        self.exclude(a, b, tc);
+        self.exclude(a, b, tc, true);
         self.after_contact(a, b, tc, hi)
     }
 
-    /// Excludes the pair `(a, b)` after its collision at `tc` until it separates, and counts
-    /// the collision in its [`Streak`].
-    fn exclude(&mut self, a: usize, b: usize, tc: f64) {
+    /// Excludes the pair `(a, b)` after its contact at `tc` (a collision, or a touch while
+    /// already moving apart) until it separates, and counts the contact in its [`Streak`].
+    fn exclude(&mut self, a: usize, b: usize, tc: f64, collided: bool) {
         self.excluded.insert((a, b));
-        let s = self.streaks.entry((a, b)).or_insert(Streak {
+        let fresh = Streak {
             t_first: tc,
             t_last: tc,
             count: 0,
-        });
+            collisions: 0,
+        };
+        let s = self.streaks.entry((a, b)).or_insert(fresh);
         if tc - s.t_last > STREAK_GAP {
-            *s = Streak {
-                t_first: tc,
-                t_last: tc,
-                count: 0,
-            };
+            *s = fresh;
         }
         s.t_last = tc;
         s.count += 1;
+        s.collisions += u32::from(collided);
     }
 
     /// A grain that ran out of steps while in a long streak of collisions with another
@@ -1113,8 +1124,9 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             SimError::CollisionBudget {
                 limit,
                 t,
+                touches,
                 no_exclusion: false,
-            } => (None, super::run::budget_head(*limit, *t)),
+            } => (None, super::run::budget_head(*limit, *t, *touches)),
             _ => return e,
         };
         // The longest streak (of the grain, if one ran out of steps), ties to the lowest pair
@@ -1134,6 +1146,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                 t_first: s.t_first,
                 t_last: s.t_last,
                 count: s.count,
+                collisions: s.collisions,
                 ended,
             },
             None => e,
