@@ -604,6 +604,29 @@ fn typed_field_error(
     let value = clip(text[start..end].trim(), super::error::MAX_ECHO_CHARS);
     let why = clip(&m.replace('\n', " "), MAX_PART_CHARS);
     if let Some((k, allowed)) = typed_key(&field) {
+        if allowed.starts_with("must be one of") {
+            // A choice: a string is echoed as every other choice key echoes it (quoted and
+            // escaped, `Quoted`), and the allowed names are the whole answer; another type
+            // says what it got. (Trial 17: `on_stop = 'papr'` echoed the file's raw text and
+            // the deserialiser's "(unknown variant `papr`, expected …)", unclipped, and
+            // `bed.model = 3` "(wanted string or table)".)
+            let raw = text[start..end].trim();
+            let given = toml::from_str::<toml::Table>(&format!("v = {raw}"))
+                .ok()
+                .and_then(|t| t.get("v").and_then(|v| v.as_str().map(str::to_string)));
+            return Some(match given {
+                Some(name) => SceneError::Invalid {
+                    field: k,
+                    value: super::error::Echo::echo(&super::error::Quoted(&name)),
+                    allowed,
+                },
+                None => SceneError::Invalid {
+                    field: k,
+                    allowed: format!("{allowed} (got {})", kind_of(&value)),
+                    value,
+                },
+            });
+        }
         return Some(SceneError::Invalid {
             field: k,
             value,
