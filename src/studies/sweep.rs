@@ -321,7 +321,10 @@ fn label_of(values: &[(String, toml::Value)]) -> String {
     values
         .iter()
         .map(|(k, v)| match v {
-            toml::Value::String(_) => format!("{k} = {v}"),
+            // Quoted and escaped as a scene's refusal echoes it (`Debug`: a newline as `\n`;
+            // TOML's own form wrote a multi-line string, its newlines then shown as spaces:
+            // trial 17).
+            toml::Value::String(s) => format!("{k} = {s:?}"),
             // A whole float keeps its point (trial 16: `grains.count = [6.0]` was labelled
             // `grains.count = 6` beside the scene's refusal of the float 6.0).
             toml::Value::Float(_) => {
