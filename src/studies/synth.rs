@@ -102,7 +102,7 @@ pub enum FromRunError {
         reason: String,
     },
     /// The run has no collision of two equal grains (the analysis needs equal grains).
-    #[error("{path}: no collision of two equal grains to film ({rows} rows, {unequal} of unequal masses); run a scene with `[collision] model = \"paper\"` and one grain size")]
+    #[error("{path}: {}", no_collisions_reason(*rows, *unequal))]
     NoCollisions {
         /// The file.
         path: String,
@@ -111,6 +111,17 @@ pub enum FromRunError {
         /// Rows of unequal masses (not filmed).
         unequal: usize,
     },
+}
+
+/// Why a run's collisions.csv gave no film: it has no row (the run resolved no collision:
+/// trial 17 was told to switch on a collision model and use one grain size, which its scene
+/// had), or only collisions of unequal grains.
+fn no_collisions_reason(rows: usize, unequal: usize) -> String {
+    if rows == 0 {
+        "the run resolved no grain–grain collision (no row): nothing to film; a longer run, or more grains released closer together, collides more".to_string()
+    } else {
+        format!("no collision of two equal grains to film ({rows} rows, {unequal} of unequal masses); run a scene with `[collision] model = \"paper\"` and one grain size")
+    }
 }
 
 /// One row of a run's `collisions.csv` (the columns [`from_run`] uses).
@@ -180,14 +191,13 @@ pub fn from_run(
         // message named the missing file, not the reason).
         return Err(FromRunError::Read {
             path: summary_path,
-            reason: format!(
-                "the run's scene has {}: it wrote no collisions.csv to film; run a scene with `[collision] model = \"paper\"`, more than one grain and one grain size",
-                if scene.collision.is_none() {
-                    "no collision model"
-                } else {
-                    "a single grain"
-                }
-            ),
+            reason: if scene.collision.is_none() {
+                "the run's scene has no collision model: it wrote no collisions.csv to film; run a scene with `[collision] model = \"paper\"`, more than one grain and one grain size".to_string()
+            } else {
+                // A single grain with a collision model writes a collisions.csv of its header
+                // only (trial 17: the message said it wrote none).
+                "the run's scene has a single grain: it has no grain–grain collision to film; run a scene with more than one grain of one size".to_string()
+            },
         });
     }
     let text = read("collisions.csv")?;
