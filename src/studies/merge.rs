@@ -91,6 +91,18 @@ pub enum MergeError {
         /// All runs.
         total: usize,
     },
+    /// `--fit` names a statistic that no point has a value of: it is `null` in every
+    /// successful run (e.g. `collisions.beta_gt_1_fraction` of runs that resolved no
+    /// collision). Until 18 Dec this said "a power-law fit needs at least 4 points …, got 0"
+    /// (trial 17).
+    #[error("--fit {what}: no point has a value of it (it is null in every successful run{why}); nothing to fit")]
+    NoValue {
+        /// The statistic.
+        what: String,
+        /// Why it must be null, where that is known (", every point's scene having a single
+        /// grain: no grain–grain collision").
+        why: String,
+    },
     /// A fit could not be made.
     #[error("--fit {what}")]
     Fit {
@@ -256,6 +268,20 @@ pub fn check_fits(sweep: &Sweep, fits: &[String]) -> Result<(), MergeError> {
     if let Some(f) = fits.iter().find(|f| !columns.contains(f)) {
         return Err(MergeError::UnknownStatistic(f.clone()));
     }
+    // A grain alone never collides: its share of collisions with β > 1 is null in every run
+    // (trial 17: the check said ok, and the merge after every run refused the fit).
+    let single = scenes
+        .iter()
+        .all(|f| f.clone().validate().is_ok_and(|s| s.count == 1));
+    if let Some(f) = fits
+        .iter()
+        .find(|f| single && f.as_str() == "collisions.beta_gt_1_fraction")
+    {
+        return Err(MergeError::NoValue {
+            what: f.clone(),
+            why: SINGLE_GRAIN.to_string(),
+        });
+    }
     if let Some(f) = fits.first() {
         let (d, t): (Vec<f64>, Vec<f64>) = design.into_iter().unzip();
         crate::analysis::fit_power_law(&d, &t, &vec![1.0; d.len()]).map_err(|source| {
@@ -267,6 +293,9 @@ pub fn check_fits(sweep: &Sweep, fits: &[String]) -> Result<(), MergeError> {
     }
     Ok(())
 }
+
+/// Why a statistic of collisions is null in every run of single-grain scenes.
+const SINGLE_GRAIN: &str = ", every point's scene having a single grain: no grain–grain collision";
 
 /// Merges the sweep in `dir`: writes `runs.csv`, `points.csv` and (with `fits`) `fits.json`
 /// into `dir` as one set.
@@ -521,6 +550,11 @@ pub fn merge(dir: &Path, fits: &[String], boot: &Bootstrap) -> Result<Merged, Me
             return Err(MergeError::UnknownStatistic(stat.clone()));
         }
         let (mut d, mut t, mut y) = (Vec::new(), Vec::new(), Vec::new());
+        // Whether any successful run has a value of the statistic (not null).
+        let has_value = by_point
+            .iter()
+            .flat_map(|prs| prs.iter())
+            .any(|r| value_of(r, stat).is_some());
         for prs in &by_point {
             let ok: Vec<&&Row> = prs.iter().filter(|r| r.stats.is_ok()).collect();
             let (Some(ds), Some(ts)) = (
@@ -544,6 +578,12 @@ pub fn merge(dir: &Path, fits: &[String], boot: &Bootstrap) -> Result<Merged, Me
             y.push(row);
         }
         let used = y.len();
+        if used == 0 && !has_value {
+            return Err(MergeError::NoValue {
+                what: stat.clone(),
+                why: String::new(),
+            });
+        }
         let with = |r: &Vec<Option<f64>>| r.iter().flatten().count();
         let seeds_per_point = SeedsPerPoint {
             min: y.iter().map(with).min().unwrap_or(0),
