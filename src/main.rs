@@ -1113,12 +1113,19 @@ fn below_threshold_note(scene: &saltation::scene::Scene) {
             (us / usc).powi(2) - 1.0
         );
     } else {
+        // One value when the grains below share it (trial 17: "0.1048–0.1048 m/s").
+        let (lo, hi) = (sig(lo, 4), sig(hi, 4));
+        let range = if below == 1 {
+            format!("its u*c {lo} m/s")
+        } else if lo == hi {
+            format!("their u*c {lo} m/s, each grain's own")
+        } else {
+            format!("their u*c {lo}–{hi} m/s, each grain's own")
+        };
         eprintln!(
-            "saltation: note: u* = {} m/s is below the critical shear velocity of {below} of the {} grains (their u*c {}–{} m/s, each grain's own): for those {what}",
+            "saltation: note: u* = {} m/s is below the critical shear velocity of {below} of the {} grains ({range}): for those {what}",
             sig(us, 4),
             scene.count,
-            sig(lo, 4),
-            sig(hi, 4)
         );
     }
 }
