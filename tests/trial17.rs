@@ -619,6 +619,64 @@ fn a_sweep_label_shows_a_string_with_a_newline_as_given() {
     );
 }
 
+/// Done: `bed.model = 3`, `bed.on_stop = true` against `collision.model = 3`. Expected (the
+/// other choice keys: "must be one of none, paper, geometric (got an integer)"). Seen: "must
+/// be one of stochastic, geometric (wanted string or table)": a table is not allowed either.
+#[test]
+#[ignore = "trial 17: a wrong-typed bed.model/bed.on_stop says '(wanted string or table)', not what it got"]
+fn bed_choice_keys_of_a_wrong_type_say_what_they_got() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("o");
+    let mut seen = Vec::new();
+    for (sec, body, want) in [
+        ("collision", "model = 3", "must be one of none, paper, geometric (got an integer)"),
+        ("bed", "model = 3", "must be one of stochastic, geometric (got an integer)"),
+        ("bed", "on_stop = true", "must be one of relaunch, rest (got a boolean)"),
+    ] {
+        let text = format!("duration = 0.1\n[flow]\nshear_velocity = 0.0429\ndepth = 0.05\n[{sec}]\n{body}\n");
+        let p = write(tmp.path(), "t.toml", &text);
+        let e = refused(&saltation(&["run", s(&p), "--out", s(&out)]));
+        if !e.trim_end().ends_with(want) {
+            seen.push(e);
+        }
+    }
+    assert!(seen.is_empty(), "{}", seen.join(""));
+}
+
+/// Done: `synth-collisions --from-run DIR` of two runs with `collision.model = "paper"` that
+/// resolved no collision: one grain (its DIR holds a header-only collisions.csv) and the
+/// 30-grain scene cut to 3 grains × 0.12 s. Expected (README: "`synth-collisions --from-run
+/// DIR` films a simulated run's collisions"; trial 13: "films of a run without collisions say
+/// why"): a refusal that says the run resolved no collision. Seen: "the run's scene has a
+/// single grain: it wrote no collisions.csv to film" (it wrote one) and "no collision of two
+/// equal grains to film (0 rows, 0 of unequal masses); run a scene with `[collision] model =
+/// "paper"` and one grain size" (the scene has both).
+#[test]
+#[ignore = "trial 17: synth-collisions --from-run of a colliding run with no collision gives a wrong reason"]
+fn films_of_a_colliding_run_with_no_collision_say_so() {
+    let tmp = tempfile::tempdir().unwrap();
+    let one = write(tmp.path(), "one.toml", ONE_COLLIDING);
+    let o1 = tmp.path().join("o1");
+    ok(&saltation(&["run", s(&one), "--out", s(&o1)]));
+    assert!(o1.join("collisions.csv").is_file());
+    let text = std::fs::read_to_string(root().join("scenes/paper-multi.toml"))
+        .unwrap()
+        .replace("duration = 10.0", "duration = 0.12")
+        .replace("count = 30", "count = 3");
+    let three = write(tmp.path(), "three.toml", &text);
+    let o3 = tmp.path().join("o3");
+    ok(&saltation(&["run", s(&three), "--out", s(&o3)]));
+    assert_eq!(summary(&o3)["collisions"]["count"], 0);
+    let mut seen = Vec::new();
+    for o in [&o1, &o3] {
+        let e = refused(&saltation(&["synth-collisions", "--from-run", s(o)]));
+        if e.contains("wrote no collisions.csv") || e.contains("run a scene with `[collision] model = \"paper\"`") {
+            seen.push(e);
+        }
+    }
+    assert!(seen.is_empty(), "{}", seen.join(""));
+}
+
 // ------------------------------------------------------------------------------------------
 // 4. Permissions of a replaced directory; the below-threshold note
 // ------------------------------------------------------------------------------------------
@@ -841,6 +899,16 @@ fn check_run(out: &Path, d: f64, rtol: Option<f64>, collide: bool) -> Vec<String
             let share = col.iter().filter(|r| f(r, "beta") > 1.0).count() as f64 / col.len() as f64;
             if frac.as_f64() != Some(share) {
                 p.push(format!("beta_gt_1_fraction {frac} vs {share}"));
+            }
+        }
+        for h in &hops {
+            let (t0, t1) = (f(h, "t_takeoff"), f(h, "t_impact"));
+            let mine = col
+                .iter()
+                .filter(|c| (c["a"] == h["particle"] || c["b"] == h["particle"]) && f(c, "t") >= t0 && f(c, "t") <= t1)
+                .count();
+            if h["pair_collisions"] != mine.to_string() {
+                p.push(format!("pair_collisions {} vs {mine} rows at {}/{}", h["pair_collisions"], h["particle"], h["hop"]));
             }
         }
         let pairs: u64 = hops.iter().map(|h| h["pair_collisions"].parse::<u64>().unwrap()).sum();
