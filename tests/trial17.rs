@@ -677,6 +677,34 @@ fn films_of_a_colliding_run_with_no_collision_say_so() {
     assert!(seen.is_empty(), "{}", seen.join(""));
 }
 
+/// Done: a 2 cm grain released 2 D above the crests in 6 cm of water (`height = 2.0`, and the
+/// paper schedule's `heights = [0.5, 2.0, 3.5]`). Expected (README: "one line naming the field,
+/// its value and what is allowed"; the allowed bound in the digits the scene would write,
+/// (0.06 − 0.004 − 0.02)/0.02 = 1.8). Seen: "height < 1.7999999999999998 (in D = 0.02 m)".
+#[test]
+#[ignore = "trial 17: the release-height refusal prints its bound with float noise (1.7999999999999998)"]
+fn the_release_height_bound_is_printed_cleanly() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("o");
+    for rel in [
+        "height = 2.0\n",
+        "schedule = \"paper\"\nheights = [0.5, 2.0, 3.5]\n",
+    ] {
+        let count = if rel.contains("paper") { 3 } else { 1 };
+        let p = write(
+            tmp.path(),
+            "rh.toml",
+            &format!(
+                "duration = 0.1\n[flow]\nshear_velocity = 0.1\ndepth = 0.06\n[grains]\n\
+                 diameter = 0.02\ndensity = 2650.0\ncount = {count}\n[grains.release]\n{rel}"
+            ),
+        );
+        let e = refused(&saltation(&["run", s(&p), "--out", s(&out)]));
+        assert!(e.contains("must be below the water surface"), "{e}");
+        assert!(e.contains("height < 1.8 (in D = 0.02 m)"), "{e}");
+    }
+}
+
 // ------------------------------------------------------------------------------------------
 // 4. Permissions of a replaced directory; the below-threshold note
 // ------------------------------------------------------------------------------------------
