@@ -466,6 +466,42 @@ fn merge_leaves_null_fraction_runs_out_of_its_mean() {
     assert!(some_null_some_not, "the design must mix null and non-null runs in a point");
 }
 
+/// Done: a sweep of one grain with `collision.model = "paper"` (so `collisions.*` are columns
+/// of runs.csv, and `beta_gt_1_fraction` is `null` in every run) over 2 sizes × 2 T* × 4 seeds;
+/// `merge DIR --check SWEEP --fit collisions.beta_gt_1_fraction` before, `merge DIR --fit …`
+/// after. Expected (README, Slurm: the check tests "each `--fit` against the statistics the
+/// sweep's runs will have and the points' D* and T* against what a fit needs ... before
+/// queueing anything"): the check and the merge agree (both refuse, or both go through).
+/// Seen: the check says "ok: merge options for sw.toml (1 fits, 2000 resamples)"; the merge
+/// after the sweep refuses "a power-law fit needs at least 4 points (3 coefficients + 1), got
+/// 0" and writes neither runs.csv nor points.csv.
+#[test]
+#[ignore = "trial 17: merge --check accepts --fit collisions.beta_gt_1_fraction on single-grain runs; merge then fails, writing nothing"]
+fn merge_check_and_merge_agree_on_a_fit_of_an_always_null_statistic() {
+    let tmp = tempfile::tempdir().unwrap();
+    let one = write(tmp.path(), "one.toml", ONE_COLLIDING);
+    let sw = write(
+        tmp.path(),
+        "sw.toml",
+        &format!(
+            "base = \"{}\"\nseeds = 4\n[axes]\n\"grains.diameter\" = [0.004, 0.006]\nt_star = [2, 8]\n",
+            s(&one)
+        ),
+    );
+    let out = tmp.path().join("out");
+    let fit = "collisions.beta_gt_1_fraction";
+    let check = saltation(&["merge", s(&out), "--check", s(&sw), "--fit", fit]);
+    ok(&saltation(&["sweep", s(&sw), "--out", s(&out)]));
+    let merged = saltation(&["merge", s(&out), "--fit", fit]);
+    assert_eq!(
+        check.status.success(),
+        merged.status.success(),
+        "check: {} merge: {}",
+        stderr(&check),
+        stderr(&merged)
+    );
+}
+
 /// Done: `reproduce --quick --out DIR`. Expected (README, the same line; commit f5e906a: "only
 /// the single-grain runs' beta_gt_1_fraction (now null)"): every single-grain run's
 /// `beta_gt_1_fraction` `null` in report.json, every multi run's a share in (0, 1); the
