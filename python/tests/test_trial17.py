@@ -107,6 +107,32 @@ def test_sweep_and_merge_in_python_leave_null_runs_out(tmp_path):
     assert abs(float(pt[key]) - sum(have) / len(have)) < 1e-15
 
 
+@pytest.mark.parametrize("text", [ONE, PAPER.replace("duration = 10.0", "duration = 1.0")
+                                  .replace('model = "paper"', 'model = "geometric"')])
+def test_tables_equal_the_command_lines_files(cli, tmp_path, dicts, text):
+    """Done: one colliding-on grain (no collision) and the 30-grain scene with geometric
+    collisions for 1 s, through `saltation.run` and `saltation run`. Expected (README "Python":
+    "For the same scene and seed the tables equal `saltation run`'s CSV files value for
+    value"). Seen: equal, column for column (the geometric model's `Phi` NaN in both)."""
+    r = saltation.run(saltation.Scene.from_toml(text))
+    p = tmp_path / "s.toml"
+    p.write_text(text)
+    out = tmp_path / "o"
+    subprocess.run([str(cli), "run", str(p), "--out", str(out)], check=True, capture_output=True)
+    for name, table in [("hops", r.hops), ("collisions", r.collisions)]:
+        rows = list(csv.DictReader(open(out / f"{name}.csv")))
+        assert list(table.keys()) == list(csv.DictReader(open(out / f"{name}.csv")).fieldnames)
+        for c, v in table.items():
+            assert len(v) == len(rows), (name, c)
+            for a, b in zip(v, (row[c] for row in rows)):
+                if b in ("true", "false"):
+                    assert bool(a) == (b == "true")
+                elif b.lower() == "nan":
+                    assert np.isnan(a)
+                else:
+                    assert float(a) == float(b), (name, c, a, b)
+
+
 @pytest.mark.parametrize("key", ["collision.model", "forces.drag", "integrator.method",
                                  "flow.surface", "grains.release.schedule"])
 @pytest.mark.parametrize("value,echo", [("papr", '"papr"'), ("pa\npr", '"pa\\npr"'),
