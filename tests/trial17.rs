@@ -11,20 +11,38 @@
 //! `#[ignore = "trial 17: ..."]` (it fails on today's product); the others check what held up.
 //!
 //! Findings:
+//! - `merge DIR --check SWEEP --fit collisions.beta_gt_1_fraction` says "ok" for a sweep of
+//!   single-grain scenes with collisions on, whose runs all have `null` there; `merge --fit`
+//!   after the sweep refuses ("a power-law fit needs at least 4 points (3 coefficients + 1),
+//!   got 0") and writes neither runs.csv nor points.csv (README, Slurm: the check tests "each
+//!   `--fit` against the statistics the sweep's runs will have ... before queueing anything");
 //! - `bed.model` and `bed.on_stop` refuse a misspelt choice unlike the twelve other choice keys
 //!   (`collision.model`, `forces.drag`, …): the value is echoed as the file's raw text, not
 //!   quoted and escaped (`on_stop = 'papr'` → `= 'papr'`; a multi-line `"""pa⏎pr"""` →
 //!   `= """pa pr"""`, the newline shown as a space: a value nobody wrote; `"h\u00e9llo"` →
 //!   `"h\u00e9llo"` where the others show `"héllo"`), and the line carries the deserialiser's
 //!   parenthesis `(unknown variant `papr`, expected `relaunch` or `rest`)`, which repeats the
-//!   value unclipped: a 500-character value gives a 537-character line with 424 of its
-//!   characters, against ≤ 200 for the other keys (commit 0dbe4ea: "Every 'must be one of'
-//!   refusal of a string value now echoes it through Quoted: Debug-escaped, and a value past
-//!   the echo limit keeps its opening quote and ends in …");
+//!   value unclipped (a raw tab included): a 500-character value gives a 537-character line
+//!   with 424 of its characters, against ≤ 200 for the other keys (commit 0dbe4ea: "Every 'must
+//!   be one of' refusal of a string value now echoes it through Quoted: Debug-escaped, and a
+//!   value past the echo limit keeps its opening quote and ends in …"); a wrong type there
+//!   (`bed.model = 3`) says "(wanted string or table)" where `collision.model = 3` says "(got
+//!   an integer)";
 //! - a sweep point's label shows a string axis value holding a newline as `""" pa pr"""` (the
 //!   TOML multi-line form with its newlines turned into spaces): ``sweep point 0
 //!   (collision.model = """ pa pr"""): scene field `collision.model` = "pa\npr": …`` — the label
-//!   and the field's echo disagree, and the label's value is not the one given.
+//!   and the field's echo disagree, and the label's value is not the one given;
+//! - `synth-collisions --from-run DIR` of a run with collisions on that resolved none gives a
+//!   wrong reason: one grain → "the run's scene has a single grain: it wrote no collisions.csv
+//!   to film" (DIR holds a header-only collisions.csv); three grains → "no collision of two
+//!   equal grains to film (0 rows, 0 of unequal masses); run a scene with `[collision] model =
+//!   "paper"` and one grain size" (the scene has both);
+//! - the release-height refusal prints its bound with float noise: ``scene field
+//!   `grains.release.height` = 2: ... must be below the water surface (flow.depth = 0.06 m):
+//!   height < 1.7999999999999998 (in D = 0.02 m)`` (also for `heights`);
+//! - the below-threshold note of one grain among several prints a degenerate range: "below the
+//!   critical shear velocity of 1 of the 2 grains (their u*c 0.1048–0.1048 m/s, each grain's
+//!   own)".
 //!
 //! What held up: `python3 tools/peer_table.py figures/work_precision_peers.csv` and `--rule
 //! threshold` print the README's two tables row for row; every cell of both equals an
@@ -795,6 +813,30 @@ fn the_below_threshold_note_prints_four_significant_digits() {
         assert!(e.contains(want), "{e}");
         assert!(e.lines().next().unwrap().starts_with("saltation: note: "));
     }
+}
+
+/// Done: two listed grains in u* = 0.02 m/s, a 6 mm grain of s = 1.08 (u*c 0.014 m/s: moves)
+/// and a 12.3 mm grain of s = 2.65 (u*c 0.1048 m/s: below). Expected (README: the note "judges
+/// each grain by its own size"; commit db9f206: 4 significant digits): the one grain's u*c,
+/// 0.1048 m/s. Seen: "below the critical shear velocity of 1 of the 2 grains (their u*c
+/// 0.1048–0.1048 m/s, each grain's own)": a range of one value.
+#[test]
+#[ignore = "trial 17: the below-threshold note of one grain among several prints a range 0.1048–0.1048"]
+fn the_note_for_one_grain_below_prints_its_value_not_a_range() {
+    let tmp = tempfile::tempdir().unwrap();
+    let p = write(
+        tmp.path(),
+        "mix.toml",
+        "duration = 0.05\n[flow]\nshear_velocity = 0.02\ndepth = 0.05\n[grains]\ndiameter = 0.006\n\
+         density = 1080.0\n[grains.release]\nschedule = \"list\"\n[[grains.release.grain]]\nt = 0.0\n\
+         x = 0.0\nheight = 0.5\n[[grains.release.grain]]\nt = 0.0\nx = 0.1\nheight = 0.5\n\
+         diameter = 0.0123456\ndensity = 2650.0\n",
+    );
+    let o = saltation(&["run", s(&p), "--out", s(&tmp.path().join("o"))]);
+    ok(&o);
+    let e = stderr(&o);
+    assert!(e.contains("1 of the 2 grains"), "{e}");
+    assert!(e.contains("0.1048 m/s") && !e.contains("0.1048–0.1048"), "{e}");
 }
 
 // ------------------------------------------------------------------------------------------
