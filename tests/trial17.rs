@@ -1130,18 +1130,21 @@ fn files_bytes(dir: &Path) -> Vec<(String, Vec<u8>)> {
         .collect()
 }
 
-/// Done: the 30-grain scene for 3 s with trajectories every 0.2 ms, run once (seed 1), then
-/// again into the same `--out` with seed 7, killed with SIGKILL or SIGINT after 0.4 s.
-/// Expected (README: "A failed or interrupted run (Ctrl-C or SIGTERM: exit status 130) leaves
-/// `DIR` as it was"; "A process killed with SIGKILL can leave a hidden staging folder ... the
-/// next run into the same `DIR` removes it"): the first set byte for byte, exit 130 for SIGINT,
-/// at most a hidden staging directory for SIGKILL, gone after the next run. Seen: so.
+/// Done: the 30-grain scene for 10 s with trajectories every 0.2 ms (about 140 MB), run once
+/// (seed 1), then again into the same `--out` with seed 7, killed with SIGKILL or SIGINT 5, 60
+/// or 200 ms after its hidden staging directory appears (mid-write). Expected (README: "A
+/// failed or interrupted run (Ctrl-C or SIGTERM: exit status 130) leaves `DIR` as it was"; "A
+/// process killed with SIGKILL can leave a hidden staging folder ... the next run into the
+/// same `DIR` removes it (killed in the instant its new set is swapped in, it leaves the
+/// previous set hidden beside `DIR`, and the next run puts it back first)"): a killed run
+/// leaves the first set byte for byte (SIGINT: exit 130, nothing beside; SIGKILL: at most a
+/// hidden staging directory, or the swap's hidden old set), a run that finished first leaves
+/// the new set whole; the next run leaves nothing beside. Seen: so.
 #[test]
 fn a_run_killed_mid_write_leaves_the_previous_set() {
     let tmp = tempfile::tempdir().unwrap();
     let text = std::fs::read_to_string(root().join("scenes/paper-multi.toml"))
         .unwrap()
-        .replace("duration = 10.0", "duration = 3.0")
         + "\n[output]\ntrajectories = true\ndt_out = 2e-4\n";
     let sc = write(tmp.path(), "pm.toml", &text);
     let par = tmp.path().join("p");
@@ -1149,30 +1152,56 @@ fn a_run_killed_mid_write_leaves_the_previous_set() {
     let out = par.join("k");
     ok(&saltation(&["run", s(&sc), "--out", s(&out)]));
     let before = files_bytes(&out);
-    let sum_before = summary(&out)["seed"].clone();
+    let mut killed = BTreeMap::new();
     for sig in ["KILL", "INT"] {
-        let child = bin()
-            .args(["run", s(&sc), "--seed", "7", "--out", s(&out)])
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap();
-        std::thread::sleep(Duration::from_millis(400));
-        let st = Command::new("kill").args([&format!("-{sig}"), &child.id().to_string()]).status().unwrap();
-        assert!(st.success());
-        let out_status = child.wait_with_output().unwrap().status;
-        if sig == "INT" {
-            assert_eq!(out_status.code(), Some(130));
+        for delay in [5u64, 60, 200] {
+            let mut child = bin()
+                .args(["run", s(&sc), "--seed", "7", "--out", s(&out)])
+                .stderr(Stdio::null())
+                .spawn()
+                .unwrap();
+            let t0 = Instant::now();
+            while !hidden_beside(&out).iter().any(|n| n.contains("staging"))
+                && child.try_wait().unwrap().is_none()
+                && t0.elapsed() < Duration::from_secs(30)
+            {
+                std::thread::sleep(Duration::from_millis(1));
+            }
+            std::thread::sleep(Duration::from_millis(delay));
+            let _ = Command::new("kill").args([&format!("-{sig}"), &child.id().to_string()]).status();
+            let st = child.wait().unwrap();
+            let hidden = hidden_beside(&out);
+            if st.success() {
+                // finished before the signal: the new set, whole
+                assert_eq!(summary(&out)["seed"], 7);
+                assert!(hidden.is_empty(), "{hidden:?}");
+            } else {
+                *killed.entry(sig).or_insert(0) += 1;
+                if sig == "INT" {
+                    assert_eq!(st.code(), Some(130));
+                    assert!(hidden.is_empty(), "{hidden:?}");
+                    assert!(files_bytes(&out) == before, "INT after {delay} ms: the set changed");
+                } else {
+                    assert!(hidden.iter().all(|n| n.starts_with(".k.saltation-staging.")
+                        || n.starts_with(".k.saltation-old.")), "{hidden:?}");
+                    let old_aside = hidden.iter().any(|n| n.starts_with(".k.saltation-old."));
+                    if !old_aside {
+                        assert!(files_bytes(&out) == before, "KILL after {delay} ms: the set changed");
+                    } else if out.exists() {
+                        // killed while the old set was being removed: the new set is whole
+                        assert_eq!(summary(&out)["seed"], 7);
+                    }
+                }
+            }
+            // back to the first set for the next round; nothing left beside
+            ok(&saltation(&["run", s(&sc), "--out", s(&out)]));
             assert!(hidden_beside(&out).is_empty(), "{:?}", hidden_beside(&out));
-        } else {
-            assert!(hidden_beside(&out).iter().all(|n| n.starts_with(".k.saltation-staging.")));
+            assert!(files_bytes(&out) == before);
         }
-        assert!(files_bytes(&out) == before, "{sig}: the previous set changed");
-        assert_eq!(summary(&out)["seed"], sum_before);
     }
-    let one = write(tmp.path(), "one.toml", ONE_COLLIDING);
-    ok(&saltation(&["run", s(&one), "--out", s(&out)]));
-    assert!(hidden_beside(&out).is_empty(), "{:?}", hidden_beside(&out));
-    assert_eq!(names(&out), ["collisions.csv", "hops.csv", "summary.json"]);
+    eprintln!("killed mid-write: {killed:?} of 3 each");
+    assert!(killed.get("KILL").copied().unwrap_or(0) >= 1 && killed.get("INT").copied().unwrap_or(0) >= 1,
+        "no run was caught mid-write: {killed:?}");
 }
 
 /// Done: `run --out X` with X a file, a path under a file, a directory holding `notes.txt`,
