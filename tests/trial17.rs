@@ -1042,7 +1042,8 @@ fn check_run(out: &Path, d: f64, rtol: Option<f64>, collide: bool) -> Vec<String
             .push((f(r, "t"), f(r, "z"), f(r, "w")));
     }
     let crest = 0.2 * d;
-    let slack = rtol.map_or(1e-3 * d, |r| 2.0 * r * 1e-3);
+    // (a grain released on the crests starts 1e-9 D above them, with SH = 0)
+    let slack = rtol.map_or(1e-3 * d, |r| 2.0 * r * 1e-3) + 1e-8 * d;
     for h in &hops {
         let (t0, t1, sh) = (f(h, "t_takeoff"), f(h, "t_impact"), f(h, "sh"));
         let Some(mine) = by.get(&h["particle"].parse().unwrap()) else {
