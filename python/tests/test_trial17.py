@@ -187,3 +187,14 @@ def test_bed_choice_errors_echo_the_value_as_the_others_do():
     with pytest.raises(saltation.SceneError) as e:
         saltation.run(base.with_({"bed.model": "papr"}))
     assert (e.value.value, e.value.allowed) == ('"papr"', "must be one of stochastic, geometric")
+
+
+def test_the_readme_snippet_prints_what_it_says():
+    """Done: README "Python"'s snippet without pandas. Expected: a finite mean SH/D and the
+    comment's "bed.friction -1 must be in [0, 10]". Seen: so."""
+    scene = saltation.Scene.from_toml(str(ROOT / "scenes/C-3.toml")).with_({"grains.diameter": 0.004})
+    run = saltation.run(scene, seed=2)
+    assert np.isfinite(run.summary["stats"]["sh_over_d"]["mean"])
+    with pytest.raises(saltation.SceneError) as e:
+        saltation.run(scene.with_({"bed.friction": -1.0}))
+    assert f"{e.value.field} {e.value.value} {e.value.allowed}" == "bed.friction -1 must be in [0, 10]"
