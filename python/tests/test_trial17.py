@@ -10,7 +10,9 @@ Findings:
 - a run with no hop (or no collision) returns `hops` (`collisions`) as a dict of empty arrays
   that are all int64, the flags `counted`, `relaunched`, `cut` and the numbers `sh`, `t`,
   `beta` included (python/README.md: "dicts of numpy arrays (integers int64, numbers float64,
-  flags bool)"); with hops, `sh` is float64 and `counted` bool;
+  flags bool)"); with hops, `sh` is float64 and `counted` bool. With pandas the README's own
+  `hops[hops.counted][["t_takeoff", "sh", "sl", "sv"]]` then raises KeyError on a run with no
+  hop (an int64 `counted` selects columns, not rows);
 - `with_({"bed.on_stop": "pa\\npr"})` raises a SceneError whose `.value` is `'""" pa pr"""'`
   (the scene's TOML rendering with its newlines as spaces: not the value given), where
   `collision.model` with the same string gives `.value` `'"pa\\npr"'`; and `.allowed` carries
@@ -198,3 +200,19 @@ def test_the_readme_snippet_prints_what_it_says():
     with pytest.raises(saltation.SceneError) as e:
         saltation.run(scene.with_({"bed.friction": -1.0}))
     assert f"{e.value.field} {e.value.value} {e.value.allowed}" == "bed.friction -1 must be in [0, 10]"
+
+
+@pytest.mark.xfail(strict=True, reason="trial 17: the README's hops[hops.counted][[...]] raises "
+                   "KeyError on a run with no hop (empty int64 `counted`)")
+def test_the_readme_selection_of_counted_hops_works_on_a_run_with_no_hop():
+    """Done: README "Python"'s `hops[hops.counted][["t_takeoff", "sh", "sl", "sv"]].describe()`
+    with pandas, on a run with no hop (u* = 1e-3 m/s, below the threshold, 0.05 s; README: such
+    a flow "runs"). Expected: an empty selection. Seen: KeyError "None of [Index(['t_takeoff',
+    'sh', 'sl', 'sv'] ...)] are in the [columns]": the empty `counted` column is int64, so
+    `hops[hops.counted]` selects columns, not rows."""
+    pd = pytest.importorskip("pandas")
+    sc = saltation.Scene.from_toml(ONE).with_({"flow.shear_velocity": 1e-3, "duration": 0.05})
+    hops = saltation.run(sc).hops
+    assert isinstance(hops, pd.DataFrame)
+    sel = hops[hops.counted][["t_takeoff", "sh", "sl", "sv"]]
+    assert len(sel) == 0
