@@ -16,6 +16,11 @@
 //!   after the sweep refuses ("a power-law fit needs at least 4 points (3 coefficients + 1),
 //!   got 0") and writes neither runs.csv nor points.csv (README, Slurm: the check tests "each
 //!   `--fit` against the statistics the sweep's runs will have ... before queueing anything");
+//! - a replaced output directory keeps its mode but not its group: `chgrp users od; chmod 750
+//!   od; saltation run … --out od` leaves od 750 with the user's primary group (root here;
+//!   `nogroup` for `nobody` with `users` as a supplementary group), so the group that could
+//!   read the results no longer can (commit 82df249: "A replaced output directory keeps its
+//!   permissions");
 //! - `bed.model` and `bed.on_stop` refuse a misspelt choice unlike the twelve other choice keys
 //!   (`collision.model`, `forces.drag`, …): the value is echoed as the file's raw text, not
 //!   quoted and escaped (`on_stop = 'papr'` → `= 'papr'`; a multi-line `"""pa⏎pr"""` →
@@ -787,6 +792,37 @@ fn a_replaced_output_directory_keeps_its_mode_and_leaves_nothing_beside() {
         }
         std::fs::set_permissions(&od, std::fs::Permissions::from_mode(0o755)).unwrap();
     }
+}
+
+/// Done: an output directory given another group than the user's own (`chgrp users od`, as
+/// on a shared project directory) and mode 750, then `run … --out od`. Expected (commit
+/// 82df249: "A replaced output directory keeps its permissions"; the brief's reading: `chmod
+/// 750 out` stays 750, for the same people): the group kept with the mode, so the group's
+/// members can still read it. Seen: mode 750 kept, group replaced by the user's primary group
+/// (users → root here; users → nogroup for `nobody` with `users` as a supplementary group):
+/// the group that could read the results no longer can. Skipped where the user cannot chgrp.
+#[test]
+#[ignore = "trial 17: a replaced output directory keeps its mode but not its group"]
+fn a_replaced_output_directory_keeps_its_group() {
+    use std::os::unix::fs::MetadataExt;
+    let tmp = tempfile::tempdir().unwrap();
+    let one = write(tmp.path(), "one.toml", ONE_COLLIDING);
+    let od = tmp.path().join("od");
+    std::fs::create_dir(&od).unwrap();
+    let mine = std::fs::metadata(&od).unwrap().gid();
+    let other = [100u32, 1, 2, 4, 10, 1000].into_iter().find(|&g| {
+        g != mine && std::os::unix::fs::chown(&od, None, Some(g)).is_ok()
+    });
+    let Some(g) = other else {
+        eprintln!("cannot give od another group: skipped");
+        return;
+    };
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::set_permissions(&od, std::fs::Permissions::from_mode(0o750)).unwrap();
+    ok(&saltation(&["run", s(&one), "--out", s(&od)]));
+    let m = std::fs::metadata(&od).unwrap();
+    assert_eq!(m.permissions().mode() & 0o7777, 0o750);
+    assert_eq!(m.gid(), g, "group {g} became {}", m.gid());
 }
 
 /// Done: flows below the threshold, u* = 1e-7, 1.234567e-7 m/s and 0.001 m/s with u*c =
