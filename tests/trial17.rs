@@ -56,13 +56,17 @@
 //! which every tighter one reaches the goal), and the ratios the README quotes (1.25 ×, 1.34 ×,
 //! 204 ×, 180 ×; threshold 165 ×, 188 ×) follow from them; the README's non-monotone errors
 //! (6.8e-9 at rtol 3e-6, 1.5e-7 at 2.5e-6, 3.6e-8 at 1.5e-6) are what `bench-problem` gives;
+//! `accuracy`'s work_precision.csv equals the committed one in every column but the time;
+//! the t-star sweep is 24 runs and merges with two fits over 6 points;
 //! C-3 gives 23 hops, the template runs, `numbers --json` has its fields; the flag refusals
 //! the README quotes. `beta_gt_1_fraction` is `null` with collisions on and none resolved, and
 //! the share of `collisions.csv` rows with β > 1 otherwise; `merge` leaves the null runs out of
 //! the mean and its `.n`; `reproduce --quick`'s single-grain runs say `null`. Every choice key
 //! but the two bed ones echoes quoted, escaped, one line, bounded. A 750, 700, 2750 or 555
 //! output directory keeps its mode and nothing is left beside it. The below-threshold note
-//! prints `1e-7`, `1.235e-7`, `0.001235`. Random valid scenes (tiny to 0.5 m grains, T* from
+//! prints `1e-7`, `1.235e-7`, `0.001235`. (Also seen by hand, not in a test: a 555 or 750
+//! directory of a non-root user keeps its mode, a read-only file inside it is replaced;
+//! `calibrate --out` and `reproduce --out` keep a 750 directory's mode.) Random valid scenes (tiny to 0.5 m grains, T* from
 //! −0.5 to 100, up to 40 grains, every integrator, both beds, both collision models, grazing
 //! listed releases): each ends, is refused in one line or writes one complete set whose
 //! counts, counted rule, β share, momentum, SH (against the samples), SL, duration and mean
@@ -411,6 +415,48 @@ fn the_readmes_run_commands() {
     let o = saltation(&["run", s(&my), "--bogus"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(!tmp.path().join("x").exists());
+}
+
+/// Done: `saltation accuracy --out DIR` (README: "8–18 s on the 2-core machine"; "Every number
+/// in this section is from those committed files"). Expected: its `work_precision.csv` equals
+/// the committed `figures/accuracy/work_precision.csv` in every column but the timing
+/// (`seconds`). Seen: all 110 rows, errors and RHS counts to the last digit.
+#[test]
+fn accuracy_reproduces_the_committed_work_and_errors() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("acc");
+    ok(&saltation(&["accuracy", "--out", s(&out)]));
+    let a = rows(&out.join("work_precision.csv"));
+    let b = rows(&root().join("figures/accuracy/work_precision.csv"));
+    assert_eq!(a.len(), b.len());
+    for (x, y) in a.iter().zip(&b) {
+        for k in ["case", "integrator", "setting", "error", "error_2", "error_3", "rhs_evals"] {
+            assert_eq!(x[k], y[k], "{k} of {:?}", (&y["case"], &y["integrator"], &y["setting"]));
+        }
+    }
+}
+
+/// Done: README "Sweeps"' two commands. Expected: "2 sizes × 3 T* × 4 seeds = 24 runs"; merge
+/// with two `--fit`s writes fits.json with both over the 6 points. Seen: so.
+#[test]
+fn the_readmes_sweep_commands() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("t-star");
+    let o = saltation(&["sweep", s(&root().join("scenes/sweeps/t-star.toml")), "--out", s(&out)]);
+    ok(&o);
+    assert!(stderr(&o).contains("24 runs"), "{}", stderr(&o));
+    ok(&saltation(&[
+        "merge", s(&out), "--fit", "stats.sh_over_d.mean", "--fit", "stats.sv_over_ustar.mean",
+    ]));
+    assert_eq!(rows(&out.join("runs.csv")).len(), 24);
+    assert_eq!(rows(&out.join("points.csv")).len(), 6);
+    let fits = common::cli::json(&out.join("fits.json"));
+    let fits = fits["fits"].as_array().unwrap();
+    assert_eq!(fits.len(), 2);
+    for x in fits {
+        assert_eq!(x["fit"]["n"], 6);
+        assert_eq!(x["points_used"], 6);
+    }
 }
 
 // ------------------------------------------------------------------------------------------
