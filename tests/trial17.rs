@@ -266,12 +266,15 @@ fn readme_row(md: &str, heading: &str, problem: &str, goal: &str) -> String {
         .to_string()
 }
 
+/// A solver's cell from its points: (seconds, text), or none.
+type CellFn<'a> = dyn Fn(&str, &[Pt]) -> Option<(f64, String)> + 'a;
+
 /// The row the README should show, built from the CSV with `cell` per solver family.
 fn built_row(
     pts: &BTreeMap<(String, String), Vec<Pt>>,
     problem: &str,
     goal: f64,
-    cell: &dyn Fn(&str, &[Pt]) -> Option<(f64, String)>,
+    cell: &CellFn<'_>,
 ) -> (String, BTreeMap<&'static str, f64>) {
     let mut cells = Vec::new();
     let mut best = BTreeMap::new();
@@ -292,11 +295,7 @@ fn built_row(
         });
     }
     (
-        format!(
-            "| {problem}, {} | {} |",
-            rtol_text(goal),
-            cells.join(" | ")
-        ),
+        format!("| {problem}, {} | {} |", rtol_text(goal), cells.join(" | ")),
         best,
     )
 }
@@ -357,7 +356,9 @@ fn threshold_peer_cells_follow_their_rule() {
         }
     }
     assert_eq!(sc, ["165", "188"]);
-    assert!(md.contains("threshold: 165 ×\n  and 188 ×") || md.contains("threshold: 165 × and 188 ×"));
+    assert!(
+        md.contains("threshold: 165 ×\n  and 188 ×") || md.contains("threshold: 165 × and 188 ×")
+    );
 }
 
 /// Done: `bench-problem --problem hop --integrator dopri5 --rtol R --json` at the three rtols
@@ -366,9 +367,20 @@ fn threshold_peer_cells_follow_their_rule() {
 /// 1.5e-7 at 2.5e-6 and at 3.6e-8 at 1.5e-6"). Seen: 6.85e-9, 1.51e-7, 3.62e-8.
 #[test]
 fn the_readmes_non_monotone_errors_are_bench_problems() {
-    for (rtol, want) in [("3e-6", "6.8e-9"), ("2.5e-6", "1.5e-7"), ("1.5e-6", "3.6e-8")] {
+    for (rtol, want) in [
+        ("3e-6", "6.8e-9"),
+        ("2.5e-6", "1.5e-7"),
+        ("1.5e-6", "3.6e-8"),
+    ] {
         let o = saltation(&[
-            "bench-problem", "--problem", "hop", "--integrator", "dopri5", "--rtol", rtol, "--json",
+            "bench-problem",
+            "--problem",
+            "hop",
+            "--integrator",
+            "dopri5",
+            "--rtol",
+            rtol,
+            "--json",
         ]);
         ok(&o);
         let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
@@ -394,23 +406,64 @@ fn the_readmes_run_commands() {
     assert_eq!(names(&c3), ["hops.csv", "summary.json"]);
     let tpl = saltation(&["scene", "--template"]);
     ok(&tpl);
-    let my = write(tmp.path(), "my.toml", &String::from_utf8(tpl.stdout).unwrap());
-    ok(&saltation(&["run", s(&my), "--out", s(&tmp.path().join("my"))]));
+    let my = write(
+        tmp.path(),
+        "my.toml",
+        &String::from_utf8(tpl.stdout).unwrap(),
+    );
+    ok(&saltation(&[
+        "run",
+        s(&my),
+        "--out",
+        s(&tmp.path().join("my")),
+    ]));
     let n = saltation(&[
-        "numbers", "--diameter", "0.006", "--density", "1080", "--flume-width", "0.30", "--depth",
-        "0.05", "--slope", "0.005", "--json",
+        "numbers",
+        "--diameter",
+        "0.006",
+        "--density",
+        "1080",
+        "--flume-width",
+        "0.30",
+        "--depth",
+        "0.05",
+        "--slope",
+        "0.005",
+        "--json",
     ]);
     ok(&n);
     let j: serde_json::Value = serde_json::from_slice(&n.stdout).unwrap();
-    for k in ["d_star", "t_star", "theta", "settling_velocity", "critical_shear_velocity"] {
+    for k in [
+        "d_star",
+        "t_star",
+        "theta",
+        "settling_velocity",
+        "critical_shear_velocity",
+    ] {
         assert!(j[k].as_f64().unwrap().is_finite(), "{k}");
     }
     // u* = sqrt(g R_h S0), R_h = B H / (B + 2H)
     let rh = 0.30 * 0.05 / (0.30 + 2.0 * 0.05);
     assert!((j["shear_velocity"].as_f64().unwrap() - (9.81 * rh * 0.005f64).sqrt()).abs() < 1e-12);
-    let e = refused(&saltation(&["run", s(&my), "--seed", "-1", "--out", s(&tmp.path().join("x"))]));
-    assert!(e.contains("--seed = -1: must be a whole number in [0, 2^64)"), "{e}");
-    let e = refused(&saltation(&["bench-problem", "--problem", "hop", "--integrator", "bogus"]));
+    let e = refused(&saltation(&[
+        "run",
+        s(&my),
+        "--seed",
+        "-1",
+        "--out",
+        s(&tmp.path().join("x")),
+    ]));
+    assert!(
+        e.contains("--seed = -1: must be a whole number in [0, 2^64)"),
+        "{e}"
+    );
+    let e = refused(&saltation(&[
+        "bench-problem",
+        "--problem",
+        "hop",
+        "--integrator",
+        "bogus",
+    ]));
     assert!(e.contains("must be one of dopri5, "), "{e}");
     let o = saltation(&["run", s(&my), "--bogus"]);
     assert_eq!(o.status.code(), Some(2));
@@ -430,8 +483,21 @@ fn accuracy_reproduces_the_committed_work_and_errors() {
     let b = rows(&root().join("figures/accuracy/work_precision.csv"));
     assert_eq!(a.len(), b.len());
     for (x, y) in a.iter().zip(&b) {
-        for k in ["case", "integrator", "setting", "error", "error_2", "error_3", "rhs_evals"] {
-            assert_eq!(x[k], y[k], "{k} of {:?}", (&y["case"], &y["integrator"], &y["setting"]));
+        for k in [
+            "case",
+            "integrator",
+            "setting",
+            "error",
+            "error_2",
+            "error_3",
+            "rhs_evals",
+        ] {
+            assert_eq!(
+                x[k],
+                y[k],
+                "{k} of {:?}",
+                (&y["case"], &y["integrator"], &y["setting"])
+            );
         }
     }
 }
@@ -442,11 +508,21 @@ fn accuracy_reproduces_the_committed_work_and_errors() {
 fn the_readmes_sweep_commands() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("t-star");
-    let o = saltation(&["sweep", s(&root().join("scenes/sweeps/t-star.toml")), "--out", s(&out)]);
+    let o = saltation(&[
+        "sweep",
+        s(&root().join("scenes/sweeps/t-star.toml")),
+        "--out",
+        s(&out),
+    ]);
     ok(&o);
     assert!(stderr(&o).contains("24 runs"), "{}", stderr(&o));
     ok(&saltation(&[
-        "merge", s(&out), "--fit", "stats.sh_over_d.mean", "--fit", "stats.sv_over_ustar.mean",
+        "merge",
+        s(&out),
+        "--fit",
+        "stats.sh_over_d.mean",
+        "--fit",
+        "stats.sv_over_ustar.mean",
     ]));
     assert_eq!(rows(&out.join("runs.csv")).len(), 24);
     assert_eq!(rows(&out.join("points.csv")).len(), 6);
@@ -522,7 +598,11 @@ fn merge_leaves_null_fraction_runs_out_of_its_mean() {
         for r in &mine {
             assert_eq!(r[key].is_empty(), r["collisions.count"] == "0", "{r:?}");
         }
-        let v: Vec<f64> = mine.iter().filter(|r| !r[key].is_empty()).map(|r| f(r, key)).collect();
+        let v: Vec<f64> = mine
+            .iter()
+            .filter(|r| !r[key].is_empty())
+            .map(|r| f(r, key))
+            .collect();
         assert_eq!(p[&format!("{key}.n")], v.len().to_string());
         if v.is_empty() {
             assert_eq!(p[key], "");
@@ -532,7 +612,10 @@ fn merge_leaves_null_fraction_runs_out_of_its_mean() {
             some_null_some_not |= v.len() < mine.len();
         }
     }
-    assert!(some_null_some_not, "the design must mix null and non-null runs in a point");
+    assert!(
+        some_null_some_not,
+        "the design must mix null and non-null runs in a point"
+    );
 }
 
 /// Done: a sweep of one grain with `collision.model = "paper"` (so `collisions.*` are columns
@@ -584,7 +667,11 @@ fn reproduce_quick_says_null_for_the_single_grain_runs() {
     let runs = rep["runs"].as_array().unwrap();
     assert!(!runs.is_empty());
     for r in runs {
-        assert!(r["single"]["beta_gt_1_fraction"].is_null(), "{}", r["label"]);
+        assert!(
+            r["single"]["beta_gt_1_fraction"].is_null(),
+            "{}",
+            r["label"]
+        );
         assert_eq!(r["single"]["collisions"], 0);
         let m = r["multi"]["beta_gt_1_fraction"].as_f64().unwrap();
         assert!(m > 0.0 && m < 1.0, "{m}");
@@ -600,19 +687,54 @@ fn reproduce_quick_says_null_for_the_single_grain_runs() {
 /// Every enumerated key of `scene --template` and docs/model.md, with its allowed list, and
 /// the keys it needs beside it.
 const CHOICES: &[(&str, &str, &str, &str)] = &[
-    ("forces", "drag", "clift_gauvin, schiller_naumann, constant", ""),
+    (
+        "forces",
+        "drag",
+        "clift_gauvin, schiller_naumann, constant",
+        "",
+    ),
     ("forces", "lift", "wiberg_smith, saffman, none", ""),
     ("flow", "roughness", "rough, van_rijn, fitted, given", ""),
     ("flow", "surface", "reflecting, absent", ""),
     ("bed", "model", "stochastic, geometric", ""),
     ("bed", "on_stop", "relaunch, rest", ""),
     ("collision", "model", "none, paper, geometric", ""),
-    ("collision", "beta", "lognormal, constant", "model = \"paper\"\n"),
-    ("collision", "angle", "sin2_cdf, sin2_density, uniform", "model = \"paper\"\n"),
-    ("collision", "contact", "located, fixed_step", "model = \"paper\"\n"),
-    ("collision", "exclusion", "until_separated, none", "model = \"paper\"\n"),
-    ("integrator", "method", "dopri5, dop853, rodas, auto, rk4, verlet", ""),
-    ("integrator", "implicit", "fixed_point, newton", "method = \"verlet\"\n"),
+    (
+        "collision",
+        "beta",
+        "lognormal, constant",
+        "model = \"paper\"\n",
+    ),
+    (
+        "collision",
+        "angle",
+        "sin2_cdf, sin2_density, uniform",
+        "model = \"paper\"\n",
+    ),
+    (
+        "collision",
+        "contact",
+        "located, fixed_step",
+        "model = \"paper\"\n",
+    ),
+    (
+        "collision",
+        "exclusion",
+        "until_separated, none",
+        "model = \"paper\"\n",
+    ),
+    (
+        "integrator",
+        "method",
+        "dopri5, dop853, rodas, auto, rk4, verlet",
+        "",
+    ),
+    (
+        "integrator",
+        "implicit",
+        "fixed_point, newton",
+        "method = \"verlet\"\n",
+    ),
     ("grains.release", "schedule", "uniform, paper, list", ""),
 ];
 
@@ -662,17 +784,27 @@ fn check_choice_refusals(keys: &[(&str, &str, &str, &str)]) {
             let long = toml.len() > 400;
             let good = match got_echo {
                 Some(g) if long => {
-                    g.starts_with(&format!("\"{}", "x".repeat(40))) && g.ends_with('…') && g.chars().count() < 100
+                    g.starts_with(&format!("\"{}", "x".repeat(40)))
+                        && g.ends_with('…')
+                        && g.chars().count() < 100
                 }
                 Some(g) => g == echo,
                 None => false,
             };
             if !good || line.chars().count() > 250 {
-                bad.push(format!("{field} = {toml:.40}: {line:.300} ({} chars)", line.chars().count()));
+                bad.push(format!(
+                    "{field} = {toml:.40}: {line:.300} ({} chars)",
+                    line.chars().count()
+                ));
             }
         }
     }
-    assert!(bad.is_empty(), "{} refusals not in the common form:\n{}", bad.len(), bad.join("\n"));
+    assert!(
+        bad.is_empty(),
+        "{} refusals not in the common form:\n{}",
+        bad.len(),
+        bad.join("\n")
+    );
 }
 
 /// Done: each of twelve choice keys set to eleven odd strings (misspelt, literal 'papr',
@@ -734,11 +866,25 @@ fn bed_choice_keys_of_a_wrong_type_say_what_they_got() {
     let out = tmp.path().join("o");
     let mut seen = Vec::new();
     for (sec, body, want) in [
-        ("collision", "model = 3", "must be one of none, paper, geometric (got an integer)"),
-        ("bed", "model = 3", "must be one of stochastic, geometric (got an integer)"),
-        ("bed", "on_stop = true", "must be one of relaunch, rest (got a boolean)"),
+        (
+            "collision",
+            "model = 3",
+            "must be one of none, paper, geometric (got an integer)",
+        ),
+        (
+            "bed",
+            "model = 3",
+            "must be one of stochastic, geometric (got an integer)",
+        ),
+        (
+            "bed",
+            "on_stop = true",
+            "must be one of relaunch, rest (got a boolean)",
+        ),
     ] {
-        let text = format!("duration = 0.1\n[flow]\nshear_velocity = 0.0429\ndepth = 0.05\n[{sec}]\n{body}\n");
+        let text = format!(
+            "duration = 0.1\n[flow]\nshear_velocity = 0.0429\ndepth = 0.05\n[{sec}]\n{body}\n"
+        );
         let p = write(tmp.path(), "t.toml", &text);
         let e = refused(&saltation(&["run", s(&p), "--out", s(&out)]));
         if !e.trim_end().ends_with(want) {
@@ -775,7 +921,9 @@ fn films_of_a_colliding_run_with_no_collision_say_so() {
     let mut seen = Vec::new();
     for o in [&o1, &o3] {
         let e = refused(&saltation(&["synth-collisions", "--from-run", s(o)]));
-        if e.contains("wrote no collisions.csv") || e.contains("run a scene with `[collision] model = \"paper\"`") {
+        if e.contains("wrote no collisions.csv")
+            || e.contains("run a scene with `[collision] model = \"paper\"`")
+        {
             seen.push(e);
         }
     }
@@ -856,9 +1004,9 @@ fn a_replaced_output_directory_keeps_its_group() {
     let od = tmp.path().join("od");
     std::fs::create_dir(&od).unwrap();
     let mine = std::fs::metadata(&od).unwrap().gid();
-    let other = [100u32, 1, 2, 4, 10, 1000].into_iter().find(|&g| {
-        g != mine && std::os::unix::fs::chown(&od, None, Some(g)).is_ok()
-    });
+    let other = [100u32, 1, 2, 4, 10, 1000]
+        .into_iter()
+        .find(|&g| g != mine && std::os::unix::fs::chown(&od, None, Some(g)).is_ok());
     let Some(g) = other else {
         eprintln!("cannot give od another group: skipped");
         return;
@@ -882,7 +1030,11 @@ fn the_below_threshold_note_prints_four_significant_digits() {
     for (us, ucrit, want) in [
         ("1e-7", "", "u* = 1e-7 m/s is below"),
         ("1.234567e-7", "", "u* = 1.235e-7 m/s is below"),
-        ("0.001", "critical_shear_velocity = 0.0012345678\n", "u*c = 0.001235 m/s"),
+        (
+            "0.001",
+            "critical_shear_velocity = 0.0012345678\n",
+            "u*c = 0.001235 m/s",
+        ),
     ] {
         let p = write(
             tmp.path(),
@@ -918,7 +1070,10 @@ fn the_note_for_one_grain_below_prints_its_value_not_a_range() {
     ok(&o);
     let e = stderr(&o);
     assert!(e.contains("1 of the 2 grains"), "{e}");
-    assert!(e.contains("0.1048 m/s") && !e.contains("0.1048–0.1048"), "{e}");
+    assert!(
+        e.contains("0.1048 m/s") && !e.contains("0.1048–0.1048"),
+        "{e}"
+    );
 }
 
 // ------------------------------------------------------------------------------------------
@@ -928,7 +1083,10 @@ fn the_note_for_one_grain_below_prints_its_value_not_a_range() {
 struct Lcg(u64);
 impl Lcg {
     fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         self.0 >> 33
     }
     fn pick<'a, T>(&mut self, v: &'a [T]) -> &'a T {
@@ -938,8 +1096,14 @@ impl Lcg {
 
 fn critical_ustar(d: f64, rho: f64) -> f64 {
     let o = saltation(&[
-        "numbers", "--diameter", &d.to_string(), "--density", &rho.to_string(), "--shear-velocity",
-        "0.01", "--json",
+        "numbers",
+        "--diameter",
+        &d.to_string(),
+        "--density",
+        &rho.to_string(),
+        "--shear-velocity",
+        "0.01",
+        "--json",
     ]);
     ok(&o);
     let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
@@ -967,15 +1131,17 @@ fn random_scene(r: &mut Lcg) -> (String, f64, Option<f64>, bool) {
         sg * 1000.0
     );
     match sched {
-        "uniform" => {
-            t += &format!(
-                "count = {n}\n[grains.release]\nschedule = \"uniform\"\nheight = {}\ninterval = {}\n\
+        "uniform" => t += &format!(
+            "count = {n}\n[grains.release]\nschedule = \"uniform\"\nheight = {}\ninterval = {}\n\
                  w = {}\n",
-                r.pick(&[0.0, 0.5, 3.0]),
-                if model == "none" { *r.pick(&[0.0, 0.01]) } else { *r.pick(&[0.05, 0.2]) },
-                r.pick(&[0.0, -0.05, 0.1])
-            )
-        }
+            r.pick(&[0.0, 0.5, 3.0]),
+            if model == "none" {
+                *r.pick(&[0.0, 0.01])
+            } else {
+                *r.pick(&[0.05, 0.2])
+            },
+            r.pick(&[0.0, -0.05, 0.1])
+        ),
         "paper" => {
             t += &format!(
                 "count = {}\n[grains.release]\nschedule = \"paper\"\nheights = [0.5, 2.0, 3.5]\n\
@@ -990,7 +1156,11 @@ fn random_scene(r: &mut Lcg) -> (String, f64, Option<f64>, bool) {
                 // grazing: low, close, fast along the bed
                 t += &format!(
                     "[[grains.release.grain]]\nt = {}\nx = {}\nheight = {}\nu = {}\nw = {}\n",
-                    if r.next() % 2 == 0 { 0.0 } else { 0.001 * i as f64 },
+                    if r.next().is_multiple_of(2) {
+                        0.0
+                    } else {
+                        0.001 * i as f64
+                    },
                     i as f64 * 1.5 * d,
                     r.pick(&[0.0, 0.01, 0.5, 1.2]),
                     r.pick(&[0.0, 0.5, 2.0]),
@@ -1008,13 +1178,16 @@ fn random_scene(r: &mut Lcg) -> (String, f64, Option<f64>, bool) {
         r.pick(&["relaunch", "rest"])
     );
     if model != "none" {
-        if r.next() % 2 == 0 {
+        if r.next().is_multiple_of(2) {
             t += &format!("beta_max = {}\n", r.pick(&[1.0, 3.0, 0.5]));
         }
-        if model == "paper" && r.next() % 3 == 0 {
-            t += &format!("angle = \"{}\"\n", r.pick(&["sin2_cdf", "sin2_density", "uniform"]));
+        if model == "paper" && r.next().is_multiple_of(3) {
+            t += &format!(
+                "angle = \"{}\"\n",
+                r.pick(&["sin2_cdf", "sin2_density", "uniform"])
+            );
         }
-        if r.next() % 5 == 0 {
+        if r.next().is_multiple_of(5) {
             t += "contact = \"fixed_step\"\ncheck_interval = 1e-3\n";
         }
     }
@@ -1047,14 +1220,25 @@ fn check_run(out: &Path, d: f64, rtol: Option<f64>, collide: bool) -> Vec<String
     let traj = rows(&out.join("trajectories.csv"));
     let c = &sm["counters"];
     if c["hops"] != hops.len() {
-        p.push(format!("counters.hops {} vs {} rows", c["hops"], hops.len()));
+        p.push(format!(
+            "counters.hops {} vs {} rows",
+            c["hops"],
+            hops.len()
+        ));
     }
     let counted: Vec<&Row> = hops.iter().filter(|h| h["counted"] == "true").collect();
     if c["hops_counted"] != counted.len() || sm["stats"]["sh_over_d"]["n"] != counted.len() {
-        p.push(format!("hops_counted {} / n {} vs {}", c["hops_counted"], sm["stats"]["sh_over_d"]["n"], counted.len()));
+        p.push(format!(
+            "hops_counted {} / n {} vs {}",
+            c["hops_counted"],
+            sm["stats"]["sh_over_d"]["n"],
+            counted.len()
+        ));
     }
     for h in &hops {
-        let rule = h["hop"].parse::<u64>().unwrap() >= 3 && h["relaunched"] == "false" && h["cut"] == "false";
+        let rule = h["hop"].parse::<u64>().unwrap() >= 3
+            && h["relaunched"] == "false"
+            && h["cut"] == "false";
         if rule != (h["counted"] == "true") {
             p.push(format!("counted rule at {}/{}", h["particle"], h["hop"]));
         }
@@ -1093,13 +1277,23 @@ fn check_run(out: &Path, d: f64, rtol: Option<f64>, collide: bool) -> Vec<String
             let (t0, t1) = (f(h, "t_takeoff"), f(h, "t_impact"));
             let mine = col
                 .iter()
-                .filter(|c| (c["a"] == h["particle"] || c["b"] == h["particle"]) && f(c, "t") >= t0 && f(c, "t") <= t1)
+                .filter(|c| {
+                    (c["a"] == h["particle"] || c["b"] == h["particle"])
+                        && f(c, "t") >= t0
+                        && f(c, "t") <= t1
+                })
                 .count();
             if h["pair_collisions"] != mine.to_string() {
-                p.push(format!("pair_collisions {} vs {mine} rows at {}/{}", h["pair_collisions"], h["particle"], h["hop"]));
+                p.push(format!(
+                    "pair_collisions {} vs {mine} rows at {}/{}",
+                    h["pair_collisions"], h["particle"], h["hop"]
+                ));
             }
         }
-        let pairs: u64 = hops.iter().map(|h| h["pair_collisions"].parse::<u64>().unwrap()).sum();
+        let pairs: u64 = hops
+            .iter()
+            .map(|h| h["pair_collisions"].parse::<u64>().unwrap())
+            .sum();
         if pairs > 2 * col.len() as u64 {
             p.push(format!("pair_collisions {pairs} > 2 × {}", col.len()));
         }
@@ -1108,7 +1302,8 @@ fn check_run(out: &Path, d: f64, rtol: Option<f64>, collide: bool) -> Vec<String
             for ax in ["u", "w"] {
                 let b = ma * f(r, &format!("{ax}a_before")) + mb * f(r, &format!("{ax}b_before"));
                 let a = ma * f(r, &format!("{ax}a_after")) + mb * f(r, &format!("{ax}b_after"));
-                let sc = ma * f(r, &format!("{ax}a_before")).abs() + mb * f(r, &format!("{ax}b_before")).abs();
+                let sc = ma * f(r, &format!("{ax}a_before")).abs()
+                    + mb * f(r, &format!("{ax}b_before")).abs();
                 if (a - b).abs() > 1e-9 * sc + 1e-30 {
                     p.push(format!("momentum {ax} at t = {}", r["t"]));
                 }
@@ -1119,9 +1314,11 @@ fn check_run(out: &Path, d: f64, rtol: Option<f64>, collide: bool) -> Vec<String
     // above SH by the interpolant's error, set by atol = rtol·1e-3 m at coarse tolerances).
     let mut by: BTreeMap<u64, Vec<(f64, f64, f64)>> = BTreeMap::new();
     for r in &traj {
-        by.entry(r["particle"].parse().unwrap())
-            .or_default()
-            .push((f(r, "t"), f(r, "z"), f(r, "w")));
+        by.entry(r["particle"].parse().unwrap()).or_default().push((
+            f(r, "t"),
+            f(r, "z"),
+            f(r, "w"),
+        ));
     }
     let crest = 0.2 * d;
     // (a grain released on the crests starts 1e-9 D above them, with SH = 0)
@@ -1140,7 +1337,10 @@ fn check_run(out: &Path, d: f64, rtol: Option<f64>, collide: bool) -> Vec<String
         }
         let zmax = smp.iter().map(|q| q.1).fold(f64::MIN, f64::max) - d / 2.0 - crest;
         if zmax > sh + 3e-3 * sh.abs() + slack {
-            p.push(format!("sample {zmax} above SH {sh} at {}/{}", h["particle"], h["hop"]));
+            p.push(format!(
+                "sample {zmax} above SH {sh} at {}/{}",
+                h["particle"], h["hop"]
+            ));
         }
     }
     p
@@ -1165,7 +1365,8 @@ fn random_valid_scenes_end_and_agree_with_their_own_files() {
         let (text, d, rtol, collide) = random_scene(&mut r);
         let sc = write(tmp.path(), &format!("s{i}.toml"), &text);
         let out = tmp.path().join(format!("o{i}"));
-        let Some(o) = run_limited(&["run", s(&sc), "--out", s(&out)], Duration::from_secs(60)) else {
+        let Some(o) = run_limited(&["run", s(&sc), "--out", s(&out)], Duration::from_secs(60))
+        else {
             probs.push(format!("scene {i}: did not end in 60 s\n{text}"));
             continue;
         };
@@ -1178,8 +1379,16 @@ fn random_valid_scenes_end_and_agree_with_their_own_files() {
             refusedn += 1;
             let e = stderr(&o);
             let last = e.trim_end().lines().last().unwrap_or("").to_string();
-            let notes = e.trim_end().lines().filter(|l| !l.starts_with("saltation: note:")).count();
-            if o.status.code() != Some(1) || e.contains("panicked") || notes != 1 || !last.starts_with("saltation: error: ") {
+            let notes = e
+                .trim_end()
+                .lines()
+                .filter(|l| !l.starts_with("saltation: note:"))
+                .count();
+            if o.status.code() != Some(1)
+                || e.contains("panicked")
+                || notes != 1
+                || !last.starts_with("saltation: error: ")
+            {
                 probs.push(format!("scene {i}: {:?}: {e}", o.status));
             }
             if out.exists() {
@@ -1226,8 +1435,7 @@ fn files_bytes(dir: &Path) -> Vec<(String, Vec<u8>)> {
 #[test]
 fn a_run_killed_mid_write_leaves_the_previous_set() {
     let tmp = tempfile::tempdir().unwrap();
-    let text = std::fs::read_to_string(root().join("scenes/paper-multi.toml"))
-        .unwrap()
+    let text = std::fs::read_to_string(root().join("scenes/paper-multi.toml")).unwrap()
         + "\n[output]\ntrajectories = true\ndt_out = 2e-4\n";
     let sc = write(tmp.path(), "pm.toml", &text);
     let par = tmp.path().join("p");
@@ -1251,7 +1459,9 @@ fn a_run_killed_mid_write_leaves_the_previous_set() {
                 std::thread::sleep(Duration::from_millis(1));
             }
             std::thread::sleep(Duration::from_millis(delay));
-            let _ = Command::new("kill").args([&format!("-{sig}"), &child.id().to_string()]).status();
+            let _ = Command::new("kill")
+                .args([&format!("-{sig}"), &child.id().to_string()])
+                .status();
             let st = child.wait().unwrap();
             let hidden = hidden_beside(&out);
             if st.success() {
@@ -1263,13 +1473,22 @@ fn a_run_killed_mid_write_leaves_the_previous_set() {
                 if sig == "INT" {
                     assert_eq!(st.code(), Some(130));
                     assert!(hidden.is_empty(), "{hidden:?}");
-                    assert!(files_bytes(&out) == before, "INT after {delay} ms: the set changed");
+                    assert!(
+                        files_bytes(&out) == before,
+                        "INT after {delay} ms: the set changed"
+                    );
                 } else {
-                    assert!(hidden.iter().all(|n| n.starts_with(".k.saltation-staging.")
-                        || n.starts_with(".k.saltation-old.")), "{hidden:?}");
+                    assert!(
+                        hidden.iter().all(|n| n.starts_with(".k.saltation-staging.")
+                            || n.starts_with(".k.saltation-old.")),
+                        "{hidden:?}"
+                    );
                     let old_aside = hidden.iter().any(|n| n.starts_with(".k.saltation-old."));
                     if !old_aside {
-                        assert!(files_bytes(&out) == before, "KILL after {delay} ms: the set changed");
+                        assert!(
+                            files_bytes(&out) == before,
+                            "KILL after {delay} ms: the set changed"
+                        );
                     } else if out.exists() {
                         // killed while the old set was being removed: the new set is whole
                         assert_eq!(summary(&out)["seed"], 7);
@@ -1283,8 +1502,11 @@ fn a_run_killed_mid_write_leaves_the_previous_set() {
         }
     }
     eprintln!("killed mid-write: {killed:?} of 3 each");
-    assert!(killed.get("KILL").copied().unwrap_or(0) >= 1 && killed.get("INT").copied().unwrap_or(0) >= 1,
-        "no run was caught mid-write: {killed:?}");
+    assert!(
+        killed.get("KILL").copied().unwrap_or(0) >= 1
+            && killed.get("INT").copied().unwrap_or(0) >= 1,
+        "no run was caught mid-write: {killed:?}"
+    );
 }
 
 /// Done: `run --out X` with X a file, a path under a file, a directory holding `notes.txt`,
@@ -1309,7 +1531,11 @@ fn bad_out_directories_are_refused_in_one_line() {
         let e = refused(&saltation(&["run", s(&one), "--out", &out]));
         assert!(e.contains(want), "{out}: {e}");
     }
-    let o = bin().current_dir(tmp.path()).args(["run", s(&one), "--out", "."]).output().unwrap();
+    let o = bin()
+        .current_dir(tmp.path())
+        .args(["run", s(&one), "--out", "."])
+        .output()
+        .unwrap();
     let e = refused(&o);
     assert!(e.contains("is the working directory"), "{e}");
     assert_eq!(std::fs::read_to_string(&file).unwrap(), "keep");
@@ -1329,23 +1555,71 @@ fn bad_values_and_impossible_combinations_are_refused_naming_the_field() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("o");
     for (body, want) in [
-        ("[grains]\ndiameter = -0.001", "`grains.diameter` = -0.001: must be in [1e-5, 0.5]"),
-        ("[grains]\ndiameter = nan", "`grains.diameter` = NaN: must be in [1e-5, 0.5]"),
-        ("[grains]\ndiameter = inf", "`grains.diameter` = inf: must be in [1e-5, 0.5]"),
-        ("[grains]\ndiameter = 1e-6", "`grains.diameter` = 1e-6: must be in [1e-5, 0.5]"),
-        ("[grains]\ndensity = 999.0", "`grains.density` = 999: must exceed fluid.density"),
+        (
+            "[grains]\ndiameter = -0.001",
+            "`grains.diameter` = -0.001: must be in [1e-5, 0.5]",
+        ),
+        (
+            "[grains]\ndiameter = nan",
+            "`grains.diameter` = NaN: must be in [1e-5, 0.5]",
+        ),
+        (
+            "[grains]\ndiameter = inf",
+            "`grains.diameter` = inf: must be in [1e-5, 0.5]",
+        ),
+        (
+            "[grains]\ndiameter = 1e-6",
+            "`grains.diameter` = 1e-6: must be in [1e-5, 0.5]",
+        ),
+        (
+            "[grains]\ndensity = 999.0",
+            "`grains.density` = 999: must exceed fluid.density",
+        ),
         ("[grains]\ndiametr = 0.006", "unknown field `diametr`"),
-        ("[integrator]\nmethod = \"dopri5\"\ndt = 1e-4", "integrator.dt, integrator.method"),
-        ("[integrator]\nmethod = \"rk4\"\nrtol = 1e-4", "integrator.rtol/atol, integrator.method"),
-        ("[integrator]\nimplicit = \"newton\"", "integrator.implicit, integrator.method"),
-        ("[collision]\nmodel = \"paper\"\ncheck_interval = 1e-3", "collision.check_interval, collision.contact"),
-        ("[grains.release]\njitter = 0.1", "grains.release.jitter, grains.release.schedule"),
-        ("[forces]\ndrag = \"constant\"", "forces.drag, forces.drag_coefficient"),
-        ("[collision]\nmodel = \"geometric\"\nangle = \"uniform\"", "collision.angle, collision.model"),
-        ("[collision]\nmodel = \"paper\"\nexclusion = \"none\"", "collision.exclusion, collision.contact"),
-        ("[output]\ndt_out = 1e-3", "output.dt_out, output.trajectories"),
-        ("[grains]\ncount = 0", "`grains.count` = 0: must be in [1, 1000000]"),
-        ("[integrator]\nrtol = 0.0", "`integrator.rtol` = 0: must be in [1e-14, 0.1]"),
+        (
+            "[integrator]\nmethod = \"dopri5\"\ndt = 1e-4",
+            "integrator.dt, integrator.method",
+        ),
+        (
+            "[integrator]\nmethod = \"rk4\"\nrtol = 1e-4",
+            "integrator.rtol/atol, integrator.method",
+        ),
+        (
+            "[integrator]\nimplicit = \"newton\"",
+            "integrator.implicit, integrator.method",
+        ),
+        (
+            "[collision]\nmodel = \"paper\"\ncheck_interval = 1e-3",
+            "collision.check_interval, collision.contact",
+        ),
+        (
+            "[grains.release]\njitter = 0.1",
+            "grains.release.jitter, grains.release.schedule",
+        ),
+        (
+            "[forces]\ndrag = \"constant\"",
+            "forces.drag, forces.drag_coefficient",
+        ),
+        (
+            "[collision]\nmodel = \"geometric\"\nangle = \"uniform\"",
+            "collision.angle, collision.model",
+        ),
+        (
+            "[collision]\nmodel = \"paper\"\nexclusion = \"none\"",
+            "collision.exclusion, collision.contact",
+        ),
+        (
+            "[output]\ndt_out = 1e-3",
+            "output.dt_out, output.trajectories",
+        ),
+        (
+            "[grains]\ncount = 0",
+            "`grains.count` = 0: must be in [1, 1000000]",
+        ),
+        (
+            "[integrator]\nrtol = 0.0",
+            "`integrator.rtol` = 0: must be in [1e-14, 0.1]",
+        ),
     ] {
         let p = write(
             tmp.path(),
