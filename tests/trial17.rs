@@ -21,6 +21,11 @@
 //!   `nogroup` for `nobody` with `users` as a supplementary group), so the group that could
 //!   read the results no longer can (commit 82df249: "A replaced output directory keeps its
 //!   permissions");
+//! - an empty output directory the user owns and may write, inside a parent the user may not
+//!   write (`/scratch/$USER` under a root-owned `/scratch`), is refused: "cannot prepare output
+//!   directory P/od: cannot create a directory in P: Permission denied (os error 13)" (README:
+//!   "`DIR` may be missing, empty, or hold only the files the command writes"; that its parent
+//!   must be writable for the staging directory beside it is not said);
 //! - `bed.model` and `bed.on_stop` refuse a misspelt choice unlike the twelve other choice keys
 //!   (`collision.model`, `forces.drag`, …): the value is echoed as the file's raw text, not
 //!   quoted and escaped (`on_stop = 'papr'` → `= 'papr'`; a multi-line `"""pa⏎pr"""` →
@@ -1019,6 +1024,44 @@ fn a_replaced_output_directory_keeps_its_group() {
     assert_eq!(m.gid(), g, "group {g} became {}", m.gid());
 }
 
+/// Done: as user `nobody` (setpriv; skipped unless run as root with setpriv), `run … --out
+/// P/od` where `od` is an empty directory `nobody` owns and may write, inside a parent `P` it
+/// may not (as `/scratch/$USER` under a root-owned `/scratch`). Expected (README: "`DIR` may
+/// be missing, empty, or hold only the files the command writes"; no word of its parent): the
+/// run writes its set into od. Seen: "cannot prepare output directory P/od: cannot create a
+/// directory in P: Permission denied (os error 13)", exit 1: the staging directory must go
+/// beside od.
+#[test]
+#[ignore = "trial 17: an empty, writable --out whose parent is not writable is refused (staging goes beside it)"]
+fn an_empty_writable_out_in_a_read_only_parent_is_used() {
+    use std::os::unix::fs::PermissionsExt;
+    let is_root = Command::new("id")
+        .arg("-u")
+        .output()
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim() == "0")
+        .unwrap_or(false);
+    if !is_root || Command::new("setpriv").arg("--version").output().is_err() {
+        eprintln!("needs root and setpriv: skipped");
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    std::fs::set_permissions(tmp.path(), std::fs::Permissions::from_mode(0o755)).unwrap();
+    let one = write(tmp.path(), "one.toml", ONE_COLLIDING);
+    let par = tmp.path().join("P");
+    std::fs::create_dir(&par).unwrap();
+    let od = par.join("od");
+    std::fs::create_dir(&od).unwrap();
+    std::os::unix::fs::chown(&od, Some(65534), None).unwrap();
+    let o = Command::new("setpriv")
+        .args(["--reuid=65534", "--regid=65534", "--clear-groups"])
+        .arg(env!("CARGO_BIN_EXE_saltation"))
+        .args(["run", s(&one), "--out", s(&od)])
+        .output()
+        .unwrap();
+    ok(&o);
+    assert_eq!(names(&od), ["collisions.csv", "hops.csv", "summary.json"]);
+}
+
 /// Done: flows below the threshold, u* = 1e-7, 1.234567e-7 m/s and 0.001 m/s with u*c =
 /// 0.0012345678. Expected (commit db9f206: "the note now uses scene::sig, so 0.01 reads 0.01
 /// and 1e-7 reads 1e-7"; README: "A flow below the grain's threshold ... runs, with a note on
@@ -1131,7 +1174,8 @@ fn random_scene(r: &mut Lcg) -> (String, f64, Option<f64>, bool) {
         sg * 1000.0
     );
     match sched {
-        "uniform" => t += &format!(
+        "uniform" => {
+            t += &format!(
             "count = {n}\n[grains.release]\nschedule = \"uniform\"\nheight = {}\ninterval = {}\n\
                  w = {}\n",
             r.pick(&[0.0, 0.5, 3.0]),
@@ -1141,7 +1185,8 @@ fn random_scene(r: &mut Lcg) -> (String, f64, Option<f64>, bool) {
                 *r.pick(&[0.05, 0.2])
             },
             r.pick(&[0.0, -0.05, 0.1])
-        ),
+        )
+        }
         "paper" => {
             t += &format!(
                 "count = {}\n[grains.release]\nschedule = \"paper\"\nheights = [0.5, 2.0, 3.5]\n\
