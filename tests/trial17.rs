@@ -1271,6 +1271,17 @@ fn check_run(out: &Path, d: f64, rtol: Option<f64>, collide: bool) -> Vec<String
             hops.len()
         ));
     }
+    // README: the event counters "can exceed the sums over the rows by up to one hop per grain"
+    let surf: u64 = hops
+        .iter()
+        .map(|h| h["surface_hits"].parse::<u64>().unwrap())
+        .sum();
+    let rel = hops.iter().filter(|h| h["relaunched"] == "true").count() as u64;
+    if surf > c["surface_hits"].as_u64().unwrap() || rel > c["relaunches"].as_u64().unwrap() {
+        p.push(format!(
+            "surface hits {surf} / relaunches {rel} over the counters {c}"
+        ));
+    }
     let counted: Vec<&Row> = hops.iter().filter(|h| h["counted"] == "true").collect();
     if c["hops_counted"] != counted.len() || sm["stats"]["sh_over_d"]["n"] != counted.len() {
         p.push(format!(
