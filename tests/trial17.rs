@@ -69,15 +69,26 @@
 //! the mean and its `.n`; `reproduce --quick`'s single-grain runs say `null`. Every choice key
 //! but the two bed ones echoes quoted, escaped, one line, bounded. A 750, 700, 2750 or 555
 //! output directory keeps its mode and nothing is left beside it. The below-threshold note
-//! prints `1e-7`, `1.235e-7`, `0.001235`. (Also seen by hand, not in a test: a 555 or 750
-//! directory of a non-root user keeps its mode, a read-only file inside it is replaced;
-//! `calibrate --out` and `reproduce --out` keep a 750 directory's mode.) Random valid scenes (tiny to 0.5 m grains, T* from
-//! −0.5 to 100, up to 40 grains, every integrator, both beds, both collision models, grazing
-//! listed releases): each ends, is refused in one line or writes one complete set whose
-//! counts, counted rule, β share, momentum, SH (against the samples), SL, duration and mean
-//! SH/D agree. SIGKILL and SIGINT mid-write leave the previous set byte for byte (SIGKILL
-//! also a hidden staging directory, which the rerun removes). Bad `--out` and bad values get
-//! one line naming the field and range, exit 1, nothing written.
+//! prints `1e-7`, `1.235e-7`, `0.001235`. Random valid scenes (20 µm to 0.2 m grains, s 1.01
+//! to 20, T* from −0.5 to 100, up to 40 grains, every integrator, both beds, both collision
+//! models, fixed-step contacts, grazing listed releases): each ends, is refused in one line
+//! with nothing written, or writes one complete set whose counts, counted rule, β share,
+//! momentum, per-hop `pair_collisions` (against collisions.csv), event counters (≥ the rows'
+//! sums), SH (against the samples), SL, duration and mean SH/D agree. SIGKILL and SIGINT
+//! mid-write leave the previous set byte for byte (SIGKILL also a hidden staging directory, or
+//! the swap's old set, which the next run removes). Bad `--out` and bad values get one line
+//! naming the field and range, exit 1, nothing written.
+//!
+//! Also seen by hand, not in a test: a 555 or 750 directory of a non-root user keeps its mode
+//! and a read-only file inside is replaced; `calibrate --out` and `reproduce --out` keep a 750
+//! directory's mode; about 1 000 more random scenes (python harness) agree with their files;
+//! 200 grains at T* ≈ 100 and three 0.5 m grains of s = 20 run clean. A known limit (docs/model.md
+//! §5.2, "No resting contact between grains") shows in the random sample: three or twelve
+//! 20 µm grains released 1.5 D apart with the geometric response and `beta_max = 1` chatter
+//! (89 605 collisions in 5 ms, 8 s of wall time; twelve grains: 68 455 collisions, 161 s for
+//! 5 ms), and a collision budget spent in such a streak says "in a lasting contact" as the
+//! docs say (with a budget of 1 000, below the streak's 1 000, only "raise
+//! collision.max_collisions").
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
