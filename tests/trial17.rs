@@ -81,13 +81,15 @@
 //!
 //! Also seen by hand, not in a test: a 555 or 750 directory of a non-root user keeps its mode
 //! and a read-only file inside is replaced; `calibrate --out` and `reproduce --out` keep a 750
-//! directory's mode; about 1 000 more random scenes (python harness) agree with their files;
-//! 200 grains at T* ≈ 100 and three 0.5 m grains of s = 20 run clean. A known limit (docs/model.md
-//! §5.2, "No resting contact between grains") shows in the random sample: three or twelve
-//! 20 µm grains released 1.5 D apart with the geometric response and `beta_max = 1` chatter
-//! (89 605 collisions in 5 ms, 8 s of wall time; twelve grains: 68 455 collisions, 161 s for
-//! 5 ms), and a collision budget spent in such a streak says "in a lasting contact" as the
-//! docs say (with a budget of 1 000, below the streak's 1 000, only "raise
+//! directory's mode; 1 259 more random scenes (a Python harness; 929 ran, the rest were refused
+//! in one line) agree with their files, SH within the interpolant/atol margin docs/model.md
+//! §3.5 states (a 20 µm grain at rtol 1e-3, atol 1e-6 m: a sample 16 % above SH); 200 grains
+//! at T* ≈ 100 and three 0.5 m grains of s = 20 run clean. A known limit (docs/model.md §5.2,
+//! "No resting contact between grains") shows in the random sample: three or twelve 20 µm
+//! grains released 1.5 D apart with the geometric response and `beta_max = 1` chatter (89 605
+//! collisions in 5 ms, 8 s of wall time; twelve grains: 68 455 collisions, 161 s for 5 ms), and
+//! a collision budget spent in such a streak says "in a lasting contact" as the docs say (with
+//! a budget of 1 000, below the streak length the docs name, only "raise
 //! collision.max_collisions").
 
 use std::collections::BTreeMap;
