@@ -50,6 +50,9 @@
 //! - the release-height refusal prints its bound with float noise: ``scene field
 //!   `grains.release.height` = 2: ... must be below the water surface (flow.depth = 0.06 m):
 //!   height < 1.7999999999999998 (in D = 0.02 m)`` (also for `heights`);
+//! - just below the threshold the note's numbers contradict it: "u* = 0.014 m/s is below the
+//!   grain's critical shear velocity u*c = 0.014 m/s (T* = -0.00, van_rijn_1984)" (u*c =
+//!   0.0140014; 4 significant digits, commit db9f206, and T* to two decimals);
 //! - the below-threshold note of one grain among several prints a degenerate range: "below the
 //!   critical shear velocity of 1 of the 2 grains (their u*c 0.1048–0.1048 m/s, each grain's
 //!   own)".
@@ -1103,6 +1106,47 @@ fn the_below_threshold_note_prints_four_significant_digits() {
         assert!(e.contains(want), "{e}");
         assert!(e.lines().next().unwrap().starts_with("saltation: note: "));
     }
+}
+
+/// Done: u* = 0.014 m/s on the default grain (u*c = 0.0140014 m/s from van Rijn's curve),
+/// and u* = 0.0168 with a given u*c = 0.01680004. Expected (commit db9f206: the note prints
+/// speeds to 4 significant digits; README: "A flow below the grain's threshold of motion (u* <
+/// u*c, T* < 0) runs, with a note"): a note whose numbers show u* < u*c and T* < 0. Seen: "u* =
+/// 0.014 m/s is below the grain's critical shear velocity u*c = 0.014 m/s (T* = -0.00, …)" and
+/// "u* = 0.0168 m/s is below … u*c = 0.0168 m/s (T* = -0.00, scene)": equal speeds, a zero T*.
+#[test]
+#[ignore = "trial 17: just below the threshold the note reads 'u* = 0.014 m/s is below u*c = 0.014 m/s (T* = -0.00)'"]
+fn the_note_just_below_the_threshold_shows_the_difference() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut seen = Vec::new();
+    for flow in [
+        "shear_velocity = 0.014\n",
+        "shear_velocity = 0.0168\ncritical_shear_velocity = 0.01680004\n",
+    ] {
+        let p = write(
+            tmp.path(),
+            "eq.toml",
+            &format!("duration = 0.05\n[flow]\n{flow}depth = 0.05\n"),
+        );
+        let o = saltation(&["run", s(&p), "--out", s(&tmp.path().join("o"))]);
+        ok(&o);
+        let note = stderr(&o).lines().next().unwrap().to_string();
+        assert!(note.starts_with("saltation: note: u* = "), "{note}");
+        let num = |after: &str| -> String {
+            let i = note.find(after).unwrap() + after.len();
+            note[i..]
+                .split(' ')
+                .next()
+                .unwrap()
+                .trim_end_matches(',')
+                .to_string()
+        };
+        let (us, uc, ts) = (num("u* = "), num("u*c = "), num("T* = "));
+        if us == uc || ts == "-0.00" {
+            seen.push(note);
+        }
+    }
+    assert!(seen.is_empty(), "{}", seen.join("\n"));
 }
 
 /// Done: two listed grains in u* = 0.02 m/s, a 6 mm grain of s = 1.08 (u*c 0.014 m/s: moves)
