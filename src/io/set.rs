@@ -24,7 +24,7 @@
 //! work starts, naming the entry: the user's unrelated files are never deleted. A `DIR` that is
 //! itself a regular file is refused; a `DIR` that is a symbolic link to a directory is resolved
 //! and the directory it points to is the one replaced. Replacing `DIR` replaces the directory
-//! itself; the new one gets the old one's permissions (a read-only `DIR`, `chmod 555`, stays
+//! itself; the new one gets the old one's group and permissions (a read-only `DIR`, `chmod 555`, stays
 //! read-only and is still replaced: it is the parent's permissions that allow the swap).
 //!
 //! ## Merging into a shared directory
@@ -411,9 +411,17 @@ impl OutputSet {
             Mode::Replace => {
                 check_replaceable(&self.shown, &self.target, self.files)?;
                 let parent = self.target.parent().expect("resolved").to_path_buf();
-                // The new set keeps the directory's permissions (until 18 Dec it came back with
-                // the default ones: a `chmod 555` directory became 755; trial 16).
+                // The new set keeps the directory's group and permissions (until 18 Dec it came
+                // back with the default ones: a `chmod 555` directory became 755, trial 16; a
+                // `chgrp users` one the user's primary group, trial 17). The group first (a
+                // change of group may clear a set-group-ID bit), and only as far as the user
+                // may set it: a group they are not in stays the default.
                 if let Ok(m) = std::fs::metadata(&self.target) {
+                    #[cfg(unix)]
+                    {
+                        use std::os::unix::fs::MetadataExt;
+                        let _ = std::os::unix::fs::chown(&self.staging, None, Some(m.gid()));
+                    }
                     std::fs::set_permissions(&self.staging, m.permissions())
                         .map_err(io_err(&self.staging))?;
                 }
