@@ -207,13 +207,30 @@ def _pandas() -> Any:
     return pandas
 
 
+# The integer and flag columns of the tables (every other column is a number, float64): an
+# empty table's columns get these dtypes, as a table with rows has them (trial 17: a run with no
+# hop had every column int64, read from the header alone, and the README's
+# `hops[hops.counted]` then selected columns, raising KeyError).
+_INTEGERS = frozenset({"particle", "hop", "pair_collisions", "surface_hits", "a", "b"})
+_FLAGS = frozenset({"relaunched", "cut", "counted"})
+
+
+def _empty(column: str) -> Any:
+    if column in _FLAGS:
+        return np.empty(0, dtype=np.bool_)
+    return np.empty(0, dtype=np.int64 if column in _INTEGERS else np.float64)
+
+
 def _table(name: str, cols: Sequence[Any]) -> Any:
     data: Dict[str, Any] = {}
     if cols:
         for c, v in cols:
-            data[c] = v if isinstance(v, np.ndarray) else np.asarray(v, dtype=object)
+            if len(v) == 0:
+                data[c] = _empty(c)
+            else:
+                data[c] = v if isinstance(v, np.ndarray) else np.asarray(v, dtype=object)
     else:
-        data = {c: np.empty(0) for c in _COLUMNS[name]}
+        data = {c: _empty(c) for c in _COLUMNS[name]}
     pd = _pandas()
     return pd.DataFrame(data) if pd is not None else data
 
