@@ -1106,11 +1106,14 @@ fn below_threshold_note(scene: &saltation::scene::Scene) {
     let what = "the flow cannot set it in motion: its hops are released and relaunched grains falling back to the bed and bouncing, not saltation";
     if one_kind {
         let (usc, source) = usc_of(&first);
+        // As many digits as tell the two apart (trial 17: just below the threshold "u* = 0.014
+        // m/s is below … u*c = 0.014 m/s (T* = -0.00"), and T* to two significant digits.
+        let digits = (4..=17).find(|&d| sig(us, d) != sig(usc, d)).unwrap_or(17);
         eprintln!(
-            "saltation: note: u* = {} m/s is below the grain's critical shear velocity u*c = {} m/s (T* = {:.2}, {source}): {what}",
-            sig(us, 4),
-            sig(usc, 4),
-            (us / usc).powi(2) - 1.0
+            "saltation: note: u* = {} m/s is below the grain's critical shear velocity u*c = {} m/s (T* = {}, {source}): {what}",
+            sig(us, digits),
+            sig(usc, digits),
+            sig((us / usc).powi(2) - 1.0, 2)
         );
     } else {
         // One value when the grains below share it (trial 17: "0.1048–0.1048 m/s").
