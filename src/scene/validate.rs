@@ -1337,11 +1337,20 @@ fn check_releases(scene: &Scene, f: ReleaseFields) -> Result<(), SceneError> {
             let top = geometry.takeoff_height(d) + r.height * d + 0.5 * d;
             if !(top < h) {
                 let max = (h - geometry.takeoff_height(d) - 0.5 * d) / d;
+                // The exact edge (trial 12: the bound itself refused, the next double below it
+                // accepted), with its rounded reading where the two differ (trial 17: "height <
+                // 1.7999999999999998" for 1.8).
+                let round = super::error::sig(max, 12);
+                let about = if round == format!("{max}") {
+                    String::new()
+                } else {
+                    format!("about {round}; ")
+                };
                 return Err(invalid(
                     f.height,
                     r.height,
                     &format!(
-                        "{}the grain's top (crest level + D + height·D = {top} m) must be below the water surface (flow.depth = {h} m): height < {max} (in D = {d} m)",
+                        "{}the grain's top (crest level + D + height·D = {top} m) must be below the water surface (flow.depth = {h} m): height < {max} ({about}in D = {d} m)",
                         which(i)
                     ),
                 ));
