@@ -156,8 +156,6 @@ def test_choice_errors_echo_the_value_quoted(key, value, echo):
 # Findings
 # --------------------------------------------------------------------------------------------
 
-@pytest.mark.xfail(strict=True, reason="trial 17: empty hops/collisions tables are all int64, "
-                   "flags and numbers included")
 def test_empty_tables_have_the_documented_dtypes(dicts):
     """Done: a flow below the threshold (u* = 1e-3 m/s: no hop) with collisions on, tables as
     dicts. Expected (python/README.md: "dicts of numpy arrays (integers int64, numbers float64,
@@ -174,8 +172,6 @@ def test_empty_tables_have_the_documented_dtypes(dicts):
     assert r.collisions["a"].dtype == np.int64
 
 
-@pytest.mark.xfail(strict=True, reason="trial 17: SceneError.value of bed.on_stop is the TOML "
-                   "text with newlines as spaces, plus the deserialiser's parenthesis")
 def test_bed_choice_errors_echo_the_value_as_the_others_do():
     '''Done: `with_({"bed.on_stop": "pa\\npr"})` and `with_({"bed.model": "papr"})`. Expected:
     as `collision.model` (above): `.value` `'"pa\\npr"'`, `.allowed` "must be one of relaunch,
@@ -202,8 +198,6 @@ def test_the_readme_snippet_prints_what_it_says():
     assert f"{e.value.field} {e.value.value} {e.value.allowed}" == "bed.friction -1 must be in [0, 10]"
 
 
-@pytest.mark.xfail(strict=True, reason="trial 17: the README's hops[hops.counted][[...]] raises "
-                   "KeyError on a run with no hop (empty int64 `counted`)")
 def test_the_readme_selection_of_counted_hops_works_on_a_run_with_no_hop():
     """Done: README "Python"'s `hops[hops.counted][["t_takeoff", "sh", "sl", "sv"]].describe()`
     with pandas, on a run with no hop (u* = 1e-3 m/s, below the threshold, 0.05 s; README: such
