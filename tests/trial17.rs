@@ -1047,7 +1047,6 @@ fn a_replaced_output_directory_keeps_its_group() {
 /// directory in P: Permission denied (os error 13)", exit 1: the staging directory must go
 /// beside od.
 #[test]
-#[ignore = "trial 17: an empty, writable --out whose parent is not writable is refused (staging goes beside it)"]
 fn an_empty_writable_out_in_a_read_only_parent_is_used() {
     use std::os::unix::fs::PermissionsExt;
     let is_root = Command::new("id")
@@ -1075,6 +1074,21 @@ fn an_empty_writable_out_in_a_read_only_parent_is_used() {
         .unwrap();
     ok(&o);
     assert_eq!(names(&od), ["collisions.csv", "hops.csv", "summary.json"]);
+    // Fixed the same day (the set is staged inside od and replaces its files one by one).
+    // Again over the set, with a stale file of the command's that this run does not write:
+    // the new set alone, nothing hidden left, the same bytes as a run into a fresh directory.
+    std::fs::write(od.join("trajectories.csv"), "stale\n").unwrap();
+    let first = std::fs::read(od.join("hops.csv")).unwrap();
+    let o = Command::new("setpriv")
+        .args(["--reuid=65534", "--regid=65534", "--clear-groups"])
+        .arg(env!("CARGO_BIN_EXE_saltation"))
+        .args(["run", s(&one), "--out", s(&od)])
+        .output()
+        .unwrap();
+    ok(&o);
+    assert_eq!(names(&od), ["collisions.csv", "hops.csv", "summary.json"]);
+    assert_eq!(std::fs::read(od.join("hops.csv")).unwrap(), first);
+    assert_eq!(names(&par), ["od"]);
 }
 
 /// Done: flows below the threshold, u* = 1e-7, 1.234567e-7 m/s and 0.001 m/s with u*c =

@@ -27,6 +27,16 @@
 //! itself; the new one gets the old one's group and permissions (a read-only `DIR`, `chmod 555`, stays
 //! read-only and is still replaced: it is the parent's permissions that allow the swap).
 //!
+//! ## A directory in a parent the user cannot write
+//! A swap needs the parent's write permission. Where creating the staging directory beside
+//! `DIR` is refused (`--out /scratch/$USER` under a root-owned `/scratch`) and `DIR` is a
+//! directory, the set is made *in place* (`Mode::InPlace`): staged in
+//! `DIR/.saltation-staging.<pid>.<n>`, and on commit `DIR`'s files of the command are removed
+//! and the new ones renamed in, the first-named file (a run's `summary.json`) last. A reader
+//! may see no complete set for the instant of the renames, and a process killed during them
+//! leaves a set without its first file, which the next set replaces (until 18 Dec such a
+//! `DIR` was refused: trial 17).
+//!
 //! ## Merging into a shared directory
 //! `saltation reproduce` writes into `figures/`, which also holds other commands' files. Its
 //! set is made with [`OutputSet::merge`]: staged in `DIR/.saltation-staging.<pid>.<n>`, and on
@@ -239,6 +249,10 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
 enum Mode {
     /// The set replaces the whole directory.
     Replace,
+    /// The set replaces the directory's files, file by file: a directory whose parent the
+    /// user cannot write (`/scratch/$USER` under a root-owned `/scratch`), so no directory can
+    /// be swapped in beside it; the staging directory is inside it.
+    InPlace,
     /// The set's files replace same-named files; the rest of the directory stays.
     Merge,
 }
@@ -292,14 +306,32 @@ impl OutputSet {
         std::fs::create_dir_all(parent).map_err(staging_err)?;
         let prefix = hidden_prefix(&target);
         remove_stale(parent, &prefix);
-        let staging =
-            make_unique_dir(parent, &format!("{prefix}{STAGING}")).map_err(staging_err)?;
+        let (staging, mode) = match make_unique_dir(parent, &format!("{prefix}{STAGING}")) {
+            Ok(staging) => (staging, Mode::Replace),
+            // A directory the user may write inside a parent they may not (trial 17: refused
+            // until 18 Dec): the set is staged inside it and replaces its files one by one.
+            Err(e)
+                if e.kind() == std::io::ErrorKind::PermissionDenied
+                    && std::fs::metadata(&target).is_ok_and(|m| m.is_dir()) =>
+            {
+                remove_stale(&target, ".");
+                let inside = make_unique_dir(&target, &format!(".{STAGING}")).map_err(|_| {
+                    OutputError::Staging {
+                        target: dir.to_path_buf(),
+                        parent: parent.to_path_buf(),
+                        source: e,
+                    }
+                })?;
+                (inside, Mode::InPlace)
+            }
+            Err(e) => return Err(staging_err(e)),
+        };
         Ok(Self {
             shown: dir.to_path_buf(),
             target,
             staging,
             files,
-            mode: Mode::Replace,
+            mode,
             committed: false,
             created,
         })
@@ -454,6 +486,30 @@ impl OutputSet {
                 }
                 synced
             }
+            Mode::InPlace => {
+                check_replaceable(&self.shown, &self.target, self.files)?;
+                // The old set goes first, then the new files come in, the first-named one
+                // (`summary.json` of a run) last: a set without it is visibly incomplete. A
+                // reader may see no complete set for the instant of the renames, and a process
+                // killed during them leaves a set without its first file, which the next set
+                // replaces (the guarantee a swap of directories gives needs a writable parent).
+                for name in self.files {
+                    let old = self.target.join(name);
+                    if std::fs::symlink_metadata(&old).is_ok_and(|m| m.is_file()) {
+                        std::fs::remove_file(&old).map_err(io_err(&old))?;
+                    }
+                }
+                for name in self.files.iter().rev() {
+                    let from = self.staging.join(name);
+                    if staged.iter().any(|s| s == std::ffi::OsStr::new(name)) {
+                        let dest = self.target.join(name);
+                        std::fs::rename(&from, &dest).map_err(io_err(&dest))?;
+                    }
+                }
+                self.committed = true;
+                let _ = std::fs::remove_dir(&self.staging);
+                sync_dir(&self.target)
+            }
             Mode::Merge => {
                 staged.sort();
                 for name in &staged {
@@ -582,6 +638,14 @@ fn check_replaceable(shown: &Path, target: &Path, files: &[&str]) -> Result<(), 
         let name = entry.file_name();
         let named = name.to_str().is_some_and(|n| files.contains(&n));
         let kind = entry.file_type().ok();
+        // The staging directory of a set made in place ([`Mode::InPlace`]).
+        let staging_inside = name
+            .to_str()
+            .is_some_and(|n| n.starts_with(&format!(".{STAGING}")))
+            && kind.is_some_and(|t| t.is_dir());
+        if staging_inside {
+            continue;
+        }
         if !(named && kind.is_some_and(|t| t.is_file())) {
             // An entry with one of the files' names that is not a regular file says what it
             // is (trial 15: a directory `hops.csv` was refused as "not one of the files this
