@@ -7,8 +7,10 @@
 //! speeds; random valid scenes over the documented ranges with collisions, each checked
 //! against its own files; runs killed mid-write; bad `--out` and bad scene values. The Python
 //! bindings are in `python/tests/test_trial17.py`. Each test says what was done, what was
-//! expected and from which doc line, and what was seen. A test that shows a finding is
-//! `#[ignore = "trial 17: ..."]` (it fails on today's product); the others check what held up.
+//! expected and from which doc line, and what was seen. Findings were `#[ignore = "trial 17:
+//! ..."]` (they failed that day); all were fixed the same day (the release-height bound by
+//! adding its rounded reading beside the exact edge trial 12 asked for) and their tests run.
+//! The other tests check what held up.
 //!
 //! Findings:
 //! - `merge DIR --check SWEEP --fit collisions.beta_gt_1_fraction` says "ok" for a sweep of

@@ -2,8 +2,8 @@
 `None` when a run with collisions on resolved none (README: "`beta_gt_1_fraction`, the share of
 collisions with β > 1, is `null` when no collision was resolved (and `merge` leaves such runs
 out of its mean)"); the quoted echo of a misspelt choice in `SceneError`; the tables of a run
-with no hop or no collision. Findings are ``xfail(strict=True)``; the other tests check what
-held up. Each test says what was done, what was expected (and from which line) and what was
+with no hop or no collision. Findings were ``xfail(strict=True)``; all were fixed the same
+day and their tests pass. The other tests check what held up. Each test says what was done, what was expected (and from which line) and what was
 seen.
 
 Findings:
