@@ -320,7 +320,9 @@ fn wrong_typed_values_name_the_dotted_field_in_most_syntaxes() {
         ("[grains]\ncount = \"3\"\n", &["`grains.count` = \"3\"", "[1, 1000000]"]),
         ("[ bed ]\nmax_repeated_impacts = -2\n", &["`bed.max_repeated_impacts` = -2", "[1, 1000]"]),
         ("bed.on_stop = \"bogus\"\n", &["`bed.on_stop` = \"bogus\"", "relaunch, rest"]),
-        ("[bed]\non_stop = 'bogus' # rest?\n", &["`bed.on_stop` = 'bogus'", "relaunch, rest"]),
+        // The value as every choice key echoes it (quoted and escaped; until trial 17 the
+        // file's literal 'bogus').
+        ("[bed]\non_stop = 'bogus' # rest?\n", &["`bed.on_stop` = \"bogus\"", "relaunch, rest"]),
         ("[bed]\nstokes_damping = \"true\"\n", &["`bed.stokes_damping`", "true or false"]),
         ("[output]\ntrajectories = 1\n", &["`output.trajectories` = 1", "true or false"]),
         ("[bed]\nmodel = 5\n", &["`bed.model` = 5", "stochastic, geometric"]),
