@@ -40,7 +40,7 @@
 use super::adaptive::{
     pi_control, HinitRows, PiGains, PiMemory, StepControl, LN_ERR_ACC_MIN, LN_FACOLD_MIN,
 };
-use super::error::check_finite;
+use super::error::{check_finite, non_finite_attempt};
 use super::method::{dispatch_dim, DenseBasis, Integrator, DENSE_TERMS, LANDING_SLACK};
 use super::{Counters, IntegrationError, System, Tolerance};
 
@@ -718,10 +718,14 @@ impl Dop853 {
             predictive: self.opts.predictive,
             h_max: self.opts.h_max,
         };
+        let mut non_finite = None;
         loop {
             let mut h = self.h;
             let t = self.t;
             if 0.1 * h.abs() <= t.abs() * f64::EPSILON || h < self.opts.h_min {
+                if let Some(e) = non_finite {
+                    return Err(e);
+                }
                 return Err(IntegrationError::StepSizeTooSmall {
                     t,
                     h,
@@ -861,6 +865,7 @@ impl Dop853 {
             if err <= 1.0 {
                 check_finite(t1, k5)?;
             }
+            non_finite = non_finite_attempt(t1, err, &[k5, k4, k3]);
             let mut m = self.memory();
             let verdict = pi_control(err, h, &mut m, &gains);
             self.set_memory(m);

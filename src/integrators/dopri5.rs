@@ -9,7 +9,7 @@ use std::sync::Arc;
 use super::adaptive::{
     pi_control, HinitRows, PiGains, PiMemory, StepControl, LN_ERR_ACC_MIN, LN_FACOLD_MIN,
 };
-use super::error::check_finite;
+use super::error::{check_finite, non_finite_attempt};
 use super::method::{dispatch_dim, DenseBasis, Integrator, DENSE_TERMS, LANDING_SLACK};
 use super::{Counters, IntegrationError, System};
 
@@ -844,10 +844,14 @@ impl Dopri5 {
             predictive: self.opts.predictive,
             h_max: self.opts.h_max,
         };
+        let mut non_finite = None;
         loop {
             let mut h = self.h;
             let t = self.t;
             if 0.1 * h.abs() <= t.abs() * f64::EPSILON || h < self.opts.h_min {
+                if let Some(e) = non_finite {
+                    return Err(e);
+                }
                 return Err(IntegrationError::StepSizeTooSmall {
                     t,
                     h,
@@ -914,6 +918,7 @@ impl Dopri5 {
             if err <= 1.0 {
                 check_finite(t1, y1)?;
             }
+            non_finite = non_finite_attempt(t1, err, &[y1, k7]);
             let mut m = self.memory();
             let verdict = pi_control(err, h, &mut m, &gains);
             self.set_memory(m);

@@ -560,6 +560,20 @@ impl<S: System + Clone, I: Integrator<S> + Clone> Clone for Solver<S, I> {
     }
 }
 
+/// A state of `n` components for a system of dimension `n`, or the typed refusal naming
+/// `field` (a slice of the wrong length is the caller's data, not a programmer error of ours).
+fn check_len(field: &'static str, y: &[f64], n: usize) -> Result<(), IntegrationError> {
+    if y.len() == n {
+        Ok(())
+    } else {
+        Err(IntegrationError::InvalidSetting {
+            field,
+            value: format!("a state of {} components", y.len()),
+            reason: "must have one component per dimension of the system (`System::dim`)",
+        })
+    }
+}
+
 /// A dropped solver gives its borrowed buffers back to this thread's pools (a stopped solver
 /// holds its stop's event record: a canonical hop solve ends so, and the next solve's events
 /// then take the record and its three buffers from the pool instead of four allocations).
@@ -584,8 +598,7 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
         t_end: f64,
         opts: SolverOptions,
     ) -> Result<Self, IntegrationError> {
-        let n = system.dim();
-        assert_eq!(y0.len(), n, "initial state has the wrong length");
+        check_len("y0", y0, system.dim())?;
         if !t0.is_finite() {
             return Err(IntegrationError::InvalidSetting {
                 field: "t0",
@@ -786,6 +799,7 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
     /// collision resolved by the caller) and restarts the method there. Any unscanned part of
     /// the last step is dropped.
     pub fn restart_with(&mut self, y: &[f64]) -> Result<(), IntegrationError> {
+        check_len("y", y, self.system.dim())?;
         let t = self.method.t();
         self.method.restart(&self.system, t, y, &mut self.ctr)?;
         self.after_external_restart();
@@ -808,6 +822,7 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
             t >= a && t <= b,
             "restart at t = {t} outside the final part [{a}, {b}] of the last step"
         );
+        check_len("y", y, self.system.dim())?;
         self.method.restart(&self.system, t, y, &mut self.ctr)?;
         self.after_external_restart();
         Ok(())

@@ -51,10 +51,14 @@ pub enum IntegrationError {
         left: u64,
     },
 
-    /// A component of the state became NaN or infinite.
+    /// A component of the state became NaN or infinite: after a fixed step, at a (re)start, or
+    /// at an adaptive method's attempts while its step size shrank to nothing (the right-hand
+    /// side is not finite there at any step: the component is the attempt's state's, or its
+    /// stages' where the state stayed finite).
     #[error(
         "non-finite state at t = {t:e} s: component {component} = {value}; with a fixed-step \
-         method this usually means dt is above the stability limit — reduce dt or use dopri5"
+         method this usually means dt is above the stability limit — reduce dt or use dopri5; \
+         with an adaptive one, that the right-hand side is not finite there at any step size"
     )]
     NonFinite {
         /// Time (s).
@@ -136,4 +140,25 @@ pub(crate) fn check_finite(t: f64, y: &[f64]) -> Result<(), IntegrationError> {
             value: y[component],
         }),
     }
+}
+
+/// What an adaptive method's shrinking step ends with when its last attempt's error estimate
+/// was not finite: [`IntegrationError::NonFinite`] at the attempt's end `t1`, naming the first
+/// non-finite component of `rows` (the attempt's state first, then its stages), instead of
+/// [`IntegrationError::StepSizeTooSmall`]'s advice to loosen the tolerances, which cannot help
+/// a right-hand side that is NaN there (trial 18). `None` for a finite estimate.
+#[inline]
+pub(crate) fn non_finite_attempt(t1: f64, err: f64, rows: &[&[f64]]) -> Option<IntegrationError> {
+    if err.is_finite() {
+        return None;
+    }
+    let (component, value) = rows
+        .iter()
+        .find_map(|r| r.iter().position(|v| !v.is_finite()).map(|i| (i, r[i])))
+        .unwrap_or((0, err));
+    Some(IntegrationError::NonFinite {
+        t: t1,
+        component,
+        value,
+    })
 }

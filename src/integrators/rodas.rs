@@ -21,7 +21,7 @@
 //! once per step and kept over its rejected attempts.
 
 use super::adaptive::{HinitRows, StepControl};
-use super::error::check_finite;
+use super::error::{check_finite, non_finite_attempt};
 use super::method::{dispatch_dim, DenseBasis, Integrator, DENSE_TERMS, LANDING_SLACK};
 use super::{Counters, IntegrationError, System, Tolerance};
 
@@ -646,10 +646,14 @@ impl Rodas {
         let fac2 = 1.0 / self.opts.fac_max;
         let safe = self.opts.safety;
         self.form_jacobian(sys, ctr);
+        let mut non_finite = None;
         loop {
             let mut h = self.h;
             let t = self.t;
             if 0.1 * h.abs() <= t.abs() * f64::EPSILON || h < self.opts.h_min {
+                if let Some(e) = non_finite {
+                    return Err(e);
+                }
                 return Err(IntegrationError::StepSizeTooSmall {
                     t,
                     h,
@@ -762,6 +766,7 @@ impl Rodas {
                 return Ok(());
             }
 
+            non_finite = non_finite_attempt(t1, err, &[ys]);
             // rodas.f's controller.
             let fac = fac2.max(fac1.min(err.powf(0.25) / safe));
             let mut h_new = h / fac;
