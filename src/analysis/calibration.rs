@@ -112,6 +112,14 @@ pub enum CalibrationError {
         /// The first required column missing.
         column: &'static str,
     },
+    /// The header names a column that is read twice (which of the two is meant is not clear).
+    #[error("{path}: line 1: column `{column}` twice; remove or rename one")]
+    DuplicateColumn {
+        /// The file.
+        path: String,
+        /// The column named twice.
+        column: String,
+    },
     /// No usable row (the bad ones are listed).
     #[error("{}", no_usable_message(path, bad))]
     NoUsableRows {
@@ -181,6 +189,18 @@ pub fn parse_csv(
         })?
         .clone();
     let col = |c: &str| headers.iter().position(|h| h == c);
+    // A column that is read, named twice: refused as the release-file reader refuses it
+    // (trial 18: the first was used silently). Extra columns that are not read may repeat.
+    if let Some(c) = REQUIRED
+        .iter()
+        .chain(&["m"])
+        .find(|c| headers.iter().filter(|h| h == *c).count() > 1)
+    {
+        return Err(CalibrationError::DuplicateColumn {
+            path: name.into(),
+            column: (*c).into(),
+        });
+    }
     let mut idx = [0usize; 17];
     for (k, c) in REQUIRED.iter().enumerate() {
         idx[k] = col(c).ok_or(CalibrationError::MissingColumn {
