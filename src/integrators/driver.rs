@@ -18,8 +18,22 @@ pub struct EventOptions {
     /// Events are located to `time_rtol · (|t| + |h|)` in time (default `1e-14`). Guards whose
     /// roots lie within that tolerance of each other fire together as one event.
     pub time_rtol: f64,
-    /// Iteration cap of the root finder (default 100; it bisects after 20 slow iterations).
+    /// Iteration cap of the root finder (default 100; it bisects after 20 slow iterations). At
+    /// least [`EventOptions::iterations_needed`] for `time_rtol` (68 for the default).
     pub max_iterations: u32,
+}
+
+impl EventOptions {
+    /// The root finder's iterations that always close a bracket to `time_rtol` (the
+    /// smallest `max_iterations` [`Solver::new`] accepts): at most 20 regula-falsi steps
+    /// that fail to halve the bracket ([`super::roots::anderson_bjorck`] then bisects), and
+    /// as many halvings as take a bracket of at most `|t| + |h|` to `time_rtol · (|t| + |h|)`,
+    /// no finer than a double resolves: `21 + ⌈log2(1/max(time_rtol, ε))⌉` (68 for the default
+    /// 1e-14).
+    pub fn iterations_needed(time_rtol: f64) -> u32 {
+        let halvings = (1.0 / time_rtol.max(f64::EPSILON)).log2().ceil();
+        21 + halvings as u32
+    }
 }
 
 impl Default for EventOptions {
@@ -598,6 +612,15 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
         t_end: f64,
         opts: SolverOptions,
     ) -> Result<Self, IntegrationError> {
+        if system.dim() == 0 {
+            // Every method refuses it alike (trial 18: Dopri5 and DOP853 ended with a step
+            // size of 5e-324 as "too small", RK4 and Verlet integrated nothing to t_end).
+            return Err(IntegrationError::InvalidSetting {
+                field: "dim",
+                value: "0".into(),
+                reason: "a system needs a state of at least one component",
+            });
+        }
         check_len("y0", y0, system.dim())?;
         if !t0.is_finite() {
             return Err(IntegrationError::InvalidSetting {
@@ -618,6 +641,20 @@ impl<S: System, I: Integrator<S>> Solver<S, I> {
                 field: "events.time_rtol",
                 value: opts.events.time_rtol.to_string(),
                 reason: "must be in (0, 1e-3)",
+            });
+        }
+        let needed = EventOptions::iterations_needed(opts.events.time_rtol);
+        if opts.events.max_iterations < needed {
+            return Err(IntegrationError::InvalidSetting {
+                field: "events.max_iterations",
+                value: format!(
+                    "{} (with events.time_rtol = {:e}, at least {needed})",
+                    opts.events.max_iterations, opts.events.time_rtol
+                ),
+                reason: "must be at least 21 + ⌈log2(1/time_rtol)⌉: the root finder's 20 \
+                         regula-falsi steps that may not halve a bracket and the bisections \
+                         that close it to time_rtol; fewer would leave an event late without \
+                         a word",
             });
         }
         if let Some(z) = opts.zeno {
