@@ -518,14 +518,6 @@ impl ProgressSink for Counted<'_> {
     fn finish(&self) {}
 }
 
-fn catalogue_extended() -> Vec<&'static str> {
-    NAMES
-        .iter()
-        .copied()
-        .filter(|n| preset(n).is_some_and(|r| r.extended))
-        .collect()
-}
-
 fn names_joined() -> String {
     names().join(", ")
 }
@@ -554,14 +546,28 @@ fn findings(rows: &[Row]) -> Vec<String> {
             v.join(", ")
         }
     };
-    let skipped: Vec<&str> = catalogue_extended()
-        .into_iter()
-        .filter(|n| !rows.iter().any(|r| r.name == *n))
-        .collect();
-    if !skipped.is_empty() {
+    // Every reading of the catalogue that did not run: the extended ones (not run by default)
+    // and, with `--readings`, those the list left out (trial 18: only the extended ones were
+    // named, so a `--readings` run read as if it had run the others).
+    let not_run = |extended: bool| -> Vec<&str> {
+        NAMES
+            .iter()
+            .copied()
+            .filter(|n| preset(n).is_some_and(|r| r.extended == extended))
+            .filter(|n| !rows.iter().any(|r| r.name == *n))
+            .collect()
+    };
+    let (left_out, extended) = (not_run(false), not_run(true));
+    if !left_out.is_empty() {
+        out.push(format!(
+            "Not run (left out by `--readings`): {}.",
+            left_out.join(", ")
+        ));
+    }
+    if !extended.is_empty() {
         out.push(format!(
             "Not run (the extended readings; `--all` or `--readings` runs them): {}.",
-            skipped.join(", ")
+            extended.join(", ")
         ));
     }
     out.push(format!(
