@@ -121,16 +121,24 @@ pub fn numbers(
             (None, flume) => flume,
         };
     let d_star = nd::d_star(&grain, &fluid);
-    let theta_c = nd::critical_shields_van_rijn(d_star);
-    let ucrit = match critical {
-        Some(u) => check("critical-shear-velocity", u)?,
-        None => nd::critical_shear_velocity_van_rijn(&grain, &fluid),
+    let theta_c_van_rijn = nd::critical_shields_van_rijn(d_star);
+    let (ucrit, source) = match critical {
+        Some(u) => (check("critical-shear-velocity", u)?, "given"),
+        None => (
+            nd::critical_shear_velocity_van_rijn(&grain, &fluid),
+            "van_rijn_1984",
+        ),
     };
     Ok(serde_json::json!({
         "d_star": d_star,
         "theta": ustar.map(|u| nd::shields(&grain, &fluid, u)),
-        "theta_c": theta_c,
+        // The Shields number of the u*c used, so that `t_star = theta/theta_c − 1` holds in
+        // the record (trial 18: with a given u*c it was van Rijn's); van Rijn's beside it, as
+        // `summary.json` names it.
+        "theta_c": nd::shields(&grain, &fluid, ucrit),
+        "theta_c_van_rijn": theta_c_van_rijn,
         "critical_shear_velocity": ucrit,
+        "critical_shear_velocity_source": source,
         "t_star": ustar.map(|u| nd::transport_stage(u, ucrit)),
         "settling_velocity": nd::settling_velocity(&grain, &fluid, DragLaw::CliftGauvin).ok(),
         "shear_velocity": ustar,

@@ -303,8 +303,10 @@ def numbers(diameter: float, density: float, shear_velocity: Optional[float] = N
             flume_width: Optional[float] = None, depth: Optional[float] = None,
             slope: Optional[float] = None) -> Dict[str, Any]:
     """The dimensionless numbers of a grain in a flow (``saltation numbers``; van Rijn 1984,
-    water at 20 °C): ``d_star``, ``theta``, ``theta_c``, ``critical_shear_velocity`` (m/s),
-    ``t_star``, ``settling_velocity`` (m/s, Clift–Gauvin drag), ``shear_velocity`` (m/s).
+    water at 20 °C): ``d_star``, ``theta``, ``theta_c`` (the Shields number of the u*c used,
+    so ``t_star = theta/theta_c − 1``), ``theta_c_van_rijn``, ``critical_shear_velocity`` (m/s)
+    and its ``critical_shear_velocity_source`` (``given`` or ``van_rijn_1984``), ``t_star``,
+    ``settling_velocity`` (m/s, Clift–Gauvin drag), ``shear_velocity`` (m/s).
 
     ``diameter`` D (m), ``density`` ρs (kg/m³); u* from ``shear_velocity`` (m/s) or from the
     flume (``flume_width`` B (m), ``depth`` H (m) and ``slope`` S0 together:
