@@ -1,6 +1,7 @@
 //! Per-solve time of the canonical problems "flight" and "hop" for every integrator over a
 //! sweep of settings, with the peer `ode_solvers` (Dopri5 and Rk4) on "flight" at the same
-//! settings in the same run. Work counts (RHS evaluations) are printed once per setting so
+//! settings in the same run, and our Dopri5 with the peer's step-size controller
+//! (`dopri5_hairer`: the same steps as the peer's, so the times compare the cost per step). Work counts (RHS evaluations) are printed once per setting so
 //! time and work can be read side by side.
 //!
 //! `cargo bench --bench integrators` (about 2 minutes on 2 cores).
@@ -9,10 +10,9 @@ use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use ode_solvers::{Dopri5 as PeerDopri5, OutputType, Rk4 as PeerRk4, Vector4};
-use saltation::integrators::Method;
-use saltation::integrators::System;
+use saltation::integrators::{Dopri5, Dopri5Options, Method, Solver, SolverOptions, System};
 use saltation::physics::reference::{Ref2002, Ref2002Params};
-use saltation::studies::canonical::{self, Problem};
+use saltation::studies::canonical::{self, Problem, FLIGHT_T_END};
 
 const RTOLS: [f64; 6] = [1e-3, 1e-4, 1e-6, 1e-8, 1e-10, 1e-12];
 const DTS: [f64; 3] = [1e-3, 1e-4, 1e-5];
@@ -35,6 +35,35 @@ fn peer_dopri5(rtol: f64) -> f64 {
     s.set_output(OutputType::Sparse);
     let stats = s.integrate().unwrap();
     std::hint::black_box(stats.num_eval as f64 + s.y_out().last().unwrap()[2])
+}
+
+/// Our Dopri5 with `dopri5.f`'s controller (`Dopri5Options::hairer_controller`), the one
+/// `ode_solvers` implements: the same step sequence as the peer, so the two times compare the
+/// implementations' cost per step (the default, with the predictive term, takes other steps).
+fn ours_dopri5_hairer(rtol: f64) -> (u64, u64, f64) {
+    let model = Ref2002::new(Ref2002Params::default(), false);
+    let opts = Dopri5Options::with_tolerances(rtol, rtol * 1e-3).hairer_controller();
+    let y0 = Problem::Flight.initial_state(&model);
+    let mut s = Solver::new(
+        model,
+        Dopri5::new(opts),
+        0.0,
+        &y0,
+        FLIGHT_T_END,
+        SolverOptions::default(),
+    )
+    .unwrap();
+    s.solve_until(|_| {}).unwrap();
+    let c = s.counters();
+    (c.rhs_evals, c.steps_accepted, s.y()[2])
+}
+
+fn peer_dopri5_work(rtol: f64) -> (u64, u64) {
+    let model = Ref2002::new(Ref2002Params::default(), false);
+    let mut s = PeerDopri5::new(Peer(model), 0.0, 0.25, 0.25, flight_y0(), rtol, rtol * 1e-3);
+    s.set_output(OutputType::Sparse);
+    let stats = s.integrate().unwrap();
+    (stats.num_eval as u64, stats.accepted_steps as u64)
 }
 
 fn peer_rk4(dt: f64) -> f64 {
@@ -82,6 +111,17 @@ fn bench(c: &mut Criterion) {
                 );
             }
             if problem == Problem::Flight {
+                let (evals, steps, _) = ours_dopri5_hairer(rtol);
+                let (peer_evals, peer_steps) = peer_dopri5_work(rtol);
+                eprintln!(
+                    "work Flight/dopri5_hairer/{rtol:e}: rhs_evals {evals} steps {steps}; \
+                     ode_solvers_dopri5: rhs_evals {peer_evals} steps {peer_steps}"
+                );
+                g.bench_with_input(
+                    BenchmarkId::new("dopri5_hairer", format!("{rtol:e}")),
+                    &rtol,
+                    |b, r| b.iter(|| ours_dopri5_hairer(*r)),
+                );
                 g.bench_with_input(
                     BenchmarkId::new("ode_solvers_dopri5", format!("{rtol:e}")),
                     &rtol,
