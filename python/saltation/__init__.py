@@ -323,9 +323,10 @@ def numbers(diameter: float, density: float, shear_velocity: Optional[float] = N
 def _num(name: str, x: Any) -> float:
     """``x`` as a number argument: :class:`ArgumentError` naming it otherwise (trial 14:
     ``shear_velocity="x"`` raised a bare ``ValueError`` from ``float``)."""
-    if isinstance(x, bool):
-        x = None
+    # A bool is refused as itself (trial 18: it was echoed as None), not taken as 0 or 1.
     try:
+        if isinstance(x, (bool, np.bool_)):
+            raise TypeError
         return float(x)
     except (TypeError, ValueError):
         raise ArgumentError(f"{name} = {x!r}: must be a number", name, repr(x),
