@@ -459,6 +459,11 @@ def calibrate(path_or_dataframe: Any, out: Optional[PathLike] = None, k_threshol
         raise ArgumentError(f"resamples = {resamples!r}: {allowed}", "resamples",
                             repr(resamples), allowed)
     _uint("seed", seed)
+    if hasattr(path_or_dataframe, "to_csv") and not hasattr(path_or_dataframe, "columns"):
+        # A Series (`calibrate(df["xa"])`, a slip) is neither a table nor a path (trial 18:
+        # it raised AttributeError from inside the wrapper).
+        raise TypeError(f"calibrate: expected a path or a DataFrame, got a "
+                        f"{type(path_or_dataframe).__name__} (a single column?)")
     if hasattr(path_or_dataframe, "to_csv"):
         frame = path_or_dataframe
         if "id" in frame.columns and frame["id"].dtype.kind == "f":
