@@ -1,0 +1,177 @@
+'''Trial 18 (18 Dec): a sediment-transport researcher checks the bindings' `numbers` against
+closed forms and the command line, `calibrate` from DataFrames and CSV files of odd but valid
+dialects (extra columns, a string index, text cells, a BOM, CRLF, quoted cells, blank lines)
+against the command line's `--json`, and the bindings' errors for bad and wrong-typed
+arguments. Each test says what was done, what was expected (and from which line) and what was
+seen. Findings are ``skip(reason="trial 18: ...")`` (they fail today when un-skipped); the
+other tests check what held up.
+
+Findings:
+- a float argument given a bool is refused naming the value `None`: `numbers(True, 1080)`
+  raises `ArgumentError("diameter = None: must be a number")` with `.value` `'None'` (also
+  `shear_velocity=True`, `density=False`, `calibrate(k_threshold=True)`, `noise=False`,
+  `reproduce(beta_max=True)`), where an integer argument echoes what it got (`seed=True`:
+  "seed = True: must be an integer in [0, 2^64)"); python/README.md:120-123 "Every error is a
+  `saltation.SaltationError`, with the command line's one-line message", which names the value
+  given;
+- `calibrate` of a DataFrame with a column twice (`wbf`, the second 999 on every row) returns
+  the fit of the first column, silently (the CSV path does the same, `tests/trial18.rs`).
+'''
+
+import json
+import math
+import subprocess
+
+import pytest
+
+import saltation
+
+from conftest import run_cli
+
+np = pytest.importorskip("numpy")
+pd = pytest.importorskip("pandas")
+
+
+@pytest.fixture(scope="module")
+def films(tmp_path_factory, cli):
+    """50 synthetic collisions (`synth-collisions --n 50 --seed 3`) as a CSV path."""
+    d = tmp_path_factory.mktemp("films")
+    r = run_cli(cli, "synth-collisions", "--n", "50", "--seed", "3")
+    p = d / "m.csv"
+    p.write_text(r.stdout)
+    return p
+
+
+def _cli_json(cli, *args):
+    return json.loads(run_cli(cli, *args).stdout)
+
+
+def test_numbers_match_closed_forms_and_the_command_line(cli):
+    """python/README.md:101-102 `saltation.numbers(...)`: "`saltation numbers --json`". The
+    README's flume example (README.md:141) against closed forms (ν = 1e-6, g = 9.81, van Rijn's
+    θc = 0.013 D*^0.29) and the CLI's JSON: equal dicts, floats, and `None` without u*."""
+    got = saltation.numbers(0.006, 1080, flume_width=0.30, depth=0.05, slope=0.005)
+    want = _cli_json(cli, "numbers", "--diameter", "0.006", "--density", "1080",
+                     "--flume-width", "0.30", "--depth", "0.05", "--slope", "0.005", "--json")
+    assert got == want
+    assert all(type(v) is float for v in got.values()), got
+    us = math.sqrt(9.81 * (0.3 * 0.05 / 0.4) * 0.005)
+    ds = 0.006 * (0.08 * 9.81 / 1e-12) ** (1 / 3)
+    thc = 0.013 * ds ** 0.29
+    th = us * us / (0.08 * 9.81 * 0.006)
+    assert got["shear_velocity"] == pytest.approx(us, rel=1e-12)
+    assert got["d_star"] == pytest.approx(ds, rel=1e-12)
+    assert got["theta_c"] == pytest.approx(thc, rel=1e-12)
+    assert got["t_star"] == pytest.approx(th / thc - 1, rel=1e-12)
+    bare = saltation.numbers(np.float64(0.006), np.float32(1080))
+    assert bare["t_star"] is None and bare["theta"] is None and bare["shear_velocity"] is None
+    assert bare["d_star"] == got["d_star"]
+
+
+@pytest.mark.parametrize("kw, field, text", [
+    (dict(diameter=float("nan"), density=1080), "diameter", "diameter = NaN: must be in [1e-5, 0.5]"),
+    (dict(diameter=0.006, density=1080, shear_velocity=-1), "shear_velocity", "shear_velocity = -1: must be in [1e-7, 10]"),
+    (dict(diameter=0.006, density=1000), "density", "density = 1000: must exceed the water density"),
+    (dict(diameter="abc", density=1080), "diameter", "diameter = 'abc': must be a number"),
+    (dict(diameter=[0.006], density=1080), "diameter", "diameter = [0.006]: must be a number"),
+    (dict(diameter=0.006, density=1080, depth=0.05), None, "flume_width, depth and slope go together"),
+])
+def test_numbers_bad_arguments_are_argument_errors_naming_them(kw, field, text):
+    """python/README.md:128-131: `ArgumentError` (a `ValueError`) with `.field` naming the
+    argument. Held up."""
+    with pytest.raises(saltation.ArgumentError) as e:
+        saltation.numbers(**kw)
+    assert isinstance(e.value, ValueError)
+    assert e.value.field == field
+    assert text in str(e.value)
+
+
+@pytest.mark.skip(reason="trial 18: a float argument given True/False is refused as '<name> = None: must be a number' (.value 'None'), not the value given")
+@pytest.mark.parametrize("call, name, given", [
+    (lambda: saltation.numbers(True, 1080), "diameter", "True"),
+    (lambda: saltation.numbers(0.006, False), "density", "False"),
+    (lambda: saltation.numbers(0.006, 1080, shear_velocity=True), "shear_velocity", "True"),
+    (lambda: saltation.reproduce(quick=True, beta_max=True), "beta_max", "True"),
+])
+def test_a_bool_for_a_float_argument_is_echoed_as_given(call, name, given):
+    """A bool where a number is wanted. Expected the refusal to echo what was given, as the
+    integer arguments do (`seed=True`: "seed = True: must be an integer in [0, 2^64)") and as
+    every other wrong value is echoed (`diameter='abc'`: "diameter = 'abc': must be a
+    number"). Seen: "diameter = None: must be a number", `.value` `'None'`."""
+    with pytest.raises(saltation.ArgumentError) as e:
+        call()
+    assert e.value.field == name
+    assert str(e.value).startswith(f"{name} = {given}:"), str(e.value)
+    assert e.value.value == given
+
+
+def test_an_integer_argument_given_a_bool_echoes_it(films):
+    """The integer arguments echo a bool as given (held up; the contrast to the finding)."""
+    with pytest.raises(saltation.ArgumentError) as e:
+        saltation.calibrate(films, resamples=0, seed=True)
+    assert str(e.value).startswith("seed = True:"), str(e.value)
+
+
+def test_calibrate_from_dataframes_and_odd_csv_dialects_equals_the_cli(cli, films, tmp_path):
+    """python/README.md:105-109 `calibrate(path_or_dataframe, ...)`: "`saltation calibrate
+    --json`, from a CSV file or a DataFrame with its columns". The CLI's `--json` of the plain
+    file against: the path; a DataFrame; one with an extra text column; one with a string
+    index; one whose cells are all strings; CSV files with a BOM, CRLF, quoted cells, blank
+    lines. Held up: all equal."""
+    want = _cli_json(cli, "calibrate", str(films), "--json", "--resamples", "0")
+    df = pd.read_csv(films)
+    lines = films.read_text().splitlines()
+    variants = {
+        "path": str(films),
+        "dataframe": df,
+        "extra column": df.assign(note="film A"),
+        "string index": df.set_axis([f"r{i}" for i in range(len(df))]),
+        "text cells": df.astype(str),
+    }
+    for name, text in {
+        "bom.csv": "\ufeff" + "\n".join(lines) + "\n",
+        "crlf.csv": "\r\n".join(lines) + "\r\n",
+        "quoted.csv": "\n".join(",".join(f'"{c}"' for c in l.split(",")) for l in lines) + "\n",
+        "blank.csv": "\n\n".join(lines) + "\n",
+    }.items():
+        p = tmp_path / name
+        p.write_bytes(text.encode())
+        variants[name] = p
+    for name, arg in variants.items():
+        got = saltation.calibrate(arg, resamples=0)
+        assert got == want, name
+
+
+def test_calibrate_dataframe_bad_row_is_a_warning_naming_its_label(films):
+    """python/README.md:107-108: "rows that cannot be used are warnings naming their line (for
+    a DataFrame, their index label: "row 5")". A NaN in row 'r3' of a string-indexed frame.
+    Held up: one warning naming 'r3' and `xa`, 49 kept."""
+    df = pd.read_csv(films).set_axis([f"r{i}" for i in range(50)])
+    df.loc["r3", "xa"] = np.nan
+    with pytest.warns(UserWarning) as w:
+        got = saltation.calibrate(df, resamples=0)
+    msgs = [str(x.message) for x in w]
+    assert len(msgs) == 1 and "row 'r3'" in msgs[0] and "`xa`" in msgs[0], msgs
+    assert got["n_kept"] == 49
+
+
+def test_calibrate_bad_frames_raise_saltation_errors(films):
+    """A frame without `wbf`, and an empty frame: `SaltationError`s naming what is wrong, no
+    crash (python/README.md:120). Held up."""
+    df = pd.read_csv(films)
+    with pytest.raises(saltation.SaltationError, match="missing column `wbf`"):
+        saltation.calibrate(df.drop(columns=["wbf"]), resamples=0)
+    with pytest.raises(saltation.SaltationError, match="no usable collision"):
+        saltation.calibrate(df.iloc[:0], resamples=0)
+
+
+@pytest.mark.skip(reason="trial 18: calibrate of a DataFrame (or CSV) with a column twice silently uses the first")
+def test_calibrate_refuses_a_frame_with_a_column_twice(films):
+    """A frame whose `wbf` appears twice, the second 999 on every row (pandas allows it).
+    Expected a refusal naming `wbf`, as the release-file CSV reader refuses a repeated column
+    ("line 1: column `height` twice"). Seen: the fit of the first column, no warning."""
+    df = pd.read_csv(films)
+    dup = pd.concat([df, pd.DataFrame({"wbf": [999.0] * len(df)})], axis=1)
+    assert list(dup.columns).count("wbf") == 2
+    with pytest.raises(saltation.SaltationError, match="wbf"):
+        saltation.calibrate(dup, resamples=0)
