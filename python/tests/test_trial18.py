@@ -11,7 +11,7 @@ Findings:
   raises `ArgumentError("diameter = None: must be a number")` with `.value` `'None'` (also
   `shear_velocity=True`, `density=False`, `calibrate(k_threshold=True)`, `noise=False`,
   `reproduce(beta_max=True)`), where an integer argument echoes what it got (`seed=True`:
-  "seed = True: must be an integer in [0, 2^64)"); python/README.md:120-123 "Every error is a
+  "seed = True: must be an integer in [0, 2^64)"); python/README.md:101-102 "Every error is a
   `saltation.SaltationError`, with the command line's one-line message", which names the value
   given;
 - `calibrate` of a DataFrame with a column twice (`wbf`, the second 999 on every row) returns
@@ -47,7 +47,7 @@ def _cli_json(cli, *args):
 
 
 def test_numbers_match_closed_forms_and_the_command_line(cli):
-    """python/README.md:101-102 `saltation.numbers(...)`: "`saltation numbers --json`". The
+    """python/README.md:86-87 `saltation.numbers(...)`: "`saltation numbers --json`". The
     README's flume example (README.md:141) against closed forms (ν = 1e-6, g = 9.81, van Rijn's
     θc = 0.013 D*^0.29) and the CLI's JSON: equal dicts, floats, and `None` without u*."""
     got = saltation.numbers(0.006, 1080, flume_width=0.30, depth=0.05, slope=0.005)
@@ -77,7 +77,7 @@ def test_numbers_match_closed_forms_and_the_command_line(cli):
     (dict(diameter=0.006, density=1080, depth=0.05), None, "flume_width, depth and slope go together"),
 ])
 def test_numbers_bad_arguments_are_argument_errors_naming_them(kw, field, text):
-    """python/README.md:128-131: `ArgumentError` (a `ValueError`) with `.field` naming the
+    """python/README.md:111-112: `ArgumentError` (a `ValueError`) with `.field` naming the
     argument. Held up."""
     with pytest.raises(saltation.ArgumentError) as e:
         saltation.numbers(**kw)
@@ -113,7 +113,7 @@ def test_an_integer_argument_given_a_bool_echoes_it(films):
 
 
 def test_calibrate_from_dataframes_and_odd_csv_dialects_equals_the_cli(cli, films, tmp_path):
-    """python/README.md:105-109 `calibrate(path_or_dataframe, ...)`: "`saltation calibrate
+    """python/README.md:90-92 `calibrate(path_or_dataframe, ...)`: "`saltation calibrate
     --json`, from a CSV file or a DataFrame with its columns". The CLI's `--json` of the plain
     file against: the path; a DataFrame; one with an extra text column; one with a string
     index; one whose cells are all strings; CSV files with a BOM, CRLF, quoted cells, blank
@@ -143,7 +143,7 @@ def test_calibrate_from_dataframes_and_odd_csv_dialects_equals_the_cli(cli, film
 
 
 def test_calibrate_dataframe_bad_row_is_a_warning_naming_its_label(films):
-    """python/README.md:107-108: "rows that cannot be used are warnings naming their line (for
+    """python/README.md:92-93: "rows that cannot be used are warnings naming their line (for
     a DataFrame, their index label: "row 5")". A NaN in row 'r3' of a string-indexed frame.
     Held up: one warning naming 'r3' and `xa`, 49 kept."""
     df = pd.read_csv(films).set_axis([f"r{i}" for i in range(50)])
@@ -157,7 +157,7 @@ def test_calibrate_dataframe_bad_row_is_a_warning_naming_its_label(films):
 
 def test_calibrate_bad_frames_raise_saltation_errors(films):
     """A frame without `wbf`, and an empty frame: `SaltationError`s naming what is wrong, no
-    crash (python/README.md:120). Held up."""
+    crash (python/README.md:101). Held up."""
     df = pd.read_csv(films)
     with pytest.raises(saltation.SaltationError, match="missing column `wbf`"):
         saltation.calibrate(df.drop(columns=["wbf"]), resamples=0)
