@@ -42,9 +42,20 @@
 //!   1.0966001642334136e-15 s …; the problem may be stiff or discontinuous there — loosen
 //!   rtol/atol or lower h_min"), advice that cannot help; RK4 and Verlet report `NonFinite`
 //!   ("non-finite state at t = 5.01e-1 s: component 0 = NaN"), and docs/model.md:258 documents
-//!   `NonFinite` as "checked after every step and reset".
+//!   `NonFinite` as "checked after every step and reset";
+//! - `EventOptions { max_iterations: 0, .. }` (also 1, 2, 5) is accepted, and the root finder's
+//!   cap, once reached, leaves the event at the far end of its bracket without an error: the
+//!   catalogue's ball dropped from 1 m under Dopri5 (rtol 1e-6) first hits the floor at
+//!   1.1315 s instead of √(2/9.81) = 0.4515 s with a cap of 0, 1 or 2, and 0.0112 s late with
+//!   5 (src/integrators/driver.rs: "Events are located to `time_rtol · (|t| + |h|)` in time";
+//!   `time_rtol` and the Zeno guard are validated);
+//! - a zero-dimensional system (`dim() = 0`) fails under Dopri5 and DOP853 with
+//!   `StepSizeTooSmall` at t = 0, h = 5e-324 ("… loosen rtol/atol or lower h_min"), where Rodas
+//!   and auto refuse it ("invalid solver setting `dim` = 0: rodas needs a state of at least one
+//!   component") and RK4 and Verlet integrate it to t_end.
 //!
-//! Held up: every other bad setting or initial datum is a typed `InvalidSetting` or `NonFinite`
+//! Held up: Verlet's bounded energy over 800 periods and its Newton half kick at k·dt = 100;
+//! every other bad setting or initial datum is a typed `InvalidSetting` or `NonFinite`
 //! naming its field under every method; the README's decay example at rtol 1e-8 under every
 //! adaptive method; measured orders RK4 4.0, Verlet 2.0, Dopri5 5.0, DOP853 8.1, Rodas 4.0 and
 //! the dense outputs' local orders; a bouncing ball's impacts and observed apexes to 1e-13 under
@@ -54,6 +65,7 @@
 
 mod common;
 
+use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::Path;
 use std::process::Output;
 
@@ -61,9 +73,9 @@ use common::cli::{ok, refused, s, saltation, write};
 use saltation::integrators::catalogue::{BouncingBall, ExponentialDecay, HarmonicOscillator};
 use saltation::integrators::{
     Auto, AutoOptions, Counters, Direction, Dop853, Dop853Options, Dopri5, Dopri5Options,
-    FiredEvent, IntegrationError, Integrator, Method, ResetAction, Rk4, Rodas, RodasOptions,
-    SecondOrder, Solver, SolverOptions, StepOutcome, StormerVerlet, System, Tolerance,
-    VerletOptions, ZenoAction, ZenoGuard,
+    EventOptions, FiredEvent, ImplicitSolve, IntegrationError, Integrator, Method, ResetAction,
+    Rk4, Rodas, RodasOptions, SecondOrder, Solver, SolverOptions, StepOutcome, StormerVerlet,
+    System, Tolerance, VerletOptions, ZenoAction, ZenoGuard,
 };
 use saltation::physics::reference::{Ref2002, Ref2002Params};
 use saltation::studies::canonical::{self, Problem};
@@ -1595,4 +1607,171 @@ fn scene_template_and_a_bom_crlf_scene_check_ok() {
     let c = saltation(&["scene", "--check", s(&p)]);
     ok(&c);
     assert_eq!(String::from_utf8_lossy(&c.stdout).trim(), "ok");
+}
+
+/// A bouncing ball (catalogue, e = 0.5, from 1 m) under Dopri5 at rtol 1e-6 with the root
+/// finder's iteration cap `EventOptions::max_iterations` = 0, 2 and 5 (src/integrators/
+/// driver.rs: "Events are located to `time_rtol · (|t| + |h|)` in time"; "Iteration cap of the
+/// root finder (default 100 …)"; `time_rtol` and the Zeno guard are validated, this is not).
+/// Expected: a cap too small to locate the event refused as `InvalidSetting`, or the event
+/// located to the tolerance, or an error when the cap is reached. Seen: accepted, and the first
+/// impact reported silently at 1.1315 s instead of t1 = 0.4515 s (0, 1 and 2 iterations: the
+/// end of the unrefined step) and 0.0112 s late with 5.
+#[test]
+#[ignore = "trial 18: EventOptions::max_iterations = 0 … 5 is accepted and events are reported up to 0.68 s late without an error"]
+fn an_iteration_cap_too_small_to_locate_an_event_is_not_silent() {
+    for cap in [0u32, 2, 5] {
+        let b = BouncingBall::new(9.81, 0.5);
+        let t1 = b.first_impact(1.0);
+        let opts = SolverOptions {
+            events: EventOptions {
+                max_iterations: cap,
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let mut s = match Solver::new(
+            b,
+            Dopri5::new(Dopri5Options::with_rtol(1e-6)),
+            0.0,
+            &[1.0, 0.0],
+            10.0,
+            opts,
+        ) {
+            Err(IntegrationError::InvalidSetting { .. }) => continue,
+            Err(e) => panic!("cap {cap}: {e}"),
+            Ok(s) => s,
+        };
+        let mut failed = false;
+        while s.system().impacts.is_empty() && s.t() < 10.0 {
+            if s.step().is_err() {
+                failed = true;
+                break;
+            }
+        }
+        if failed {
+            continue;
+        }
+        let t = s.system().impacts[0];
+        assert!(
+            (t - t1).abs() < 1e-9,
+            "cap {cap}: first impact at {t}, closed form {t1}"
+        );
+    }
+}
+
+/// The default cap locates the same impact to roundoff (held up).
+#[test]
+fn the_default_iteration_cap_locates_the_impact_to_roundoff() {
+    let b = BouncingBall::new(9.81, 0.5);
+    let t1 = b.first_impact(1.0);
+    let s = solve(
+        b,
+        Dopri5::new(Dopri5Options::with_rtol(1e-6)),
+        0.0,
+        &[1.0, 0.0],
+        10.0,
+    )
+    .unwrap();
+    assert!((s.system().impacts[0] - t1).abs() < 1e-14);
+}
+
+/// A system of dimension 0 (no state: e.g. only a clock of events).
+#[derive(Clone)]
+struct Empty;
+impl System for Empty {
+    fn dim(&self) -> usize {
+        0
+    }
+    fn rhs(&self, _t: f64, _y: &[f64], _d: &mut [f64]) {}
+}
+impl SecondOrder for Empty {
+    fn accel(&self, _t: f64, _q: &[f64], _v: &[f64], _a: &mut [f64]) {}
+}
+
+fn empty_outcome<I: Integrator<Empty>>(m: I) -> String {
+    let r = catch_unwind(AssertUnwindSafe(|| match solve(Empty, m, 0.0, &[], 1.0) {
+        Ok(s) if s.t() == 1.0 => "reached the end".to_string(),
+        Ok(s) => format!("stopped at {}", s.t()),
+        Err(IntegrationError::InvalidSetting { field, .. }) => format!("refused: {field}"),
+        Err(e) => format!("failed: {e}"),
+    }));
+    r.unwrap_or_else(|_| "panicked".into())
+}
+
+/// A zero-dimensional system under every method. RK4 and Verlet integrate it to t_end; Rodas
+/// and auto refuse it as `InvalidSetting` `dim` ("rodas needs a state of at least one
+/// component"). Expected Dopri5 and DOP853 to do one or the other. Seen: `StepSizeTooSmall` at
+/// t = 0 with h = 5e-324 and 1e-323 ("the problem may be stiff or discontinuous there — loosen
+/// rtol/atol or lower h_min"): the initial-step heuristic of an empty norm.
+#[test]
+#[ignore = "trial 18: a zero-dimensional system fails in Dopri5 and DOP853 with StepSizeTooSmall at h = 5e-324, not a typed dim refusal"]
+fn a_zero_dimensional_system_is_integrated_or_refused_by_its_dimension() {
+    let ok_outcome = |o: &str| o == "reached the end" || o == "refused: dim";
+    for (name, o) in [
+        ("rk4", empty_outcome(Rk4::new(1e-3))),
+        ("verlet", empty_outcome(StormerVerlet::with_dt(1e-3))),
+        ("rodas", empty_outcome(Rodas::new(Default::default()))),
+        (
+            "auto",
+            empty_outcome(Auto::new(AutoOptions::with_rtol(1e-6))),
+        ),
+        ("dopri5", empty_outcome(Dopri5::new(Default::default()))),
+        ("dop853", empty_outcome(Dop853::new(Default::default()))),
+    ] {
+        assert!(ok_outcome(&o), "{name}: {o}");
+    }
+}
+
+/// README.md:406-408 "Störmer–Verlet keeps energy bounded over long conservative runs and has
+/// a Newton half kick (`implicit = "newton"`) that is stable for stiff drag at any `dt`":
+/// the oscillator over 10⁵ steps of 0.05 (≈ 800 periods): Verlet's energy error stays below
+/// its first-period maximum × 1.01 while RK4's drifts monotonically; a linear drag of rate
+/// k = 1e5 at dt = 1e-3 (k·dt = 100): fixed-point iteration fails with `NoConvergence`, Newton
+/// finishes, bounded, its horizontal velocity damped by the trapezoidal rule's factor
+/// (1 − kh/2)/(1 + kh/2) per step ("though not accurate at large `dt`"). Held up.
+#[test]
+fn verlet_energy_is_bounded_and_its_newton_kick_is_stable_for_stiff_drag() {
+    let sv = StormerVerlet::new(VerletOptions {
+        velocity_dependent: false,
+        ..VerletOptions::new(0.05)
+    });
+    let mut s = Solver::new(HO, sv, 0.0, &[1.0, 0.0], 5000.0, SolverOptions::default()).unwrap();
+    let e0 = HO.energy(&[1.0, 0.0]);
+    let (mut first, mut worst) = (0.0f64, 0.0f64);
+    while s.step().unwrap() != StepOutcome::ReachedEnd {
+        let de = (HO.energy(s.y()) - e0).abs();
+        if s.t() <= 2.0 * std::f64::consts::PI {
+            first = first.max(de);
+        }
+        worst = worst.max(de);
+    }
+    assert!(
+        worst <= 1.01 * first,
+        "Verlet energy error {worst:e} against {first:e} in the first period"
+    );
+    let r = solve(HO, Rk4::new(0.05), 0.0, &[1.0, 0.0], 5000.0).unwrap();
+    let rk_err = (HO.energy(r.y()) - e0).abs();
+    assert!(
+        rk_err > 10.0 * first.max(1e-12) || rk_err > 1e-6,
+        "RK4 drift {rk_err:e}"
+    );
+    let drag = saltation::integrators::catalogue::LinearDragProjectile { g: 9.81, k: 1e5 };
+    let y0 = [0.0, 0.0, 0.1, 0.1];
+    let fp = solve(drag, StormerVerlet::with_dt(1e-3), 0.0, &y0, 0.1);
+    assert!(
+        matches!(fp, Err(IntegrationError::NoConvergence { .. })),
+        "{:?}",
+        fp.err()
+    );
+    let newton = StormerVerlet::new(VerletOptions {
+        implicit: ImplicitSolve::Newton,
+        ..VerletOptions::new(1e-3)
+    });
+    let s = solve(drag, newton, 0.0, &y0, 0.1).unwrap();
+    // Stable, not accurate: each step multiplies u by the trapezoidal factor (1 − kh/2)/(1 + kh/2)
+    // = −49/51, so u(0.1) = 0.1 · (49/51)^100 = 1.83e-3 (the exact u is 0.1 e^{−10⁴}).
+    let factor: f64 = (1.0 - 50.0) / (1.0 + 50.0);
+    assert!(rel(s.y()[2], 0.1 * factor.powi(100)) < 1e-6, "{:?}", s.y());
+    assert!(s.y().iter().all(|v| v.abs() < 0.1), "{:?}", s.y());
 }
