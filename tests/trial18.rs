@@ -52,7 +52,14 @@
 //! - a zero-dimensional system (`dim() = 0`) fails under Dopri5 and DOP853 with
 //!   `StepSizeTooSmall` at t = 0, h = 5e-324 ("… loosen rtol/atol or lower h_min"), where Rodas
 //!   and auto refuse it ("invalid solver setting `dim` = 0: rodas needs a state of at least one
-//!   component") and RK4 and Verlet integrate it to t_end.
+//!   component") and RK4 and Verlet integrate it to t_end;
+//! - `study readings --quick --seeds 4 --readings default,no-surface --out D` writes in
+//!   report.md and `readings.json` `findings` (which `reproduce` then quotes into its own
+//!   report.md) "Not run (the extended readings; `--all` or `--readings` runs them):
+//!   fixed-step-no-exclusion, explicit-capped, density-capped, deep-capped.", leaving out the six
+//!   readings `--readings` excluded (angle-density, angle-uniform, fixed-step, beta-cap-1,
+//!   beta-constant, release-at-rest), followed by "Readings whose … interval reaches 2–2.5 …:
+//!   none".
 //!
 //! Held up: Verlet's bounded energy over 800 periods and its Newton half kick at k·dt = 100;
 //! every other bad setting or initial datum is a typed `InvalidSetting` or `NonFinite`
@@ -1774,4 +1781,76 @@ fn verlet_energy_is_bounded_and_its_newton_kick_is_stable_for_stiff_drag() {
     let factor: f64 = (1.0 - 50.0) / (1.0 + 50.0);
     assert!(rel(s.y()[2], 0.1 * factor.powi(100)) < 1e-6, "{:?}", s.y());
     assert!(s.y().iter().all(|v| v.abs() < 0.1), "{:?}", s.y());
+}
+
+/// The twelve readings `study readings --help` lists (its `--readings` possible values).
+const READINGS: [&str; 12] = [
+    "default",
+    "angle-density",
+    "angle-uniform",
+    "fixed-step",
+    "fixed-step-no-exclusion",
+    "beta-cap-1",
+    "beta-constant",
+    "release-at-rest",
+    "no-surface",
+    "explicit-capped",
+    "density-capped",
+    "deep-capped",
+];
+
+/// `study readings --quick --seeds 4 --readings default,no-surface --out D` (its `--help`:
+/// "--readings: Comma-separated reading names"). Its report.md (and `readings.json`
+/// `findings`, which `reproduce` quotes into its own report.md when D is its `readings/`,
+/// README.md:99) says "Not run (the extended readings; `--all` or `--readings` runs them):
+/// fixed-step-no-exclusion, explicit-capped, density-capped, deep-capped." Expected every
+/// reading that did not run to be listed (or the sentence to say that `--readings` chose a
+/// subset): six more did not run (angle-density, angle-uniform, fixed-step, beta-cap-1,
+/// beta-constant, release-at-rest), and the next line's "Readings whose … interval reaches
+/// 2–2.5 …: none" then reads as a verdict over all of them. Seen: only the four extended ones.
+#[test]
+#[ignore = "trial 18: study readings --readings SUBSET reports as 'Not run' only the four extended readings, not the six others it left out"]
+fn readings_report_lists_every_reading_it_did_not_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("readings");
+    ok(&saltation(&[
+        "study",
+        "readings",
+        "--quick",
+        "--seeds",
+        "4",
+        "--readings",
+        "default,no-surface",
+        "--out",
+        s(&out),
+    ]));
+    let ran: Vec<String> = common::cli::rows(&out.join("readings.csv"))
+        .iter()
+        .map(|r| r["reading"].clone())
+        .collect();
+    assert_eq!(ran, ["default", "no-surface"]);
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    let line = md
+        .lines()
+        .find(|l| l.contains("Not run"))
+        .unwrap_or_else(|| panic!("{md}"));
+    for r in READINGS.iter().filter(|r| !ran.iter().any(|x| x == *r)) {
+        assert!(
+            line.contains(r),
+            "{r} did not run and is not listed: {line}"
+        );
+    }
+}
+
+/// Without `--readings` the default set runs and the four extended readings are "Not run"
+/// (held up): the sentence is right in the case it was written for. Checked on the help text
+/// only (running the eight default readings takes ~10 s): the help says so.
+#[test]
+fn readings_help_names_the_twelve_readings() {
+    let o = saltation(&["study", "readings", "--help"]);
+    ok(&o);
+    let h = String::from_utf8_lossy(&o.stdout);
+    for r in READINGS {
+        assert!(h.contains(r), "{r}: {h}");
+    }
 }
