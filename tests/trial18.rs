@@ -59,7 +59,13 @@
 //!   fixed-step-no-exclusion, explicit-capped, density-capped, deep-capped.", leaving out the six
 //!   readings `--readings` excluded (angle-density, angle-uniform, fixed-step, beta-cap-1,
 //!   beta-constant, release-at-rest), followed by "Readings whose … interval reaches 2–2.5 …:
-//!   none".
+//!   none";
+//! - `numbers --diameter 0.006 --density 1080 --shear-velocity 0.0429 --critical-shear-velocity
+//!   0.0168` prints `"critical_shear_velocity":0.0168`, `"t_star":5.520727040816327` (from the
+//!   given u*c) and `"theta_c":0.041632636794280795` (van Rijn's, whose u*c is 0.0140 and T*
+//!   8.39): the record's θc disagrees with its own u*c and T* (the given u*c's θc is 0.0599);
+//!   `summary.json` and `Scene.numbers()` name that number `theta_c_van_rijn`. Python's
+//!   `numbers(…, critical_shear_velocity=0.0168)` the same.
 //!
 //! Held up: Verlet's bounded energy over 800 periods and its Newton half kick at k·dt = 100;
 //! every other bad setting or initial datum is a typed `InvalidSetting` or `NonFinite`
@@ -1852,5 +1858,51 @@ fn readings_help_names_the_twelve_readings() {
     let h = String::from_utf8_lossy(&o.stdout);
     for r in READINGS {
         assert!(h.contains(r), "{r}: {h}");
+    }
+}
+
+/// `numbers --diameter 0.006 --density 1080 --shear-velocity 0.0429 --critical-shear-velocity
+/// 0.0168` (run C-3 as Table 1 prints it; `--help`: "Critical shear velocity u*c (m/s); default
+/// from van Rijn's Shields curve"). The record's own numbers must agree with each other:
+/// u*c = √(θc (s − 1) g D) and T* = θ/θc − 1. Seen: `critical_shear_velocity` 0.0168 and
+/// `t_star` 5.5207 (from the given u*c) beside `theta_c` 0.041633, van Rijn's, whose u*c would be
+/// 0.0140 and T* 8.39; the θc of the given u*c is 0.05994. (`summary.json` and Python's
+/// `Scene.numbers()` call the same number `theta_c_van_rijn`; `numbers` calls it `theta_c`.)
+#[test]
+#[ignore = "trial 18: numbers with --critical-shear-velocity prints van Rijn's theta_c (0.0416) beside the given u*c (0.0168) and its T*: theta_c disagrees with them"]
+fn numbers_with_a_given_critical_velocity_print_a_consistent_theta_c() {
+    let v = json_of(&saltation(&[
+        "numbers",
+        "--diameter",
+        "0.006",
+        "--density",
+        "1080",
+        "--shear-velocity",
+        "0.0429",
+        "--critical-shear-velocity",
+        "0.0168",
+    ]));
+    let sub = 0.08 * 9.81 * 0.006;
+    let (th, usc, ts) = (
+        v["theta"].as_f64().unwrap(),
+        v["critical_shear_velocity"].as_f64().unwrap(),
+        v["t_star"].as_f64().unwrap(),
+    );
+    assert_eq!(usc, 0.0168);
+    assert!(
+        rel(ts, 0.0429f64.powi(2) / 0.0168f64.powi(2) - 1.0) < 1e-12,
+        "t_star {ts}"
+    );
+    if let Some(thc) = v["theta_c"].as_f64() {
+        assert!(
+            rel(thc, usc * usc / sub) < 1e-9,
+            "theta_c {thc} is not the given u*c's {}",
+            usc * usc / sub
+        );
+        assert!(
+            rel(ts, th / thc - 1.0) < 1e-9,
+            "t_star {ts} against theta/theta_c - 1 = {}",
+            th / thc - 1.0
+        );
     }
 }

@@ -14,6 +14,10 @@ Findings:
   "seed = True: must be an integer in [0, 2^64)"); python/README.md:101-102 "Every error is a
   `saltation.SaltationError`, with the command line's one-line message", which names the value
   given;
+- `numbers(0.006, 1080, shear_velocity=0.0429, critical_shear_velocity=0.0168)` returns
+  `theta_c` 0.04163 (van Rijn's) beside `critical_shear_velocity` 0.0168 and `t_star` 5.52 of
+  the given u*c: θc disagrees with them (the given u*c's θc is 0.0599; `Scene.numbers()` calls
+  van Rijn's value `theta_c_van_rijn`);
 - `calibrate` of a DataFrame with a column twice (`wbf`, the second 999 on every row) returns
   the fit of the first column, silently (the CSV path does the same, `tests/trial18.rs`).
 '''
@@ -175,3 +179,25 @@ def test_calibrate_refuses_a_frame_with_a_column_twice(films):
     assert list(dup.columns).count("wbf") == 2
     with pytest.raises(saltation.SaltationError, match="wbf"):
         saltation.calibrate(dup, resamples=0)
+
+
+@pytest.mark.skip(reason="trial 18: numbers(critical_shear_velocity=u) returns van Rijn's theta_c, inconsistent with the given u*c and its t_star")
+def test_numbers_theta_c_agrees_with_the_given_critical_velocity():
+    """Run C-3 as Table 1 prints it. Expected `theta_c` = u*c²/((s − 1) g D) and `t_star` =
+    theta/theta_c − 1, as without a given u*c. Seen: theta_c 0.041633 (van Rijn), t_star 5.52
+    (given u*c), so theta/theta_c − 1 = 8.39."""
+    n = saltation.numbers(0.006, 1080, shear_velocity=0.0429, critical_shear_velocity=0.0168)
+    assert n["critical_shear_velocity"] == 0.0168
+    assert n["theta_c"] == pytest.approx(0.0168 ** 2 / (0.08 * 9.81 * 0.006), rel=1e-9)
+    assert n["t_star"] == pytest.approx(n["theta"] / n["theta_c"] - 1, rel=1e-9)
+
+
+def test_scene_numbers_and_numbers_agree_on_c3():
+    """`Scene.numbers()` of scenes/C-3.toml against `numbers(...)` with its D, ρs, u* and u*c:
+    the same d_star, theta, t_star, settling velocity, and van Rijn's θc (held up)."""
+    from conftest import ROOT
+    sc = saltation.Scene.from_toml(ROOT / "scenes/C-3.toml").numbers()
+    n = saltation.numbers(0.006, 1080, shear_velocity=0.0429, critical_shear_velocity=0.0168)
+    for k in ["d_star", "theta", "t_star", "settling_velocity", "critical_shear_velocity", "shear_velocity"]:
+        assert sc[k] == pytest.approx(n[k], rel=1e-12), k
+    assert sc["theta_c_van_rijn"] == pytest.approx(n["theta_c"], rel=1e-12)
