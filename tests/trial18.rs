@@ -1906,3 +1906,99 @@ fn numbers_with_a_given_critical_velocity_print_a_consistent_theta_c() {
         );
     }
 }
+
+/// docs/model.md:1691-1700 (per kept collision: velocities moved to the contact instant by
+/// ∓(1 − ρf/ρs) g dt/2, φ = atan2(zB − zA, xB − xA), Φ = (φ − atan2(wA − wB, uA − uB))/π
+/// wrapped to [−½, ½), β the ratio of relative normal velocities) and the fits (β lognormal by
+/// maximum likelihood), recomputed here from the raw films of `synth-collisions --n 50 --seed 3`
+/// (noise-free: every k is 0): β to 1e-12 and Φ to 1e-14 against `collisions_analysed.csv`,
+/// the naive fit's μ_ln, σ_ln (mean and n-denominator deviation of ln β) against
+/// `calibration.json`, and `collision.toml` holding the corrected fit and parsing as a scene's
+/// `[collision]` section (`scene --check`: ok). Held up.
+#[test]
+fn calibrate_recomputed_from_the_raw_films() {
+    let dir = tempfile::tempdir().unwrap();
+    synth(dir.path());
+    let out = dir.path().join("cal");
+    ok(&saltation(&[
+        "calibrate",
+        s(&dir.path().join("m.csv")),
+        "--out",
+        s(&out),
+        "--resamples",
+        "0",
+    ]));
+    let raw = common::cli::rows(&dir.path().join("m.csv"));
+    let an = common::cli::rows(&out.join("collisions_analysed.csv"));
+    assert_eq!(raw.len(), an.len());
+    let f = common::cli::f;
+    let mut lb = vec![];
+    for (m, a) in raw.iter().zip(&an) {
+        let gp = (1.0 - f(m, "rho_f") / f(m, "rho_s")) * 9.81 * f(m, "dt") / 2.0;
+        let (nx, nz) = (f(m, "xb") - f(m, "xa"), f(m, "zb") - f(m, "za"));
+        let l = nx.hypot(nz);
+        let (nx, nz) = (nx / l, nz / l);
+        let (wai, wbi, waf, wbf) = (
+            f(m, "wai") - gp,
+            f(m, "wbi") - gp,
+            f(m, "waf") + gp,
+            f(m, "wbf") + gp,
+        );
+        let vi = (f(m, "uai") - f(m, "ubi")) * nx + (wai - wbi) * nz;
+        let vf = (f(m, "uaf") - f(m, "ubf")) * nx + (waf - wbf) * nz;
+        let beta = -vf / vi;
+        assert!(
+            (beta - f(a, "beta")).abs() < 1e-12 * beta.abs().max(1.0),
+            "{beta} {}",
+            a["beta"]
+        );
+        let phi = nz.atan2(nx);
+        let mut big_phi =
+            (phi - (wai - wbi).atan2(f(m, "uai") - f(m, "ubi"))) / std::f64::consts::PI;
+        big_phi = (big_phi + 0.5).rem_euclid(1.0) - 0.5;
+        assert!(
+            (big_phi - f(a, "Phi")).abs() < 1e-14,
+            "{big_phi} {}",
+            a["Phi"]
+        );
+        assert!((phi - f(a, "phi")).abs() < 1e-14);
+        lb.push(beta.ln());
+    }
+    let n = lb.len() as f64;
+    let mu = lb.iter().sum::<f64>() / n;
+    let sd = (lb.iter().map(|x| (x - mu).powi(2)).sum::<f64>() / n).sqrt();
+    let j: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("calibration.json")).unwrap())
+            .unwrap();
+    assert!(
+        rel(j["beta_naive"]["mu_ln"].as_f64().unwrap(), mu) < 1e-10,
+        "{} {mu}",
+        j["beta_naive"]["mu_ln"]
+    );
+    assert!(
+        rel(j["beta_naive"]["sigma_ln"].as_f64().unwrap(), sd) < 1e-10,
+        "{} {sd}",
+        j["beta_naive"]["sigma_ln"]
+    );
+    let toml = std::fs::read_to_string(out.join("collision.toml")).unwrap();
+    let num = |k: &str| -> f64 {
+        toml.lines()
+            .find_map(|l| l.strip_prefix(&format!("{k} = ")))
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    assert_eq!(num("beta_mu_ln"), j["beta"]["mu_ln"].as_f64().unwrap());
+    assert_eq!(
+        num("beta_sigma_ln"),
+        j["beta"]["sigma_ln"].as_f64().unwrap()
+    );
+    let scene = write(
+        dir.path(),
+        "s.toml",
+        &format!("duration = 0.5\n[flow]\nshear_velocity = 0.0429\ndepth = 0.05\n{toml}"),
+    );
+    let c = saltation(&["scene", "--check", s(&scene)]);
+    ok(&c);
+    assert_eq!(String::from_utf8_lossy(&c.stdout).trim(), "ok");
+}
