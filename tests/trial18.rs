@@ -86,9 +86,10 @@ use common::cli::{ok, refused, s, saltation, write};
 use saltation::integrators::catalogue::{BouncingBall, ExponentialDecay, HarmonicOscillator};
 use saltation::integrators::{
     Auto, AutoOptions, Counters, Direction, Dop853, Dop853Options, Dopri5, Dopri5Options,
-    EventOptions, FiredEvent, ImplicitSolve, IntegrationError, Integrator, Method, ResetAction,
-    Rk4, Rodas, RodasOptions, SecondOrder, Solver, SolverOptions, StepOutcome, StormerVerlet,
-    System, Tolerance, VerletOptions, ZenoAction, ZenoGuard,
+    EventOptions, FiredEvent, ImplicitSolve, IntegrationError, Integrator, Method,
+    MethodSettingError, MethodSettings, MethodVisitor, ResetAction, Rk4, Rodas, RodasOptions,
+    SecondOrder, Setting, Solver, SolverOptions, StepOutcome, StormerVerlet, System, Tolerance,
+    VerletOptions, ZenoAction, ZenoGuard,
 };
 use saltation::physics::reference::{Ref2002, Ref2002Params};
 use saltation::studies::canonical::{self, Problem};
@@ -2001,4 +2002,85 @@ fn calibrate_recomputed_from_the_raw_films() {
     let c = saltation(&["scene", "--check", s(&scene)]);
     ok(&c);
     assert_eq!(String::from_utf8_lossy(&c.stdout).trim(), "ok");
+}
+
+/// A visitor that drops the ball of [`Ball`] with the method it is given.
+struct DropBall;
+impl MethodVisitor<Ball> for DropBall {
+    type Output = Result<(Vec<f64>, Vec<(f64, f64)>), IntegrationError>;
+    fn visit<I: Integrator<Ball> + Clone + Send>(self, m: I) -> Self::Output {
+        let s = solve(
+            Ball {
+                impacts: vec![],
+                apexes: vec![],
+            },
+            m,
+            0.0,
+            &[1.0, 0.0],
+            10.0,
+        )?;
+        Ok((s.system().impacts.clone(), s.system().apexes.clone()))
+    }
+}
+
+/// docs/model.md:129-134 "The method choice is one type, `integrators::Method` … (`Method::
+/// from_settings`, defaults …) and run it through `Method::visit`, which builds the concrete
+/// integrator". A user's own system through every name of `Method::NAMES` with default
+/// settings: the ball's impacts agree across methods to 1e-13; a setting a method does not take
+/// is `NotApplicable` naming it, an unknown name `Unknown` listing the six. Held up.
+#[test]
+fn a_users_system_runs_through_every_method_choice() {
+    let mut first: Option<Vec<f64>> = None;
+    for name in Method::NAMES {
+        let m = Method::from_settings(name, MethodSettings::default()).unwrap();
+        assert_eq!(m.name(), *name);
+        let (imp, apex) = m.visit(DropBall).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!((imp.len(), apex.len()), (4, 3), "{name}");
+        match &first {
+            None => first = Some(imp),
+            Some(f) => {
+                for (a, b) in imp.iter().zip(f) {
+                    assert!((a - b).abs() < 1e-13, "{name}: {a} vs {b}");
+                }
+            }
+        }
+    }
+    let dt = MethodSettings {
+        dt: Some(1e-3),
+        ..Default::default()
+    };
+    let e = Method::from_settings("dopri5", dt).unwrap_err();
+    assert_eq!(
+        e,
+        MethodSettingError::NotApplicable {
+            method: "dopri5",
+            setting: Setting::Dt
+        }
+    );
+    let rt = MethodSettings {
+        rtol: Some(1e-3),
+        ..Default::default()
+    };
+    assert!(matches!(
+        Method::from_settings("rk4", rt),
+        Err(MethodSettingError::NotApplicable {
+            setting: Setting::Rtol,
+            ..
+        })
+    ));
+    let im = MethodSettings {
+        implicit: Some("newtonn"),
+        ..Default::default()
+    };
+    assert!(Method::from_settings("verlet", im)
+        .unwrap_err()
+        .to_string()
+        .contains("must be one of fixed_point, newton"));
+    let u = Method::from_settings("euler", MethodSettings::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        u.contains("dopri5, dop853, rodas, auto, rk4, verlet"),
+        "{u}"
+    );
 }
