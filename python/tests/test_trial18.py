@@ -201,3 +201,15 @@ def test_scene_numbers_and_numbers_agree_on_c3():
     for k in ["d_star", "theta", "t_star", "settling_velocity", "critical_shear_velocity", "shear_velocity"]:
         assert sc[k] == pytest.approx(n[k], rel=1e-12), k
     assert sc["theta_c_van_rijn"] == pytest.approx(n["theta_c"], rel=1e-12)
+
+
+def test_reproduce_quick_returns_the_clis_report(cli, tmp_path):
+    """python/README.md:88-89 `saltation.reproduce(...)`: "`saltation reproduce`; returns
+    `report.json`". `reproduce(quick=True, seeds=4)` against `saltation reproduce --quick --seeds
+    4 --out D`'s report.json: equal apart from `wall_seconds` (held up)."""
+    run_cli(cli, "reproduce", "--quick", "--seeds", "4", "--out", str(tmp_path / "rq"))
+    want = json.loads((tmp_path / "rq" / "report.json").read_text())
+    got = saltation.reproduce(quick=True, seeds=4)
+    got.pop("wall_seconds")
+    want.pop("wall_seconds")
+    assert got == want
