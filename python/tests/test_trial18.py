@@ -18,6 +18,8 @@ Findings:
   `theta_c` 0.04163 (van Rijn's) beside `critical_shear_velocity` 0.0168 and `t_star` 5.52 of
   the given u*c: θc disagrees with them (the given u*c's θc is 0.0599; `Scene.numbers()` calls
   van Rijn's value `theta_c_van_rijn`);
+- `calibrate(df["xa"])` (a Series) raises `AttributeError: 'Series' object has no attribute
+  'columns'` from inside the wrapper, where a list or an ndarray gets a `TypeError`;
 - `calibrate` of a DataFrame with a column twice (`wbf`, the second 999 on every row) returns
   the fit of the first column, silently (the CSV path does the same, `tests/trial18.rs`).
 '''
@@ -213,3 +215,26 @@ def test_reproduce_quick_returns_the_clis_report(cli, tmp_path):
     got.pop("wall_seconds")
     want.pop("wall_seconds")
     assert got == want
+
+
+@pytest.mark.skip(reason="trial 18: calibrate(a pandas Series) raises AttributeError ('Series' object has no attribute 'columns') from inside the wrapper")
+def test_calibrate_of_a_series_is_a_type_error(films):
+    """A Series where a DataFrame or path is wanted (`calibrate(df["xa"])`, a slip).
+    python/README.md:101 "Every error is a `saltation.SaltationError`" and Python's convention
+    for a wrong type (the README's `with_` "given anything but a mapping a `TypeError`"; a list
+    or an ndarray here gets TypeError). Seen: `AttributeError: 'Series' object has no attribute
+    'columns'` (the wrapper takes anything with `to_csv` for a DataFrame)."""
+    df = pd.read_csv(films)
+    with pytest.raises((TypeError, saltation.SaltationError)):
+        saltation.calibrate(df["xa"], resamples=0)
+
+
+def test_calibrate_wrong_cell_types_are_saltation_errors(films):
+    """Datetime, bool and complex cells in `xa` on every row, and an infinite one: a
+    `SaltationError` naming the first bad row, column and value ("no usable collision (50 bad
+    rows; first: row 0: column `xa` = `True` is not a number)"), no crash. Held up."""
+    df = pd.read_csv(films)
+    for v, shown in [(pd.Timestamp("2020-01-01"), "`2020-01-01`"), (True, "`True`"), (1 + 2j, "`(1+2j)`"), (np.inf, "inf")]:
+        with pytest.raises(saltation.SaltationError) as e:
+            saltation.calibrate(df.assign(xa=v), resamples=0)
+        assert "50 bad rows; first: row 0: column `xa` = " + shown in str(e.value), str(e.value)
