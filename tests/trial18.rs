@@ -2084,3 +2084,62 @@ fn a_users_system_runs_through_every_method_choice() {
         "{u}"
     );
 }
+
+/// Steps `s` to its end, returning every (t, y) after each step and the system's records.
+fn trace<I: Integrator<Ball>>(
+    s: &mut Solver<Ball, I>,
+) -> (Vec<(u64, u64, u64)>, Vec<f64>, Counters) {
+    let mut out = vec![];
+    loop {
+        let o = s.step().unwrap();
+        out.push((s.t().to_bits(), s.y()[0].to_bits(), s.y()[1].to_bits()));
+        if matches!(o, StepOutcome::ReachedEnd | StepOutcome::Stopped) {
+            break;
+        }
+    }
+    (out, s.system().impacts.clone(), s.counters())
+}
+
+fn clone_continues<I: Integrator<Ball> + Clone>(name: &str, m: I) {
+    let mut a = Solver::new(
+        Ball {
+            impacts: vec![],
+            apexes: vec![],
+        },
+        m,
+        0.0,
+        &[1.0, 0.0],
+        10.0,
+        SolverOptions::default(),
+    )
+    .unwrap();
+    // Step to just after the first observed apex (the solver is then mid-step).
+    loop {
+        if a.step().unwrap() == StepOutcome::Event
+            && a.last_event().action == Some(ResetAction::Observe)
+        {
+            break;
+        }
+    }
+    let mut b = a.clone();
+    let (ta, ia, ca) = trace(&mut a);
+    let (tb, ib, cb) = trace(&mut b);
+    assert_eq!(ta, tb, "{name}: the clone's steps differ");
+    assert_eq!(ia, ib, "{name}");
+    assert_eq!(ca, cb, "{name}");
+}
+
+/// src/integrators/driver.rs (`Solver`, "Checkpoints and memory"): "a clone … continues exactly
+/// as the original would (the same steps, events, samples and outputs, bit for bit)", also
+/// while the rest of a step is still to be scanned after an observed event. A user's ball with
+/// an observed apex, cloned right after it, under every method: the same bits at every step,
+/// the same impacts and counters. Held up.
+#[test]
+fn a_clone_taken_after_an_observed_event_continues_bit_for_bit() {
+    clone_continues("rk4", Rk4::new(1e-3));
+    clone_continues("verlet", StormerVerlet::with_dt(1e-3));
+    clone_continues("dopri5", Dopri5::new(Dopri5Options::with_rtol(1e-8)));
+    clone_continues("dop853", Dop853::new(Dop853Options::with_rtol(1e-8)));
+    clone_continues("rodas", Rodas::new(RodasOptions::with_rtol(1e-8)));
+    clone_continues("auto", Auto::new(AutoOptions::with_rtol(1e-8)));
+}
