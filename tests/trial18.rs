@@ -67,14 +67,20 @@
 //!   `summary.json` and `Scene.numbers()` name that number `theta_c_van_rijn`. Python's
 //!   `numbers(…, critical_shear_velocity=0.0168)` the same.
 //!
-//! Held up: Verlet's bounded energy over 800 periods and its Newton half kick at k·dt = 100;
-//! every other bad setting or initial datum is a typed `InvalidSetting` or `NonFinite`
+//! Held up: every other bad setting or initial datum is a typed `InvalidSetting` or `NonFinite`
 //! naming its field under every method; the README's decay example at rtol 1e-8 under every
 //! adaptive method; measured orders RK4 4.0, Verlet 2.0, Dopri5 5.0, DOP853 8.1, Rodas 4.0 and
 //! the dense outputs' local orders; a bouncing ball's impacts and observed apexes to 1e-13 under
-//! every method; the Zeno stop at `t∞`; `bench-problem`'s accuracy claims and refusals;
-//! `numbers` against closed forms; `calibrate`'s CSV dialects and bad rows by line; `accuracy
-//! --quick`'s hop counts for a total error; `study sensitivity --quick`'s Morris statistics.
+//! every method, also through `Method::from_settings` + `Method::visit`; a clone taken after an
+//! observed event continuing bit for bit; the Zeno stop at `t∞`; Verlet's bounded energy over
+//! 800 periods and its Newton half kick at k·dt = 100; auto on Prothero–Robinson; with
+//! `hairer_controller()` our Dopri5 takes `ode_solvers`' steps on "flight"; `bench-problem`'s
+//! accuracy claims (rtol 1e-12 within 3e-14 of SciPy, the default's 2.3e-9 and 2.1e-8, auto =
+//! Dopri5 + 2 evaluations) and refusals; `numbers` against closed forms and its refusals;
+//! `calibrate`'s CSV dialects (byte-identical output), bad rows by physical line, invalid files
+//! refused with nothing written, and β, Φ, φ and the naive fit recomputed from the raw films;
+//! `accuracy --quick`'s hop counts for a total error; `study sensitivity --quick`'s Morris
+//! statistics; `scene --template` and a BOM + CRLF scene checking "ok".
 
 mod common;
 
@@ -2023,7 +2029,7 @@ impl MethodVisitor<Ball> for DropBall {
     }
 }
 
-/// docs/model.md:129-134 "The method choice is one type, `integrators::Method` … (`Method::
+/// docs/model.md:130-134 "The method choice is one type, `integrators::Method` … (`Method::
 /// from_settings`, defaults …) and run it through `Method::visit`, which builds the concrete
 /// integrator". A user's own system through every name of `Method::NAMES` with default
 /// settings: the ball's impacts agree across methods to 1e-13; a setting a method does not take
