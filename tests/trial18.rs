@@ -1190,6 +1190,15 @@ fn numbers_match_the_closed_forms() {
             v[k]
         );
     }
+    // docs/model.md:1548-1549 "D ∈ {2, 4, 6} mm × s ∈ {1.08, 1.78} (D* from 18.4 to 118.2,
+    // `saltation numbers --diameter D --density ρs`)".
+    let dstar = |d: &str, rho: &str| {
+        json_of(&saltation(&["numbers", "--diameter", d, "--density", rho]))["d_star"]
+            .as_f64()
+            .unwrap()
+    };
+    assert_eq!(format!("{:.1}", dstar("0.002", "1080")), "18.4");
+    assert_eq!(format!("{:.1}", dstar("0.006", "1780")), "118.2");
     // Without a flow: u*, θ and T* are null, the grain's own numbers are still there.
     let v = json_of(&saltation(&[
         "numbers",
