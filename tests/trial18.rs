@@ -2158,3 +2158,41 @@ fn a_clone_taken_after_an_observed_event_continues_bit_for_bit() {
     clone_continues("rodas", Rodas::new(RodasOptions::with_rtol(1e-8)));
     clone_continues("auto", Auto::new(AutoOptions::with_rtol(1e-8)));
 }
+
+#[derive(Clone)]
+struct ProNoJac;
+impl System for ProNoJac {
+    fn dim(&self) -> usize {
+        1
+    }
+    fn rhs(&self, t: f64, y: &[f64], d: &mut [f64]) {
+        d[0] = -1e4 * (y[0] - t.cos()) - t.sin();
+    }
+}
+#[test]
+fn probe_jac() {
+    let a = solve(
+        Prothero,
+        Rodas::new(RodasOptions::with_rtol(1e-6)),
+        0.0,
+        &[1.0],
+        10.0,
+    )
+    .unwrap();
+    let b = solve(
+        ProNoJac,
+        Rodas::new(RodasOptions::with_rtol(1e-6)),
+        0.0,
+        &[1.0],
+        10.0,
+    )
+    .unwrap();
+    println!(
+        "jac {:?} fd {}\nnojac {:?} fd {} err {:e}",
+        a.counters(),
+        a.method().finite_difference_jacobians(),
+        b.counters(),
+        b.method().finite_difference_jacobians(),
+        b.y()[0] - 10f64.cos()
+    );
+}
