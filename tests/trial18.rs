@@ -953,6 +953,35 @@ fn auto_on_prothero_robinson_costs_what_rodas_does() {
         (135, 1052),
         "Rodas as docs/model.md:183 says"
     );
+    // Without an analytic Jacobian Rodas forms it by forward differences, `dim` more RHS
+    // evaluations a Jacobian, counted (src/integrators/system.rs, `System::jacobian`): the
+    // same steps and 135 more evaluations.
+    let fd = solve(
+        ProtheroNoJacobian,
+        Rodas::new(RodasOptions::with_rtol(1e-6)),
+        0.0,
+        &[1.0],
+        10.0,
+    )
+    .unwrap();
+    assert_eq!(fd.method().finite_difference_jacobians(), 135);
+    assert_eq!(
+        (fd.counters().steps_accepted, fd.counters().rhs_evals),
+        (135, 1052 + 135)
+    );
+    assert!((fd.y()[0] - 10f64.cos()).abs() < 1e-6);
+}
+
+/// [`Prothero`] without its Jacobian.
+#[derive(Clone)]
+struct ProtheroNoJacobian;
+impl System for ProtheroNoJacobian {
+    fn dim(&self) -> usize {
+        1
+    }
+    fn rhs(&self, t: f64, y: &[f64], d: &mut [f64]) {
+        Prothero.rhs(t, y, d)
+    }
 }
 
 /// docs/model.md:182-183 "on Prothero–Robinson `λ = −1e4` over [0, 10] at rtol 1e-6 auto
@@ -2157,42 +2186,4 @@ fn a_clone_taken_after_an_observed_event_continues_bit_for_bit() {
     clone_continues("dop853", Dop853::new(Dop853Options::with_rtol(1e-8)));
     clone_continues("rodas", Rodas::new(RodasOptions::with_rtol(1e-8)));
     clone_continues("auto", Auto::new(AutoOptions::with_rtol(1e-8)));
-}
-
-#[derive(Clone)]
-struct ProNoJac;
-impl System for ProNoJac {
-    fn dim(&self) -> usize {
-        1
-    }
-    fn rhs(&self, t: f64, y: &[f64], d: &mut [f64]) {
-        d[0] = -1e4 * (y[0] - t.cos()) - t.sin();
-    }
-}
-#[test]
-fn probe_jac() {
-    let a = solve(
-        Prothero,
-        Rodas::new(RodasOptions::with_rtol(1e-6)),
-        0.0,
-        &[1.0],
-        10.0,
-    )
-    .unwrap();
-    let b = solve(
-        ProNoJac,
-        Rodas::new(RodasOptions::with_rtol(1e-6)),
-        0.0,
-        &[1.0],
-        10.0,
-    )
-    .unwrap();
-    println!(
-        "jac {:?} fd {}\nnojac {:?} fd {} err {:e}",
-        a.counters(),
-        a.method().finite_difference_jacobians(),
-        b.counters(),
-        b.method().finite_difference_jacobians(),
-        b.y()[0] - 10f64.cos()
-    );
 }
