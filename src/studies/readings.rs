@@ -558,17 +558,34 @@ fn findings(rows: &[Row]) -> Vec<String> {
             .collect()
     };
     let (left_out, extended) = (not_run(false), not_run(true));
+    let mut parts = Vec::new();
     if !left_out.is_empty() {
-        out.push(format!(
-            "Not run (left out by `--readings`): {}.",
+        parts.push(format!(
+            "{} (left out by `--readings`)",
             left_out.join(", ")
         ));
     }
     if !extended.is_empty() {
-        out.push(format!(
-            "Not run (the extended readings; `--all` or `--readings` runs them): {}.",
-            extended.join(", ")
-        ));
+        parts.push(if left_out.is_empty() {
+            format!(
+                "(the extended readings; `--all` or `--readings` runs them): {}",
+                extended.join(", ")
+            )
+        } else {
+            format!(
+                "{} (the extended readings; `--all` or `--readings` runs them)",
+                extended.join(", ")
+            )
+        });
+    }
+    if !parts.is_empty() {
+        // One sentence, as before when only extended readings were left out (the same text).
+        let text = if left_out.is_empty() {
+            format!("Not run {}.", parts[0])
+        } else {
+            format!("Not run: {}.", parts.join("; "))
+        };
+        out.push(text);
     }
     out.push(format!(
         "Readings whose multi/single mean-SH interval reaches 2–2.5 and whose SV ratio lies \
