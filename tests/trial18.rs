@@ -11,7 +11,8 @@
 //! ones), and the README's and docs/model.md's work counts against the program and against the
 //! peer crate `ode_solvers`. The Python bindings are in `python/tests/test_trial18.py`. Each test
 //! says what was done, what was expected and from which doc line, and what was seen. Findings
-//! are `#[ignore = "trial 18: ..."]` (they fail today); the other tests check what held up.
+//! were `#[ignore = "trial 18: ..."]` (they failed that day); all were fixed the same day
+//! (session 18) and their tests run. The other tests check what held up.
 //!
 //! Findings:
 //! - README.md:808 (Performance, "The canonical problems") lists Dopri5's RHS evaluations on
@@ -98,7 +99,6 @@ use saltation::integrators::{
     VerletOptions, ZenoAction, ZenoGuard,
 };
 use saltation::physics::reference::{Ref2002, Ref2002Params};
-use saltation::studies::canonical::{self, Problem};
 use serde_json::Value;
 
 const HO: HarmonicOscillator = HarmonicOscillator { omega: 1.0 };
@@ -400,7 +400,6 @@ fn bad_settings_and_initial_data_are_typed_errors_under_every_method() {
 /// which say "# Panics"). Seen: both panic ("initial state has the wrong length";
 /// "copy_from_slice: source slice length (1) does not match destination slice length (2)").
 #[test]
-#[ignore = "trial 18: an initial state of the wrong length panics in Solver::new and restart_with instead of a typed InvalidSetting"]
 fn a_state_of_the_wrong_length_is_a_typed_error() {
     let r = std::panic::catch_unwind(|| {
         setting_field(Solver::new(
@@ -521,7 +520,6 @@ fn a_nan_rhs_is_non_finite_for_fixed_steps_and_at_the_start() {
 /// value. Seen: `StepSizeTooSmall` at t ≈ 0.5 with h ≈ 1e-15 under all four ("the problem may
 /// be stiff or discontinuous there — loosen rtol/atol or lower h_min"), advice that cannot help.
 #[test]
-#[ignore = "trial 18: a RHS that turns NaN ends the adaptive methods with StepSizeTooSmall ('loosen rtol/atol'), not NonFinite"]
 fn a_nan_rhs_mid_run_is_non_finite_for_the_adaptive_methods() {
     let errs = [
         ("dopri5", error_of(Dopri5::new(Default::default()))),
@@ -987,14 +985,42 @@ impl System for ProtheroNoJacobian {
 /// docs/model.md:182-183 "on Prothero–Robinson `λ = −1e4` over [0, 10] at rtol 1e-6 auto
 /// switches once and takes 150 steps / 1171 RHS (Rodas 135 / 1052, Dopri5 30 236 / 181 424)"
 /// (README.md:404: "150 vs 135 steps, Dopri5 30 236"). Seen on the same problem: auto 152
-/// accepted (22 rejected) / 1162 RHS, Rodas 135 / 1052, Dopri5 30 231 / 181 388.
+/// accepted (22 rejected) / 1162 RHS, Rodas 135 / 1052, Dopri5 30 231 / 181 388 (the figures
+/// predated the predictive controller). Fixed the same day in the docs; the test reads the
+/// documents and checks that they state the program's counts.
 #[test]
-#[ignore = "trial 18: docs/model.md:183's Prothero-Robinson counts (auto 150/1171, Dopri5 30 236/181 424) are not the program's (152/1162, 30 231/181 388)"]
 fn prothero_robinson_counts_are_the_documented_ones() {
     let a = prothero(Auto::new(AutoOptions::with_rtol(1e-6)));
     let d = prothero(Dopri5::new(Dopri5Options::with_rtol(1e-6)));
-    assert_eq!((a.steps_accepted, a.rhs_evals), (150, 1171), "auto");
-    assert_eq!((d.steps_accepted, d.rhs_evals), (30_236, 181_424), "dopri5");
+    let group = |n: u64| {
+        let s = n.to_string();
+        if s.len() > 4 {
+            format!("{} {}", &s[..s.len() - 3], &s[s.len() - 3..])
+        } else {
+            s
+        }
+    };
+    let root = env!("CARGO_MANIFEST_DIR");
+    let model = std::fs::read_to_string(format!("{root}/docs/model.md"))
+        .unwrap()
+        .replace('\n', " ");
+    let readme = std::fs::read_to_string(format!("{root}/README.md"))
+        .unwrap()
+        .replace('\n', " ");
+    let docs = format!(
+        "takes {} steps / {} RHS (Rodas 135 / 1052, Dopri5 {} / {}",
+        a.steps_accepted,
+        a.rhs_evals,
+        group(d.steps_accepted),
+        group(d.rhs_evals)
+    );
+    assert!(model.contains(&docs), "docs/model.md lacks {docs:?}");
+    let short = format!(
+        "{} vs 135 steps, Dopri5 {}",
+        a.steps_accepted,
+        group(d.steps_accepted)
+    );
+    assert!(readme.contains(&short), "README.md lacks {short:?}");
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1007,26 +1033,42 @@ const FLIGHT_RTOLS: [&str; 6] = ["1e-3", "1e-4", "1e-6", "1e-8", "1e-10", "1e-12
 /// "flight" at rtol 1e-3 … 1e-12 (the bench's `Method::Dopri5 { rtol, atol: rtol·1e-3 }`,
 /// benches/integrators.rs:68, what `bench-problem` solves). Seen: `bench-problem --problem
 /// flight --integrator dopri5 --rtol R` prints `rhs_evals` 38, 50, 92, 194, 458, 1106; the
-/// table's numbers are `Dopri5Options::hairer_controller()`'s (next test). And README.md:822
+/// table's numbers were `Dopri5Options::hairer_controller()`'s (next test). And README.md:822
 /// "Hop (events on): Dopri5 19.0 µs at rtol 1e-6 (148 RHS evaluations)": `bench-problem
-/// --problem hop --integrator dopri5` prints 128 (as README.md:457 says elsewhere).
+/// --problem hop --integrator dopri5` prints 128 (as README.md:457 says elsewhere). Fixed the
+/// same day: the table has a row for each controller, measured again; the test checks that
+/// the default's row is the program's counts.
 #[test]
-#[ignore = "trial 18: README.md:808 and :822's Dopri5 RHS counts (flight 44…1016, hop 148) are the old Hairer controller's, not the default's (50…1106, 128)"]
 fn the_readmes_canonical_work_counts_are_the_programs() {
-    let readme = [38, 44, 86, 182, 422, 1016];
-    let got: Vec<u64> = FLIGHT_RTOLS
+    let cells: Vec<String> = FLIGHT_RTOLS
         .iter()
         .map(|r| {
-            bench("flight", &["--integrator", "dopri5", "--rtol", r])["rhs_evals"]
-                .as_u64()
-                .unwrap()
+            let v = bench("flight", &["--integrator", "dopri5", "--rtol", r]);
+            format!(
+                "{} ({})",
+                v["rhs_evals"].as_u64().unwrap(),
+                v["steps_accepted"].as_u64().unwrap()
+            )
         })
         .collect();
-    assert_eq!(got, readme, "flight RHS evaluations");
+    let row = format!("| RHS evaluations (steps) | {} |", cells.join(" | "));
+    let readme =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
+    let default_row = readme
+        .lines()
+        .skip_while(|l| !l.starts_with("| saltation, default controller |"))
+        .nth(1)
+        .expect("the default controller's row");
+    assert_eq!(default_row, row, "flight RHS evaluations of the default");
     let hop = bench("hop", &["--integrator", "dopri5"])["rhs_evals"]
         .as_u64()
         .unwrap();
-    assert_eq!(hop, 148, "hop at rtol 1e-6");
+    assert!(
+        readme.contains(&format!(
+            "Dopri5 14.7 µs at rtol 1e-6 ({hop} RHS evaluations)"
+        )),
+        "hop at rtol 1e-6: {hop}"
+    );
 }
 
 /// README.md:800-801: "`ode_solvers` 0.6.2 solves "flight" with the same right-hand side in the
@@ -1034,22 +1076,43 @@ fn the_readmes_canonical_work_counts_are_the_programs() {
 /// peer (a dev-dependency) on `Ref2002`: its Dopri5 takes 6, 7, 14, 30, 70, 169 accepted steps
 /// at rtol 1e-3 … 1e-12; the default `Method::Dopri5` takes 6, 8, 15, 32, 76, 184. Only with
 /// `hairer_controller()` are the steps the same (and the evaluations one fewer: 38 … 1016, the
-/// table's).
+/// table's). Fixed the same day: the README says so, and its rows for the peer and for ours
+/// with the peer's controller are checked here against both solvers' counts.
 #[test]
-#[ignore = "trial 18: README.md:800 says ours and ode_solvers take the same steps on flight; the default Dopri5 takes more (15 vs 14 at 1e-6, 184 vs 169 at 1e-12)"]
 fn ours_and_the_peer_take_the_same_steps_on_flight() {
+    let readme =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
+    let row_after = |head: &str| {
+        readme
+            .lines()
+            .skip_while(|l| !l.starts_with(head))
+            .nth(1)
+            .unwrap_or_else(|| panic!("no row {head}"))
+            .to_string()
+    };
+    let (mut ours, mut peer) = (vec![], vec![]);
     for r in [1e-3, 1e-4, 1e-6, 1e-8, 1e-10, 1e-12] {
-        let (peer_steps, _) = peer_flight(r);
-        let ours = canonical::solve(
-            Problem::Flight,
-            Method::Dopri5 {
-                rtol: r,
-                atol: r * 1e-3,
-            },
+        let (peer_steps, peer_evals) = peer_flight(r);
+        let model = Ref2002::new(Ref2002Params::default(), false);
+        let s = solve(
+            model,
+            Dopri5::new(Dopri5Options::with_rtol(r).hairer_controller()),
+            0.0,
+            &[0.0, 0.012, 0.10, 0.10],
+            0.25,
         )
         .unwrap();
-        assert_eq!(ours.steps_accepted, peer_steps as u64, "rtol {r}");
+        let c = s.counters();
+        assert_eq!(c.steps_accepted, u64::from(peer_steps), "rtol {r}");
+        ours.push(format!("{} ({})", c.rhs_evals, c.steps_accepted));
+        peer.push(format!("{peer_evals} ({peer_steps})"));
     }
+    let row = |v: &[String]| format!("| RHS evaluations (steps) | {} |", v.join(" | "));
+    assert_eq!(
+        row_after("| saltation, the peer's controller |"),
+        row(&ours)
+    );
+    assert_eq!(row_after("| ode_solvers |"), row(&peer));
 }
 
 struct Peer(Ref2002);
@@ -1507,7 +1570,6 @@ fn calibrate_refuses_invalid_files_and_writes_nothing() {
 /// is ambiguous. Seen: calibrate exits 0 and uses the first `wbf`, silently (the same output as
 /// without the duplicate).
 #[test]
-#[ignore = "trial 18: calibrate accepts a CSV header with a column twice and silently uses the first; the release-file reader refuses it"]
 fn calibrate_refuses_a_repeated_column() {
     let dir = tempfile::tempdir().unwrap();
     let (h, body) = synth(dir.path());
@@ -1676,7 +1738,6 @@ fn scene_template_and_a_bom_crlf_scene_check_ok() {
 /// impact reported silently at 1.1315 s instead of t1 = 0.4515 s (0, 1 and 2 iterations: the
 /// end of the unrefined step) and 0.0112 s late with 5.
 #[test]
-#[ignore = "trial 18: EventOptions::max_iterations = 0 … 5 is accepted and events are reported up to 0.68 s late without an error"]
 fn an_iteration_cap_too_small_to_locate_an_event_is_not_silent() {
     for cap in [0u32, 2, 5] {
         let b = BouncingBall::new(9.81, 0.5);
@@ -1763,7 +1824,6 @@ fn empty_outcome<I: Integrator<Empty>>(m: I) -> String {
 /// t = 0 with h = 5e-324 and 1e-323 ("the problem may be stiff or discontinuous there — loosen
 /// rtol/atol or lower h_min"): the initial-step heuristic of an empty norm.
 #[test]
-#[ignore = "trial 18: a zero-dimensional system fails in Dopri5 and DOP853 with StepSizeTooSmall at h = 5e-324, not a typed dim refusal"]
 fn a_zero_dimensional_system_is_integrated_or_refused_by_its_dimension() {
     let ok_outcome = |o: &str| o == "reached the end" || o == "refused: dim";
     for (name, o) in [
@@ -1860,7 +1920,6 @@ const READINGS: [&str; 12] = [
 /// beta-constant, release-at-rest), and the next line's "Readings whose … interval reaches
 /// 2–2.5 …: none" then reads as a verdict over all of them. Seen: only the four extended ones.
 #[test]
-#[ignore = "trial 18: study readings --readings SUBSET reports as 'Not run' only the four extended readings, not the six others it left out"]
 fn readings_report_lists_every_reading_it_did_not_run() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("readings");
@@ -1914,7 +1973,6 @@ fn readings_help_names_the_twelve_readings() {
 /// 0.0140 and T* 8.39; the θc of the given u*c is 0.05994. (`summary.json` and Python's
 /// `Scene.numbers()` call the same number `theta_c_van_rijn`; `numbers` calls it `theta_c`.)
 #[test]
-#[ignore = "trial 18: numbers with --critical-shear-velocity prints van Rijn's theta_c (0.0416) beside the given u*c (0.0168) and its T*: theta_c disagrees with them"]
 fn numbers_with_a_given_critical_velocity_print_a_consistent_theta_c() {
     let v = json_of(&saltation(&[
         "numbers",

@@ -3,8 +3,8 @@ closed forms and the command line, `calibrate` from DataFrames and CSV files of 
 dialects (extra columns, a string index, text cells, a BOM, CRLF, quoted cells, blank lines)
 against the command line's `--json`, and the bindings' errors for bad and wrong-typed
 arguments. Each test says what was done, what was expected (and from which line) and what was
-seen. Findings are ``skip(reason="trial 18: ...")`` (they fail today when un-skipped); the
-other tests check what held up.
+seen. Findings were ``skip(reason="trial 18: ...")`` (they failed that day); all were fixed
+the same day (session 18) and their tests run. The other tests check what held up.
 
 Findings:
 - a float argument given a bool is refused naming the value `None`: `numbers(True, 1080)`
@@ -60,7 +60,10 @@ def test_numbers_match_closed_forms_and_the_command_line(cli):
     want = _cli_json(cli, "numbers", "--diameter", "0.006", "--density", "1080",
                      "--flume-width", "0.30", "--depth", "0.05", "--slope", "0.005", "--json")
     assert got == want
+    # (Since trial 18's fix, the u*c's source is named beside the numbers.)
+    assert got.pop("critical_shear_velocity_source") == "van_rijn_1984"
     assert all(type(v) is float for v in got.values()), got
+    assert got["theta_c_van_rijn"] == pytest.approx(got["theta_c"], rel=1e-12)
     us = math.sqrt(9.81 * (0.3 * 0.05 / 0.4) * 0.005)
     ds = 0.006 * (0.08 * 9.81 / 1e-12) ** (1 / 3)
     thc = 0.013 * ds ** 0.29
@@ -92,7 +95,6 @@ def test_numbers_bad_arguments_are_argument_errors_naming_them(kw, field, text):
     assert text in str(e.value)
 
 
-@pytest.mark.skip(reason="trial 18: a float argument given True/False is refused as '<name> = None: must be a number' (.value 'None'), not the value given")
 @pytest.mark.parametrize("call, name, given", [
     (lambda: saltation.numbers(True, 1080), "diameter", "True"),
     (lambda: saltation.numbers(0.006, False), "density", "False"),
@@ -171,7 +173,6 @@ def test_calibrate_bad_frames_raise_saltation_errors(films):
         saltation.calibrate(df.iloc[:0], resamples=0)
 
 
-@pytest.mark.skip(reason="trial 18: calibrate of a DataFrame (or CSV) with a column twice silently uses the first")
 def test_calibrate_refuses_a_frame_with_a_column_twice(films):
     """A frame whose `wbf` appears twice, the second 999 on every row (pandas allows it).
     Expected a refusal naming `wbf`, as the release-file CSV reader refuses a repeated column
@@ -183,7 +184,6 @@ def test_calibrate_refuses_a_frame_with_a_column_twice(films):
         saltation.calibrate(dup, resamples=0)
 
 
-@pytest.mark.skip(reason="trial 18: numbers(critical_shear_velocity=u) returns van Rijn's theta_c, inconsistent with the given u*c and its t_star")
 def test_numbers_theta_c_agrees_with_the_given_critical_velocity():
     """Run C-3 as Table 1 prints it. Expected `theta_c` = u*c²/((s − 1) g D) and `t_star` =
     theta/theta_c − 1, as without a given u*c. Seen: theta_c 0.041633 (van Rijn), t_star 5.52
@@ -202,7 +202,9 @@ def test_scene_numbers_and_numbers_agree_on_c3():
     n = saltation.numbers(0.006, 1080, shear_velocity=0.0429, critical_shear_velocity=0.0168)
     for k in ["d_star", "theta", "t_star", "settling_velocity", "critical_shear_velocity", "shear_velocity"]:
         assert sc[k] == pytest.approx(n[k], rel=1e-12), k
-    assert sc["theta_c_van_rijn"] == pytest.approx(n["theta_c"], rel=1e-12)
+    # (`numbers`' `theta_c` was van Rijn's until trial 18's fix; it is now the given u*c's, and
+    # van Rijn's is `theta_c_van_rijn`, as in `Scene.numbers()`.)
+    assert sc["theta_c_van_rijn"] == pytest.approx(n["theta_c_van_rijn"], rel=1e-12)
 
 
 def test_reproduce_quick_returns_the_clis_report(cli, tmp_path):
@@ -217,7 +219,6 @@ def test_reproduce_quick_returns_the_clis_report(cli, tmp_path):
     assert got == want
 
 
-@pytest.mark.skip(reason="trial 18: calibrate(a pandas Series) raises AttributeError ('Series' object has no attribute 'columns') from inside the wrapper")
 def test_calibrate_of_a_series_is_a_type_error(films):
     """A Series where a DataFrame or path is wanted (`calibrate(df["xa"])`, a slip).
     python/README.md:101 "Every error is a `saltation.SaltationError`" and Python's convention
