@@ -30,11 +30,8 @@ fn flight_y0() -> Vector4<f64> {
 }
 
 fn peer_dopri5(rtol: f64) -> f64 {
-    let model = Ref2002::new(Ref2002Params::default(), false);
-    let mut s = PeerDopri5::new(Peer(model), 0.0, 0.25, 0.25, flight_y0(), rtol, rtol * 1e-3);
-    s.set_output(OutputType::Sparse);
-    let stats = s.integrate().unwrap();
-    std::hint::black_box(stats.num_eval as f64 + s.y_out().last().unwrap()[2])
+    let (evals, _, u) = peer_dopri5_work(rtol);
+    std::hint::black_box(evals as f64 + u)
 }
 
 /// Our Dopri5 with `dopri5.f`'s controller (`Dopri5Options::hairer_controller`), the one
@@ -58,12 +55,14 @@ fn ours_dopri5_hairer(rtol: f64) -> (u64, u64, f64) {
     (c.rhs_evals, c.steps_accepted, s.y()[2])
 }
 
-fn peer_dopri5_work(rtol: f64) -> (u64, u64) {
+/// The peer's Dopri5 on flight: RHS evaluations, accepted steps and the final `u`.
+fn peer_dopri5_work(rtol: f64) -> (u64, u64, f64) {
     let model = Ref2002::new(Ref2002Params::default(), false);
     let mut s = PeerDopri5::new(Peer(model), 0.0, 0.25, 0.25, flight_y0(), rtol, rtol * 1e-3);
     s.set_output(OutputType::Sparse);
     let stats = s.integrate().unwrap();
-    (stats.num_eval as u64, stats.accepted_steps as u64)
+    let u = s.y_out().last().unwrap()[2];
+    (stats.num_eval as u64, stats.accepted_steps as u64, u)
 }
 
 fn peer_rk4(dt: f64) -> f64 {
@@ -112,7 +111,7 @@ fn bench(c: &mut Criterion) {
             }
             if problem == Problem::Flight {
                 let (evals, steps, _) = ours_dopri5_hairer(rtol);
-                let (peer_evals, peer_steps) = peer_dopri5_work(rtol);
+                let (peer_evals, peer_steps, _) = peer_dopri5_work(rtol);
                 eprintln!(
                     "work Flight/dopri5_hairer/{rtol:e}: rhs_evals {evals} steps {steps}; \
                      ode_solvers_dopri5: rhs_evals {peer_evals} steps {peer_steps}"
