@@ -29,6 +29,12 @@ shift 3
 case "$tasks" in
     '' | *[!0-9]* | 0*) echo "submit.sh: TASKS = '$tasks': must be a positive integer" >&2; exit 2 ;;
 esac
+# Slurm's largest MaxArraySize is 4000001 (indices 0-4000000); checked as text first, as bash's
+# arithmetic wraps past 2^63 (trial 19: 99999999999999999999 tasks became --array=0-7766...).
+if [ ${#tasks} -gt 7 ] || [ "$tasks" -gt 4000001 ]; then
+    echo "submit.sh: TASKS = '$tasks': must be a positive integer at most 4000001 (Slurm's largest MaxArraySize)" >&2
+    exit 2
+fi
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 
 saltation=${SALTATION:-saltation}
@@ -59,6 +65,9 @@ fi
 mkdir -p "$out/logs"
 out=$(cd "$out" && pwd)
 cpus=${CPUS_PER_TASK:-1}
+# sbatch expands %j, %A, … anywhere in --output, the directory part too: a literal % of OUT_DIR
+# is written %% there (trial 19: every task of an OUT_DIR with "%j" failed at launch).
+logs=${out//%/%%}/logs
 array="0-$((tasks - 1))${ARRAY_LIMIT:+%$ARRAY_LIMIT}"
 extra=()
 if [ -n "${SBATCH_OPTS:-}" ]; then
@@ -68,13 +77,13 @@ fi
 array_id=$(sbatch --parsable ${extra[@]+"${extra[@]}"} \
     --array="$array" --ntasks=1 --cpus-per-task="$cpus" \
     --export="ALL,SALTATION=$bin" \
-    --output="$out/logs/sweep-%A_%a.out" \
+    --output="$logs/sweep-%A_%a.out" \
     "$here/sweep-array.sh" "$sweep_file" "$out")
 array_id=${array_id%%;*}
 merge_id=$(sbatch --parsable ${extra[@]+"${extra[@]}"} \
     --dependency="afterok:$array_id" --kill-on-invalid-dep=yes \
     --export="ALL,SALTATION=$bin" \
-    --output="$out/logs/merge-%j.out" \
+    --output="$logs/merge-%j.out" \
     "$here/merge.sh" "$out" "$@")
 merge_id=${merge_id%%;*}
 
