@@ -59,8 +59,26 @@
 //!   refuses every other TASKS that is not a positive integer with "TASKS = '…': must be a
 //!   positive integer" before anything is queued (test
 //!   `submit_sh_tasks_beyond_bash_integers_refused`, with a stand-in sbatch).
+//! - 24 grains, 2 cm of s = 2.65 and 0.5 mm of s = 1.08 alternating, released at t = 0 (the
+//!   scene of `mixed_sizes_collide_consistently`) under `[collision] model = "geometric"`,
+//!   `beta_max = 1.0`, dopri5, 0.6 s: `saltation run` exits 0 after 433 s of wall time with
+//!   "138621 hops (112467 counted), 131561 grain-grain collisions"; 138 545 of the hops are the
+//!   0.5 mm grain 23 bouncing between the bed and the 2 cm grain 0 in 1.0e-6 s from t = 0.42724
+//!   s (125 949 collisions of that pair, median counted-hop duration 3.1e-12 s, median SH/D
+//!   5.9e-10), so `stats.sh_over_d` (n 112 467, median 5.9e-10) is the chatter's, with no note
+//!   or error; docs/model.md:1276-1293 says such a lasting contact is "reported as having met
+//!   a lasting contact (`SimError::LastingContact` ...)". The two grains alone (their states at
+//!   0.4265 s as a `list` release) finish at duration 7.455e-4 s (5 hops, 5 collisions) and do
+//!   not finish within 8 s at 7.46e-4 s nor within 25 s at 1e-3 s (test
+//!   `pinned_fine_grain_chatter_is_reported`, which gives the run 20 s).
 //!
-//! Held up: everything else above. The tests that need Slurm
+//! Held up: everything else above: the merges after `scancel` and resubmission, offset,
+//! single, throttled and stepped arrays and concurrent sweeps byte for byte; submit.sh's checks
+//! before queueing; the reproduction's C-3 row, fits, ratios and report.md tables recomputed;
+//! every record of every colliding scene above (the paper response lets a pair pass through
+//! each other after a collision, 98 % of the contact distance for two 2 cm grains, which
+//! docs/model.md:962-964 documents: "the two may still approach geometrically"); the bad values'
+//! one-line refusals. The tests that need Slurm
 //! (`slurm_cancel_and_resubmit_merges_to_the_whole_sweep`,
 //! `slurm_hand_submitted_ranges_merge_to_the_whole_sweep`) pass with a printed note when
 //! `sbatch` or a running cluster is not there (CI's test command runs without one).
@@ -208,7 +226,7 @@ fn same_merge(a: &Path, b: &Path) {
 
 /// README.md:299-303 ("the merged `runs.csv` and `points.csv` are byte for byte those of the
 /// sweep run whole. To resume after a failure, ... submit the same command again") and
-/// examples/slurm/README.md:40-42 ("A killed task (time limit, `scancel`) loses only the runs
+/// examples/slurm/README.md:48 ("A killed task (time limit, `scancel`) loses only the runs
 /// it had in progress"). Done: submit.sh of a 6-run sweep in 3 tasks, `scancel` of task 1 after
 /// 1 s, wait, the same submit.sh again, wait; compared with the sweep run whole. Seen by hand
 /// (8 runs, 4 tasks, 800 s a grain): equal bytes, no staging directory left. Needs a cluster:
@@ -378,7 +396,7 @@ fn submit_sh_checks_before_queueing() {
 /// real cluster: "13 14", exit 0, then every task "JobState=FAILED Reason=JobLaunchFailure",
 /// slurmd.log "Could not open stdout file /tmp/t19/sl/pct16x/logs/sweep-13_0.out: No such file
 /// or directory", the merge cancelled). Expected (README.md:296-298, "checks ... before
-/// queueing anything"; examples/slurm/README.md:20 "Logs are in `DIR/logs/`"): the OUT_DIR
+/// queueing anything"; examples/slurm/README.md:17-18 "Logs are in `DIR/logs/`"): the OUT_DIR
 /// refused before queueing, or its `%` escaped as `%%` in `--output` so that the logs land in
 /// `OUT_DIR/logs/`. Seen: `--output=<tmp>/pct%jx/logs/sweep-%A_%a.out` passed as is.
 #[test]
@@ -948,7 +966,7 @@ fn run_and_check(dir: &Path, name: &str, sc: &Scene) {
     assert!(bad.is_empty(), "{name}: {:?}", &bad[..bad.len().min(8)]);
 }
 
-/// README.md:176-191 (summary.json's `hops`, `hops_counted` "count the rows"; hops.csv's SH "the
+/// README.md:160-187 (summary.json's `hops`, `hops_counted` "count the rows"; hops.csv's SH "the
 /// highest point of the grain's bottom above the crests over the hop, also when a surface
 /// reflection or a collision ends its rise"; collisions.csv one row per collision, every hop
 /// row counts its `pair_collisions`), docs/model.md:938-940 (momentum conserved). Done: 45
@@ -1028,7 +1046,7 @@ fn extreme_colliding_scenes_agree_with_their_records() {
     run_and_check(tmp.path(), "geometric-bed", &geo);
 }
 
-/// README.md:201-207 (a `list` release gives each grain its own diameter and density),
+/// README.md:205-207 (a `list` release gives each grain its own diameter and density),
 /// docs/model.md:929-930 (contact at the mean diameter), 938-940 (momentum). Done: 24 grains,
 /// 2 cm of s = 2.65 and 0.5 mm of s = 1.08 alternating, u* = 0.15 m/s, 0.2 m of water, the
 /// paper response (β ≤ 1), under dopri5, rodas, rk4 and Verlet (Newton kick). Expected and
@@ -1037,7 +1055,7 @@ fn extreme_colliding_scenes_agree_with_their_records() {
 #[test]
 fn mixed_sizes_collide_consistently() {
     fn own(i: usize) -> (f64, f64) {
-        if i % 2 == 0 {
+        if i.is_multiple_of(2) {
             (0.02, 2650.0)
         } else {
             (0.0005, 1080.0)
@@ -1062,7 +1080,7 @@ fn mixed_sizes_collide_consistently() {
     }
 }
 
-/// README.md:196-199 ("A bad scene gets one line naming the field, its value and what is
+/// README.md:197-198 ("A bad scene gets one line naming the field, its value and what is
 /// allowed, and exit status 1. Nothing is written."). Done: a dozen values at and past the
 /// edges. Expected and seen: one line with the field and the value, exit 1, no `--out`.
 #[test]
@@ -1128,8 +1146,9 @@ fn bad_scene_values_name_their_field() {
 /// again" is "reported as having met a lasting contact (`SimError::LastingContact` ...)"): the
 /// lasting contact reported, not a normal summary whose saltation statistics are picosecond
 /// hops. The same two grains alone (their states at t = 0.4265 s as a `list` release, this
-/// test, duration 1 ms) do not finish within 25 s of wall time (seen with `timeout 25`), so
-/// this test gives the run 20 s and then requires either the lasting-contact report or counted
+/// test, duration 1 ms) do not finish within 25 s of wall time (seen with `timeout 25`; at
+/// duration 7.455e-4 s they end in 1 ms with 5 hops and 5 collisions, at 7.46e-4 s they do
+/// not end within 8 s), so this test gives the run 20 s and then requires either the lasting-contact report or counted
 /// hops that are not chatter (none shorter than 1 ns).
 #[test]
 #[ignore = "trial 19: a fine grain pinned between a boulder and the bed chatters 1e5 times in 1 us; the run ends normally with those picosecond hops as its counted saltation statistics"]
