@@ -17,6 +17,8 @@
 //!   `saltation sweep sweep.toml --out whole --threads 2; saltation merge whole`;
 //! - `sweep-array.sh` submitted by hand with `--array=1-4`, `3-3`, `5-7%1` and `2-8:3`
 //!   (shards 0/3, 1/3, 2/3): each merges to the whole sweep's bytes;
+//! - `CPUS_PER_TASK=2 ARRAY_LIMIT=1 examples/slurm/submit.sh examples/slurm/smoke.toml OUT 3`
+//!   (log: "2 threads"; one task at a time): the same bytes as the sweep run whole;
 //! - two `saltation sweep` processes into the same `--out` at once (a user resubmitting while
 //!   the first array still runs): both exit 0, the merge equals the whole sweep's bytes;
 //! - a changed sweep file into the finished directory: refused by submit.sh before any sbatch
@@ -117,7 +119,7 @@ fn cluster_up() -> bool {
             .map(|o| String::from_utf8_lossy(&o.stdout).into_owned())
     };
     if has("sbatch", &["--version"]).is_none() {
-        println!("trial19: no sbatch on PATH: skipped (needs a Slurm cluster)");
+        println!("trial19: `sbatch --version` failed (no sbatch, or no Slurm configuration): skipped (needs a Slurm cluster)");
         return false;
     }
     let ping = has("scontrol", &["ping"]).unwrap_or_default();
