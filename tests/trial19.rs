@@ -43,7 +43,8 @@
 //!   negative beta_constant; repeated or empty seeds, duplicate sweep points): each one line
 //!   naming the field, the value and the range, exit status 1.
 //!
-//! Findings:
+//! Findings (the two of submit.sh fixed the same day, session 18, and their tests run; the
+//! third open, its test ignored: see docs/model.md §5.2, "No resting contact between grains"):
 //! - `examples/slurm/submit.sh examples/slurm/smoke.toml '/tmp/t19/sl/pct%jx' 2` (an OUT_DIR
 //!   with a `%`) checks, queues and prints "13 14", exit 0; every array task then fails at
 //!   launch (`scontrol show job 13`: "JobState=FAILED Reason=JobLaunchFailure",
@@ -402,7 +403,6 @@ fn submit_sh_checks_before_queueing() {
 /// refused before queueing, or its `%` escaped as `%%` in `--output` so that the logs land in
 /// `OUT_DIR/logs/`. Seen: `--output=<tmp>/pct%jx/logs/sweep-%A_%a.out` passed as is.
 #[test]
-#[ignore = "trial 19: submit.sh passes an OUT_DIR with a % unescaped to sbatch --output: every task fails at launch"]
 fn submit_sh_out_dir_with_a_percent_sign() {
     let tmp = tempfile::tempdir().unwrap();
     let (path, log) = fake_sbatch(tmp.path());
@@ -432,7 +432,6 @@ fn submit_sh_out_dir_with_a_percent_sign() {
 /// expression expected", `--array=0-7766279631452241918` given to sbatch, exit 0; and
 /// `--array=0-3` for 18446744073709551620 "tasks".
 #[test]
-#[ignore = "trial 19: submit.sh TASKS past bash's integers wraps into another --array instead of being refused"]
 fn submit_sh_tasks_beyond_bash_integers_refused() {
     let tmp = tempfile::tempdir().unwrap();
     let (path, log) = fake_sbatch(tmp.path());
