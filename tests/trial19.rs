@@ -425,6 +425,24 @@ fn submit_sh_out_dir_with_a_percent_sign() {
     }
 }
 
+/// Found while fixing the `%` case (session 18): sbatch processes no replacement symbol at all
+/// in an `--output` path holding a backslash (man sbatch: "\\ Do not process any of the
+/// replacement symbols"), so every task of the array would write one `sweep-%A_%a.out`.
+/// Expected: such an OUT_DIR refused with exit 2 before sbatch is called or anything is made.
+#[test]
+fn submit_sh_out_dir_with_a_backslash_is_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (path, log) = fake_sbatch(tmp.path());
+    let sweep = paper_sweep(tmp.path(), 1.0, 2);
+    let out = tmp.path().join("back\\slash");
+    let o = submit(&[s(&sweep), s(&out), "2"], Some(&path));
+    assert_eq!(o.status.code(), Some(2), "{o:?}");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("has a backslash"), "{err}");
+    assert!(sbatch_args(&log).is_empty(), "sbatch called");
+    assert!(!out.exists(), "OUT_DIR made");
+}
+
 /// Finding. Done: `submit.sh SWEEP OUT 99999999999999999999` (and 18446744073709551620) with a
 /// stand-in sbatch. Expected (submit.sh:29-31: TASKS "must be a positive integer", refused with
 /// exit 2 before anything is queued; README.md:292): a TASKS no array can have refused the

@@ -35,6 +35,12 @@ if [ ${#tasks} -gt 7 ] || [ "$tasks" -gt 4000001 ]; then
     echo "submit.sh: TASKS = '$tasks': must be a positive integer at most 4000001 (Slurm's largest MaxArraySize)" >&2
     exit 2
 fi
+# sbatch processes no replacement symbol at all in an --output path with a backslash (man
+# sbatch, "\\"): every task would write one log file. Refused before anything is made.
+case "$out" in /*) out_abs=$out ;; *) out_abs=$PWD/$out ;; esac
+case "$out_abs" in
+    *\\*) echo "submit.sh: OUT_DIR = '$out_abs' has a backslash (sbatch would then name every task's log alike)" >&2; exit 2 ;;
+esac
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 
 saltation=${SALTATION:-saltation}
