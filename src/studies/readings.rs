@@ -557,36 +557,17 @@ fn findings(rows: &[Row]) -> Vec<String> {
             .filter(|n| !rows.iter().any(|r| r.name == *n))
             .collect()
     };
-    let (left_out, extended) = (not_run(false), not_run(true));
-    let mut parts = Vec::new();
-    if !left_out.is_empty() {
-        parts.push(format!(
-            "{} (left out by `--readings`)",
-            left_out.join(", ")
-        ));
-    }
-    if !extended.is_empty() {
-        parts.push(if left_out.is_empty() {
-            format!(
-                "(the extended readings; `--all` or `--readings` runs them): {}",
-                extended.join(", ")
-            )
-        } else {
-            format!(
-                "{} (the extended readings; `--all` or `--readings` runs them)",
-                extended.join(", ")
-            )
-        });
-    }
-    if !parts.is_empty() {
-        // One sentence, as before when only extended readings were left out (the same text).
-        let text = if left_out.is_empty() {
-            format!("Not run {}.", parts[0])
-        } else {
-            format!("Not run: {}.", parts.join("; "))
-        };
-        out.push(text);
-    }
+    const EXTENDED: &str = "the extended readings; `--all` or `--readings` runs them";
+    let sentence = match (not_run(false).join(", "), not_run(true).join(", ")) {
+        (l, e) if l.is_empty() && e.is_empty() => None,
+        // Without `--readings`: the sentence as it was before trial 18.
+        (l, e) if l.is_empty() => Some(format!("Not run ({EXTENDED}): {e}.")),
+        (l, e) if e.is_empty() => Some(format!("Not run: {l} (left out by `--readings`).")),
+        (l, e) => Some(format!(
+            "Not run: {l} (left out by `--readings`); {e} ({EXTENDED})."
+        )),
+    };
+    out.extend(sentence);
     out.push(format!(
         "Readings whose multi/single mean-SH interval reaches 2–2.5 and whose SV ratio lies \
          below 1 (the paper's two findings together): {}.",
