@@ -1172,6 +1172,18 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         for g in [a, b] {
             let s = &mut self.slots[g];
             s.record.retain(|p| p.t_a >= tc);
+            // The hops completed before `tc` are final (every contact before `tc` is resolved,
+            // and no rollback goes behind the checkpoint taken here): they move to the slot's
+            // hand-on buffer now instead of being copied into the checkpoint. Until 18 Dec
+            // (trial 19) they stayed in the live solver until the window's commit, and every
+            // contact's checkpoint (and every rollback to it) copied them all: a fine grain
+            // pinned between a boulder and the bed, 125 949 contacts and as many hops in one
+            // window, cost ~3 ms a contact, quadratic in the window's hops. (`extend`, not
+            // `reserve_exact`: amortised growth while a window collects many.)
+            let live = &mut s.live.system_mut().hops;
+            if !live.is_empty() {
+                s.hops.extend(live.drain(..));
+            }
             s.cp_now.clone_from(&s.live);
             // Not newer than `cp_now`: the commit would not use it.
             if let Some(spare) = s.cp_next.take() {
