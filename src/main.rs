@@ -1166,9 +1166,12 @@ fn run_scene(path: &Path, out: &Path, seed: Option<u64>) -> anyhow::Result<()> {
         r => r?,
     };
     let wall = start.elapsed().as_secs_f64();
-    let summary = writer.finish(stats, wall)?;
+    let summary = writer.finish(stats.clone(), wall)?;
     staged.commit()?;
     let c = summary.counters.run;
+    if let Some(note) = lasting_note(&stats) {
+        eprintln!("{note}");
+    }
     eprintln!(
         "saltation: {} grain{}, {} hops ({} counted), {} grain-grain collisions, {} relaunches, {} surface hits, {:.3} s -> {}",
         scene.count,
@@ -1182,6 +1185,26 @@ fn run_scene(path: &Path, out: &Path, seed: Option<u64>) -> anyhow::Result<()> {
         out.display()
     );
     Ok(())
+}
+
+/// The note a run that met lasting contacts ends with: how many, the first, and what became
+/// of their hops (docs/model.md §5.2); `None` without one.
+fn lasting_note(stats: &CollisionStats) -> Option<String> {
+    let first = stats.lasting_contact_list.first()?;
+    let n = stats.lasting_contacts;
+    Some(format!(
+        "saltation: note: {n} lasting contact{} (the first: grains {} and {}, {} contacts from t = {:.7} to {:.7} s); \
+         the model has no resting contact between grains, so the {} hops that overlap {} are in hops.csv with \
+         counted = false and not in the statistics (summary.json: collisions.lasting_contact_list; docs/model.md §5.2)",
+        if n == 1 { "" } else { "s" },
+        first.a,
+        first.b,
+        first.contacts,
+        first.t_first,
+        first.t_last,
+        stats.hops_in_lasting_contacts,
+        if n == 1 { "it" } else { "them" },
+    ))
 }
 
 /// `saltation study …`.

@@ -354,7 +354,7 @@ fn a_world_run_streamed_holds_no_records() {
                 .with_spill_budget(64 << 10)
                 .with_exact_limit(100);
             let stats = simulate_scene_into(&scene, &Progress::new(), &mut w).unwrap();
-            let s = w.finish(stats, 0.0).unwrap();
+            let s = w.finish(stats.clone(), 0.0).unwrap();
             set.commit().unwrap();
             (s.counters.run.hops, stats.count)
         });

@@ -27,7 +27,8 @@ use std::process::Output;
 
 mod common;
 use common::cli::{
-    bin, f, ok, peak_rss, refused, rows, run_threads, s, stderr, summary, write, Row,
+    bin, f, in_lasting_contact, ok, peak_rss, refused, rows, run_threads, s, stderr, summary,
+    write, Row,
 };
 
 fn run(scene: &Path, out: &Path) -> Output {
@@ -385,15 +386,31 @@ fn check_run(out: &Path, case: &Case) -> Vec<String> {
     if counted.len() as u64 != sm["counters"]["hops_counted"].as_u64().unwrap() {
         bad.push("hops_counted".into());
     }
-    // The counted rule and the mean and maximum of SH/D over the counted rows.
+    // The counted rule and the mean and maximum of SH/D over the counted rows. Since 18 Dec
+    // (trial 19) a hop that overlaps a lasting contact of its grain (summary.json's
+    // `lasting_contact_list`: its span and a reach of 1 ms) is not counted either
+    // (docs/model.md §5.2); seeds 16 and 27 meet such elastic chatters (6 208 and 5 295
+    // contacts of one pair in under 4 ms).
+    let mut taken = 0u64;
     for h in &hops {
-        let rule = u(h, "hop") >= 3 && h["relaunched"] == "false" && h["cut"] == "false";
+        let overlaps =
+            in_lasting_contact(&sm, u(h, "particle"), f(h, "t_takeoff"), f(h, "t_impact"));
+        let hop_rule = u(h, "hop") >= 3 && h["relaunched"] == "false" && h["cut"] == "false";
+        taken += u64::from(hop_rule && overlaps);
+        let rule = hop_rule && !overlaps;
         if rule != (h["counted"] == "true") {
             bad.push(format!(
                 "counted rule, grain {} hop {}",
                 h["particle"], h["hop"]
             ));
         }
+    }
+    if sm["collisions"]["hops_in_lasting_contacts"]
+        .as_u64()
+        .unwrap_or(0)
+        != taken
+    {
+        bad.push(format!("hops_in_lasting_contacts, {taken} recomputed"));
     }
     if !counted.is_empty() {
         let v: Vec<f64> = counted

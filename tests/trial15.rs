@@ -60,7 +60,7 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 mod common;
-use common::cli::{f, ok, rows, s, saltation, stderr, summary, write, Row};
+use common::cli::{counted_by_rule, f, ok, rows, s, saltation, stderr, summary, write, Row};
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -146,7 +146,8 @@ fn check_colliding_run(out: &Path) {
                 assert_eq!(hs[i - 1]["t_impact"], r["t_takeoff"], "chain {p}/{i}");
                 assert_eq!(hs[i - 1]["x_impact"], r["x_takeoff"], "chain {p}/{i}");
             }
-            let counted = i >= 3 && r["relaunched"] == "false" && r["cut"] == "false";
+            // (and not in a lasting contact: trial 19, docs/model.md §5.2)
+            let counted = i >= 3 && counted_by_rule(r, &sum);
             assert_eq!(r["counted"] == "true", counted, "counted {p}/{i}");
             let top = traj[&p]
                 .iter()

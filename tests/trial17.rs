@@ -103,7 +103,9 @@ use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 mod common;
-use common::cli::{bin, f, ok, refused, rows, s, saltation, stderr, summary, write, Row};
+use common::cli::{
+    bin, counted_by_rule, f, ok, refused, rows, s, saltation, stderr, summary, write, Row,
+};
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -1362,9 +1364,8 @@ fn check_run(out: &Path, d: f64, rtol: Option<f64>, collide: bool) -> Vec<String
         ));
     }
     for h in &hops {
-        let rule = h["hop"].parse::<u64>().unwrap() >= 3
-            && h["relaunched"] == "false"
-            && h["cut"] == "false";
+        // (not in a lasting contact either: trial 19, docs/model.md §5.2)
+        let rule = counted_by_rule(h, &sm);
         if rule != (h["counted"] == "true") {
             p.push(format!("counted rule at {}/{}", h["particle"], h["hop"]));
         }

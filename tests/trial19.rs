@@ -1151,47 +1151,55 @@ fn bad_scene_values_name_their_field() {
     }
 }
 
-/// Finding. Done by hand: the scene of `mixed_sizes_collide_consistently` (24 grains, 2 cm of
-/// s = 2.65 and 0.5 mm of s = 1.08 alternating, all released at t = 0, u* = 0.15 m/s, depth
-/// 0.2 m, 0.6 s) under `[collision] model = "geometric"`, `beta_max = 1.0`, dopri5: `saltation
-/// run` exits 0 after 433 s of wall time; at t = 0.42724 s the 2 cm grain 0 lands on the 0.5 mm
-/// grain 23 near the bed, and in the next 1.0e-6 s grain 23 bounces between the bed and grain
-/// 0: 138 545 of the run's 138 621 hops, 125 949 collisions of the pair 0-23, 13 643 stops and
-/// relaunches. 112 447 of those hops are `counted` (median duration 3.1e-12 s, median SH/D
-/// 5.9e-10), so the summary's `stats.sh_over_d` is the chatter's (n 112 467, mean 1.7e-4,
-/// median 5.9e-10; the other 23 grains have 20 counted hops), with no note or error.
-/// Expected (docs/model.md:1276-1293, "No resting contact between grains (known limit), and how
-/// a run that meets one ends": a grain pressed against another one that "collides again and
-/// again" is "reported as having met a lasting contact (`SimError::LastingContact` ...)"): the
-/// lasting contact reported, not a normal summary whose saltation statistics are picosecond
-/// hops. The same two grains alone (their states at t = 0.4265 s as a `list` release, this
-/// test, duration 1 ms) do not finish within 25 s of wall time (seen with `timeout 25`; at
-/// duration 7.455e-4 s they end in 1 ms with 5 hops and 5 collisions, at 7.46e-4 s they do
-/// not end within 8 s), so this test gives the run 20 s and then requires either the lasting-contact report or counted
-/// hops that are not chatter (none shorter than 1 ns).
+/// Finding (fixed 18 Dec, session 19). Done by hand: the scene of
+/// `mixed_sizes_collide_consistently` (24 grains, 2 cm of s = 2.65 and 0.5 mm of s = 1.08
+/// alternating, all released at t = 0, u* = 0.15 m/s, depth 0.2 m, 0.6 s) under `[collision]
+/// model = "geometric"`, `beta_max = 1.0`, dopri5: `saltation run` exited 0 after 433 s of wall
+/// time; from t = 0.427 s the 0.5 mm grain 23 bounced between the bed and the 2 cm grain 0:
+/// 138 545 of the run's 138 621 hops, 125 949 collisions of the pair 0-23, 13 643 stops and
+/// relaunches; 112 447 of those hops were `counted` (median duration 3.1e-12 s, median SH/D
+/// 5.9e-10), so the summary's `stats.sh_over_d` was the chatter's, with no note or error. The
+/// same two grains alone (their states at t = 0.4265 s as a `list` release, this test, 1 ms)
+/// did not finish within 25 s. Two causes, both fixed: every contact's checkpoint copied all
+/// the hops completed in the window (quadratic: the run now takes 3 s, these two grains 1.5 s);
+/// and the model has no resting contact, so a pinned grain's bounces were counted as hops (a
+/// streak of 1 000 contacts of one pair is now a lasting contact, reported in summary.json
+/// and on stderr, and the hops that overlap it are not counted: docs/model.md §5.2).
+/// Checked here against the run's own files: every hop's `counted` recomputed from its row
+/// (the hop rule) and the listed lasting contacts' spans, the summary's counts against the
+/// rows, and no counted hop shorter than 1 ns.
+/// The same with windows of 2 µs (`collision.window_max`), so that the chatter spans many
+/// windows and its hops are held back from window to window until the streak is lasting.
 #[test]
-#[ignore = "trial 19: a fine grain pinned between a boulder and the bed chatters 1e5 times in 1 us; the run ends normally with those picosecond hops as its counted saltation statistics"]
 fn pinned_fine_grain_chatter_is_reported() {
+    pinned(1, "");
+    pinned(2, "window_max = 2e-6\n");
+}
+
+fn pinned(k: usize, extra: &str) {
     let tmp = tempfile::tempdir().unwrap();
     let scene = write(
         tmp.path(),
-        "pin.toml",
-        "seed = 5\nduration = 1e-3\n[flow]\nshear_velocity = 0.15\ndepth = 0.2\n[grains]\n\
+        &format!("pin{k}.toml"),
+        ("seed = 5\nduration = 1e-3\n[flow]\nshear_velocity = 0.15\ndepth = 0.2\n[grains]\n\
          diameter = 0.006\ndensity = 1080.0\n[grains.release]\nschedule = \"list\"\n\
          [[grains.release.grain]]\nt = 0.0\nx = 0.0\nheight = 0.0435\nu = 1.554497\n\
          w = -0.496535\ndiameter = 0.02\ndensity = 2650.0\n[[grains.release.grain]]\n\
          t = 0.0\nx = 0.000368\nheight = 0.018\nu = 0.899758\nw = 0.260493\n\
          diameter = 0.0005\ndensity = 1080.0\n[bed]\ndiameter = 0.006\n[collision]\n\
-         model = \"geometric\"\nbeta_max = 1.0\n",
+         model = \"geometric\"\nbeta_max = 1.0\n"
+            .to_string()
+            + extra)
+            .as_str(),
     );
-    let out = tmp.path().join("out");
+    let out = tmp.path().join(format!("out{k}"));
     let mut child = bin()
         .args(["run", s(&scene), "--out", s(&out)])
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let end = Instant::now() + Duration::from_secs(20);
+    let end = Instant::now() + Duration::from_secs(60);
     while child.try_wait().unwrap().is_none() && Instant::now() < end {
         std::thread::sleep(Duration::from_millis(100));
     }
@@ -1200,22 +1208,53 @@ fn pinned_fine_grain_chatter_is_reported() {
         child.kill().unwrap();
     }
     let o = child.wait_with_output().unwrap();
+    assert!(finished, "still chattering after 60 s (1.5 s when fixed)");
+    ok(&o);
     let err = stderr(&o);
     assert!(
-        finished,
-        "still chattering after 20 s, neither reported nor finished"
+        err.contains("1 lasting contact (the first: grains 0 and 1"),
+        "{err}"
     );
-    if err.contains("lasting contact") {
-        return;
-    }
-    ok(&o);
-    for r in rows(&out.join("hops.csv")) {
-        if is_true(&r, "counted") {
+    let sum = summary(&out);
+    let c = &sum["collisions"];
+    assert_eq!(c["lasting_contacts"], 1, "{c}");
+    let list = c["lasting_contact_list"].as_array().unwrap();
+    assert_eq!(list.len(), 1);
+    let l = &list[0];
+    let (t_first, t_last) = (
+        l["t_first"].as_f64().unwrap(),
+        l["t_last"].as_f64().unwrap(),
+    );
+    assert!(l["contacts"].as_u64().unwrap() >= 1000, "{l}");
+    assert!(t_first < t_last, "{l}");
+    // The collisions of the pair within the span: the listed contacts (all collisions here).
+    let in_span = rows(&out.join("collisions.csv"))
+        .iter()
+        .filter(|r| (t_first..=t_last).contains(&f(r, "t")))
+        .count() as u64;
+    assert_eq!(in_span, l["collisions"].as_u64().unwrap());
+    // Each hop: the hop rule, and not counted if its flight overlaps the span (1 ms reach).
+    let hops = rows(&out.join("hops.csv"));
+    let (mut counted, mut taken) = (0u64, 0u64);
+    for r in &hops {
+        // (the span computed here, not with `common::cli::counted_by_rule`, which reads it
+        // from the same list)
+        let rule = f(r, "hop") >= 3.0 && !is_true(r, "relaunched") && !is_true(r, "cut");
+        let overlaps = f(r, "t_impact") > t_first && f(r, "t_takeoff") <= t_last + 1e-3;
+        assert_eq!(is_true(r, "counted"), rule && !overlaps, "{r:?}");
+        counted += u64::from(is_true(r, "counted"));
+        taken += u64::from(rule && overlaps);
+        if is_true(r, "counted") {
             assert!(
-                f(&r, "duration") > 1e-9,
+                f(r, "duration") > 1e-9,
                 "a counted hop of {} s",
                 r["duration"]
             );
         }
     }
+    assert!(taken > 100_000, "{taken} hops of the chatter");
+    assert_eq!(c["hops_in_lasting_contacts"].as_u64().unwrap(), taken);
+    assert_eq!(l["hops_not_counted"].as_u64().unwrap(), taken);
+    assert_eq!(sum["counters"]["hops_counted"].as_u64().unwrap(), counted);
+    assert_eq!(sum["stats"]["sh_over_d"]["n"].as_u64().unwrap(), counted);
 }

@@ -238,7 +238,7 @@ pub fn write_run_into(
 ) -> Result<(), OutputError> {
     let mut w = RunWriter::new(set, scene)?;
     replay(world, &mut w);
-    w.finish(world.stats, wall_seconds).map(|_| ())
+    w.finish(world.stats.clone(), wall_seconds).map(|_| ())
 }
 
 /// Writes a run's files ([`write_run_into`]) into `dir` as one set that replaces `dir`

@@ -12,7 +12,8 @@ pub use grain::{guard, GrainCounters, GrainSystem, HopRecord};
 pub use progress::Progress;
 pub use records::{
     replay, CollectSink, CollisionRecord, CollisionStats, CollisionTally, GrainEnd, GrainRun,
-    RecordSink, RunCounters, RunOutput, TrajectorySample, WorldOutput,
+    LastingContact, RecordSink, RunCounters, RunOutput, TrajectorySample, WorldOutput,
+    LASTING_CONTACT, LASTING_LISTED,
 };
 pub use run::{
     release_state, run_scene, run_scene_with_progress, simulate_scene, simulate_scene_into,

@@ -199,8 +199,39 @@ pub struct CollisionRecord {
     pub ke_after: f64,
 }
 
-/// Counters of grain–grain collisions in a run.
+/// A lasting contact: a streak of one pair's contacts (each within 1 ms of the one before)
+/// that reached [`LASTING_CONTACT`] contacts. The model has no resting contact between grains
+/// (docs/model.md §5.2): a pair pressed together chatters instead, and a grain pinned between
+/// another and the bed makes a hop of each bounce (trial 19: 125 949 contacts in 1 µs, hops of
+/// 3 ps). The hops of either grain that overlap the span `[t_first, t_last + 1 ms]` are not
+/// counted ([`CollisionStats::hops_in_lasting_contacts`]).
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct LastingContact {
+    /// The pair's lower grain index.
+    pub a: usize,
+    /// The pair's higher grain index.
+    pub b: usize,
+    /// The streak's first contact (s).
+    pub t_first: f64,
+    /// Its last contact (s).
+    pub t_last: f64,
+    /// Its contacts: collisions and touches (contacts where the pair was already moving apart).
+    pub contacts: u32,
+    /// Of them, collisions.
+    pub collisions: u32,
+    /// Hops of the two grains that it took out of the statistics (they were counted before).
+    pub hops_not_counted: u64,
+}
+
+/// Contacts of one pair in a streak from which the streak is a [`LastingContact`].
+pub const LASTING_CONTACT: u32 = 1000;
+
+/// Lasting contacts listed in [`CollisionStats::lasting_contact_list`] (the first ones met;
+/// all are counted in [`CollisionStats::lasting_contacts`]).
+pub const LASTING_LISTED: usize = 20;
+
+/// Counters of grain–grain collisions in a run.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
 pub struct CollisionStats {
     /// Collisions.
     pub count: u64,
@@ -217,6 +248,13 @@ pub struct CollisionStats {
     pub energy_change: f64,
     /// Synchronisation windows used.
     pub windows: u64,
+    /// Lasting contacts met ([`LastingContact`]; 0 in a run whose pairs all part).
+    pub lasting_contacts: u64,
+    /// Hops whose flight overlaps a lasting contact of their grain: recorded in hops.csv with
+    /// `counted = false`, left out of `stats` (the chatter of a pinned grain, not saltation).
+    pub hops_in_lasting_contacts: u64,
+    /// The first [`LASTING_LISTED`] lasting contacts, in the order they became lasting.
+    pub lasting_contact_list: Vec<LastingContact>,
 }
 
 impl CollisionStats {
@@ -296,6 +334,9 @@ impl CollisionTally {
             energy_added: self.energy_added + 0.0,
             energy_change: self.energy_change + 0.0,
             windows,
+            lasting_contacts: 0,
+            hops_in_lasting_contacts: 0,
+            lasting_contact_list: Vec::new(),
         }
     }
 }

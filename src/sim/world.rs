@@ -51,9 +51,10 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
-use super::grain::GrainSystem;
+use super::grain::{GrainSystem, HopRecord};
 use super::records::{
-    CollectSink, CollisionRecord, CollisionStats, CollisionTally, GrainEnd, RecordSink, WorldOutput,
+    CollectSink, CollisionRecord, CollisionStats, CollisionTally, GrainEnd, LastingContact,
+    RecordSink, WorldOutput, LASTING_CONTACT, LASTING_LISTED,
 };
 use super::run::release_state;
 use super::slot::{LocalSpares, Piece, Samples, Slot, Spares};
@@ -122,6 +123,14 @@ struct World<'s, I: Integrator<GrainSystem>> {
     excluded: HashSet<(usize, usize)>,
     /// Each pair's [`Streak`] of collisions, while it lasts (pruned at each window's end).
     streaks: HashMap<(usize, usize), Streak>,
+    /// The streaks that became lasting contacts, in that order (their spans grow while they
+    /// last; each keeps its count of the hops it took out of the statistics).
+    lasting: Vec<LastingContact>,
+    /// Each grain's lasting contacts (indices into `lasting`).
+    lasting_of: HashMap<usize, Vec<u32>>,
+    /// Grains whose finished hops are held back from the sink: they overlap a streak of the
+    /// grain that may still become a lasting contact ([`World::hand_on`]).
+    held: Vec<usize>,
     /// Touches resolved: contacts where the pair was already moving apart along the line of
     /// centres (the geometric response leaves its velocities alone). Counted in the collision
     /// budget, which bounds the work.
@@ -193,10 +202,11 @@ struct World<'s, I: Integrator<GrainSystem>> {
 /// 9 000 collisions of 10 grains at one instant, then a hang).
 pub const CASCADE_MAX: u32 = 100;
 
-/// Collisions of one pair in a [`Streak`] from which a run that runs out of steps (a grain of
-/// the pair) or out of its collision budget is said to have met a lasting contact
-/// ([`SimError::LastingContact`]) rather than only to have run out.
-const LASTING_CONTACT_HINT: u32 = 1000;
+/// Contacts of one pair in a [`Streak`] from which the streak is a lasting contact
+/// ([`LastingContact`]: its grains' hops in it are not counted), and from which a run that
+/// runs out of steps (a grain of the pair) or out of its collision budget is said to have met
+/// one ([`SimError::LastingContact`]) rather than only to have run out.
+const LASTING_CONTACT_HINT: u32 = LASTING_CONTACT;
 
 /// Longest time (s) between two collisions of a pair in one [`Streak`].
 const STREAK_GAP: f64 = 1e-3;
@@ -233,6 +243,8 @@ struct Streak {
     count: u32,
     /// Of them, collisions (the others changed no velocity).
     collisions: u32,
+    /// Its index in [`World::lasting`], once it has [`LASTING_CONTACT_HINT`] contacts.
+    lasting: Option<u32>,
 }
 
 /// What the box of a grain that one recorded step carries through a whole window needs, kept
@@ -319,6 +331,9 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             slots,
             excluded: HashSet::default(),
             streaks: HashMap::default(),
+            lasting: Vec::new(),
+            lasting_of: HashMap::default(),
+            held: Vec::new(),
             touches: 0,
             last_contact: HashMap::default(),
             collisions: Vec::new(),
@@ -1090,14 +1105,50 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             t_last: tc,
             count: 0,
             collisions: 0,
+            lasting: None,
         };
         let s = self.streaks.entry((a, b)).or_insert(fresh);
         if tc - s.t_last > STREAK_GAP {
             *s = fresh;
         }
         s.t_last = tc;
-        s.count += 1;
-        s.collisions += u32::from(collided);
+        s.count = s.count.saturating_add(1);
+        s.collisions = s.collisions.saturating_add(u32::from(collided));
+        if s.count >= LASTING_CONTACT_HINT {
+            let k = *s.lasting.get_or_insert_with(|| {
+                let k = self.lasting.len() as u32;
+                self.lasting.push(LastingContact {
+                    a,
+                    b,
+                    t_first: s.t_first,
+                    ..LastingContact::default()
+                });
+                for g in [a, b] {
+                    self.lasting_of.entry(g).or_default().push(k);
+                }
+                k
+            });
+            let l = &mut self.lasting[k as usize];
+            (l.t_last, l.contacts, l.collisions) = (s.t_last, s.count, s.collisions);
+        }
+    }
+
+    /// Per grain, the first contact of the earliest streak it is in that may still become a
+    /// lasting contact (shorter than [`LASTING_CONTACT_HINT`] and not over: a streak in the
+    /// map had a contact within [`STREAK_GAP`] of the last window's end), sorted by grain. A
+    /// hop of such a grain that ends after that time overlaps the streak, so whether it is
+    /// counted is not known yet ([`World::hand_on`]).
+    fn undecided_from(&self) -> Vec<(usize, f64)> {
+        let mut from: Vec<(usize, f64)> = Vec::new();
+        for (&(a, b), s) in &self.streaks {
+            if s.lasting.is_none() {
+                from.push((a, s.t_first));
+                from.push((b, s.t_first));
+            }
+        }
+        from.sort_unstable_by(|x, y| x.0.cmp(&y.0).then(x.1.total_cmp(&y.1)));
+        from.dedup_by_key(|x| x.0);
+        from
     }
 
     /// A grain that ran out of steps while in a long streak of collisions with another
@@ -1178,11 +1229,11 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             // (trial 19) they stayed in the live solver until the window's commit, and every
             // contact's checkpoint (and every rollback to it) copied them all: a fine grain
             // pinned between a boulder and the bed, 125 949 contacts and as many hops in one
-            // window, cost ~3 ms a contact, quadratic in the window's hops. (`extend`, not
+            // window, cost ~3 ms a contact, quadratic in the window's hops. (`append`, not
             // `reserve_exact`: amortised growth while a window collects many.)
             let live = &mut s.live.system_mut().hops;
             if !live.is_empty() {
-                s.hops.extend(live.drain(..));
+                s.hops.append(live);
             }
             s.cp_now.clone_from(&s.live);
             // Not newer than `cp_now`: the commit would not use it.
@@ -1263,18 +1314,54 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
     /// may still change. After a window, the last commit is the one before it (done in its
     /// first pass): its hops come out one window after its collisions, in the same order
     /// within each kind, which is all a sink sees (hops and collisions are separate streams).
-    fn hand_on(&mut self, sink: &mut dyn RecordSink) {
+    ///
+    /// A grain's hops that overlap a streak of its grain that may still become a lasting
+    /// contact are held back (and the grain listed in `held`) until the streak is over or
+    /// lasting; each hop handed on is first marked not counted if it overlaps a lasting
+    /// contact of its grain ([`mark_lasting`]). So whether a hop is counted depends on the
+    /// run only, never on where the windows fell. A grain holds hops at most while one of its
+    /// streaks lasts (a streak shorter than lasting is at most 999 ms long, most under 1 ms).
+    /// With `all` (the run's end, when every streak is final) nothing is held.
+    fn hand_on_all(&mut self, sink: &mut dyn RecordSink, all: bool) {
         for c in self.collisions.drain(..) {
             self.tally.add(&c);
             sink.collision(&c);
         }
+        let undecided = if all {
+            Vec::new()
+        } else {
+            self.undecided_from()
+        };
+        if !self.held.is_empty() {
+            // Grain order, each once (the sink sees grains in increasing order in a window).
+            self.handoff.append(&mut self.held);
+            self.handoff.sort_unstable();
+            self.handoff.dedup();
+        }
         for &i in &self.handoff {
             let s = &mut self.slots[i];
             if !s.hops.is_empty() {
-                // Taken, not cleared: a grain holds no hop buffer between its hops.
-                let hops = std::mem::take(&mut s.hops);
-                self.hops_out += hops.len();
-                sink.hops(i, s.diameter, &hops);
+                let n = match undecided.binary_search_by(|x| x.0.cmp(&i)) {
+                    Ok(k) => {
+                        let from = undecided[k].1;
+                        s.hops.partition_point(|h| h.t_impact <= from)
+                    }
+                    Err(_) => s.hops.len(),
+                };
+                if n > 0 {
+                    if let Some(ks) = self.lasting_of.get(&i) {
+                        mark_lasting(&mut s.hops[..n], ks, &mut self.lasting);
+                    }
+                    self.hops_out += n;
+                    sink.hops(i, s.diameter, &s.hops[..n]);
+                }
+                if n == s.hops.len() {
+                    // Taken, not cleared: a grain holds no hop buffer between its hops.
+                    s.hops = Vec::new();
+                } else {
+                    s.hops.drain(..n);
+                    self.held.push(i);
+                }
             }
             if let Some(smp) = s.samples.as_deref_mut() {
                 if !smp.trajectory.is_empty() {
@@ -1286,14 +1373,22 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         self.handoff.clear();
     }
 
+    /// [`World::hand_on_all`] between windows.
+    fn hand_on(&mut self, sink: &mut dyn RecordSink) {
+        self.hand_on_all(sink, false);
+    }
+
     fn finish(mut self, sink: &mut dyn RecordSink) -> Result<CollisionStats, SimError> {
         if let Some(hi) = self.uncommitted.take() {
             self.commit(hi);
         }
-        self.hand_on(sink);
+        self.hand_on_all(sink, true);
         let mut lifetime = 0.0;
         for (i, s) in self.slots.iter_mut().enumerate() {
             let hops = &mut s.live.system_mut().hops;
+            if let Some(ks) = self.lasting_of.get(&i) {
+                mark_lasting(hops, ks, &mut self.lasting);
+            }
             sink.hops(i, s.diameter, hops);
             hops.clear();
             if let Some(smp) = s.samples.as_deref_mut() {
@@ -1313,7 +1408,30 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
                 },
             );
         }
-        Ok(self.tally.stats(lifetime, self.windows))
+        let mut stats = self.tally.stats(lifetime, self.windows);
+        stats.lasting_contacts = self.lasting.len() as u64;
+        stats.hops_in_lasting_contacts = self.lasting.iter().map(|l| l.hops_not_counted).sum();
+        self.lasting.truncate(LASTING_LISTED);
+        stats.lasting_contact_list = self.lasting;
+        Ok(stats)
+    }
+}
+
+/// Marks not counted each counted hop among `hops` (one grain's) whose flight overlaps one of
+/// its lasting contacts `ks`: it ends after the contact's first collision and takes off
+/// before [`STREAK_GAP`] after its last (the streak's own reach: a contact within it would
+/// have continued the streak), and counts it to the first such contact. Called only on hops
+/// whose overlap is final ([`World::hand_on_all`]).
+fn mark_lasting(hops: &mut [HopRecord], ks: &[u32], lasting: &mut [LastingContact]) {
+    for h in hops.iter_mut().filter(|h| h.counted) {
+        let hit = ks.iter().find(|&&k| {
+            let l = &lasting[k as usize];
+            h.t_impact > l.t_first && h.t_takeoff <= l.t_last + STREAK_GAP
+        });
+        if let Some(&k) = hit {
+            h.counted = false;
+            lasting[k as usize].hops_not_counted += 1;
+        }
     }
 }
 

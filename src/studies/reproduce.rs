@@ -281,8 +281,8 @@ fn stats_of_summary(s: &RunSummary, _ustar: f64) -> RunStats {
         sh_max: sh.max,
         sv_mean: sv.mean,
         hops: sh.n,
-        collisions: s.collisions.map_or(0, |c| c.count),
-        beta_gt_1_fraction: s.collisions.and_then(|c| c.beta_gt_1_fraction),
+        collisions: s.collisions.as_ref().map_or(0, |c| c.count),
+        beta_gt_1_fraction: s.collisions.as_ref().and_then(|c| c.beta_gt_1_fraction),
     }
 }
 

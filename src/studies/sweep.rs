@@ -976,7 +976,7 @@ fn run_scene_summary(
     let wall = start.elapsed().as_secs_f64();
     let mut summary = RunSummary::of(scene, &world.run, wall);
     if scene.collision.is_some() {
-        summary.collisions = Some(world.stats);
+        summary.collisions = Some(world.stats.clone());
     }
     Ok((summary, world))
 }

@@ -274,6 +274,48 @@ pub mod cli {
     /// A CSV row: column → cell.
     pub type Row = HashMap<String, String>;
 
+    /// Whether a hop of grain `particle` flying from `t_takeoff` to `t_impact` overlaps a
+    /// lasting contact of its grain listed in the run's `summary.json` (docs/model.md §5.2:
+    /// it ends after the contact's first collision and takes off no later than 1 ms after its
+    /// last), which takes it out of the counted hops. Panics if the summary lists fewer
+    /// lasting contacts than it counts (the check would not be complete).
+    pub fn in_lasting_contact(
+        summary: &serde_json::Value,
+        particle: usize,
+        t_takeoff: f64,
+        t_impact: f64,
+    ) -> bool {
+        let c = &summary["collisions"];
+        let list = c["lasting_contact_list"]
+            .as_array()
+            .cloned()
+            .unwrap_or_default();
+        assert_eq!(
+            list.len() as u64,
+            c["lasting_contacts"].as_u64().unwrap_or(0),
+            "lasting contacts not all listed"
+        );
+        list.iter().any(|l| {
+            (l["a"] == particle || l["b"] == particle)
+                && t_impact > l["t_first"].as_f64().unwrap()
+                && t_takeoff <= l["t_last"].as_f64().unwrap() + 1e-3
+        })
+    }
+
+    /// The counted-hop rule of a `hops.csv` row (docs/model.md §3.5): `hop ≥ 3`, not relaunched,
+    /// not cut, and not in a lasting contact of its grain ([`in_lasting_contact`]).
+    pub fn counted_by_rule(r: &Row, summary: &serde_json::Value) -> bool {
+        r["hop"].parse::<u64>().unwrap() >= 3
+            && r["relaunched"] == "false"
+            && r["cut"] == "false"
+            && !in_lasting_contact(
+                summary,
+                r["particle"].parse().unwrap(),
+                f(r, "t_takeoff"),
+                f(r, "t_impact"),
+            )
+    }
+
     /// The `saltation` binary of this build.
     pub fn bin() -> Command {
         Command::new(env!("CARGO_BIN_EXE_saltation"))
