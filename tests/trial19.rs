@@ -73,7 +73,9 @@
 //!   a lasting contact (`SimError::LastingContact` ...)". The two grains alone (their states at
 //!   0.4265 s as a `list` release) finish at duration 7.455e-4 s (5 hops, 5 collisions) and do
 //!   not finish within 8 s at 7.46e-4 s nor within 25 s at 1e-3 s (test
-//!   `pinned_fine_grain_chatter_is_reported`, which gives the run 20 s).
+//!   `pinned_fine_grain_chatter_is_reported`, which was ignored; fixed in the next session, 18 Dec
+//!   session 19: the run takes 2.8 s, reports two lasting contacts and counts 19 hops, none
+//!   of the chatter; docs/model.md §5.2, "Lasting contacts in a run that completes").
 //!
 //! Held up: everything else above: the merges after `scancel` and resubmission, offset,
 //! single, throttled and stepped arrays and concurrent sweeps byte for byte; submit.sh's checks
