@@ -250,8 +250,9 @@ pub struct CollisionStats {
     pub windows: u64,
     /// Lasting contacts met ([`LastingContact`]; 0 in a run whose pairs all part).
     pub lasting_contacts: u64,
-    /// Hops whose flight overlaps a lasting contact of their grain: recorded in hops.csv with
-    /// `counted = false`, left out of `stats` (the chatter of a pinned grain, not saltation).
+    /// Hops that the hop rule counts (`hop ≥ 3`, not relaunched, not cut) but whose flight
+    /// overlaps a lasting contact of their grain: recorded in hops.csv with `counted = false`,
+    /// left out of `stats` (the chatter of a pinned grain, not saltation).
     pub hops_in_lasting_contacts: u64,
     /// The first [`LASTING_LISTED`] lasting contacts, in the order they became lasting.
     pub lasting_contact_list: Vec<LastingContact>,
