@@ -1194,8 +1194,9 @@ fn lasting_note(stats: &CollisionStats) -> Option<String> {
     let n = stats.lasting_contacts;
     Some(format!(
         "saltation: note: {n} lasting contact{} (the first: grains {} and {}, {} contacts from t = {:.7} to {:.7} s); \
-         the model has no resting contact between grains, so the {} hops that overlap {} are in hops.csv with \
-         counted = false and not in the statistics (summary.json: collisions.lasting_contact_list; docs/model.md §5.2)",
+         the model has no resting contact between grains, so the {} hops that overlap {} and would otherwise be counted \
+         are in hops.csv with counted = false and not in the statistics (summary.json: collisions.lasting_contact_list; \
+         docs/model.md §5.2)",
         if n == 1 { "" } else { "s" },
         first.a,
         first.b,

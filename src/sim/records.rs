@@ -200,7 +200,7 @@ pub struct CollisionRecord {
 }
 
 /// A lasting contact: a streak of one pair's contacts (each within 1 ms of the one before)
-/// that reached [`LASTING_CONTACT`] contacts. The model has no resting contact between grains
+/// that reached [`LASTING_CONTACT`] (100) contacts. The model has no resting contact between grains
 /// (docs/model.md §5.2): a pair pressed together chatters instead, and a grain pinned between
 /// another and the bed makes a hop of each bounce (trial 19: 125 949 contacts in 1 µs, hops of
 /// 3 ps). The hops of either grain that overlap the span `[t_first, t_last + 1 ms]` are not
@@ -223,12 +223,20 @@ pub struct LastingContact {
     pub hops_not_counted: u64,
 }
 
-/// Contacts of one pair in a streak from which the streak is a [`LastingContact`].
-pub const LASTING_CONTACT: u32 = 1000;
+/// Contacts of one pair in a streak from which the streak is a [`LastingContact`]. Chosen from
+/// the streaks measured (18 Dec, streaks of collisions.csv, each contact within 1 ms of the one
+/// before): the longest streaks of pairs that part and meet again were 3–4 contacts for 6 mm
+/// grains (the dense strip of 10 000 under both responses, 218 590 collisions) and 6 for
+/// 0.2 mm grains under the geometric response (30 grains, 79 819 collisions); chatters of
+/// pairs pressed together were 31 to 15 790 contacts, and a fine grain pinned under a 2 cm
+/// grain whose chatter the run's end cut short 769 (trial 20). Until trial 20 it was 1 000,
+/// which left that pinned grain's 683 picosecond hops counted.
+pub const LASTING_CONTACT: u32 = 100;
 
 /// Lasting contacts listed in [`CollisionStats::lasting_contact_list`] (the first ones met;
-/// all are counted in [`CollisionStats::lasting_contacts`]).
-pub const LASTING_LISTED: usize = 20;
+/// all are counted in [`CollisionStats::lasting_contacts`]). Until trial 20, 20: a run of 33
+/// lasting contacts listed none of the pair that took its 117 862 hops.
+pub const LASTING_LISTED: usize = 1000;
 
 /// Counters of grain–grain collisions in a run.
 #[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
