@@ -71,6 +71,16 @@
 //! ("that it took out of the statistics") say what the number is; the note and the counter's
 //! doc call it something else, and a user who checks the note against hops.csv finds 7 467 more.
 //!
+//! Finding (`sub_threshold_pinned_chatter_is_not_in_the_statistics`, ignored, fails today): the
+//! 1 000-contact threshold misses shorter pinned chatters, whose bounces are again the run's
+//! statistics with no note, trial 19's symptom (docs/model.md:1320-1325). Trial 19's mixed
+//! scene at `seed = 4`: grain 21 (0.5 mm) pinned under grain 6 (2 cm), 769 contacts, the last
+//! ~700 within 1 ns; `lasting_contacts` 0, no note; 683 of the 708 counted hops are its hops of
+//! 1e-14 to 1e-9 s and `stats.sh_over_d.median` is 5.75e-10. Seeds 1, 2, 3, 6, 7 of the same
+//! scene: no such hop. Also 66 grains (the same two sizes, 2 cm apart, 0.3 s, seed 5): 493 of
+//! the 522 counted hops from a 549-contact streak of grains 42 and 61 (median 6.0e-10), beside
+//! 14 lasting contacts; 1 and 4 threads the same bytes there.
+//!
 //! Noted, not findings: the light pair's chatter costs about
 //! 140 µs of wall time a contact (26 s for 184 943), ten times the pinned scene's 13 µs
 //! (docs/model.md:1345 states 13 µs for the pinned scene only): 218 dopri5 steps a contact, the
@@ -676,4 +686,37 @@ fn lasting_note_counts_the_hops_that_overlap() {
             "the note's hops that overlap the lasting contact, against hops.csv's rows that do"
         );
     }
+}
+
+/// Finding. docs/model.md:1320-1325 (why hops in a lasting contact are not counted: "a grain
+/// pinned between a larger grain and the bed makes a hop of every bounce" ... "the summary's
+/// `stats.sh_over_d` was the chatter's (median 5.9e-10) with no note"), README.md:192-197, and
+/// the criterion of `tests/trial19.rs::pinned` ("no counted hop shorter than 1 ns"). Done:
+/// trial 19's mixed scene (`mixed_scene`) with `seed = 4` instead of 5, dopri5 (0.03 s of wall
+/// time). Expected: the pinned grain's bounces not in the statistics, or at least a note.
+/// Seen: the 0.5 mm grain 21 pinned under the 2 cm grain 6 collides with it 769 times from
+/// t = 0.246133 to 0.246239 s (the last ~700 within 1 ns), under the 1 000 of a lasting
+/// contact, so `lasting_contacts` = 0 and no note; its 683 hops of 1e-14 to 1e-9 s are 683
+/// of the run's 708 counted hops, and `stats.sh_over_d.median` = 5.75e-10: trial 19's symptom
+/// again. (Also at seed 5 with 66 grains, 0.3 s, 2 cm/0.5 mm 2 cm apart: 493 of 522 counted
+/// hops from a 549-contact streak of grains 42 and 61, median 6.0e-10, beside 14 lasting
+/// contacts.)
+#[test]
+#[ignore = "trial 20: a pinned chatter of 769 contacts (< 1 000) is no lasting contact: its 683 ps hops are 683 of 708 counted, median SH/D 5.8e-10"]
+fn sub_threshold_pinned_chatter_is_not_in_the_statistics() {
+    let tmp = tempfile::tempdir().unwrap();
+    let text = mixed_scene("dopri5").replacen("seed = 5", "seed = 4", 1);
+    let c = run_and_check(tmp.path(), "seed4", &text, 20);
+    let short = c
+        .hops
+        .iter()
+        .filter(|r| is_true(r, "counted") && f(r, "duration") <= 1e-9)
+        .count();
+    let median = fl(&c.sum["stats"]["sh_over_d"]["median"]);
+    assert_eq!(
+        short, 0,
+        "{short} of {} counted hops shorter than 1 ns; lasting contacts {}; median SH/D {median:e}",
+        c.counted, c.sum["collisions"]["lasting_contacts"]
+    );
+    assert!(median > 1e-3, "median SH/D {median:e}");
 }
