@@ -33,7 +33,8 @@
 //! - pinned, mid-chatter, under dopri5, dop853, rodas, auto, rk4 (dt 1e-5) and verlet
 //!   (dt 1e-5): one lasting contact of 0-1, about 37 000 contacts, 33 000 hops not counted,
 //!   every record above consistent (`mid_chatter_records_agree_under_every_integrator`);
-//! - mixed, dopri5: 2 lasting contacts, 112 448 hops taken out and 19 counted, as
+//! - mixed, dopri5: 2 lasting contacts (0-23, 125 948 contacts, 0.42699-0.42724 s; 0-21, 5 569,
+//!   one hop), 112 448 hops taken out and 19 counted, as
 //!   docs/model.md:1326-1328 says; the summary's SH/D mean, median and max recomputed from the
 //!   19 counted rows; rodas the same checks (`mixed_scene_counts_as_documented`);
 //! - many (> 20 lasting contacts): the note says 33, the list holds the first 20
@@ -390,8 +391,9 @@ fn mid_chatter_records_agree_under_every_integrator() {
     }
 }
 
-/// docs/model.md:1321-1328 ("Now the run counts 19 hops ..., reports 2 lasting contacts (the
-/// second a pair 0–21 ...) and 112 448 hops taken out") and README.md:160-163 (`stats` "of the
+/// docs/model.md:1321-1328 ("125 948 times from t = 0.42699 to 0.42724 s"; "Now the run counts
+/// 19 hops ..., reports 2 lasting contacts (the second a pair 0–21, 5 569 contacts, whose only
+/// overlapping counted hop is that same one) and 112 448 hops taken out") and README.md:160-163 (`stats` "of the
 /// counted hops"). Done: trial 19's mixed scene under dopri5 (the documented one) and rodas.
 /// Expected and seen: dopri5's numbers as documented; the records consistent; the summary's
 /// SH/D mean, median and maximum recomputed from the counted rows (each hop over its own
@@ -406,8 +408,18 @@ fn mixed_scene_counts_as_documented() {
             assert_eq!(c.counted, 19);
             assert_eq!(c.taken, 112_448);
             assert_eq!(u(&col["lasting_contacts"]), 2);
+            let first = &col["lasting_contact_list"][0];
+            assert_eq!((u(&first["a"]), u(&first["b"])), (0, 23), "{first}");
+            // docs/model.md:1322-1323: "125 948 times from t = 0.42699 to 0.42724 s".
+            assert_eq!(u(&first["contacts"]), 125_948, "{first}");
+            assert!((fl(&first["t_first"]) - 0.42699).abs() < 5e-6, "{first}");
+            assert!((fl(&first["t_last"]) - 0.42724).abs() < 5e-6, "{first}");
             let second = &col["lasting_contact_list"][1];
             assert_eq!((u(&second["a"]), u(&second["b"])), (0, 21), "{second}");
+            // docs/model.md:1327: "5 569 contacts, whose only overlapping counted hop is that
+            // same one".
+            assert_eq!(u(&second["contacts"]), 5569, "{second}");
+            assert_eq!(u(&second["hops_not_counted"]), 1, "{second}");
         }
         assert!(u(&col["lasting_contacts"]) >= 1, "{m}");
         let mut x: Vec<f64> = c
