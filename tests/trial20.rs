@@ -77,8 +77,8 @@
 //! statistics with no note, trial 19's symptom (docs/model.md:1320-1325). Trial 19's mixed
 //! scene at `seed = 4`: grain 21 (0.5 mm) pinned under grain 6 (2 cm), 769 contacts, the last
 //! ~700 within 1 ns; `lasting_contacts` 0, no note; 683 of the 708 counted hops are its hops of
-//! 1e-14 to 1e-9 s and `stats.sh_over_d.median` is 5.75e-10. Seeds 1, 2, 3, 6, 7 of the same
-//! scene: no such hop. Also 66 grains (the same two sizes, 2 cm apart, 0.3 s, seed 5): 493 of
+//! 1e-14 to 1e-9 s and `stats.sh_over_d.median` is 5.75e-10. Seeds 1-3 and 5-19 of the same
+//! scene: no counted hop under 1 ns (0 to 4 lasting contacts each, 12 to 29 counted hops). Also 66 grains (the same two sizes, 2 cm apart, 0.3 s, seed 5): 493 of
 //! the 522 counted hops from a 549-contact streak of grains 42 and 61 (median 6.0e-10), beside
 //! 14 lasting contacts; 1 and 4 threads the same bytes there.
 //!
