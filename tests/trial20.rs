@@ -63,14 +63,14 @@
 //!
 //! Finding (`lasting_note_counts_the_hops_that_overlap`, ignored, fails today): the stderr note
 //! says "so the N hops that overlap it are in hops.csv with counted = false" (src/main.rs:1196),
-//! and src/sim/records.rs:253 documents `hops_in_lasting_contacts` as the "Hops whose flight
-//! overlaps a lasting contact of their grain" (README.md:194-197 reads the same way); N and the
-//! counter are the hops the rule would have counted and the contact took out (33 204 in the
-//! pinned scene at 7.4575e-4 s), while 40 671 rows overlap it (the chatter's relaunched hops,
-//! 3 778, and the first hops too; at 1 ms: 109 636 said, 135 009 overlapping, every row of the
-//! run). docs/model.md:1328 ("112 448 hops taken out") and the entries' `hops_not_counted`
-//! ("that it took out of the statistics") say what the number is; the note and the counter's
-//! doc call it something else, and a user who checks the note against hops.csv finds 7 467 more.
+//! but N is `hops_in_lasting_contacts`, the hops the rule would have counted that the contact
+//! took out (33 204 in the pinned scene at 7.4575e-4 s), while 40 671 rows overlap it (the
+//! chatter's relaunched hops, 3 778, and the first hops too; at 1 ms: 109 636 said, 135 009
+//! overlapping, every row of the run); a user who checks the note against hops.csv finds 7 467
+//! more. At this branch's base src/sim/records.rs:253 documented the counter the same way
+//! ("Hops whose flight overlaps a lasting contact of their grain"); main corrected that doc and
+//! docs/model.md:1313 meanwhile (fb3276b, "hops the hop rule would count that it took out"),
+//! but not the note, and README.md:194-197 still reads the same way.
 //!
 //! Finding (`sub_threshold_pinned_chatter_is_not_in_the_statistics`, ignored, fails today): the
 //! 1 000-contact threshold misses shorter pinned chatters, whose bounces are again the run's
@@ -648,11 +648,10 @@ fn light_pair_parts_and_is_reported() {
     assert!(fl(&l["t_last"]) + 1e-3 < 0.02);
 }
 
-/// Finding. README.md:194-197 ("a run that meets one says so on stderr and in
-/// `collisions.lasting_contacts`, `hops_in_lasting_contacts` ..., and its grains' hops that
-/// overlap it are not counted"), src/sim/records.rs:253 (`hops_in_lasting_contacts`: "Hops
-/// whose flight overlaps a lasting contact of their grain") and the note of src/main.rs:1196
-/// ("so the N hops that overlap it are in hops.csv with counted = false"). Done: the pinned
+/// Finding. The note of src/main.rs:1196 ("so the N hops that overlap it are in hops.csv with
+/// counted = false"), README.md:194-197 ("says so on stderr and in ...
+/// `hops_in_lasting_contacts` ..., and its grains' hops that overlap it are not counted"); at
+/// this branch's base also src/sim/records.rs:253 (since corrected on main, fb3276b). Done: the pinned
 /// scene, dopri5, 7.4575e-4 s (and by hand 1 ms: the note says 109 636, all 135 009 rows
 /// overlap). Expected: N (and `hops_in_lasting_contacts`) the number of rows whose flight
 /// overlaps the listed span. Seen: N = 33 204 of the 40 671 rows that overlap it: N counts only
