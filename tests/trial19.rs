@@ -1165,7 +1165,7 @@ fn bad_scene_values_name_their_field() {
 /// did not finish within 25 s. Two causes, both fixed: every contact's checkpoint copied all
 /// the hops completed in the window (quadratic: the run now takes 3 s, these two grains 1.5 s);
 /// and the model has no resting contact, so a pinned grain's bounces were counted as hops (a
-/// streak of 1 000 contacts of one pair is now a lasting contact, reported in summary.json
+/// streak of 1 000 contacts (100 since trial 20) of one pair is now a lasting contact, reported in summary.json
 /// and on stderr, and the hops that overlap it are not counted: docs/model.md §5.2).
 /// Checked here against the run's own files: every hop's `counted` recomputed from its row
 /// (the hop rule) and the listed lasting contacts' spans, the summary's counts against the

@@ -61,7 +61,13 @@
 //!   three new summary keys and the list, equal to the command line's summary.json apart from
 //!   `wall_seconds`, and `hops.counted` equal to hops.csv's.
 //!
-//! Finding (`lasting_note_counts_the_hops_that_overlap`, ignored, fails today): the stderr note
+//! Both findings below were ignored tests that failed; fixed the same day (session 19), their
+//! tests run: the threshold is 100 contacts (measured between the longest streak of pairs that
+//! part, 6 contacts, and the shortest chatters, 31; `LASTING_CONTACT` in src/sim/records.rs),
+//! up to 1 000 lasting contacts are listed (20 left the 66-grain scene's pinned pair unlisted),
+//! and the note says "the N hops that overlap it and would otherwise be counted".
+//!
+//! Finding (`lasting_note_counts_the_hops_that_overlap`): the stderr note
 //! says "so the N hops that overlap it are in hops.csv with counted = false" (src/main.rs:1196),
 //! but N is `hops_in_lasting_contacts`, the hops the rule would have counted that the contact
 //! took out (33 204 in the pinned scene at 7.4575e-4 s), while 40 671 rows overlap it (the
@@ -72,7 +78,7 @@
 //! docs/model.md:1313 meanwhile (fb3276b, "hops the hop rule would count that it took out"),
 //! but not the note, and README.md:194-197 still reads the same way.
 //!
-//! Finding (`sub_threshold_pinned_chatter_is_not_in_the_statistics`, ignored, fails today): the
+//! Finding (`sub_threshold_pinned_chatter_is_not_in_the_statistics`): the
 //! 1 000-contact threshold misses shorter pinned chatters, whose bounces are again the run's
 //! statistics with no note, trial 19's symptom (docs/model.md:1320-1325). Trial 19's mixed
 //! scene at `seed = 4`: grain 21 (0.5 mm) pinned under grain 6 (2 cm), 769 contacts, the last
@@ -191,8 +197,9 @@ fn fl(v: &serde_json::Value) -> f64 {
     v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"))
 }
 
-/// The streaks of 1 000 or more collisions of one pair, each within 1 ms of the one before,
-/// from collisions.csv alone: `(a, b, t_first, t_last, collisions, t_1000th)`.
+/// The streaks of 100 or more collisions of one pair (`LASTING_CONTACT`; 1 000 until this
+/// trial's finding), each within 1 ms of the one before, from collisions.csv alone: `(a, b,
+/// t_first, t_last, collisions, t_100th)`.
 fn streaks_from_csv(colls: &[Row]) -> Vec<(u64, u64, f64, f64, u64, f64)> {
     let mut by_pair: BTreeMap<(u64, u64), Vec<f64>> = BTreeMap::new();
     for r in colls {
@@ -209,14 +216,14 @@ fn streaks_from_csv(colls: &[Row]) -> Vec<(u64, u64, f64, f64, u64, f64)> {
         for i in 1..=ts.len() {
             if i == ts.len() || ts[i] - ts[i - 1] > 1e-3 {
                 let n = (i - start) as u64;
-                if n >= 1000 {
-                    out.push((a, b, ts[start], ts[i - 1], n, ts[start + 999]));
+                if n >= 100 {
+                    out.push((a, b, ts[start], ts[i - 1], n, ts[start + 99]));
                 }
                 start = i;
             }
         }
     }
-    // In the order they became lasting (their 1 000th contact).
+    // In the order they became lasting (their 100th contact).
     out.sort_by(|x, y| x.5.total_cmp(&y.5));
     out
 }
@@ -263,8 +270,8 @@ fn check_out(name: &str, out: &Path, err: &str) -> Checked {
     let n_lasting = u(&c["lasting_contacts"]);
     assert_eq!(
         list.len() as u64,
-        n_lasting.min(20),
-        "{name}: the first 20 listed"
+        n_lasting.min(1000),
+        "{name}: the first 1 000 listed"
     );
     let complete = list.len() as u64 == n_lasting;
     let hops = rows(&out.join("hops.csv"));
@@ -317,7 +324,7 @@ fn check_out(name: &str, out: &Path, err: &str) -> Checked {
     assert_eq!(
         streaks.len() as u64,
         n_lasting,
-        "{name}: streaks of 1000 in collisions.csv"
+        "{name}: streaks of 100 in collisions.csv"
     );
     for (k, l) in list.iter().enumerate() {
         let (a, b) = (u(&l["a"]), u(&l["b"]));
@@ -453,13 +460,15 @@ fn mixed_scene_counts_as_documented() {
     }
 }
 
-/// docs/model.md:1313 (`lasting_contact_list`: "the first 20"), src/sim/records.rs
+/// docs/model.md §5.2 (`lasting_contact_list`: the first 1 000; 20 in the trial, when this
+/// scene listed none of the pair that took its hops: the limit was raised), src/sim/records.rs
 /// (`lasting_contacts`: "all are counted"), README.md:195 (the stderr note), and
 /// determinism over threads (README.md "no choice of either changes a byte"; the parallel
 /// path from 64 grains). Done: 32 light pairs 1 mm apart plus one pinned pair released at
 /// 6.2 ms (66 grains), 6.92 ms a grain, with 1, 2 and 4 threads. Expected and seen: 33 lasting
-/// contacts, 20 listed (all light pairs, no hops), `hops_in_lasting_contacts` = the rows the
-/// rule counts and the file does not (the unlisted pinned pair's, > 100 000); the same bytes
+/// contacts, all listed (32 light pairs with no hops, and the pinned pair, the last, with
+/// them all), `hops_in_lasting_contacts` = the rows the rule counts and the file does not
+/// (> 100 000); the same bytes
 /// of hops.csv and collisions.csv, and the same summary.json apart from `wall_seconds`.
 #[test]
 fn more_than_twenty_lasting_contacts_under_three_thread_counts() {
@@ -473,14 +482,15 @@ fn more_than_twenty_lasting_contacts_under_three_thread_counts() {
         let c = check_out(&format!("threads {th}"), &out, &stderr(&o));
         let col = &c.sum["collisions"];
         assert_eq!(u(&col["lasting_contacts"]), 33, "{th}");
-        assert_eq!(col["lasting_contact_list"].as_array().unwrap().len(), 20);
-        let listed: u64 = col["lasting_contact_list"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|l| u(&l["hops_not_counted"]))
-            .sum();
-        assert_eq!(listed, 0, "the light pairs never land");
+        let list = col["lasting_contact_list"].as_array().unwrap();
+        assert_eq!(list.len(), 33);
+        let light: u64 = list[..32].iter().map(|l| u(&l["hops_not_counted"])).sum();
+        assert_eq!(light, 0, "the light pairs never land");
+        assert_eq!(
+            u(&list[32]["hops_not_counted"]),
+            c.taken,
+            "the pinned pair's"
+        );
         assert!(c.taken > 100_000, "{th}: {}", c.taken);
         assert_eq!(c.counted, u(&c.sum["counters"]["hops_counted"]));
         outs.push(out);
@@ -660,7 +670,6 @@ fn light_pair_parts_and_is_reported() {
 /// the number the note calls the hops that overlap it. Passes when the note's number is the
 /// overlapping rows, or the note no longer calls its number "the hops that overlap" it.
 #[test]
-#[ignore = "trial 20: the note's \"N hops that overlap it\" counts only the hops the rule would count (33 204 of 40 671)"]
 fn lasting_note_counts_the_hops_that_overlap() {
     let tmp = tempfile::tempdir().unwrap();
     let scene = write(tmp.path(), "pin.toml", &pinned_scene(7.4575e-4, "dopri5"));
@@ -685,6 +694,28 @@ fn lasting_note_counts_the_hops_that_overlap() {
             })
         })
         .count();
+    // (Since the fix the note says "the N hops that overlap it and would otherwise be
+    // counted": N is then the overlapping rows that the hop rule counts.)
+    let qualified = err.contains("hops that overlap it and would otherwise be counted");
+    let overlapping = if qualified {
+        rows(&out.join("hops.csv"))
+            .iter()
+            .filter(|r| {
+                let p: u64 = r["particle"].parse().unwrap();
+                f(r, "hop") >= 3.0
+                    && !is_true(r, "relaunched")
+                    && !is_true(r, "cut")
+                    && list.iter().any(|l| {
+                        (u(&l["a"]) == p || u(&l["b"]) == p)
+                            && f(r, "t_impact") > fl(&l["t_first"])
+                            && f(r, "t_takeoff") <= fl(&l["t_last"]) + 1e-3
+                    })
+            })
+            .count()
+    } else {
+        overlapping
+    };
+    assert!(err.contains(" hops that overlap"), "{err}");
     if let Some(i) = err.find(" hops that overlap") {
         let n: usize = err[..i]
             .rsplit(' ')
@@ -713,7 +744,6 @@ fn lasting_note_counts_the_hops_that_overlap() {
 /// hops from a 549-contact streak of grains 42 and 61, median 6.0e-10, beside 14 lasting
 /// contacts.)
 #[test]
-#[ignore = "trial 20: a pinned chatter of 769 contacts (< 1 000) is no lasting contact: its 683 ps hops are 683 of 708 counted, median SH/D 5.8e-10"]
 fn sub_threshold_pinned_chatter_is_not_in_the_statistics() {
     let tmp = tempfile::tempdir().unwrap();
     let text = mixed_scene("dopri5").replacen("seed = 5", "seed = 4", 1);

@@ -243,7 +243,7 @@ class Run:
       ``std``, ``median``, ``p95``, ``max``, ``n``), ``stats_physical`` (m, m, m/s, s),
       ``counters`` (``hops``, ``rhs_evals``, ``wall_seconds``, …) and, with collisions,
       ``collisions`` (``count``, …, ``lasting_contacts``, ``hops_in_lasting_contacts`` and
-      ``lasting_contact_list``: pairs that met 1 000 times in a row, whose grains' hops in
+      ``lasting_contact_list``: pairs that met 100 times in a row, whose grains' hops in
       that time are not counted; docs/model.md §5.2);
     - ``hops``: one row per hop (``hops.csv``: ``particle``, ``hop``, ``t_takeoff`` (s),
       ``sl``, ``sh`` (m), ``sv`` (m/s), …, ``counted``);

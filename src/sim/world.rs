@@ -1320,7 +1320,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
     /// lasting; each hop handed on is first marked not counted if it overlaps a lasting
     /// contact of its grain ([`mark_lasting`]). So whether a hop is counted depends on the
     /// run only, never on where the windows fell. A grain holds hops at most while one of its
-    /// streaks lasts (a streak shorter than lasting is at most 999 ms long, most under 1 ms).
+    /// streaks lasts (a streak shorter than lasting is at most 99 ms long, most under 1 ms).
     /// With `all` (the run's end, when every streak is final) nothing is held.
     fn hand_on_all(&mut self, sink: &mut dyn RecordSink, all: bool) {
         for c in self.collisions.drain(..) {
