@@ -93,7 +93,9 @@ use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 mod common;
-use common::cli::{bin, f, ok, refused, rows, s, saltation, stderr, summary, write, Row};
+use common::cli::{
+    bin, f, ok, refused, rows, run_within, s, saltation, stderr, summary, write, Row,
+};
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
@@ -1195,22 +1197,7 @@ fn pinned(k: usize, extra: &str) {
             .as_str(),
     );
     let out = tmp.path().join(format!("out{k}"));
-    let mut child = bin()
-        .args(["run", s(&scene), "--out", s(&out)])
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let end = Instant::now() + Duration::from_secs(60);
-    while child.try_wait().unwrap().is_none() && Instant::now() < end {
-        std::thread::sleep(Duration::from_millis(100));
-    }
-    let finished = child.try_wait().unwrap().is_some();
-    if !finished {
-        child.kill().unwrap();
-    }
-    let o = child.wait_with_output().unwrap();
-    assert!(finished, "still chattering after 60 s (1.5 s when fixed)");
+    let o = run_within(&scene, &out, 60).expect("still chattering after 60 s (1.5 s when fixed)");
     ok(&o);
     let err = stderr(&o);
     assert!(

@@ -101,7 +101,9 @@ use std::process::Stdio;
 use std::time::{Duration, Instant};
 
 mod common;
-use common::cli::{bin, f, ok, rows, run_threads, s, saltation, stderr, summary, write, Row};
+use common::cli::{
+    bin, f, ok, rows, run_threads, run_within, s, saltation, stderr, summary, write, Row,
+};
 
 /// The pinned pair of trial 19 (a 2 cm grain descending on a 0.5 mm grain) at `x`, released at
 /// `t0`.
@@ -242,22 +244,8 @@ struct Checked {
 fn run_and_check(dir: &Path, name: &str, text: &str, secs: u64) -> Checked {
     let scene = write(dir, &format!("{name}.toml"), text);
     let out = dir.join(name);
-    let mut child = bin()
-        .args(["run", s(&scene), "--out", s(&out)])
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let end = Instant::now() + Duration::from_secs(secs);
-    while child.try_wait().unwrap().is_none() && Instant::now() < end {
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    let finished = child.try_wait().unwrap().is_some();
-    if !finished {
-        child.kill().unwrap();
-    }
-    let o = child.wait_with_output().unwrap();
-    assert!(finished, "{name}: still running after {secs} s");
+    let o = run_within(&scene, &out, secs)
+        .unwrap_or_else(|| panic!("{name}: still running after {secs} s"));
     ok(&o);
     check_out(name, &out, &stderr(&o))
 }

@@ -274,6 +274,27 @@ pub mod cli {
     /// A CSV row: column → cell.
     pub type Row = HashMap<String, String>;
 
+    /// `saltation run SCENE --out OUT` given `secs` of wall time: its output, or `None` if it
+    /// was still running then (it is killed).
+    pub fn run_within(scene: &Path, out: &Path, secs: u64) -> Option<Output> {
+        let mut child = bin()
+            .args(["run", s(scene), "--out", s(out)])
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let end = std::time::Instant::now() + Duration::from_secs(secs);
+        while child.try_wait().unwrap().is_none() && std::time::Instant::now() < end {
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        let finished = child.try_wait().unwrap().is_some();
+        if !finished {
+            child.kill().unwrap();
+        }
+        let o = child.wait_with_output().unwrap();
+        finished.then_some(o)
+    }
+
     /// Whether a hop of grain `particle` flying from `t_takeoff` to `t_impact` overlaps a
     /// lasting contact of its grain listed in the run's `summary.json` (docs/model.md §5.2:
     /// it ends after the contact's first collision and takes off no later than 1 ms after its
