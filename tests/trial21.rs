@@ -34,9 +34,12 @@
 //! `hops_not_counted` check), no inconsistency in any of them. Threads: 12
 //! scenes of 64, 100 and 200 grains (`mixed`, seeds 1 and 7, default windows and 2e-6 s, 1-8
 //! lasting contacts, up to 116 530 hops taken out) under 1 and 4 threads: byte-identical
-//! hops.csv, collisions.csv and summary.json (but `wall_seconds`), 24 runs. Bad input: window_max
-//! −1e-3, 0, 2, NaN, "5ms"; beta_max NaN, −1; max_collisions 0; a misspelt key: one line
-//! naming field, value and range, exit 1, nothing written.
+//! hops.csv, collisions.csv and summary.json (but `wall_seconds`), 24 runs; and pinned seeds
+//! 17, 74, 139, 144 and 162 (1-4 lasting contacts) alone (serial) and with 64 grains 10 m away
+//! (parallel), 1 and 4 threads: the same bytes for their own grains, 20 runs. Bad input: window_max
+//! −1e-3, 0, 1e-7, 2, NaN, "5ms"; beta_max NaN, −1; beta_constant NaN; beta_mu_ln NaN;
+//! beta_sigma_ln −1; max_collisions 0, 10⁹ + 1; a misspelt key: one line naming field, value
+//! and range, exit 1, nothing written.
 //!
 //! Held (the tests below that run): the fixed-seed samples of both generators; 1, 2 and 4
 //! threads on 66 grains; 63 (serial) and 64 grains (parallel path, the 64th 50 m away) the
@@ -1138,7 +1141,8 @@ fn a_collision_budget_spent_mid_chatter_says_so_and_writes_nothing() {
 /// README.md:200-202 ("A bad scene gets one line naming the field, its value and what is
 /// allowed, and exit status 1. Nothing is written") and src/scene/limits.rs:140 (`window_max`
 /// in [1e-6, 1]), docs/model.md:1587 (`max_collisions` in [1, 10⁹]). Done: window_max −1e-3,
-/// 0, 2, NaN and a string, beta_max NaN and −1, max_collisions 0, a misspelt key, and
+/// 0, 1e-7, 2, NaN and a string, beta_max NaN and −1, beta_constant NaN, beta_mu_ln NaN,
+/// beta_sigma_ln −1, max_collisions 0 and 10⁹ + 1, a misspelt key, and
 /// window_max with `model = "none"`. Seen: all refused as documented, no output folder.
 #[test]
 fn bad_collision_options_are_refused_naming_field_value_and_range() {
@@ -1190,6 +1194,36 @@ fn bad_collision_options_are_refused_naming_field_value_and_range() {
             "max_collisions = 0",
             "collision.max_collisions",
             "= 0",
+            "[1, 1000000000]",
+        ),
+        (
+            "window_max = 1e-7",
+            "collision.window_max",
+            "1e-7",
+            "[1e-6, 1]",
+        ),
+        (
+            "beta = \"constant\"\nbeta_constant = nan",
+            "collision.beta_constant",
+            "NaN",
+            "[0, 100]",
+        ),
+        (
+            "beta_mu_ln = nan",
+            "collision.beta_mu_ln",
+            "NaN",
+            "[-20, 20]",
+        ),
+        (
+            "beta_sigma_ln = -1.0",
+            "collision.beta_sigma_ln",
+            "-1",
+            "[1e-6, 10]",
+        ),
+        (
+            "max_collisions = 1000000001",
+            "collision.max_collisions",
+            "1000000001",
             "[1, 1000000000]",
         ),
         ("windw_max = 1e-3", "windw_max", "windw_max", "window_max"),
