@@ -66,7 +66,12 @@
 //! - `the_docs_state_the_lasting_threshold_the_code_uses`: README.md:193, docs/model.md:818,
 //!   :1291, :1309, :1333 and python/saltation/__init__.py:246 say 1 000 contacts and
 //!   docs/model.md:1314 "the first 20"; the code makes a lasting contact at 100 (a run shows
-//!   one of 115) and lists 1 000. (main's working tree holds uncommitted edits of these lines.)
+//!   one of 115) and lists 1 000. Fixed on main meanwhile (a0d3362, after this branch's base):
+//!   main's files have none of these phrases, so the test passes once merged.
+//!
+//! main's a0d3362 also adds to docs/model.md:1318-1319 "A chatter shorter than 100 contacts is
+//! not caught (none was seen that made hops)": the first two findings are such chatters that
+//! made hops, and the counted ones at that.
 //!
 //! Noted, not findings (no doc line promises otherwise): the bytes depend on `window_max`
 //! (the first contact of `mixed(66)` moves 3.8e-14 s, within the locator's tolerance, and the
@@ -1323,8 +1328,8 @@ fn resting_grains_take_no_collisions() {
 /// met 1 000 times in a row"), against the code at this branch's base (f7a33cd: 100 contacts,
 /// `LASTING_CONTACT`; the first 1 000 listed, `LASTING_LISTED`). Done: the pinned pair ended
 /// 1 ns into its chatter (7.4570485e-4 s). Seen: a lasting contact of 115 contacts, which the
-/// documented threshold would not make one; the docs still state 1 000 and 20. (main's working
-/// tree holds an uncommitted edit of these lines, not on main's branch at 2996917.)
+/// documented threshold would not make one; the docs still state 1 000 and 20. Fixed on main
+/// by a0d3362 (after this branch's base, 2996917): passes there.
 #[test]
 #[ignore = "trial 21: README/docs/Python docstring say a lasting contact is 1 000 contacts and 20 listed; the code makes it at 100 and lists 1 000"]
 fn the_docs_state_the_lasting_threshold_the_code_uses() {
