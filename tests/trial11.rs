@@ -27,8 +27,8 @@ use std::process::Output;
 
 mod common;
 use common::cli::{
-    bin, f, in_lasting_contact, ok, peak_rss, refused, rows, run_threads, s, stderr, summary,
-    write, Row,
+    bin, f, in_lasting_contact, is_contact_hop, ok, peak_rss, refused, rows, run_threads, s,
+    stderr, summary, write, Row,
 };
 
 fn run(scene: &Path, out: &Path) -> Output {
@@ -395,7 +395,11 @@ fn check_run(out: &Path, case: &Case) -> Vec<String> {
     for h in &hops {
         let overlaps =
             in_lasting_contact(&sm, u(h, "particle"), f(h, "t_takeoff"), f(h, "t_impact"));
-        let hop_rule = u(h, "hop") >= 3 && h["relaunched"] == "false" && h["cut"] == "false";
+        // (and not a contact hop, which the hop rule leaves out before any lasting contact)
+        let hop_rule = u(h, "hop") >= 3
+            && h["relaunched"] == "false"
+            && h["cut"] == "false"
+            && !is_contact_hop(h, &sm);
         taken += u64::from(hop_rule && overlaps);
         let rule = hop_rule && !overlaps;
         if rule != (h["counted"] == "true") {

@@ -94,7 +94,8 @@ use std::time::{Duration, Instant};
 
 mod common;
 use common::cli::{
-    bin, f, ok, refused, rows, run_within, s, saltation, stderr, summary, write, Row,
+    bin, f, is_contact_hop, ok, refused, rows, run_within, s, saltation, stderr, summary, write,
+    Row,
 };
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
@@ -1224,15 +1225,19 @@ fn pinned(k: usize, extra: &str) {
     assert_eq!(in_span, l["collisions"].as_u64().unwrap());
     // Each hop: the hop rule, and not counted if its flight overlaps the span (1 ms reach).
     let hops = rows(&out.join("hops.csv"));
-    let (mut counted, mut taken) = (0u64, 0u64);
+    let (mut counted, mut taken, mut chatter) = (0u64, 0u64, 0u64);
     for r in &hops {
         // (the span computed here, not with `common::cli::counted_by_rule`, which reads it
         // from the same list)
-        let rule = f(r, "hop") >= 3.0 && !is_true(r, "relaunched") && !is_true(r, "cut");
+        let rule = f(r, "hop") >= 3.0
+            && !is_true(r, "relaunched")
+            && !is_true(r, "cut")
+            && !is_contact_hop(r, &sum);
         let overlaps = f(r, "t_impact") > t_first && f(r, "t_takeoff") <= t_last + 1e-3;
         assert_eq!(is_true(r, "counted"), rule && !overlaps, "{r:?}");
         counted += u64::from(is_true(r, "counted"));
         taken += u64::from(rule && overlaps);
+        chatter += u64::from(overlaps && f(r, "duration") < 1e-9);
         if is_true(r, "counted") {
             assert!(
                 f(r, "duration") > 1e-9,
@@ -1241,7 +1246,9 @@ fn pinned(k: usize, extra: &str) {
             );
         }
     }
-    assert!(taken > 100_000, "{taken} hops of the chatter");
+    // The chatter's bounces, none counted: most are contact hops (a collision in a hop of
+    // under 1e-4 √(D/g), 0.7 µs here), the rest taken out by the lasting contact.
+    assert!(chatter > 100_000, "{chatter} hops of the chatter");
     assert_eq!(c["hops_in_lasting_contacts"].as_u64().unwrap(), taken);
     assert_eq!(l["hops_not_counted"].as_u64().unwrap(), taken);
     assert_eq!(sum["counters"]["hops_counted"].as_u64().unwrap(), counted);

@@ -102,7 +102,8 @@ use std::time::{Duration, Instant};
 
 mod common;
 use common::cli::{
-    bin, f, ok, rows, run_threads, run_within, s, saltation, stderr, summary, write, Row,
+    bin, f, is_contact_hop, ok, rows, run_threads, run_within, s, saltation, stderr, summary,
+    write, Row,
 };
 
 /// The pinned pair of trial 19 (a 2 cm grain descending on a 0.5 mm grain) at `x`, released at
@@ -270,7 +271,10 @@ fn check_out(name: &str, out: &Path, err: &str) -> Checked {
     let (mut counted, mut taken) = (0u64, 0u64);
     let mut per = vec![0u64; list.len()];
     for r in &hops {
-        let rule = f(r, "hop") >= 3.0 && !is_true(r, "relaunched") && !is_true(r, "cut");
+        let rule = f(r, "hop") >= 3.0
+            && !is_true(r, "relaunched")
+            && !is_true(r, "cut")
+            && !is_contact_hop(r, &sum);
         let p: u64 = r["particle"].parse().unwrap();
         let (t0, t1) = (f(r, "t_takeoff"), f(r, "t_impact"));
         let hit = list.iter().position(|l| {

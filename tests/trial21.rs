@@ -52,7 +52,9 @@
 //! times" from 100 on (docs/model.md:1291-1300), the previous output set untouched; resting
 //! grains take no collision after they rest (docs/model.md:1427).
 //!
-//! Findings (ignored tests, each fails today):
+//! Findings (ignored tests that failed; fixed the same day, session 19, and their tests run:
+//! a hop with a collision in it shorter than 1e-4 √(D/g) is a contact hop, not counted,
+//! `HopRecord::is_contact_hop`; the docs' numbers were already fixed in a0d3362):
 //! - `a_short_pinned_chatter_is_not_in_the_statistics`: an 11.2 mm grain pins a 0.32 mm grain
 //!   (2 grains, 2 ms): 15 contacts, no lasting contact, and the fine grain's 10 bounces of
 //!   0.04 ps to 68 ns are all 10 counted hops (median SH/D 1.5e-9), against §3.5's reason for
@@ -91,7 +93,8 @@ use std::time::{Duration, Instant};
 
 mod common;
 use common::cli::{
-    bin, counted_by_rule, f, in_lasting_contact, rows, s, stderr, summary, write, Row,
+    bin, counted_by_rule, f, in_lasting_contact, is_contact_hop, rows, s, stderr, summary, write,
+    Row,
 };
 
 /// The lasting-contact threshold of the code (src/sim/records.rs `LASTING_CONTACT`).
@@ -477,7 +480,10 @@ fn check_run(out: &Path, case: &Case, err: &str) -> Vec<String> {
     let complete = list.len() == n_lasting;
     let mut taken = 0u64;
     for h in &hops {
-        let hop_rule = uz(h, "hop") >= 3 && h["relaunched"] == "false" && h["cut"] == "false";
+        let hop_rule = uz(h, "hop") >= 3
+            && h["relaunched"] == "false"
+            && h["cut"] == "false"
+            && !is_contact_hop(h, &sm);
         let overlaps = complete
             && in_lasting_contact(&sm, uz(h, "particle"), f(h, "t_takeoff"), f(h, "t_impact"));
         taken += u64::from(hop_rule && h["counted"] == "false");
@@ -493,7 +499,10 @@ fn check_run(out: &Path, case: &Case, err: &str) -> Vec<String> {
     if complete {
         let mut per = vec![0u64; list.len()];
         for h in &hops {
-            let hop_rule = uz(h, "hop") >= 3 && h["relaunched"] == "false" && h["cut"] == "false";
+            let hop_rule = uz(h, "hop") >= 3
+                && h["relaunched"] == "false"
+                && h["cut"] == "false"
+                && !is_contact_hop(h, &sm);
             let (p, t0, t1) = (
                 uz(h, "particle") as u64,
                 f(h, "t_takeoff"),
@@ -1021,7 +1030,6 @@ fn every_grain_chatters() {
 /// ends within a nanosecond. (A streak still going at the run's end is not yet over, so the
 /// 100-contact threshold cannot tell it from a short one.)
 #[test]
-#[ignore = "trial 21: a pinned chatter cut by the run's end before 100 contacts puts 45 picosecond hops in the statistics"]
 fn a_chatter_cut_short_by_the_runs_end_is_not_in_the_statistics() {
     let tmp = tempfile::tempdir().unwrap();
     let d = vec![0.02, 0.0005];
@@ -1331,7 +1339,6 @@ fn resting_grains_take_no_collisions() {
 /// documented threshold would not make one; the docs still state 1 000 and 20. Fixed on main
 /// by a0d3362 (after this branch's base, 2996917): passes there.
 #[test]
-#[ignore = "trial 21: README/docs/Python docstring say a lasting contact is 1 000 contacts and 20 listed; the code makes it at 100 and lists 1 000"]
 fn the_docs_state_the_lasting_threshold_the_code_uses() {
     let tmp = tempfile::tempdir().unwrap();
     let case = case_of(
@@ -1380,7 +1387,6 @@ fn the_docs_state_the_lasting_threshold_the_code_uses() {
 /// (3.9e-14 to 6.8e-8 s long, SH/D down to 5e-11) are the run's 10 counted hops
 /// (`stats.sh_over_d.median` 1.5e-9). The same with rodas and window_max 2e-5 (the draw).
 #[test]
-#[ignore = "trial 21: a 15-contact pinned chatter (under the 100 threshold) makes the run's 10 counted hops, 0.04 ps to 68 ns long"]
 fn a_short_pinned_chatter_is_not_in_the_statistics() {
     let tmp = tempfile::tempdir().unwrap();
     let g = "[[grains.release.grain]]\nt = 0.0\nx = 0.0\nheight = 0.06959663066135145\nu = 1.0\n\

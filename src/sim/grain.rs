@@ -99,7 +99,29 @@ impl HopRecord {
     pub fn is_counted(hop: u32, relaunched: bool, cut: bool) -> bool {
         hop >= Self::FIRST_COUNTED && !relaunched && !cut
     }
+
+    /// A *contact hop*: one with a grain–grain collision in it that lasted less than
+    /// [`CONTACT_HOP`] · √(D/g) (D the grain's diameter, g gravity), which is not counted.
+    /// The model has no resting contact: a grain pressed on the bed by another bounces
+    /// between the two, and each bounce is a "hop" of picoseconds to nanoseconds (trial 19:
+    /// 125 948 of them; trials 20 and 21: chatters of 15 and 53 contacts, cut short by the
+    /// grains parting or the run's end, whose bounces were all of a run's counted hops). A
+    /// streak of 100 contacts is a lasting contact (docs/model.md §5.2), but a shorter chatter
+    /// is not: this rule catches its bounces whatever their number.
+    pub fn is_contact_hop(pair_collisions: u32, duration: f64, contact_hop_time: f64) -> bool {
+        pair_collisions > 0 && duration < contact_hop_time
+    }
 }
+
+/// Shortest hop with a grain–grain collision in it that is counted, in units of the grain's
+/// time scale √(D/g) ([`HopRecord::is_contact_hop`]): 2.5 µs for a 6 mm grain, 0.57 µs for
+/// 0.32 mm. Measured (18 Dec, hops with a collision, duration / √(D/g)): the bounces of pinned
+/// grains at most 1.2e-5 (trial 19's 112 447 and the short chatters of trials 20 and 21);
+/// under the paper's response, in the dense strip of 30 000 grains (34 664 such hops) and the
+/// paper's 30-grain scene, at least 5.8e-4 and 3.8e-2; under the geometric response the dense
+/// strip's shortest were 4e-5 (a 1 µs hop of a 6 mm grain rising 5e-8 m, between two
+/// neighbours: a short chatter, not counted) and then 1.3e-4.
+pub const CONTACT_HOP: f64 = 1e-4;
 
 /// Counters of one grain.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
@@ -139,6 +161,9 @@ struct GrainConstants {
     relaunch_velocity: [f64; 2],
     /// The scene's seed: with the stream `particle`, names the grain's random stream.
     seed: u64,
+    /// [`CONTACT_HOP`] · √(D/g) (s): a hop with a collision in it and shorter than this is not
+    /// counted ([`HopRecord::is_contact_hop`]).
+    contact_hop_time: f64,
 }
 
 thread_local! {
@@ -302,6 +327,7 @@ impl GrainSystem {
             surface_z: scene.flow.depth.map(|h| h - 0.5 * d),
             relaunch_velocity: [2.0 * ustar, 2.0 * ustar],
             seed: scene.seed,
+            contact_hop_time: CONTACT_HOP * (d / scene.fluid.gravity).sqrt(),
         };
         let (flight, consts) =
             LAST_MADE.with_borrow_mut(|(f, c)| (shared(f, flight), shared(c, consts)));
@@ -392,7 +418,12 @@ impl GrainSystem {
             cut,
             pair_collisions: h.pair_collisions,
             surface_hits: h.surface_hits,
-            counted: HopRecord::is_counted(h.index, h.relaunched, cut),
+            counted: HopRecord::is_counted(h.index, h.relaunched, cut)
+                && !HopRecord::is_contact_hop(
+                    h.pair_collisions,
+                    duration,
+                    self.consts.contact_hop_time,
+                ),
         });
     }
 

@@ -8,7 +8,7 @@ mod run;
 mod slot;
 mod world;
 
-pub use grain::{guard, GrainCounters, GrainSystem, HopRecord};
+pub use grain::{guard, GrainCounters, GrainSystem, HopRecord, CONTACT_HOP};
 pub use progress::Progress;
 pub use records::{
     replay, CollectSink, CollisionRecord, CollisionStats, CollisionTally, GrainEnd, GrainRun,

@@ -323,12 +323,33 @@ pub mod cli {
         })
     }
 
+    /// Grain `particle`'s diameter (m) from a run's summary.json: its own in a `list` release
+    /// that gives one, else the scene's.
+    pub fn diameter_of(summary: &serde_json::Value, particle: usize) -> f64 {
+        let g = &summary["scene"]["grains"];
+        g["release"]["grain"]
+            .as_array()
+            .and_then(|l| l.get(particle))
+            .and_then(|x| x["diameter"].as_f64())
+            .unwrap_or_else(|| g["diameter"].as_f64().unwrap())
+    }
+
+    /// Whether a `hops.csv` row is a contact hop (docs/model.md §3.5): a grain–grain
+    /// collision in it and a duration under 1e-4 · √(D/g).
+    pub fn is_contact_hop(r: &Row, summary: &serde_json::Value) -> bool {
+        let d = diameter_of(summary, r["particle"].parse().unwrap());
+        let g = summary["scene"]["fluid"]["gravity"].as_f64().unwrap();
+        r["pair_collisions"] != "0" && f(r, "duration") < 1e-4 * (d / g).sqrt()
+    }
+
     /// The counted-hop rule of a `hops.csv` row (docs/model.md §3.5): `hop ≥ 3`, not relaunched,
-    /// not cut, and not in a lasting contact of its grain ([`in_lasting_contact`]).
+    /// not cut, not a contact hop ([`is_contact_hop`]), and not in a lasting contact of its
+    /// grain ([`in_lasting_contact`]).
     pub fn counted_by_rule(r: &Row, summary: &serde_json::Value) -> bool {
         r["hop"].parse::<u64>().unwrap() >= 3
             && r["relaunched"] == "false"
             && r["cut"] == "false"
+            && !is_contact_hop(r, summary)
             && !in_lasting_contact(
                 summary,
                 r["particle"].parse().unwrap(),
