@@ -382,7 +382,14 @@ fn mid_chatter_records_agree_under_every_integrator() {
         assert_eq!(u(&col["lasting_contacts"]), 1, "{m}");
         let l = &col["lasting_contact_list"][0];
         assert_eq!((u(&l["a"]), u(&l["b"])), (0, 1), "{m}");
-        assert!(c.taken > 30_000, "{m}: {} taken", c.taken);
+        // (Since trial 21 most of the chatter's bounces are contact hops, not counted before the
+        // lasting contact takes any: the bounces themselves are counted here.)
+        let bounces = c
+            .hops
+            .iter()
+            .filter(|r| !is_true(r, "counted") && f(r, "duration") < 1e-9)
+            .count();
+        assert!(bounces > 30_000, "{m}: {bounces} bounces not counted");
         assert_eq!(c.sum["integrator"]["method"], m, "{m}");
         for r in c.hops.iter().filter(|r| is_true(r, "counted")) {
             assert!(f(r, "duration") > 1e-9, "{m}: {r:?}");
@@ -405,7 +412,9 @@ fn mixed_scene_counts_as_documented() {
         let col = &c.sum["collisions"];
         if m == "dopri5" {
             assert_eq!(c.counted, 19);
-            assert_eq!(c.taken, 112_448);
+            // 112 448 until trial 21's contact hops, which take out all but 6 before the
+            // lasting contacts do (docs/model.md §5.2).
+            assert_eq!(c.taken, 6);
             assert_eq!(u(&col["lasting_contacts"]), 2);
             let first = &col["lasting_contact_list"][0];
             assert_eq!((u(&first["a"]), u(&first["b"])), (0, 23), "{first}");
@@ -483,7 +492,12 @@ fn more_than_twenty_lasting_contacts_under_three_thread_counts() {
             c.taken,
             "the pinned pair's"
         );
-        assert!(c.taken > 100_000, "{th}: {}", c.taken);
+        let bounces = c
+            .hops
+            .iter()
+            .filter(|r| !is_true(r, "counted") && f(r, "duration") < 1e-9)
+            .count();
+        assert!(bounces > 100_000, "{th}: {bounces} bounces not counted");
         assert_eq!(c.counted, u(&c.sum["counters"]["hops_counted"]));
         outs.push(out);
     }
@@ -697,6 +711,7 @@ fn lasting_note_counts_the_hops_that_overlap() {
                 f(r, "hop") >= 3.0
                     && !is_true(r, "relaunched")
                     && !is_true(r, "cut")
+                    && !is_contact_hop(r, &sum)
                     && list.iter().any(|l| {
                         (u(&l["a"]) == p || u(&l["b"]) == p)
                             && f(r, "t_impact") > fl(&l["t_first"])
