@@ -91,12 +91,17 @@ def test_hops_counted_follow_the_rule_and_the_span(both):
     assert len(h) == len(cli)
     assert (h["counted"].to_numpy() == cli["counted"].to_numpy()).all()
     (l,) = run.summary["collisions"]["lasting_contact_list"]
-    rule = (h["hop"] >= 3) & ~h["relaunched"] & ~h["cut"]
+    # Contact hops (docs/model.md §3.5, since trial 21): a collision in a hop shorter than
+    # 1e-4 sqrt(D/g), D each grain's own (grain 0: 2 cm, grain 1: 0.5 mm), are not counted.
+    d = np.where(h["particle"] == 0, 0.02, 0.0005)
+    contact = (h["pair_collisions"] > 0) & (h["duration"] < 1e-4 * np.sqrt(d / 9.81))
+    rule = (h["hop"] >= 3) & ~h["relaunched"] & ~h["cut"] & ~contact
     over = (h["particle"].isin([l["a"], l["b"]]) & (h["t_impact"] > l["t_first"])
             & (h["t_takeoff"] <= l["t_last"] + 1e-3))
     assert (h["counted"] == (rule & ~over)).all()
     taken = int((rule & over).sum())
     assert taken == run.summary["collisions"]["hops_in_lasting_contacts"] == l["hops_not_counted"]
-    assert taken > 30000
+    # the chatter's bounces (under 1 ns), none counted
+    assert int((over & (h["duration"] < 1e-9) & ~h["counted"]).sum()) > 30000
     assert int(h["counted"].sum()) == run.summary["stats"]["sh_over_d"]["n"]
     assert len(run.collisions) == run.summary["collisions"]["count"]
