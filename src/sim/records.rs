@@ -223,7 +223,10 @@ pub struct LastingContact {
     pub hops_not_counted: u64,
 }
 
-/// Contacts of one pair in a streak from which the streak is a [`LastingContact`]. Chosen from
+/// Contacts of one pair in a streak from which the streak is a [`LastingContact`] (its grains'
+/// hops in it are not counted), and from which a run that runs out of steps (a grain of the
+/// pair) or out of its collision budget is said to have met one (`SimError::LastingContact`)
+/// rather than only to have run out. Chosen from
 /// the streaks measured (18 Dec, streaks of collisions.csv, each contact within 1 ms of the one
 /// before): the longest streaks of pairs that part and meet again were 3–4 contacts for 6 mm
 /// grains (the dense strip of 10 000 under both responses, 218 590 collisions) and 6 for

@@ -202,12 +202,6 @@ struct World<'s, I: Integrator<GrainSystem>> {
 /// 9 000 collisions of 10 grains at one instant, then a hang).
 pub const CASCADE_MAX: u32 = 100;
 
-/// Contacts of one pair in a [`Streak`] from which the streak is a lasting contact
-/// ([`LastingContact`]: its grains' hops in it are not counted), and from which a run that
-/// runs out of steps (a grain of the pair) or out of its collision budget is said to have met
-/// one ([`SimError::LastingContact`]) rather than only to have run out.
-const LASTING_CONTACT_HINT: u32 = LASTING_CONTACT;
-
 /// Longest time (s) between two collisions of a pair in one [`Streak`].
 const STREAK_GAP: f64 = 1e-3;
 
@@ -243,7 +237,7 @@ struct Streak {
     count: u32,
     /// Of them, collisions (the others changed no velocity).
     collisions: u32,
-    /// Its index in [`World::lasting`], once it has [`LASTING_CONTACT_HINT`] contacts.
+    /// Its index in [`World::lasting`], once it has [`LASTING_CONTACT`] contacts.
     lasting: Option<u32>,
 }
 
@@ -1114,7 +1108,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
         s.t_last = tc;
         s.count = s.count.saturating_add(1);
         s.collisions = s.collisions.saturating_add(u32::from(collided));
-        if s.count >= LASTING_CONTACT_HINT {
+        if s.count >= LASTING_CONTACT {
             let k = *s.lasting.get_or_insert_with(|| {
                 let k = self.lasting.len() as u32;
                 self.lasting.push(LastingContact {
@@ -1134,7 +1128,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
     }
 
     /// Per grain, the first contact of the earliest streak it is in that may still become a
-    /// lasting contact (shorter than [`LASTING_CONTACT_HINT`] and not over: a streak in the
+    /// lasting contact (shorter than [`LASTING_CONTACT`] and not over: a streak in the
     /// map had a contact within [`STREAK_GAP`] of the last window's end), sorted by grain. A
     /// hop of such a grain that ends after that time overlaps the streak, so whether it is
     /// counted is not known yet ([`World::hand_on`]).
@@ -1152,7 +1146,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
     }
 
     /// A grain that ran out of steps while in a long streak of collisions with another
-    /// ([`LASTING_CONTACT_HINT`] or more), or a run that ran out of its collision budget while
+    /// ([`LASTING_CONTACT`] or more), or a run that ran out of its collision budget while
     /// a pair was in one, met a lasting contact, which the model cannot resolve: said so
     /// ([`SimError::LastingContact`]) instead of only "step budget exhausted" (which reads
     /// as a solver's trouble; trial 11: a 10 µm grain pressed on a 0.5 m one collided with it
@@ -1186,7 +1180,7 @@ impl<'s, I: Integrator<GrainSystem> + Clone + Send> World<'s, I> {
             .streaks
             .iter()
             .filter(|((a, b), s)| {
-                grain.is_none_or(|g| *a == g || *b == g) && s.count >= LASTING_CONTACT_HINT
+                grain.is_none_or(|g| *a == g || *b == g) && s.count >= LASTING_CONTACT
             })
             .max_by(|(p, s), (q, r)| s.count.cmp(&r.count).then(q.cmp(p)));
         match longest {
